@@ -1,0 +1,1 @@
+"""Agents: sans-I/O leader/follower logic, the mission state machine, transports and the CLI."""

@@ -1,0 +1,1 @@
+"""Benchmarks: each module prints figures (``--json`` for machine-readable output)."""
