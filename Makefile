@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/emberline demo
+	$(BIN)/emberline codec-demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
