@@ -1,0 +1,29 @@
+"""The codec's exceptions: one base class, one for each direction."""
+
+from __future__ import annotations
+
+__all__ = ["CodecError", "DecodeError", "EncodeError"]
+
+
+class CodecError(ValueError):
+    """Base class of every error the codec raises on purpose."""
+
+
+class EncodeError(CodecError):
+    """A message cannot be encoded: a field is missing, NaN, of the wrong type or out of range.
+
+    Attributes
+    ----------
+    field : str
+        Dotted path of the offending field, e.g. ``"pose.x_m"`` or ``"polylines[1].points[7]"``.
+    """
+
+    def __init__(self, field: str, problem: str) -> None:
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{field}: {problem}")
+
+
+class DecodeError(CodecError):
+    """A byte string is not a valid message: bad CRC, truncated, unknown version or type,
+    trailing bytes, a field outside its range, or a bad or missing authentication tag."""

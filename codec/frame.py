@@ -1,0 +1,301 @@
+"""Framing: ``encode``, ``decode`` and ``encoded_size``; the CRC and the authentication tag.
+
+A frame is ``body [key_id tag] crc``: the body is laid out by `codec.layout`, the optional
+trailer is a key id byte and the first 48 bits of HMAC-SHA256(secret, body + key_id), and the
+CRC-16/CCITT-FALSE of everything before it closes the frame. ``decode`` checks the length and
+the CRC on the raw bytes first, then version, type, flags and the tag, and only then parses.
+"""
+
+from __future__ import annotations
+
+import binascii
+import hashlib
+import hmac
+from collections.abc import Iterable
+from functools import lru_cache
+
+from construct import ConstructError
+
+from codec.bits import polylines_bit_count
+from codec.errors import DecodeError, EncodeError
+from codec.grid import anchor_cell, to_grid
+from codec.layout import (
+    FLAG_AUTH,
+    FLAGS_KNOWN,
+    GUIDANCE_V1,
+    HEADER_BYTES,
+    STATE_V1,
+    TYPE_GUIDANCE,
+    TYPE_STATE,
+    VERSION,
+    quantize,
+)
+from codec.messages import AuthKey, Guidance, Pose, State
+
+__all__ = [
+    "CRC_BYTES",
+    "GUIDANCE_FIXED_BYTES",
+    "MAX_FRAME_BYTES",
+    "STATE_BYTES",
+    "TAG_BYTES",
+    "Key",
+    "crc16",
+    "decode",
+    "encode",
+    "encoded_size",
+    "key_id_of",
+]
+
+#: Largest frame the codec builds or accepts: one UDP datagram on a 1500-byte MTU, and well
+#: inside the length up to which CRC-16/CCITT-FALSE keeps Hamming distance 4 (SPEC.md).
+MAX_FRAME_BYTES = 1400
+CRC_BYTES = 2
+TAG_BYTES = 6
+AUTH_BYTES = 1 + TAG_BYTES
+#: A Guidance without polyline bits: header, gsd, eps, pose, v, count, CRC.
+GUIDANCE_FIXED_BYTES = HEADER_BYTES + 2 + 2 + 11 + 2 + 1 + CRC_BYTES
+#: A State frame (fixed size).
+STATE_BYTES = HEADER_BYTES + 1 + 1 + 11 + 6 + 1 + 1 + 2 + CRC_BYTES
+_MIN_FRAME_BYTES = HEADER_BYTES + CRC_BYTES
+
+#: What ``key=`` accepts: an AuthKey, or the secret alone (its key id is then derived).
+Key = AuthKey | bytes | str
+
+_POSE_XY = ((1 << 23) - 1, "m")
+
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xor-out)."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+@lru_cache(maxsize=64)
+def key_id_of(secret: bytes) -> int:
+    """The key id used for a bare secret: the first byte of SHA-256("emberline key id" + secret)."""
+    return hashlib.sha256(b"emberline key id" + secret).digest()[0]
+
+
+def _as_key(key: object) -> AuthKey:
+    if isinstance(key, AuthKey):
+        if not (isinstance(key.key_id, int) and 0 <= key.key_id <= 255):
+            raise TypeError(f"AuthKey.key_id must be an int 0..255, got {key.key_id!r}")
+        if not isinstance(key.secret, bytes | bytearray) or not key.secret:
+            raise TypeError("AuthKey.secret must be non-empty bytes")
+        return AuthKey(key.key_id, bytes(key.secret))
+    if isinstance(key, str):
+        key = key.encode()
+    if isinstance(key, bytes | bytearray | memoryview) and len(key):
+        secret = bytes(key)
+        return AuthKey(key_id_of(secret), secret)
+    raise TypeError(f"key must be a codec.AuthKey or non-empty bytes or str, got {key!r}")
+
+
+def _key_table(key: object) -> dict[int, bytes]:
+    """Key id -> secret, from one key or an iterable of keys (key rotation)."""
+    if isinstance(key, AuthKey | bytes | bytearray | memoryview | str):
+        keys: Iterable[object] = (key,)
+    elif isinstance(key, Iterable):
+        keys = key
+    else:
+        raise TypeError(f"key must be a codec.AuthKey, bytes, str or a list of them: {key!r}")
+    return {k.key_id: k.secret for k in map(_as_key, keys)}
+
+
+def _tag(secret: bytes, signed_part: bytes) -> bytes:
+    return hmac.digest(secret, signed_part, "sha256")[:TAG_BYTES]
+
+
+def _pose_fields(pose: object) -> dict[str, object]:
+    if not isinstance(pose, Pose):
+        raise EncodeError("pose", f"must be a codec.Pose, got {type(pose).__name__}")
+    return {"x_m": pose.x_m, "y_m": pose.y_m, "z_m": pose.z_m, "yaw_rad": pose.yaw_rad}
+
+
+def _fields(msg: object):
+    """The construct layout and its input dict for a message."""
+    if isinstance(msg, Guidance):
+        if not isinstance(msg.polylines, tuple | list):
+            raise EncodeError("polylines", "must be a tuple of codec.Polyline")
+        return GUIDANCE_V1, {
+            "sender": msg.sender,
+            "seq": msg.seq,
+            "ts_ms": msg.ts_ms,
+            "term": msg.term,
+            "gsd_m": msg.gsd_m,
+            "eps_m": msg.eps_m,
+            "pose": _pose_fields(msg.pose),
+            "v_mps": msg.v_mps,
+            "polylines": msg.polylines,
+            "extension": None,
+        }
+    if isinstance(msg, State):
+        return STATE_V1, {
+            "sender": msg.sender,
+            "seq": msg.seq,
+            "ts_ms": msg.ts_ms,
+            "term": msg.term,
+            "leader": msg.leader,
+            "status": (msg.role, msg.mode, msg.gnss),
+            "pose": _pose_fields(msg.pose),
+            "vx_mps": msg.vx_mps,
+            "vy_mps": msg.vy_mps,
+            "vz_mps": msg.vz_mps,
+            "health": msg.health,
+            "battery_frac": msg.battery_frac,
+            "pos_sigma_m": msg.pos_sigma_m,
+            "extension": None,
+        }
+    raise EncodeError("message", f"must be a codec.Guidance or codec.State, got {msg!r}")
+
+
+def encode(msg: Guidance | State, *, key: Key | None = None) -> bytes:
+    """The frame for ``msg``, signed when ``key`` is given.
+
+    Raises
+    ------
+    EncodeError
+        A field is of the wrong type, NaN or out of range (the message names it and its
+        range), or the frame would exceed `MAX_FRAME_BYTES`.
+    TypeError
+        ``key`` is not a key.
+    """
+    auth = None if key is None else _as_key(key)
+    layout, fields = _fields(msg)
+    fields["flags"] = FLAG_AUTH if auth else 0
+    try:
+        body = layout.build(fields)
+    except ConstructError as exc:  # not expected: the adapters check every field first
+        raise EncodeError("message", str(exc)) from exc
+    if auth is not None:
+        body += bytes((auth.key_id,))
+        body += _tag(auth.secret, body)
+    size = len(body) + CRC_BYTES
+    if size > MAX_FRAME_BYTES:
+        raise EncodeError(
+            "message", f"{size} bytes exceeds the {MAX_FRAME_BYTES}-byte cap; send fewer vertices"
+        )
+    return body + crc16(body).to_bytes(CRC_BYTES, "big")
+
+
+def encoded_size(msg: Guidance | State, *, key: Key | None = None) -> int:
+    """``len(encode(msg, key=key))`` without building the bytes (sizes above the cap included).
+
+    Cheap enough to call in a loop that raises eps_m until a Guidance fits a byte budget: it
+    quantizes the polylines and sums the bit widths, but writes no bits. It validates the
+    message type, gsd_m, the pose position and the polylines; other fields only at `encode`.
+    """
+    extra = 0 if key is None else AUTH_BYTES
+    if isinstance(msg, State):
+        return STATE_BYTES + extra
+    if not isinstance(msg, Guidance):
+        raise EncodeError("message", f"must be a codec.Guidance or codec.State, got {msg!r}")
+    gsd_m = quantize(msg.gsd_m, "gsd_m", 1000, 1, 0xFFFF, "m") / 1000
+    pose = _pose_fields(msg.pose)
+    lim = (1 << 23) - 1
+    x_m = quantize(pose["x_m"], "pose.x_m", 100, -lim - 1, lim, "m") / 100
+    y_m = quantize(pose["y_m"], "pose.y_m", 100, -lim - 1, lim, "m") / 100
+    cells = to_grid(msg.polylines, gsd_m, anchor_cell(x_m, gsd_m), anchor_cell(y_m, gsd_m))
+    return GUIDANCE_FIXED_BYTES + (polylines_bit_count(cells) + 7) // 8 + extra
+
+
+def _guidance(c) -> Guidance:
+    p = c.pose
+    return Guidance(
+        sender=c.sender,
+        seq=c.seq,
+        ts_ms=c.ts_ms,
+        term=c.term,
+        gsd_m=c.gsd_m,
+        eps_m=c.eps_m,
+        pose=Pose(p.x_m, p.y_m, p.z_m, p.yaw_rad),
+        v_mps=c.v_mps,
+        polylines=c.polylines,
+    )
+
+
+def _state(c) -> State:
+    p = c.pose
+    role, mode, gnss = c.status
+    return State(
+        sender=c.sender,
+        seq=c.seq,
+        ts_ms=c.ts_ms,
+        term=c.term,
+        leader=c.leader,
+        role=role,
+        mode=mode,
+        pose=Pose(p.x_m, p.y_m, p.z_m, p.yaw_rad),
+        vx_mps=c.vx_mps,
+        vy_mps=c.vy_mps,
+        vz_mps=c.vz_mps,
+        health=c.health,
+        gnss=gnss,
+        battery_frac=c.battery_frac,
+        pos_sigma_m=c.pos_sigma_m,
+    )
+
+
+_LAYOUTS = {TYPE_GUIDANCE: (GUIDANCE_V1, _guidance), TYPE_STATE: (STATE_V1, _state)}
+
+
+def decode(data: bytes, *, key: Key | Iterable[Key] | None = None) -> Guidance | State:
+    """The message in ``data``.
+
+    With ``key`` (one key or several, for rotation) the frame must carry a valid tag from one
+    of them. Without ``key`` a signed frame is accepted unverified.
+
+    Raises
+    ------
+    DecodeError
+        For any byte string that is not a valid frame, and for nothing else.
+    TypeError
+        ``key`` is not a key (a programming error, checked before ``data`` is looked at).
+    """
+    keys = None if key is None else _key_table(key)
+    try:
+        return _decode(data, keys)
+    except DecodeError:
+        raise
+    except ConstructError as exc:
+        raise DecodeError(f"malformed body: {exc}") from None
+    except Exception as exc:  # the contract: nothing but DecodeError, whatever the bytes
+        raise DecodeError(f"malformed frame ({type(exc).__name__}: {exc})") from None
+
+
+def _decode(data: object, keys: dict[int, bytes] | None) -> Guidance | State:
+    if not isinstance(data, bytes | bytearray | memoryview):
+        raise DecodeError(f"expected bytes, got {type(data).__name__}")
+    data = bytes(data)
+    n = len(data)
+    if n < _MIN_FRAME_BYTES:
+        raise DecodeError(f"{n} bytes is shorter than the {_MIN_FRAME_BYTES}-byte minimum")
+    if n > MAX_FRAME_BYTES:
+        raise DecodeError(f"{n} bytes is over the {MAX_FRAME_BYTES}-byte cap")
+    end = n - CRC_BYTES
+    if crc16(data[:end]) != int.from_bytes(data[end:], "big"):
+        raise DecodeError("CRC mismatch")
+    version, message_type = data[0] >> 4, data[0] & 0x0F
+    if version != VERSION:
+        raise DecodeError(f"unknown version {version} (this decoder reads {VERSION})")
+    entry = _LAYOUTS.get(message_type)
+    if entry is None:
+        raise DecodeError(f"unknown message type {message_type}")
+    flags = data[1]
+    if flags & ~FLAGS_KNOWN:
+        raise DecodeError(f"reserved flag bits set: {flags:#04x}")
+    if flags & FLAG_AUTH:
+        end -= AUTH_BYTES
+        if end < HEADER_BYTES:
+            raise DecodeError("frame too short for its auth trailer")
+        if keys is not None:
+            key_id = data[end]
+            secret = keys.get(key_id)
+            if secret is None:
+                raise DecodeError(f"signed with key id {key_id}, which is not ours")
+            tag = data[end + 1 : end + AUTH_BYTES]
+            if not hmac.compare_digest(tag, _tag(secret, data[: end + 1])):
+                raise DecodeError("authentication tag mismatch")
+    elif keys is not None:
+        raise DecodeError("message is not signed")
+    layout, convert = entry
+    return convert(layout.parse(data[:end]))

@@ -1,0 +1,105 @@
+"""Polylines in metres <-> integer cells of the GSD grid, relative to the pose's anchor cell.
+
+Vertex ``(x_m, y_m)`` becomes cell ``(round(x_m / gsd_m) - ax, round(y_m / gsd_m) - ay)``,
+where ``gsd_m`` is the value as it travels (1 mm steps) and ``(ax, ay)`` is the anchor: the
+cell holding the leader's transmitted position. The decoded vertex ``(cell + anchor) * gsd_m``
+is therefore within ``gsd_m / 2`` of the original on each axis. Anchoring on the pose makes the
+first vertex of a nearby front cost a few bits instead of a full coordinate.
+"""
+
+from __future__ import annotations
+
+from codec.bits import MAX_VERTICES, GridPolyline
+from codec.errors import DecodeError, EncodeError
+from codec.messages import Polyline
+
+__all__ = ["COORD_LIMIT_M", "MAX_POLYLINES", "anchor_cell", "from_grid", "to_grid"]
+
+#: Horizontal range of every position the codec carries: the int24 range at 1 cm steps.
+COORD_LIMIT_M = ((1 << 23) - 1) / 100
+#: At most this many polylines in one Guidance (the count travels in one byte).
+MAX_POLYLINES = 255
+
+
+def anchor_cell(coord_m: float, gsd_m: float) -> int:
+    """Anchor cell of one axis, computed from the wire integers so both ends agree exactly.
+
+    ``coord_m`` is in 1 cm steps and ``gsd_m`` in 1 mm steps, as they travel.
+    """
+    return (round(coord_m * 100) * 10) // round(gsd_m * 1000)
+
+
+def _bad_vertex(index: int, points: object) -> EncodeError:
+    """Find the first offending vertex (the slow path, only on error) and name it."""
+    where = f"polylines[{index}].points"
+    for j, p in enumerate(points):  # type: ignore[call-overload]
+        try:
+            x, y = p
+            ok = abs(float(x)) <= COORD_LIMIT_M and abs(float(y)) <= COORD_LIMIT_M
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            return EncodeError(
+                f"{where}[{j}]",
+                f"{p!r} is not a finite (x_m, y_m) pair within ±{COORD_LIMIT_M} m",
+            )
+    return EncodeError(where, "must be a sequence of (x_m, y_m) pairs")
+
+
+def to_grid(polylines: object, gsd_m: float, ax: int, ay: int) -> list[GridPolyline]:
+    """Validate and quantize the polylines of a Guidance.
+
+    Raises
+    ------
+    EncodeError
+        Naming ``polylines``, ``polylines[i]``, ``polylines[i].points`` or the vertex.
+    """
+    if not isinstance(polylines, tuple | list):
+        raise EncodeError("polylines", "must be a tuple of codec.Polyline")
+    if len(polylines) > MAX_POLYLINES:
+        raise EncodeError(
+            "polylines", f"has {len(polylines)} polylines; allowed 0..{MAX_POLYLINES}"
+        )
+    out: list[GridPolyline] = []
+    lim = COORD_LIMIT_M
+    for i, poly in enumerate(polylines):
+        if not isinstance(poly, Polyline):
+            raise EncodeError(f"polylines[{i}]", "must be a codec.Polyline")
+        points = poly.points
+        if hasattr(points, "tolist"):
+            points = points.tolist()  # an (N, 2) array, without importing numpy
+        try:
+            n = len(points)
+        except TypeError:
+            raise _bad_vertex(i, ()) from None
+        if not 1 <= n <= MAX_VERTICES:
+            raise EncodeError(
+                f"polylines[{i}].points", f"has {n} vertices; allowed 1..{MAX_VERTICES}"
+            )
+        try:
+            if set(map(len, points)) != {2}:
+                raise ValueError
+            xs, ys = zip(*points, strict=True)
+            ok = -lim <= min(xs) and max(xs) <= lim and -lim <= min(ys) and max(ys) <= lim
+            if ok:
+                cx = [round(x / gsd_m) - ax for x in xs]
+                cy = [round(y / gsd_m) - ay for y in ys]
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:
+            raise _bad_vertex(i, points)
+        out.append((bool(poly.closed), cx, cy))
+    return out
+
+
+def from_grid(cells: list[GridPolyline], gsd_m: float, ax: int, ay: int) -> tuple[Polyline, ...]:
+    """Metres from grid cells; DecodeError for a vertex outside the codec's range."""
+    lim = COORD_LIMIT_M + gsd_m  # a vertex at the limit may round one cell outward
+    out = []
+    for i, (closed, cx, cy) in enumerate(cells):
+        xs = [(c + ax) * gsd_m for c in cx]
+        ys = [(c + ay) * gsd_m for c in cy]
+        if min(xs) < -lim or max(xs) > lim or min(ys) < -lim or max(ys) > lim:
+            raise DecodeError(f"polyline {i}: vertex outside ±{COORD_LIMIT_M} m")
+        out.append(Polyline(tuple(zip(xs, ys, strict=True)), closed))
+    return tuple(out)

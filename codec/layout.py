@@ -1,0 +1,282 @@
+"""The wire layout of every message, declared with ``construct``.
+
+Reads top to bottom as the spec (``codec/SPEC.md`` has the same tables). Multi-byte integers
+are big-endian. Adapters convert SI units to wire integers, check ranges on the way out
+(`EncodeError` naming the field and its range) and on the way in (`DecodeError`). The frame
+trailer (optional key id + tag, then the CRC) is added and checked in `codec.frame`, on raw
+bytes, before any of this is parsed.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+
+from construct import (
+    Adapter,
+    Const,
+    GreedyBytes,
+    If,
+    Int8ub,
+    Int16sb,
+    Int16ub,
+    Int24sb,
+    Int32ub,
+    Prefixed,
+    Rebuild,
+    Struct,
+    Terminated,
+    len_,
+    this,
+)
+from construct import Construct as _Construct
+
+from codec.bits import pack_polylines, unpack_polylines
+from codec.errors import DecodeError, EncodeError
+from codec.grid import anchor_cell, from_grid, to_grid
+from codec.messages import GnssStatus, Mode, Role
+
+__all__ = [
+    "FLAGS_KNOWN",
+    "FLAG_AUTH",
+    "FLAG_EXTENSION",
+    "GUIDANCE_V1",
+    "HEADER_BYTES",
+    "STATE_V1",
+    "TYPE_GUIDANCE",
+    "TYPE_STATE",
+    "VERSION",
+    "quantize",
+]
+
+VERSION = 1
+TYPE_GUIDANCE = 1
+TYPE_STATE = 2
+
+FLAG_AUTH = 0x01  # key id + 48-bit tag before the CRC
+FLAG_EXTENSION = 0x02  # length-prefixed extension block after the body
+FLAGS_KNOWN = FLAG_AUTH | FLAG_EXTENSION
+
+#: kind(1) flags(1) sender(1) seq(2) ts_ms(2) term(2)
+HEADER_BYTES = 11
+
+
+# ----------------------------------------------------------------------------------------------
+# adapters: SI values <-> wire integers
+# ----------------------------------------------------------------------------------------------
+
+
+def quantize(value: object, field: str, per_unit: int, lo: int, hi: int, unit: str) -> int:
+    """``round(value * per_unit)``, checked to lie in ``lo..hi``; else `EncodeError`."""
+    try:
+        raw = round(value * per_unit)  # type: ignore[operator]
+    except (TypeError, ValueError, OverflowError):
+        raw = None
+    if raw is None or not lo <= raw <= hi:
+        raise EncodeError(
+            field,
+            f"{value!r} is not a finite number in [{lo / per_unit:g}, {hi / per_unit:g}] {unit}",
+        )
+    return raw
+
+
+class Fixed(Adapter):
+    """A fixed-point quantity: wire integer = round(value * per_unit)."""
+
+    def __init__(self, subcon, field: str, per_unit: int, unit: str, lo: int | None = None):
+        super().__init__(subcon)
+        self.field = field
+        self.per_unit = per_unit
+        self.unit = unit
+        nbytes = subcon.sizeof()
+        signed = subcon.parse(b"\xff" * nbytes) < 0
+        bits = 8 * nbytes
+        self.hi = (1 << (bits - signed)) - 1
+        self.lo = (-(1 << (bits - 1)) if signed else 0) if lo is None else lo
+
+    def _encode(self, obj, context, path):
+        return quantize(obj, self.field, self.per_unit, self.lo, self.hi, self.unit)
+
+    def _decode(self, obj, context, path):
+        if obj < self.lo:
+            raise DecodeError(f"{self.field}: wire value {obj} below {self.lo}")
+        return obj / self.per_unit
+
+
+class Ranged(Adapter):
+    """An integer field with a range narrower than its wire type allows."""
+
+    def __init__(self, subcon, field: str, lo: int, hi: int):
+        super().__init__(subcon)
+        self.field = field
+        self.lo = lo
+        self.hi = hi
+
+    def _encode(self, obj, context, path):
+        try:
+            value = operator.index(obj)
+        except TypeError:
+            value = None
+        if value is None or not self.lo <= value <= self.hi:
+            raise EncodeError(self.field, f"{obj!r} is not an integer in [{self.lo}, {self.hi}]")
+        return value
+
+    def _decode(self, obj, context, path):
+        if not self.lo <= obj <= self.hi:
+            raise DecodeError(f"{self.field}: {obj} outside [{self.lo}, {self.hi}]")
+        return obj
+
+
+class Angle(Adapter):
+    """A heading in 2**16 steps per turn (0.0055 deg); any finite value, sent wrapped."""
+
+    STEPS_PER_RAD = 32768 / math.pi
+
+    def __init__(self, subcon, field: str):
+        super().__init__(subcon)
+        self.field = field
+
+    def _encode(self, obj, context, path):
+        try:
+            raw = round(obj * self.STEPS_PER_RAD)
+        except (TypeError, ValueError, OverflowError):
+            raise EncodeError(self.field, f"{obj!r} is not a finite angle in radians") from None
+        return ((raw + 32768) & 0xFFFF) - 32768
+
+    def _decode(self, obj, context, path):
+        return obj * math.pi / 32768
+
+
+def _enum_value(enum, value, field: str) -> int:
+    try:
+        return enum(value).value
+    except (ValueError, TypeError):
+        allowed = ", ".join(f"{m.value}={m.name}" for m in enum)
+        raise EncodeError(field, f"{value!r} is not one of {allowed}") from None
+
+
+class StatusBits(Adapter):
+    """role (bits 7-6), mode (bits 5-3), gnss (bits 2-1), bit 0 reserved (0), in one byte."""
+
+    def _encode(self, obj, context, path):
+        role, mode, gnss = obj
+        role = _enum_value(Role, role, "role")
+        mode = _enum_value(Mode, mode, "mode")
+        gnss = _enum_value(GnssStatus, gnss, "gnss")
+        return (role << 6) | (mode << 3) | (gnss << 1)
+
+    def _decode(self, obj, context, path):
+        if obj & 1:
+            raise DecodeError(f"status byte {obj:#04x}: reserved bit set")
+        try:
+            return Role(obj >> 6), Mode((obj >> 3) & 7), GnssStatus((obj >> 1) & 3)
+        except ValueError:
+            raise DecodeError(f"status byte {obj:#04x}: unknown role, mode or gnss") from None
+
+
+class DeltaPolylines(_Construct):
+    """``count`` polylines in grid cells, bit-packed (layout in `codec.bits`).
+
+    Self-delimiting: parses from the stream position and consumes exactly its bytes.
+    """
+
+    def __init__(self, count):
+        super().__init__()
+        self.count = count
+        self.flagbuildnone = False
+
+    def _parse(self, stream, context, path):
+        count = self.count(context) if callable(self.count) else self.count
+        start = stream.tell()
+        polylines, nbytes = unpack_polylines(stream.read(), count)
+        stream.seek(start + nbytes)
+        return polylines
+
+    def _build(self, obj, stream, context, path):
+        stream.write(pack_polylines(obj))
+        return obj
+
+    def _sizeof(self, context, path):
+        from construct import SizeofError
+
+        raise SizeofError("a polyline array has a variable size", path=path)
+
+
+class GridAdapter(Adapter):
+    """Polylines in metres <-> grid cells of step gsd_m anchored at the pose (`codec.grid`)."""
+
+    @staticmethod
+    def _frame(context):
+        gsd_m = round(context.gsd_m * 1000) / 1000
+        pose = context.pose
+        return gsd_m, anchor_cell(pose.x_m, gsd_m), anchor_cell(pose.y_m, gsd_m)
+
+    def _encode(self, obj, context, path):
+        return to_grid(obj, *self._frame(context))
+
+    def _decode(self, obj, context, path):
+        return from_grid(obj, *self._frame(context))
+
+
+# ----------------------------------------------------------------------------------------------
+# common parts
+# ----------------------------------------------------------------------------------------------
+
+
+def _header(message_type: int, name: str) -> list:
+    return [
+        "kind"
+        / Const(bytes([VERSION << 4 | message_type]))
+        * f"version {VERSION} (high nibble), type {message_type} = {name} (low nibble)",
+        "flags" / Int8ub * "bit 0: auth trailer; bit 1: extension block; bits 2-7: 0",
+        "sender" / Ranged(Int8ub, "sender", 0, 254) * "agent id; 255 (none) is not a sender",
+        "seq" / Ranged(Int16ub, "seq", 0, 0xFFFF) * "per-sender sequence number, wraps",
+        "ts_ms" / Ranged(Int32ub, "ts_ms", 0, 0xFFFFFFFF) * "ms since mission epoch, wraps",
+        "term" / Ranged(Int16ub, "term", 0, 0xFFFF) * "leadership epoch, raised at handover",
+    ]
+
+
+POSE = Struct(
+    "x_m" / Fixed(Int24sb, "pose.x_m", 100, "m") * "east, 1 cm",
+    "y_m" / Fixed(Int24sb, "pose.y_m", 100, "m") * "north, 1 cm",
+    "z_m" / Fixed(Int24sb, "pose.z_m", 100, "m") * "up, 1 cm",
+    "yaw_rad" / Angle(Int16sb, "pose.yaw_rad") * "CCW from east, pi/32768 rad",
+)
+
+_EXTENSION = (
+    "extension"
+    / If(this.flags & FLAG_EXTENSION, Prefixed(Int8ub, GreedyBytes))
+    * "TLVs (type, length, value) a v1 decoder skips; v1 encoders send none"
+)
+
+
+# ----------------------------------------------------------------------------------------------
+# messages
+# ----------------------------------------------------------------------------------------------
+
+GUIDANCE_V1 = Struct(
+    *_header(TYPE_GUIDANCE, "Guidance"),
+    "gsd_m" / Fixed(Int16ub, "gsd_m", 1000, "m", lo=1) * "ground sample distance, 1 mm",
+    "eps_m" / Fixed(Int16ub, "eps_m", 1000, "m") * "RDP tolerance, 1 mm",
+    "pose" / POSE * "leader pose",
+    "v_mps" / Fixed(Int16sb, "v_mps", 100, "m/s") * "commanded forward speed, 1 cm/s",
+    "polyline_count" / Rebuild(Int8ub, len_(this.polylines)) * "0..255",
+    "polylines" / GridAdapter(DeltaPolylines(this.polyline_count)) * "see codec.bits",
+    _EXTENSION,
+    Terminated,
+).compile()
+
+STATE_V1 = Struct(
+    *_header(TYPE_STATE, "State"),
+    "leader" / Ranged(Int8ub, "leader", 0, 255) * "id of the agent followed; 255 = none",
+    "status" / StatusBits(Int8ub) * "role, mode, gnss",
+    "pose" / POSE,
+    "vx_mps" / Fixed(Int16sb, "vx_mps", 100, "m/s") * "east velocity, 1 cm/s",
+    "vy_mps" / Fixed(Int16sb, "vy_mps", 100, "m/s") * "north velocity, 1 cm/s",
+    "vz_mps" / Fixed(Int16sb, "vz_mps", 100, "m/s") * "up velocity, 1 cm/s",
+    "health" / Fixed(Int8ub, "health", 255, "") * "health score 0..1, 1/255",
+    "battery_frac" / Fixed(Int8ub, "battery_frac", 255, "") * "battery 0..1, 1/255",
+    "pos_sigma_m" / Fixed(Int16ub, "pos_sigma_m", 100, "m") * "1-sigma horizontal, 1 cm",
+    _EXTENSION,
+    Terminated,
+).compile()
