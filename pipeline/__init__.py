@@ -1,0 +1,63 @@
+"""Perception: the Thermal–RGB fusion pipeline, its ablations and baselines.
+
+Stages (paper, Method A–E and Appendix A), each a pure function over numpy arrays:
+
+========================  ==========================================================
+``pipeline.sense``        radiometric scaling with percentile tail clipping, luminance
+``pipeline.thermal``      Otsu on a cropped histogram, mask logits + EMA, open–close,
+                          hole filling, outer contours
+``pipeline.band``         the rectified band around the thermal boundary
+``pipeline.edges``        separable Sobel, direction table, NMS, hysteresis
+``pipeline.fuse``         gated edge support, pruning, bridging, carry-over, fallback
+``pipeline.simplify``     RDP (ε = k·GSD), corner veto, L_min, angle bounds, cap K
+``pipeline.baselines``    rgb-only, canny-contours, snake, grabcut
+``pipeline.metrics``      IoU, boundary F1, Hausdorff 95, jitter, ``fill_polylines``
+``pipeline.camera``       pinhole ground-plane camera model
+========================  ==========================================================
+
+``Pipeline(config, mode).process(...) -> Perimeter`` runs one frame pair. Attributes are
+loaded on first use so that ``import pipeline.camera`` and the CLI stay light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+__all__ = [
+    "MODES",
+    "ConfigError",
+    "Perimeter",
+    "Pipeline",
+    "PipelineConfig",
+    "PipelineInputError",
+    "PipelineState",
+    "metrics",
+]
+
+_LAZY = {
+    "MODES": "pipeline.config",
+    "ConfigError": "pipeline.config",
+    "PipelineConfig": "pipeline.config",
+    "Perimeter": "pipeline.perimeter",
+    "PipelineInputError": "pipeline.perimeter",
+    "Pipeline": "pipeline.core",
+    "PipelineState": "pipeline.state",
+}
+
+if TYPE_CHECKING:
+    from . import metrics
+    from .config import MODES, ConfigError, PipelineConfig
+    from .core import Pipeline
+    from .perimeter import Perimeter, PipelineInputError
+    from .state import PipelineState
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    if name == "metrics":
+        return importlib.import_module("pipeline.metrics")
+    raise AttributeError(f"module 'pipeline' has no attribute {name!r}")

@@ -1,0 +1,185 @@
+"""Pipeline parameters: one frozen dataclass, with the paper's GSD ties made explicit.
+
+Lengths that the paper ties to the ground sample distance (the structuring-element radius ``r``,
+the fusion gate ``d_g = c_g·GSD``, the RDP tolerance ``ε = k·GSD``, …) are stored as *multiples
+of the thermal GSD* (suffix ``_gsd``). One thermal pixel is one GSD, so these multiples are also
+thermal-pixel lengths; the few physical quantities that must not scale with altitude (the smallest
+fire worth reporting) are given in metres (suffix ``_m``/``_m2``) and converted with the frame's
+``gsd_m`` by :meth:`PipelineConfig.resolve`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+__all__ = ["MODES", "ConfigError", "PipelineConfig", "ResolvedParams"]
+
+#: Pipeline variants selectable by name (paper, "Ablations and Comparisons").
+MODES: tuple[str, ...] = (
+    "fusion",
+    "thermal-only",
+    "rgb-only",
+    "fusion-no-rdp",
+    "canny-contours",
+    "snake",
+    "grabcut",
+)
+
+
+class ConfigError(ValueError):
+    """A pipeline parameter or mode name is invalid; the message names it."""
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """Every tunable of the perception pipeline.
+
+    Attributes are grouped by stage (paper, Method A–E). ``*_gsd`` values are multiples of the
+    thermal ground sample distance; ``*_px`` values are thermal pixels; ``*_rgb_px`` RGB pixels.
+    """
+
+    # --- A. Sense -----------------------------------------------------------------------------
+    #: Lower/upper percentile of thermal counts kept by the linear radiometric scaling; outside
+    #: this range values are clipped (suppresses dead/hot pixels and sensor spikes).
+    clip_low_pct: float = 0.5
+    clip_high_pct: float = 99.95
+    #: Pixel stride of the subsample used for the percentile histogram (speed; exact enough).
+    sense_subsample: int = 4
+    #: RGB → luminance before edge extraction (the paper's "optionally reduced to luminance").
+    use_luminance: bool = True
+
+    # --- B. Thermal mask ----------------------------------------------------------------------
+    #: Proxy levels (of 256) trimmed from each end of the Otsu histogram ("cropped histogram"):
+    #: the clipped tails pile up in the extreme bins and would pull the threshold.
+    otsu_crop_bins: int = 1
+    #: With calibration, a threshold never below this temperature (warm ground is not fire).
+    min_fire_temp_k: float = 360.0
+    #: Without calibration, Otsu's separability η = σ_B²/σ_T² below this means "no hot mode".
+    min_separability: float = 0.8
+    #: Structuring-element radius r of the open–close, in GSD multiples.
+    morph_radius_gsd: float = 1.0
+    #: Regions smaller than this ground area are dropped (a spot fire smaller than this is noise).
+    min_region_m2: float = 4.0
+    #: EMA weight of the *new* threshold / mask logits (paper: "EMA factors are kept small").
+    threshold_ema: float = 0.5
+    mask_ema: float = 0.6
+    #: Width of the soft ramp mapping temperature proxy to mask logits, in proxy levels.
+    logit_ramp_levels: float = 24.0
+
+    # --- C. Edge extract ----------------------------------------------------------------------
+    #: Half-width of the band searched for RGB edges around the thermal boundary, GSD multiples.
+    band_half_width_gsd: float = 3.0
+    #: Sample spacing across the band, in thermal pixels (RGB is ~2× finer than thermal).
+    band_step_px: float = 0.5
+    #: Hysteresis thresholds on the Sobel magnitude of 8-bit luminance (low, high).
+    canny_low: float = 20.0
+    canny_high: float = 50.0
+    #: Use the precomputed direction-quantization table in NMS (False: arctan2 per pixel).
+    use_direction_table: bool = True
+
+    # --- D. Fuse ------------------------------------------------------------------------------
+    #: Gate d_g = c_g·GSD: RGB edges farther than this from the thermal boundary are ignored.
+    gate_gsd: float = 2.5
+    #: Minimum edge confidence C_e (0..1) for an edge pixel to support the boundary.
+    tau_e: float = 0.35
+    #: Magnitude at which edge confidence saturates to 1 (Sobel units).
+    confidence_full_magnitude: float = 160.0
+    #: Fragments with fewer supported boundary samples than this are pruned (continuity).
+    min_fragment_samples: int = 6
+    #: Largest jump of the edge offset between neighbouring samples within one fragment (px).
+    max_offset_step_px: float = 1.0
+    #: Minimum luminance step across an accepted edge (local contrast check), 8-bit levels.
+    min_contrast_levels: float = 12.0
+    #: Spatial gaps up to this many samples between supported fragments are interpolated.
+    bridge_gap_samples: int = 8
+    #: Temporal carry-over: an offset seen in the last frames bridges this many frames of gap.
+    carry_frames: int = 3
+    #: Confidence credited to a sample that falls back to the thermal boundary / is carried over.
+    thermal_fallback_confidence: float = 0.4
+    carry_confidence_factor: float = 0.7
+    #: Grid cell of the carry-over memory, in thermal pixels.
+    carry_cell_px: int = 4
+
+    # --- E. Simplify --------------------------------------------------------------------------
+    #: RDP tolerance ε = k·GSD.
+    rdp_eps_gsd: float = 0.7
+    #: Minimum segment length L_min, GSD multiples (shorter segments are merged).
+    min_segment_gsd: float = 2.0
+    #: Vertices turning less than this are dropped (θ_min, near-collinear).
+    min_turn_deg: float = 4.0
+    #: Spikes sharper than this interior angle are removed (noise needles).
+    min_interior_deg: float = 20.0
+    #: Corner veto: a raw vertex whose turning over ±corner_window_px exceeds this is kept.
+    corner_turn_deg: float = 50.0
+    corner_window_px: float = 4.0
+    #: EMA weight of the new vertex position (0 disables), and the match gate in GSD multiples.
+    vertex_ema: float = 0.5
+    vertex_gate_gsd: float = 1.5
+    #: Cap K on vertices per polyline.
+    max_vertices: int = 256
+
+    # --- Baselines ----------------------------------------------------------------------------
+    snake_iterations: int = 60
+    grabcut_iterations: int = 2
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool):
+                continue
+            if not math.isfinite(value):
+                raise ConfigError(f"PipelineConfig.{f.name} must be finite, got {value!r}")
+        positive = (
+            "sense_subsample",
+            "morph_radius_gsd",
+            "band_half_width_gsd",
+            "band_step_px",
+            "gate_gsd",
+            "rdp_eps_gsd",
+            "confidence_full_magnitude",
+            "logit_ramp_levels",
+            "carry_cell_px",
+            "max_vertices",
+        )
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"PipelineConfig.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("threshold_ema", "mask_ema", "vertex_ema", "tau_e"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"PipelineConfig.{name} must be in [0, 1]")
+        if not 0.0 <= self.clip_low_pct < self.clip_high_pct <= 100.0:
+            raise ConfigError(
+                "PipelineConfig.clip_low_pct/clip_high_pct must satisfy 0<=lo<hi<=100"
+            )
+        if self.canny_low > self.canny_high:
+            raise ConfigError("PipelineConfig.canny_low must not exceed canny_high")
+        if self.max_vertices < 3:
+            raise ConfigError("PipelineConfig.max_vertices must be >= 3")
+
+    def resolve(self, gsd_m: float) -> ResolvedParams:
+        """Turn the GSD multiples into thermal-pixel figures for a frame of GSD ``gsd_m`` (m/px)."""
+        if not (math.isfinite(gsd_m) and gsd_m > 0):
+            raise ConfigError(f"gsd_m must be a positive finite number, got {gsd_m!r}")
+        return ResolvedParams(
+            morph_radius_px=max(1, round(self.morph_radius_gsd)),
+            min_region_px=max(1.0, self.min_region_m2 / (gsd_m * gsd_m)),
+            band_half_width_px=self.band_half_width_gsd,
+            gate_px=self.gate_gsd,
+            rdp_eps_px=self.rdp_eps_gsd,
+            min_segment_px=self.min_segment_gsd,
+            vertex_gate_px=self.vertex_gate_gsd,
+        )
+
+
+@dataclass(frozen=True)
+class ResolvedParams:
+    """GSD-tied parameters in thermal pixels for one frame (see :meth:`PipelineConfig.resolve`)."""
+
+    morph_radius_px: int
+    min_region_px: float
+    band_half_width_px: float
+    gate_px: float
+    rdp_eps_px: float
+    min_segment_px: float
+    vertex_gate_px: float

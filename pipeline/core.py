@@ -1,0 +1,421 @@
+"""The pipeline: Sense → Thermal mask → Edge extract → Fuse → Simplify, per frame.
+
+:class:`Pipeline` owns the configuration, the mode and the cross-frame :class:`PipelineState`;
+every stage it calls is a pure array function from the stage modules. The per-stage timings in
+``Perimeter.stage_ms`` are diagnostics measured with an injectable timer; no decision depends
+on them, and time itself (``t_s``) is an argument.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import band, fuse, sense, simplify, thermal
+from .config import MODES, ConfigError, PipelineConfig, ResolvedParams
+from .perimeter import Perimeter, check_frame
+from .state import PipelineState, blend_vertices
+
+__all__ = ["Pipeline", "ThermalFront", "thermal_front"]
+
+#: Offsets searched for the thermal threshold crossing around the mask contour (thermal px).
+_CROSSING_OFFSETS = band.band_offsets(half_width_px=2.0, step_px=0.5)
+#: Arc-length spacing of boundary samples (thermal px).
+_ARC_STEP_PX = 1.0
+
+
+@dataclass(frozen=True)
+class ThermalFront:
+    """Result of stages A–B for one frame: the boundaries the later stages refine."""
+
+    logits: np.ndarray  # uint8 (H, W), EMA-smoothed
+    mask: np.ndarray  # uint8 0/255 (H, W), regularized (not hole-filled)
+    boundaries: list[np.ndarray]  # sub-pixel thermal boundary per region, (N, 2)
+    normals: list[np.ndarray]  # outward unit normals, (N, 2)
+    on_border: list[np.ndarray]  # bool (N,), samples running along the image border
+    threshold_counts: float | None
+
+
+def _threshold_counts(
+    proxy: np.ndarray,
+    lo: int,
+    hi: int,
+    cfg: PipelineConfig,
+    counts_to_kelvin: tuple[float, float] | None,
+) -> float | None:
+    """Otsu threshold in counts, or None when the frame holds no hot mode."""
+    t_level, separability = thermal.otsu_threshold(
+        thermal.histogram(proxy), crop_bins=cfg.otsu_crop_bins
+    )
+    per_level = (hi - lo) / 255.0
+    t_counts = lo + (t_level + 0.5) * per_level
+    if counts_to_kelvin is not None:
+        gain, offset = counts_to_kelvin
+        if gain > 0:
+            # calibrated: a fire is hotter than min_fire_temp_k whatever the histogram says
+            t_counts = max(t_counts, (cfg.min_fire_temp_k - offset) / gain)
+            return t_counts
+    if separability < cfg.min_separability:
+        return None
+    return t_counts
+
+
+def thermal_front(
+    thermal_counts: np.ndarray,
+    *,
+    cfg: PipelineConfig,
+    rp: ResolvedParams,
+    state: PipelineState,
+    counts_to_kelvin: tuple[float, float] | None,
+    timings: dict[str, float],
+    timer: Callable[[], float],
+) -> ThermalFront:
+    """Stages A (Sense) and B (Thermal mask) and the sub-pixel thermal boundary."""
+    t0 = timer()
+    lo, hi = sense.counts_range(
+        thermal_counts,
+        low_pct=cfg.clip_low_pct,
+        high_pct=cfg.clip_high_pct,
+        subsample=cfg.sense_subsample,
+    )
+    proxy = sense.scale_counts(thermal_counts, lo=lo, hi=hi)
+    t1 = timer()
+    timings["sense"] = (t1 - t0) * 1e3
+    t_counts = _threshold_counts(proxy, lo, hi, cfg, counts_to_kelvin)
+    if t_counts is not None and state.threshold_counts is not None:
+        a = cfg.threshold_ema
+        t_counts = a * t_counts + (1.0 - a) * state.threshold_counts
+    state.threshold_counts = t_counts
+    # with nothing hot, a threshold above every level puts all logits below the boundary
+    level = 300.0 if t_counts is None else (t_counts - lo) / ((hi - lo) / 255.0) - 0.5
+    logits = thermal.logits_from_proxy(
+        proxy, threshold_level=min(level, 300.0), ramp_levels=cfg.logit_ramp_levels
+    )
+    logits = thermal.ema_logits(logits, state.logits, alpha=cfg.mask_ema)
+    state.logits = logits
+    mask = thermal.open_close(thermal.mask_from_logits(logits), radius_px=rp.morph_radius_px)
+    contours = thermal.outer_contours(mask, min_area_px=rp.min_region_px)
+    t2 = timer()
+    timings["mask"] = (t2 - t1) * 1e3
+    h, w = mask.shape
+    boundaries, normals, borders = [], [], []
+    for contour in contours:
+        pts = band.resample_closed(contour, step_px=_ARC_STEP_PX, smooth=1)
+        if len(pts) < 3:
+            continue
+        on_border = band.border_mask(pts, (h, w), margin_px=0.75)
+        nrm = band.outward_normals(pts)
+        mx, my = band.strip_maps(pts, nrm, _CROSSING_OFFSETS)
+        strip = band.sample_strip(logits, mx, my)
+        cross = band.threshold_crossing(strip, _CROSSING_OFFSETS, level=127.5)
+        # the contour runs through the centres of the outermost mask pixels; without a
+        # crossing (a flat ramp) the edge is half a pixel further out
+        cross = np.where(np.isfinite(cross), cross, 0.5)
+        b = pts + cross[:, None] * nrm
+        b[on_border] = _snap_to_border(pts[on_border], (h, w))
+        boundaries.append(b)
+        normals.append(nrm)
+        borders.append(on_border)
+    timings["boundary"] = (timer() - t2) * 1e3
+    return ThermalFront(logits, mask, boundaries, normals, borders, t_counts)
+
+
+def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 0.75) -> np.ndarray:
+    h, w = shape
+    out = pts.copy()
+    x, y = out[:, 0], out[:, 1]
+    x[x <= margin] = 0.0
+    y[y <= margin] = 0.0
+    x[x >= w - 1 - margin] = w - 1
+    y[y >= h - 1 - margin] = h - 1
+    return out
+
+
+def _fuse_params(cfg: PipelineConfig, rp: ResolvedParams) -> fuse.FuseParams:
+    return fuse.FuseParams(
+        gate_px=rp.gate_px,
+        tau_e=cfg.tau_e,
+        canny_low=cfg.canny_low,
+        canny_high=cfg.canny_high,
+        confidence_full_magnitude=cfg.confidence_full_magnitude,
+        min_contrast_levels=cfg.min_contrast_levels,
+        min_fragment_samples=cfg.min_fragment_samples,
+        max_offset_step_px=cfg.max_offset_step_px,
+        bridge_gap_samples=cfg.bridge_gap_samples,
+        use_direction_table=cfg.use_direction_table,
+    )
+
+
+def fuse_boundary(
+    rgb: np.ndarray,
+    thermal_to_rgb: np.ndarray,
+    boundary: np.ndarray,
+    normals: np.ndarray,
+    on_border: np.ndarray,
+    *,
+    cfg: PipelineConfig,
+    rp: ResolvedParams,
+    carry: fuse.CarryMemory,
+    fallback_offset_px: float,
+    timings: dict[str, float],
+    timer: Callable[[], float],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Stages C–D for one boundary: RGB band edges → fused raw polyline.
+
+    Returns
+    -------
+    points : ndarray (N, 2) — fused boundary samples (thermal px)
+    source : ndarray of int8 (N,) — ``fuse.SOURCE_*`` per sample
+    confidence : ndarray (N,) — per-sample confidence
+    rgb_offset_median : float — median RGB offset of supported samples (NaN if none)
+    """
+    t0 = timer()
+    offsets = band.band_offsets(half_width_px=rp.band_half_width_px, step_px=cfg.band_step_px)
+    mx, my = band.strip_maps(boundary, normals, offsets, homography=thermal_to_rgb)
+    strip = band.sample_strip(rgb, mx, my)
+    lum = sense.luminance(strip) if cfg.use_luminance else strip[..., 1]
+    lum = lum.astype(np.float32)
+    fp = _fuse_params(cfg, rp)
+    off, conf, _polarity = fuse.edge_candidates(lum, offsets, fp)
+    t1 = timer()
+    timings["edges"] = timings.get("edges", 0.0) + (t1 - t0) * 1e3
+    off[on_border] = np.nan
+    off = fuse.prune_fragments(
+        off, min_samples=fp.min_fragment_samples, max_step_px=fp.max_offset_step_px
+    )
+    supported = np.isfinite(off)
+    conf = np.where(supported, conf, 0.0)
+    median = float(np.median(off[supported])) if supported.sum() >= 8 else float("nan")
+    off = fuse.bridge_gaps(off, max_gap=fp.bridge_gap_samples)
+    source = np.full(len(off), fuse.SOURCE_THERMAL, dtype=np.int8)
+    source[supported] = fuse.SOURCE_RGB
+    bridged = np.isfinite(off) & ~supported
+    source[bridged] = fuse.SOURCE_BRIDGED
+    mean_conf = float(conf[supported].mean()) if supported.any() else 0.0
+    conf[bridged] = 0.8 * mean_conf
+    missing = ~np.isfinite(off) & ~on_border
+    if missing.any():
+        remembered = carry.lookup(boundary[missing], max_age=cfg.carry_frames)
+        got = np.isfinite(remembered)
+        idx = np.flatnonzero(missing)
+        off[idx[got]] = remembered[got]
+        source[idx[got]] = fuse.SOURCE_CARRIED
+        conf[idx[got]] = cfg.carry_confidence_factor * max(mean_conf, 0.5)
+        rest = idx[~got]
+        off[rest] = fallback_offset_px
+        conf[rest] = cfg.thermal_fallback_confidence
+    carry.update(boundary[supported], off[supported])
+    off[on_border] = 0.0
+    source[on_border] = fuse.SOURCE_BORDER
+    points = boundary + off[:, None] * normals
+    timings["fuse"] = timings.get("fuse", 0.0) + (timer() - t1) * 1e3
+    return points, source, conf, median
+
+
+class Pipeline:
+    """One perception pipeline with its cross-frame state.
+
+    Parameters
+    ----------
+    config : PipelineConfig or None
+        Defaults to ``PipelineConfig()``.
+    mode : str
+        One of :data:`pipeline.MODES`.
+    timer : callable returning seconds, optional
+        Used only for the ``stage_ms`` diagnostics (default ``time.perf_counter``).
+    """
+
+    def __init__(
+        self,
+        config: PipelineConfig | None = None,
+        mode: str = "fusion",
+        *,
+        timer: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        if mode not in MODES:
+            raise ConfigError(f"unknown pipeline mode {mode!r}; choose one of {', '.join(MODES)}")
+        self.config = config if config is not None else PipelineConfig()
+        self.mode = mode
+        self.state = PipelineState()
+        self._timer = timer
+
+    def reset(self) -> None:
+        """Forget the cross-frame state."""
+        self.state.reset()
+
+    def process(
+        self,
+        thermal_counts: np.ndarray,
+        rgb: np.ndarray | None,
+        *,
+        gsd_m: float,
+        thermal_to_rgb: np.ndarray | None,
+        t_s: float,
+        counts_to_kelvin: tuple[float, float] | None = None,
+        thermal_intrinsics=None,
+        pose=None,
+    ) -> Perimeter:
+        """Turn one synchronized thermal + RGB frame pair into a :class:`Perimeter`.
+
+        Parameters
+        ----------
+        thermal_counts : ndarray of uint16 or uint8, shape (H, W)
+            Raw radiometric counts.
+        rgb : ndarray of uint8, shape (H', W', 3), BGR; may be None in ``thermal-only`` mode.
+        gsd_m : float
+            Thermal ground sample distance, metres per pixel.
+        thermal_to_rgb : ndarray (3, 3)
+            Homography from thermal pixels to RGB pixels.
+        t_s : float
+            Frame time, seconds (stamped on the result).
+        counts_to_kelvin : (gain, offset), optional
+            Radiometric calibration ``K = gain·counts + offset``.
+        thermal_intrinsics : pipeline.camera.CameraIntrinsics, optional
+        pose : pipeline.camera.CameraPose, optional
+            With ``thermal_intrinsics``: world-metre output and motion-compensated state.
+
+        Raises
+        ------
+        PipelineInputError
+            For an unusable frame (the message says what is wrong).
+        """
+        timer = self._timer
+        t_start = timer()
+        needs_rgb = self.mode != "thermal-only"
+        check_frame(thermal_counts, rgb if needs_rgb else None, thermal_to_rgb)
+        cfg = self.config
+        rp = cfg.resolve(gsd_m)
+        timings: dict[str, float] = {}
+        shape = thermal_counts.shape
+        w2p = None
+        if thermal_intrinsics is not None and pose is not None:
+            from . import camera
+
+            w2p = camera.homography_world_to_pixel(thermal_intrinsics, pose)
+        self.state.move_to(w2p, shape)
+        h_rgb = None if thermal_to_rgb is None else np.asarray(thermal_to_rgb, dtype=np.float64)
+        if self.mode in ("fusion", "thermal-only", "fusion-no-rdp"):
+            polylines, confidence = self._fusion_family(
+                thermal_counts, rgb, h_rgb, cfg, rp, counts_to_kelvin, timings
+            )
+        else:
+            from . import baselines
+
+            polylines, confidence = baselines.run(
+                self.mode,
+                thermal_counts,
+                rgb,
+                h_rgb,
+                cfg=cfg,
+                rp=rp,
+                state=self.state,
+                counts_to_kelvin=counts_to_kelvin,
+                timings=timings,
+                timer=timer,
+            )
+        self.state.frames += 1
+        polylines_m = None
+        if w2p is not None:
+            from . import camera
+
+            polylines_m = tuple(
+                camera.pixel_to_world(thermal_intrinsics, pose, p) for p in polylines
+            )
+        timings["total"] = (timer() - t_start) * 1e3
+        return Perimeter(
+            polylines_px=tuple(polylines),
+            closed=tuple(True for _ in polylines),
+            polylines_m=polylines_m,
+            confidence=float(confidence),
+            gsd_m=float(gsd_m),
+            t_s=float(t_s),
+            stage_ms=timings,
+        )
+
+    def _fusion_family(self, thermal_counts, rgb, h_rgb, cfg, rp, counts_to_kelvin, timings):
+        timer = self._timer
+        state = self.state
+        front = thermal_front(
+            thermal_counts,
+            cfg=cfg,
+            rp=rp,
+            state=state,
+            counts_to_kelvin=counts_to_kelvin,
+            timings=timings,
+            timer=timer,
+        )
+        raw, confs = [], []
+        if self.mode == "thermal-only":
+            for b, border in zip(front.boundaries, front.on_border, strict=True):
+                raw.append(b)
+                confs.append(np.where(border, np.nan, 1.0))
+        else:
+            if state.carry is None or state.carry.shape != thermal_counts.shape:
+                state.carry = fuse.CarryMemory(thermal_counts.shape, cfg.carry_cell_px)
+            medians = []
+            for b, nrm, border in zip(
+                front.boundaries, front.normals, front.on_border, strict=True
+            ):
+                pts, source, conf, median = fuse_boundary(
+                    rgb,
+                    h_rgb,
+                    b,
+                    nrm,
+                    border,
+                    cfg=cfg,
+                    rp=rp,
+                    carry=state.carry,
+                    fallback_offset_px=state.fallback_offset_px,
+                    timings=timings,
+                    timer=timer,
+                )
+                raw.append(pts)
+                confs.append(np.where(source == fuse.SOURCE_BORDER, np.nan, conf))
+                if np.isfinite(median):
+                    medians.append(median)
+            if medians:
+                # where RGB is silent the thermal boundary is shifted by the offset RGB shows
+                # elsewhere (e.g. the hot-gas halo that widens the thermal mask)
+                a = cfg.threshold_ema
+                state.fallback_offset_px = (
+                    a * float(np.median(medians)) + (1 - a) * state.fallback_offset_px
+                )
+        t0 = timer()
+        h, w = thermal_counts.shape
+        if self.mode == "fusion-no-rdp":
+            out = [_clip(p, w, h) for p in raw]
+        else:
+            sp = simplify.SimplifyParams(
+                eps_px=rp.rdp_eps_px,
+                min_segment_px=rp.min_segment_px,
+                min_turn_deg=cfg.min_turn_deg,
+                min_interior_deg=cfg.min_interior_deg,
+                corner_turn_deg=cfg.corner_turn_deg,
+                corner_window_px=cfg.corner_window_px,
+                max_vertices=cfg.max_vertices,
+            )
+            out = []
+            for p in raw:
+                v = simplify.simplify_closed(p, sp)
+                v = blend_vertices(
+                    v, state.polylines_px, alpha=cfg.vertex_ema, gate_px=rp.vertex_gate_px
+                )
+                out.append(_clip(v, w, h))
+            state.polylines_px = out
+        timings["simplify"] = (timer() - t0) * 1e3
+        all_conf = np.concatenate(confs) if confs else np.zeros(0)
+        all_conf = all_conf[np.isfinite(all_conf)]
+        confidence = float(all_conf.mean()) if all_conf.size else (1.0 if out else 0.0)
+        if not out:
+            confidence = 0.0
+        return out, confidence
+
+
+def _clip(points: np.ndarray, w: int, h: int) -> np.ndarray:
+    out = np.asarray(points, dtype=np.float64).copy()
+    np.clip(out[:, 0], 0.0, w - 1.0, out=out[:, 0])
+    np.clip(out[:, 1], 0.0, h - 1.0, out=out[:, 1])
+    return out

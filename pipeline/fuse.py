@@ -1,0 +1,201 @@
+"""Stage D, Fuse: RGB edge support gated near the thermal boundary, pruned, bridged, polygonized.
+
+Works on the rectified band of :mod:`pipeline.band`: strip row j is the signed offset
+``offsets[j]`` along the outward normal of the thermal boundary, strip column i the boundary
+sample i. For each column the stage picks at most one RGB edge pixel and returns the boundary
+offset it implies, together with where that offset came from:
+
+* ``SOURCE_RGB`` — an edge pixel within ``d_g`` with confidence ``C_e >= τ_e`` that belongs to a
+  fragment long and steady enough (continuity) and with enough luminance step (contrast);
+* ``SOURCE_BRIDGED`` — a short spatial gap between supported fragments, interpolated;
+* ``SOURCE_CARRIED`` — the offset remembered from recent frames at this place (temporal
+  carry-over, see :class:`CarryMemory`);
+* ``SOURCE_THERMAL`` — no RGB support (smoke, a featureless edge): the thermal boundary, shifted
+  by the frame's typical RGB–thermal offset, at a lower confidence;
+* ``SOURCE_BORDER`` — the sample runs along the image border and is kept where it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .edges import edge_map
+
+__all__ = [
+    "SOURCE_BORDER",
+    "SOURCE_BRIDGED",
+    "SOURCE_CARRIED",
+    "SOURCE_RGB",
+    "SOURCE_THERMAL",
+    "CarryMemory",
+    "FuseParams",
+    "bridge_gaps",
+    "edge_candidates",
+    "prune_fragments",
+]
+
+SOURCE_BORDER, SOURCE_RGB, SOURCE_BRIDGED, SOURCE_CARRIED, SOURCE_THERMAL = 0, 1, 2, 3, 4
+
+
+@dataclass(frozen=True)
+class FuseParams:
+    """Fusion parameters in thermal pixels (built from :class:`pipeline.PipelineConfig`)."""
+
+    gate_px: float
+    tau_e: float
+    canny_low: float
+    canny_high: float
+    confidence_full_magnitude: float
+    min_contrast_levels: float
+    min_fragment_samples: int
+    max_offset_step_px: float
+    bridge_gap_samples: int
+    use_direction_table: bool = True
+
+
+def edge_candidates(
+    lum_strip: np.ndarray, offsets: np.ndarray, params: FuseParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Best gated RGB edge per boundary sample.
+
+    Parameters
+    ----------
+    lum_strip : ndarray of float32, shape (M, N)
+        Luminance across (rows) and along (columns) the band.
+    offsets : ndarray of float32, shape (M,)
+    params : FuseParams
+
+    Returns
+    -------
+    offset_px : ndarray of float64, shape (N,)
+        Sub-sample offset of the chosen edge (NaN where none passes the gate and ``τ_e``).
+    confidence : ndarray of float64, shape (N,)
+        Its confidence C_e in [0, 1] (0 where none).
+    polarity : float
+        +1 when the scene is brighter outside the fire, −1 when darker (majority of edges).
+    """
+    edges, mag, _g_along, g_across = edge_map(
+        lum_strip,
+        low=params.canny_low,
+        high=params.canny_high,
+        use_table=params.use_direction_table,
+    )
+    m, n = lum_strip.shape
+    # C_e: edge strength × alignment of its gradient with the boundary normal
+    with np.errstate(divide="ignore", invalid="ignore"):
+        align = np.abs(g_across) / np.maximum(mag, 1e-6)
+    conf = np.minimum(mag / params.confidence_full_magnitude, 1.0) * align
+    # local contrast: luminance step across the edge, one sample pair either side
+    pad = np.pad(lum_strip, ((2, 2), (0, 0)), mode="edge")
+    step = pad[4:, :] - pad[:-4, :]
+    gated = np.abs(offsets) <= params.gate_px
+    ok = edges & gated[:, None] & (conf >= params.tau_e)
+    ok &= np.abs(step) >= params.min_contrast_levels
+    # texture edges inside the band come in both polarities; the fire edge has one
+    weight = np.where(ok, conf, 0.0)
+    polarity = 1.0 if float(np.sum(weight * np.sign(g_across))) >= 0 else -1.0
+    ok &= np.sign(g_across) == polarity
+    prior = 1.0 - 0.25 * np.abs(offsets) / max(params.gate_px, 1e-6)
+    score = np.where(ok, conf * prior[:, None], -1.0)
+    j = np.argmax(score, axis=0)
+    cols = np.arange(n)
+    found = score[j, cols] > 0
+    # parabolic sub-sample peak of the magnitude across the band
+    jm = np.clip(j - 1, 0, m - 1)
+    jp = np.clip(j + 1, 0, m - 1)
+    a, b, c = mag[jm, cols], mag[j, cols], mag[jp, cols]
+    denom = a - 2.0 * b + c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = np.where(np.abs(denom) > 1e-6, 0.5 * (a - c) / denom, 0.0)
+    delta = np.clip(delta, -0.5, 0.5)
+    step_px = float(offsets[1] - offsets[0]) if m > 1 else 0.0
+    offset_px = np.where(found, offsets[j] + delta * step_px, np.nan).astype(np.float64)
+    confidence = np.where(found, conf[j, cols], 0.0).astype(np.float64)
+    return offset_px, confidence, polarity
+
+
+def _runs(flag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start indices and lengths of the runs of True in a 1-D bool array."""
+    d = np.diff(np.concatenate([[0], flag.astype(np.int8), [0]]))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1)
+    return starts, ends - starts
+
+
+def prune_fragments(offset_px: np.ndarray, *, min_samples: int, max_step_px: float) -> np.ndarray:
+    """Continuity check: drop supported runs shorter than ``min_samples``.
+
+    A run is a stretch of consecutive finite offsets whose neighbours differ by at most
+    ``max_step_px``. Returns a copy with pruned samples set to NaN.
+    """
+    out = offset_px.copy()
+    valid = np.isfinite(out)
+    if not valid.any():
+        return out
+    jump = np.zeros_like(valid)
+    jump[1:] = np.abs(np.diff(np.where(valid, out, 0.0))) > max_step_px
+    # split runs at jumps: mark jump positions as run breaks by giving them their own start
+    run_id = np.cumsum(~valid | jump)
+    ids, counts = np.unique(run_id[valid], return_counts=True)
+    short = ids[counts < min_samples]
+    out[valid & np.isin(run_id, short)] = np.nan
+    return out
+
+
+def bridge_gaps(offset_px: np.ndarray, *, max_gap: int) -> np.ndarray:
+    """Linearly interpolate gaps of at most ``max_gap`` NaN samples between finite ones."""
+    out = offset_px.copy()
+    valid = np.isfinite(out)
+    if valid.sum() < 2 or max_gap <= 0:
+        return out
+    starts, lengths = _runs(~valid)
+    idx = np.flatnonzero(valid)
+    for s, length in zip(starts, lengths, strict=True):
+        if length > max_gap or s == 0 or s + length >= len(out):
+            continue
+        x = np.arange(s, s + length)
+        out[s : s + length] = np.interp(x, idx, offset_px[idx])
+    return out
+
+
+class CarryMemory:
+    """Temporal carry-over: the last RGB-supported offset seen in each cell of a coarse grid.
+
+    Parameters
+    ----------
+    shape : (H, W)
+        Thermal frame shape.
+    cell_px : int
+        Grid cell size in thermal pixels.
+    """
+
+    def __init__(self, shape: tuple[int, int], cell_px: int) -> None:
+        self.cell_px = int(cell_px)
+        gh = shape[0] // self.cell_px + 1
+        gw = shape[1] // self.cell_px + 1
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.offset_px = np.full((gh, gw), np.nan, dtype=np.float32)
+        self.age = np.full((gh, gw), 255, dtype=np.uint8)
+
+    def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        gh, gw = self.offset_px.shape
+        cx = np.clip((xy[:, 0] / self.cell_px).astype(np.intp), 0, gw - 1)
+        cy = np.clip((xy[:, 1] / self.cell_px).astype(np.intp), 0, gh - 1)
+        return cy, cx
+
+    def lookup(self, xy: np.ndarray, *, max_age: int) -> np.ndarray:
+        """Remembered offsets at points (N, 2) (NaN where none or older than ``max_age``)."""
+        cy, cx = self._cells(xy)
+        value = self.offset_px[cy, cx].astype(np.float64)
+        return np.where(self.age[cy, cx] <= max_age, value, np.nan)
+
+    def update(self, xy: np.ndarray, offset_px: np.ndarray) -> None:
+        """Age every cell by one frame, then store the finite offsets at points ``xy``."""
+        np.minimum(self.age.astype(np.uint16) + 1, 255, out=self.age, casting="unsafe")
+        keep = np.isfinite(offset_px)
+        if keep.any():
+            cy, cx = self._cells(xy[keep])
+            self.offset_px[cy, cx] = offset_px[keep]
+            self.age[cy, cx] = 0

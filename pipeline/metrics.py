@@ -1,0 +1,193 @@
+"""Quality metrics of a perimeter against the truth (paper, Evaluation Design → Metrics).
+
+All functions take masks or polylines in one camera's pixels. Boundary metrics use the inner
+boundary pixels of each mask (pixels of the mask with a 4-neighbour outside it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+__all__ = [
+    "boundary_f1",
+    "boundary_pixels",
+    "fill_polylines",
+    "hausdorff95_px",
+    "iou",
+    "jitter_gsd",
+    "signed_offsets_px",
+    "vertex_count",
+]
+
+_SUBPIXEL_BITS = 4
+
+
+def fill_polylines(
+    polylines_px: Sequence[np.ndarray], closed: Sequence[bool], shape: tuple[int, int]
+) -> np.ndarray:
+    """Filled perimeter: pixels whose centre lies inside the closed polylines (even–odd over all).
+
+    Parameters
+    ----------
+    polylines_px : sequence of ndarray (N, 2)
+        Vertices in pixels (x right, y down, centres at integers).
+    closed : sequence of bool
+        Open polylines enclose nothing and are skipped.
+    shape : (H, W)
+
+    Returns
+    -------
+    ndarray of bool, shape (H, W)
+    """
+    canvas = np.zeros(shape[:2], dtype=np.uint8)
+    scale = 1 << _SUBPIXEL_BITS
+    polys = [
+        np.round(np.asarray(p, dtype=np.float64) * scale).astype(np.int32).reshape(-1, 1, 2)
+        for p, c in zip(polylines_px, closed, strict=True)
+        if c and len(p) >= 3
+    ]
+    for poly in polys:
+        # XOR each polygon in: disjoint fronts add, a polygon inside another makes a hole
+        one = np.zeros_like(canvas)
+        cv2.fillPoly(one, [poly], 1, lineType=cv2.LINE_8, shift=_SUBPIXEL_BITS)
+        canvas ^= one
+    return canvas.astype(bool)
+
+
+def iou(pred_mask: np.ndarray, truth_mask: np.ndarray) -> float:
+    """Intersection over union of two bool masks (1.0 when both are empty)."""
+    p = np.asarray(pred_mask, dtype=bool)
+    t = np.asarray(truth_mask, dtype=bool)
+    union = np.count_nonzero(p | t)
+    if union == 0:
+        return 1.0
+    return np.count_nonzero(p & t) / union
+
+
+def boundary_pixels(mask: np.ndarray) -> np.ndarray:
+    """Inner boundary of a bool mask: (N, 2) float64 (x, y) of mask pixels touching the outside.
+
+    Pixels on the image border are boundary only where the mask is cut by nothing else: the
+    border itself is not a perimeter, so they are excluded.
+    """
+    m = np.asarray(mask, dtype=np.uint8)
+    eroded = cv2.erode(m, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    edge = (m > 0) & (eroded == 0)
+    ys, xs = np.nonzero(edge)
+    return np.stack([xs, ys], axis=1).astype(np.float64)
+
+
+def _distance_to(mask: np.ndarray) -> np.ndarray:
+    """Euclidean distance of every pixel to the nearest boundary pixel of ``mask``."""
+    b = np.full(mask.shape, 255, np.uint8)
+    pts = boundary_pixels(mask).astype(np.intp)
+    if len(pts) == 0:
+        return np.full(mask.shape, np.inf, np.float32)
+    b[pts[:, 1], pts[:, 0]] = 0
+    return cv2.distanceTransform(b, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
+def boundary_f1(pred: np.ndarray, truth: np.ndarray, tol_px: float) -> float:
+    """Boundary F1 score: precision/recall of boundary pixels matched within ``tol_px``.
+
+    Parameters
+    ----------
+    pred, truth : ndarray of bool, shape (H, W)
+    tol_px : float
+
+    Returns
+    -------
+    float in [0, 1] (1.0 when both boundaries are empty, 0.0 when exactly one is)
+    """
+    pb = boundary_pixels(pred).astype(np.intp)
+    tb = boundary_pixels(truth).astype(np.intp)
+    if len(pb) == 0 and len(tb) == 0:
+        return 1.0
+    if len(pb) == 0 or len(tb) == 0:
+        return 0.0
+    d_to_truth = _distance_to(truth)
+    d_to_pred = _distance_to(pred)
+    precision = float(np.mean(d_to_truth[pb[:, 1], pb[:, 0]] <= tol_px))
+    recall = float(np.mean(d_to_pred[tb[:, 1], tb[:, 0]] <= tol_px))
+    if precision + recall == 0:
+        return 0.0
+    return 2 * precision * recall / (precision + recall)
+
+
+def hausdorff95_px(pred: np.ndarray, truth: np.ndarray) -> float:
+    """95th-percentile symmetric Hausdorff distance between the two boundaries, in pixels.
+
+    ``inf`` when exactly one boundary is empty, 0 when both are.
+    """
+    pb = boundary_pixels(pred).astype(np.intp)
+    tb = boundary_pixels(truth).astype(np.intp)
+    if len(pb) == 0 and len(tb) == 0:
+        return 0.0
+    if len(pb) == 0 or len(tb) == 0:
+        return float("inf")
+    d1 = _distance_to(truth)[pb[:, 1], pb[:, 0]]
+    d2 = _distance_to(pred)[tb[:, 1], tb[:, 0]]
+    return float(np.percentile(np.concatenate([d1, d2]), 95))
+
+
+def signed_offsets_px(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Signed offset of the predicted boundary at each truth boundary pixel, in pixels.
+
+    The magnitude is the distance to the nearest predicted boundary pixel; the sign is + where
+    the truth boundary pixel lies inside the prediction (the prediction reaches beyond the truth
+    there) and − where it lies outside. Shape (N_truth_boundary,) float32.
+    """
+    tb = boundary_pixels(truth).astype(np.intp)
+    if len(tb) == 0:
+        return np.zeros(0, np.float32)
+    d = _distance_to(pred)[tb[:, 1], tb[:, 0]]
+    inside = np.asarray(pred, bool)[tb[:, 1], tb[:, 0]]
+    return np.where(inside, d, -d).astype(np.float32)
+
+
+def jitter_gsd(pred_masks: Sequence[np.ndarray], truth_masks: Sequence[np.ndarray]) -> float:
+    """Boundary jitter: temporal standard deviation of the signed boundary offset, in GSD.
+
+    For each truth boundary pixel present in every frame of the sequence (a static or slowly
+    moving truth), the signed offset of the predicted boundary is taken per frame; the jitter is
+    the mean over those pixels of its standard deviation over time. One thermal pixel is one GSD.
+    For a growing fire the pixel set shrinks to where the front is still; with no common pixel
+    the per-frame mean offset is used instead.
+
+    Parameters
+    ----------
+    pred_masks, truth_masks : sequences of bool (H, W), same length >= 2
+    """
+    if len(pred_masks) != len(truth_masks):
+        raise ValueError("jitter_gsd: pred_masks and truth_masks differ in length")
+    if len(pred_masks) < 2:
+        return 0.0
+    shape = np.asarray(truth_masks[0]).shape
+    offsets = []
+    common = np.ones(shape, dtype=bool)
+    for p, t in zip(pred_masks, truth_masks, strict=True):
+        d = np.zeros(shape, np.float32)
+        tb = boundary_pixels(t).astype(np.intp)
+        on = np.zeros(shape, dtype=bool)
+        if len(tb):
+            on[tb[:, 1], tb[:, 0]] = True
+            d[tb[:, 1], tb[:, 0]] = signed_offsets_px(p, t)
+        common &= on
+        offsets.append(d)
+    stack = np.stack(offsets)  # (T, H, W)
+    if common.any():
+        per_pixel = stack[:, common]  # (T, N)
+        return float(np.mean(np.std(per_pixel, axis=0)))
+    means = [
+        float(np.mean(signed_offsets_px(p, t)))
+        for p, t in zip(pred_masks, truth_masks, strict=True)
+    ]
+    return float(np.std(means))
+
+
+def vertex_count(polylines_px: Sequence[np.ndarray]) -> int:
+    """Total vertices over a set of polylines."""
+    return int(sum(len(p) for p in polylines_px))

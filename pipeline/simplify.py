@@ -1,0 +1,248 @@
+"""Stage E, Simplify: RDP with ε = k·GSD, corner veto, minimum segment length, angle bounds, cap K.
+
+Order of operations on one closed raw polyline (paper, Method E and Appendix A):
+
+1. *corner veto* — raw samples whose turning angle, measured over ±``window`` pixels of arc, is
+   a local maximum above ``corner_turn_deg`` are marked as corners and can never be removed
+   (plain RDP cuts the tips off sharp concave fronts; the veto is the paper's remedy);
+2. Ramer–Douglas–Peucker between consecutive anchors (corners and two far-apart points), so that
+   every raw sample stays within ε of the result;
+3. minimum segment length: a vertex closer than ``L_min`` to its predecessor is merged away,
+   unless it is a corner;
+4. angle bounds: vertices turning less than ``θ_min`` (near-collinear) and needle spikes sharper
+   than ``min_interior_deg`` are removed, unless corners;
+5. cap K: if more than K vertices remain, ε grows until they fit.
+
+Steps 3–4 can move the result by at most ``max(ε, L_min)``; the tests check the RDP bound on
+step 2 alone.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = [
+    "SimplifyParams",
+    "corner_indices",
+    "enforce_min_segment",
+    "prune_angles",
+    "rdp",
+    "rdp_indices",
+    "simplify_closed",
+]
+
+
+@dataclass(frozen=True)
+class SimplifyParams:
+    """Simplification parameters in thermal pixels / degrees."""
+
+    eps_px: float
+    min_segment_px: float
+    min_turn_deg: float = 4.0
+    min_interior_deg: float = 20.0
+    corner_turn_deg: float = 50.0
+    corner_window_px: float = 4.0
+    max_vertices: int = 256
+
+
+def rdp_indices(points: np.ndarray, eps: float) -> np.ndarray:
+    """Ramer–Douglas–Peucker on an open polyline; indices of the kept vertices (sorted).
+
+    The first and last vertices are always kept; every input vertex lies within ``eps`` of the
+    simplified polyline. Iterative (explicit stack), O(N log N) typical.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+    eps : float
+        Tolerance in the units of ``points``.
+
+    Returns
+    -------
+    ndarray of intp, shape (K,)
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if n <= 2:
+        return np.arange(n, dtype=np.intp)
+    keep = np.zeros(n, dtype=bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        seg = pts[b] - pts[a]
+        rel = pts[a + 1 : b] - pts[a]
+        length = float(np.hypot(seg[0], seg[1]))
+        if length > 0:
+            d = np.abs(seg[0] * rel[:, 1] - seg[1] * rel[:, 0]) / length
+        else:
+            d = np.hypot(rel[:, 0], rel[:, 1])
+        k = int(np.argmax(d))
+        if d[k] > eps:
+            m = a + 1 + k
+            keep[m] = True
+            stack.append((a, m))
+            stack.append((m, b))
+    return np.flatnonzero(keep)
+
+
+def rdp(points: np.ndarray, eps: float) -> np.ndarray:
+    """RDP-simplified copy of an open polyline (see :func:`rdp_indices`)."""
+    pts = np.asarray(points, dtype=np.float64)
+    return pts[rdp_indices(pts, eps)]
+
+
+def _turn_deg(prev: np.ndarray, cur: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    a = cur - prev
+    b = nxt - cur
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+    return np.degrees(np.abs(np.arctan2(cross, dot)))
+
+
+def corner_indices(points: np.ndarray, *, window: int, turn_deg: float) -> np.ndarray:
+    """Corners of a closed, uniformly sampled polyline: local maxima of the turning angle.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+    window : int
+        Arc half-window in samples over which the turn is measured.
+    turn_deg : float
+        Minimum turn for a corner.
+
+    Returns
+    -------
+    ndarray of intp (sorted)
+    """
+    n = len(points)
+    if n < 2 * window + 3 or window < 1:
+        return np.zeros(0, dtype=np.intp)
+    turn = _turn_deg(np.roll(points, window, 0), points, np.roll(points, -window, 0))
+    is_max = np.ones(n, dtype=bool)
+    for s in range(1, window + 1):
+        is_max &= (turn >= np.roll(turn, s)) & (turn > np.roll(turn, -s))
+    return np.flatnonzero(is_max & (turn >= turn_deg))
+
+
+def _rdp_closed(points: np.ndarray, eps: float, anchors: np.ndarray) -> np.ndarray:
+    """Closed-polyline RDP between sorted anchor indices (at least two); kept indices."""
+    n = len(points)
+    kept = [anchors]
+    bounds = np.concatenate([anchors, anchors[:1] + n])
+    ext = np.concatenate([points, points]).astype(np.float32)
+    for a, b in itertools.pairwise(bounds):
+        if b - a < 2:
+            continue
+        seg = ext[a : b + 1].reshape(-1, 1, 2)
+        # cv2.approxPolyDP is the same Douglas–Peucker as rdp_indices, in C++; it returns the
+        # kept points, whose positions identify the indices within this span
+        approx = cv2.approxPolyDP(seg, eps, False).reshape(-1, 2)
+        idx = _match_indices(ext[a : b + 1], approx) + a
+        kept.append(idx % n)
+    return np.unique(np.concatenate(kept))
+
+
+def _match_indices(span: np.ndarray, approx: np.ndarray) -> np.ndarray:
+    # the approximation keeps input points, in order: first exact match, made non-decreasing
+    eq = (span[None, :, 0] == approx[:, None, 0]) & (span[None, :, 1] == approx[:, None, 1])
+    return np.maximum.accumulate(np.argmax(eq, axis=1)).astype(np.intp)
+
+
+def enforce_min_segment(points: np.ndarray, locked: np.ndarray, *, min_len: float) -> np.ndarray:
+    """Drop unlocked vertices of a closed polyline closer than ``min_len`` to the last kept one.
+
+    Returns a bool keep-mask over ``points``.
+    """
+    n = len(points)
+    keep = np.ones(n, dtype=bool)
+    if n <= 3 or min_len <= 0:
+        return keep
+    last = points[0]
+    for i in range(1, n):
+        if locked[i]:
+            last = points[i]
+            continue
+        if float(np.hypot(*(points[i] - last))) < min_len:
+            keep[i] = False
+        else:
+            last = points[i]
+    # closing segment: the last kept vertex must not crowd the first
+    kept_idx = np.flatnonzero(keep)
+    if len(kept_idx) > 3:
+        i = kept_idx[-1]
+        if not locked[i] and float(np.hypot(*(points[i] - points[0]))) < min_len:
+            keep[i] = False
+    return keep
+
+
+def prune_angles(
+    points: np.ndarray, locked: np.ndarray, *, min_turn_deg: float, min_interior_deg: float
+) -> np.ndarray:
+    """Remove near-collinear vertices and needle spikes from a closed polyline (unless locked)."""
+    pts = points
+    lock = locked
+    for _ in range(3):  # removing one vertex changes its neighbours' angles; a few passes suffice
+        if len(pts) <= 3:
+            break
+        turn = _turn_deg(np.roll(pts, 1, 0), pts, np.roll(pts, -1, 0))
+        drop = ((turn < min_turn_deg) | (turn > 180.0 - min_interior_deg)) & ~lock
+        # never drop two neighbours in one pass (their removal criteria interact)
+        drop &= ~np.roll(drop, 1)
+        if not drop.any() or len(pts) - int(drop.sum()) < 3:
+            break
+        pts, lock = pts[~drop], lock[~drop]
+    return pts
+
+
+def simplify_closed(points: np.ndarray, params: SimplifyParams) -> np.ndarray:
+    """All of stage E on one closed polyline sampled about 1 px apart.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+        Raw closed polyline (thermal pixels), not repeating its first vertex.
+    params : SimplifyParams
+
+    Returns
+    -------
+    ndarray of float64, shape (K, 2), 3 <= K <= max_vertices (inputs shorter than 3 are
+    returned as they are)
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if n <= 3:
+        return pts.copy()
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    spacing = float(np.median(seg)) if len(seg) else 1.0
+    window = max(1, round(params.corner_window_px / max(spacing, 1e-6)))
+    corners = corner_indices(pts, window=window, turn_deg=params.corner_turn_deg)
+    far = int(np.argmax(np.hypot(*(pts - pts[0]).T)))
+    anchors = np.unique(np.concatenate([[0, far], corners])).astype(np.intp)
+    eps = params.eps_px
+    for _ in range(12):
+        idx = _rdp_closed(pts, eps, anchors)
+        locked = np.isin(idx, corners)
+        v = pts[idx]
+        keep = enforce_min_segment(v, locked, min_len=params.min_segment_px)
+        v, locked = v[keep], locked[keep]
+        v = prune_angles(
+            v,
+            locked,
+            min_turn_deg=params.min_turn_deg,
+            min_interior_deg=params.min_interior_deg,
+        )
+        if len(v) <= params.max_vertices:
+            return v
+        eps *= 1.5
+        anchors = anchors[: max(2, params.max_vertices // 2)]
+    # the veto itself exceeds the cap: keep the K largest-turn vertices
+    turn = _turn_deg(np.roll(v, 1, 0), v, np.roll(v, -1, 0))
+    sel = np.sort(np.argsort(-turn)[: params.max_vertices])
+    return v[sel]

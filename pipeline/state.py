@@ -1,0 +1,135 @@
+"""The small cross-frame state of the pipeline (paper: EMA and short ring buffers).
+
+Everything that carries from one frame to the next lives here, and nothing else does: the EMA of
+the threshold (in counts, so it survives the per-frame proxy rescaling), the EMA of the mask
+logits, the carry-over memory of RGB edge offsets, the typical RGB–thermal offset used where RGB
+gives no support, and the previous simplified polylines for the vertex EMA. When a camera pose is
+given with each frame, the state is moved into the new frame by the ground-plane homography
+between the two poses before it is used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .band import apply_homography
+from .fuse import CarryMemory
+
+__all__ = ["PipelineState", "blend_vertices"]
+
+
+@dataclass
+class PipelineState:
+    """Mutable cross-frame state owned by one :class:`pipeline.Pipeline`."""
+
+    threshold_counts: float | None = None
+    logits: np.ndarray | None = None
+    carry: CarryMemory | None = None
+    fallback_offset_px: float = 0.0
+    polylines_px: list[np.ndarray] = field(default_factory=list)
+    world_to_pixel: np.ndarray | None = None  # homography of the previous frame, when posed
+    frames: int = 0
+
+    def reset(self) -> None:
+        """Forget everything (a new flight, or a jump the state cannot follow)."""
+        self.threshold_counts = None
+        self.logits = None
+        self.carry = None
+        self.fallback_offset_px = 0.0
+        self.polylines_px = []
+        self.world_to_pixel = None
+        self.frames = 0
+
+    def move_to(self, world_to_pixel: np.ndarray | None, shape: tuple[int, int]) -> None:
+        """Re-express the state in the pixels of a frame with ground homography ``world_to_pixel``.
+
+        With ``None`` (no pose) the camera is taken as still.
+        """
+        if self.logits is not None and self.logits.shape != shape:
+            self.reset()
+        previous = self.world_to_pixel
+        self.world_to_pixel = world_to_pixel
+        if previous is None or world_to_pixel is None:
+            return
+        prev_to_cur = world_to_pixel @ np.linalg.inv(previous)
+        prev_to_cur = prev_to_cur / prev_to_cur[2, 2]
+        if np.allclose(prev_to_cur, np.eye(3), atol=1e-9):
+            return
+        h, w = shape
+        if self.logits is not None:
+            # uncovered pixels get the neutral logit: the EMA then leaves the new decision alone
+            self.logits = cv2.warpPerspective(
+                self.logits,
+                prev_to_cur,
+                (w, h),
+                flags=cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=128,
+            )
+        if self.carry is not None:
+            s = float(self.carry.cell_px)
+            scale = np.diag([1.0 / s, 1.0 / s, 1.0])
+            cell_h = scale @ prev_to_cur @ np.linalg.inv(scale)
+            gh, gw = self.carry.offset_px.shape
+            self.carry.offset_px = cv2.warpPerspective(
+                self.carry.offset_px,
+                cell_h,
+                (gw, gh),
+                flags=cv2.INTER_NEAREST,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=float("nan"),
+            )
+            self.carry.age = cv2.warpPerspective(
+                self.carry.age,
+                cell_h,
+                (gw, gh),
+                flags=cv2.INTER_NEAREST,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=255,
+            )
+        self.polylines_px = [apply_homography(prev_to_cur, p) for p in self.polylines_px]
+
+
+def blend_vertices(
+    vertices: np.ndarray, previous: list[np.ndarray], *, alpha: float, gate_px: float
+) -> np.ndarray:
+    """Vertex EMA: pull each vertex towards the previous frame's boundary.
+
+    Each vertex is matched to its nearest point on the previous closed polylines; within
+    ``gate_px`` it moves to ``alpha·v + (1 − alpha)·nearest``, beyond it (the front moved, or a
+    new fire) it stays.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (K, 2)
+    previous : list of ndarray, shape (K_i, 2)
+    alpha : float
+        Weight of the new position, in [0, 1].
+    gate_px : float
+
+    Returns
+    -------
+    ndarray of float64, shape (K, 2)
+    """
+    if not previous or alpha >= 1.0 or len(vertices) == 0:
+        return vertices
+    a = np.concatenate([p for p in previous if len(p) >= 2] or [np.zeros((0, 2))])
+    if len(a) == 0:
+        return vertices
+    b = np.concatenate([np.roll(p, -1, axis=0) for p in previous if len(p) >= 2])
+    d = b - a  # (S, 2)
+    rel = vertices[:, None, :] - a[None, :, :]  # (K, S, 2)
+    seg_len2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
+    t = np.clip(np.sum(rel * d[None], axis=2) / seg_len2[None], 0.0, 1.0)
+    nearest = a[None] + t[..., None] * d[None]
+    dist2 = np.sum((vertices[:, None, :] - nearest) ** 2, axis=2)
+    k = np.argmin(dist2, axis=1)
+    rows = np.arange(len(vertices))
+    best = nearest[rows, k]
+    near = dist2[rows, k] <= gate_px * gate_px
+    out = vertices.copy()
+    out[near] = alpha * vertices[near] + (1.0 - alpha) * best[near]
+    return out

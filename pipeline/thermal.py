@@ -1,0 +1,173 @@
+"""Stage B, Thermal mask: Otsu on a cropped histogram, mask logits, open–close, hole filling.
+
+Otsu's criterion (paper eqs 1–6) for a normalised histogram p(i), i = 0..L−1::
+
+    ω0(t) = Σ_{i≤t} p(i)            ω1(t) = 1 − ω0(t)
+    μ0(t) = Σ_{i≤t} i·p(i) / ω0     μ1(t) = Σ_{i>t} i·p(i) / ω1
+    σ_B²(t) = ω0·ω1·(μ0 − μ1)²      t* = argmax_t σ_B²(t)
+
+(The paper's eq. 4 prints the sum for μ1 over i ≤ t; the class-1 mean sums over i > t.) The
+histogram is *cropped* first: the extreme bins, where the percentile clipping of stage A piles up
+the saturated and the cold tails, are excluded so that they cannot drag the threshold.
+
+Temporal stability comes from an EMA of the threshold (kept by the caller, in counts) and of the
+*mask logits*: an 8-bit soft mask, 128 at the threshold, ramping linearly over a few proxy levels,
+so that pixels hovering at the threshold do not flicker.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+__all__ = [
+    "ema_logits",
+    "fill_holes",
+    "histogram",
+    "logits_from_proxy",
+    "mask_from_logits",
+    "open_close",
+    "otsu_threshold",
+    "outer_contours",
+    "structuring_element",
+]
+
+#: Logit value of the decision boundary (mask = logits >= LOGIT_HALF).
+LOGIT_HALF = 128
+
+
+def histogram(proxy: np.ndarray, levels: int = 256) -> np.ndarray:
+    """Counts per level of an 8-bit image: ndarray of float64, shape (levels,)."""
+    return cv2.calcHist([proxy], [0], None, [levels], [0, levels]).ravel().astype(np.float64)
+
+
+def otsu_threshold(hist: np.ndarray, *, crop_bins: int = 0) -> tuple[int, float]:
+    """Otsu threshold t* of a histogram, excluding ``crop_bins`` bins at each end.
+
+    Parameters
+    ----------
+    hist : ndarray, shape (L,)
+        Non-negative counts per level.
+    crop_bins : int
+        Bins ignored at each end (the cropped histogram).
+
+    Returns
+    -------
+    t : int
+        Threshold level: class 0 is ``level <= t``, class 1 is ``level > t``. For a histogram
+        with fewer than two occupied levels inside the crop, the mid level of the crop.
+    separability : float
+        η = σ_B²(t*)/σ_T² in [0, 1]; near 1 for two well separated modes, ≈ 0.64 for one
+        Gaussian mode, 0 for a degenerate histogram.
+    """
+    hist = np.asarray(hist, dtype=np.float64)
+    n_levels = hist.shape[0]
+    lo, hi = crop_bins, n_levels - crop_bins  # kept bins: [lo, hi)
+    if hi - lo < 2:
+        raise ValueError(f"otsu_threshold: crop_bins={crop_bins} leaves fewer than 2 bins")
+    p = hist[lo:hi]
+    total = p.sum()
+    if total <= 0:
+        return (lo + hi - 1) // 2, 0.0
+    p = p / total
+    i = np.arange(lo, hi, dtype=np.float64)
+    omega0 = np.cumsum(p)  # eq 1
+    omega1 = 1.0 - omega0  # eq 2
+    cum_mean = np.cumsum(i * p)
+    mean_total = cum_mean[-1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu0 = cum_mean / omega0  # eq 3
+        mu1 = (mean_total - cum_mean) / omega1  # eq 4 (class-1 sum over i > t)
+        sigma_b2 = omega0 * omega1 * (mu0 - mu1) ** 2  # eq 5
+    sigma_b2 = np.where((omega0 > 1e-12) & (omega1 > 1e-12), sigma_b2, -1.0)
+    k = int(np.argmax(sigma_b2))  # eq 6
+    var_total = float(np.sum(p * (i - mean_total) ** 2))
+    if sigma_b2[k] < 0 or var_total <= 0:
+        return (lo + hi - 1) // 2, 0.0
+    return lo + k, float(min(1.0, sigma_b2[k] / var_total))
+
+
+@functools.lru_cache(maxsize=64)
+def _logit_lut(threshold_level: float, ramp_levels: float) -> np.ndarray:
+    level = np.arange(256, dtype=np.float64)
+    logit = LOGIT_HALF + (level - threshold_level - 0.5) * (LOGIT_HALF / ramp_levels)
+    return np.clip(np.rint(logit), 0, 255).astype(np.uint8)
+
+
+def logits_from_proxy(
+    proxy: np.ndarray, *, threshold_level: float, ramp_levels: float
+) -> np.ndarray:
+    """Soft mask (logits) of an 8-bit temperature proxy, by a precomputed 256-entry table.
+
+    Parameters
+    ----------
+    proxy : ndarray of uint8, shape (H, W)
+    threshold_level : float
+        Threshold in proxy levels: levels ``> threshold_level`` map to logits ``>= 128``.
+    ramp_levels : float
+        Proxy levels over which the logit ramps from 128 to 256 (its slope is 128/ramp).
+
+    Returns
+    -------
+    ndarray of uint8, shape (H, W)
+    """
+    lut = _logit_lut(round(float(threshold_level) * 4.0) / 4.0, float(ramp_levels))
+    return cv2.LUT(proxy, lut)
+
+
+def ema_logits(new: np.ndarray, previous: np.ndarray | None, *, alpha: float) -> np.ndarray:
+    """``alpha·new + (1 − alpha)·previous`` on uint8 logits (``previous`` None → ``new``)."""
+    if previous is None or previous.shape != new.shape or alpha >= 1.0:
+        return new
+    return cv2.addWeighted(new, alpha, previous, 1.0 - alpha, 0.0)
+
+
+def mask_from_logits(logits: np.ndarray) -> np.ndarray:
+    """Binary mask (uint8 0/255) where logits >= 128."""
+    return cv2.compare(logits, LOGIT_HALF - 1, cv2.CMP_GT)
+
+
+@functools.lru_cache(maxsize=16)
+def structuring_element(radius_px: int) -> np.ndarray:
+    """Elliptical structuring element of radius ``radius_px`` (precomputed once per radius)."""
+    d = 2 * int(radius_px) + 1
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (d, d))
+
+
+def open_close(mask: np.ndarray, *, radius_px: int) -> np.ndarray:
+    """Morphological opening then closing of a uint8 0/255 mask with a disc of ``radius_px``."""
+    if radius_px <= 0:
+        return mask
+    se = structuring_element(int(radius_px))
+    opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, se)
+    return cv2.morphologyEx(opened, cv2.MORPH_CLOSE, se, borderType=cv2.BORDER_REPLICATE)
+
+
+def outer_contours(mask: np.ndarray, *, min_area_px: float = 0.0) -> list[np.ndarray]:
+    """Outer boundaries of the regions of a uint8 mask, larger than ``min_area_px``.
+
+    Returns
+    -------
+    list of ndarray of int32, shape (N, 2)
+        (x, y) pixel centres of each region's boundary pixels, in order (OpenCV's border
+        following); holes are ignored, which is what hole filling means for a perimeter.
+    """
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    out = []
+    for c in contours:
+        # a contour's polygon area underestimates the region by ~half a pixel per boundary
+        # pixel; count those so a small spot fire is judged by its pixel area
+        area = cv2.contourArea(c) + 0.5 * len(c) + 1.0
+        if area >= min_area_px:
+            out.append(c.reshape(-1, 2))
+    return out
+
+
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """Hole filling: every region of a uint8 0/255 mask with its interior holes set to 255."""
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    filled = np.zeros_like(mask)
+    cv2.drawContours(filled, contours, -1, 255, thickness=cv2.FILLED)
+    return filled
