@@ -1,0 +1,513 @@
+"""The loss trials: a grid of swarm runs over loss × burst × beacon rate × seed, and its tables.
+
+Sans-CLI: :func:`run_grid` takes the function that performs one run (:func:`subprocess_runner`
+starts ``python -m agents.cli swarm ...``; tests inject a fake), so the grid, resume, crash
+handling and aggregation are testable without processes. ``agents.cli_trials`` adds the command
+line, the progress bar and the plots.
+
+Layout of an output directory::
+
+    DIR/runs/<setting>/summary.json   one run (written by ``emberline swarm``)
+    DIR/runs/<setting>/trial.json     how the grid saw that run (status, exit code, wall time)
+    DIR/runs/<setting>/run.log        the run's stdout and stderr
+    DIR/trials.csv                    one row per run
+    DIR/trials.md                     mean ± 95 % CI per setting (Student t), and the goals
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+__all__ = [
+    "KEY_METRICS",
+    "RunResult",
+    "SettingStats",
+    "Trial",
+    "TrialGrid",
+    "aggregate",
+    "flatten_summary",
+    "goal_checks",
+    "link_spec_for",
+    "mean_ci",
+    "read_csv",
+    "run_grid",
+    "subprocess_runner",
+    "t_quantile",
+    "write_csv",
+]
+
+#: Figures tabulated and plotted (when the summaries carry them), in display order.
+KEY_METRICS: tuple[str, ...] = (
+    "formation_rms_m",
+    "min_separation_m",
+    "perimeter_iou",
+    "guidance_age_ms_p95",
+    "path_length_norm",
+    "handovers",
+)
+SETTING_COLUMNS: tuple[str, ...] = ("loss", "burst", "beacon_hz", "seed", "scenario", "status")
+RUN_COLUMNS: tuple[str, ...] = ("agents", "duration_s", "link", "returncode", "wall_s", "reused")
+STATUSES: tuple[str, ...] = ("ok", "crashed", "timeout")
+
+
+def link_spec_for(loss: float, burst: float) -> str:
+    """The netem spec of one grid point: none at 0 loss, Bernoulli for burst <= 1, else GE."""
+    if loss <= 0.0:
+        return "none"
+    if burst <= 1.0:
+        return f"loss={loss:g}"
+    return f"ge:loss={loss:g},burst={burst:g}"
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One swarm run of the grid."""
+
+    loss: float
+    burst: float
+    beacon_hz: float
+    seed: int
+    scenario: str
+    agents: int
+    duration_s: float
+
+    @property
+    def link(self) -> str:
+        return link_spec_for(self.loss, self.burst)
+
+    @property
+    def setting(self) -> str:
+        """Directory name of the run: every grid coordinate, filesystem-safe."""
+        return (
+            f"{self.scenario}_loss{self.loss:.3f}_burst{self.burst:g}_beacon{self.beacon_hz:g}hz"
+            f"_seed{self.seed}"
+        )
+
+
+@dataclass(frozen=True)
+class TrialGrid:
+    """The grid's axes and the run parameters shared by every trial."""
+
+    losses: tuple[float, ...] = (0.0, 0.05, 0.1, 0.15, 0.2)
+    bursts: tuple[float, ...] = (1.0, 3.0)
+    beacon_hz: tuple[float, ...] = (2.0, 5.0, 10.0)
+    seeds: int = 3
+    scenario: str = "wind-driven"
+    agents: int = 4
+    duration_s: float = 40.0
+
+    def __post_init__(self) -> None:
+        for loss in self.losses:
+            if not 0.0 <= loss < 1.0:
+                raise ValueError(f"--loss {loss:g}: a loss must be in [0, 1)")
+        for burst in self.bursts:
+            if not burst >= 1.0:
+                raise ValueError(f"--burst {burst:g}: a mean burst length must be >= 1")
+        for rate in self.beacon_hz:
+            if not rate > 0.0:
+                raise ValueError(f"--beacon-hz {rate:g}: a beacon rate must be > 0")
+        if self.seeds < 1:
+            raise ValueError(f"--seeds {self.seeds}: need at least one seed")
+        if self.agents < 2:
+            raise ValueError(f"--agents {self.agents}: a swarm needs at least 2 agents")
+        if not self.duration_s > 0.0:
+            raise ValueError(f"--duration {self.duration_s:g}: must be > 0 seconds")
+
+    def trials(self) -> list[Trial]:
+        """Every run, in grid order. At 0 % loss the burst length is moot: it is run once (burst
+        1) and shared by every burst's curve."""
+        out: list[Trial] = []
+        for loss in self.losses:
+            bursts = (1.0,) if loss == 0.0 else self.bursts
+            for burst in dict.fromkeys(bursts):
+                for rate in self.beacon_hz:
+                    for seed in range(self.seeds):
+                        args = (loss, burst, rate, seed, self.scenario, self.agents)
+                        out.append(Trial(*args, self.duration_s))
+        return out
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one run produced: ``status`` in STATUSES, the summary when there is one."""
+
+    status: str
+    summary: dict | None = None
+    returncode: int | None = None
+    wall_s: float = 0.0
+    message: str = ""
+
+
+RunFn = Callable[[Trial, Path], RunResult]
+
+
+def _read_summary(run_dir: Path) -> dict | None:
+    try:
+        data = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def subprocess_runner(
+    *, inproc: bool, timeout_s: float, python: str = sys.executable, extra_args: Sequence[str] = ()
+) -> RunFn:
+    """A run function that starts ``python -m agents.cli swarm ...`` for each trial.
+
+    The run gets its own process group so that a timed-out launcher is stopped together with the
+    router and agent processes it started.
+    """
+
+    def run(trial: Trial, run_dir: Path) -> RunResult:
+        cmd = [python, "-m", "agents.cli", "swarm", "--agents", str(trial.agents)]
+        cmd += ["--scenario", trial.scenario, "--seed", str(trial.seed)]
+        cmd += ["--duration", f"{trial.duration_s:g}", "--link", trial.link]
+        cmd += ["--beacon-hz", f"{trial.beacon_hz:g}", *extra_args]
+        cmd += [*(["--inproc"] if inproc else []), "--out", str(run_dir)]
+        start = time.monotonic()
+        with open(run_dir / "run.log", "wb") as log:
+            proc = subprocess.Popen(
+                cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+            )
+            try:
+                returncode = proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                _stop_group(proc)
+                wall_s = time.monotonic() - start
+                return RunResult("timeout", None, None, wall_s, f"no result after {timeout_s:g} s")
+            except BaseException:
+                _stop_group(proc)  # Ctrl-C: leave no run behind
+                raise
+        wall_s = time.monotonic() - start
+        summary = _read_summary(run_dir)
+        if summary is None:
+            return RunResult("crashed", None, returncode, wall_s, _log_tail(run_dir / "run.log"))
+        return RunResult("ok", summary, returncode, wall_s)
+
+    return run
+
+
+def _stop_group(proc: subprocess.Popen) -> None:
+    for sig, wait_s in ((signal.SIGINT, 5.0), (signal.SIGKILL, 5.0)):
+        if proc.poll() is not None:
+            return
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=wait_s)
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def _log_tail(path: Path, lines: int = 3) -> str:
+    try:
+        text = path.read_text(errors="replace").strip().splitlines()
+    except OSError:
+        return ""
+    return " | ".join(text[-lines:])[:300]
+
+
+def flatten_summary(summary: dict) -> dict[str, float | int | str]:
+    """The scalar figures of a ``summary.json``, under the same names.
+
+    Nested dicts are flattened with ``_`` (``guidance_latency_ms.p95`` becomes
+    ``guidance_latency_ms_p95``), lists become their length (``handovers`` → the number of
+    handovers); the ``agents`` list and other non-scalar leaves are left out.
+    """
+    flat: dict[str, float | int | str] = {}
+
+    def walk(prefix: str, value: object) -> None:
+        if isinstance(value, bool):
+            flat[prefix] = int(value)
+        elif isinstance(value, int | float | str):
+            flat[prefix] = value
+        elif isinstance(value, dict):
+            for key, sub in value.items():
+                walk(f"{prefix}_{key}" if prefix else str(key), sub)
+        elif isinstance(value, list) and prefix and prefix != "agents":
+            flat[prefix] = len(value)
+
+    walk("", summary)
+    return flat
+
+
+def _row(trial: Trial, result: RunResult, reused: bool) -> dict:
+    row: dict = {
+        "loss": trial.loss,
+        "burst": trial.burst,
+        "beacon_hz": trial.beacon_hz,
+        "seed": trial.seed,
+        "scenario": trial.scenario,
+        "status": result.status,
+        "agents": trial.agents,
+        "duration_s": trial.duration_s,
+        "link": trial.link,
+        "returncode": "" if result.returncode is None else result.returncode,
+        "wall_s": round(result.wall_s, 3),
+        "reused": int(reused),
+    }
+    if result.summary is not None:
+        for key, value in flatten_summary(result.summary).items():
+            row.setdefault(key, value)
+    if result.message:
+        row["message"] = result.message
+    return row
+
+
+def run_grid(
+    trials: Sequence[Trial],
+    out_dir: Path,
+    run_fn: RunFn,
+    *,
+    resume: bool = False,
+    on_done: Callable[[int, int, Trial, dict], None] | None = None,
+) -> list[dict]:
+    """Run every trial (in order), one row each; a crash or timeout is a row, never an abort.
+
+    Parameters
+    ----------
+    trials : sequence of Trial
+    out_dir : Path
+        Output directory; each run writes under ``out_dir/runs/<setting>``.
+    run_fn : callable (Trial, run_dir) -> RunResult
+    resume : bool
+        Reuse every run whose ``summary.json`` exists (a finished run) instead of redoing it.
+        Without it, a stale summary is removed first so that it cannot mask a crash.
+    on_done : callable (done, total, trial, row), optional
+        Called after each run (the progress bar).
+
+    Returns
+    -------
+    list of dict
+        The rows, also written to ``out_dir/trials.csv`` after every run (so an interrupted grid
+        leaves its finished rows behind).
+    """
+    rows: list[dict] = []
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for done, trial in enumerate(trials, start=1):
+        run_dir = out_dir / "runs" / trial.setting
+        run_dir.mkdir(parents=True, exist_ok=True)
+        summary = _read_summary(run_dir) if resume else None
+        if summary is not None:
+            previous = _read_trial_record(run_dir)
+            result = RunResult("ok", summary, previous.get("returncode"), previous.get("wall_s", 0))
+            row = _row(trial, result, reused=True)
+        else:
+            (run_dir / "summary.json").unlink(missing_ok=True)
+            try:
+                result = run_fn(trial, run_dir)
+            except Exception as exc:  # a broken runner is a crashed row, not a lost grid
+                result = RunResult("crashed", None, None, 0.0, f"{type(exc).__name__}: {exc}")
+            record = {**asdict(trial), "link": trial.link, "status": result.status}
+            record |= {"returncode": result.returncode, "wall_s": result.wall_s}
+            (run_dir / "trial.json").write_text(json.dumps(record | {"message": result.message}))
+            row = _row(trial, result, reused=False)
+        rows.append(row)
+        write_csv(out_dir / "trials.csv", rows)
+        if on_done is not None:
+            on_done(done, len(trials), trial, row)
+    return rows
+
+
+def _read_trial_record(run_dir: Path) -> dict:
+    try:
+        data = json.loads((run_dir / "trial.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _columns(rows: Iterable[dict]) -> list[str]:
+    seen: dict[str, None] = {}
+    for row in rows:
+        seen.update(dict.fromkeys(row))
+    head = [*SETTING_COLUMNS, *(k for k in KEY_METRICS if k in seen)]
+    rest = sorted(k for k in seen if k not in head and k not in RUN_COLUMNS and k != "message")
+    tail = [k for k in (*RUN_COLUMNS, "message") if k in seen]
+    return [*head, *rest, *tail]
+
+
+def write_csv(path: Path, rows: Sequence[dict]) -> None:
+    """One row per run; columns: the setting, the status, then every figure seen in any row."""
+    columns = _columns(rows)
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns, restval="", extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)  # a reader never sees a half-written table
+
+
+def read_csv(path: Path) -> list[dict]:
+    """Rows of a ``trials.csv``, numbers parsed back (empty cells dropped)."""
+    rows = []
+    with open(path, newline="") as fh:
+        for raw in csv.DictReader(fh):
+            row: dict = {}
+            for key, text in raw.items():
+                if text == "" or text is None:
+                    continue
+                try:
+                    row[key] = float(text) if key not in ("scenario", "status", "link") else text
+                except ValueError:
+                    row[key] = text
+            rows.append(row)
+    return rows
+
+
+# -- statistics -------------------------------------------------------------------------------
+
+
+def _betacf(a: float, b: float, x: float) -> float:
+    """Continued fraction of the regularised incomplete beta function (modified Lentz)."""
+    tiny = 1e-300
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    h = d
+    for m in range(1, 300):
+        for numerator in (
+            m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+            -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1)),
+        ):
+            d = 1.0 + numerator * d
+            d = 1.0 / (d if abs(d) > tiny else tiny)
+            c = 1.0 + numerator / c
+            c = c if abs(c) > tiny else tiny
+            h *= d * c
+        if abs(d * c - 1.0) < 1e-15:
+            break
+    return h
+
+
+def _reg_inc_beta(a: float, b: float, x: float) -> float:
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    log_front = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
+    front = math.exp(log_front + a * math.log(x) + b * math.log1p(-x))
+    if x < (a + 1.0) / (a + b + 2.0):
+        return front * _betacf(a, b, x) / a
+    return 1.0 - front * _betacf(b, a, 1.0 - x) / b
+
+
+def _t_cdf(t: float, df: float) -> float:
+    tail = 0.5 * _reg_inc_beta(df / 2.0, 0.5, df / (df + t * t))
+    return 1.0 - tail if t >= 0 else tail
+
+
+def t_quantile(q: float, df: float) -> float:
+    """Quantile of Student's t with ``df`` degrees of freedom (``t_quantile(0.975, 2)`` = 4.303)."""
+    if not (0.0 < q < 1.0 and df > 0):
+        raise ValueError(f"t_quantile needs 0 < q < 1 and df > 0, got q={q!r}, df={df!r}")
+    if q < 0.5:
+        return -t_quantile(1.0 - q, df)
+    lo, hi = 0.0, 1.0
+    while _t_cdf(hi, df) < q:
+        hi *= 2.0
+    for _ in range(200):  # bisection: the CDF is monotone, 200 halvings reach double precision
+        mid = 0.5 * (lo + hi)
+        if _t_cdf(mid, df) < q:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-12 * max(1.0, hi):
+            break
+    return 0.5 * (lo + hi)
+
+
+def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float, int]:
+    """Mean, Student-t half-width ``t_{(1+level)/2, n-1} s / sqrt(n)`` and n of the finite values.
+
+    The half-width is NaN for n < 2 (no spread to estimate); the mean is NaN for n = 0.
+    """
+    xs = [float(v) for v in values if isinstance(v, int | float) and math.isfinite(v)]
+    n = len(xs)
+    if n == 0:
+        return math.nan, math.nan, 0
+    mean = sum(xs) / n
+    if n < 2:
+        return mean, math.nan, n
+    sd = math.sqrt(sum((x - mean) ** 2 for x in xs) / (n - 1))
+    return mean, t_quantile(0.5 + level / 2.0, n - 1) * sd / math.sqrt(n), n
+
+
+@dataclass(frozen=True)
+class SettingStats:
+    """The runs of one (scenario, loss, burst, beacon rate) setting, over seeds."""
+
+    scenario: str
+    loss: float
+    burst: float
+    beacon_hz: float
+    runs: int
+    ok: int
+    metrics: dict[str, tuple[float, float, int]] = field(default_factory=dict)
+
+    def mean(self, metric: str) -> float:
+        return self.metrics.get(metric, (math.nan, math.nan, 0))[0]
+
+
+def aggregate(rows: Sequence[dict], metrics: Sequence[str] | None = None) -> list[SettingStats]:
+    """Mean ± 95 % CI per setting of every numeric figure (only rows with status ``ok``)."""
+    groups: dict[tuple, list[dict]] = {}
+    for row in rows:
+        key = (row["scenario"], float(row["loss"]), float(row["burst"]), float(row["beacon_hz"]))
+        groups.setdefault(key, []).append(row)
+    skip = {*SETTING_COLUMNS, *RUN_COLUMNS, "message"}
+    out = []
+    for (scenario, loss, burst, beacon_hz), group in sorted(groups.items()):
+        good = [r for r in group if r.get("status") == "ok"]
+        names = metrics
+        if names is None:
+            names = sorted({k for r in good for k, v in r.items() if k not in skip and _is_num(v)})
+        stats = {m: mean_ci([r[m] for r in good if _is_num(r.get(m))]) for m in names}
+        out.append(SettingStats(scenario, loss, burst, beacon_hz, len(group), len(good), stats))
+    return out
+
+
+def _is_num(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def goal_checks(stats: Sequence[SettingStats], loss: float = 0.2) -> list[dict]:
+    """Issue 6's goals at ``loss`` (Bernoulli, and GE with each burst > 1) against 0 % loss, per
+    beacon rate: formation RMS <= 1.5x, no buffer violation, followers' IoU >= 0.9, no handover."""
+    checks = []
+    by_key = {(s.scenario, s.loss, s.burst, s.beacon_hz): s for s in stats}
+    for s in stats:
+        if not math.isclose(s.loss, loss):
+            continue
+        base = by_key.get((s.scenario, 0.0, 1.0, s.beacon_hz))
+        label = f"loss {s.loss:g}, burst {s.burst:g}, beacon {s.beacon_hz:g} Hz"
+        if base is not None:
+            ratio = s.mean("formation_rms_m") / base.mean("formation_rms_m")
+            checks.append(_check(label, "formation_rms_m / its 0 % value", ratio, "<= 1.5"))
+        if "collision_violations" in s.metrics:
+            value = s.mean("collision_violations")
+            checks.append(_check(label, "collision-buffer violations", value, "== 0"))
+        elif "min_separation_m" in s.metrics and "collision_buffer_m" in s.metrics:
+            value = s.mean("min_separation_m") - s.mean("collision_buffer_m")
+            checks.append(_check(label, "min separation - buffer (m)", value, ">= 0"))
+        checks.append(_check(label, "followers' perimeter IoU", s.mean("perimeter_iou"), ">= 0.9"))
+        checks.append(_check(label, "handovers (leader healthy)", s.mean("handovers"), "== 0"))
+    return checks
+
+
+def _check(setting: str, what: str, value: float, target: str) -> dict:
+    op, threshold = target.split()
+    bound = float(threshold)
+    ok = {"<=": value <= bound, ">=": value >= bound, "==": value == bound}[op]
+    return {"setting": setting, "check": what, "value": value, "target": target, "pass": ok}
