@@ -23,7 +23,7 @@ The widths are chosen per polyline and per axis to minimise the bit count: a rar
 
 from __future__ import annotations
 
-from collections import Counter
+from bisect import bisect_left
 from itertools import accumulate
 from operator import sub
 
@@ -47,7 +47,7 @@ LENGTH_BITS = 5
 #: Largest zigzag value a varlen carries (B fits in 5 bits).
 MAX_ZIGZAG = (1 << 31) - 2
 
-#: (closed, xs, ys): vertex cells relative to the anchor cell.
+#: (closed, xs, ys): vertex cells.
 GridPolyline = tuple[bool, list[int], list[int]]
 
 
@@ -62,33 +62,41 @@ def unzigzag(z: int) -> int:
 
 
 def _zigzag_steps(v: list[int]) -> list[int]:
-    # d >> 63 is 0 or -1 for every |d| < 2**63, far beyond our coordinate range.
-    return [(d << 1) ^ (d >> 63) for d in map(sub, v[1:], v)]
+    return [d + d if d >= 0 else -d - d - 1 for d in map(sub, v[1:], v)]
 
 
 def _best_width(zs: list[int]) -> tuple[int, int]:
-    """The fixed width W minimising ``len(zs) * W + sum(4 + B for escaped z)``; (W, bits)."""
-    counts = Counter([(z + 1).bit_length() for z in zs])
-    widest = max(counts)
-    n = len(zs)
+    """The fixed width W minimising ``len(zs) * W + sum(4 + B for escaped z)``; (W, bits).
+
+    A component z is escaped at width W when z >= 2**W - 1, i.e. when B = bit_length(z + 1)
+    exceeds W, and then costs W + 4 + B bits.
+    """
+    s = sorted(zs)
+    n = len(s)
+    widest = (s[-1] + 1).bit_length()
     best_w, best_bits = widest, n * widest
     escape_bits = 0
-    # Lower W step by step; the components needing width w + 1 become escapes.
+    hi = n
+    # Lower W step by step; the components with B == w + 1 become escapes.
     for w in range(widest - 1, -1, -1):
-        c = counts.get(w + 1)
-        if c:
-            escape_bits += c * (5 + w)
+        lo = bisect_left(s, (1 << w) - 1, 0, hi)
+        escape_bits += (hi - lo) * (5 + w)
+        hi = lo
         bits = n * w + escape_bits
         if bits < best_bits:
             best_w, best_bits = w, bits
     return best_w, best_bits
 
 
-def _plan(poly: GridPolyline) -> tuple[int, int, int, list[int], list[int], int, int]:
+def _plan(
+    poly: GridPolyline, ox: int, oy: int
+) -> tuple[int, int, int, list[int], list[int], int, int]:
     """Zigzag steps and widths of one polyline: (sx, sy, bits, zx, zy, wx, wy)."""
     _, xs, ys = poly
-    sx = zigzag(xs[0])
-    sy = zigzag(ys[0])
+    x0 = xs[0] - ox
+    y0 = ys[0] - oy
+    sx = x0 + x0 if x0 >= 0 else -x0 - x0 - 1
+    sy = y0 + y0 if y0 >= 0 else -y0 - y0 - 1
     bits = 1 + COUNT_BITS + 8 + (sx + 1).bit_length() + (sy + 1).bit_length()
     if len(xs) == 1:
         return sx, sy, bits, [], [], 0, 0
@@ -99,9 +107,9 @@ def _plan(poly: GridPolyline) -> tuple[int, int, int, list[int], list[int], int,
     return sx, sy, bits + 2 * WIDTH_BITS + bx + by, zx, zy, wx, wy
 
 
-def polylines_bit_count(polys: list[GridPolyline]) -> int:
-    """Bits the polylines occupy, before padding to a byte boundary."""
-    return sum(_plan(p)[2] for p in polys)
+def polylines_bit_count(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> int:
+    """Bits the polylines occupy, before padding to a byte boundary (origin cell ox, oy)."""
+    return sum(_plan(p, ox, oy)[2] for p in polys)
 
 
 def _put_varlen(acc: int, z: int) -> int:
@@ -110,13 +118,16 @@ def _put_varlen(acc: int, z: int) -> int:
     return (((acc << LENGTH_BITS) | b) << (b - 1)) | (z1 - (1 << (b - 1)))
 
 
-def pack_polylines(polys: list[GridPolyline]) -> bytes:
-    """Bit-pack polylines (see the module docstring), padded with zeros to whole bytes."""
+def pack_polylines(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> bytes:
+    """Bit-pack polylines (see the module docstring), padded with zeros to whole bytes.
+
+    The start vertices are coded relative to the origin cell ``(ox, oy)``.
+    """
     acc = 0
     nbits = 0
     for poly in polys:
         closed, xs, _ = poly
-        sx, sy, bits, zx, zy, wx, wy = _plan(poly)
+        sx, sy, bits, zx, zy, wx, wy = _plan(poly, ox, oy)
         nbits += bits
         acc = (acc << 1) | bool(closed)
         acc = (acc << COUNT_BITS) | (len(xs) - 1)
@@ -139,8 +150,10 @@ def pack_polylines(polys: list[GridPolyline]) -> bytes:
     return (acc << pad).to_bytes((nbits + pad) // 8, "big")
 
 
-def unpack_polylines(data: bytes, count: int) -> tuple[list[GridPolyline], int]:
-    """Read ``count`` polylines from the start of ``data``.
+def unpack_polylines(
+    data: bytes, count: int, ox: int = 0, oy: int = 0
+) -> tuple[list[GridPolyline], int]:
+    """Read ``count`` polylines from the start of ``data`` (origin cell ``ox, oy``).
 
     Returns
     -------
@@ -178,8 +191,8 @@ def unpack_polylines(data: bytes, count: int) -> tuple[list[GridPolyline], int]:
         header = (acc >> pos) & ((1 << (1 + COUNT_BITS)) - 1)
         closed = bool(header >> COUNT_BITS)
         k = (header & (MAX_VERTICES - 1)) + 1
-        x0 = unzigzag(varlen())
-        y0 = unzigzag(varlen())
+        x0 = unzigzag(varlen()) + ox
+        y0 = unzigzag(varlen()) + oy
         if k == 1:
             out.append((closed, [x0], [y0]))
             continue
@@ -196,23 +209,30 @@ def unpack_polylines(data: bytes, count: int) -> tuple[list[GridPolyline], int]:
         dx = [x0]
         dy = [y0]
         step = wx + wy
+        pair_mask = (1 << step) - 1
         for left in range(k - 2, -1, -1):  # steps left after this one
-            pos -= wx
-            a = (acc >> pos) & ex
-            if a == ex:
-                a = varlen()
-                if a < ex:
-                    raise DecodeError(f"polyline {index}: escaped step fits the width")
-                if pos < wy + left * step:
-                    raise DecodeError(f"polyline {index}: steps truncated")
-            pos -= wy
-            b = (acc >> pos) & ey
-            if b == ey:
-                b = varlen()
-                if b < ey:
-                    raise DecodeError(f"polyline {index}: escaped step fits the width")
-                if pos < left * step:
-                    raise DecodeError(f"polyline {index}: steps truncated")
+            p = pos - step
+            pair = (acc >> p) & pair_mask
+            a = pair >> wy
+            b = pair & ey
+            if a != ex and b != ey:  # no escape: one read for both axes
+                pos = p
+            else:
+                pos -= wx
+                if a == ex:
+                    a = varlen()
+                    if a < ex:
+                        raise DecodeError(f"polyline {index}: escaped step fits the width")
+                    if pos < wy + left * step:
+                        raise DecodeError(f"polyline {index}: steps truncated")
+                pos -= wy
+                b = (acc >> pos) & ey
+                if b == ey:
+                    b = varlen()
+                    if b < ey:
+                        raise DecodeError(f"polyline {index}: escaped step fits the width")
+                    if pos < left * step:
+                        raise DecodeError(f"polyline {index}: steps truncated")
             dx.append((a >> 1) ^ -(a & 1))
             dy.append((b >> 1) ^ -(b & 1))
         out.append((closed, list(accumulate(dx)), list(accumulate(dy))))

@@ -194,44 +194,48 @@ def encoded_size(msg: Guidance | State, *, key: Key | None = None) -> int:
     lim = (1 << 23) - 1
     x_m = quantize(pose["x_m"], "pose.x_m", 100, -lim - 1, lim, "m") / 100
     y_m = quantize(pose["y_m"], "pose.y_m", 100, -lim - 1, lim, "m") / 100
-    cells = to_grid(msg.polylines, gsd_m, anchor_cell(x_m, gsd_m), anchor_cell(y_m, gsd_m))
-    return GUIDANCE_FIXED_BYTES + (polylines_bit_count(cells) + 7) // 8 + extra
+    cells = to_grid(msg.polylines, gsd_m)
+    bits = polylines_bit_count(cells, anchor_cell(x_m, gsd_m), anchor_cell(y_m, gsd_m))
+    return GUIDANCE_FIXED_BYTES + (bits + 7) // 8 + extra
+
+
+def _pose(p) -> Pose:
+    return Pose(p["x_m"], p["y_m"], p["z_m"], p["yaw_rad"])
 
 
 def _guidance(c) -> Guidance:
-    p = c.pose
+    # Item access: construct's Container attribute lookup is several times slower.
     return Guidance(
-        sender=c.sender,
-        seq=c.seq,
-        ts_ms=c.ts_ms,
-        term=c.term,
-        gsd_m=c.gsd_m,
-        eps_m=c.eps_m,
-        pose=Pose(p.x_m, p.y_m, p.z_m, p.yaw_rad),
-        v_mps=c.v_mps,
-        polylines=c.polylines,
+        c["sender"],
+        c["seq"],
+        c["ts_ms"],
+        c["term"],
+        c["gsd_m"],
+        c["eps_m"],
+        _pose(c["pose"]),
+        c["v_mps"],
+        c["polylines"],
     )
 
 
 def _state(c) -> State:
-    p = c.pose
-    role, mode, gnss = c.status
+    role, mode, gnss = c["status"]
     return State(
-        sender=c.sender,
-        seq=c.seq,
-        ts_ms=c.ts_ms,
-        term=c.term,
-        leader=c.leader,
-        role=role,
-        mode=mode,
-        pose=Pose(p.x_m, p.y_m, p.z_m, p.yaw_rad),
-        vx_mps=c.vx_mps,
-        vy_mps=c.vy_mps,
-        vz_mps=c.vz_mps,
-        health=c.health,
-        gnss=gnss,
-        battery_frac=c.battery_frac,
-        pos_sigma_m=c.pos_sigma_m,
+        c["sender"],
+        c["seq"],
+        c["ts_ms"],
+        c["term"],
+        c["leader"],
+        role,
+        mode,
+        _pose(c["pose"]),
+        c["vx_mps"],
+        c["vy_mps"],
+        c["vz_mps"],
+        c["health"],
+        gnss,
+        c["battery_frac"],
+        c["pos_sigma_m"],
     )
 
 

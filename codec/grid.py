@@ -1,13 +1,15 @@
-"""Polylines in metres <-> integer cells of the GSD grid, relative to the pose's anchor cell.
+"""Polylines in metres <-> integer cells of the GSD grid.
 
-Vertex ``(x_m, y_m)`` becomes cell ``(round(x_m / gsd_m) - ax, round(y_m / gsd_m) - ay)``,
-where ``gsd_m`` is the value as it travels (1 mm steps) and ``(ax, ay)`` is the anchor: the
-cell holding the leader's transmitted position. The decoded vertex ``(cell + anchor) * gsd_m``
-is therefore within ``gsd_m / 2`` of the original on each axis. Anchoring on the pose makes the
-first vertex of a nearby front cost a few bits instead of a full coordinate.
+Vertex ``(x_m, y_m)`` becomes cell ``(round(x_m / gsd_m), round(y_m / gsd_m))``, where
+``gsd_m`` is the value as it travels (1 mm steps), so the decoded vertex ``cell * gsd_m`` is
+within ``gsd_m / 2`` of the original on each axis. The bit stream codes each polyline's first
+cell relative to the anchor cell (`anchor_cell`: where the leader's transmitted position
+falls), so that the start of a nearby front costs a few bits instead of a full coordinate.
 """
 
 from __future__ import annotations
+
+from math import floor
 
 from codec.bits import MAX_VERTICES, GridPolyline
 from codec.errors import DecodeError, EncodeError
@@ -46,8 +48,8 @@ def _bad_vertex(index: int, points: object) -> EncodeError:
     return EncodeError(where, "must be a sequence of (x_m, y_m) pairs")
 
 
-def to_grid(polylines: object, gsd_m: float, ax: int, ay: int) -> list[GridPolyline]:
-    """Validate and quantize the polylines of a Guidance.
+def to_grid(polylines: object, gsd_m: float) -> list[GridPolyline]:
+    """Validate and quantize the polylines of a Guidance to cells of the GSD grid.
 
     Raises
     ------
@@ -82,8 +84,8 @@ def to_grid(polylines: object, gsd_m: float, ax: int, ay: int) -> list[GridPolyl
             xs, ys = zip(*points, strict=True)
             ok = -lim <= min(xs) and max(xs) <= lim and -lim <= min(ys) and max(ys) <= lim
             if ok:
-                cx = [round(x / gsd_m) - ax for x in xs]
-                cy = [round(y / gsd_m) - ay for y in ys]
+                cx = [floor(x / gsd_m + 0.5) for x in xs]
+                cy = [floor(y / gsd_m + 0.5) for y in ys]
         except (TypeError, ValueError, OverflowError):
             ok = False
         if not ok:
@@ -92,13 +94,13 @@ def to_grid(polylines: object, gsd_m: float, ax: int, ay: int) -> list[GridPolyl
     return out
 
 
-def from_grid(cells: list[GridPolyline], gsd_m: float, ax: int, ay: int) -> tuple[Polyline, ...]:
+def from_grid(cells: list[GridPolyline], gsd_m: float) -> tuple[Polyline, ...]:
     """Metres from grid cells; DecodeError for a vertex outside the codec's range."""
     lim = COORD_LIMIT_M + gsd_m  # a vertex at the limit may round one cell outward
     out = []
     for i, (closed, cx, cy) in enumerate(cells):
-        xs = [(c + ax) * gsd_m for c in cx]
-        ys = [(c + ay) * gsd_m for c in cy]
+        xs = [c * gsd_m for c in cx]
+        ys = [c * gsd_m for c in cy]
         if min(xs) < -lim or max(xs) > lim or min(ys) < -lim or max(ys) > lim:
             raise DecodeError(f"polyline {i}: vertex outside ±{COORD_LIMIT_M} m")
         out.append(Polyline(tuple(zip(xs, ys, strict=True)), closed))

@@ -66,6 +66,27 @@ HEADER_BYTES = 11
 # ----------------------------------------------------------------------------------------------
 
 
+class _Inline(Adapter):
+    """An Adapter that ``Struct.compile()`` calls directly instead of through a linked parser.
+
+    construct links an uncompilable subconstruct through three generic calls per field; here
+    the generated code calls ``_decode`` / ``_encode`` on the subconstruct's compiled code.
+    """
+
+    def _emitparse(self, code):
+        code.linkedinstances[id(self)] = self
+        sub = self.subcon._compileparse(code)
+        return f"linkedinstances[{id(self)}]._decode({sub}, this, None)"
+
+    def _emitbuild(self, code):
+        code.linkedinstances[id(self)] = self
+        sub = self.subcon._compilebuild(code)
+        return (
+            f"(reuse(linkedinstances[{id(self)}]._encode(obj, this, None), "
+            f"lambda obj: {sub}), obj)[1]"
+        )
+
+
 def quantize(value: object, field: str, per_unit: int, lo: int, hi: int, unit: str) -> int:
     """``round(value * per_unit)``, checked to lie in ``lo..hi``; else `EncodeError`."""
     try:
@@ -80,7 +101,7 @@ def quantize(value: object, field: str, per_unit: int, lo: int, hi: int, unit: s
     return raw
 
 
-class Fixed(Adapter):
+class Fixed(_Inline):
     """A fixed-point quantity: wire integer = round(value * per_unit)."""
 
     def __init__(self, subcon, field: str, per_unit: int, unit: str, lo: int | None = None):
@@ -103,7 +124,7 @@ class Fixed(Adapter):
         return obj / self.per_unit
 
 
-class Ranged(Adapter):
+class Ranged(_Inline):
     """An integer field with a range narrower than its wire type allows."""
 
     def __init__(self, subcon, field: str, lo: int, hi: int):
@@ -127,7 +148,7 @@ class Ranged(Adapter):
         return obj
 
 
-class Angle(Adapter):
+class Angle(_Inline):
     """A heading in 2**16 steps per turn (0.0055 deg); any finite value, sent wrapped."""
 
     STEPS_PER_RAD = 32768 / math.pi
@@ -155,7 +176,7 @@ def _enum_value(enum, value, field: str) -> int:
         raise EncodeError(field, f"{value!r} is not one of {allowed}") from None
 
 
-class StatusBits(Adapter):
+class StatusBits(_Inline):
     """role (bits 7-6), mode (bits 5-3), gnss (bits 2-1), bit 0 reserved (0), in one byte."""
 
     def _encode(self, obj, context, path):
@@ -175,8 +196,9 @@ class StatusBits(Adapter):
 
 
 class DeltaPolylines(_Construct):
-    """``count`` polylines in grid cells, bit-packed (layout in `codec.bits`).
+    """``count`` polylines in metres on the GSD grid, bit-packed (layout in `codec.bits`).
 
+    Conversion to cells (`codec.grid`) needs gsd_m and the pose, which precede this field.
     Self-delimiting: parses from the stream position and consumes exactly its bytes.
     """
 
@@ -185,15 +207,24 @@ class DeltaPolylines(_Construct):
         self.count = count
         self.flagbuildnone = False
 
+    @staticmethod
+    def _grid(context) -> tuple[float, int, int]:
+        """(gsd_m as it travels, anchor cell x, anchor cell y)."""
+        gsd_m = round(context["gsd_m"] * 1000) / 1000
+        pose = context["pose"]
+        return gsd_m, anchor_cell(pose["x_m"], gsd_m), anchor_cell(pose["y_m"], gsd_m)
+
     def _parse(self, stream, context, path):
         count = self.count(context) if callable(self.count) else self.count
+        gsd_m, ax, ay = self._grid(context)
         start = stream.tell()
-        polylines, nbytes = unpack_polylines(stream.read(), count)
+        cells, nbytes = unpack_polylines(stream.read(), count, ax, ay)
         stream.seek(start + nbytes)
-        return polylines
+        return from_grid(cells, gsd_m)
 
     def _build(self, obj, stream, context, path):
-        stream.write(pack_polylines(obj))
+        gsd_m, ax, ay = self._grid(context)
+        stream.write(pack_polylines(to_grid(obj, gsd_m), ax, ay))
         return obj
 
     def _sizeof(self, context, path):
@@ -201,21 +232,13 @@ class DeltaPolylines(_Construct):
 
         raise SizeofError("a polyline array has a variable size", path=path)
 
+    def _emitparse(self, code):
+        code.linkedinstances[id(self)] = self
+        return f"linkedinstances[{id(self)}]._parse(io, this, None)"
 
-class GridAdapter(Adapter):
-    """Polylines in metres <-> grid cells of step gsd_m anchored at the pose (`codec.grid`)."""
-
-    @staticmethod
-    def _frame(context):
-        gsd_m = round(context.gsd_m * 1000) / 1000
-        pose = context.pose
-        return gsd_m, anchor_cell(pose.x_m, gsd_m), anchor_cell(pose.y_m, gsd_m)
-
-    def _encode(self, obj, context, path):
-        return to_grid(obj, *self._frame(context))
-
-    def _decode(self, obj, context, path):
-        return from_grid(obj, *self._frame(context))
+    def _emitbuild(self, code):
+        code.linkedinstances[id(self)] = self
+        return f"linkedinstances[{id(self)}]._build(obj, io, this, None)"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -260,8 +283,10 @@ GUIDANCE_V1 = Struct(
     "eps_m" / Fixed(Int16ub, "eps_m", 1000, "m") * "RDP tolerance, 1 mm",
     "pose" / POSE * "leader pose",
     "v_mps" / Fixed(Int16sb, "v_mps", 100, "m/s") * "commanded forward speed, 1 cm/s",
-    "polyline_count" / Rebuild(Int8ub, len_(this.polylines)) * "0..255",
-    "polylines" / GridAdapter(DeltaPolylines(this.polyline_count)) * "see codec.bits",
+    "polyline_count"
+    / Rebuild(Ranged(Int8ub, "polylines", 0, 255), len_(this.polylines))
+    * "0..255",
+    "polylines" / DeltaPolylines(this.polyline_count) * "bit-packed, see codec.bits",
     _EXTENSION,
     Terminated,
 ).compile()
