@@ -43,8 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:
-            if exc.name == module_name:
+            missing = exc.name or ""
+            if module_name == missing or module_name.startswith(missing + "."):
                 continue  # that part of the project is not built yet
+
             raise
         module.register(subparsers)
     return parser
