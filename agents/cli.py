@@ -46,7 +46,6 @@ def build_parser() -> argparse.ArgumentParser:
             missing = exc.name or ""
             if module_name == missing or module_name.startswith(missing + "."):
                 continue  # that part of the project is not built yet
-
             raise
         module.register(subparsers)
     return parser
