@@ -349,9 +349,7 @@ class Pipeline:
         )
         raw, confs = [], []
         if self.mode == "thermal-only":
-            for b, border in zip(front.boundaries, front.on_border, strict=True):
-                raw.append(b)
-                confs.append(np.where(border, np.nan, 1.0))
+            raw = list(front.boundaries)
         else:
             if state.carry is None or state.carry.shape != thermal_counts.shape:
                 state.carry = fuse.CarryMemory(thermal_counts.shape, cfg.carry_cell_px)
@@ -408,9 +406,12 @@ class Pipeline:
         timings["simplify"] = (timer() - t0) * 1e3
         all_conf = np.concatenate(confs) if confs else np.zeros(0)
         all_conf = all_conf[np.isfinite(all_conf)]
-        confidence = float(all_conf.mean()) if all_conf.size else (1.0 if out else 0.0)
         if not out:
             confidence = 0.0
+        elif self.mode == "thermal-only":
+            confidence = cfg.thermal_fallback_confidence  # never any RGB support
+        else:
+            confidence = float(all_conf.mean()) if all_conf.size else 1.0
         return out, confidence
 
 

@@ -1,0 +1,206 @@
+"""Recorded frame directories: reading ``frames.json`` and its images, writing the results.
+
+Format (shared with ``emberline sim frames``)::
+
+    DIR/frames.json = {
+      "gsd_m": <thermal GSD, m/px>,
+      "thermal_to_rgb": [[...], [...], [...]],      # 3×3, thermal px → RGB px
+      "counts_to_kelvin": [gain, offset],            # optional, K = gain·counts + offset
+      "thermal_intrinsics": {"width_px", "height_px", "hfov_rad"},   # optional
+      "frames": [{"t_s": <s>, "thermal": <file>, "rgb": <file>,
+                  "pose": {"x_m", "y_m", "alt_m", "yaw_rad", "pitch_rad"}}, ...]   # pose optional
+    }
+
+Thermal images are 16- or 8-bit single-channel PNG/TIFF; RGB images PNG/JPEG. Every problem is
+reported as a :class:`FrameDirError` whose message names the file or the frame.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FrameDir", "FrameDirError", "FrameEntry", "load_frame_dir", "read_frame"]
+
+
+class FrameDirError(ValueError):
+    """A frame directory is malformed; the message names the file or frame at fault."""
+
+
+@dataclass(frozen=True)
+class FrameEntry:
+    """One frame of a recorded sequence (paths are absolute)."""
+
+    index: int
+    t_s: float
+    thermal_path: str
+    rgb_path: str
+    pose: dict[str, float] | None
+
+    @property
+    def name(self) -> str:
+        """How error messages refer to this frame."""
+        return f"frame {self.index} (t_s={self.t_s:g})"
+
+
+@dataclass(frozen=True)
+class FrameDir:
+    """The parsed ``frames.json`` of a recorded sequence."""
+
+    root: str
+    gsd_m: float
+    thermal_to_rgb: np.ndarray
+    counts_to_kelvin: tuple[float, float] | None
+    thermal_intrinsics: dict[str, float] | None
+    frames: tuple[FrameEntry, ...]
+
+
+def _number(value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise FrameDirError(f"{what} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _homography(value: Any, what: str) -> np.ndarray:
+    try:
+        h = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise FrameDirError(f"{what} is not a 3x3 matrix of numbers") from exc
+    if h.shape != (3, 3) or not np.isfinite(h).all():
+        raise FrameDirError(f"{what} must be a finite 3x3 matrix, got shape {h.shape}")
+    if abs(np.linalg.det(h)) < 1e-12:
+        raise FrameDirError(f"{what} is singular (determinant 0): a bad homography")
+    return h
+
+
+def load_frame_dir(root: str) -> FrameDir:
+    """Parse ``root/frames.json`` (checks structure and numbers; images are read later)."""
+    path = os.path.join(root, "frames.json")
+    if not os.path.isdir(root):
+        raise FrameDirError(f"{root}: not a directory")
+    if not os.path.isfile(path):
+        raise FrameDirError(f"{path}: not found (a frame directory needs frames.json)")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            meta = json.load(fh)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FrameDirError(f"{path}: not valid JSON ({exc})") from exc
+    if not isinstance(meta, dict):
+        raise FrameDirError(f"{path}: the top level must be an object")
+    for key in ("gsd_m", "thermal_to_rgb", "frames"):
+        if key not in meta:
+            raise FrameDirError(f"{path}: missing key {key!r}")
+    gsd = _number(meta["gsd_m"], "frames.json: gsd_m")
+    if gsd <= 0:
+        raise FrameDirError(f"frames.json: gsd_m must be > 0, got {gsd}")
+    h = _homography(meta["thermal_to_rgb"], "frames.json: thermal_to_rgb")
+    ck = meta.get("counts_to_kelvin")
+    if ck is not None:
+        if not isinstance(ck, list | tuple) or len(ck) != 2:
+            raise FrameDirError("frames.json: counts_to_kelvin must be [gain, offset]")
+        ck = (
+            _number(ck[0], "frames.json: counts_to_kelvin gain"),
+            _number(ck[1], "frames.json: counts_to_kelvin offset"),
+        )
+    intr = meta.get("thermal_intrinsics")
+    if intr is not None:
+        if not isinstance(intr, dict) or not {"width_px", "height_px", "hfov_rad"} <= set(intr):
+            raise FrameDirError(
+                "frames.json: thermal_intrinsics needs width_px, height_px and hfov_rad"
+            )
+        intr = {k: _number(intr[k], f"frames.json: thermal_intrinsics.{k}") for k in intr}
+    frames = meta["frames"]
+    if not isinstance(frames, list):
+        raise FrameDirError("frames.json: 'frames' must be a list")
+    entries = []
+    for i, fr in enumerate(frames):
+        if not isinstance(fr, dict):
+            raise FrameDirError(f"frame {i}: must be an object")
+        for key in ("t_s", "thermal", "rgb"):
+            if key not in fr:
+                raise FrameDirError(f"frame {i}: missing key {key!r}")
+        t_s = _number(fr["t_s"], f"frame {i}: t_s")
+        for key in ("thermal", "rgb"):
+            if not isinstance(fr[key], str) or not fr[key]:
+                raise FrameDirError(f"frame {i} (t_s={t_s:g}): {key!r} must be a file name")
+        pose = fr.get("pose")
+        if pose is not None:
+            pose = _pose(pose, f"frame {i} (t_s={t_s:g})")
+        entries.append(
+            FrameEntry(
+                i, t_s, os.path.join(root, fr["thermal"]), os.path.join(root, fr["rgb"]), pose
+            )
+        )
+    return FrameDir(root, gsd, h, ck, intr, tuple(entries))
+
+
+def _pose(pose: Any, name: str) -> dict[str, float]:
+    if not isinstance(pose, dict):
+        raise FrameDirError(f"{name}: pose must be an object")
+    out = {}
+    alt_key = "alt_m" if "alt_m" in pose else "z_m"
+    for key, default in (
+        ("x_m", None),
+        ("y_m", None),
+        (alt_key, None),
+        ("yaw_rad", 0.0),
+        ("pitch_rad", -math.pi / 2),
+    ):
+        if key not in pose and default is None:
+            raise FrameDirError(f"{name}: pose is missing {key!r}")
+        out["alt_m" if key == alt_key else key] = _number(pose.get(key, default), f"{name}: {key}")
+    if out["alt_m"] <= 0:
+        raise FrameDirError(f"{name}: pose alt_m must be > 0")
+    return out
+
+
+def _read_image(path: str, what: str, name: str, *, thermal: bool) -> np.ndarray:
+    import cv2
+
+    if not os.path.isfile(path):
+        raise FrameDirError(f"{name}: {what} file {os.path.basename(path)!r} not found")
+    if os.path.getsize(path) == 0:
+        raise FrameDirError(f"{name}: {what} file {os.path.basename(path)!r} is empty")
+    flags = cv2.IMREAD_UNCHANGED if thermal else cv2.IMREAD_COLOR
+    img = cv2.imread(path, flags)
+    if img is None or img.size == 0:
+        raise FrameDirError(
+            f"{name}: {what} file {os.path.basename(path)!r} is empty or not a readable image"
+        )
+    if thermal:
+        if img.ndim == 3 and img.shape[2] >= 3 and np.array_equal(img[..., 0], img[..., 1]):
+            img = img[..., 0]  # grey stored as colour
+        if img.ndim != 2:
+            raise FrameDirError(
+                f"{name}: thermal file {os.path.basename(path)!r} must be single-channel"
+            )
+        if img.dtype not in (np.uint8, np.uint16):
+            raise FrameDirError(
+                f"{name}: thermal file {os.path.basename(path)!r} must be 8- or 16-bit, "
+                f"got {img.dtype}"
+            )
+    return np.ascontiguousarray(img)
+
+
+def read_frame(
+    entry: FrameEntry, *, expect_thermal: tuple[int, int] | None, expect_rgb: tuple[int, int] | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Read one frame's images; sizes must match the first frame's (when given)."""
+    t = _read_image(entry.thermal_path, "thermal", entry.name, thermal=True)
+    rgb = _read_image(entry.rgb_path, "RGB", entry.name, thermal=False)
+    if expect_thermal is not None and t.shape[:2] != expect_thermal:
+        raise FrameDirError(
+            f"{entry.name}: thermal size {t.shape[1]}x{t.shape[0]} differs from the first "
+            f"frame's {expect_thermal[1]}x{expect_thermal[0]}"
+        )
+    if expect_rgb is not None and rgb.shape[:2] != expect_rgb:
+        raise FrameDirError(
+            f"{entry.name}: RGB size {rgb.shape[1]}x{rgb.shape[0]} differs from the first "
+            f"frame's {expect_rgb[1]}x{expect_rgb[0]}"
+        )
+    return t, rgb
