@@ -22,6 +22,7 @@ from netem.params import (
 )
 from netem.seeds import link_seed, substream_seed
 from netem.spec import SpecError, parse_spec
+from netem.udp_relay import UdpRelay
 
 __all__ = [
     "DELAY_DISTRIBUTIONS",
@@ -33,6 +34,7 @@ __all__ = [
     "LinkStats",
     "ReorderSpec",
     "SpecError",
+    "UdpRelay",
     "link_seed",
     "parse_spec",
     "substream_seed",
