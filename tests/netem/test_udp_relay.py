@@ -115,3 +115,70 @@ def test_close_is_idempotent(echo_server):
     relay = netem.UdpRelay(echo_server, "loss=0.1").start()
     relay.close()
     relay.close()
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _zenoh_config(zenoh, *, listen=(), connect=()):
+    import json
+
+    config = zenoh.Config()
+    config.insert_json5("mode", '"peer"')
+    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("scouting/gossip/enabled", "false")
+    return config
+
+
+@pytest.mark.slow
+def test_zenoh_over_the_relay_sees_the_configured_loss():
+    zenoh = pytest.importorskip("zenoh")
+    port = _free_udp_port()
+    seen: list[bytes] = []
+    arrived = threading.Condition()
+
+    def on_sample(sample) -> None:
+        with arrived:
+            seen.append(bytes(sample.payload))
+            arrived.notify_all()
+
+    def wait_for(marker: bytes, publisher, deadline_s: float = 20.0) -> bool:
+        """Re-send ``marker`` until it arrives (the link may lose it): a bounded wait."""
+        end = time.monotonic() + deadline_s
+        while time.monotonic() < end:
+            publisher.put(marker)
+            with arrived:
+                if arrived.wait_for(lambda: marker in seen, timeout=0.05):
+                    return True
+        return False
+
+    n, loss = 500, 0.2
+    server = zenoh.open(_zenoh_config(zenoh, listen=[f"udp/127.0.0.1:{port}"]))
+    relay = netem.UdpRelay(("127.0.0.1", port), f"loss={loss}", seed=1, spec_back="none")
+    relay.start()
+    client = None
+    try:
+        subscriber = server.declare_subscriber("netem/test", on_sample)
+        endpoint = f"udp/127.0.0.1:{relay.address[1]}"
+        client = zenoh.open(_zenoh_config(zenoh, connect=[endpoint]))
+        # express: one put, one datagram (no batching), so messages are lost independently
+        publisher = client.declare_publisher("netem/test", express=True)
+        assert wait_for(b"hello", publisher), "no route through the relay"
+        for i in range(n):
+            publisher.put(i.to_bytes(4, "big"))
+        assert wait_for(b"end", publisher), "the end marker never arrived"
+        with arrived:
+            data = [p for p in seen if len(p) == 4]
+        subscriber.undeclare()
+    finally:
+        if client is not None:
+            client.close()
+        server.close()
+        relay.close()
+    assert len(set(data)) == len(data)
+    assert_within(1 - len(data) / n, loss, binomial_halfwidth(n, loss), "loss seen through Zenoh")
