@@ -111,7 +111,9 @@ def edge_candidates(
         delta = np.where(np.abs(denom) > 1e-6, 0.5 * (a - c) / denom, 0.0)
     delta = np.clip(delta, -0.5, 0.5)
     step_px = float(offsets[1] - offsets[0]) if m > 1 else 0.0
-    offset_px = np.where(found, offsets[j] + delta * step_px, np.nan).astype(np.float64)
+    offset_px = offsets[j] + delta * step_px
+    found &= np.abs(offset_px) <= params.gate_px  # gate on the refined position
+    offset_px = np.where(found, offset_px, np.nan).astype(np.float64)
     confidence = np.where(found, conf[j, cols], 0.0).astype(np.float64)
     return offset_px, confidence, polarity
 

@@ -49,17 +49,32 @@ class SimplifyParams:
     max_vertices: int = 256
 
 
-def rdp_indices(points: np.ndarray, eps: float) -> np.ndarray:
+def _segment_distances(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point to the segment [a, b] paired with it (all (N, 2))."""
+    d = b - a
+    rel = pts - a
+    len2 = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", rel, d) / np.maximum(len2, 1e-300), 0.0, 1.0)
+    t[len2 == 0] = 0.0
+    diff = rel - t[:, None] * d
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+
+def rdp_indices(points: np.ndarray, eps: float, *, keep: np.ndarray | None = None) -> np.ndarray:
     """Ramer–Douglas–Peucker on an open polyline; indices of the kept vertices (sorted).
 
-    The first and last vertices are always kept; every input vertex lies within ``eps`` of the
-    simplified polyline. Iterative (explicit stack), O(N log N) typical.
+    The first and last vertices (and any marked in ``keep``) are always kept; every input
+    vertex lies within ``eps`` of the simplified polyline (distances are to the *segment*, not
+    the infinite line, so even a backtracking input honours the bound). All spans of one
+    recursion level are split at once, vectorized: O(N log K) work in O(log K) numpy passes.
 
     Parameters
     ----------
     points : ndarray, shape (N, 2)
     eps : float
         Tolerance in the units of ``points``.
+    keep : ndarray of bool, shape (N,), optional
+        Vertices that must survive (the corner veto).
 
     Returns
     -------
@@ -69,27 +84,23 @@ def rdp_indices(points: np.ndarray, eps: float) -> np.ndarray:
     n = len(pts)
     if n <= 2:
         return np.arange(n, dtype=np.intp)
-    keep = np.zeros(n, dtype=bool)
-    keep[0] = keep[-1] = True
-    stack = [(0, n - 1)]
-    while stack:
-        a, b = stack.pop()
-        if b - a < 2:
-            continue
-        seg = pts[b] - pts[a]
-        rel = pts[a + 1 : b] - pts[a]
-        length = float(np.hypot(seg[0], seg[1]))
-        if length > 0:
-            d = np.abs(seg[0] * rel[:, 1] - seg[1] * rel[:, 0]) / length
-        else:
-            d = np.hypot(rel[:, 0], rel[:, 1])
-        k = int(np.argmax(d))
-        if d[k] > eps:
-            m = a + 1 + k
-            keep[m] = True
-            stack.append((a, m))
-            stack.append((m, b))
-    return np.flatnonzero(keep)
+    kept = np.zeros(n, dtype=bool) if keep is None else np.asarray(keep, dtype=bool).copy()
+    kept[0] = kept[-1] = True
+    index = np.arange(n)
+    while True:
+        k_idx = np.flatnonzero(kept)
+        seg = np.clip(np.searchsorted(k_idx, index, side="right") - 1, 0, len(k_idx) - 2)
+        dist = _segment_distances(pts, pts[k_idx[seg]], pts[k_idx[seg + 1]])
+        dist[k_idx] = 0.0
+        seg_max = np.maximum.reduceat(dist, k_idx[:-1])
+        split = seg_max > eps
+        if not split.any():
+            return k_idx.astype(np.intp)
+        # farthest point of each span that must split: the first point attaining its maximum
+        hit = split[seg] & (dist == seg_max[seg])
+        first = np.flatnonzero(hit)
+        _, pos = np.unique(seg[first], return_index=True)
+        kept[first[pos]] = True
 
 
 def rdp(points: np.ndarray, eps: float) -> np.ndarray:
@@ -132,21 +143,25 @@ def corner_indices(points: np.ndarray, *, window: int, turn_deg: float) -> np.nd
 
 
 def _rdp_closed(points: np.ndarray, eps: float, anchors: np.ndarray) -> np.ndarray:
-    """Closed-polyline RDP between sorted anchor indices (at least two); kept indices."""
+    """Closed-polyline RDP with the sorted anchor indices (at least two) always kept.
+
+    ``cv2.approxPolyDP`` (the same split rule, in C++, but measuring distance to the infinite
+    line) proposes the vertices; :func:`rdp_indices` then starts from them and adds whatever
+    the segment-distance bound still needs, usually nothing, so the ε guarantee holds.
+    """
     n = len(points)
-    kept = [anchors]
-    bounds = np.concatenate([anchors, anchors[:1] + n])
-    ext = np.concatenate([points, points]).astype(np.float32)
+    ext = np.concatenate([points, points[:1]])  # walk the ring once, back to the first vertex
+    keep = np.zeros(n + 1, dtype=bool)
+    keep[anchors] = True
+    bounds = np.concatenate([anchors, [n]])
+    ext32 = ext.astype(np.float32)
     for a, b in itertools.pairwise(bounds):
         if b - a < 2:
             continue
-        seg = ext[a : b + 1].reshape(-1, 1, 2)
-        # cv2.approxPolyDP is the same Douglas–Peucker as rdp_indices, in C++; it returns the
-        # kept points, whose positions identify the indices within this span
-        approx = cv2.approxPolyDP(seg, eps, False).reshape(-1, 2)
-        idx = _match_indices(ext[a : b + 1], approx) + a
-        kept.append(idx % n)
-    return np.unique(np.concatenate(kept))
+        approx = cv2.approxPolyDP(ext32[a : b + 1].reshape(-1, 1, 2), eps, False).reshape(-1, 2)
+        keep[_match_indices(ext32[a : b + 1], approx) + a] = True
+    idx = rdp_indices(ext, eps, keep=keep)
+    return np.unique(idx % n)
 
 
 def _match_indices(span: np.ndarray, approx: np.ndarray) -> np.ndarray:
