@@ -1,0 +1,438 @@
+"""The Zenoh transport: one agent's :class:`~agents.bus.Bus` endpoint on a Zenoh session.
+
+A thin adapter, no protocol or control logic: it maps swarm-relative keys to
+``emberline/<swarm>/<key>``, puts the sender id (and the publish wall time, for latency figures)
+in the Zenoh attachment, pulls received samples from a ``RingChannel`` and applies the receiving
+side of the radio link (one seeded ``netem.Link`` per sender) before handing payloads over.
+
+Threads. A Zenoh callback would run on Zenoh's own threads; we keep those free of Python work
+by using a ``RingChannel``. One small pump thread blocks in the channel's ``recv`` (which
+releases the GIL), stamps each sample's arrival time and queues it, and wakes :meth:`wait`, so
+an agent loop can sleep until its next deadline *or* the next arrival without polling.
+Everything else (parsing keys, impairment, counters) happens in the caller's thread, in
+:meth:`receive`.
+
+Keys. Radio keys are ``guidance`` and ``state/<id>``; ``truth/...`` carries evaluation
+telemetry and is never impaired. A sample whose key is outside this namespace, whose attachment
+is missing or malformed, or whose ``state/<id>`` disagrees with the attached sender, is counted
+in :attr:`ZenohBus.stats` and dropped.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import re
+import struct
+import threading
+import time
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+from agents.bus import Bus, BusClosedError, Delivery, is_radio_key
+
+__all__ = [
+    "DEFAULT_SUBSCRIPTIONS",
+    "KEY_ROOT",
+    "RADIO_SUBSCRIPTIONS",
+    "ZenohBus",
+    "ZenohBusError",
+    "decode_attachment",
+    "encode_attachment",
+    "zenoh_config",
+]
+
+#: Every Emberline key lives under ``emberline/<swarm>/``.
+KEY_ROOT = "emberline"
+#: What an agent listens to: the radio keys only (it never reads truth).
+RADIO_SUBSCRIPTIONS: tuple[str, ...] = ("guidance", "state/*")
+#: Default subscriptions: radio keys and the truth channel.
+DEFAULT_SUBSCRIPTIONS: tuple[str, ...] = ("guidance", "state/*", "truth/**")
+
+# Attachment: sender id (uint8) then the publisher's wall clock in ns since the Unix epoch
+# (int64, little-endian). A 1-byte attachment (sender only) is accepted too.
+_ATTACHMENT = struct.Struct("<Bq")
+_VALID_KEY = re.compile(r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
+_SWARM = re.compile(r"^[A-Za-z0-9_\-]+$")
+_STATE_KEY = re.compile(r"^state/(\d{1,3})$")
+_TRUTH_KEY = re.compile(r"^truth/\d{1,3}(/[A-Za-z0-9_\-]+)*$")
+_MODES = ("peer", "client", "router")
+
+
+class ZenohBusError(RuntimeError):
+    """The Zenoh session could not be opened or configured (the message names the endpoints)."""
+
+
+def encode_attachment(sender_id: int, publish_ns: int) -> bytes:
+    """Pack the sender id (0..255) and the publish wall time (ns since the Unix epoch)."""
+    return _ATTACHMENT.pack(sender_id, publish_ns)
+
+
+def decode_attachment(data: bytes | None) -> tuple[int, int | None] | None:
+    """``(sender_id, publish_ns or None)`` from an attachment, or None when it is malformed."""
+    if data is None:
+        return None
+    if len(data) == _ATTACHMENT.size:
+        sender, publish_ns = _ATTACHMENT.unpack(data)
+        return sender, publish_ns
+    if len(data) == 1:
+        return data[0], None
+    return None
+
+
+def zenoh_config(
+    *,
+    mode: str = "peer",
+    connect: Sequence[str] = (),
+    listen: Sequence[str] = (),
+    scouting: bool = False,
+) -> Any:
+    """A ``zenoh.Config`` with explicit endpoints and multicast scouting on or off.
+
+    Parameters
+    ----------
+    mode : {"peer", "client", "router"}
+    connect, listen : sequence of str
+        Zenoh endpoints such as ``"tcp/127.0.0.1:7447"``. An empty ``listen`` keeps Zenoh's
+        default for the mode (a peer then listens on an ephemeral port of every interface).
+    scouting : bool
+        Multicast scouting (off in tests: peers only find each other through the endpoints).
+    """
+    import zenoh
+
+    if mode not in _MODES:
+        raise ZenohBusError(f"mode must be one of {_MODES}, not {mode!r}")
+    obj: dict[str, Any] = {
+        "mode": mode,
+        "connect": {"endpoints": list(connect)},
+        "scouting": {"multicast": {"enabled": bool(scouting)}},
+    }
+    if listen:
+        obj["listen"] = {"endpoints": list(listen)}
+    try:
+        return zenoh.Config.from_json5(json.dumps(obj))
+    except Exception as exc:  # zenoh raises ZError for a bad endpoint string
+        raise ZenohBusError(f"bad Zenoh configuration {obj}: {exc}") from exc
+
+
+class ZenohBus(Bus):
+    """One agent's endpoint on a Zenoh swarm bus.
+
+    Parameters
+    ----------
+    agent_id : int
+        This endpoint's id, 0..255 (255 for an observer that never publishes radio keys).
+    swarm : str
+        Swarm name: keys live under ``emberline/<swarm>/``.
+    connect, listen : sequence of str
+        Explicit Zenoh endpoints (e.g. the router's ``tcp/127.0.0.1:7447``).
+    link_spec : netem.LinkSpec | str | None
+        Receive-side impairment applied to radio keys, one independent link per sender, seeded
+        with ``netem.link_seed(seed, sender, agent_id)``. None: no impairment.
+    seed : int
+        Base seed of the links.
+    mode : {"peer", "client"}
+        Zenoh session mode.
+    subscriptions : sequence of str
+        Swarm-relative key expressions to receive (agents need only :data:`RADIO_SUBSCRIPTIONS`).
+    capacity : int
+        Samples held between two :meth:`receive` calls; beyond it the oldest are dropped and
+        counted (``stats["overflow"]``).
+    liveliness : bool
+        Declare the token ``emberline/<swarm>/alive/<agent_id>`` (an observer may not).
+    scouting : bool
+        Multicast scouting.
+    """
+
+    def __init__(
+        self,
+        agent_id: int,
+        swarm: str,
+        *,
+        connect: Sequence[str] = (),
+        listen: Sequence[str] = (),
+        link_spec: Any = None,
+        seed: int = 0,
+        mode: str = "peer",
+        subscriptions: Sequence[str] = DEFAULT_SUBSCRIPTIONS,
+        capacity: int = 4096,
+        liveliness: bool = True,
+        scouting: bool = False,
+    ) -> None:
+        import zenoh
+
+        if not 0 <= int(agent_id) <= 255:
+            raise ValueError(f"agent_id must be in 0..255, got {agent_id}")
+        if not _SWARM.match(swarm):
+            raise ValueError(f"swarm name must be letters, digits, '-' or '_', got {swarm!r}")
+        if mode not in ("peer", "client"):
+            raise ValueError(f"mode must be 'peer' or 'client', got {mode!r}")
+        self._id = int(agent_id)
+        self._swarm = swarm
+        self._prefix = f"{KEY_ROOT}/{swarm}/"
+        self._alive_prefix = f"{self._prefix}alive/"
+        self._link_spec = link_spec
+        self._seed = int(seed)
+        self._links: dict[int, Any] = {}
+        self._closed = False
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._queue: deque[tuple[int, Any]] = deque(maxlen=capacity)
+        self._latency_ms: list[float] = []
+        self.stats: dict[str, int] = {
+            "published": 0,
+            "received": 0,
+            "delivered": 0,
+            "truth_received": 0,
+            "self": 0,
+            "bad_key": 0,
+            "bad_attachment": 0,
+            "sender_mismatch": 0,
+            "overflow": 0,
+        }
+        self._zenoh = zenoh
+        cfg = zenoh_config(mode=mode, connect=connect, listen=listen, scouting=scouting)
+        try:
+            self._session = zenoh.open(cfg)
+        except Exception as exc:
+            raise ZenohBusError(
+                f"cannot open a Zenoh {mode} session (connect={list(connect)}, "
+                f"listen={list(listen)}): {exc}"
+            ) from exc
+        self._publishers: dict[str, Any] = {}
+        self._subscribers = [
+            self._session.declare_subscriber(
+                self._prefix + sub,
+                zenoh.handlers.RingChannel(capacity),
+                allowed_origin=zenoh.Locality.REMOTE,
+            )
+            for sub in subscriptions
+        ]
+        self._alive_sub = self._session.liveliness().declare_subscriber(
+            self._alive_prefix + "*", zenoh.handlers.RingChannel(256), history=True
+        )
+        self._token = (
+            self._session.liveliness().declare_token(f"{self._alive_prefix}{self._id}")
+            if liveliness
+            else None
+        )
+        self._pumps = [
+            threading.Thread(
+                target=self._pump, args=(sub.handler,), name=f"zenoh-pump-{self._id}", daemon=True
+            )
+            for sub in self._subscribers
+        ]
+        for pump in self._pumps:
+            pump.start()
+
+    # -- Bus -------------------------------------------------------------------------------
+
+    @property
+    def endpoint_id(self) -> int:
+        return self._id
+
+    @property
+    def swarm(self) -> str:
+        return self._swarm
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def publish(self, key: str, payload: bytes) -> None:
+        """Put ``payload`` under ``emberline/<swarm>/<key>``; never blocks on a full link."""
+        self._check_open()
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            publisher = self._declare_publisher(key)
+        publisher.put(bytes(payload), attachment=encode_attachment(self._id, time.time_ns()))
+        self.stats["published"] += 1
+
+    def receive(self, now_s: float) -> list[Delivery]:
+        """Drain arrivals, pass radio keys through their sender's link, return what is due."""
+        self._check_open()
+        with self._lock:
+            arrived = list(self._queue)
+            self._queue.clear()
+            self._wake.clear()
+        out: list[Delivery] = []
+        for arrival_ns, sample in arrived:
+            parsed = self._parse(sample, arrival_ns)
+            if parsed is None:
+                continue
+            key, sender, payload = parsed
+            if self._link_spec is None or not is_radio_key(key):
+                out.append((key, sender, payload))
+            else:
+                self._link(sender).offer(_pack_keyed(key, payload), now_s)
+        for sender, link in self._links.items():
+            for data in link.poll(now_s):
+                unpacked = _unpack_keyed(data, sender)
+                if unpacked is None:
+                    self.stats["bad_key"] += 1
+                    continue
+                out.append((unpacked[0], sender, unpacked[1]))
+        self.stats["delivered"] += len(out)
+        return out
+
+    def close(self) -> None:
+        """Undeclare everything and close the session. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._wake.set()
+        entities = [*self._publishers.values(), *self._subscribers, self._alive_sub]
+        if self._token is not None:
+            entities.append(self._token)
+        for entity in entities:
+            # Already gone with a closing session: nothing is left to release.
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        self._session.close()
+        for pump in self._pumps:
+            pump.join(timeout=2.0)
+
+    # -- extras of this transport ---------------------------------------------------------
+
+    def wait(self, timeout_s: float) -> bool:
+        """Block up to ``timeout_s`` for an arrival (or close); True if something arrived."""
+        if timeout_s <= 0:
+            return self._wake.is_set()
+        return self._wake.wait(timeout_s)
+
+    def next_due_s(self) -> float | None:
+        """Earliest time a message held by an impaired link becomes due (None: nothing held)."""
+        dues = [d for d in (link.next_due_s() for link in self._links.values()) if d is not None]
+        return min(dues) if dues else None
+
+    def peer_events(self) -> list[tuple[int, bool]]:
+        """Liveliness changes since the last call: ``(peer_id, alive)``, own token excluded."""
+        self._check_open()
+        events: list[tuple[int, bool]] = []
+        while (sample := self._alive_sub.try_recv()) is not None:
+            suffix = str(sample.key_expr)[len(self._alive_prefix) :]
+            if not suffix.isdigit() or int(suffix) == self._id:
+                continue
+            events.append((int(suffix), sample.kind == self._zenoh.SampleKind.PUT))
+        return events
+
+    def take_guidance_latencies_ms(self) -> list[float]:
+        """Publish→arrival latencies (ms, wall clock) of guidance received since the last call.
+
+        Measured when the sample reaches this process, before the link's impairment.
+        """
+        samples, self._latency_ms = self._latency_ms, []
+        return samples
+
+    def link_stats(self) -> dict[int, dict[str, int]]:
+        """Per-sender link counters (empty without impairment)."""
+        return {sender: link.stats.as_dict() for sender, link in self._links.items()}
+
+    # -- internals ------------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BusClosedError(f"ZenohBus {self._id} of swarm {self._swarm!r} is closed")
+
+    def _declare_publisher(self, key: str) -> Any:
+        if not isinstance(key, str) or not _VALID_KEY.match(key):
+            raise ValueError(f"bad bus key {key!r}: expected e.g. 'guidance' or 'state/3'")
+        zenoh = self._zenoh
+        if key == "guidance":
+            # Guidance is latency-critical: skip batching, jump the queue, never block on it.
+            qos = {
+                "express": True,
+                "priority": zenoh.Priority.INTERACTIVE_HIGH,
+                "congestion_control": zenoh.CongestionControl.DROP,
+            }
+        elif is_radio_key(key):
+            qos = {
+                "express": True,
+                "priority": zenoh.Priority.DATA_HIGH,
+                "congestion_control": zenoh.CongestionControl.DROP,
+            }
+        else:
+            qos = {
+                "priority": zenoh.Priority.DATA_LOW,
+                "congestion_control": zenoh.CongestionControl.DROP,
+            }
+        publisher = self._session.declare_publisher(self._prefix + key, **qos)
+        self._publishers[key] = publisher
+        return publisher
+
+    def _pump(self, handler: Any) -> None:
+        while True:
+            try:
+                sample = handler.recv()
+            except Exception:  # the channel closed: the subscriber was undeclared
+                return
+            arrival_ns = time.time_ns()
+            with self._lock:
+                if len(self._queue) == self._queue.maxlen:
+                    self.stats["overflow"] += 1
+                self._queue.append((arrival_ns, sample))
+            self._wake.set()
+
+    def _parse(self, sample: Any, arrival_ns: int) -> Delivery | None:
+        self.stats["received"] += 1
+        full_key = str(sample.key_expr)
+        if not full_key.startswith(self._prefix):
+            self.stats["bad_key"] += 1
+            return None
+        key = full_key[len(self._prefix) :]
+        state = _STATE_KEY.match(key)
+        if not (key == "guidance" or state or _TRUTH_KEY.match(key)):
+            self.stats["bad_key"] += 1
+            return None
+        raw = sample.attachment
+        ident = decode_attachment(raw.to_bytes() if raw is not None else None)
+        if ident is None:
+            self.stats["bad_attachment"] += 1
+            return None
+        sender, publish_ns = ident
+        if sender == self._id:
+            self.stats["self"] += 1
+            return None
+        if state and int(state.group(1)) != sender:
+            self.stats["sender_mismatch"] += 1
+            return None
+        if not is_radio_key(key):
+            self.stats["truth_received"] += 1
+        elif key == "guidance" and publish_ns is not None:
+            self._latency_ms.append((arrival_ns - publish_ns) / 1e6)
+        return key, sender, sample.payload.to_bytes()
+
+    def _link(self, sender: int) -> Any:
+        link = self._links.get(sender)
+        if link is None:
+            import netem
+
+            link = netem.Link(self._link_spec, netem.link_seed(self._seed, sender, self._id))
+            self._links[sender] = link
+        return link
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else "open"
+        return f"ZenohBus(id={self._id}, swarm={self._swarm!r}, {state})"
+
+
+# The link carries bytes only, so a one-byte tag names the radio key beside the payload (a sender
+# publishes only ``guidance`` and its own ``state/<id>``). A corrupted copy whose flipped bit lands
+# in the tag (1 byte of ~50-250) fails to map back and is counted as a bad key.
+_TAG_GUIDANCE = 0x00
+_TAG_STATE = 0x5A
+
+
+def _pack_keyed(key: str, payload: bytes) -> bytes:
+    return bytes([_TAG_GUIDANCE if key == "guidance" else _TAG_STATE]) + payload
+
+
+def _unpack_keyed(data: bytes, sender: int) -> tuple[str, bytes] | None:
+    if not data:
+        return None
+    if data[0] == _TAG_GUIDANCE:
+        return "guidance", data[1:]
+    if data[0] == _TAG_STATE:
+        return f"state/{sender}", data[1:]
+    return None
