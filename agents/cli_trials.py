@@ -129,6 +129,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="reuse every run whose summary.json exists instead of redoing it",
     )
     p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="runs at once (default 1; each --inproc run keeps one core busy)",
+    )
+    p.add_argument(
         "--timeout",
         type=float,
         default=None,
@@ -174,12 +181,21 @@ def _handle(args: argparse.Namespace) -> int:
     timeout_s = args.timeout if args.timeout is not None else 120.0 + 4.0 * grid.duration_s
     if timeout_s <= 0:
         return _error(f"--timeout {timeout_s:g}: must be > 0 seconds")
+    if args.jobs < 1:
+        return _error(f"--jobs {args.jobs}: must be >= 1")
     run_fn = subprocess_runner(inproc=args.inproc, timeout_s=timeout_s)
     progress = ProgressBar(sys.stderr, len(trials))
     started = time.monotonic()
     rows: list[dict] = []
     try:
-        rows = run_grid(trials, args.out, run_fn, resume=args.resume, on_done=progress.update)
+        rows = run_grid(
+            trials,
+            args.out,
+            run_fn,
+            resume=args.resume,
+            on_done=progress.update,
+            jobs=args.jobs,
+        )
     finally:
         progress.close()
         if not rows:  # interrupted: tabulate whatever the CSV holds

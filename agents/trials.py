@@ -23,8 +23,10 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -32,6 +34,7 @@ __all__ = [
     "KEY_METRICS",
     "RunResult",
     "SettingStats",
+    "SubprocessRunner",
     "Trial",
     "TrialGrid",
     "aggregate",
@@ -159,42 +162,80 @@ def _read_summary(run_dir: Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def subprocess_runner(
-    *, inproc: bool, timeout_s: float, python: str = sys.executable, extra_args: Sequence[str] = ()
-) -> RunFn:
+class SubprocessRunner:
     """A run function that starts ``python -m agents.cli swarm ...`` for each trial.
 
-    The run gets its own process group so that a timed-out launcher is stopped together with the
-    router and agent processes it started.
+    Each run gets its own process group so that a timed-out launcher is stopped together with
+    the router and agent processes it started; :meth:`stop_all` stops every run still going
+    (the grid calls it when interrupted).
     """
 
-    def run(trial: Trial, run_dir: Path) -> RunResult:
-        cmd = [python, "-m", "agents.cli", "swarm", "--agents", str(trial.agents)]
+    def __init__(
+        self,
+        *,
+        inproc: bool,
+        timeout_s: float,
+        python: str = sys.executable,
+        extra_args: Sequence[str] = (),
+    ) -> None:
+        self.inproc, self.timeout_s, self.python = inproc, timeout_s, python
+        self.extra_args = tuple(extra_args)
+        self._live: set[subprocess.Popen] = set()
+        self._lock = threading.Lock()
+
+    def command(self, trial: Trial, run_dir: Path) -> list[str]:
+        """The swarm command line of one trial (the contract of ``emberline swarm``)."""
+        cmd = [self.python, "-m", "agents.cli", "swarm", "--agents", str(trial.agents)]
         cmd += ["--scenario", trial.scenario, "--seed", str(trial.seed)]
         cmd += ["--duration", f"{trial.duration_s:g}", "--link", trial.link]
-        cmd += ["--beacon-hz", f"{trial.beacon_hz:g}", *extra_args]
-        cmd += [*(["--inproc"] if inproc else []), "--out", str(run_dir)]
+        cmd += ["--beacon-hz", f"{trial.beacon_hz:g}", *self.extra_args]
+        return [*cmd, *(["--inproc"] if self.inproc else []), "--out", str(run_dir)]
+
+    def __call__(self, trial: Trial, run_dir: Path) -> RunResult:
         start = time.monotonic()
         with open(run_dir / "run.log", "wb") as log:
             proc = subprocess.Popen(
-                cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+                self.command(trial, run_dir),
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
             )
+            with self._lock:
+                self._live.add(proc)
             try:
-                returncode = proc.wait(timeout=timeout_s)
+                returncode = proc.wait(timeout=self.timeout_s)
             except subprocess.TimeoutExpired:
                 _stop_group(proc)
                 wall_s = time.monotonic() - start
-                return RunResult("timeout", None, None, wall_s, f"no result after {timeout_s:g} s")
+                message = f"no result after {self.timeout_s:g} s"
+                return RunResult("timeout", None, None, wall_s, message)
             except BaseException:
                 _stop_group(proc)  # Ctrl-C: leave no run behind
                 raise
+            finally:
+                with self._lock:
+                    self._live.discard(proc)
         wall_s = time.monotonic() - start
         summary = _read_summary(run_dir)
         if summary is None:
             return RunResult("crashed", None, returncode, wall_s, _log_tail(run_dir / "run.log"))
         return RunResult("ok", summary, returncode, wall_s)
 
-    return run
+    def stop_all(self) -> None:
+        """Stop every run still going (SIGINT to its group, then SIGKILL)."""
+        with self._lock:
+            live = list(self._live)
+        for proc in live:
+            _stop_group(proc)
+
+
+def subprocess_runner(
+    *, inproc: bool, timeout_s: float, python: str = sys.executable, extra_args: Sequence[str] = ()
+) -> SubprocessRunner:
+    """The default run function: a :class:`SubprocessRunner`."""
+    return SubprocessRunner(
+        inproc=inproc, timeout_s=timeout_s, python=python, extra_args=extra_args
+    )
 
 
 def _stop_group(proc: subprocess.Popen) -> None:
@@ -273,8 +314,9 @@ def run_grid(
     *,
     resume: bool = False,
     on_done: Callable[[int, int, Trial, dict], None] | None = None,
+    jobs: int = 1,
 ) -> list[dict]:
-    """Run every trial (in order), one row each; a crash or timeout is a row, never an abort.
+    """Run every trial, one row each; a crash or timeout is a row, never an abort.
 
     Parameters
     ----------
@@ -282,43 +324,80 @@ def run_grid(
     out_dir : Path
         Output directory; each run writes under ``out_dir/runs/<setting>``.
     run_fn : callable (Trial, run_dir) -> RunResult
+        With a ``stop_all()`` method, it is called when the grid is interrupted.
     resume : bool
         Reuse every run whose ``summary.json`` exists (a finished run) instead of redoing it.
         Without it, a stale summary is removed first so that it cannot mask a crash.
     on_done : callable (done, total, trial, row), optional
-        Called after each run (the progress bar).
+        Called after each run, in completion order (the progress bar).
+    jobs : int
+        Runs at once (threads waiting on run_fn); 1 runs them one after the other, in order.
 
     Returns
     -------
     list of dict
-        The rows, also written to ``out_dir/trials.csv`` after every run (so an interrupted grid
-        leaves its finished rows behind).
+        The rows in grid order, also written to ``out_dir/trials.csv`` after every run (so an
+        interrupted grid leaves its finished rows behind).
     """
-    rows: list[dict] = []
     out_dir.mkdir(parents=True, exist_ok=True)
-    for done, trial in enumerate(trials, start=1):
-        run_dir = out_dir / "runs" / trial.setting
-        run_dir.mkdir(parents=True, exist_ok=True)
-        summary = _read_summary(run_dir) if resume else None
-        if summary is not None:
-            previous = _read_trial_record(run_dir)
-            result = RunResult("ok", summary, previous.get("returncode"), previous.get("wall_s", 0))
-            row = _row(trial, result, reused=True)
-        else:
-            (run_dir / "summary.json").unlink(missing_ok=True)
-            try:
-                result = run_fn(trial, run_dir)
-            except Exception as exc:  # a broken runner is a crashed row, not a lost grid
-                result = RunResult("crashed", None, None, 0.0, f"{type(exc).__name__}: {exc}")
-            record = {**asdict(trial), "link": trial.link, "status": result.status}
-            record |= {"returncode": result.returncode, "wall_s": result.wall_s}
-            (run_dir / "trial.json").write_text(json.dumps(record | {"message": result.message}))
-            row = _row(trial, result, reused=False)
-        rows.append(row)
-        write_csv(out_dir / "trials.csv", rows)
+    rows: dict[int, dict] = {}
+
+    def finish(index: int, row: dict) -> None:
+        rows[index] = row
+        write_csv(out_dir / "trials.csv", [rows[i] for i in sorted(rows)])
         if on_done is not None:
-            on_done(done, len(trials), trial, row)
-    return rows
+            on_done(len(rows), len(trials), trials[index], row)
+
+    todo = []
+    for index, trial in enumerate(trials):
+        reused = _reused_row(trial, out_dir) if resume else None
+        if reused is None:
+            todo.append(index)
+        else:
+            finish(index, reused)
+    if jobs <= 1:
+        for index in todo:
+            finish(index, _execute(trials[index], out_dir, run_fn))
+    else:
+        pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="trial")
+        futures = {pool.submit(_execute, trials[i], out_dir, run_fn): i for i in todo}
+        try:
+            for future in as_completed(futures):
+                finish(futures[future], future.result())
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            stop_all = getattr(run_fn, "stop_all", None)
+            if stop_all is not None:
+                stop_all()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return [rows[i] for i in range(len(trials))]
+
+
+def _reused_row(trial: Trial, out_dir: Path) -> dict | None:
+    run_dir = out_dir / "runs" / trial.setting
+    summary = _read_summary(run_dir)
+    if summary is None:
+        return None
+    previous = _read_trial_record(run_dir)
+    result = RunResult("ok", summary, previous.get("returncode"), previous.get("wall_s", 0.0))
+    return _row(trial, result, reused=True)
+
+
+def _execute(trial: Trial, out_dir: Path, run_fn: RunFn) -> dict:
+    run_dir = out_dir / "runs" / trial.setting
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "summary.json").unlink(missing_ok=True)
+    try:
+        result = run_fn(trial, run_dir)
+    except Exception as exc:  # a broken runner is a crashed row, not a lost grid
+        result = RunResult("crashed", None, None, 0.0, f"{type(exc).__name__}: {exc}")
+    record = {**asdict(trial), "link": trial.link, "status": result.status}
+    record |= {"returncode": result.returncode, "wall_s": result.wall_s, "message": result.message}
+    (run_dir / "trial.json").write_text(json.dumps(record))
+    return _row(trial, result, reused=False)
 
 
 def _read_trial_record(run_dir: Path) -> dict:

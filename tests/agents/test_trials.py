@@ -170,6 +170,26 @@ def test_without_resume_a_stale_summary_cannot_mask_a_crash(tmp_path):
     assert not (tmp_path / "runs" / trials[0].setting / "summary.json").exists()
 
 
+def test_parallel_jobs_give_the_same_rows_in_grid_order(tmp_path):
+    trials = SMALL.trials()
+    serial = run_grid(trials, tmp_path / "serial", FakeRunner())
+    parallel = run_grid(trials, tmp_path / "parallel", FakeRunner(), jobs=3)
+    assert parallel == serial
+
+
+def test_an_interrupted_parallel_grid_stops_the_runs_still_going(tmp_path):
+    class StoppableRunner(FakeRunner):
+        stopped = False
+
+        def stop_all(self):
+            self.stopped = True
+
+    runner = StoppableRunner(interrupt_at=3)
+    with pytest.raises(KeyboardInterrupt):
+        run_grid(SMALL.trials(), tmp_path, runner, jobs=2)
+    assert runner.stopped
+
+
 def test_flatten_summary_keeps_scalars_flattens_dicts_and_counts_lists():
     flat = flatten_summary(
         {
