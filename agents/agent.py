@@ -1,0 +1,526 @@
+"""The sans-I/O agent: ``Agent.handle(event, now_s) -> list[Action]``.
+
+One class plays both roles; the role comes from ``election.Leadership`` and can change at any
+tick. The mode comes from ``statemachine.MissionStateMachine``; this module only turns
+observations into triggers and modes into commands:
+
+* NOMINAL / DEGRADED: the leader flies ``tangent_follow`` along its latest perimeter; a
+  follower flies its formation slot. DEGRADED uses the same commands on the dead-reckoned
+  navigation solution.
+* HANDOVER: followers keep the propagated formation target while the election runs.
+* AVOID: the collision-buffer repulsion replaces the horizontal command.
+* SAFE_HOLD: stop, climb to the safe altitude (own layer) and hold.
+
+Messages are ``codec.Guidance`` / ``codec.State`` objects already decoded and replay-checked
+by the runtime. Nothing here reads a clock or touches a socket.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import codec
+from agents import events as ev
+from agents.budget import fit_polylines_to_budget
+from agents.election import NO_LEADER, ElectionConfig, Leadership
+from agents.formation import (
+    AvoidParams,
+    FormationParams,
+    LeaderEstimate,
+    LeaderTrack,
+    avoidance,
+    consensus_term,
+    formation_velocity,
+    limit_velocity,
+    offset_target,
+    rotate,
+    slot_offset,
+)
+from agents.health import health_score
+from agents.statemachine import MissionStateMachine, Mode, Trigger
+from agents.tangent import TangentParams, tangent_follow
+
+__all__ = ["Agent", "AgentParams"]
+
+TS_MOD = 1 << 32
+SEQ_MOD = 1 << 16
+FORMATIONS = ("offset", "perimeter-slot")
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    """Everything the agent logic needs to know about its mission (SI units)."""
+
+    agent_id: int
+    n_agents: int
+    start_leader: int = 0
+    guidance_hz: float = 2.0
+    beacon_hz: float = 5.0
+    formation: str = "offset"
+    byte_budget: int = 250
+    cruise_alt_m: float = 80.0
+    layer_step_m: float = 4.0
+    n_layers: int = 3
+    safe_alt_m: float = 120.0
+    v_climb_mps: float = 2.5
+    k_alt_per_s: float = 0.5
+    control_hz: float = 10.0
+    peer_fresh_s: float = 1.5
+    search_heading_rad: float = 0.0
+    lease_periods: float = 3.0
+    tangent: TangentParams = field(default_factory=TangentParams)
+    formation_params: FormationParams = field(default_factory=FormationParams)
+    avoid: AvoidParams = field(default_factory=AvoidParams)
+    election: ElectionConfig | None = None
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.agent_id < 255:
+            raise ValueError(f"AgentParams.agent_id must be in 0..254, got {self.agent_id}")
+        if self.n_agents < 1 or self.agent_id >= self.n_agents:
+            raise ValueError(
+                f"AgentParams.n_agents={self.n_agents} must exceed agent_id={self.agent_id}"
+            )
+        if self.formation not in FORMATIONS:
+            raise ValueError(
+                f"AgentParams.formation must be one of {FORMATIONS}, got {self.formation!r}"
+            )
+        if self.guidance_hz <= 0 or self.beacon_hz <= 0:
+            raise ValueError("AgentParams.guidance_hz and beacon_hz must be > 0")
+
+    @property
+    def layer_alt_m(self) -> float:
+        return self.cruise_alt_m + self.layer_step_m * (self.agent_id % self.n_layers)
+
+    def election_config(self) -> ElectionConfig:
+        if self.election is not None:
+            return self.election
+        return ElectionConfig(lease_s=self.lease_periods / self.guidance_hz)
+
+
+@dataclass
+class _Peer:
+    t_s: float
+    xyz: np.ndarray
+    v: np.ndarray
+    role: int
+    mode: int
+    leader: int
+
+
+class Agent:
+    """One UAV's decisions. Feed it events; execute the actions it returns."""
+
+    def __init__(self, params: AgentParams, now_s: float = 0.0) -> None:
+        self.p = params
+        self.id = params.agent_id
+        self.sm = MissionStateMachine()
+        self.lead = Leadership(
+            params.agent_id, params.start_leader, now_s, params.election_config()
+        )
+        self.nav: ev.NavSolution | None = None
+        self.peers: dict[int, _Peer] = {}
+        self.beacon_rx: dict[int, deque[float]] = {}
+        self.leader_est: LeaderEstimate | None = None
+        self.track = LeaderTrack()
+        self.cmd_v = np.zeros(3)
+        self.target_xy: np.ndarray | None = None
+        self.battery_frac = 1.0
+        # Perimeter picture: own (leader) or received (follower).
+        self.perimeter: tuple[np.ndarray, ...] = ()
+        self.perimeter_closed: tuple[bool, ...] = ()
+        self.perimeter_footprint: np.ndarray | None = None
+        self.perimeter_src: dict = {}
+        self.frame_gsd_m = 0.0
+        self.frame_eps_m = 0.0
+        self.confidence = 1.0
+        self.last_tangent: ev.SetVelocity | None = None
+        # Schedules and counters.
+        self._next_beacon_s = now_s + (self.id % 7) * 0.013  # desynchronise beacons
+        self._next_guidance_s = now_s
+        self._last_tick_s = now_s
+        self._seq = {"guidance": 0, "state": 0}
+        self.guidance_rx: list[tuple[float, float, int, int, int]] = []  # recv, ts, snd, term, seq
+        self.last_valid_guidance_s: float | None = None
+        self.last_valid_guidance_ts_s: float | None = None
+        self.sent_guidance: list[dict] = []
+        self.log: list[ev.Log] = []
+        self._changes_seen = 0
+
+    # ---- facade ---------------------------------------------------------------------------
+
+    @property
+    def role(self) -> int:
+        return int(self.lead.role)
+
+    @property
+    def is_leader(self) -> bool:
+        return self.lead.is_leader
+
+    @property
+    def mode(self) -> Mode:
+        return self.sm.mode
+
+    def handle(self, event: ev.Event, now_s: float) -> list[ev.Action]:
+        """Process one event at mission time ``now_s``; return the actions to execute."""
+        actions: list[ev.Action] = []
+        if isinstance(event, ev.NavSolution):
+            self._on_nav(event, actions)
+        elif isinstance(event, ev.MessageReceived):
+            self._on_message(event, now_s, actions)
+        elif isinstance(event, ev.SensorFrame):
+            self._on_frame(event)
+        elif isinstance(event, ev.PeerLost):
+            self.lead.on_peer_lost(event.peer_id, now_s)
+            self.peers.pop(event.peer_id, None)
+            actions.append(ev.Log("peer_lost", {"peer": event.peer_id}))
+        elif isinstance(event, ev.PeerFound):
+            actions.append(ev.Log("peer_found", {"peer": event.peer_id}))
+        elif isinstance(event, ev.Tick):
+            self._on_tick(event, now_s, actions)
+        self._leadership_actions(now_s, actions)
+        return actions
+
+    # ---- inputs ---------------------------------------------------------------------------
+
+    def _fire(self, trigger: Trigger, actions: list[ev.Action]) -> None:
+        old, new = self.sm.fire(trigger)
+        if old != new:
+            actions.append(ev.ChangeState(int(old), int(new), trigger.value))
+
+    def _on_nav(self, nav: ev.NavSolution, actions: list[ev.Action]) -> None:
+        self.nav = nav
+        f = self.sm.facts
+        if nav.dr_timed_out and not f.dr_expired:
+            self._fire(Trigger.DR_TIMEOUT, actions)
+        elif nav.gnss_degraded and f.gnss_ok:
+            self._fire(Trigger.GNSS_DEGRADED, actions)
+        elif not nav.gnss_degraded and not f.gnss_ok:
+            self._fire(Trigger.GNSS_RECOVERED, actions)
+
+    def _on_frame(self, frame: ev.SensorFrame) -> None:
+        if not self.is_leader:
+            return
+        self.confidence = float(frame.confidence)
+        if frame.polylines_m:
+            self.perimeter = tuple(np.asarray(p, dtype=np.float64) for p in frame.polylines_m)
+            self.perimeter_closed = tuple(frame.closed)
+            self.perimeter_footprint = (
+                np.asarray(frame.footprint_m, dtype=np.float64) if frame.footprint_m else None
+            )
+            self.frame_gsd_m = float(frame.gsd_m)
+            self.perimeter_src = {"sender": self.id, "frame_t_s": frame.t_s}
+
+    def _on_message(self, msg_ev: ev.MessageReceived, now_s: float, actions: list) -> None:
+        msg, sender = msg_ev.message, msg_ev.sender_id
+        if isinstance(msg, codec.State):
+            self._on_state(sender, msg, now_s)
+        elif isinstance(msg, codec.Guidance):
+            self._on_guidance(sender, msg, now_s, actions)
+
+    def _msg_time_s(self, ts_ms: int, now_s: float) -> float:
+        """Unwrap a uint32 ms stamp to the mission second nearest ``now_s``."""
+        now_ms = round(now_s * 1000.0)
+        d = (int(ts_ms) - now_ms) % TS_MOD
+        if d >= TS_MOD // 2:
+            d -= TS_MOD
+        return (now_ms + d) / 1000.0
+
+    def _on_state(self, sender: int, msg, now_s: float) -> None:
+        t_msg = self._msg_time_s(msg.ts_ms, now_s)
+        pose = msg.pose
+        self.peers[sender] = _Peer(
+            t_msg,
+            np.array([pose.x_m, pose.y_m, pose.z_m]),
+            np.array([msg.vx_mps, msg.vy_mps, msg.vz_mps]),
+            int(msg.role),
+            int(msg.mode),
+            int(msg.leader),
+        )
+        rx = self.beacon_rx.setdefault(sender, deque(maxlen=64))
+        rx.append(now_s)
+        self.lead.on_state(sender, msg, now_s)
+        if sender == self.lead.leader and int(msg.role) == 1 and int(msg.term) == self.lead.term:
+            self._update_leader_estimate(t_msg, pose, msg.vx_mps, msg.vy_mps)
+
+    def _on_guidance(self, sender: int, msg, now_s: float, actions: list) -> None:
+        accepted = self.lead.on_guidance(sender, msg, now_s)
+        if not accepted:
+            actions.append(ev.Log("guidance_ignored", {"sender": sender, "term": int(msg.term)}))
+            return
+        t_msg = self._msg_time_s(msg.ts_ms, now_s)
+        self.guidance_rx.append((now_s, t_msg, sender, int(msg.term), int(msg.seq)))
+        self.last_valid_guidance_s = now_s
+        self.last_valid_guidance_ts_s = t_msg
+        pose = msg.pose
+        v = float(msg.v_mps)
+        self._update_leader_estimate(
+            t_msg, pose, v * math.cos(pose.yaw_rad), v * math.sin(pose.yaw_rad)
+        )
+        if msg.polylines:
+            self.perimeter = tuple(
+                np.asarray(pl.points, dtype=np.float64).reshape(-1, 2) for pl in msg.polylines
+            )
+            self.perimeter_closed = tuple(bool(pl.closed) for pl in msg.polylines)
+            self.perimeter_footprint = None
+            self.perimeter_src = {
+                "sender": sender,
+                "term": int(msg.term),
+                "seq": int(msg.seq),
+                "ts_s": t_msg,
+                "pose": [pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad],
+                "recv_s": now_s,
+            }
+            self.frame_gsd_m = float(msg.gsd_m)
+            self.frame_eps_m = float(msg.eps_m)
+
+    def _update_leader_estimate(self, t_s: float, pose, vx: float, vy: float) -> None:
+        old = self.leader_est
+        if old is not None and t_s <= old.t_s:
+            return  # an older sample than what we have (beacon and guidance interleave)
+        w = 0.0
+        if old is not None and 0.05 < t_s - old.t_s < 2.0:
+            course_new = math.atan2(vy, vx)
+            course_old = math.atan2(old.vy_mps, old.vx_mps)
+            dpsi = (course_new - course_old + math.pi) % (2 * math.pi) - math.pi
+            w_raw = dpsi / (t_s - old.t_s) if math.hypot(vx, vy) > 1.0 else 0.0
+            w = 0.6 * old.yaw_rate_radps + 0.4 * w_raw
+        self.leader_est = LeaderEstimate(t_s, pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad, vx, vy, w)
+        self.track.add((pose.x_m, pose.y_m))
+
+    # ---- leadership bookkeeping -----------------------------------------------------------
+
+    def _leadership_actions(self, now_s: float, actions: list[ev.Action]) -> None:
+        changes = self.lead.changes
+        while self._changes_seen < len(changes):
+            reason, old_role, term, leader = changes[self._changes_seen]
+            self._changes_seen += 1
+            actions.append(ev.ChangeRole(old_role, self.role, term, leader, reason))
+            old_role = self.role
+            if reason in ("higher_term", "lower_id_claimant", "claimed"):
+                self.track.clear()
+                if leader != self.id:
+                    self.leader_est = None
+            if reason == "claimed":
+                self._next_guidance_s = now_s  # announce the new term at once
+        f = self.sm.facts
+        if self.lead.in_handover and f.leader_ok:
+            resigned = self.lead.resigned_at_s is not None
+            self._fire(Trigger.LEADER_WEAK if resigned else Trigger.LEADER_LOST, actions)
+        elif not self.lead.in_handover and not f.leader_ok and self.lead.has_valid_leader(now_s):
+            self._fire(Trigger.LEADER_ELECTED, actions)
+
+    # ---- periodic duties ------------------------------------------------------------------
+
+    def health(self, now_s: float) -> float:
+        gnss = self.nav.gnss_status if self.nav is not None else 0
+        return health_score(self.battery_frac, gnss, self.link_quality(now_s), self.confidence)
+
+    def link_quality(self, now_s: float, window_s: float = 2.0) -> float:
+        q = []
+        for peer, rx in self.beacon_rx.items():
+            if peer not in self.peers or not rx:
+                continue
+            # Expect beacons only since we first heard this peer (no penalty at start-up).
+            span = min(window_s, now_s - rx[0] + 1.0 / self.p.beacon_hz)
+            expected = max(1.0, self.p.beacon_hz * span)
+            q.append(min(1.0, sum(1 for t in rx if now_s - t <= window_s) / expected))
+        return float(np.mean(q)) if q else 1.0
+
+    def _on_tick(self, tick: ev.Tick, now_s: float, actions: list[ev.Action]) -> None:
+        dt = max(1e-3, now_s - self._last_tick_s)
+        self._last_tick_s = now_s
+        self.battery_frac = float(tick.battery_frac)
+        self.lead.tick(now_s, self.health(now_s))
+        self._leadership_actions(now_s, actions)
+        if self.nav is None:
+            return
+        cmd = self._command(now_s, actions)
+        limits = self.p.formation_params
+        cmd[:2] = limit_velocity(cmd[:2], self.cmd_v[:2], dt, limits.v_max_mps, limits.a_max_mps2)
+        cmd[2] = float(np.clip(cmd[2], -self.p.v_climb_mps, self.p.v_climb_mps))
+        self.cmd_v = cmd
+        actions.append(ev.SetVelocity(float(cmd[0]), float(cmd[1]), float(cmd[2])))
+        if now_s >= self._next_beacon_s:
+            self._next_beacon_s = max(self._next_beacon_s + 1.0 / self.p.beacon_hz, now_s)
+            actions.append(ev.Publish(f"state/{self.id}", self._state_msg(now_s)))
+        if self.is_leader and now_s >= self._next_guidance_s:
+            self._next_guidance_s = max(self._next_guidance_s + 1.0 / self.p.guidance_hz, now_s)
+            actions.append(ev.Publish("guidance", self._guidance_msg(now_s)))
+
+    def _peer_positions(self, now_s: float) -> dict[int, np.ndarray]:
+        out = {}
+        for i, pr in self.peers.items():
+            age = now_s - pr.t_s
+            if age <= self.p.peer_fresh_s:
+                out[i] = pr.xyz + pr.v * min(age, 1.0)
+        return out
+
+    def _command(self, now_s: float, actions: list[ev.Action]) -> np.ndarray:
+        nav = self.nav
+        me = np.array([nav.x_m, nav.y_m, nav.z_m])
+        mode = self.sm.mode
+        alt_target = self.p.layer_alt_m
+        if mode == Mode.SAFE_HOLD:
+            alt_target = self.p.safe_alt_m + self.p.layer_step_m * (self.id % self.p.n_layers)
+            return np.array([0.0, 0.0, self.p.k_alt_per_s * (alt_target - nav.z_m)])
+        # Collision buffers first: they override everything below.
+        peers = self._peer_positions(now_s)
+        rep, conflict, _ = avoidance(me, list(peers.values()), self.p.avoid, mode == Mode.AVOID)
+        if conflict and self.sm.facts.buffer_clear:
+            self._fire(Trigger.BUFFER_BREACH, actions)
+        elif not conflict and not self.sm.facts.buffer_clear:
+            self._fire(Trigger.BUFFER_CLEAR, actions)
+        vz = self.p.k_alt_per_s * (alt_target - nav.z_m)
+        if self.sm.mode == Mode.AVOID:
+            return np.array([rep[0], rep[1], vz + rep[2]])
+        h = self._leader_command(me) if self.is_leader else self._follower_command(me, now_s, peers)
+        return np.array([h[0], h[1], vz])
+
+    def _leader_command(self, me: np.ndarray) -> np.ndarray:
+        res = None
+        if self.perimeter:
+            res = tangent_follow(
+                (me[0], me[1]),
+                self.perimeter,
+                self.perimeter_closed,
+                self.p.tangent,
+                self.perimeter_footprint,
+            )
+        if res is not None:
+            self.last_tangent = ev.SetVelocity(res.vx_mps, res.vy_mps, 0.0)
+            self.target_xy = np.array(res.nearest_xy)
+            return np.array([res.vx_mps, res.vy_mps])
+        if self.last_tangent is not None:
+            return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
+        v = 0.5 * self.p.tangent.v0_mps
+        return v * np.array(
+            [math.cos(self.p.search_heading_rad), math.sin(self.p.search_heading_rad)]
+        )
+
+    def slot(self) -> int:
+        """This follower's slot: its rank among the non-leader ids, from 1."""
+        others = [i for i in range(self.p.n_agents) if i != self.lead.leader]
+        return others.index(self.id) + 1 if self.id in others else 1
+
+    def _follower_command(self, me: np.ndarray, now_s: float, peers: dict) -> np.ndarray:
+        est = self.leader_est
+        if est is None:
+            self.target_xy = None
+            return np.zeros(2)
+        fp = self.p.formation_params
+        slot = self.slot()
+        target, v_t = offset_target(est, slot, now_s, fp)
+        if self.p.formation == "perimeter-slot":
+            head, _ = est.propagate(now_s)
+            behind = self.track.behind(head, slot * fp.slot_spacing_m)
+            if behind is not None:
+                target = behind
+                v_t = np.array([est.vx_mps, est.vy_mps])
+        self.target_xy = target
+        # Consensus on the virtual leader among fresh follower peers (offset mode).
+        cons = np.zeros(2)
+        if self.p.formation == "offset":
+            _, yaw = est.propagate(now_s)
+            others = [i for i in range(self.p.n_agents) if i != self.lead.leader]
+            mine = me[:2] - rotate(yaw, slot_offset(slot, fp))
+            virt = []
+            for j, q in peers.items():
+                if j == self.lead.leader or j not in others:
+                    continue
+                o_j = slot_offset(others.index(j) + 1, fp)
+                virt.append(q[:2] - rotate(yaw, o_j))
+            cons = consensus_term(mine, virt)
+            cons = np.clip(cons, -5.0, 5.0)
+        return formation_velocity(me[:2], target, v_t, cons, fp)
+
+    # ---- outgoing messages ----------------------------------------------------------------
+
+    def _next_seq(self, stream: str) -> int:
+        s = self._seq[stream]
+        self._seq[stream] = (s + 1) % SEQ_MOD
+        return s
+
+    def _pose(self) -> codec.Pose:
+        nav = self.nav
+        return codec.Pose(nav.x_m, nav.y_m, nav.z_m, nav.yaw_rad)
+
+    def _state_msg(self, now_s: float) -> codec.State:
+        nav = self.nav
+        gnss = int(nav.gnss_status)
+        return codec.State(
+            sender=self.id,
+            seq=self._next_seq("state"),
+            ts_ms=round(now_s * 1000.0) % TS_MOD,
+            term=self.lead.term,
+            leader=self.lead.leader if self.lead.leader != NO_LEADER else NO_LEADER,
+            role=codec.Role(self.role),
+            mode=codec.Mode(int(self.sm.mode)),
+            pose=self._pose(),
+            vx_mps=nav.vx_mps,
+            vy_mps=nav.vy_mps,
+            vz_mps=nav.vz_mps,
+            health=self.health(now_s),
+            gnss=codec.GnssStatus(min(gnss, 2)),
+            battery_frac=min(1.0, max(0.0, self.battery_frac)),
+            pos_sigma_m=nav.pos_sigma_m,
+        )
+
+    def preview_guidance(self, now_s: float) -> codec.Guidance:
+        """The Guidance this leader would send now (no sequence number used, nothing logged)."""
+        return self._build_guidance(now_s, self._seq["guidance"])[0]
+
+    def _guidance_msg(self, now_s: float) -> codec.Guidance:
+        msg, info = self._build_guidance(now_s, self._next_seq("guidance"))
+        self.sent_guidance.append(info)
+        return msg
+
+    def _build_guidance(self, now_s: float, seq: int) -> tuple[codec.Guidance, dict]:
+        nav = self.nav
+        speed = math.hypot(nav.vx_mps, nav.vy_mps)
+        ts_ms = round(now_s * 1000.0) % TS_MOD
+        # The wire's yaw is the course over ground: followers propagate along it.
+        yaw = math.atan2(nav.vy_mps, nav.vx_mps) if speed > 1.0 else nav.yaw_rad
+        pose = codec.Pose(nav.x_m, nav.y_m, nav.z_m, yaw)
+        gsd = self.frame_gsd_m if self.frame_gsd_m > 0 else 0.1
+
+        def build(polys, flags, eps):
+            return codec.Guidance(
+                sender=self.id,
+                seq=seq,
+                ts_ms=ts_ms,
+                term=self.lead.term,
+                gsd_m=gsd,
+                eps_m=eps,
+                pose=pose,
+                v_mps=speed,
+                polylines=tuple(
+                    codec.Polyline(tuple((float(x), float(y)) for x, y in p), bool(c))
+                    for p, c in zip(polys, flags, strict=True)
+                ),
+            )
+
+        eps0 = max(self.frame_eps_m, 2.0 * gsd)
+        polys, flags, eps, size = fit_polylines_to_budget(
+            list(self.perimeter),
+            list(self.perimeter_closed),
+            eps0,
+            self.p.byte_budget,
+            lambda ps, fs, e: codec.encoded_size(build(ps, fs, e)),
+        )
+        info = {
+            "seq": seq,
+            "term": self.lead.term,
+            "t_s": now_s,
+            "size_bytes": size,
+            "eps_m": eps,
+            "n_vertices": int(sum(len(p) for p in polys)),
+            "src": dict(self.perimeter_src),
+            "footprint_m": None
+            if self.perimeter_footprint is None
+            else self.perimeter_footprint.tolist(),
+        }
+        return build(polys, flags, eps), info

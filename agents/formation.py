@@ -1,0 +1,218 @@
+"""Follower guidance: formation targets, spacing consensus, collision buffers, limits.
+
+Offset mode (paper F): ``p_i* = p_L + R(psi_L) o_i`` with the leader's pose propagated from its
+last message at its speed. Slots form lanes behind the leader on the unburned (right) side, so
+no follower is stationed over the fire. A light consensus term makes the followers agree on
+where the virtual leader is (``p_j - R o_j``), which damps the spread of their errors.
+
+Perimeter-slot mode: follower k holds the point ``k * slot_spacing_m`` of arc length behind
+the leader along the leader's guided track (the stand-off line of the received perimeter).
+
+Collision buffers (horizontal distance, altitude layers) are checked against every peer's
+propagated beacon; inside the warning zone a repulsion overrides the formation command.
+
+Positions ENU metres, velocities m/s, yaw CCW from east.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "AvoidParams",
+    "FormationParams",
+    "LeaderTrack",
+    "avoidance",
+    "formation_velocity",
+    "limit_velocity",
+    "offset_target",
+    "slot_offset",
+]
+
+
+@dataclass(frozen=True)
+class FormationParams:
+    """Formation geometry and the follower's velocity loop."""
+
+    spacing_m: float = 20.0
+    lanes: int = 3
+    slot_spacing_m: float = 20.0
+    k_pos_per_s: float = 0.6  # position gain: m/s of command per m of error
+    k_consensus: float = 0.15
+    v_max_mps: float = 15.0
+    a_max_mps2: float = 4.0
+
+
+@dataclass(frozen=True)
+class AvoidParams:
+    """Collision buffers: a peer closer than ``buffer_m`` horizontally *and* within
+    ``layer_m`` vertically is a violation; the warning zone ``warn_factor * buffer_m`` triggers
+    AVOID (hysteresis: clear again only beyond ``clear_factor * buffer_m``)."""
+
+    buffer_m: float = 8.0
+    layer_m: float = 6.0
+    warn_factor: float = 1.8
+    clear_factor: float = 2.2
+    v_avoid_mps: float = 6.0
+
+
+def slot_offset(slot: int, params: FormationParams = FormationParams()) -> tuple[float, float]:
+    """Offset of follower slot ``slot`` (1..N-1) in the leader's body frame (x fwd, y left).
+
+    Slots fill rows behind the leader, each row ``lanes`` wide towards the right (unburned)
+    side: slot 1 straight behind, slot 2 behind-right, ...
+    """
+    if slot < 1:
+        raise ValueError(f"slot_offset: follower slots start at 1, got {slot}")
+    row = (slot - 1) // params.lanes + 1
+    lane = (slot - 1) % params.lanes
+    return (-row * params.spacing_m, -lane * params.spacing_m)
+
+
+def rotate(yaw_rad: float, v: tuple[float, float]) -> np.ndarray:
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+@dataclass
+class LeaderEstimate:
+    """The leader's pose at ``t_s`` (from Guidance or its State beacon) and its motion."""
+
+    t_s: float
+    x_m: float
+    y_m: float
+    z_m: float
+    yaw_rad: float
+    vx_mps: float
+    vy_mps: float
+    yaw_rate_radps: float = 0.0
+
+    def propagate(self, now_s: float, max_dt_s: float = 3.0) -> tuple[np.ndarray, float]:
+        """Position (2,) and yaw at ``now_s``: constant speed and turn rate (bounded dt)."""
+        dt = min(max(0.0, now_s - self.t_s), max_dt_s)
+        w = self.yaw_rate_radps
+        v = np.array([self.vx_mps, self.vy_mps])
+        if abs(w) < 1e-4:
+            p = np.array([self.x_m, self.y_m]) + v * dt
+        else:
+            # Rotate the velocity vector at rate w: integral of R(w t) v dt.
+            s, c = math.sin(w * dt), math.cos(w * dt)
+            dx = (s * v[0] - (1 - c) * v[1]) / w
+            dy = ((1 - c) * v[0] + s * v[1]) / w
+            p = np.array([self.x_m + dx, self.y_m + dy])
+        return p, self.yaw_rad + w * dt
+
+
+def offset_target(
+    leader: LeaderEstimate, slot: int, now_s: float, params: FormationParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Target position (2,) and target velocity (2,) of ``slot`` at ``now_s``."""
+    p_l, yaw = leader.propagate(now_s)
+    o = slot_offset(slot, params)
+    r_o = rotate(yaw, o)
+    v_l = rotate(leader.yaw_rate_radps * (now_s - leader.t_s), (leader.vx_mps, leader.vy_mps))
+    # Feed-forward of the rotating offset: w x (R o).
+    v_rot = leader.yaw_rate_radps * np.array([-r_o[1], r_o[0]])
+    return p_l + r_o, v_l + v_rot
+
+
+class LeaderTrack:
+    """Breadcrumbs of the leader's path (its guided stand-off line), for perimeter slots."""
+
+    def __init__(self, step_m: float = 2.0, max_len_m: float = 600.0) -> None:
+        self.step_m = step_m
+        self.points: deque[tuple[float, float]] = deque(maxlen=int(max_len_m / step_m) + 1)
+
+    def add(self, xy: tuple[float, float]) -> None:
+        if not self.points or math.dist(self.points[-1], xy) >= self.step_m:
+            self.points.append((float(xy[0]), float(xy[1])))
+
+    def clear(self) -> None:
+        self.points.clear()
+
+    def behind(self, head_xy: np.ndarray, arc_m: float) -> np.ndarray | None:
+        """The point ``arc_m`` behind ``head_xy`` along the track, or None if too short."""
+        prev = np.asarray(head_xy, dtype=np.float64)
+        remaining = arc_m
+        for pt in reversed(self.points):
+            q = np.asarray(pt)
+            d = float(np.hypot(*(q - prev)))
+            if d >= remaining and d > 0:
+                return prev + (q - prev) * (remaining / d)
+            remaining -= d
+            prev = q
+        return None
+
+
+def formation_velocity(
+    my_xy: np.ndarray,
+    target_xy: np.ndarray,
+    target_v: np.ndarray,
+    consensus_xy: np.ndarray,
+    params: FormationParams,
+) -> np.ndarray:
+    """Feed-forward plus proportional plus consensus: the unlimited command (2,) m/s."""
+    return target_v + params.k_pos_per_s * (target_xy - my_xy) + params.k_consensus * consensus_xy
+
+
+def consensus_term(my_virtual_xy: np.ndarray, neighbour_virtual_xy: list[np.ndarray]) -> np.ndarray:
+    """Mean disagreement on the virtual leader: sum_j (v_j - v_i) / n (metres)."""
+    if not neighbour_virtual_xy:
+        return np.zeros(2)
+    return np.mean(np.asarray(neighbour_virtual_xy) - my_virtual_xy, axis=0)
+
+
+def limit_velocity(
+    cmd: np.ndarray, previous: np.ndarray, dt_s: float, v_max_mps: float, a_max_mps2: float
+) -> np.ndarray:
+    """Clip the command's magnitude to ``v_max`` and its change to ``a_max * dt``."""
+    cmd = np.asarray(cmd, dtype=np.float64)
+    n = float(np.linalg.norm(cmd))
+    if n > v_max_mps:
+        cmd = cmd * (v_max_mps / n)
+    dv = cmd - previous
+    dn = float(np.linalg.norm(dv))
+    max_dv = a_max_mps2 * max(dt_s, 1e-3)
+    if dn > max_dv:
+        cmd = previous + dv * (max_dv / dn)
+    return cmd
+
+
+def avoidance(
+    my_xyz: np.ndarray,
+    peers_xyz: list[np.ndarray],
+    params: AvoidParams,
+    in_avoid: bool,
+) -> tuple[np.ndarray, bool, float]:
+    """Repulsion (3,) m/s from peers in conflict, whether a conflict holds, nearest distance.
+
+    A conflict is a peer within the altitude layer (``|dz| < layer_m``) and closer than the
+    warning zone (or, while already avoiding, the wider clear zone: hysteresis).
+    """
+    zone = params.buffer_m * (params.clear_factor if in_avoid else params.warn_factor)
+    rep = np.zeros(3)
+    conflict = False
+    nearest = math.inf
+    for q in peers_xyz:
+        d = my_xyz - q
+        dh = float(np.hypot(d[0], d[1]))
+        if abs(d[2]) >= params.layer_m:
+            continue
+        nearest = min(nearest, dh)
+        if dh < zone:
+            conflict = True
+            away = d[:2] / dh if dh > 1e-6 else np.array([1.0, 0.0])
+            strength = (zone - dh) / zone
+            rep[:2] += away * strength
+            # Separate vertically as well: the higher one climbs, the lower one descends.
+            rep[2] += (1.0 if d[2] >= 0 else -1.0) * strength
+    if conflict:
+        n = float(np.linalg.norm(rep[:2]))
+        if n > 1e-9:
+            rep[:2] *= params.v_avoid_mps / n
+        rep[2] = float(np.clip(rep[2], -1.0, 1.0)) * 2.0
+    return rep, conflict, nearest

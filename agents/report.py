@@ -1,0 +1,564 @@
+"""Mission figures from the out-of-band truth telemetry: summary.json, events.jsonl, tracks.png.
+
+Every figure comes from the ``truth/<id>`` records the runtimes publish (true poses, what each
+agent received and when) and from the sim's ground truth, never from what an agent believes.
+Both the process launcher and the in-memory runner call ``summarize`` then ``write_outputs``.
+
+Definitions
+-----------
+formation_rms_m
+    RMS over followers and truth samples of ``|p_i - (p_L + R(psi_L) o_i)|`` with the *true*
+    leader pose (psi_L its course over ground) and the follower's slot offset; perimeter-slot
+    formations use the point ``slot * spacing`` behind the leader along the leader's true
+    track. Samples count from ``settle_s`` after the start and after each handover, while the
+    follower holds a valid leader.
+min_separation_m
+    Smallest 3-D distance between any two live agents (tracks interpolated on a common
+    0.1 s grid). ``collision_violations`` counts grid instants where a pair is closer than
+    ``collision_buffer_m`` horizontally *and* inside the altitude layer.
+guidance_latency_ms
+    Publish-to-receive over every guidance a follower accepted (receive time minus the
+    message's timestamp, both mission time).
+guidance_age_ms_p95
+    95th percentile over follower truth samples of "now minus the timestamp of the newest
+    accepted guidance".
+handovers
+    One entry per new leadership term that was claimed: ``t_s`` of the claim, ``old`` and
+    ``new`` leader, ``gap_s`` = the longest time any survivor went between the last guidance
+    of the old term and the first of the new one (the new leader counts to its claim).
+perimeter_iou
+    Followers' latest received perimeter (filled) against the sim's burning-or-burned ground,
+    evaluated inside the footprint of the frame that perimeter came from, at that frame's time;
+    averaged over the (1 Hz) samples of the run.
+path_length_norm
+    Mean path length per UAV divided by the truth perimeter length at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from agents.formation import FormationParams, slot_offset
+
+__all__ = ["load_truth", "summarize", "write_outputs"]
+
+SETTLE_S = 10.0
+
+
+def load_truth(payloads) -> list[dict]:
+    """Decode truth payloads (bytes/str JSON) into records, skipping undecodable ones."""
+    out = []
+    for p in payloads:
+        try:
+            out.append(json.loads(p))
+        except (ValueError, TypeError):
+            continue
+    return out
+
+
+def _pct(values, q) -> float | None:
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    return float(np.percentile(v, q)) if v else None
+
+
+def _pcts(values, qs=(50, 95, 99)) -> dict:
+    return {f"p{q}": _pct(values, q) for q in qs}
+
+
+def _tracks(records: list[dict]) -> dict[int, dict[str, np.ndarray]]:
+    by_id: dict[int, list[dict]] = defaultdict(list)
+    for r in records:
+        by_id[int(r["id"])].append(r)
+    tracks = {}
+    for i, rs in by_id.items():
+        rs.sort(key=lambda r: r["t_s"])
+        tracks[i] = {
+            "t": np.array([r["t_s"] for r in rs]),
+            "xyz": np.array([[r["x"], r["y"], r["z"]] for r in rs]),
+            "v": np.array([[r.get("vx", 0.0), r.get("vy", 0.0)] for r in rs]),
+            "yaw": np.array([r.get("yaw", 0.0) for r in rs]),
+            "records": rs,
+        }
+    return tracks
+
+
+def _interp_pose(track: dict, t: float):
+    ts = track["t"]
+    if t < ts[0] - 0.3 or t > ts[-1] + 0.3:
+        return None
+    x = np.interp(t, ts, track["xyz"][:, 0])
+    y = np.interp(t, ts, track["xyz"][:, 1])
+    vx = np.interp(t, ts, track["v"][:, 0])
+    vy = np.interp(t, ts, track["v"][:, 1])
+    k = int(np.clip(np.searchsorted(ts, t), 0, len(ts) - 1))
+    yaw = math.atan2(vy, vx) if math.hypot(vx, vy) > 1.0 else float(track["yaw"][k])
+    return np.array([x, y]), yaw
+
+
+def _behind_on_track(track: dict, t: float, arc_m: float):
+    ts, xyz = track["t"], track["xyz"]
+    k = int(np.searchsorted(ts, t, side="right"))
+    pts = xyz[:k, :2][::-1]
+    head = _interp_pose(track, t)
+    if head is None or len(pts) == 0:
+        return None
+    prev, remaining = head[0], arc_m
+    for q in pts:
+        d = float(np.hypot(*(q - prev)))
+        if d >= remaining and d > 0:
+            return prev + (q - prev) * (remaining / d)
+        remaining -= d
+        prev = q
+    return None
+
+
+def _handovers(tracks, events, t_end) -> list[dict]:
+    claims = sorted(
+        (e for e in events if e.get("kind") == "role" and e.get("reason") == "claimed"),
+        key=lambda e: (e["term"], e["t_s"]),
+    )
+    # Winner per term: the claimant that held it longest (lowest id on a tie).
+    by_term: dict[int, list[dict]] = defaultdict(list)
+    for e in claims:
+        by_term[int(e["term"])].append(e)
+    out = []
+    prev_leader, prev_term = _initial_leader(tracks), 0
+    for term in sorted(by_term):
+        cands = by_term[term]
+        e = min(cands, key=lambda c: c["agent"])
+        new = int(e["agent"])
+        t_h = float(e["t_s"])
+        gaps = []
+        for i, tr in tracks.items():
+            if tr["t"][-1] < t_h + 0.5 or (i == prev_leader and tr["t"][-1] < t_h + 1.0):
+                continue  # not a survivor
+            if i == prev_leader:
+                continue
+            rx = [g for r in tr["records"] for g in r.get("guidance_rx", [])]
+            old = [g[0] for g in rx if g[3] == prev_term and g[0] <= t_h + 1e-6]
+            new_rx = [g[0] for g in rx if g[3] >= term and g[0] >= t_h - 1e-6]
+            last_old = max(old) if old else None
+            first_new = t_h if i == new else min(new_rx) if new_rx else t_end
+            if last_old is not None:
+                gaps.append(first_new - last_old)
+        out.append(
+            {
+                "t_s": round(t_h, 3),
+                "old": prev_leader,
+                "new": new,
+                "term": term,
+                "claimants": sorted({int(c["agent"]) for c in cands}),
+                "gap_s": round(max(gaps), 3) if gaps else None,
+            }
+        )
+        prev_leader, prev_term = new, term
+    return out
+
+
+def _initial_leader(tracks) -> int | None:
+    for _i, tr in sorted(tracks.items()):
+        r = tr["records"][0]
+        if r.get("role") == "leader":
+            return int(r["id"])
+    return None
+
+
+def _fill(polys_px, shape) -> np.ndarray:
+    import cv2
+
+    m = np.zeros(shape, dtype=np.uint8)
+    pts = [np.round(np.asarray(p) * 8).astype(np.int32).reshape(-1, 1, 2) for p in polys_px]
+    if pts:
+        cv2.fillPoly(m, pts, 1, lineType=cv2.LINE_8, shift=3)
+    return m.astype(bool)
+
+
+def _iou_in_footprint(world, polylines, closed, footprint, t_s, cell_m=0.5) -> float | None:
+    fp = np.asarray(footprint, dtype=np.float64).reshape(-1, 2)
+    if len(fp) < 3:
+        return None
+    x0, y0 = fp.min(axis=0)
+    x1, y1 = fp.max(axis=0)
+    truth = world.truth_mask_world(t_s, (x0, y0, x1, y1), cell_m)
+
+    def to_px(p):
+        p = np.asarray(p, dtype=np.float64).reshape(-1, 2)
+        return np.column_stack([(p[:, 0] - x0) / cell_m - 0.5, (y1 - p[:, 1]) / cell_m - 0.5])
+
+    foot = _fill([to_px(fp)], truth.shape)
+    polys = [to_px(p) for p, c in zip(polylines, closed, strict=False) if c and len(p) >= 3]
+    pred = _fill(polys, truth.shape)
+    t = truth & foot
+    p = pred & foot
+    union = int((t | p).sum())
+    if union == 0:
+        return 1.0
+    return float((t & p).sum()) / union
+
+
+def _perimeter_iou(tracks, world, leader_sent) -> tuple[float | None, int]:
+    if world is None:
+        return None, 0
+    vals = []
+    for _i, tr in tracks.items():
+        for r in tr["records"]:
+            per = r.get("perimeter")
+            if not per or r.get("role") == "leader":
+                continue
+            src = per.get("src") or {}
+            sent = leader_sent.get((src.get("sender"), src.get("term"), src.get("seq")))
+            if sent is None or not sent.get("footprint_m"):
+                continue
+            frame_t = (sent.get("src") or {}).get("frame_t_s", sent.get("t_s"))
+            iou = _iou_in_footprint(
+                world, per["polylines_m"], per["closed"], sent["footprint_m"], frame_t
+            )
+            if iou is not None:
+                vals.append(iou)
+    return (float(np.mean(vals)) if vals else None), len(vals)
+
+
+def _perimeter_length(world, t_s) -> float:
+    total = 0.0
+    for p in world.truth_polygons_m(t_s):
+        q = np.vstack([p, p[:1]])
+        total += float(np.hypot(*np.diff(q, axis=0).T).sum())
+    return total
+
+
+def _separation(tracks, buffer_m, layer_m, dt=0.1):
+    ids = sorted(tracks)
+    if len(ids) < 2:
+        return None, None, 0
+    t0 = min(tr["t"][0] for tr in tracks.values())
+    t1 = max(tr["t"][-1] for tr in tracks.values())
+    grid = np.arange(t0, t1 + 1e-9, dt)
+    pos, alive = {}, {}
+    for i in ids:
+        tr = tracks[i]
+        pos[i] = np.column_stack([np.interp(grid, tr["t"], tr["xyz"][:, k]) for k in range(3)])
+        alive[i] = (grid >= tr["t"][0]) & (grid <= tr["t"][-1])
+    min3d, minh, violations = math.inf, math.inf, 0
+    for a_idx, a in enumerate(ids):
+        for b in ids[a_idx + 1 :]:
+            both = alive[a] & alive[b]
+            if not both.any():
+                continue
+            d = pos[a][both] - pos[b][both]
+            dh = np.hypot(d[:, 0], d[:, 1])
+            d3 = np.sqrt(dh**2 + d[:, 2] ** 2)
+            min3d = min(min3d, float(d3.min()))
+            minh = min(minh, float(dh.min()))
+            violations += int(((dh < buffer_m) & (np.abs(d[:, 2]) < layer_m)).sum())
+    return min3d, minh, violations
+
+
+def _formation(tracks, handover_times, formation, spacing_m, settle_s=SETTLE_S):
+    fp = FormationParams(spacing_m=spacing_m)
+    errs = []
+    for i, tr in tracks.items():
+        for r in tr["records"]:
+            if r.get("role") != "follower" or not r.get("valid_leader"):
+                continue
+            t = r["t_s"]
+            if t < tr["t"][0] + settle_s or any(0 <= t - th < settle_s for th in handover_times):
+                continue
+            lt = tracks.get(int(r["leader"]))
+            if lt is None or int(r["leader"]) == i:
+                continue
+            slot = int(r.get("slot") or 0)
+            if slot < 1:
+                continue
+            target = None
+            if formation == "perimeter-slot":
+                target = _behind_on_track(lt, t, slot * spacing_m)
+            if target is None:
+                lp = _interp_pose(lt, t)
+                if lp is None:
+                    continue
+                p_l, yaw = lp
+                o = slot_offset(slot, fp)
+                c, s = math.cos(yaw), math.sin(yaw)
+                target = p_l + np.array([c * o[0] - s * o[1], s * o[0] + c * o[1]])
+            errs.append(float(np.hypot(r["x"] - target[0], r["y"] - target[1])))
+    if not errs:
+        return None, 0, None
+    e = np.asarray(errs)
+    return float(np.sqrt(np.mean(e**2))), len(errs), float(np.percentile(e, 95))
+
+
+def _jitter(tracks) -> dict:
+    """Guidance inter-arrival jitter (ms) at followers and the leader's course jitter (deg)."""
+    inter = []
+    for tr in tracks.values():
+        rx = sorted(g[0] for r in tr["records"] for g in r.get("guidance_rx", []))
+        if len(rx) > 2:
+            inter.extend(np.diff(rx).tolist())
+    course_d2 = []
+    for tr in tracks.values():
+        rs = [r for r in tr["records"] if r.get("role") == "leader"]
+        if len(rs) > 3:
+            c = np.unwrap([math.atan2(r["vy"], r["vx"]) for r in rs])
+            course_d2.extend(np.degrees(np.diff(c, 2)).tolist())
+    return {
+        "guidance_interarrival_jitter_ms": float(np.std(inter) * 1000.0) if inter else None,
+        "leader_course_jitter_deg": float(np.sqrt(np.mean(np.square(course_d2))))
+        if course_d2
+        else None,
+    }
+
+
+def _boundary_jitter(tracks) -> float | None:
+    """Mean distance (m) between consecutive received perimeters' vertices and the previous
+    perimeter's vertices (nearest vertex), over followers: how much the picture shakes."""
+    vals = []
+    for tr in tracks.values():
+        prev = None
+        for r in tr["records"]:
+            per = r.get("perimeter")
+            if not per or r.get("role") == "leader":
+                continue
+            pts = np.vstack(
+                [np.asarray(p).reshape(-1, 2) for p in per["polylines_m"]] or [np.zeros((0, 2))]
+            )
+            if prev is not None and len(pts) and len(prev):
+                d = np.hypot(pts[:, None, 0] - prev[None, :, 0], pts[:, None, 1] - prev[None, :, 1])
+                vals.append(float(np.median(d.min(axis=1))))
+            prev = pts
+    return float(np.mean(vals)) if vals else None
+
+
+def summarize(
+    truth_records: list[dict],
+    events: list[dict],
+    scenario,
+    seed: int,
+    *,
+    world=None,
+    formation: str = "offset",
+    spacing_m: float = 20.0,
+    buffer_m: float = 8.0,
+    layer_m: float | None = None,
+    link_stats: dict | None = None,
+    kill: dict | None = None,
+    extra: dict | None = None,
+) -> dict:
+    """The mission's summary.json as a dict (see the module docstring for definitions).
+
+    Parameters
+    ----------
+    truth_records : decoded ``truth/<id>`` records (any order, any agents).
+    events : the runtimes' event dicts (``t_s``, ``agent``, ``kind``, ...).
+    scenario : sim.Scenario (or its name).
+    world : sim.World for the perimeter figures (None skips them).
+    kill : ``{"t_s", "agent"}`` when a leader was killed on purpose.
+    """
+    tracks = _tracks(truth_records)
+    if layer_m is None:
+        layer_m = 0.75 * float(getattr(scenario, "alt_separation_m", 8.0))
+    t_end = max((tr["t"][-1] for tr in tracks.values()), default=0.0)
+    t_start = min((tr["t"][0] for tr in tracks.values()), default=0.0)
+    handovers = _handovers(tracks, events, t_end)
+    formation_rms, n_form, formation_p95 = _formation(
+        tracks, [h["t_s"] for h in handovers], formation, spacing_m
+    )
+    min3d, minh, violations = _separation(tracks, buffer_m, layer_m)
+    latencies, ages, loops = [], [], []
+    leader_sent = {}
+    sent = recv = malformed = stale = dup = 0
+    agents = []
+    for i, tr in sorted(tracks.items()):
+        rs = tr["records"]
+        last = rs[-1]
+        roles = set()
+        for r in rs:
+            roles.update(r.get("roles_held", [r.get("role")]))
+            for g in r.get("guidance_rx", []):
+                latencies.append((g[0] - g[1]) * 1000.0)
+            settled = r["t_s"] >= tr["t"][0] + SETTLE_S
+            if r.get("role") == "follower" and r.get("guidance_age_s") is not None and settled:
+                ages.append(r["guidance_age_s"] * 1000.0)
+            loops.extend(r.get("loop_ms", []))
+            for s in r.get("sent_guidance", []):
+                leader_sent[(i, s["term"], s["seq"])] = s
+        c = last.get("counters", {})
+        sent += c.get("sent", 0)
+        recv += c.get("received", 0)
+        malformed += c.get("malformed", 0)
+        stale += c.get("stale", 0)
+        dup += c.get("duplicate", 0)
+        agents.append(
+            {
+                "id": i,
+                "pid": last.get("pid"),
+                "roles_held": sorted(roles),
+                "path_length_m": round(float(last.get("path_m", 0.0)), 2),
+                "final_role": last.get("role"),
+                "final_mode": last.get("mode"),
+                "nav_err_max_m": round(max(r.get("nav_err_m", 0.0) for r in rs), 3),
+                "guidance_rx": sum(len(r.get("guidance_rx", [])) for r in rs),
+            }
+        )
+    iou, n_iou = _perimeter_iou(tracks, world, leader_sent)
+    path_norm = None
+    perim_len = None
+    if world is not None and agents:
+        perim_len = _perimeter_length(world, t_end)
+        if perim_len > 0:
+            path_norm = float(np.mean([a["path_length_m"] for a in agents]) / perim_len)
+    modes = defaultdict(int)
+    for e in events:
+        if e.get("kind") == "mode":
+            modes[e["new"]] += 1
+    sizes = [s["size_bytes"] for s in leader_sent.values()]
+    summary = {
+        "scenario": getattr(scenario, "name", str(scenario)),
+        "seed": int(seed),
+        "duration_s": round(t_end - t_start, 3),
+        "n_agents": len(agents),
+        "agents": agents,
+        "formation": formation,
+        "formation_rms_m": formation_rms,
+        "formation_p95_m": formation_p95,
+        "formation_samples": n_form,
+        "min_separation_m": None if min3d is None or not math.isfinite(min3d) else min3d,
+        "min_horizontal_separation_m": None if minh is None or not math.isfinite(minh) else minh,
+        "collision_buffer_m": buffer_m,
+        "collision_violations": violations,
+        "guidance_latency_ms": _pcts(latencies),
+        "guidance_age_ms_p95": _pct(ages, 95),
+        "handovers": handovers,
+        "messages": {
+            "sent": sent,
+            "received": recv,
+            "malformed": malformed,
+            "stale": stale,
+            "duplicate": dup,
+        },
+        "guidance_bytes": {"max": max(sizes) if sizes else None, "p50": _pct(sizes, 50)},
+        "perimeter_iou": iou,
+        "perimeter_iou_samples": n_iou,
+        "perimeter_length_m": perim_len,
+        "path_length_norm": path_norm,
+        "loop_ms": _pcts(loops, (50, 95)),
+        "mode_entries": dict(modes),
+        **_jitter(tracks),
+        "boundary_jitter_m": _boundary_jitter(tracks),
+    }
+    if link_stats is not None:
+        summary["link_stats"] = link_stats
+    if kill is not None:
+        summary["kill"] = _kill_figures(kill, tracks, handovers)
+    if extra:
+        summary.update(extra)
+    return summary
+
+
+def _kill_figures(kill: dict, tracks, handovers) -> dict:
+    """How fast the team replaced a killed leader: new-term guidance at every survivor."""
+    t_k = float(kill["t_s"])
+    after = [h for h in handovers if h["t_s"] >= t_k - 1e-6]
+    out = {"t_s": t_k, "agent": kill.get("agent"), "new_leader": None, "replaced_within_s": None}
+    if not after:
+        return out
+    h = after[0]
+    out["new_leader"] = h["new"]
+    worst = 0.0
+    for i, tr in tracks.items():
+        if i in (kill.get("agent"), h["new"]) or tr["t"][-1] < t_k + 0.5:
+            continue
+        rx = [g for r in tr["records"] for g in r.get("guidance_rx", [])]
+        first = [g[0] for g in rx if g[3] >= h["term"] and g[0] >= t_k]
+        if not first:
+            return out
+        worst = max(worst, min(first) - t_k)
+    out["replaced_within_s"] = round(worst, 3)
+    return out
+
+
+def write_outputs(
+    out_dir, summary: dict, events: list[dict], truth_records: list[dict], world
+) -> None:
+    """Write summary.json, events.jsonl and tracks.png into ``out_dir`` (created)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    with (out / "events.jsonl").open("w") as f:
+        for e in sorted(events, key=lambda e: (e.get("t_s", 0.0), e.get("agent", 0))):
+            f.write(json.dumps(e, default=_json_default) + "\n")
+    plot_tracks(out / "tracks.png", truth_records, world, summary)
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+def plot_tracks(path, truth_records: list[dict], world, summary: dict | None = None) -> None:
+    """Tracks over the final fire: truth perimeter, each UAV's path, the leader's last picture."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tracks = _tracks(truth_records)
+    fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
+    t_end = max((tr["t"][-1] for tr in tracks.values()), default=0.0)
+    if world is not None:
+        for k, p in enumerate(world.truth_polygons_m(t_end)):
+            q = np.vstack([p, p[:1]])
+            ax.fill(
+                q[:, 0],
+                q[:, 1],
+                color="#f4a582",
+                alpha=0.5,
+                label="fire (truth)" if k == 0 else None,
+            )
+            ax.plot(
+                q[:, 0],
+                q[:, 1],
+                color="#b2182b",
+                lw=1.2,
+                label="truth perimeter" if k == 0 else None,
+            )
+    cmap = plt.get_cmap("tab10")
+    last_leader_perimeter = None
+    for i, tr in sorted(tracks.items()):
+        xy = tr["xyz"]
+        ax.plot(xy[:, 0], xy[:, 1], color=cmap(i % 10), lw=1.0, label=f"UAV {i}")
+        ax.plot(xy[-1, 0], xy[-1, 1], "o", color=cmap(i % 10), ms=4)
+        for r in tr["records"]:
+            newer = last_leader_perimeter is None or r["t_s"] >= last_leader_perimeter[0]
+            if r.get("role") == "leader" and r.get("perimeter") and newer:
+                last_leader_perimeter = (r["t_s"], r["perimeter"])
+    if last_leader_perimeter is not None:
+        for k, p in enumerate(last_leader_perimeter[1]["polylines_m"]):
+            q = np.asarray(p).reshape(-1, 2)
+            if len(q):
+                q = np.vstack([q, q[:1]])
+                ax.plot(
+                    q[:, 0],
+                    q[:, 1],
+                    "k--",
+                    lw=1.2,
+                    label="leader's last perimeter" if k == 0 else None,
+                )
+    ax.set_aspect("equal")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    title = "Emberline mission"
+    if summary:
+        title += f" — {summary.get('scenario')} seed {summary.get('seed')}"
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

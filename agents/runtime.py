@@ -1,0 +1,543 @@
+"""One whole agent on a clock it is given: ``AgentRuntime.step(now_s, deliveries, peer_events)``.
+
+The runtime owns what a real UAV would own: its airframe (``sim.step_vehicle`` on the true
+state), its navigation sensors (``sim.Gnss``, ``sim.Imu``) and filter (``agents.nav``), its
+camera duty while leading (``agents.perception``), and the radio codec with the per-sender
+replay window. Decisions are the sans-I/O ``agents.agent.Agent``'s. Both the Zenoh agent
+process and the in-memory runner drive exactly this object; neither reads truth from it
+except through the ``truth/<id>`` JSON it publishes (out-of-band, never impaired, never read
+by agent logic).
+
+Time: ``now_s`` is mission time, seconds since the mission epoch. The runtime never reads a
+clock; ``time.perf_counter`` is used only to measure the leader's processing time, a
+diagnostic figure.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import codec
+from agents import events as ev
+from agents.agent import Agent, AgentParams
+from agents.formation import AvoidParams, FormationParams, slot_offset
+from agents.nav import NavFilter, NavParams, YawFilter
+from agents.perception import Perception
+from agents.replay import ReplayVerdict, ReplayWindow
+from agents.tangent import TangentParams
+
+__all__ = ["AgentConfig", "AgentRuntime", "ConfigError", "StepOutput", "initial_layout"]
+
+
+class ConfigError(ValueError):
+    """An ``AgentConfig`` field is out of range (the message names it)."""
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Everything one agent needs to start (all agents of a swarm share all but agent_id).
+
+    Rates in Hz, times in seconds. ``key`` is an optional ``codec.AuthKey`` for the tag.
+    ``scenario_overrides`` are ``(knob, value)`` pairs for ``sim.scenario``.
+    """
+
+    agent_id: int
+    n_agents: int
+    swarm: str = "emberline"
+    scenario: str = "calm"
+    seed: int = 0
+    guidance_hz: float = 2.0
+    beacon_hz: float = 5.0
+    formation: str = "offset"
+    byte_budget: int = 250
+    key: object | None = None
+    start_leader: int = 0
+    camera_hz: float = 9.0
+    physics_hz: float = 25.0
+    control_hz: float = 10.0
+    truth_hz: float = 5.0
+    perimeter_truth_hz: float = 1.0
+    tau_max_s: float = 30.0
+    lease_periods: float = 3.0
+    v0_mps: float = 10.0
+    standoff_m: float = 15.0
+    spacing_m: float = 15.0
+    buffer_m: float = 8.0
+    pipeline_mode: str = "fusion"
+    battery0_frac: float = 1.0
+    endurance_s: float = 1500.0
+    scenario_overrides: tuple[tuple[str, object], ...] = ()
+    #: (t_s, frac): from t_s on, the battery reads frac (forces a low-health handover in tests)
+    battery_drop: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        checks = [
+            (
+                "agent_id",
+                0 <= self.agent_id < min(self.n_agents, 255),
+                f"in 0..{self.n_agents - 1}",
+            ),
+            ("n_agents", 1 <= self.n_agents <= 255, "in 1..255"),
+            ("guidance_hz", 0 < self.guidance_hz <= 20, "in (0, 20]"),
+            ("beacon_hz", 0 < self.beacon_hz <= 50, "in (0, 50]"),
+            ("camera_hz", 0 < self.camera_hz <= 30, "in (0, 30]"),
+            ("physics_hz", 5 <= self.physics_hz <= 500, "in [5, 500]"),
+            ("byte_budget", 40 <= self.byte_budget <= 1400, "in [40, 1400]"),
+            ("formation", self.formation in ("offset", "perimeter-slot"), "offset|perimeter-slot"),
+            ("start_leader", 0 <= self.start_leader < self.n_agents, "an agent id"),
+            ("tau_max_s", self.tau_max_s > 0, "> 0"),
+        ]
+        for name, ok, what in checks:
+            if not ok:
+                raise ConfigError(f"AgentConfig.{name}={getattr(self, name)!r} must be {what}")
+
+    def agent_params(self, scenario, search_heading_rad: float) -> AgentParams:
+        cruise = scenario.follower_alt_m
+        return AgentParams(
+            agent_id=self.agent_id,
+            n_agents=self.n_agents,
+            start_leader=self.start_leader,
+            guidance_hz=self.guidance_hz,
+            beacon_hz=self.beacon_hz,
+            formation=self.formation,
+            byte_budget=self.byte_budget - (0 if self.key is None else _auth_bytes()),
+            cruise_alt_m=cruise,
+            layer_step_m=scenario.alt_separation_m,
+            n_layers=max(1, self.n_agents),
+            safe_alt_m=max(scenario.leader_alt_m, cruise) + 40.0,
+            control_hz=self.control_hz,
+            search_heading_rad=search_heading_rad,
+            lease_periods=self.lease_periods,
+            tangent=TangentParams(v0_mps=self.v0_mps, standoff_m=self.standoff_m),
+            formation_params=FormationParams(
+                spacing_m=self.spacing_m, slot_spacing_m=self.spacing_m
+            ),
+            avoid=AvoidParams(buffer_m=self.buffer_m, layer_m=0.75 * scenario.alt_separation_m),
+        )
+
+
+def _auth_bytes() -> int:
+    from codec import frame
+
+    return int(getattr(frame, "AUTH_BYTES", 16))
+
+
+@dataclass
+class StepOutput:
+    """What one ``step`` wants done: publications, log events, and when to call again."""
+
+    publish: list[tuple[str, bytes]] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    next_wake_s: float = 0.0
+
+
+def initial_layout(scenario, n_agents: int, start_leader: int, spacing_m: float):
+    """Start poses: the leader on the scenario's start point heading with the fire on its left,
+    every follower on its formation slot. Returns ``[(x, y, z, yaw)]`` by id and the yaw."""
+    sx, sy = scenario.team_start_xy_m
+    cx, cy, _a, _b, _th = scenario.ellipse_m(scenario.preburn_s)
+    # Counter-clockwise tangent around the fire centre: fire on the left.
+    ang = math.atan2(sy - cy, sx - cx)
+    yaw = ang + math.pi / 2
+    fp = FormationParams(spacing_m=spacing_m)
+    poses = []
+    others = [i for i in range(n_agents) if i != start_leader]
+    for i in range(n_agents):
+        if i == start_leader:
+            poses.append((sx, sy, scenario.leader_alt_m, yaw))
+            continue
+        slot = others.index(i) + 1
+        o = slot_offset(slot, fp)
+        c, s = math.cos(yaw), math.sin(yaw)
+        x = sx + c * o[0] - s * o[1]
+        y = sy + s * o[0] + c * o[1]
+        z = scenario.follower_alt_m + scenario.alt_separation_m * (slot - 1)
+        poses.append((x, y, z, yaw))
+    return poses, yaw
+
+
+class AgentRuntime:
+    """One agent: airframe, sensors, navigation, perception, codec and decisions.
+
+    Parameters
+    ----------
+    config : AgentConfig
+    epoch_s : float
+        Mission time at which this runtime starts (0 for a mission started together; a
+        replacement agent joining later passes the current mission time).
+    """
+
+    def __init__(
+        self,
+        config: AgentConfig,
+        epoch_s: float = 0.0,
+        *,
+        sim_api=None,
+        perception_factory=None,
+        world=None,
+    ) -> None:
+        """``sim_api`` (default: the ``sim`` package) and ``perception_factory`` (default:
+        ``agents.perception.Perception``) exist so tests can drive the same runtime on small
+        stand-ins; missions always use the real ones. ``world`` lets an in-process runner share
+        one ``sim.World`` (identical for every agent) instead of building N copies."""
+        if sim_api is None:
+            import sim as sim_api
+        sim = sim_api
+        self._sim = sim_api
+        self.config = config
+        self.id = config.agent_id
+        self.scenario = sim.scenario(config.scenario, **dict(config.scenario_overrides))
+        # The world is a pure function of (scenario, seed): a runner may share one copy.
+        self.world = world if world is not None else sim.World(self.scenario, config.seed)
+        poses, yaw0 = initial_layout(
+            self.scenario, config.n_agents, config.start_leader, config.spacing_m
+        )
+        x, y, z, yaw = poses[self.id]
+        self.truth = sim.VehicleState(x, y, z, 0.0, 0.0, 0.0, yaw)
+        self.limits = sim.VehicleLimits()
+        self.gnss = sim.Gnss(self.scenario, _sub_seed(config.seed, self.id, 1))
+        self.imu = sim.Imu(_sub_seed(config.seed, self.id, 2))
+        self.nav = NavFilter(x, y, z, yaw, epoch_s, NavParams(tau_max_s=config.tau_max_s))
+        self.yaw = YawFilter(yaw)
+        self.yaw_est = yaw
+        make_perception = perception_factory or Perception
+        self.perception = make_perception(
+            self.world, _sub_seed(config.seed, self.id, 3), config.pipeline_mode
+        )
+        self.agent = Agent(config.agent_params(self.scenario, yaw0), now_s=epoch_s)
+        self.replay = ReplayWindow()
+        self.counters = {"sent": 0, "received": 0, "malformed": 0, "stale": 0, "duplicate": 0}
+        self.cmd_v = (0.0, 0.0, 0.0)
+        self.t_s = float(epoch_s)
+        self.pid = os.getpid()
+        self.battery_frac = config.battery0_frac
+        dt = 1.0 / config.physics_hz
+        self._dt = dt
+        self._next = {
+            "control": epoch_s,
+            "camera": epoch_s,
+            "truth": epoch_s,
+            "perimeter": epoch_s,
+        }
+        self._path_m = 0.0
+        self._pending_loop_ms: list[float] = []
+        self._pending_rx: list = []
+        self._pending_sent: list[dict] = []
+        self._roles_held: set[int] = {self.agent.role}
+        self._nav_err_max = 0.0
+        self._last_frame: dict | None = None
+
+    # ---- the one entry point ----------------------------------------------------------------
+
+    def step(self, now_s: float, deliveries=(), peer_events=()) -> StepOutput:
+        """Advance to mission time ``now_s``, consume deliveries and liveliness, act.
+
+        Parameters
+        ----------
+        now_s : float
+            Mission time; earlier than the last step is treated as the last step's time.
+        deliveries : iterable of (key, sender_id, payload)
+            What the bus delivered since the last step (``Bus.receive``).
+        peer_events : iterable of (peer_id, alive)
+            Liveliness changes (``bus.peer_events()``).
+        """
+        out = StepOutput()
+        now_s = max(float(now_s), self.t_s)
+        self._advance_physics(now_s)
+        agent = self.agent
+        actions: list = []
+        sol = self.nav.solution(now_s)
+        actions += agent.handle(_nav_event(sol), now_s)
+        for peer_id, alive in peer_events:
+            if int(peer_id) == self.id:
+                continue
+            e = ev.PeerFound(int(peer_id)) if alive else ev.PeerLost(int(peer_id))
+            actions += agent.handle(e, now_s)
+        for key, sender, payload in deliveries:
+            msg = self._decode(key, int(sender), payload)
+            if msg is not None:
+                actions += agent.handle(ev.MessageReceived(int(sender), msg, now_s), now_s)
+        if now_s >= self._next["camera"]:
+            self._next["camera"] = _advance(
+                self._next["camera"], 1.0 / self.config.camera_hz, now_s
+            )
+            if agent.is_leader:
+                actions += self._camera(now_s)
+            elif self.perception.running:
+                self.perception.stop()
+        if now_s >= self._next["control"]:
+            self._next["control"] = _advance(self._next["control"], 1.0 / self._control_hz(), now_s)
+            self._battery(now_s)
+            actions += agent.handle(ev.Tick(now_s, self.battery_frac), now_s)
+        self._roles_held.add(agent.role)
+        self._execute(actions, now_s, out)
+        if now_s >= self._next["truth"]:
+            self._next["truth"] = _advance(self._next["truth"], 1.0 / self.config.truth_hz, now_s)
+            out.publish.append((f"truth/{self.id}", self._truth_record(now_s)))
+        out.next_wake_s = min(min(self._next.values()), self.t_s + self._dt)
+        if not agent.is_leader:
+            out.next_wake_s = min(self._next["control"], self._next["truth"], self.t_s + self._dt)
+        return out
+
+    # ---- internals ----------------------------------------------------------------------------
+
+    def _control_hz(self) -> float:
+        c = self.config
+        return max(c.control_hz, c.beacon_hz, c.guidance_hz)
+
+    def _battery(self, now_s: float) -> None:
+        c = self.config
+        if c.battery_drop is not None and now_s >= c.battery_drop[0]:
+            self.battery_frac = min(self.battery_frac, c.battery_drop[1])
+            return
+        self.battery_frac = max(0.0, c.battery0_frac - (now_s / c.endurance_s))
+
+    def _advance_physics(self, now_s: float) -> None:
+        sim = self._sim
+        while self.t_s + self._dt <= now_s + 1e-9:
+            dt = self._dt
+            old = self.truth
+            new = sim.step_vehicle(old, self.cmd_v, self.limits, dt)
+            accel = (
+                (new.vx_mps - old.vx_mps) / dt,
+                (new.vy_mps - old.vy_mps) / dt,
+                (new.vz_mps - old.vz_mps) / dt,
+            )
+            yaw_rate = _wrap(new.yaw_rad - old.yaw_rad) / dt
+            # The IMU is strapped down: it reports in the body frame of the true attitude.
+            sample = self.imu.measure(accel, yaw_rate, dt, yaw_rad=old.yaw_rad)
+            f_body, gyro = _imu_body(sample)
+            self.yaw.predict(gyro, dt)
+            self.yaw_est = self.yaw.yaw_rad
+            self.nav.predict(f_body, self.yaw_est, dt)
+            self._path_m += math.dist((old.x_m, old.y_m, old.z_m), (new.x_m, new.y_m, new.z_m))
+            self.truth = new
+            self.t_s += dt
+            fix = self.gnss.fix(new, self.t_s)
+            if fix is None:
+                self.nav.update_gnss(self.t_s, None, 2)
+            else:
+                xyz, status, sigma = _fix_fields(fix)
+                self.nav.update_gnss(self.t_s, xyz, status, sigma)
+                if status == 0 and hasattr(fix, "vx_mps"):
+                    self.nav.update_velocity((fix.vx_mps, fix.vy_mps), 0.1)
+                    self.yaw.update_course(fix.vx_mps, fix.vy_mps, 0.1)
+        # Sub-step remainder: keep t_s on the physics grid; the next step catches up.
+
+    def _camera(self, now_s: float) -> list:
+        tr = self.truth
+        sol = self.nav.solution(now_s)
+        res = self.perception.process(
+            now_s, (tr.x_m, tr.y_m, tr.z_m, tr.yaw_rad), (sol.x_m, sol.y_m, sol.z_m, sol.yaw_rad)
+        )
+        t0 = time.perf_counter()
+        actions = self.agent.handle(res.frame, now_s)
+        # Frame-to-publish: the pipeline plus the guidance build (eps scheduling + encode).
+        if self.agent.is_leader and self.agent.nav is not None:
+            codec.encode(self.agent.preview_guidance(now_s), key=self.config.key)
+        self._pending_loop_ms.append(res.loop_ms + (time.perf_counter() - t0) * 1000.0)
+        self._last_frame = {"t_s": now_s, "footprint_m": [list(p) for p in res.frame.footprint_m]}
+        return actions
+
+    def _decode(self, key: str, sender: int, payload: bytes):
+        if key.startswith("truth/"):
+            return None
+        if key != "guidance" and not key.startswith("state/"):
+            self.counters["malformed"] += 1
+            return None
+        try:
+            msg = codec.decode(payload, key=self.config.key)
+        except codec.DecodeError:
+            self.counters["malformed"] += 1
+            return None
+        wrong = (
+            msg.sender != sender
+            or (key == "guidance") != isinstance(msg, codec.Guidance)
+            or (key.startswith("state/") and key != f"state/{msg.sender}")
+        )
+        if wrong:
+            self.counters["malformed"] += 1
+            return None
+        verdict = self.replay.check(sender, msg.seq, msg.ts_ms, stream=key.split("/")[0])
+        if verdict != ReplayVerdict.ACCEPT:
+            self.counters["duplicate" if verdict == ReplayVerdict.DUPLICATE else "stale"] += 1
+            return None
+        self.counters["received"] += 1
+        return msg
+
+    def _execute(self, actions: list, now_s: float, out: StepOutput) -> None:
+        for a in actions:
+            if isinstance(a, ev.SetVelocity):
+                self.cmd_v = (a.vx_mps, a.vy_mps, a.vz_mps)
+            elif isinstance(a, ev.Publish):
+                try:
+                    data = codec.encode(a.message, key=self.config.key)
+                except codec.EncodeError as exc:
+                    out.events.append(self._event(now_s, "encode_error", error=str(exc)))
+                    continue
+                out.publish.append((a.key, data))
+                self.counters["sent"] += 1
+            elif isinstance(a, ev.ChangeState):
+                out.events.append(
+                    self._event(
+                        now_s,
+                        "mode",
+                        old=_mode_name(a.old),
+                        new=_mode_name(a.new),
+                        trigger=a.trigger,
+                    )
+                )
+            elif isinstance(a, ev.ChangeRole):
+                if a.new_role == 1 and a.old_role != 1:
+                    self.perception.start()
+                out.events.append(
+                    self._event(
+                        now_s,
+                        "role",
+                        old=_role_name(a.old_role),
+                        new=_role_name(a.new_role),
+                        term=a.term,
+                        leader=a.leader,
+                        reason=a.reason,
+                    )
+                )
+            elif isinstance(a, ev.Log) and a.kind != "guidance_ignored":
+                out.events.append(self._event(now_s, a.kind, **a.fields))
+
+    def _event(self, now_s: float, kind: str, **fields) -> dict:
+        return {"t_s": round(now_s, 3), "agent": self.id, "kind": kind, **fields}
+
+    def _truth_record(self, now_s: float) -> bytes:
+        a, tr = self.agent, self.truth
+        sol = self.nav.solution(now_s)
+        err = math.hypot(sol.x_m - tr.x_m, sol.y_m - tr.y_m)
+        rx = a.guidance_rx
+        a.guidance_rx = []
+        sent = a.sent_guidance
+        a.sent_guidance = []
+        loop = self._pending_loop_ms
+        self._pending_loop_ms = []
+        age = None
+        if a.last_valid_guidance_ts_s is not None:
+            age = now_s - a.last_valid_guidance_ts_s
+        rec = {
+            "id": self.id,
+            "pid": self.pid,
+            "t_s": round(now_s, 4),
+            "x": tr.x_m,
+            "y": tr.y_m,
+            "z": tr.z_m,
+            "yaw": tr.yaw_rad,
+            "vx": tr.vx_mps,
+            "vy": tr.vy_mps,
+            "est": [sol.x_m, sol.y_m, sol.z_m],
+            "nav_err_m": err,
+            "pos_sigma_m": sol.pos_sigma_m,
+            "gnss": sol.gnss_status,
+            "role": _role_name(a.role),
+            "mode": _mode_name(int(a.mode)),
+            "term": a.lead.term,
+            "leader": a.lead.leader,
+            "valid_leader": a.lead.has_valid_leader(now_s),
+            "slot": a.slot() if not a.is_leader else 0,
+            "target": None if a.target_xy is None else [float(v) for v in a.target_xy],
+            "health": a.health(now_s),
+            "battery": self.battery_frac,
+            "path_m": self._path_m,
+            "guidance_age_s": age,
+            "guidance_rx": [list(r) for r in rx],
+            "sent_guidance": sent,
+            "loop_ms": loop,
+            "counters": dict(self.counters),
+            "roles_held": sorted(_role_name(r) for r in self._roles_held),
+        }
+        if a.is_leader and self._last_frame is not None:
+            rec["frame"] = self._last_frame
+        if now_s >= self._next["perimeter"]:
+            self._next["perimeter"] = _advance(
+                self._next["perimeter"], 1.0 / self.config.perimeter_truth_hz, now_s
+            )
+            if a.perimeter:
+                rec["perimeter"] = {
+                    "polylines_m": [np.asarray(p).round(2).tolist() for p in a.perimeter],
+                    "closed": list(a.perimeter_closed),
+                    "src": a.perimeter_src,
+                    "footprint_m": None
+                    if a.perimeter_footprint is None
+                    else np.asarray(a.perimeter_footprint).tolist(),
+                }
+        return json.dumps(rec, separators=(",", ":")).encode("utf-8")
+
+
+# ---- helpers ------------------------------------------------------------------------------------
+
+
+def _advance(t_next: float, period: float, now_s: float) -> float:
+    t_next += period
+    return t_next if t_next > now_s else now_s + period
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _sub_seed(seed: int, agent_id: int, stream: int) -> int:
+    return (int(seed) * 1_000_003 + agent_id * 7919 + stream * 104_729) % (2**31 - 1)
+
+
+def _nav_event(s) -> ev.NavSolution:
+    return ev.NavSolution(
+        t_s=s.t_s,
+        x_m=s.x_m,
+        y_m=s.y_m,
+        z_m=s.z_m,
+        vx_mps=s.vx_mps,
+        vy_mps=s.vy_mps,
+        vz_mps=s.vz_mps,
+        yaw_rad=s.yaw_rad,
+        pos_sigma_m=s.pos_sigma_m,
+        gnss_status=s.gnss_status,
+        gnss_degraded=s.gnss_degraded,
+        dr_elapsed_s=s.dr_elapsed_s,
+        dr_timed_out=s.dr_timed_out,
+    )
+
+
+def _imu_body(sample) -> tuple[np.ndarray, float]:
+    """Body-frame kinematic acceleration (3,) (gravity removed) and yaw rate from an IMU sample."""
+    f = np.asarray(sample.accel_mps2, dtype=np.float64).reshape(-1)
+    if f.size == 2:
+        f = np.array([f[0], f[1], _GRAVITY_MPS2])
+    gyro = np.asarray(getattr(sample, "gyro_radps", getattr(sample, "gyro_z_radps", 0.0)))
+    gyro_z = float(gyro.reshape(-1)[-1])
+    return f - np.array([0.0, 0.0, _GRAVITY_MPS2]), gyro_z
+
+
+_GRAVITY_MPS2 = 9.80665
+
+
+def _fix_fields(fix) -> tuple[tuple[float, float, float], int, float | None]:
+    xyz = (float(fix.x_m), float(fix.y_m), float(getattr(fix, "z_m", 0.0)))
+    status = getattr(fix, "status", 0)
+    if isinstance(status, str):
+        status = {"nominal": 0, "degraded": 1, "lost": 2}.get(status, 1)
+    sigma = getattr(fix, "sigma_m", None)
+    return xyz, int(status), sigma
+
+
+_MODE_NAMES = {0: "NOMINAL", 1: "DEGRADED", 2: "HANDOVER", 3: "AVOID", 4: "SAFE_HOLD"}
+_ROLE_NAMES = {0: "follower", 1: "leader", 2: "candidate"}
+
+
+def _mode_name(m: int) -> str:
+    return _MODE_NAMES.get(int(m), str(m))
+
+
+def _role_name(r: int) -> str:
+    return _ROLE_NAMES.get(int(r), str(r))

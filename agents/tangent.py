@@ -1,0 +1,182 @@
+"""``tangent_follow`` (paper Appendix A): fly along the perceived perimeter at a stand-off.
+
+The leader keeps the fire on its left (counter-clockwise around a closed perimeter), at
+``standoff_m`` outside it on the unburned side. Each call finds the nearest perimeter point,
+walks ``lookahead_m`` forward along the perimeter, and heads for the look-ahead point pushed
+out by the stand-off, corrected by the cross-track error: heading vector
+``t_la * lookahead + (-e) * n_out`` where ``e`` is how far outside the stand-off line we are.
+
+Segments that run along the camera footprint's border are not fire perimeter (the pipeline
+closes cut regions along the border) and are never followed.
+
+All geometry is local ENU metres; arrays are float64.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "TangentParams",
+    "TangentResult",
+    "border_segment_mask",
+    "oriented_paths",
+    "tangent_follow",
+]
+
+
+@dataclass(frozen=True)
+class TangentParams:
+    """Perimeter following parameters.
+
+    Attributes
+    ----------
+    v0_mps : forward speed along the perimeter (paper: 10-15 m/s).
+    standoff_m : distance kept outside the perimeter, on the unburned side.
+    lookahead_m : arc length walked forward to pick the heading.
+    border_tol_m : a segment with both ends this close to the footprint edge is a border cut.
+    """
+
+    v0_mps: float = 11.0
+    standoff_m: float = 15.0
+    lookahead_m: float = 25.0
+    border_tol_m: float = 1.5
+
+
+@dataclass(frozen=True)
+class TangentResult:
+    """A velocity command (ENU m/s) and the geometry it came from."""
+
+    vx_mps: float
+    vy_mps: float
+    heading_rad: float
+    cross_track_m: float  # signed: > 0 outside the stand-off line
+    nearest_xy: tuple[float, float]
+
+
+def _point_segment_distance(
+    p: np.ndarray, a: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (M,) from p to segments a->b (M, 2) and the parameters u (M,) in [0, 1]."""
+    ab = b - a
+    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+    u = np.clip(np.einsum("ij,ij->i", p - a, ab) / L2, 0.0, 1.0)
+    q = a + ab * u[:, None]
+    return np.hypot(*(p - q).T), u
+
+
+def border_segment_mask(points: np.ndarray, footprint_m: np.ndarray, tol_m: float) -> np.ndarray:
+    """True for each segment i (points[i] -> points[i+1]) lying on the footprint border.
+
+    Parameters
+    ----------
+    points : (N, 2) float64, the path (closed paths repeat the first point at the end).
+    footprint_m : (4, 2) float64 corners, or an empty array for "no footprint".
+    """
+    n_seg = len(points) - 1
+    if n_seg <= 0 or len(footprint_m) < 3:
+        return np.zeros(max(n_seg, 0), dtype=bool)
+    fa = footprint_m
+    fb = np.roll(footprint_m, -1, axis=0)
+    near = np.zeros(len(points), dtype=bool)
+    for a, b in zip(fa, fb, strict=True):
+        d, _ = _point_segment_distance(
+            points, np.broadcast_to(a, points.shape), np.broadcast_to(b, points.shape)
+        )
+        near |= d <= tol_m
+    return near[:-1] & near[1:]
+
+
+def oriented_paths(
+    polylines_m: tuple[np.ndarray, ...] | list[np.ndarray], closed: tuple[bool, ...] | list[bool]
+) -> list[np.ndarray]:
+    """Paths with the fire on the left: closed ones counter-clockwise, with the end repeated."""
+    paths = []
+    for pts, is_closed in zip(polylines_m, closed, strict=True):
+        pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        if len(pts) < 2:
+            continue
+        if is_closed:
+            x, y = pts[:, 0], pts[:, 1]
+            area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+            if area2 < 0:
+                pts = pts[::-1]
+            pts = np.vstack([pts, pts[:1]])
+        paths.append(pts)
+    return paths
+
+
+def tangent_follow(
+    position_xy: tuple[float, float],
+    polylines_m: tuple[np.ndarray, ...] | list[np.ndarray],
+    closed: tuple[bool, ...] | list[bool],
+    params: TangentParams = TangentParams(),
+    footprint_m: np.ndarray | None = None,
+) -> TangentResult | None:
+    """Velocity command along the perimeter, or None when no perimeter segment is usable.
+
+    Parameters
+    ----------
+    position_xy : the follower's (here: the leader's) position, ENU metres.
+    polylines_m : perimeter polylines, each (N, 2) float64 world metres.
+    closed : whether each polyline is a closed polygon (interior = fire).
+    footprint_m : (4, 2) ground footprint of the frame, to ignore border cuts.
+    """
+    p = np.asarray(position_xy, dtype=np.float64)
+    fp = np.zeros((0, 2)) if footprint_m is None else np.asarray(footprint_m, dtype=np.float64)
+    best = None
+    for path in oriented_paths(polylines_m, closed):
+        a, b = path[:-1], path[1:]
+        usable = ~border_segment_mask(path, fp, params.border_tol_m)
+        seg_len = np.hypot(*(b - a).T)
+        usable &= seg_len > 1e-6
+        if not usable.any():
+            continue
+        d, u = _point_segment_distance(p, a, b)
+        d = np.where(usable, d, np.inf)
+        k = int(np.argmin(d))
+        if best is None or d[k] < best[0]:
+            best = (float(d[k]), path, usable, seg_len, k, float(u[k]))
+    if best is None:
+        return None
+    _, path, usable, seg_len, k, u = best
+    a, b = path[k], path[k + 1]
+    t_near = (b - a) / seg_len[k]
+    n_out = np.array([t_near[1], -t_near[0]])  # right of travel = outside (fire on the left)
+    q = a + (b - a) * u
+    e_m = float(np.dot(p - q, n_out)) - params.standoff_m
+
+    # Walk forward along usable segments to the look-ahead point; stop at a border cut.
+    remaining = params.lookahead_m
+    seg, s_in = k, u * seg_len[k]
+    n_seg = len(seg_len)
+    for _ in range(n_seg):
+        left = seg_len[seg] - s_in
+        if remaining <= left:
+            s_in += remaining
+            remaining = 0.0
+            break
+        remaining -= left
+        nxt = seg + 1 if seg + 1 < n_seg else (0 if np.allclose(path[0], path[-1]) else None)
+        if nxt is None or not usable[nxt]:
+            s_in = seg_len[seg]
+            break
+        seg, s_in = nxt, 0.0
+    t_la = (path[seg + 1] - path[seg]) / seg_len[seg]
+    # Blend: tangent at the look-ahead (plus the walked tangent near us) and cross-track.
+    t_mix = t_la + t_near
+    norm = np.hypot(*t_mix)
+    t_mix = t_near if norm < 1e-9 else t_mix / norm
+    n_mix = np.array([t_mix[1], -t_mix[0]])
+    h = t_mix * params.lookahead_m - e_m * n_mix
+    heading = math.atan2(h[1], h[0])
+    return TangentResult(
+        vx_mps=params.v0_mps * math.cos(heading),
+        vy_mps=params.v0_mps * math.sin(heading),
+        heading_rad=heading,
+        cross_track_m=e_m,
+        nearest_xy=(float(q[0]), float(q[1])),
+    )
