@@ -1,0 +1,65 @@
+"""The proving ground: a wind-driven fire world, its thermal and RGB sensors, vehicles, GNSS/IMU.
+
+The world is a pure function of ``(scenario, seed, t)``; see ``sim.world``. Typical use::
+
+    import sim
+    from pipeline.camera import CameraPose
+
+    scn = sim.scenario("wind-driven", wind_mps=8)
+    world = sim.World(scn, seed=1)
+    rig = sim.SensorRig(world, seed=1)
+    x, y = scn.team_start_xy_m
+    frame = rig.render(CameraPose(x, y, scn.leader_alt_m, yaw_rad=scn.wind_dir_rad), t_s=0.0)
+"""
+
+from __future__ import annotations
+
+from .fire import NEVER_S, Ignition, arrival_time_s, ignitions, spread_rate_mps
+from .nav import GRAVITY_MPS2, Gnss, GnssFix, GnssStatus, Imu, ImuParams, ImuSample
+from .scenarios import (
+    SCENARIO_DOCS,
+    SCENARIOS,
+    Scenario,
+    ScenarioError,
+    length_to_breadth,
+    parse_override,
+    scenario,
+)
+from .sensors import COUNTS_GAIN_K, COUNTS_OFFSET_K, FramePair, SensorRig
+from .vehicle import VehicleLimits, VehicleState, altitude_hold_vz, step_vehicle
+from .world import BURNED, BURNING, MODEL_VERSION, UNBURNED, World
+
+__all__ = [
+    "BURNED",
+    "BURNING",
+    "COUNTS_GAIN_K",
+    "COUNTS_OFFSET_K",
+    "GRAVITY_MPS2",
+    "MODEL_VERSION",
+    "NEVER_S",
+    "SCENARIOS",
+    "SCENARIO_DOCS",
+    "UNBURNED",
+    "FramePair",
+    "Gnss",
+    "GnssFix",
+    "GnssStatus",
+    "Ignition",
+    "Imu",
+    "ImuParams",
+    "ImuSample",
+    "Scenario",
+    "ScenarioError",
+    "SensorRig",
+    "VehicleLimits",
+    "VehicleState",
+    "World",
+    "altitude_hold_vz",
+    "arrival_time_s",
+    "ignitions",
+    "length_to_breadth",
+    "parse_override",
+    "scenario",
+    "spread_rate_mps",
+    "step_vehicle",
+]

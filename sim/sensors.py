@@ -1,0 +1,396 @@
+"""The camera rig: a radiometric thermal camera and an RGB camera looking at the world.
+
+Each sensor's real strengths and weaknesses are modelled, because fusion only matters if they
+are present:
+
+- Thermal (FLIR Boson 640 by default): 16-bit counts linear in scene temperature
+  (``K = gain * counts + offset``); ambient ground 285-320 K with terrain/sun variation, warm
+  rocks and asphalt as hot-but-not-fire distractors, flames 700-1100 K, burned ground cooling
+  exponentially to a warm residual; a hot-gas halo beyond the front; Gaussian optics PSF;
+  NETD temporal noise and fixed-pattern noise; saturation at the radiometric range limit;
+  flat-field-correction (FFC) freezes during which the frame repeats.
+- RGB: sharp char/vegetation edges but texture edges everywhere (fields, crop rows, tree rows,
+  rocks, road), smoke plumes advected downwind that lower contrast, sun glare, sensor noise.
+
+Rendering warps precomputed world rasters into each camera with ``cv2.warpPerspective`` and
+composes them with whole-image OpenCV operations; no per-pixel Python.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pipeline.camera import (
+    BOSON_640,
+    RGB_1280,
+    CameraIntrinsics,
+    CameraPose,
+    gsd_m,
+    homography_world_to_pixel,
+    intrinsic_matrix,
+)
+
+from .fire import NEVER_S
+from .landscape import AMBIENT_CODE_K, AMBIENT_CODE_ZERO
+from .world import World
+
+__all__ = ["COUNTS_GAIN_K", "COUNTS_OFFSET_K", "FramePair", "SensorRig", "warp_to_camera"]
+
+#: Radiometric scaling of the simulated thermal counts: ``K = GAIN * counts + OFFSET``.
+COUNTS_GAIN_K = 0.02
+COUNTS_OFFSET_K = 200.0
+
+_LUT_DT_S = 0.05
+_LUT_T0_S = -1.0
+#: Burned ground first cools fast (flames out, embers) then slowly (``cool_tau_s``).
+_FAST_COOL_TAU_S = 8.0
+_FAST_COOL_FRAC = 0.65
+_SMOKE_GREY = 198.0
+_NOISE_PAD = 48
+_NOISE_BANK = 4
+
+
+@dataclass(frozen=True, eq=False)
+class FramePair:
+    """One synchronized thermal + RGB frame and its ground truth.
+
+    Attributes
+    ----------
+    thermal_counts : ndarray (512, 640) uint16
+        Radiometric counts; ``K = counts_to_kelvin[0] * counts + counts_to_kelvin[1]``.
+    rgb : ndarray (720, 1280, 3) uint8
+        OpenCV BGR order.
+    truth_thermal, truth_rgb : ndarray bool
+        Burning-or-burned ground in thermal / RGB pixels at ``t_s``.
+    gsd_m : float
+        Thermal ground sample distance at the pose's altitude (nadir formula).
+    thermal_to_rgb : ndarray (3, 3) float64
+        Homography, thermal pixels -> RGB pixels (boresighted cameras).
+    thermal_frozen : bool
+        True while a flat-field correction freezes the thermal image (it repeats).
+    """
+
+    thermal_counts: np.ndarray
+    rgb: np.ndarray
+    truth_thermal: np.ndarray
+    truth_rgb: np.ndarray
+    gsd_m: float
+    thermal_to_rgb: np.ndarray
+    counts_to_kelvin: tuple[float, float]
+    pose: CameraPose
+    t_s: float
+    thermal_intrinsics: CameraIntrinsics
+    rgb_intrinsics: CameraIntrinsics
+    thermal_frozen: bool = False
+    rgb_gsd_m: float = 0.0
+
+
+def warp_to_camera(
+    src: np.ndarray,
+    m: np.ndarray,
+    size: tuple[int, int],
+    *,
+    border_value: float = 0.0,
+    replicate: bool = False,
+) -> np.ndarray:
+    """Warp ``src`` by the homography ``m`` (src -> dst); affine warp when ``m`` is affine.
+
+    A nadir camera's ground homography is exactly affine, and ``cv2.warpAffine`` is cheaper.
+    """
+    border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
+    scale = abs(m[2, 2])
+    if scale > 0 and abs(m[2, 0]) + abs(m[2, 1]) < 1e-12 * scale:
+        return cv2.warpAffine(
+            src,
+            (m / m[2, 2])[:2],
+            size,
+            flags=cv2.INTER_LINEAR,
+            borderMode=border,
+            borderValue=border_value,
+        )
+    return cv2.warpPerspective(
+        src, m, size, flags=cv2.INTER_LINEAR, borderMode=border, borderValue=border_value
+    )
+
+
+def _mix(*values: int) -> int:
+    """Stable 64-bit hash of integers (splitmix64 rounds), for per-frame noise choices."""
+    h = 0x9E3779B97F4A7C15
+    for v in values:
+        h = (h ^ (v & 0xFFFFFFFFFFFFFFFF)) * 0xBF58476D1CE4E5B9 & 0xFFFFFFFFFFFFFFFF
+        h ^= h >> 31
+    return h
+
+
+class SensorRig:
+    """A boresighted thermal + RGB pair.
+
+    Parameters
+    ----------
+    world : World
+    seed : int
+        Seeds the sensor noise (independent of the world's seed).
+    thermal, rgb : CameraIntrinsics
+        Camera models; defaults are the Boson 640 and the 1280x720 RGB camera.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        seed: int = 0,
+        thermal: CameraIntrinsics = BOSON_640,
+        rgb: CameraIntrinsics = RGB_1280,
+    ) -> None:
+        self.world = world
+        self.seed = int(seed)
+        self.thermal = thermal
+        self.rgb = rgb
+        scn = world.scenario
+        rng = np.random.default_rng([self.seed & 0xFFFFFFFF, 0x7E41])
+        self.thermal_to_rgb = intrinsic_matrix(rgb) @ np.linalg.inv(intrinsic_matrix(thermal))
+        self.counts_to_kelvin = (COUNTS_GAIN_K, COUNTS_OFFSET_K)
+        self._sat_counts = float(
+            min(65535, math.floor((scn.thermal_max_K - COUNTS_OFFSET_K) / COUNTS_GAIN_K))
+        )
+        self._excess_lut = self._build_excess_lut()
+        th_h, th_w = thermal.shape
+        self._netd_bank = [
+            rng.standard_normal((th_h + _NOISE_PAD, th_w + _NOISE_PAD)).astype(np.float32)
+            * scn.netd_K
+            for _ in range(_NOISE_BANK)
+        ]
+        # Fixed pattern: column and row offsets plus per-pixel offsets (uncorrected NUC residue).
+        fpn = (
+            0.6 * rng.standard_normal((1, th_w))
+            + 0.3 * rng.standard_normal((th_h, 1))
+            + 0.5 * rng.standard_normal((th_h, th_w))
+        )
+        self._fpn = (fpn * scn.fpn_K).astype(np.float32)
+        rgb_h, rgb_w = rgb.shape
+        # Non-negative (mean 3 DN) so that one saturating add applies it.
+        self._rgb_noise_bank = [
+            np.clip(rng.normal(3.0, 1.8, (rgb_h + _NOISE_PAD, rgb_w + _NOISE_PAD, 3)), 0, 8).astype(
+                np.uint8
+            )
+            for _ in range(2)
+        ]
+        self._turb = self._build_turbulence(rng)
+        self._glare = self._build_glare()
+        self._ffc_starts = self._build_ffc_schedule(rng)
+        self._frozen: tuple[int, np.ndarray] | None = None
+        land = world.landscape
+        self._app_to_world = land.appearance_grid.pixel_to_world_affine()
+        self._fire_to_world = world.grid.pixel_to_world_affine()
+
+    # --- precomputation ------------------------------------------------------------------
+    def _build_excess_lut(self) -> np.ndarray:
+        """Temperature above ambient versus time since the front arrived, 1 x N float32."""
+        s = self.world.scenario
+        age = _LUT_T0_S + _LUT_DT_S * np.arange(
+            int((20 * s.cool_tau_s + s.residence_s - _LUT_T0_S) / _LUT_DT_S) + 2
+        )
+        excess = np.zeros_like(age)
+        flaming = (age >= 0) & (age < s.residence_s)
+        frac = age[flaming] / s.residence_s
+        excess[flaming] = s.flame_hot_K + (s.flame_cool_K - s.flame_hot_K) * frac - s.ambient_K
+        cool = age >= s.residence_s
+        start = s.flame_cool_K - s.ambient_K - s.char_residual_K
+        a = age[cool] - s.residence_s
+        decay = _FAST_COOL_FRAC * np.exp(-a / _FAST_COOL_TAU_S) + (1 - _FAST_COOL_FRAC) * np.exp(
+            -a / s.cool_tau_s
+        )
+        excess[cool] = s.char_residual_K + start * decay
+        return excess.astype(np.float32)
+
+    def _build_turbulence(self, rng: np.random.Generator) -> np.ndarray:
+        from .landscape import smooth_noise
+
+        tile = 0.5 * smooth_noise(rng, 256, 10.0) + 0.25 * smooth_noise(rng, 256, 4.0)
+        return np.clip(1.0 + 0.8 * tile, 0.15, 2.5).astype(np.float32)
+
+    def _build_glare(self) -> np.ndarray:
+        h, w = self.rgb.shape
+        yy, xx = np.mgrid[-h:h, -w:w].astype(np.float32)
+        r2 = (xx * xx + yy * yy) / (0.22 * w) ** 2
+        blob = 255.0 * self.world.scenario.glare * (0.85 * np.exp(-r2) + 0.15 * np.exp(-r2 / 6.0))
+        g = np.clip(blob, 0, 255).astype(np.uint8)
+        return np.ascontiguousarray(np.dstack([g, g, (g * 0.92).astype(np.uint8)]))
+
+    def _build_ffc_schedule(self, rng: np.random.Generator) -> np.ndarray:
+        s = self.world.scenario
+        if s.ffc_interval_s <= 0:
+            return np.zeros(0)
+        t = -s.preburn_s + rng.uniform(0.2, 1.0) * s.ffc_interval_s
+        starts = []
+        while t < s.horizon_s:
+            starts.append(t)
+            t += s.ffc_interval_s * rng.uniform(0.6, 1.4)
+        return np.array(starts)
+
+    def ffc_index(self, t_s: float) -> int | None:
+        """Index of the flat-field correction freezing the thermal frame at ``t_s``, if any."""
+        starts = self._ffc_starts
+        k = int(np.searchsorted(starts, t_s, side="right")) - 1
+        if k >= 0 and t_s < starts[k] + self.world.scenario.ffc_duration_s:
+            return k
+        return None
+
+    # --- rendering -----------------------------------------------------------------------
+    def render(self, pose: CameraPose, t_s: float) -> FramePair:
+        """Render the thermal + RGB pair seen from ``pose`` at mission time ``t_s``."""
+        t_s = float(t_s)
+        h_th = homography_world_to_pixel(self.thermal, pose)
+        h_rgb = homography_world_to_pixel(self.rgb, pose)
+        frame_no = round(t_s * 1000.0)
+        arr_th = self._warp_arrival(h_th, self.thermal)
+        truth_th = arr_th <= np.float32(t_s)
+        k = self.ffc_index(t_s)
+        frozen = False
+        if k is not None and self._frozen is not None and self._frozen[0] == k:
+            counts = self._frozen[1]
+            frozen = True
+        else:
+            counts = self._render_thermal(h_th, arr_th, pose, t_s, frame_no)
+            if k is not None:
+                self._frozen = (k, counts)
+                frozen = True
+        rgb, arr_rgb = self._render_rgb(h_rgb, pose, t_s, frame_no)
+        return FramePair(
+            thermal_counts=counts,
+            rgb=rgb,
+            truth_thermal=truth_th,
+            truth_rgb=arr_rgb <= np.float32(t_s),
+            gsd_m=gsd_m(self.thermal, pose.alt_m),
+            thermal_to_rgb=self.thermal_to_rgb.copy(),
+            counts_to_kelvin=self.counts_to_kelvin,
+            pose=pose,
+            t_s=t_s,
+            thermal_intrinsics=self.thermal,
+            rgb_intrinsics=self.rgb,
+            thermal_frozen=frozen,
+            rgb_gsd_m=gsd_m(self.rgb, pose.alt_m),
+        )
+
+    def _warp_arrival(self, h_cam: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
+        m = h_cam @ self._fire_to_world
+        return warp_to_camera(
+            self.world.arrival_s, m, (intr.width_px, intr.height_px), border_value=NEVER_S
+        )
+
+    def _render_thermal(
+        self, h_th: np.ndarray, arr: np.ndarray, pose: CameraPose, t_s: float, frame_no: int
+    ) -> np.ndarray:
+        s = self.world.scenario
+        w, h = self.thermal.width_px, self.thermal.height_px
+        code = warp_to_camera(
+            self.world.landscape.ambient_code,
+            h_th @ self._app_to_world,
+            (w, h),
+            border_value=AMBIENT_CODE_ZERO,
+        )
+        # Excess temperature from the age of the burn, by a 1-D table lookup.
+        lut_i = (np.float32(t_s - _LUT_T0_S) - arr) * np.float32(1.0 / _LUT_DT_S)
+        np.clip(lut_i, 0, self._excess_lut.size - 1, out=lut_i)
+        excess = self._excess_lut.take(lut_i.astype(np.int32))
+        # Hot-gas halo: a broad, downwind-leaning glow around the flames.
+        if s.halo_frac > 0:
+            g = gsd_m(self.thermal, pose.alt_m)
+            small = cv2.resize(excess, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+            sig = max(0.5, s.halo_sigma_m / (4 * g))
+            small = cv2.GaussianBlur(small, (0, 0), sig)
+            rel = s.wind_dir_rad - pose.yaw_rad
+            shift = 0.8 * sig
+            m = np.float32([[1, 0, -shift * math.sin(rel)], [0, 1, -shift * math.cos(rel)]])
+            small = cv2.warpAffine(small, m, (w // 4, h // 4), borderMode=cv2.BORDER_REPLICATE)
+            excess = cv2.scaleAdd(
+                cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR), s.halo_frac, excess
+            )
+        kelvin = code.astype(np.float32)
+        kelvin = cv2.scaleAdd(kelvin, AMBIENT_CODE_K, excess)
+        kelvin += np.float32(s.ambient_K - AMBIENT_CODE_ZERO * AMBIENT_CODE_K)
+        if s.psf_sigma_px > 0:
+            kelvin = cv2.GaussianBlur(kelvin, (0, 0), s.psf_sigma_px)
+        hsh = _mix(self.seed, frame_no)
+        bank = self._netd_bank[hsh % _NOISE_BANK]
+        oy, ox = (hsh >> 8) % _NOISE_PAD, (hsh >> 16) % _NOISE_PAD
+        kelvin += bank[oy : oy + h, ox : ox + w]
+        kelvin += self._fpn
+        counts = (kelvin - np.float32(COUNTS_OFFSET_K)) * np.float32(1.0 / COUNTS_GAIN_K)
+        np.clip(counts, 0.0, self._sat_counts, out=counts)
+        return counts.astype(np.uint16)
+
+    def _render_rgb(
+        self, h_rgb: np.ndarray, pose: CameraPose, t_s: float, frame_no: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        s = self.world.scenario
+        w, h = self.rgb.width_px, self.rgb.height_px
+        img = warp_to_camera(
+            self.world.landscape.bgr, h_rgb @ self._app_to_world, (w, h), replicate=True
+        )
+        arr = self._warp_arrival(h_rgb, self.rgb)
+        burned = cv2.compare(arr, t_s, cv2.CMP_LE)
+        if cv2.countNonZero(burned):
+            char = cv2.convertScaleAbs(img, alpha=0.2, beta=16)
+            cv2.copyTo(char, burned, img)
+            flaming = cv2.bitwise_and(burned, cv2.compare(arr, t_s - s.residence_s, cv2.CMP_GT))
+            cv2.add(img, (30, 105, 215, 0), dst=img, mask=flaming)
+        if s.smoke_density > 0:
+            self._add_smoke(img, h_rgb, t_s)
+        if s.glare > 0:
+            self._add_glare(img, pose)
+        hsh = _mix(self.seed, frame_no, 0x5AB)
+        noise = self._rgb_noise_bank[hsh % 2]
+        oy, ox = (hsh >> 8) % _NOISE_PAD, (hsh >> 16) % _NOISE_PAD
+        cv2.add(img, noise[oy : oy + h, ox : ox + w], dst=img)
+        return img, arr
+
+    def _add_smoke(self, img: np.ndarray, h_rgb: np.ndarray, t_s: float) -> None:
+        s = self.world.scenario
+        w, h = self.rgb.width_px, self.rgb.height_px
+        sw, sh = w // 8, h // 8
+        # Full-resolution pixel -> low-resolution pixel (pixel-centre convention).
+        down = np.array([[1 / 8, 0, 1 / 16 - 0.5], [0, 1 / 8, 1 / 16 - 0.5], [0, 0, 1.0]])
+        depth, d_to_world = self.world.smoke_field(t_s)
+        small = cv2.warpPerspective(
+            depth, down @ h_rgb @ d_to_world, (sw, sh), flags=cv2.INTER_LINEAR
+        )
+        # Turbulent texture anchored to the air mass: it drifts with the wind.
+        wind = s.wind_mps * np.array([math.cos(s.wind_dir_rad), math.sin(s.wind_dir_rad)])
+        cell = 6.0
+        tile_to_world = np.array([[cell, 0, wind[0] * t_s], [0, -cell, wind[1] * t_s], [0, 0, 1.0]])
+        turb = cv2.warpPerspective(
+            self._turb,
+            down @ h_rgb @ tile_to_world,
+            (sw, sh),
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_WRAP,
+        )
+        optical = small * turb * np.float32(2.5 * s.smoke_density)
+        alpha = 1.0 - np.exp(-optical) * np.float32(1.0 - 0.12 * s.smoke_density)
+        if float(alpha.max()) < 1.5 / 255:
+            return
+        a8 = cv2.resize(
+            np.clip(alpha * 255.0, 0, 242).astype(np.uint8), (w, h), interpolation=cv2.INTER_LINEAR
+        )
+        # Blend only inside the smoky part of the image.
+        x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 1, cv2.CMP_GE))
+        if bw == 0 or bh == 0:
+            return
+        a3 = cv2.merge([a8[y : y + bh, x : x + bw]] * 3)
+        roi = img[y : y + bh, x : x + bw]
+        keep = cv2.multiply(roi, cv2.bitwise_not(a3), scale=1 / 255)
+        cv2.add(keep, cv2.convertScaleAbs(a3, alpha=_SMOKE_GREY / 255.0), dst=roi)
+
+    def _add_glare(self, img: np.ndarray, pose: CameraPose) -> None:
+        h, w = self.rgb.shape
+        rel = math.radians(self.world.scenario.sun_az_deg) - pose.yaw_rad
+        r0 = 0.32 * math.hypot(w, h)
+        gx = int(np.clip(w / 2 - r0 * math.sin(rel), 0, w))
+        gy = int(np.clip(h / 2 - r0 * math.cos(rel), 0, h))
+        # The glare image is centred at (h, w): slice so its centre lands on (gy, gx).
+        y0, x0 = h - gy, w - gx
+        cv2.add(img, self._glare[y0 : y0 + h, x0 : x0 + w], dst=img)

@@ -1,0 +1,282 @@
+"""The world: a pure function of (scenario, seed, t).
+
+Construction computes, once per ``(scenario, seed)``, the ground rasters and the fire's
+arrival-time raster (cached on disk under ``$EMBERLINE_CACHE`` or ``~/.cache/emberline``,
+keyed by a hash of the knobs they depend on, so that many processes share one solve). Every
+query at a time ``t`` is then cheap: a cell is *unburned* while ``t < arrival``, *burning*
+for ``residence_s`` after arrival and *burned* (cooling exponentially) afterwards. The
+evaluation reference is the region ``arrival <= t`` (burning or burned).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import pathlib
+import tempfile
+
+import cv2
+import numpy as np
+
+from pipeline.camera import CameraIntrinsics, CameraPose, homography_world_to_pixel
+
+from .fire import NEVER_S, Ignition, arrival_time_s, ignitions
+from .landscape import Grid, Landscape, build_landscape
+from .scenarios import Scenario, ScenarioError
+
+__all__ = ["BURNED", "BURNING", "MODEL_VERSION", "UNBURNED", "World"]
+
+#: Bumped whenever the landscape or fire model changes (invalidates the disk cache).
+MODEL_VERSION = 4
+
+UNBURNED, BURNING, BURNED = 0, 1, 2
+
+# Knobs that only affect sensors or navigation: changing them must not invalidate the cache.
+_SENSOR_KNOBS = frozenset(
+    f.name
+    for f in dataclasses.fields(Scenario)
+    if f.name.startswith(("gnss_", "netd", "fpn", "psf", "halo", "ffc_", "smoke_", "thermal_"))
+    or f.name
+    in {
+        "name",
+        "doc",
+        "glare",
+        "duration_s",
+        "leader_alt_m",
+        "follower_alt_m",
+        "alt_separation_m",
+        "start_xy_m",
+        "start_standoff_m",
+        "residence_s",
+        "flame_hot_K",
+        "flame_cool_K",
+        "char_residual_K",
+        "cool_tau_s",
+        "origin_lat_deg",
+        "origin_lon_deg",
+        "origin_alt_m",
+    }
+)
+
+
+def _cache_dir() -> pathlib.Path | None:
+    root = os.environ.get("EMBERLINE_CACHE")
+    if root == "":
+        return None  # caching disabled
+    path = pathlib.Path(root) if root else pathlib.Path.home() / ".cache" / "emberline"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return path
+
+
+def _world_key(scn: Scenario, seed: int) -> str:
+    knobs = {k: v for k, v in scn.as_dict().items() if k not in _SENSOR_KNOBS}
+    text = json.dumps({"v": MODEL_VERSION, "seed": int(seed), "knobs": knobs}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _save_atomic(path: pathlib.Path, arr: np.ndarray) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npy")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.save(f, arr)
+        os.replace(tmp, path)
+    except OSError:
+        pathlib.Path(tmp).unlink(missing_ok=True)
+
+
+class World:
+    """Fire, ground and smoke of one scenario and seed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    seed : int
+    cache : bool
+        Use the on-disk cache (default True; ``EMBERLINE_CACHE=""`` disables it globally).
+    """
+
+    def __init__(self, scenario: Scenario, seed: int = 0, *, cache: bool = True) -> None:
+        if not isinstance(scenario, Scenario):
+            raise ScenarioError(f"World needs a sim.Scenario, got {type(scenario).__name__}")
+        self.scenario = scenario
+        self.seed = int(seed)
+        self.key = _world_key(scenario, self.seed)
+        self.cache_hit = False
+        land, arrival = self._load(cache)
+        self.landscape: Landscape = land
+        self.grid: Grid = land.fuel_grid
+        #: Arrival time of the fire front, float32 (N, N) mission seconds on :attr:`grid`.
+        self.arrival_s: np.ndarray = arrival
+        self.ignitions: tuple[Ignition, ...] = ignitions(scenario, self.seed)
+        self._raster_to_world = self.grid.pixel_to_world_affine()
+        self._smoke = None
+
+    # --- construction ----------------------------------------------------------------
+    def _load(self, cache: bool) -> tuple[Landscape, np.ndarray]:
+        root = _cache_dir() if cache else None
+        names = ("fuel", "bgr", "ambient", "arrival")
+        if root is not None:
+            paths = [root / f"{self.key}-{n}.npy" for n in names]
+            if all(p.exists() for p in paths):
+                try:
+                    # Memory-mapped: processes of one host share the page cache.
+                    fuel, bgr, amb, arr = (np.load(p, mmap_mode="r") for p in paths)
+                    scn = self.scenario
+                    n = round(scn.domain_m / scn.cell_m)
+                    if fuel.shape == (n, n) and bgr.shape == (2 * n, 2 * n, 3):
+                        self.cache_hit = True
+                        land = Landscape(
+                            Grid(n, scn.cell_m), Grid(2 * n, scn.cell_m / 2), fuel, bgr, amb
+                        )
+                        return land, arr
+                except (OSError, ValueError):
+                    pass
+        land = build_landscape(self.scenario, self.seed)
+        arrival = arrival_time_s(land.fuel_mult, land.fuel_grid, self.scenario, self.seed)
+        if root is not None:
+            for n, a in zip(
+                names, (land.fuel_mult, land.bgr, land.ambient_code, arrival), strict=True
+            ):
+                _save_atomic(root / f"{self.key}-{n}.npy", a)
+        return land, arrival
+
+    # --- fire state --------------------------------------------------------------------
+    def fire_state(self, t_s: float) -> np.ndarray:
+        """Whole-domain fire state at ``t_s``: uint8 (N, N), UNBURNED / BURNING / BURNED."""
+        t = np.float32(t_s)
+        arr = self.arrival_s
+        reached = cv2.compare(arr, float(t), cv2.CMP_LE)  # 255 where arrival <= t
+        flaming = cv2.compare(arr, float(t - self.scenario.residence_s), cv2.CMP_GT)
+        state = cv2.bitwise_and(reached, BURNED)
+        # Burning = reached and still flaming: 2 - 1.
+        cv2.subtract(state, cv2.bitwise_and(cv2.bitwise_and(reached, flaming), 1), dst=state)
+        return state
+
+    def burned_area_m2(self, t_s: float) -> float:
+        """Area of burning or burned ground at ``t_s`` in square metres."""
+        return float(np.count_nonzero(self.arrival_s <= t_s)) * self.grid.cell_m**2
+
+    def raster_homography(self, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
+        """Homography from fire-raster ``(col, row)`` to camera pixels."""
+        return homography_world_to_pixel(intrinsics, pose) @ self._raster_to_world
+
+    def arrival_in_camera(self, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
+        """Arrival time seen by each camera pixel, float32 (H, W) (bilinear, NEVER_S outside)."""
+        h = self.raster_homography(intrinsics, pose)
+        return cv2.warpPerspective(
+            self.arrival_s,
+            h,
+            (intrinsics.width_px, intrinsics.height_px),
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=NEVER_S,
+        )
+
+    def truth_mask(self, intrinsics: CameraIntrinsics, pose: CameraPose, t_s: float) -> np.ndarray:
+        """Burning-or-burned ground in that camera's pixels at ``t_s``, bool (H, W)."""
+        return self.arrival_in_camera(intrinsics, pose) <= np.float32(t_s)
+
+    def truth_mask_world(
+        self, t_s: float, bounds_m: tuple[float, float, float, float], cell_m: float
+    ) -> np.ndarray:
+        """Burning-or-burned ground on a north-up world grid, bool (rows, cols).
+
+        ``bounds_m = (x_min, y_min, x_max, y_max)``; cell ``(r, c)`` is centred at
+        ``x = x_min + (c + 0.5) cell_m``, ``y = y_max - (r + 0.5) cell_m``.
+        """
+        x0, y0, x1, y1 = (float(b) for b in bounds_m)
+        if not (x1 > x0 and y1 > y0 and cell_m > 0):
+            raise ValueError(f"truth_mask_world: bad bounds_m {bounds_m!r} or cell_m {cell_m!r}")
+        cols = math.ceil((x1 - x0) / cell_m)
+        rows = math.ceil((y1 - y0) / cell_m)
+        # out (c, r) -> world -> raster
+        out_to_world = np.array(
+            [[cell_m, 0, x0 + 0.5 * cell_m], [0, -cell_m, y1 - 0.5 * cell_m], [0, 0, 1.0]]
+        )
+        m = np.linalg.inv(self._raster_to_world) @ out_to_world
+        arr = cv2.warpAffine(
+            self.arrival_s,
+            m[:2],
+            (cols, rows),
+            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=NEVER_S,
+        )
+        return arr <= np.float32(t_s)
+
+    def truth_polygons_m(self, t_s: float, *, tol_m: float = 0.3) -> list[np.ndarray]:
+        """Outer perimeters of burning-or-burned ground at ``t_s``.
+
+        Returns
+        -------
+        list of ndarray (N, 2) float64
+            Closed polygons (first vertex not repeated) in world metres, largest first.
+        """
+        mask = (self.arrival_s <= np.float32(t_s)).astype(np.uint8)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        polys = []
+        for c in contours:
+            if len(c) < 3:
+                continue
+            c = cv2.approxPolyDP(c, tol_m / self.grid.cell_m, True)
+            cr = c[:, 0, :].astype(np.float64)
+            polys.append(self.grid.pixel_to_world(cr))
+        polys.sort(key=lambda p: -abs(_shoelace(p)))
+        return polys
+
+    # --- smoke ---------------------------------------------------------------------------
+    def smoke_field(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Plume optical depth on a coarse world grid at ``t_s`` and its raster->world matrix.
+
+        Returns ``(depth float32 (M, M), affine 3x3)``; depth ~1 in a plume core before the
+        scenario's ``smoke_density`` scaling.
+        """
+        if self._smoke is None:
+            self._smoke = _SmokeModel(self)
+        return self._smoke.field(t_s), self._smoke.raster_to_world
+
+
+class _SmokeModel:
+    """Smoke emitted by recently burned ground, advected downwind in a spreading wedge."""
+
+    coarse_m = 16.0
+    emit_tau_s = 40.0
+
+    def __init__(self, world: World) -> None:
+        scn = world.scenario
+        f = round(self.coarse_m / world.grid.cell_m)
+        n = world.grid.size_px // f
+        self.arrival = cv2.resize(np.asarray(world.arrival_s), (n, n), interpolation=cv2.INTER_AREA)
+        self.raster_to_world = Grid(n, world.grid.cell_m * f).pixel_to_world_affine()
+        length_px = max(2.0, scn.smoke_length_m / self.coarse_m)
+        half = math.ceil(length_px * 1.2)
+        yy, xx = np.mgrid[-half : half + 1, -half : half + 1].astype(np.float32)
+        th = scn.wind_dir_rad
+        # Kernel offset u = source - receiver: sources lie upwind (-wind) of the receiver.
+        along = -(xx * math.cos(th) - yy * math.sin(th))  # image rows grow southwards
+        across = -xx * math.sin(th) - yy * math.cos(th)
+        width = 0.6 + 0.18 * np.maximum(along, 0)
+        k = np.where(
+            along >= 0, np.exp(-along / length_px) * np.exp(-0.5 * (across / width) ** 2), 0
+        )
+        k /= max(float(k.sum()), 1e-6)
+        # Scale so that a plume downwind of a long burning front has depth about 1.
+        self.kernel = (k * (length_px / 3.0)).astype(np.float32)
+
+    def field(self, t_s: float) -> np.ndarray:
+        age = np.float32(t_s) - self.arrival
+        src = np.where(age >= 0, np.exp(-np.maximum(age, 0) / self.emit_tau_s), 0).astype(
+            np.float32
+        )
+        return cv2.filter2D(src, cv2.CV_32F, self.kernel, borderType=cv2.BORDER_CONSTANT)
+
+
+def _shoelace(p: np.ndarray) -> float:
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
