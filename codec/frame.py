@@ -18,7 +18,7 @@ from construct import ConstructError
 
 from codec.bits import polylines_bit_count
 from codec.errors import DecodeError, EncodeError
-from codec.grid import anchor_cell, to_grid
+from codec.grid import MAX_POLYLINES, anchor_cell, to_grid
 from codec.layout import (
     FLAG_AUTH,
     FLAGS_KNOWN,
@@ -116,6 +116,9 @@ def _fields(msg: object):
     if isinstance(msg, Guidance):
         if not isinstance(msg.polylines, tuple | list):
             raise EncodeError("polylines", "must be a tuple of codec.Polyline")
+        if len(msg.polylines) > MAX_POLYLINES:
+            n = len(msg.polylines)
+            raise EncodeError("polylines", f"has {n} polylines; allowed 0..{MAX_POLYLINES}")
         return GUIDANCE_V1, {
             "sender": msg.sender,
             "seq": msg.seq,
@@ -239,7 +242,12 @@ def _state(c) -> State:
     )
 
 
-_LAYOUTS = {TYPE_GUIDANCE: (GUIDANCE_V1, _guidance), TYPE_STATE: (STATE_V1, _state)}
+#: type -> (layout, converter, shortest body): construct's compiled parsers do not all notice
+#: a short read, so the fixed part's length is checked before parsing.
+_LAYOUTS = {
+    TYPE_GUIDANCE: (GUIDANCE_V1, _guidance, GUIDANCE_FIXED_BYTES - CRC_BYTES),
+    TYPE_STATE: (STATE_V1, _state, STATE_BYTES - CRC_BYTES),
+}
 
 
 def decode(data: bytes, *, key: Key | Iterable[Key] | None = None) -> Guidance | State:
@@ -301,5 +309,7 @@ def _decode(data: object, keys: dict[int, bytes] | None) -> Guidance | State:
                 raise DecodeError("authentication tag mismatch")
     elif keys is not None:
         raise DecodeError("message is not signed")
-    layout, convert = entry
+    layout, convert, shortest = entry
+    if end < shortest:
+        raise DecodeError(f"body of {end} bytes is shorter than the {shortest}-byte minimum")
     return convert(layout.parse(data[:end]))

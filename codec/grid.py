@@ -15,12 +15,18 @@ from codec.bits import MAX_VERTICES, GridPolyline
 from codec.errors import DecodeError, EncodeError
 from codec.messages import Polyline
 
-__all__ = ["COORD_LIMIT_M", "MAX_POLYLINES", "anchor_cell", "from_grid", "to_grid"]
+__all__ = ["COORD_LIMIT_M", "MAX_POLYLINES", "anchor_cell", "from_grid", "max_cell", "to_grid"]
 
 #: Horizontal range of every position the codec carries: the int24 range at 1 cm steps.
 COORD_LIMIT_M = ((1 << 23) - 1) / 100
 #: At most this many polylines in one Guidance (the count travels in one byte).
 MAX_POLYLINES = 255
+
+
+def max_cell(gsd_m: float) -> int:
+    """Largest |cell| on the grid: the cell of `COORD_LIMIT_M`. Checked on cells, so that a
+    decoded vertex (which may lie up to half a cell beyond the limit) re-encodes unchanged."""
+    return floor(COORD_LIMIT_M / gsd_m + 0.5)
 
 
 def anchor_cell(coord_m: float, gsd_m: float) -> int:
@@ -31,14 +37,14 @@ def anchor_cell(coord_m: float, gsd_m: float) -> int:
     return (round(coord_m * 100) * 10) // round(gsd_m * 1000)
 
 
-def _bad_vertex(index: int, points: object) -> EncodeError:
+def _bad_vertex(index: int, points: object, gsd_m: float) -> EncodeError:
     """Find the first offending vertex (the slow path, only on error) and name it."""
     where = f"polylines[{index}].points"
     for j, p in enumerate(points):  # type: ignore[call-overload]
         try:
             x, y = p
-            ok = abs(float(x)) <= COORD_LIMIT_M and abs(float(y)) <= COORD_LIMIT_M
-        except (TypeError, ValueError):
+            ok = all(abs(floor(c / gsd_m + 0.5)) <= max_cell(gsd_m) for c in (x, y))
+        except (TypeError, ValueError, OverflowError):
             ok = False
         if not ok:
             return EncodeError(
@@ -63,7 +69,7 @@ def to_grid(polylines: object, gsd_m: float) -> list[GridPolyline]:
             "polylines", f"has {len(polylines)} polylines; allowed 0..{MAX_POLYLINES}"
         )
     out: list[GridPolyline] = []
-    lim = COORD_LIMIT_M
+    lim = max_cell(gsd_m)
     for i, poly in enumerate(polylines):
         if not isinstance(poly, Polyline):
             raise EncodeError(f"polylines[{i}]", "must be a codec.Polyline")
@@ -73,7 +79,7 @@ def to_grid(polylines: object, gsd_m: float) -> list[GridPolyline]:
         try:
             n = len(points)
         except TypeError:
-            raise _bad_vertex(i, ()) from None
+            raise _bad_vertex(i, (), gsd_m) from None
         if not 1 <= n <= MAX_VERTICES:
             raise EncodeError(
                 f"polylines[{i}].points", f"has {n} vertices; allowed 1..{MAX_VERTICES}"
@@ -82,26 +88,25 @@ def to_grid(polylines: object, gsd_m: float) -> list[GridPolyline]:
             if set(map(len, points)) != {2}:
                 raise ValueError
             xs, ys = zip(*points, strict=True)
-            ok = -lim <= min(xs) and max(xs) <= lim and -lim <= min(ys) and max(ys) <= lim
-            if ok:
-                cx = [floor(x / gsd_m + 0.5) for x in xs]
-                cy = [floor(y / gsd_m + 0.5) for y in ys]
+            cx = [floor(x / gsd_m + 0.5) for x in xs]
+            cy = [floor(y / gsd_m + 0.5) for y in ys]
+            ok = -lim <= min(cx) and max(cx) <= lim and -lim <= min(cy) and max(cy) <= lim
         except (TypeError, ValueError, OverflowError):
             ok = False
         if not ok:
-            raise _bad_vertex(i, points)
+            raise _bad_vertex(i, points, gsd_m)
         out.append((bool(poly.closed), cx, cy))
     return out
 
 
 def from_grid(cells: list[GridPolyline], gsd_m: float) -> tuple[Polyline, ...]:
     """Metres from grid cells; DecodeError for a vertex outside the codec's range."""
-    lim = COORD_LIMIT_M + gsd_m  # a vertex at the limit may round one cell outward
+    lim = max_cell(gsd_m)
     out = []
     for i, (closed, cx, cy) in enumerate(cells):
+        if min(cx) < -lim or max(cx) > lim or min(cy) < -lim or max(cy) > lim:
+            raise DecodeError(f"polyline {i}: vertex outside ±{COORD_LIMIT_M} m")
         xs = [c * gsd_m for c in cx]
         ys = [c * gsd_m for c in cy]
-        if min(xs) < -lim or max(xs) > lim or min(ys) < -lim or max(ys) > lim:
-            raise DecodeError(f"polyline {i}: vertex outside ±{COORD_LIMIT_M} m")
         out.append(Polyline(tuple(zip(xs, ys, strict=True)), closed))
     return tuple(out)

@@ -15,14 +15,12 @@ import operator
 from construct import (
     Adapter,
     Const,
-    GreedyBytes,
     If,
     Int8ub,
     Int16sb,
     Int16ub,
     Int24sb,
     Int32ub,
-    Prefixed,
     Rebuild,
     Struct,
     Terminated,
@@ -266,10 +264,41 @@ POSE = Struct(
     "yaw_rad" / Angle(Int16sb, "pose.yaw_rad") * "CCW from east, pi/32768 rad",
 )
 
+
+class ExtensionBlock(_Construct):
+    """One length byte, then that many bytes of TLVs (type, length, value) that a v1 decoder
+    skips. Parsed here rather than with ``Prefixed`` because construct's compiled ``Prefixed``
+    does not notice a short read."""
+
+    def _parse(self, stream, context, path):
+        head = stream.read(1)
+        if not head:
+            raise DecodeError("extension block: length byte missing")
+        block = stream.read(head[0])
+        if len(block) != head[0]:
+            raise DecodeError(f"extension block: {head[0]} bytes announced, {len(block)} present")
+        return block
+
+    def _build(self, obj, stream, context, path):
+        block = bytes(obj)
+        if len(block) > 255:
+            raise EncodeError("extension", f"{len(block)} bytes; allowed 0..255")
+        stream.write(bytes((len(block),)) + block)
+        return obj
+
+    def _emitparse(self, code):
+        code.linkedinstances[id(self)] = self
+        return f"linkedinstances[{id(self)}]._parse(io, this, None)"
+
+    def _emitbuild(self, code):
+        code.linkedinstances[id(self)] = self
+        return f"linkedinstances[{id(self)}]._build(obj, io, this, None)"
+
+
 _EXTENSION = (
     "extension"
-    / If(this.flags & FLAG_EXTENSION, Prefixed(Int8ub, GreedyBytes))
-    * "TLVs (type, length, value) a v1 decoder skips; v1 encoders send none"
+    / If(this.flags & FLAG_EXTENSION, ExtensionBlock())
+    * "length byte + TLVs (type, length, value) a v1 decoder skips; v1 encoders send none"
 )
 
 
