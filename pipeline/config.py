@@ -54,9 +54,12 @@ class PipelineConfig:
     #: the clipped tails pile up in the extreme bins and would pull the threshold.
     otsu_crop_bins: int = 1
     #: With calibration, a threshold never below this temperature (warm ground is not fire).
-    min_fire_temp_k: float = 360.0
-    #: Without calibration, Otsu's separability η = σ_B²/σ_T² below this means "no hot mode".
-    min_separability: float = 0.8
+    min_fire_temp_k: float = 325.0
+    #: A hot class fewer than this many cool-class standard deviations above the cool mean
+    #: is no separate mode (no fire without calibration; no burned area for the weak split).
+    min_separation: float = 6.0
+    #: The weak threshold is at most this many deviations above the unburned-ground mode.
+    weak_sigma: float = 6.0
     #: Structuring-element radius r of the open–close, in GSD multiples.
     morph_radius_gsd: float = 1.0
     #: Regions smaller than this ground area are dropped (a spot fire smaller than this is noise).
@@ -69,7 +72,7 @@ class PipelineConfig:
 
     # --- C. Edge extract ----------------------------------------------------------------------
     #: Half-width of the band searched for RGB edges around the thermal boundary, GSD multiples.
-    band_half_width_gsd: float = 3.0
+    band_half_width_gsd: float = 4.5
     #: Sample spacing across the band, in thermal pixels (RGB is ~2× finer than thermal).
     band_step_px: float = 0.5
     #: Hysteresis thresholds on the Sobel magnitude of 8-bit luminance (low, high).
@@ -80,7 +83,7 @@ class PipelineConfig:
 
     # --- D. Fuse ------------------------------------------------------------------------------
     #: Gate d_g = c_g·GSD: RGB edges farther than this from the thermal boundary are ignored.
-    gate_gsd: float = 2.5
+    gate_gsd: float = 4.0
     #: Minimum edge confidence C_e (0..1) for an edge pixel to support the boundary.
     tau_e: float = 0.35
     #: Magnitude at which edge confidence saturates to 1 (Sobel units).

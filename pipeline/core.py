@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from . import band, fuse, sense, simplify, thermal
@@ -39,28 +40,43 @@ class ThermalFront:
     threshold_counts: float | None
 
 
-def _threshold_counts(
+def _thresholds_counts(
     proxy: np.ndarray,
     lo: int,
     hi: int,
     cfg: PipelineConfig,
     counts_to_kelvin: tuple[float, float] | None,
-) -> float | None:
-    """Otsu threshold in counts, or None when the frame holds no hot mode."""
-    t_level, separability = thermal.otsu_threshold(
-        thermal.histogram(proxy), crop_bins=cfg.otsu_crop_bins
-    )
+) -> tuple[float, float] | None:
+    """(strong, weak) thresholds in counts; None when the frame holds nothing hot.
+
+    strong: Otsu's t* on the cropped histogram. weak: Otsu again on the histogram cropped to
+    the cool class (levels <= t*), which separates unburned ground from the cooling burned
+    area, but never more than ``weak_sigma`` standard deviations above the unburned mode;
+    when the cool class holds a single mode there is nothing to separate and weak = strong.
+    Without calibration, a frame whose hot class is not ``min_separation`` cool-class
+    deviations above the cool mean holds no fire.
+    """
+    hist = thermal.histogram(proxy)
+    c = cfg.otsu_crop_bins
+    t_level, _ = thermal.otsu_threshold(hist, crop_bins=c)
     per_level = (hi - lo) / 255.0
-    t_counts = lo + (t_level + 0.5) * per_level
-    if counts_to_kelvin is not None:
-        gain, offset = counts_to_kelvin
-        if gain > 0:
-            # calibrated: a fire is hotter than min_fire_temp_k whatever the histogram says
-            t_counts = max(t_counts, (cfg.min_fire_temp_k - offset) / gain)
-            return t_counts
-    if separability < cfg.min_separability:
+    strong = lo + (t_level + 0.5) * per_level
+    weak = strong
+    if t_level - c >= 3:
+        cool = hist[: t_level + 1]
+        t2_level, _ = thermal.otsu_threshold(cool, crop_bins=c)
+        if thermal.separation(cool, t2_level, crop_bins=c) >= cfg.min_separation:
+            mu0, sigma0, _ = thermal.class_stats(cool, t2_level, crop_bins=c)
+            level = min(t2_level + 0.5, mu0 + cfg.weak_sigma * max(sigma0, 1.0))
+            weak = lo + level * per_level
+    calibrated = counts_to_kelvin is not None and counts_to_kelvin[0] > 0
+    if not calibrated and thermal.separation(hist, t_level, crop_bins=c) < cfg.min_separation:
         return None
-    return t_counts
+    return strong, weak
+
+
+def _to_level(counts: float, lo: int, hi: int) -> float:
+    return (counts - lo) / ((hi - lo) / 255.0) - 0.5
 
 
 def thermal_front(
@@ -73,7 +89,16 @@ def thermal_front(
     timings: dict[str, float],
     timer: Callable[[], float],
 ) -> ThermalFront:
-    """Stages A (Sense) and B (Thermal mask) and the sub-pixel thermal boundary."""
+    """Stages A (Sense) and B (Thermal mask) and the sub-pixel thermal boundary.
+
+    The mask is a double threshold on the temperature proxy, the same hysteresis idea as
+    Canny's: Otsu's t* marks pixels that are surely fire (the burning front), and a weak
+    threshold (Otsu on the histogram cropped to the cool class) extends them over the
+    connected, cooling burned ground behind the front, which is part of the perimeter but
+    often colder than t*. Warm ground not connected to a surely hot pixel (a sunlit rock) is
+    not fire. With
+    calibration both thresholds are floored at ``min_fire_temp_k``.
+    """
     t0 = timer()
     lo, hi = sense.counts_range(
         thermal_counts,
@@ -84,20 +109,36 @@ def thermal_front(
     proxy = sense.scale_counts(thermal_counts, lo=lo, hi=hi)
     t1 = timer()
     timings["sense"] = (t1 - t0) * 1e3
-    t_counts = _threshold_counts(proxy, lo, hi, cfg, counts_to_kelvin)
-    if t_counts is not None and state.threshold_counts is not None:
+    found = _thresholds_counts(proxy, lo, hi, cfg, counts_to_kelvin)
+    if found is not None and state.threshold_counts is not None:
         a = cfg.threshold_ema
-        t_counts = a * t_counts + (1.0 - a) * state.threshold_counts
-    state.threshold_counts = t_counts
-    # with nothing hot, a threshold above every level puts all logits below the boundary
-    level = 300.0 if t_counts is None else (t_counts - lo) / ((hi - lo) / 255.0) - 0.5
+        found = (
+            a * found[0] + (1.0 - a) * state.threshold_counts,
+            a * found[1] + (1.0 - a) * state.weak_threshold_counts,
+        )
+    state.threshold_counts, state.weak_threshold_counts = found if found else (None, None)
+    strong_level = weak_level = 300.0  # nothing hot: above every level
+    if found is not None:
+        strong_counts, weak_counts = found
+        if counts_to_kelvin is not None and counts_to_kelvin[0] > 0:
+            gain, offset = counts_to_kelvin
+            floor_counts = (cfg.min_fire_temp_k - offset) / gain
+            strong_counts = max(strong_counts, floor_counts)
+            weak_counts = max(weak_counts, floor_counts)
+        strong_level = min(_to_level(strong_counts, lo, hi), 300.0)
+        weak_level = min(_to_level(weak_counts, lo, hi), strong_level)
     logits = thermal.logits_from_proxy(
-        proxy, threshold_level=min(level, 300.0), ramp_levels=cfg.logit_ramp_levels
+        proxy, threshold_level=weak_level, ramp_levels=cfg.logit_ramp_levels
     )
     logits = thermal.ema_logits(logits, state.logits, alpha=cfg.mask_ema)
     state.logits = logits
     mask = thermal.open_close(thermal.mask_from_logits(logits), radius_px=rp.morph_radius_px)
     contours = thermal.outer_contours(mask, min_area_px=rp.min_region_px)
+    if contours and strong_level < 255.5:
+        strong = cv2.compare(proxy, strong_level, cv2.CMP_GT)
+        contours = [c for c in contours if thermal.region_has_seed(c, strong)]
+    else:
+        contours = []
     t2 = timer()
     timings["mask"] = (t2 - t1) * 1e3
     h, w = mask.shape
@@ -120,7 +161,7 @@ def thermal_front(
         normals.append(nrm)
         borders.append(on_border)
     timings["boundary"] = (timer() - t2) * 1e3
-    return ThermalFront(logits, mask, boundaries, normals, borders, t_counts)
+    return ThermalFront(logits, mask, boundaries, normals, borders, state.threshold_counts)
 
 
 def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 0.75) -> np.ndarray:

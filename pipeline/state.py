@@ -26,6 +26,7 @@ class PipelineState:
     """Mutable cross-frame state owned by one :class:`pipeline.Pipeline`."""
 
     threshold_counts: float | None = None
+    weak_threshold_counts: float | None = None
     logits: np.ndarray | None = None
     carry: CarryMemory | None = None
     fallback_offset_px: float = 0.0
@@ -36,6 +37,7 @@ class PipelineState:
     def reset(self) -> None:
         """Forget everything (a new flight, or a jump the state cannot follow)."""
         self.threshold_counts = None
+        self.weak_threshold_counts = None
         self.logits = None
         self.carry = None
         self.fallback_offset_px = 0.0

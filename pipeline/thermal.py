@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 __all__ = [
+    "class_stats",
     "ema_logits",
     "fill_holes",
     "histogram",
@@ -31,11 +32,42 @@ __all__ = [
     "open_close",
     "otsu_threshold",
     "outer_contours",
+    "region_has_seed",
+    "separation",
     "structuring_element",
 ]
 
 #: Logit value of the decision boundary (mask = logits >= LOGIT_HALF).
 LOGIT_HALF = 128
+
+
+def class_stats(hist: np.ndarray, t: int, *, crop_bins: int = 0) -> tuple[float, float, float]:
+    """(μ0, σ0, μ1): mean and spread of the class ``level <= t`` and mean of ``level > t``.
+
+    Over the cropped histogram; NaN for an empty class.
+    """
+    hist = np.asarray(hist, dtype=np.float64)
+    lo, hi = crop_bins, len(hist) - crop_bins
+    i = np.arange(len(hist), dtype=np.float64)
+    c0 = slice(lo, t + 1)
+    c1 = slice(t + 1, hi)
+    n0, n1 = hist[c0].sum(), hist[c1].sum()
+    mu0 = float((hist[c0] * i[c0]).sum() / n0) if n0 > 0 else float("nan")
+    mu1 = float((hist[c1] * i[c1]).sum() / n1) if n1 > 0 else float("nan")
+    var0 = float((hist[c0] * (i[c0] - mu0) ** 2).sum() / n0) if n0 > 0 else float("nan")
+    return mu0, float(np.sqrt(var0)), mu1
+
+
+def separation(hist: np.ndarray, t: int, *, crop_bins: int = 0) -> float:
+    """How many cool-class standard deviations the hot-class mean lies above the cool mean.
+
+    A hot mode (fire) gives tens; Otsu splitting one unimodal distribution gives ≈ 3. The
+    cool-class spread is floored at one level (quantization).
+    """
+    mu0, sigma0, mu1 = class_stats(hist, t, crop_bins=crop_bins)
+    if not (np.isfinite(mu0) and np.isfinite(mu1)):
+        return 0.0
+    return (mu1 - mu0) / max(sigma0, 1.0)
 
 
 def histogram(proxy: np.ndarray, levels: int = 256) -> np.ndarray:
@@ -163,6 +195,18 @@ def outer_contours(mask: np.ndarray, *, min_area_px: float = 0.0) -> list[np.nda
         if area >= min_area_px:
             out.append(c.reshape(-1, 2))
     return out
+
+
+def region_has_seed(contour: np.ndarray, seed_mask: np.ndarray) -> bool:
+    """True when the region bounded by ``contour`` (N, 2) holds a nonzero pixel of ``seed_mask``."""
+    c = contour.reshape(-1, 1, 2).astype(np.int32)
+    x, y, w, h = cv2.boundingRect(c)
+    sub = seed_mask[y : y + h, x : x + w]
+    if not sub.any():
+        return False
+    region = np.zeros((h, w), np.uint8)
+    cv2.drawContours(region, [c], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    return bool(cv2.countNonZero(cv2.bitwise_and(region, sub)))
 
 
 def fill_holes(mask: np.ndarray) -> np.ndarray:
