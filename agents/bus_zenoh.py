@@ -301,6 +301,10 @@ class ZenohBus(Bus):
             return self._wake.is_set()
         return self._wake.wait(timeout_s)
 
+    def interrupt(self) -> None:
+        """Wake a thread blocked in :meth:`wait` (safe from a signal handler)."""
+        self._wake.set()
+
     def next_due_s(self) -> float | None:
         """Earliest time a message held by an impaired link becomes due (None: nothing held)."""
         dues = [d for d in (link.next_due_s() for link in self._links.values()) if d is not None]

@@ -1,0 +1,227 @@
+"""One agent as an operating-system process on a Zenoh bus: ``emberline agent``.
+
+The loop is the whole adapter: receive → ``runtime.step(now)`` → publish, on wall-clock
+mission time (seconds since a shared Unix-time epoch, so that processes on one host, or on
+NTP-synchronised hosts, agree on ``ts_ms``). The process sleeps until the runtime's next wake
+time, the next due message of an impaired link, or the arrival of guidance, whichever comes
+first: guidance is stepped at once (its latency is a mission figure), beacons wait for the
+next scheduled step.
+
+Besides the runtime's own ``truth/<id>`` records, the process publishes on the truth channel
+(out of band, never impaired, never read by agents): ``truth/<id>/events`` (the runtime's
+events, as they happen), ``truth/<id>/bus`` (about 1 Hz: transport counters and the
+publish→arrival latencies of the guidance it received) and, on a clean exit (SIGTERM or
+SIGINT), ``truth/<id>/final`` with its final counters.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import json
+import os
+import select
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+__all__ = ["AgentProcessOptions", "mission_now_s", "run_agent"]
+
+#: Keys whose arrival wakes the loop at once (everything else waits for the next step).
+URGENT_KEYS = ("guidance",)
+_BUS_REPORT_PERIOD_S = 1.0
+_PR_SET_PDEATHSIG = 1
+
+
+@dataclass(frozen=True)
+class AgentProcessOptions:
+    """How to run one agent process (``emberline agent`` flags, one for one)."""
+
+    agent_id: int
+    n_agents: int
+    swarm: str
+    connect: tuple[str, ...]
+    scenario: str = "wind-driven"
+    seed: int = 0
+    #: Unix time of mission t = 0; None: print ``ready`` once built, then read it from stdin.
+    epoch_unix_s: float | None = None
+    listen: tuple[str, ...] = ()
+    mode: str = "client"
+    link: str | None = None
+    guidance_hz: float = 2.0
+    beacon_hz: float = 5.0
+    formation: str = "offset"
+    duration_s: float | None = None
+    parent_pid: int | None = None
+    agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
+
+
+def mission_now_s(epoch_unix_s: float) -> float:
+    """Mission time: seconds since the shared epoch on this host's wall clock."""
+    return time.time() - epoch_unix_s
+
+
+def _die_with_parent(parent_pid: int | None) -> None:
+    # If the launcher is killed outright, the kernel sends us SIGTERM (Linux only).
+    if parent_pid is None or not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent_pid:  # it died before prctl took effect
+        raise SystemExit(1)
+
+
+class _Stop:
+    """Set by SIGTERM/SIGINT; wakes the loop through the bus."""
+
+    def __init__(self) -> None:
+        self.flag = threading.Event()
+        self.wake = None
+
+    def __call__(self, signum, frame) -> None:
+        self.flag.set()
+        if self.wake is not None:
+            self.wake()
+
+
+def _runtime_for(opts: AgentProcessOptions, start_s: float):
+    from dataclasses import replace
+
+    from agents.runtime import AgentConfig, AgentRuntime
+
+    config = AgentConfig(
+        agent_id=opts.agent_id,
+        n_agents=opts.n_agents,
+        swarm=opts.swarm,
+        scenario=opts.scenario,
+        seed=opts.seed,
+        guidance_hz=opts.guidance_hz,
+        beacon_hz=opts.beacon_hz,
+        formation=opts.formation,
+    )
+    if opts.agent_overrides:
+        config = replace(config, **dict(opts.agent_overrides))
+    return AgentRuntime(config, start_s)
+
+
+def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
+    """Run one agent until SIGTERM/SIGINT, ``duration_s``, or the parent's death.
+
+    Returns the process exit code (0 on a clean stop).
+    """
+    from agents.bus_zenoh import RADIO_SUBSCRIPTIONS, ZenohBus
+
+    log = log or (lambda msg: print(f"agent {opts.agent_id}: {msg}", file=sys.stderr, flush=True))
+    _die_with_parent(opts.parent_pid)
+    # The pump thread stamps arrivals; a short GIL switch interval keeps a busy step (the
+    # leader's perception) from delaying that stamp by the default 5 ms.
+    sys.setswitchinterval(0.0005)
+    stop = _Stop()
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    bus = ZenohBus(
+        opts.agent_id,
+        opts.swarm,
+        connect=opts.connect,
+        listen=opts.listen,
+        link_spec=opts.link,
+        seed=opts.seed,
+        mode=opts.mode,
+        subscriptions=RADIO_SUBSCRIPTIONS,
+    )
+    stop.wake = bus.interrupt
+    try:
+        return _loop(opts, bus, stop, log)
+    finally:
+        bus.close()
+
+
+def _read_epoch(stop: _Stop) -> float | None:
+    """The launcher's handshake: say ``ready``, then read the epoch line from stdin."""
+    print("ready", flush=True)
+    line = b""
+    while not stop.flag.is_set():
+        readable, _, _ = select.select([sys.stdin], [], [], 0.2)
+        if readable:
+            line = sys.stdin.buffer.readline()
+            break
+    try:
+        return float(line.decode().strip())
+    except ValueError:
+        return None  # stopped, or the launcher went away (EOF)
+
+
+def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
+    if opts.epoch_unix_s is None:
+        runtime = _runtime_for(opts, 0.0)
+        epoch = _read_epoch(stop)
+        if epoch is None:
+            return 0 if stop.flag.is_set() else 1
+    else:
+        epoch = opts.epoch_unix_s
+        runtime = _runtime_for(opts, max(0.0, mission_now_s(epoch)))
+    # Wait for the mission to start (bounded by the epoch itself, interruptible).
+    while not stop.flag.is_set() and mission_now_s(epoch) < 0:
+        bus.wait(min(0.2, -mission_now_s(epoch)))
+        bus.receive(0.0)  # nothing is due before t = 0; keep the queue short
+    log(f"running (pid {os.getpid()})")
+    held: list = []
+    next_report_s = 0.0
+    wake_s = 0.0
+    while not stop.flag.is_set():
+        if opts.parent_pid is not None and os.getppid() != opts.parent_pid:
+            log("parent gone; stopping")
+            break
+        now = mission_now_s(epoch)
+        if opts.duration_s is not None and now >= opts.duration_s:
+            break
+        arrived = bus.receive(now)
+        held.extend(arrived)
+        urgent = any(key in URGENT_KEYS for key, _, _ in arrived)
+        if urgent or now >= wake_s:
+            out = runtime.step(now, held, bus.peer_events())
+            held = []
+            for key, payload in out.publish:
+                bus.publish(key, payload)
+            if out.events:
+                bus.publish(f"truth/{opts.agent_id}/events", _json(out.events))
+            wake_s = out.next_wake_s
+        if now >= next_report_s:
+            next_report_s = now + _BUS_REPORT_PERIOD_S
+            bus.publish(f"truth/{opts.agent_id}/bus", _json(_bus_report(opts, bus, now)))
+        due = bus.next_due_s()
+        until = wake_s if due is None else min(wake_s, due)
+        bus.wait(max(0.0, min(until - mission_now_s(epoch), 0.5)))
+    now = mission_now_s(epoch)
+    final = _bus_report(opts, bus, now)
+    final["counters"] = dict(getattr(runtime, "counters", {}))
+    final["final"] = True
+    bus.publish(f"truth/{opts.agent_id}/final", _json(final))
+    log(f"stopped at t={now:.2f}s")
+    return 0
+
+
+def _bus_report(opts: AgentProcessOptions, bus, now_s: float) -> dict:
+    return {
+        "id": opts.agent_id,
+        "pid": os.getpid(),
+        "t_s": round(now_s, 4),
+        "bus": dict(bus.stats),
+        "links": {str(k): v for k, v in bus.link_stats().items()},
+        "guidance_latency_ms": [round(v, 4) for v in bus.take_guidance_latencies_ms()],
+    }
+
+
+def _json(obj) -> bytes:
+    return json.dumps(obj, separators=(",", ":"), default=_json_default).encode()
+
+
+def _json_default(o):
+    if hasattr(o, "item"):
+        return o.item()
+    if hasattr(o, "tolist"):
+        return o.tolist()
+    return str(o)

@@ -1,0 +1,379 @@
+"""``emberline swarm``, ``emberline router``, ``emberline agent`` and ``emberline ground``.
+
+Registration is cheap; Zenoh, the sim and the pipeline are imported inside the handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+__all__ = ["register"]
+
+
+class _BadInput(Exception):
+    pass
+
+
+def _error(command: str, message: str) -> int:
+    print(f"emberline {command}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _probability(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {text!r}")
+    return value
+
+
+def _link_text(args) -> str | None:
+    """The effective netem spec of ``--link`` and ``--loss`` (validated), or None."""
+    parts = []
+    if getattr(args, "link", None) and args.link.strip().lower() not in ("", "none"):
+        parts.append(args.link.strip())
+    if getattr(args, "loss", None):
+        parts.append(f"loss={args.loss}")
+    if not parts:
+        return None
+    import netem
+
+    text = ";".join(parts)
+    try:
+        netem.parse_spec(text)
+    except netem.SpecError as exc:
+        raise _BadInput(f"bad link spec {text!r}: {exc}") from exc
+    return text
+
+
+def _check_scenario(name: str) -> None:
+    import sim
+
+    if name not in sim.SCENARIOS:
+        raise _BadInput(f"unknown scenario {name!r} (choose from {', '.join(sim.SCENARIOS)})")
+
+
+def _add_mission_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scenario", default="wind-driven", help="sim scenario name (default: %(default)s)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="world, sensor and link seed (default: 0)")
+    p.add_argument(
+        "--beacon-hz", type=_positive, default=5.0, help="State beacon rate, Hz (default: 5)"
+    )
+    p.add_argument(
+        "--guidance-hz", type=_positive, default=2.0, help="leader Guidance rate, Hz (default: 2)"
+    )
+    p.add_argument(
+        "--formation",
+        choices=("offset", "perimeter-slot"),
+        default="offset",
+        help="follower formation: leader-frame offsets or perimeter slots (default: offset)",
+    )
+    p.add_argument(
+        "--link",
+        default=None,
+        help="netem spec applied to every radio link, e.g. 'ge:loss=0.1,burst=3'",
+    )
+    p.add_argument("--loss", type=_probability, default=None, help="shorthand for --link loss=P")
+
+
+def register(subparsers) -> None:
+    """Add the swarm, router, agent and ground subcommands."""
+    p = subparsers.add_parser(
+        "swarm",
+        help="run a mission: a Zenoh router and N agent processes (or --inproc on simulated time)",
+        description="Start a router and N agent processes (agent 0 leads), show a live status "
+        "line, stop cleanly, write DIR/summary.json, DIR/events.jsonl and DIR/tracks.png.",
+    )
+    p.add_argument(
+        "--agents", type=int, default=4, help="number of agents, the leader included (default: 4)"
+    )
+    _add_mission_options(p)
+    p.add_argument(
+        "--duration", type=_positive, default=60.0, help="mission length, s (default: 60)"
+    )
+    p.add_argument(
+        "--kill-leader-at",
+        type=float,
+        default=None,
+        help="SIGKILL the current leader at this mission time, s",
+    )
+    p.add_argument(
+        "--inproc",
+        action="store_true",
+        help="run every agent in this process on simulated time (MemoryNetwork)",
+    )
+    p.add_argument("--out", default=None, help="output directory (default: runs/swarm-<time>)")
+    p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.set_defaults(func=_swarm)
+
+    p = subparsers.add_parser("router", help="run a Zenoh router for agents to connect to")
+    p.add_argument(
+        "--listen",
+        action="append",
+        required=True,
+        help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
+    )
+    p.add_argument(
+        "--connect", action="append", default=[], help="another router to join (repeatable)"
+    )
+    p.add_argument(
+        "--scouting", action="store_true", help="enable multicast scouting (off by default)"
+    )
+    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.set_defaults(func=_router)
+
+    p = subparsers.add_parser("agent", help="run one agent process against a Zenoh router or peers")
+    p.add_argument(
+        "--id", type=int, required=True, help="this agent's id, 0..N-1 (0 starts as leader)"
+    )
+    p.add_argument("--agents", type=int, required=True, help="team size N")
+    p.add_argument(
+        "--swarm",
+        default="emberline",
+        help="swarm name: keys live under emberline/<swarm>/ (default: %(default)s)",
+    )
+    p.add_argument(
+        "--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)"
+    )
+    p.add_argument(
+        "--listen", action="append", default=[], help="Zenoh endpoint to listen on (peer mode)"
+    )
+    p.add_argument(
+        "--mode",
+        choices=("client", "peer"),
+        default="client",
+        help="Zenoh session mode (default: client)",
+    )
+    p.add_argument(
+        "--epoch",
+        default="-",
+        help="Unix time of mission t=0; '-' prints 'ready' and reads it from stdin (default: -)",
+    )
+    p.add_argument(
+        "--duration", type=_positive, default=None, help="stop by itself at this mission time, s"
+    )
+    _add_mission_options(p)
+    p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
+    p.set_defaults(func=_agent)
+
+    p = subparsers.add_parser(
+        "ground", help="ground-station bridge: latest perimeter as GeoJSON (WGS84)"
+    )
+    p.add_argument(
+        "--connect",
+        action="append",
+        required=True,
+        help="Zenoh endpoint to connect to (repeatable)",
+    )
+    p.add_argument("--swarm", default="emberline", help="swarm name (default: %(default)s)")
+    p.add_argument(
+        "--origin", required=True, help="mission ENU origin as LAT,LON,ALT (degrees, degrees, m)"
+    )
+    p.add_argument("--out", required=True, help="GeoJSON file, rewritten at each new guidance")
+    p.add_argument("--duration", type=_positive, default=None, help="stop after this many seconds")
+    p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    p.set_defaults(func=_ground)
+
+
+# -- handlers -----------------------------------------------------------------------------
+
+
+def _swarm(args) -> int:
+    try:
+        if not 1 <= args.agents <= 254:
+            raise _BadInput(f"--agents must be in 1..254, got {args.agents}")
+        if args.kill_leader_at is not None and not 0 <= args.kill_leader_at <= args.duration:
+            raise _BadInput(
+                f"--kill-leader-at {args.kill_leader_at} is outside [0, --duration {args.duration}]"
+            )
+        if args.kill_leader_at is not None and args.agents < 2:
+            raise _BadInput("--kill-leader-at needs at least 2 agents")
+        link = _link_text(args)
+        _check_scenario(args.scenario)
+    except _BadInput as exc:
+        return _error("swarm", str(exc))
+    if args.inproc:
+        summary = _run_inproc(args, link)
+    else:
+        from agents.launcher import LaunchError, SwarmLauncher, SwarmOptions
+
+        opts = SwarmOptions(
+            n_agents=args.agents,
+            scenario=args.scenario,
+            seed=args.seed,
+            duration_s=args.duration,
+            kill_leader_at_s=args.kill_leader_at,
+            link=link,
+            beacon_hz=args.beacon_hz,
+            guidance_hz=args.guidance_hz,
+            formation=args.formation,
+            out_dir=args.out,
+        )
+        status = None if args.quiet else _status_printer()
+        launcher = SwarmLauncher(opts, status=status)
+        try:
+            summary = launcher.run()
+        except LaunchError as exc:
+            return _error("swarm", str(exc))
+        except KeyboardInterrupt:
+            launcher.stop()
+            print("\nemberline swarm: interrupted; writing what was recorded", file=sys.stderr)
+            summary = launcher.finish()
+            _print_summary(summary, launcher.out_dir)
+            return 130
+        finally:
+            if status is not None:
+                status.end()
+        args.out = str(launcher.out_dir)
+    _print_summary(summary, args.out)
+    return 0
+
+
+def _run_inproc(args, link):
+    import time
+
+    from agents.inproc import MissionConfig, run_mission
+
+    if args.out is None:
+        args.out = f"runs/swarm-inproc-{time.strftime('%Y%m%d-%H%M%S')}"
+    config = MissionConfig(
+        n_agents=args.agents,
+        scenario=args.scenario,
+        seed=args.seed,
+        duration_s=args.duration,
+        kill_leader_at_s=args.kill_leader_at,
+        link_spec=link,
+        guidance_hz=args.guidance_hz,
+        beacon_hz=args.beacon_hz,
+        formation=args.formation,
+        out_dir=args.out,
+    )
+    status = None if args.quiet else _status_printer()
+
+    def progress(st: dict) -> None:
+        from agents.status import format_status
+
+        latest = {a["id"]: a for a in st["agents"] if a.get("alive")}
+        dead = [a["id"] for a in st["agents"] if not a.get("alive")]
+        status(format_status(st["t_s"], st["duration_s"], latest, args.agents, dead))
+
+    try:
+        return run_mission(config, progress=progress if status else None)
+    finally:
+        if status is not None:
+            status.end()
+
+
+class _status_printer:  # lower-case: it is used like a function
+    """Rewrites one stderr line on a terminal; prints a line every few seconds otherwise."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.count = 0
+
+    def __call__(self, line: str) -> None:
+        self.count += 1
+        if self.tty:
+            print("\r" + line + "\x1b[K", end="", file=sys.stderr, flush=True)
+        elif self.count % 10 == 1:
+            print(line, file=sys.stderr, flush=True)
+
+    def end(self) -> None:
+        if self.tty and self.count:
+            print(file=sys.stderr)
+
+
+def _print_summary(summary: dict, out_dir) -> None:
+    from agents.status import format_summary_table
+
+    print(format_summary_table(summary))
+    print(f"outputs: {out_dir}/summary.json, events.jsonl, tracks.png")
+
+
+def _router(args) -> int:
+    from agents.bus_zenoh import ZenohBusError
+    from agents.router import run_router
+
+    try:
+        return run_router(
+            args.listen, connect=args.connect, scouting=args.scouting, parent_pid=args.parent_pid
+        )
+    except ZenohBusError as exc:
+        return _error("router", str(exc))
+    except Exception as exc:  # zenoh.ZError: endpoint in use or malformed
+        if type(exc).__name__ == "ZError":
+            return _error("router", f"cannot listen on {args.listen}: {exc}")
+        raise
+
+
+def _agent(args) -> int:
+    from agents.agent_process import AgentProcessOptions, run_agent
+    from agents.bus_zenoh import ZenohBusError
+
+    try:
+        if not 1 <= args.agents <= 254:
+            raise _BadInput(f"--agents must be in 1..254, got {args.agents}")
+        if not 0 <= args.id < args.agents:
+            raise _BadInput(f"--id must be in 0..{args.agents - 1}, got {args.id}")
+        if not args.connect and not args.listen:
+            raise _BadInput("give at least one --connect (or --listen) endpoint")
+        epoch = None
+        if args.epoch != "-":
+            try:
+                epoch = float(args.epoch)
+            except ValueError:
+                raise _BadInput(
+                    f"--epoch must be Unix seconds or '-', got {args.epoch!r}"
+                ) from None
+        link = _link_text(args)
+        _check_scenario(args.scenario)
+    except _BadInput as exc:
+        return _error("agent", str(exc))
+    opts = AgentProcessOptions(
+        agent_id=args.id,
+        n_agents=args.agents,
+        swarm=args.swarm,
+        connect=tuple(args.connect),
+        listen=tuple(args.listen),
+        mode=args.mode,
+        scenario=args.scenario,
+        seed=args.seed,
+        epoch_unix_s=epoch,
+        link=link,
+        guidance_hz=args.guidance_hz,
+        beacon_hz=args.beacon_hz,
+        formation=args.formation,
+        duration_s=args.duration,
+        parent_pid=args.parent_pid,
+    )
+    try:
+        return run_agent(opts)
+    except ZenohBusError as exc:
+        return _error("agent", str(exc))
+
+
+def _ground(args) -> int:
+    from agents.ground import GroundError, parse_origin, run_ground
+
+    try:
+        origin = parse_origin(args.origin)
+    except GroundError as exc:
+        return _error("ground", str(exc))
+    return run_ground(
+        connect=args.connect,
+        swarm=args.swarm,
+        origin=origin,
+        out_path=args.out,
+        duration_s=args.duration,
+        parent_pid=args.parent_pid,
+    )

@@ -1,0 +1,456 @@
+"""Start a router and N agent processes, watch them, stop them cleanly: ``emberline swarm``.
+
+Process model: the router and each agent are separate processes started with ``subprocess``
+(never a fork of a process holding a Zenoh session), each in its own session/process group
+so that a terminal's Ctrl-C reaches only the launcher, which then stops everyone in order.
+Children also die with the launcher (``PR_SET_PDEATHSIG`` plus a parent-pid check).
+
+Start-up handshake (out of band, over the children's stdio): each agent prints ``ready``
+once its runtime is built; when all are ready (bounded wait) the launcher writes the mission
+epoch (Unix seconds, a moment in the near future) to every agent's stdin, so all of them
+start mission time t = 0 together however long the imports took.
+
+Everything the launcher reports comes from the truth channel (``truth/...`` keys, never
+impaired): the runtimes' records and events, the agents' transport reports and final counters.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "free_tcp_endpoint", "guidance_loss"]
+
+_READY_TIMEOUT_S = 30.0
+_READY_PER_AGENT_S = 4.0
+_EPOCH_MARGIN_S = 1.0
+_STOP_TIMEOUT_S = 8.0
+
+
+class LaunchError(RuntimeError):
+    """A child process failed to start or to become ready (the message says which)."""
+
+
+@dataclass(frozen=True)
+class SwarmOptions:
+    """One process-based mission (``emberline swarm`` flags)."""
+
+    n_agents: int = 4
+    scenario: str = "wind-driven"
+    seed: int = 0
+    duration_s: float = 60.0
+    kill_leader_at_s: float | None = None
+    link: str | None = None
+    beacon_hz: float = 5.0
+    guidance_hz: float = 2.0
+    formation: str = "offset"
+    out_dir: str | None = None
+    swarm: str | None = None
+    router_listen: str | None = None
+    status_period_s: float = 0.5
+    agent_args: tuple[str, ...] = ()
+
+
+def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
+    """A ``tcp/host:port`` endpoint on a port that was free a moment ago."""
+    with socket.socket() as sock:
+        sock.bind((host, 0))
+        port = sock.getsockname()[1]
+    return f"tcp/{host}:{port}"
+
+
+def guidance_loss(truth_records: list[dict], margin_s: float = 1.0) -> dict[int, float]:
+    """Fraction of the leaders' guidance each follower never received.
+
+    A guidance message counts for a follower when it was sent while that follower was in the
+    mission (between its first and last truth record, ``margin_s`` inside) and the follower
+    was not its sender.
+    """
+    span: dict[int, list[float]] = {}
+    sent: list[tuple[int, int, int, float]] = []
+    got: dict[int, set[tuple[int, int, int]]] = defaultdict(set)
+    for rec in truth_records:
+        i = rec.get("id")
+        if i is None:
+            continue
+        t = float(rec.get("t_s", 0.0))
+        lo_hi = span.setdefault(i, [t, t])
+        lo_hi[0], lo_hi[1] = min(lo_hi[0], t), max(lo_hi[1], t)
+        for s in rec.get("sent_guidance", []):
+            sent.append((i, int(s["term"]), int(s["seq"]), float(s["t_s"])))
+        for g in rec.get("guidance_rx", []):
+            got[i].add((int(g[2]), int(g[3]), int(g[4])))
+    out = {}
+    for i, (lo, hi) in span.items():
+        expected = {
+            (s, term, seq)
+            for s, term, seq, t in sent
+            if s != i and lo + margin_s <= t <= hi - margin_s
+        }
+        if expected:
+            out[i] = 1.0 - len(expected & got[i]) / len(expected)
+    return out
+
+
+def _percentiles(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"p50": None, "p95": None, "p99": None, "n": 0}
+    import numpy as np
+
+    arr = np.asarray(values, dtype=float)
+    p50, p95, p99 = np.percentile(arr, [50, 95, 99])
+    return {"p50": float(p50), "p95": float(p95), "p99": float(p99), "n": int(arr.size)}
+
+
+class _Child:
+    def __init__(self, name: str, popen: subprocess.Popen) -> None:
+        self.name = name
+        self.popen = popen
+        self.pid = popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def signal(self, signum: int) -> None:
+        # Each child leads its own process group: signal the group, grandchildren included.
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(self.pid, signum)
+
+
+class SwarmLauncher:
+    """Run one mission as processes. ``run()`` returns the summary; ``stop()`` is idempotent.
+
+    Parameters
+    ----------
+    options : SwarmOptions
+    status : callable(str) or None
+        Receives the live status line about every ``status_period_s`` (the CLI prints it).
+    """
+
+    def __init__(self, options: SwarmOptions, *, status=None) -> None:
+        self.opts = options
+        self.status = status
+        self.swarm = options.swarm or f"swarm{os.getpid()}"
+        self.endpoint = options.router_listen or free_tcp_endpoint()
+        self.out_dir = Path(options.out_dir or f"runs/swarm-{time.strftime('%Y%m%d-%H%M%S')}")
+        self.router: _Child | None = None
+        self.agents: dict[int, _Child] = {}
+        self.bus = None
+        self.epoch_unix_s: float | None = None
+        self.truth: list[dict] = []
+        self.latest: dict[int, dict] = {}
+        self.events: list[dict] = []
+        self.finals: dict[int, dict] = {}
+        self.bus_reports: dict[int, dict] = {}
+        self.transport_latency_ms: list[float] = []
+        self.killed: dict | None = None
+        self.dead: set[int] = set()
+        self._stopped = False
+        self._logs = []
+
+    # -- lifecycle ------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start the router and the agents; return once mission time is about to start."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.router = self._spawn_router()
+        for i in range(self.opts.n_agents):
+            self.agents[i] = self._spawn_agent(i)
+        # Open our own session only now: nothing is forked after a Zenoh session exists here.
+        from agents.bus_zenoh import ZenohBus
+
+        self.bus = ZenohBus(
+            255,
+            self.swarm,
+            connect=[self.endpoint],
+            mode="client",
+            subscriptions=("truth/**",),
+            capacity=65536,
+            liveliness=False,
+        )
+        self._await_ready()
+        self.epoch_unix_s = time.time() + _EPOCH_MARGIN_S
+        for child in self.agents.values():
+            with contextlib.suppress(BrokenPipeError, OSError):
+                child.popen.stdin.write(f"{self.epoch_unix_s!r}\n".encode())
+                child.popen.stdin.flush()
+
+    def run(self) -> dict:
+        """Start (if needed), run the mission to its end, stop, write outputs; the summary."""
+        try:
+            if self.epoch_unix_s is None:
+                self.start()
+            self._watch()
+        finally:
+            self.stop()
+        return self.finish()
+
+    def mission_now_s(self) -> float:
+        return time.time() - (self.epoch_unix_s or time.time())
+
+    def stop(self) -> None:
+        """Stop agents (SIGTERM, then SIGKILL after a bounded wait), then the router."""
+        if self._stopped:
+            return
+        self._stopped = True
+        live = [c for c in self.agents.values() if c.alive()]
+        for child in live:
+            child.signal(signal.SIGTERM)
+        deadline = time.monotonic() + _STOP_TIMEOUT_S
+        while any(c.alive() for c in live) and time.monotonic() < deadline:
+            self._drain(0.05)
+        self._drain(0.0)
+        for child in live:
+            if child.alive():
+                child.signal(signal.SIGKILL)
+        for child in self.agents.values():
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                child.popen.wait(timeout=5.0)
+        # A final report may still be in flight from the last agent to exit.
+        end = time.monotonic() + 0.5
+        while len(self.finals) < len(self.agents) - len(self.dead) and time.monotonic() < end:
+            self._drain(0.05)
+        if self.bus is not None:
+            self.bus.close()
+        if self.router is not None:
+            self.router.signal(signal.SIGTERM)
+            try:
+                self.router.popen.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self.router.signal(signal.SIGKILL)
+                self.router.popen.wait(timeout=5.0)
+        for child in [*self.agents.values(), *([self.router] if self.router else [])]:
+            for stream in (child.popen.stdin, child.popen.stdout):
+                if stream is not None:
+                    with contextlib.suppress(OSError):
+                        stream.close()
+        for f in self._logs:
+            f.close()
+
+    def pids(self) -> dict[str, int]:
+        out = {f"agent{i}": c.pid for i, c in self.agents.items()}
+        if self.router is not None:
+            out["router"] = self.router.pid
+        return out
+
+    # -- children -------------------------------------------------------------------------
+
+    def _log_file(self, name: str):
+        logs = self.out_dir / "logs"
+        logs.mkdir(exist_ok=True)
+        f = open(logs / f"{name}.log", "wb")  # noqa: SIM115 (closed in stop)
+        self._logs.append(f)
+        return f
+
+    def _popen(self, name: str, argv: list[str]) -> _Child:
+        cmd = [sys.executable, "-m", "agents.cli", *argv, "--parent-pid", str(os.getpid())]
+        popen = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._log_file(name),
+            start_new_session=True,
+            close_fds=True,
+        )
+        return _Child(name, popen)
+
+    def _spawn_router(self) -> _Child:
+        from agents.router import READY_PREFIX
+
+        child = self._popen("router", ["router", "--listen", self.endpoint])
+        line = _read_line(child, 20.0)
+        if not line.startswith(READY_PREFIX):
+            child.signal(signal.SIGKILL)
+            raise LaunchError(
+                f"the router on {self.endpoint} did not start (see {self.out_dir}/logs/router.log)"
+            )
+        return child
+
+    def _spawn_agent(self, agent_id: int) -> _Child:
+        o = self.opts
+        argv = [
+            "agent",
+            "--id", str(agent_id),
+            "--agents", str(o.n_agents),
+            "--swarm", self.swarm,
+            "--connect", self.endpoint,
+            "--scenario", o.scenario,
+            "--seed", str(o.seed),
+            "--epoch", "-",
+            "--beacon-hz", str(o.beacon_hz),
+            "--guidance-hz", str(o.guidance_hz),
+            "--formation", o.formation,
+        ]  # fmt: skip
+        if o.link:
+            argv += ["--link", o.link]
+        return self._popen(f"agent{agent_id}", [*argv, *o.agent_args])
+
+    def _await_ready(self) -> None:
+        timeout_s = _READY_TIMEOUT_S + _READY_PER_AGENT_S * self.opts.n_agents
+        deadline = time.monotonic() + timeout_s
+        waiting = dict(self.agents)
+        while waiting:
+            remaining = deadline - time.monotonic()
+            dead = [i for i, c in waiting.items() if not c.alive()]
+            if dead or remaining <= 0:
+                what = f"agent {dead[0]} exited" if dead else f"agents {sorted(waiting)} not ready"
+                raise LaunchError(
+                    f"{what} during start-up ({timeout_s:.0f} s allowed; see {self.out_dir}/logs)"
+                )
+            streams = {c.popen.stdout: i for i, c in waiting.items()}
+            readable, _, _ = select.select(list(streams), [], [], min(0.2, remaining))
+            for stream in readable:
+                i = streams[stream]
+                line = stream.readline().decode(errors="replace").strip()
+                if line == "ready":
+                    del waiting[i]
+            self._drain(0.0)
+
+    # -- the watch loop -------------------------------------------------------------------
+
+    def _watch(self) -> None:
+        o = self.opts
+        next_status = 0.0
+        while True:
+            now = self.mission_now_s()
+            if now >= o.duration_s:
+                break
+            if o.kill_leader_at_s is not None and self.killed is None and now >= o.kill_leader_at_s:
+                self._kill_leader(now)
+            for i, child in self.agents.items():
+                if i not in self.dead and not child.alive():
+                    self.dead.add(i)
+                    code = child.popen.returncode
+                    self.events.append(
+                        {"t_s": round(now, 3), "agent": i, "kind": "exited", "code": code}
+                    )
+            if self.status is not None and now >= next_status:
+                next_status = now + o.status_period_s
+                self.status(self.status_line(now))
+            self._drain(min(0.05, max(0.0, o.duration_s - now)))
+
+    def status_line(self, now_s: float) -> str:
+        from agents.status import format_status
+
+        return format_status(
+            now_s, self.opts.duration_s, self.latest, self.opts.n_agents, sorted(self.dead)
+        )
+
+    def current_leader(self) -> int:
+        """The live agent that leads by the latest truth (highest term), else the lowest live id."""
+        leaders = [
+            (rec.get("term", 0), -i)
+            for i, rec in self.latest.items()
+            if rec.get("role") == "leader" and i not in self.dead
+        ]
+        if leaders:
+            return -max(leaders)[1]
+        return min(i for i in self.agents if i not in self.dead)
+
+    def _kill_leader(self, now_s: float) -> None:
+        victim = self.current_leader()
+        self.agents[victim].signal(signal.SIGKILL)
+        self.killed = {"t_s": now_s, "agent": victim}
+        self.dead.add(victim)
+        self.events.append(
+            {
+                "t_s": round(now_s, 3),
+                "agent": victim,
+                "kind": "killed",
+                "pid": self.agents[victim].pid,
+            }
+        )
+
+    def _drain(self, wait_s: float) -> None:
+        if self.bus is None or self.bus.closed:
+            return
+        if wait_s > 0:
+            self.bus.wait(wait_s)
+        for key, sender, payload in self.bus.receive(self.mission_now_s()):
+            try:
+                obj = json.loads(payload)
+            except ValueError:
+                continue
+            parts = key.split("/")
+            if len(parts) == 2:
+                self.truth.append(obj)
+                self.latest[sender] = obj
+            elif parts[2] == "events":
+                self.events.extend(obj)
+            elif parts[2] == "bus":
+                self.bus_reports[sender] = obj
+                self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
+            elif parts[2] == "final":
+                self.finals[sender] = obj
+                self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
+
+    # -- outputs --------------------------------------------------------------------------
+
+    def finish(self) -> dict:
+        """Summarize with ``agents.report`` and write summary.json, events.jsonl, tracks.png."""
+        import sim
+        from agents.report import summarize, write_outputs
+
+        o = self.opts
+        self._apply_final_counters()
+        scenario = sim.scenario(o.scenario)
+        world = sim.World(scenario, o.seed)
+        losses = guidance_loss(self.truth)
+        extra = {
+            "transport": "zenoh",
+            "link": o.link or "none",
+            "beacon_hz": o.beacon_hz,
+            "guidance_hz": o.guidance_hz,
+            "pids": self.pids(),
+            "transport_latency_ms": _percentiles(self.transport_latency_ms),
+            "guidance_loss": {str(k): round(v, 5) for k, v in sorted(losses.items())},
+            "guidance_loss_max": max(losses.values()) if losses else None,
+            "bus": {
+                str(i): r.get("bus") for i, r in sorted({**self.bus_reports, **self.finals}.items())
+            },
+            "clean_exit": {str(i): self.agents[i].popen.returncode for i in sorted(self.agents)},
+        }
+        links = {}
+        for i, r in {**self.bus_reports, **self.finals}.items():
+            for sender, stats in (r.get("links") or {}).items():
+                links[f"{sender}->{i}"] = stats
+        summary = summarize(
+            self.truth,
+            self.events,
+            scenario,
+            o.seed,
+            world=world,
+            formation=o.formation,
+            link_stats=links or None,
+            kill=self.killed,
+            extra=extra,
+        )
+        write_outputs(self.out_dir, summary, self.events, self.truth, world)
+        return summary
+
+    def _apply_final_counters(self) -> None:
+        # The runtimes' truth records carry counters up to their last record; the clean-exit
+        # report has the final ones.
+        for i, final in self.finals.items():
+            recs = [r for r in self.truth if r.get("id") == i]
+            if recs and final.get("counters"):
+                recs[-1]["counters"] = final["counters"]
+
+
+def _read_line(child: _Child, timeout_s: float) -> str:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and child.alive():
+        readable, _, _ = select.select([child.popen.stdout], [], [], 0.2)
+        if readable:
+            return child.popen.stdout.readline().decode(errors="replace").strip()
+    return ""
