@@ -1,0 +1,218 @@
+"""ZenohBus specifics beyond the conformance suite: attachments, bad keys, liveliness, peer mode,
+exact netem seeding, latency samples, errors. Real Zenoh sessions on free loopback ports."""
+
+from __future__ import annotations
+
+import time
+import uuid
+
+import pytest
+
+import netem
+from agents.bus_zenoh import (
+    ZenohBus,
+    ZenohBusError,
+    decode_attachment,
+    encode_attachment,
+    zenoh_config,
+)
+from tests.agents.test_bus_conformance import free_tcp_endpoint
+
+zenoh = pytest.importorskip("zenoh")
+TIMEOUT_S = 10.0
+
+
+@pytest.fixture(scope="module")
+def router():
+    endpoint = free_tcp_endpoint()
+    session = zenoh.open(zenoh_config(mode="router", listen=[endpoint]))
+    yield endpoint, session
+    session.close()
+
+
+@pytest.fixture
+def swarm():
+    return "z" + uuid.uuid4().hex[:10]
+
+
+def _bus(router, swarm, agent_id, **kw):
+    return ZenohBus(agent_id, swarm, connect=[router[0]], mode="client", **kw)
+
+
+def _poll(bus, done, now=lambda: time.monotonic()):
+    got = []
+    deadline = time.monotonic() + TIMEOUT_S
+    while not done(got) and time.monotonic() < deadline:
+        bus.wait(0.05)
+        got.extend(bus.receive(now()))
+    return got
+
+
+def _until(predicate):
+    deadline = time.monotonic() + TIMEOUT_S
+    while not predicate():
+        assert time.monotonic() < deadline, "condition not met in time"
+        time.sleep(0.01)
+
+
+def test_attachment_round_trips_sender_and_publish_time():
+    assert decode_attachment(encode_attachment(7, 123456789)) == (7, 123456789)
+    assert decode_attachment(b"\x05") == (5, None)
+    assert decode_attachment(b"") is None
+    assert decode_attachment(b"\x01\x02") is None
+    assert decode_attachment(None) is None
+
+
+def test_wrongly_keyed_or_unattributed_samples_are_counted_and_dropped(router, swarm):
+    bus = _bus(router, swarm, 1)
+    raw = zenoh.open(zenoh_config(mode="client", connect=[router[0]]))
+    try:
+        prefix = f"emberline/{swarm}/"
+        good = encode_attachment(2, time.time_ns())
+        # Wait until the bus's subscription is known to the router: the valid probe arrives.
+        deadline = time.monotonic() + TIMEOUT_S
+        got = []
+        while not got and time.monotonic() < deadline:
+            raw.put(prefix + "truth/2", b"probe", attachment=good)
+            bus.wait(0.05)
+            got = bus.receive(0.0)
+        assert got
+        before = dict(bus.stats)
+        raw.put(prefix + "state/9", b"x", attachment=good)  # state key of another sender
+        raw.put(prefix + "guidance", b"x")  # no attachment
+        raw.put(prefix + "guidance", b"x", attachment=b"\x01\x02\x03")  # malformed attachment
+        raw.put(prefix + "guidance", b"x", attachment=encode_attachment(1, 0))  # claims to be us
+        raw.put(prefix + "state/x", b"x", attachment=good)  # not a state id
+        raw.put(prefix + "guidance", b"ok", attachment=good)
+        got = _poll(bus, lambda g: any(p == b"ok" for _, _, p in g))
+        assert [d for d in got if d[2] != b"probe"] == [("guidance", 2, b"ok")]
+        delta = {k: bus.stats[k] - before[k] for k in before}
+        assert delta["sender_mismatch"] == 1
+        assert delta["bad_attachment"] == 2
+        assert delta["self"] == 1
+        # "state/x" reaches the "state/*" subscription but names no sender id
+        assert delta["bad_key"] == 1
+    finally:
+        raw.close()
+        bus.close()
+
+
+def test_peer_events_report_a_peer_joining_and_leaving(router, swarm):
+    a = _bus(router, swarm, 0)
+    events = []
+    b = _bus(router, swarm, 3)
+    try:
+        deadline = time.monotonic() + TIMEOUT_S
+        while (3, True) not in events and time.monotonic() < deadline:
+            events += a.peer_events()
+            time.sleep(0.01)
+        assert (3, True) in events
+        assert all(peer != 0 for peer, _ in events)  # never our own token
+        b.close()
+        while (3, False) not in events and time.monotonic() < deadline:
+            events += a.peer_events()
+            time.sleep(0.01)
+        assert (3, False) in events
+    finally:
+        a.close()
+        b.close()
+
+
+def test_impairment_is_exactly_the_seeded_netem_link_of_that_sender_and_receiver(router, swarm):
+    spec = "ge:loss=0.3,burst=2;dup=0.1"
+    seed = 1234
+    rx = _bus(router, swarm, 5, link_spec=spec, seed=seed)
+    tx = _bus(router, swarm, 2)
+    try:
+        _until(lambda: _probe(tx, rx))
+        rx.receive(0.0)
+        sent = [b"m%03d" % i for i in range(120)]
+        got = []
+        for start in range(0, len(sent), 20):  # chunks: see the conformance suite
+            for p in sent[start : start + 20]:
+                tx.publish("state/2", p)
+            n = start + 20
+            got += _poll(rx, lambda g, n=n: rx.link_stats().get(2, {}).get("offered", 0) >= n)
+        ref = netem.Link(spec, netem.link_seed(seed, 2, 5))
+        expected = []
+        for p in sent:
+            ref.offer(p, 0.0)
+            expected += ref.poll(0.0)
+        assert [p for k, s, p in got if k == "state/2"] == expected
+        assert rx.link_stats()[2]["dropped"] == ref.stats.dropped
+    finally:
+        tx.close()
+        rx.close()
+
+
+def _probe(tx, rx) -> bool:
+    tx.publish("truth/2/probe", b"p")
+    rx.wait(0.05)
+    return any(k == "truth/2/probe" for k, _, _ in rx.receive(0.0))
+
+
+def test_guidance_latency_samples_come_from_the_attachment(router, swarm):
+    rx = _bus(router, swarm, 1)
+    tx = _bus(router, swarm, 0)
+    try:
+        _until(lambda: _probe_guidance(tx, rx))
+        samples = rx.take_guidance_latencies_ms()
+        assert samples and all(0.0 <= v < 5000.0 for v in samples)
+        assert rx.take_guidance_latencies_ms() == []
+    finally:
+        tx.close()
+        rx.close()
+
+
+def _probe_guidance(tx, rx) -> bool:
+    tx.publish("guidance", b"g")
+    rx.wait(0.05)
+    return any(k == "guidance" for k, _, _ in rx.receive(0.0))
+
+
+def test_peer_mode_on_explicit_loopback_endpoints_without_a_router(swarm):
+    endpoint = free_tcp_endpoint()
+    a = ZenohBus(0, swarm, listen=[endpoint], mode="peer")
+    b = ZenohBus(1, swarm, connect=[endpoint], listen=["tcp/127.0.0.1:0"], mode="peer")
+    try:
+        _until(lambda: _probe_guidance(a, b))
+    finally:
+        a.close()
+        b.close()
+
+
+def test_wait_returns_early_on_interrupt(router, swarm):
+    bus = _bus(router, swarm, 0)
+    try:
+        bus.receive(0.0)
+        bus.interrupt()
+        t0 = time.monotonic()
+        assert bus.wait(5.0)
+        assert time.monotonic() - t0 < 1.0
+    finally:
+        bus.close()
+
+
+def test_a_client_with_no_router_to_reach_fails_with_a_named_error(swarm):
+    with pytest.raises(ZenohBusError, match=r"127\.0\.0\.1"):
+        ZenohBus(0, swarm, connect=[free_tcp_endpoint()], mode="client")
+
+
+def test_bad_arguments_are_rejected_with_the_field_named(router):
+    with pytest.raises(ValueError, match="agent_id"):
+        ZenohBus(300, "s", connect=[router[0]], mode="client")
+    with pytest.raises(ValueError, match="swarm"):
+        ZenohBus(0, "a/b", connect=[router[0]], mode="client")
+    with pytest.raises(ValueError, match="mode"):
+        ZenohBus(0, "s", connect=[router[0]], mode="router")
+
+
+def test_publishing_a_malformed_key_is_refused(router, swarm):
+    bus = _bus(router, swarm, 0)
+    try:
+        with pytest.raises(ValueError, match="bad bus key"):
+            bus.publish("state/*", b"x")
+        with pytest.raises(ValueError, match="bad bus key"):
+            bus.publish("", b"x")
+    finally:
+        bus.close()
