@@ -18,6 +18,7 @@ __all__ = [
     "hausdorff95_px",
     "iou",
     "jitter_gsd",
+    "signed_distance_px",
     "signed_offsets_px",
     "vertex_count",
 ]
@@ -148,44 +149,48 @@ def signed_offsets_px(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.where(inside, d, -d).astype(np.float32)
 
 
+def signed_distance_px(mask: np.ndarray) -> np.ndarray:
+    """Signed distance to the mask's edge, pixels: positive outside, negative inside (float32)."""
+    m = np.asarray(mask, dtype=np.uint8)
+    outside = cv2.distanceTransform((m == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    inside = cv2.distanceTransform(m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    # half a pixel each side puts the zero level on the pixel edge between the two sets
+    return np.where(m > 0, 0.5 - inside, outside - 0.5).astype(np.float32)
+
+
 def jitter_gsd(pred_masks: Sequence[np.ndarray], truth_masks: Sequence[np.ndarray]) -> float:
     """Boundary jitter: temporal standard deviation of the signed boundary offset, in GSD.
 
-    For each truth boundary pixel present in every frame of the sequence (a static or slowly
-    moving truth), the signed offset of the predicted boundary is taken per frame; the jitter is
-    the mean over those pixels of its standard deviation over time. One thermal pixel is one GSD.
-    For a growing fire the pixel set shrinks to where the front is still; with no common pixel
-    the per-frame mean offset is used instead.
+    At fixed sample points (the truth boundary pixels of the middle frame) the signed offset of
+    the predicted boundary relative to the true one is ``sd_truth − sd_pred`` (signed distance
+    functions, + where the prediction lies outside the truth); a front that really moves moves
+    both terms alike, so what remains is the perception's own wobble. The jitter is the mean
+    over the sample points of that offset's standard deviation over the sequence. One thermal
+    pixel is one GSD.
 
     Parameters
     ----------
-    pred_masks, truth_masks : sequences of bool (H, W), same length >= 2
+    pred_masks, truth_masks : sequences of bool (H, W), same length
+
+    Returns
+    -------
+    float (0 for fewer than two frames or no boundary)
     """
     if len(pred_masks) != len(truth_masks):
         raise ValueError("jitter_gsd: pred_masks and truth_masks differ in length")
     if len(pred_masks) < 2:
         return 0.0
-    shape = np.asarray(truth_masks[0]).shape
-    offsets = []
-    common = np.ones(shape, dtype=bool)
-    for p, t in zip(pred_masks, truth_masks, strict=True):
-        d = np.zeros(shape, np.float32)
-        tb = boundary_pixels(t).astype(np.intp)
-        on = np.zeros(shape, dtype=bool)
-        if len(tb):
-            on[tb[:, 1], tb[:, 0]] = True
-            d[tb[:, 1], tb[:, 0]] = signed_offsets_px(p, t)
-        common &= on
-        offsets.append(d)
-    stack = np.stack(offsets)  # (T, H, W)
-    if common.any():
-        per_pixel = stack[:, common]  # (T, N)
-        return float(np.mean(np.std(per_pixel, axis=0)))
-    means = [
-        float(np.mean(signed_offsets_px(p, t)))
-        for p, t in zip(pred_masks, truth_masks, strict=True)
-    ]
-    return float(np.std(means))
+    pts = boundary_pixels(truth_masks[len(truth_masks) // 2]).astype(np.intp)
+    if len(pts) == 0:
+        return 0.0
+    rows, cols = pts[:, 1], pts[:, 0]
+    offsets = np.stack(
+        [
+            signed_distance_px(t)[rows, cols] - signed_distance_px(p)[rows, cols]
+            for p, t in zip(pred_masks, truth_masks, strict=True)
+        ]
+    )
+    return float(np.mean(np.std(offsets, axis=0)))
 
 
 def vertex_count(polylines_px: Sequence[np.ndarray]) -> int:
