@@ -34,6 +34,7 @@ from agents.formation import (
     LeaderTrack,
     avoidance,
     consensus_term,
+    formation_speed_factor,
     formation_velocity,
     limit_velocity,
     offset_target,
@@ -65,6 +66,7 @@ class AgentParams:
     cruise_alt_m: float = 80.0
     layer_step_m: float = 4.0
     n_layers: int = 3
+    alt_m: float | None = None  # this agent's altitude layer (default: cruise + id layers)
     safe_alt_m: float = 120.0
     v_climb_mps: float = 2.5
     k_alt_per_s: float = 0.5
@@ -72,6 +74,9 @@ class AgentParams:
     peer_fresh_s: float = 1.5
     search_heading_rad: float = 0.0
     lease_periods: float = 3.0
+    leader_heading_tau_s: float = 0.8
+    leader_accel_mps2: float = 1.0
+    slot_error_scale_m: float = 10.0
     tangent: TangentParams = field(default_factory=TangentParams)
     formation_params: FormationParams = field(default_factory=FormationParams)
     avoid: AvoidParams = field(default_factory=AvoidParams)
@@ -93,6 +98,8 @@ class AgentParams:
 
     @property
     def layer_alt_m(self) -> float:
+        if self.alt_m is not None:
+            return self.alt_m
         return self.cruise_alt_m + self.layer_step_m * (self.agent_id % self.n_layers)
 
     def election_config(self) -> ElectionConfig:
@@ -109,6 +116,10 @@ class _Peer:
     role: int
     mode: int
     leader: int
+
+
+def _sign(x: float) -> float:
+    return -1.0 if x < 0 else 1.0
 
 
 class Agent:
@@ -138,6 +149,10 @@ class Agent:
         self.frame_eps_m = 0.0
         self.confidence = 1.0
         self.last_tangent: ev.SetVelocity | None = None
+        self._leader_heading: float | None = None
+        self._leader_curv: float | None = None
+        self._leader_speed: float | None = None
+        self._tick_dt = 1.0 / params.control_hz
         # Schedules and counters.
         self._next_beacon_s = now_s + (self.id % 7) * 0.013  # desynchronise beacons
         self._next_guidance_s = now_s
@@ -286,7 +301,9 @@ class Agent:
             course_new = math.atan2(vy, vx)
             course_old = math.atan2(old.vy_mps, old.vx_mps)
             dpsi = (course_new - course_old + math.pi) % (2 * math.pi) - math.pi
-            w_raw = dpsi / (t_s - old.t_s) if math.hypot(vx, vy) > 1.0 else 0.0
+            moving = min(math.hypot(vx, vy), math.hypot(old.vx_mps, old.vy_mps)) > 3.0
+            w_raw = dpsi / (t_s - old.t_s) if moving else 0.0
+            w_raw = max(-0.5, min(0.5, w_raw))  # no airframe of ours turns faster on a front
             w = 0.6 * old.yaw_rate_radps + 0.4 * w_raw
         self.leader_est = LeaderEstimate(t_s, pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad, vx, vy, w)
         self.track.add((pose.x_m, pose.y_m))
@@ -333,6 +350,7 @@ class Agent:
     def _on_tick(self, tick: ev.Tick, now_s: float, actions: list[ev.Action]) -> None:
         dt = max(1e-3, now_s - self._last_tick_s)
         self._last_tick_s = now_s
+        self._tick_dt = dt
         self.battery_frac = float(tick.battery_frac)
         self.lead.tick(now_s, self.health(now_s))
         self._leadership_actions(now_s, actions)
@@ -391,15 +409,56 @@ class Agent:
                 self.perimeter_footprint,
             )
         if res is not None:
-            self.last_tangent = ev.SetVelocity(res.vx_mps, res.vy_mps, 0.0)
+            # Low-pass the heading: each frame's perimeter is a little different, and every
+            # wiggle of the leader's course is amplified at the followers' offsets.
+            want = math.atan2(res.vy_mps, res.vx_mps)
+            prev = self._leader_heading
+            if prev is None:
+                heading = want
+            else:
+                alpha = min(1.0, self._tick_dt / self.p.leader_heading_tau_s)
+                heading = prev + alpha * ((want - prev + math.pi) % (2 * math.pi) - math.pi)
+            self._leader_heading = heading
+            # Speed schedule: on a tight turn the outer slots would need more than v_max, so
+            # the leader slows until the fastest slot fits (with a 10 % margin).
+            k_prev = self._leader_curv
+            k = res.curvature_inv_m if k_prev is None else 0.7 * k_prev + 0.3 * res.curvature_inv_m
+            self._leader_curv = k
+            v = self.p.tangent.v0_mps
+            if self.p.n_agents > 1:
+                slots = [slot_offset(i, self.p.formation_params) for i in range(1, self.p.n_agents)]
+                f = formation_speed_factor(max(abs(k), abs(k_prev or 0.0)) * _sign(k), slots)
+                v = min(v, 0.9 * self.p.formation_params.v_max_mps / f)
+                # Formation feedback: wait for followers that fell behind their slots.
+                v /= 1.0 + self._worst_slot_error_m(me, heading) / self.p.slot_error_scale_m
+                v = max(v, 0.3 * self.p.tangent.v0_mps)
+            # Gentle speed changes: the outer slots need a multiple of the leader's acceleration.
+            prev_v = self._leader_speed if self._leader_speed is not None else v
+            dv_max = self.p.leader_accel_mps2 * self._tick_dt
+            v = min(max(v, prev_v - 2 * dv_max), prev_v + dv_max)
+            self._leader_speed = v
+            self.last_tangent = ev.SetVelocity(v * math.cos(heading), v * math.sin(heading), 0.0)
             self.target_xy = np.array(res.nearest_xy)
-            return np.array([res.vx_mps, res.vy_mps])
+            return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
         if self.last_tangent is not None:
             return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
         v = 0.5 * self.p.tangent.v0_mps
         return v * np.array(
             [math.cos(self.p.search_heading_rad), math.sin(self.p.search_heading_rad)]
         )
+
+    def _worst_slot_error_m(self, me: np.ndarray, heading: float) -> float:
+        """Largest distance of a following peer from its slot, from the latest beacons."""
+        others = [i for i in range(self.p.n_agents) if i != self.id]
+        worst = 0.0
+        for j, pr in self.peers.items():
+            if pr.leader != self.id or j not in others or self._last_tick_s - pr.t_s > 1.0:
+                continue
+            o = slot_offset(others.index(j) + 1, self.p.formation_params)
+            target = me[:2] + rotate(heading, o)
+            q = pr.xyz[:2] + pr.v[:2] * (self._last_tick_s - pr.t_s)
+            worst = max(worst, float(np.hypot(*(q - target))))
+        return worst
 
     def slot(self) -> int:
         """This follower's slot: its rank among the non-leader ids, from 1."""

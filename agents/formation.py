@@ -27,6 +27,7 @@ __all__ = [
     "FormationParams",
     "LeaderTrack",
     "avoidance",
+    "formation_speed_factor",
     "formation_velocity",
     "limit_velocity",
     "offset_target",
@@ -71,6 +72,19 @@ def slot_offset(slot: int, params: FormationParams = FormationParams()) -> tuple
     row = (slot - 1) // params.lanes + 1
     lane = (slot - 1) % params.lanes
     return (-row * params.spacing_m, -lane * params.spacing_m)
+
+
+def formation_speed_factor(curvature_inv_m: float, slots: list[tuple[float, float]]) -> float:
+    """How much faster than the leader the fastest slot must fly on a turn of this curvature.
+
+    A slot at body offset ``o`` moves at ``v_L * |(1 - k o_y, k o_x)|`` when the leader turns
+    with curvature ``k`` (> 0 left). Returns at least 1.
+    """
+    k = float(curvature_inv_m)
+    f = 1.0
+    for ox, oy in slots:
+        f = max(f, math.hypot(1.0 - k * oy, k * ox))
+    return f
 
 
 def rotate(yaw_rad: float, v: tuple[float, float]) -> np.ndarray:

@@ -97,7 +97,7 @@ class AgentConfig:
             if not ok:
                 raise ConfigError(f"AgentConfig.{name}={getattr(self, name)!r} must be {what}")
 
-    def agent_params(self, scenario, search_heading_rad: float) -> AgentParams:
+    def agent_params(self, scenario, search_heading_rad: float, alt_m: float) -> AgentParams:
         cruise = scenario.follower_alt_m
         return AgentParams(
             agent_id=self.agent_id,
@@ -110,6 +110,7 @@ class AgentConfig:
             cruise_alt_m=cruise,
             layer_step_m=scenario.alt_separation_m,
             n_layers=max(1, self.n_agents),
+            alt_m=alt_m,
             safe_alt_m=max(scenario.leader_alt_m, cruise) + 40.0,
             control_hz=self.control_hz,
             search_heading_rad=search_heading_rad,
@@ -210,7 +211,8 @@ class AgentRuntime:
         self.perception = make_perception(
             self.world, _sub_seed(config.seed, self.id, 3), config.pipeline_mode
         )
-        self.agent = Agent(config.agent_params(self.scenario, yaw0), now_s=epoch_s)
+        # Each agent keeps its start altitude as its layer, whatever role it takes later.
+        self.agent = Agent(config.agent_params(self.scenario, yaw0, z), now_s=epoch_s)
         self.replay = ReplayWindow()
         self.counters = {"sent": 0, "received": 0, "malformed": 0, "stale": 0, "duplicate": 0}
         self.cmd_v = (0.0, 0.0, 0.0)

@@ -32,7 +32,8 @@ Invariants (checked by tests over random trigger sequences):
 I1. The mode always equals ``mode_for(facts)``, the precedence
     SAFE_HOLD > AVOID > HANDOVER > DEGRADED > NOMINAL; so the table can never leave an agent
     NOMINAL while a fact is bad, nor stuck in an override once its cause is gone.
-I2. AVOID is entered only on BUFFER_BREACH and left only on BUFFER_CLEAR or DR_TIMEOUT.
+I2. AVOID is entered only on BUFFER_BREACH (or on leaving SAFE_HOLD while a peer is still
+    inside the buffer) and left only on BUFFER_CLEAR or DR_TIMEOUT.
 I3. SAFE_HOLD is entered only on DR_TIMEOUT and left only on GNSS_RECOVERED.
 I4. Unknown (mode, trigger) pairs change no mode (a repeated trigger is harmless).
 """

@@ -55,6 +55,7 @@ class TangentResult:
     heading_rad: float
     cross_track_m: float  # signed: > 0 outside the stand-off line
     nearest_xy: tuple[float, float]
+    curvature_inv_m: float = 0.0  # signed turn of the perimeter over the look-ahead (> 0 left)
 
 
 def _point_segment_distance(
@@ -179,4 +180,10 @@ def tangent_follow(
         heading_rad=heading,
         cross_track_m=e_m,
         nearest_xy=(float(q[0]), float(q[1])),
+        curvature_inv_m=_turn(t_near, t_la) / max(params.lookahead_m, 1e-6),
     )
+
+
+def _turn(a: np.ndarray, b: np.ndarray) -> float:
+    """Signed angle from direction a to direction b, radians."""
+    return math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])

@@ -1,0 +1,59 @@
+"""Per-sender replay window: duplicates, replays, stale timestamps, wrap-around, restarts."""
+
+from __future__ import annotations
+
+from agents.replay import ReplayVerdict, ReplayWindow, seq_newer
+
+A = ReplayVerdict.ACCEPT
+
+
+def test_in_order_accepted_duplicate_dropped():
+    w = ReplayWindow()
+    assert w.check(1, 10, 1000) == A
+    assert w.check(1, 11, 1200) == A
+    assert w.check(1, 11, 1200) == ReplayVerdict.DUPLICATE
+
+
+def test_reordered_message_inside_the_window_is_accepted_once():
+    w = ReplayWindow()
+    assert w.check(1, 10, 1000) == A
+    assert w.check(1, 12, 1400) == A
+    assert w.check(1, 11, 1200) == A
+    assert w.check(1, 11, 1200) == ReplayVerdict.DUPLICATE
+
+
+def test_old_replay_outside_the_window_is_stale():
+    w = ReplayWindow(window=8, max_age_ms=2000)
+    for s in range(10, 30):
+        assert w.check(1, s, 1000 + 100 * s) == A
+    assert w.check(1, 12, 1000 + 100 * 12) == ReplayVerdict.DUPLICATE or ReplayVerdict.STALE
+    assert w.check(1, 5, 1000 + 100 * 5) == ReplayVerdict.STALE
+
+
+def test_newer_seq_with_a_very_old_timestamp_is_stale():
+    w = ReplayWindow(max_age_ms=2000)
+    assert w.check(1, 10, 50_000) == A
+    assert w.check(1, 11, 40_000) == ReplayVerdict.STALE
+
+
+def test_sequence_wraps_at_16_bits():
+    assert seq_newer(0, 65535)
+    w = ReplayWindow()
+    assert w.check(1, 65534, 1000) == A
+    assert w.check(1, 65535, 1100) == A
+    assert w.check(1, 0, 1200) == A
+    assert w.check(1, 1, 1300) == A
+
+
+def test_senders_and_streams_are_independent():
+    w = ReplayWindow()
+    assert w.check(1, 5, 1000) == A
+    assert w.check(2, 5, 1000) == A
+    assert w.check(1, 5, 1000, stream="state") == A
+
+
+def test_restarted_sender_is_followed_when_its_clock_is_clearly_newer():
+    w = ReplayWindow(max_age_ms=2000)
+    assert w.check(1, 40_000, 10_000) == A
+    assert w.check(1, 0, 30_000) == A  # seq far behind, timestamp 20 s newer: a restart
+    assert w.check(1, 1, 30_200) == A
