@@ -107,7 +107,7 @@ class TrialGrid:
     seeds: int = 3
     scenario: str = "wind-driven"
     agents: int = 4
-    duration_s: float = 40.0
+    duration_s: float = 30.0
 
     def __post_init__(self) -> None:
         for loss in self.losses:

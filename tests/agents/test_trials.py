@@ -409,30 +409,17 @@ HAVE_SWARM = importlib.util.find_spec("agents.cli_swarm") is not None
 @pytest.mark.slow
 @pytest.mark.skipif(not HAVE_SWARM, reason="emberline swarm is not built yet")
 def test_a_tiny_real_inproc_grid_end_to_end(tmp_path):
-    cmd = [
-        sys.executable,
-        "-m",
-        "agents.cli",
-        "trials",
-        "--loss",
-        "0,0.2",
-        "--burst",
-        "1",
-        "--beacon-hz",
-        "5",
-        "--seeds",
-        "1",
-        "--duration",
-        "6",
-        "--agents",
-        "3",
-        "--inproc",
-        "--out",
-        str(tmp_path),
-    ]
+    # 12 s: the formation figures start after the swarm's 10 s settle
+    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 12 --agents 3"
+    cmd = [sys.executable, "-m", "agents.cli", *args.split(), "--inproc", "--out", str(tmp_path)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     rows = read_csv(tmp_path / "trials.csv")
-    assert [r["status"] for r in rows] == ["ok", "ok"]
-    assert all("formation_rms_m" in r for r in rows)
-    assert (tmp_path / "trials.md").exists()
+    assert [(r["loss"], r["status"]) for r in rows] == [(0.0, "ok"), (0.2, "ok")]
+    for name in ("formation_rms_m", "min_separation_m", "perimeter_iou", "guidance_age_ms_p95"):
+        assert all(name in r for r in rows), name
+    assert "## Goals" in (tmp_path / "trials.md").read_text()
+    assert (tmp_path / "formation_rms_m.png").exists()
+    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0
+    assert [r["reused"] for r in read_csv(tmp_path / "trials.csv")] == [1.0, 1.0]
