@@ -1,0 +1,151 @@
+"""ENU ↔ WGS84 at the ground bridge, and a Guidance rendered as GeoJSON."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import codec
+from agents.ground import (
+    GroundError,
+    Origin,
+    enu_to_wgs84,
+    guidance_to_geojson,
+    parse_origin,
+    wgs84_to_enu,
+)
+
+ORIGIN = Origin(38.7012, 27.9104, 240.0)
+
+
+def test_the_origin_maps_to_itself():
+    lat, lon, h = enu_to_wgs84(0.0, 0.0, 0.0, ORIGIN)
+    assert (lat, lon, h) == pytest.approx((ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m), abs=1e-9)
+
+
+def test_metres_per_degree_match_the_ellipsoid_at_the_equator():
+    # WGS84 at the equator: 111 319.49 m per degree of longitude, 110 574.28 m of latitude
+    # (the local degree lengths; over 1 km the tangent plane and the ellipsoid agree to < 1 mm).
+    origin = Origin(0.0, 0.0, 0.0)
+    _, lon, _ = enu_to_wgs84(1000.0, 0.0, 0.0, origin)
+    lat, _, _ = enu_to_wgs84(0.0, 1000.0, 0.0, origin)
+    assert lon * 111_319.49 == pytest.approx(1000.0, abs=0.01)
+    assert lat * 110_574.28 == pytest.approx(1000.0, abs=0.01)
+
+
+def test_north_is_north_and_east_is_east():
+    lat_n, lon_n, _ = enu_to_wgs84(0.0, 1000.0, 0.0, ORIGIN)
+    lat_e, lon_e, _ = enu_to_wgs84(1000.0, 0.0, 0.0, ORIGIN)
+    assert lat_n > ORIGIN.lat_deg and lon_n == pytest.approx(ORIGIN.lon_deg, abs=1e-9)
+    assert lon_e > ORIGIN.lon_deg and lat_e == pytest.approx(ORIGIN.lat_deg, abs=1e-4)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-20_000, 20_000),
+    st.floats(-20_000, 20_000),
+    st.floats(-100, 3000),
+    st.floats(-80, 80),
+    st.floats(-179, 179),
+)
+def test_enu_round_trips_through_wgs84_to_a_millimetre(e, n, u, lat0, lon0):
+    origin = Origin(lat0, lon0, 100.0)
+    back = wgs84_to_enu(*enu_to_wgs84(e, n, u, origin), origin)
+    assert math.dist(back, (e, n, u)) < 1e-3
+
+
+@pytest.mark.parametrize("text", ["1,2,3,4", "a,b,c", "91,0,0", "0,181,0", "0,0,nan"])
+def test_a_bad_origin_is_rejected_with_its_part_named(text):
+    with pytest.raises(GroundError, match="--origin"):
+        parse_origin(text)
+
+
+def test_origin_altitude_is_optional():
+    assert parse_origin("10.5, -3.25") == Origin(10.5, -3.25, 0.0)
+
+
+def test_guidance_becomes_polygons_lines_and_a_leader_point():
+    msg = codec.Guidance(
+        sender=0,
+        seq=7,
+        ts_ms=1500,
+        term=2,
+        gsd_m=0.15,
+        eps_m=0.45,
+        pose=codec.Pose(10.0, 20.0, 80.0, 0.5),
+        v_mps=12.0,
+        polylines=(
+            codec.Polyline(((0.0, 0.0), (100.0, 0.0), (100.0, 100.0)), True),
+            codec.Polyline(((0.0, 0.0), (0.0, 50.0)), False),
+        ),
+    )
+    fc = guidance_to_geojson(msg, ORIGIN)
+    assert fc["type"] == "FeatureCollection"
+    poly, line, point = fc["features"]
+    ring = poly["geometry"]["coordinates"][0]
+    assert poly["geometry"]["type"] == "Polygon" and ring[0] == ring[-1] and len(ring) == 4
+    assert ring[0] == pytest.approx([ORIGIN.lon_deg, ORIGIN.lat_deg], abs=1e-8)
+    assert line["geometry"]["type"] == "LineString"
+    assert point["geometry"]["type"] == "Point"
+    assert point["properties"]["term"] == 2 and point["properties"]["kind"] == "leader"
+    assert point["geometry"]["coordinates"][2] == pytest.approx(ORIGIN.alt_m + 80.0, abs=0.01)
+
+
+def test_the_bridge_writes_the_perimeter_it_hears_on_zenoh(tmp_path):
+    import json
+    import threading
+    import time
+    import uuid
+
+    import zenoh
+
+    from agents.bus_zenoh import ZenohBus, zenoh_config
+    from agents.ground import run_ground
+    from tests.agents.test_bus_conformance import free_tcp_endpoint
+
+    endpoint = free_tcp_endpoint()
+    swarm = "g" + uuid.uuid4().hex[:8]
+    out = tmp_path / "perimeter.geojson"
+    stop = threading.Event()
+    msg = codec.Guidance(
+        sender=0,
+        seq=1,
+        ts_ms=0,
+        term=1,
+        gsd_m=0.15,
+        eps_m=0.45,
+        pose=codec.Pose(0.0, 0.0, 80.0, 0.0),
+        v_mps=10.0,
+        polylines=(codec.Polyline(((0.0, 0.0), (50.0, 0.0), (50.0, 50.0)), True),),
+    )
+    with zenoh.open(zenoh_config(mode="router", listen=[endpoint])):
+        bridge = threading.Thread(
+            target=run_ground,
+            kwargs={
+                "connect": [endpoint],
+                "swarm": swarm,
+                "origin": ORIGIN,
+                "out_path": str(out),
+                "stop": stop,
+            },
+        )
+        bridge.start()
+        leader = ZenohBus(0, swarm, connect=[endpoint], mode="client")
+        try:
+            deadline = time.monotonic() + 10
+            while not out.exists():
+                assert time.monotonic() < deadline, "no GeoJSON written"
+                leader.publish("guidance", codec.encode(msg))
+                leader.publish("guidance", b"\x00garbage")
+                time.sleep(0.05)
+        finally:
+            stop.set()
+            bridge.join(10)
+            leader.close()
+    assert not bridge.is_alive()
+    fc = json.loads(out.read_text())
+    assert fc["features"][0]["geometry"]["type"] == "Polygon"
+    assert fc["features"][0]["properties"]["term"] == 1
