@@ -75,6 +75,8 @@ class AgentParams:
     search_heading_rad: float = 0.0
     lease_periods: float = 3.0
     leader_heading_tau_s: float = 0.8
+    #: fault injection for tests and trials: (t_s, term) claim that term at that time
+    force_claim: tuple[float, int] | None = None
     leader_accel_mps2: float = 1.0
     slot_error_scale_m: float = 10.0
     tangent: TangentParams = field(default_factory=TangentParams)
@@ -164,6 +166,7 @@ class Agent:
         self.sent_guidance: list[dict] = []
         self.log: list[ev.Log] = []
         self._changes_seen = 0
+        self._forced = False
 
     # ---- facade ---------------------------------------------------------------------------
 
@@ -352,6 +355,9 @@ class Agent:
         self._last_tick_s = now_s
         self._tick_dt = dt
         self.battery_frac = float(tick.battery_frac)
+        if self.p.force_claim is not None and now_s >= self.p.force_claim[0] and not self._forced:
+            self._forced = True
+            self.lead.force_claim(int(self.p.force_claim[1]))
         self.lead.tick(now_s, self.health(now_s))
         self._leadership_actions(now_s, actions)
         if self.nav is None:

@@ -204,6 +204,14 @@ class Leadership:
             self.lost_leader = None
             self._set(ROLE_LEADER, (self.term + 1) % TERM_MOD, self.my_id, "claimed")
 
+    def force_claim(self, term: int) -> None:
+        """Claim ``term`` at once (fault injection: a partitioned agent that believes the
+        leader is gone). The ordinary term rules then resolve the conflict."""
+        if term_newer(term, self.term) or (term == self.term and not self.is_leader):
+            self.lost_since_s = None
+            self.lost_leader = None
+            self._set(ROLE_LEADER, term % TERM_MOD, self.my_id, "claimed")
+
     # ---- internals ------------------------------------------------------------------------
 
     def _leader_lost(self, now_s: float, reason: str) -> None:

@@ -75,6 +75,8 @@ class AgentConfig:
     scenario_overrides: tuple[tuple[str, object], ...] = ()
     #: (t_s, frac): from t_s on, the battery reads frac (forces a low-health handover in tests)
     battery_drop: tuple[float, float] | None = None
+    #: fault injection: (t_s, term) this agent claims that term at that time (two claimants)
+    force_claim: tuple[float, int] | None = None
 
     def __post_init__(self) -> None:
         checks = [
@@ -111,6 +113,7 @@ class AgentConfig:
             layer_step_m=scenario.alt_separation_m,
             n_layers=max(1, self.n_agents),
             alt_m=alt_m,
+            force_claim=self.force_claim,
             safe_alt_m=max(scenario.leader_alt_m, cruise) + 40.0,
             control_hz=self.control_hz,
             search_heading_rad=search_heading_rad,
