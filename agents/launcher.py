@@ -190,7 +190,7 @@ class SwarmLauncher:
         try:
             if self.epoch_unix_s is None:
                 self.start()
-            self._watch()
+            self.watch()
         finally:
             self.stop()
         return self.finish()
@@ -318,7 +318,8 @@ class SwarmLauncher:
 
     # -- the watch loop -------------------------------------------------------------------
 
-    def _watch(self) -> None:
+    def watch(self) -> None:
+        """Run the mission to its end: leader kill, crash detection, status, truth collection."""
         o = self.opts
         next_status = 0.0
         while True:
