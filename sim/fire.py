@@ -9,7 +9,10 @@ focal polar form of that ellipse::
 
 In heterogeneous fuel with spread multiplier ``m(x)`` the arrival time along the straight ray
 from an ignition ``s`` (ignited at ``t_s``) is ``t_s + (1 / R(phi)) * integral of 1/m dl``.
-This is exact for uniform fuel (it reproduces the analytic ellipse), slows the front through
+Fronts in real fuel are not smooth: an optional smooth random displacement of the front
+(``front_roughness_m``, length scale ``roughness_scale_m``, tapered to zero near the
+ignition) adds ``rough(x) / R(phi)`` to the arrival time, fingers and bays of a few metres.
+Without it the model is exact for uniform fuel (it reproduces the analytic ellipse); it slows the front through
 slow fuel, delays it across a road with a small multiplier and stops it at a road with
 ``m = 0``. Rays do not bend around slow patches (a straight-ray Huygens approximation: fronts
 stay convex-ish in a patch of slow fuel instead of wrapping around it); several ignitions
@@ -86,7 +89,9 @@ def ignitions(scn: Scenario, seed: int) -> tuple[Ignition, ...]:
     return tuple(out)
 
 
-def _arrival_one(slowness: np.ndarray, grid: Grid, scn: Scenario, ign: Ignition) -> np.ndarray:
+def _arrival_one(
+    slowness: np.ndarray, rough: np.ndarray | None, grid: Grid, scn: Scenario, ign: Ignition
+) -> np.ndarray:
     """Arrival time (float32 seconds, NEVER_S if unreached) from one ignition."""
     n = grid.size_px
     cell = grid.cell_m
@@ -106,10 +111,16 @@ def _arrival_one(slowness: np.ndarray, grid: Grid, scn: Scenario, ign: Ignition)
     slow_polar = cv2.remap(
         slowness, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
     )
-    del map_x, map_y
     cum = np.empty((n_ang + 1, n_r), np.float64)
     cum[:, 0] = 0.0
     np.cumsum(slow_polar, axis=1, dtype=np.float64, out=cum[:, 1:])
+    if rough is not None:
+        # Front displacement in metres, tapered in over the first 30 m from the ignition.
+        disp = cv2.remap(rough, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        taper = (np.minimum(1.0, radii_px * (cell / 30.0)) / dr).astype(np.float32)
+        cum[:, 1:] += disp * taper[None, :]  # in units of radial steps, like the cumsum
+        del disp
+    del map_x, map_y
     phi = ang - scn.wind_dir_rad
     cum *= (dr / spread_rate_mps(scn, phi))[:, None]
     cum += ign.t_s
@@ -150,9 +161,16 @@ def arrival_time_s(fuel_mult: np.ndarray, grid: Grid, scn: Scenario, seed: int) 
         Spread-rate multiplier on ``grid`` (0 = does not burn).
     """
     slowness = (1.0 / np.maximum(fuel_mult, 1.0 / _MAX_SLOWNESS)).astype(np.float32)
+    rough = None
+    if scn.front_roughness_m > 0:
+        from .landscape import smooth_noise
+
+        rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0xF12E])
+        scale_px = scn.roughness_scale_m / grid.cell_m
+        rough = smooth_noise(rng, grid.size_px, scale_px) * np.float32(scn.front_roughness_m)
     arrival = None
     for ign in ignitions(scn, seed):
-        t = _arrival_one(slowness, grid, scn, ign)
+        t = _arrival_one(slowness, rough, grid, scn, ign)
         arrival = t if arrival is None else np.minimum(arrival, t, out=arrival)
     assert arrival is not None
     arrival[arrival > scn.horizon_s + 1.0] = NEVER_S

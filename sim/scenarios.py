@@ -69,6 +69,8 @@ class Scenario:
     fuel_variation: float = 0.2  # amplitude of smooth fuel-rate noise (0 = none)
     fuel_scale_m: float = 90.0  # correlation length of that noise
     fuel_type_contrast: float = 1.0  # 0 = every field type spreads alike; 1 = nominal
+    front_roughness_m: float = 5.0  # front position wiggle (1 sigma), fingers and bays
+    roughness_scale_m: float = 35.0  # along-front length scale of those wiggles
     field_size_m: float = 150.0  # mean size of the field patchwork
     road_width_m: float = 7.0  # a straight road across the domain (0 = no road)
     road_ahead_m: float = 140.0  # road crosses the wind axis this far ahead of the t=0 head
@@ -123,6 +125,11 @@ class Scenario:
             ("smoke_density", 0.0 <= self.smoke_density <= 1.0, "in [0, 1]"),
             ("glare", 0.0 <= self.glare <= 1.0, "in [0, 1]"),
             ("fuel_variation", 0.0 <= self.fuel_variation < 0.9, "in [0, 0.9)"),
+            (
+                "front_roughness_m",
+                0.0 <= self.front_roughness_m <= 0.3 * self.roughness_scale_m,
+                "in [0, 0.3 * roughness_scale_m] (so that the front never runs backwards)",
+            ),
             ("road_fuel_mult", 0.0 <= self.road_fuel_mult <= 1.0, "in [0, 1]"),
             ("spot_count", 0 <= self.spot_count <= 8, "in [0, 8]"),
             ("thermal_max_K", self.thermal_max_K > self.ambient_K + 20.0, "> ambient + 20"),

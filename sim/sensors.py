@@ -337,7 +337,9 @@ class SensorRig:
             char = cv2.convertScaleAbs(img, alpha=0.2, beta=16)
             cv2.copyTo(char, burned, img)
             flaming = cv2.bitwise_and(burned, cv2.compare(arr, t_s - s.residence_s, cv2.CMP_GT))
-            cv2.add(img, (30, 105, 215, 0), dst=img, mask=flaming)
+            # Flames seen from above through their own smoke: dull orange, darker than
+            # vegetation, brighter than char, so the RGB edge sits on the leading edge.
+            cv2.add(img, (10, 45, 140, 0), dst=img, mask=flaming)
         if s.smoke_density > 0:
             self._add_smoke(img, h_rgb, t_s)
         if s.glare > 0:

@@ -30,7 +30,7 @@ from .scenarios import Scenario, ScenarioError
 __all__ = ["BURNED", "BURNING", "MODEL_VERSION", "UNBURNED", "World"]
 
 #: Bumped whenever the landscape or fire model changes (invalidates the disk cache).
-MODEL_VERSION = 4
+MODEL_VERSION = 5
 
 UNBURNED, BURNING, BURNED = 0, 1, 2
 

@@ -1,0 +1,229 @@
+"""``emberline sim``: look at the proving ground (snapshot), record frame sequences (frames).
+
+``emberline sim snapshot --scenario NAME [--seed S] [--t SECONDS] --out DIR`` writes
+``thermal.png`` (false colour), ``rgb.png``, ``truth.png`` (truth outline over RGB) and
+``world.png`` (top view: fire state, camera footprint, vehicle).
+
+``emberline sim frames --scenario NAME --out DIR --count N`` writes the frame-directory format
+that ``emberline perceive`` reads: 16-bit thermal PNGs, RGB PNGs, the truth masks, and
+``frames.json``.
+
+``emberline sim scenarios`` lists the presets and their knobs. Every knob can be overridden
+with ``--set knob=value`` (repeatable).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+__all__ = ["register"]
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scenario", required=True, help="scenario preset name (see `emberline sim scenarios`)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="world and sensor seed (default 0)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KNOB=VALUE",
+        help="override a scenario knob, e.g. --set wind_mps=8 (repeatable)",
+    )
+    p.add_argument("--out", required=True, help="output directory (created if missing)")
+    p.add_argument(
+        "--alt",
+        type=float,
+        default=None,
+        help="camera altitude above ground, m (default: scenario)",
+    )
+    p.add_argument(
+        "--x", type=float, default=None, help="camera east position, m (default: team start)"
+    )
+    p.add_argument(
+        "--y", type=float, default=None, help="camera north position, m (default: team start)"
+    )
+    p.add_argument(
+        "--yaw-deg",
+        type=float,
+        default=None,
+        help="camera yaw, deg CCW from east (default: wind direction)",
+    )
+    p.add_argument(
+        "--pitch-deg", type=float, default=-90.0, help="camera pitch, deg (-90 = nadir, default)"
+    )
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``sim`` command and its subcommands to the ``emberline`` parser."""
+    p = subparsers.add_parser(
+        "sim", help="the simulated fire world: snapshots, recorded frames, scenarios"
+    )
+    sub = p.add_subparsers(dest="sim_command", metavar="SUBCOMMAND")
+    p.set_defaults(func=lambda _a: (p.print_help(), 2)[1])
+
+    snap = sub.add_parser(
+        "snapshot", help="write thermal.png, rgb.png, truth.png and world.png for one instant"
+    )
+    _add_common(snap)
+    snap.add_argument("--t", type=float, default=0.0, help="mission time in seconds (default 0)")
+    snap.set_defaults(func=_snapshot)
+
+    fr = sub.add_parser(
+        "frames", help="record a frame sequence in the `emberline perceive` directory format"
+    )
+    _add_common(fr)
+    fr.add_argument("--count", type=int, default=30, help="number of frame pairs (default 30)")
+    fr.add_argument(
+        "--t0", type=float, default=0.0, help="mission time of the first frame, s (default 0)"
+    )
+    fr.add_argument(
+        "--hz", type=float, default=9.0, help="frame rate, Hz (default 9, the Boson's export rate)"
+    )
+    fr.add_argument(
+        "--speed-mps",
+        type=float,
+        default=5.0,
+        help="camera ground speed along its yaw, m/s (default 5)",
+    )
+    fr.set_defaults(func=_frames)
+
+    ls = sub.add_parser("scenarios", help="list scenario presets and every knob with its default")
+    ls.set_defaults(func=_scenarios)
+
+
+def _fail(msg: str) -> int:
+    print(f"emberline sim: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _setup(args: argparse.Namespace):
+    import sim
+    from pipeline.camera import CameraPose
+
+    overrides = dict(sim.parse_override(s) for s in args.overrides)
+    scn = sim.scenario(args.scenario, **overrides)
+    x0, y0 = scn.team_start_xy_m
+    alt = scn.leader_alt_m if args.alt is None else args.alt
+    if not alt > 0:
+        raise sim.ScenarioError(f"--alt must be > 0 m, got {alt}")
+    yaw = scn.wind_dir_rad if args.yaw_deg is None else math.radians(args.yaw_deg)
+    pitch = math.radians(args.pitch_deg)
+    if not -math.pi / 2 <= pitch < -math.radians(25):
+        raise sim.ScenarioError(f"--pitch-deg must be in [-90, -25), got {args.pitch_deg}")
+    pose = CameraPose(
+        args.x if args.x is not None else x0, args.y if args.y is not None else y0, alt, yaw, pitch
+    )
+    world = sim.World(scn, args.seed)
+    rig = sim.SensorRig(world, args.seed)
+    os.makedirs(args.out, exist_ok=True)
+    return scn, world, rig, pose
+
+
+def _snapshot(args: argparse.Namespace) -> int:
+    import sim
+
+    from .views import draw_world_view, false_colour_thermal, truth_overlay
+
+    try:
+        _scn, world, rig, pose = _setup(args)
+    except (sim.ScenarioError, ValueError, OSError) as exc:
+        return _fail(str(exc))
+    import cv2
+
+    frame = rig.render(pose, args.t)
+    out = args.out
+    cv2.imwrite(os.path.join(out, "thermal.png"), false_colour_thermal(frame))
+    cv2.imwrite(os.path.join(out, "rgb.png"), frame.rgb)
+    cv2.imwrite(os.path.join(out, "truth.png"), truth_overlay(frame))
+    cv2.imwrite(os.path.join(out, "world.png"), draw_world_view(world, [pose], args.t, rig.thermal))
+    print(
+        f"wrote thermal.png rgb.png truth.png world.png to {out} "
+        f"(t={args.t:g} s, gsd={frame.gsd_m:.3f} m, burned {world.burned_area_m2(args.t):.0f} m^2)"
+    )
+    return 0
+
+
+def _frames(args: argparse.Namespace) -> int:
+    import sim
+
+    if args.count < 1:
+        return _fail(f"--count must be >= 1, got {args.count}")
+    if not args.hz > 0:
+        return _fail(f"--hz must be > 0, got {args.hz}")
+    try:
+        scn, _world, rig, pose0 = _setup(args)
+    except (sim.ScenarioError, ValueError, OSError) as exc:
+        return _fail(str(exc))
+    import cv2
+    import numpy as np
+
+    from pipeline.camera import CameraPose
+
+    frames = []
+    for i in range(args.count):
+        t = args.t0 + i / args.hz
+        d = args.speed_mps * (t - args.t0)
+        pose = CameraPose(
+            pose0.x_m + d * math.cos(pose0.yaw_rad),
+            pose0.y_m + d * math.sin(pose0.yaw_rad),
+            pose0.alt_m,
+            pose0.yaw_rad,
+            pose0.pitch_rad,
+        )
+        fp = rig.render(pose, t)
+        names = {k: f"{k}_{i:04d}.png" for k in ("thermal", "rgb", "truth")}
+        cv2.imwrite(os.path.join(args.out, names["thermal"]), fp.thermal_counts)
+        cv2.imwrite(os.path.join(args.out, names["rgb"]), fp.rgb)
+        cv2.imwrite(os.path.join(args.out, names["truth"]), fp.truth_thermal.astype(np.uint8) * 255)
+        frames.append(
+            {
+                "t_s": round(t, 6),
+                "thermal": names["thermal"],
+                "rgb": names["rgb"],
+                "truth": names["truth"],
+                "thermal_frozen": fp.thermal_frozen,
+                "pose": {
+                    "x_m": pose.x_m,
+                    "y_m": pose.y_m,
+                    "alt_m": pose.alt_m,
+                    "yaw_rad": pose.yaw_rad,
+                    "pitch_rad": pose.pitch_rad,
+                },
+            }
+        )
+    meta = {
+        "gsd_m": fp.gsd_m,
+        "thermal_to_rgb": fp.thermal_to_rgb.tolist(),
+        "counts_to_kelvin": list(fp.counts_to_kelvin),
+        "source": {
+            "scenario": scn.name,
+            "seed": args.seed,
+            "knobs": dict(sim.parse_override(s) for s in args.overrides),
+        },
+        "frames": frames,
+    }
+    with open(os.path.join(args.out, "frames.json"), "w") as f:
+        json.dump(meta, f, indent=1)
+    print(f"wrote {len(frames)} frame pairs and frames.json to {args.out}")
+    return 0
+
+
+def _scenarios(_args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import sim
+
+    for name in sim.SCENARIOS:
+        print(f"{name:12s} {sim.SCENARIO_DOCS[name]}")
+    print("\nknobs (defaults; presets override some):")
+    for f in dataclasses.fields(sim.Scenario):
+        if f.name not in ("name", "doc"):
+            print(f"  {f.name} = {f.default!r}")
+    return 0

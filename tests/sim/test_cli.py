@@ -1,0 +1,74 @@
+"""`emberline sim snapshot | frames | scenarios`: files written, errors reported in one line."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+
+from agents.cli import main
+
+
+def test_snapshot_writes_four_pictures(tmp_path, capsys):
+    rc = main(
+        [
+            "sim",
+            "snapshot",
+            "--scenario",
+            "calm",
+            "--t",
+            "5",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "wind_mps=2",
+        ]
+    )
+    assert rc == 0
+    for name in ("thermal.png", "rgb.png", "truth.png", "world.png"):
+        img = cv2.imread(str(tmp_path / name))
+        assert img is not None and img.size > 0, name
+    assert cv2.imread(str(tmp_path / "rgb.png")).shape == (720, 1280, 3)
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_frames_writes_the_perceive_directory_format(tmp_path):
+    rc = main(
+        ["sim", "frames", "--scenario", "wind-driven", "--out", str(tmp_path), "--count", "3"]
+    )
+    assert rc == 0
+    meta = json.loads((tmp_path / "frames.json").read_text())
+    assert meta["gsd_m"] > 0 and np.array(meta["thermal_to_rgb"]).shape == (3, 3)
+    gain, offset = meta["counts_to_kelvin"]
+    assert len(meta["frames"]) == 3
+    fr = meta["frames"][1]
+    assert fr["t_s"] > meta["frames"][0]["t_s"]
+    assert set(fr["pose"]) == {"x_m", "y_m", "alt_m", "yaw_rad", "pitch_rad"}
+    th = cv2.imread(str(tmp_path / fr["thermal"]), cv2.IMREAD_UNCHANGED)
+    assert th.dtype == np.uint16 and th.shape == (512, 640)
+    assert 250 < gain * float(np.median(th)) + offset < 1200
+    assert cv2.imread(str(tmp_path / fr["rgb"])).shape == (720, 1280, 3)
+    assert cv2.imread(str(tmp_path / fr["truth"]), cv2.IMREAD_GRAYSCALE).max() == 255
+
+
+def test_bad_input_gets_one_line_error_and_exit_2(tmp_path, capsys):
+    assert main(["sim", "snapshot", "--scenario", "nope", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err.startswith("emberline sim: error: unknown scenario 'nope'") and "Traceback" not in err
+    )
+    assert (
+        main(["sim", "frames", "--scenario", "calm", "--out", str(tmp_path), "--set", "wind=3"])
+        == 2
+    )
+    assert "unknown knob 'wind'" in capsys.readouterr().err
+    assert (
+        main(["sim", "frames", "--scenario", "calm", "--out", str(tmp_path), "--count", "0"]) == 2
+    )
+
+
+def test_scenarios_lists_presets_and_knobs(capsys):
+    assert main(["sim", "scenarios"]) == 0
+    out = capsys.readouterr().out
+    assert "spot-fires" in out and "wind_mps = " in out
