@@ -24,8 +24,9 @@ The widths are chosen per polyline and per axis to minimise the bit count: a rar
 from __future__ import annotations
 
 from bisect import bisect_left
-from itertools import accumulate
-from operator import sub
+from functools import lru_cache
+from itertools import accumulate, repeat
+from operator import and_, rshift, sub
 
 from codec.errors import DecodeError
 
@@ -59,6 +60,36 @@ def zigzag(d: int) -> int:
 def unzigzag(z: int) -> int:
     """Inverse of `zigzag`."""
     return (z >> 1) ^ -(z & 1)
+
+
+@lru_cache(maxsize=16)
+def _unzigzag_table(width: int) -> list[int]:
+    """unzigzag of every code of ``width`` bits (width <= _TABLE_MAX_WIDTH)."""
+    return [(z >> 1) ^ -(z & 1) for z in range(1 << width)]
+
+
+_TABLE_MAX_WIDTH = 12
+
+
+#: Bulk reads per polyline before the decoder reads the rest one step at a time (each bulk
+#: read stops at an escape; bounding them keeps a stream of many escapes linear).
+_BULK_READS = 4
+
+
+def _index_or(codes: list[int], code: int, default: int) -> int:
+    try:
+        return codes.index(code)
+    except ValueError:
+        return default
+
+
+def _cells(codes: list[int], width: int, start: int) -> list[int]:
+    """Cells from the start cell and the zigzag step codes (escaped steps may be wider)."""
+    if width <= _TABLE_MAX_WIDTH and (not codes or max(codes) < (1 << width)):
+        steps = map(_unzigzag_table(width).__getitem__, codes)
+    else:
+        steps = ((z >> 1) ^ -(z & 1) for z in codes)
+    return list(accumulate(steps, initial=start))
 
 
 def _zigzag_steps(v: list[int]) -> list[int]:
@@ -206,36 +237,52 @@ def unpack_polylines(
             raise DecodeError(f"polyline {index}: {k} vertices do not fit in the data")
         ex = (1 << wx) - 1
         ey = (1 << wy) - 1
-        dx = [x0]
-        dy = [y0]
         step = wx + wy
         pair_mask = (1 << step) - 1
-        for left in range(k - 2, -1, -1):  # steps left after this one
-            p = pos - step
-            pair = (acc >> p) & pair_mask
-            a = pair >> wy
-            b = pair & ey
-            if a != ex and b != ey:  # no escape: one read for both axes
-                pos = p
-            else:
-                pos -= wx
-                if a == ex:
-                    a = varlen()
-                    if a < ex:
-                        raise DecodeError(f"polyline {index}: escaped step fits the width")
-                    if pos < wy + left * step:
-                        raise DecodeError(f"polyline {index}: steps truncated")
-                pos -= wy
-                b = (acc >> pos) & ey
-                if b == ey:
-                    b = varlen()
-                    if b < ey:
-                        raise DecodeError(f"polyline {index}: escaped step fits the width")
-                    if pos < left * step:
-                        raise DecodeError(f"polyline {index}: steps truncated")
-            dx.append((a >> 1) ^ -(a & 1))
-            dy.append((b >> 1) ^ -(b & 1))
-        out.append((closed, list(accumulate(dx)), list(accumulate(dy))))
+        codes_x: list[int] = []
+        codes_y: list[int] = []
+        left = k - 1  # steps still to read
+        bulk_reads = 0 if step else _BULK_READS  # W_x = W_y = 0: every step is escaped
+        while left:
+            if bulk_reads < _BULK_READS:
+                # Read the remaining steps as if none were escaped: right up to the first
+                # all-ones code, which marks the first escape at its true position.
+                bulk_reads += 1
+                end = pos - left * step
+                if end < 0:
+                    raise DecodeError(f"polyline {index}: steps truncated")
+                chunk = (acc >> end) & ((1 << (pos - end)) - 1)
+                pairs = [(chunk >> s) & pair_mask for s in range(pos - end - step, -1, -step)]
+                run_x = list(map(rshift, pairs, repeat(wy)))
+                run_y = list(map(and_, pairs, repeat(ey)))
+                run = min(_index_or(run_x, ex, left), _index_or(run_y, ey, left))
+                codes_x += run_x[:run]
+                codes_y += run_y[:run]
+                pos -= run * step
+                left -= run
+                if not left:
+                    break
+            # One step, escapes included.
+            pos -= wx
+            if pos < 0:
+                raise DecodeError(f"polyline {index}: steps truncated")
+            a = (acc >> pos) & ex
+            if a == ex:
+                a = varlen()
+                if a < ex:
+                    raise DecodeError(f"polyline {index}: escaped step fits the width")
+            pos -= wy
+            if pos < 0:
+                raise DecodeError(f"polyline {index}: steps truncated")
+            b = (acc >> pos) & ey
+            if b == ey:
+                b = varlen()
+                if b < ey:
+                    raise DecodeError(f"polyline {index}: escaped step fits the width")
+            codes_x.append(a)
+            codes_y.append(b)
+            left -= 1
+        out.append((closed, _cells(codes_x, wx, x0), _cells(codes_y, wy, y0)))
     used = total - pos
     pad = -used % 8
     if pad and (acc >> (pos - pad)) & ((1 << pad) - 1):

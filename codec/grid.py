@@ -85,9 +85,7 @@ def to_grid(polylines: object, gsd_m: float) -> list[GridPolyline]:
                 f"polylines[{i}].points", f"has {n} vertices; allowed 1..{MAX_VERTICES}"
             )
         try:
-            if set(map(len, points)) != {2}:
-                raise ValueError
-            xs, ys = zip(*points, strict=True)
+            xs, ys = zip(*points, strict=True)  # ValueError unless every point is a pair
             cx = [floor(x / gsd_m + 0.5) for x in xs]
             cy = [floor(y / gsd_m + 0.5) for y in ys]
             ok = -lim <= min(cx) and max(cx) <= lim and -lim <= min(cy) and max(cy) <= lim

@@ -64,25 +64,12 @@ HEADER_BYTES = 11
 # ----------------------------------------------------------------------------------------------
 
 
-class _Inline(Adapter):
-    """An Adapter that ``Struct.compile()`` calls directly instead of through a linked parser.
-
-    construct links an uncompilable subconstruct through three generic calls per field; here
-    the generated code calls ``_decode`` / ``_encode`` on the subconstruct's compiled code.
-    """
-
-    def _emitparse(self, code):
-        code.linkedinstances[id(self)] = self
-        sub = self.subcon._compileparse(code)
-        return f"linkedinstances[{id(self)}]._decode({sub}, this, None)"
-
-    def _emitbuild(self, code):
-        code.linkedinstances[id(self)] = self
-        sub = self.subcon._compilebuild(code)
-        return (
-            f"(reuse(linkedinstances[{id(self)}]._encode(obj, this, None), "
-            f"lambda obj: {sub}), obj)[1]"
-        )
+def _int_range(subcon) -> tuple[int, int]:
+    """(min, max) of an integer construct such as Int8ub or Int24sb."""
+    nbytes = subcon.sizeof()
+    signed = subcon.parse(b"\xff" * nbytes) < 0
+    bits = 8 * nbytes
+    return (-(1 << (bits - 1)) if signed else 0), (1 << (bits - signed)) - 1
 
 
 def quantize(value: object, field: str, per_unit: int, lo: int, hi: int, unit: str) -> int:
@@ -99,71 +86,28 @@ def quantize(value: object, field: str, per_unit: int, lo: int, hi: int, unit: s
     return raw
 
 
-class Fixed(_Inline):
-    """A fixed-point quantity: wire integer = round(value * per_unit)."""
-
-    def __init__(self, subcon, field: str, per_unit: int, unit: str, lo: int | None = None):
-        super().__init__(subcon)
-        self.field = field
-        self.per_unit = per_unit
-        self.unit = unit
-        nbytes = subcon.sizeof()
-        signed = subcon.parse(b"\xff" * nbytes) < 0
-        bits = 8 * nbytes
-        self.hi = (1 << (bits - signed)) - 1
-        self.lo = (-(1 << (bits - 1)) if signed else 0) if lo is None else lo
-
-    def _encode(self, obj, context, path):
-        return quantize(obj, self.field, self.per_unit, self.lo, self.hi, self.unit)
-
-    def _decode(self, obj, context, path):
-        if obj < self.lo:
-            raise DecodeError(f"{self.field}: wire value {obj} below {self.lo}")
-        return obj / self.per_unit
+def _index_in(value: object, field: str, lo: int, hi: int) -> int:
+    try:
+        raw = operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        raw = None
+    if raw is None or not lo <= raw <= hi:
+        raise EncodeError(field, f"{value!r} is not an integer in [{lo}, {hi}]")
+    return raw
 
 
-class Ranged(_Inline):
-    """An integer field with a range narrower than its wire type allows."""
-
-    def __init__(self, subcon, field: str, lo: int, hi: int):
-        super().__init__(subcon)
-        self.field = field
-        self.lo = lo
-        self.hi = hi
-
-    def _encode(self, obj, context, path):
-        try:
-            value = operator.index(obj)
-        except TypeError:
-            value = None
-        if value is None or not self.lo <= value <= self.hi:
-            raise EncodeError(self.field, f"{obj!r} is not an integer in [{self.lo}, {self.hi}]")
-        return value
-
-    def _decode(self, obj, context, path):
-        if not self.lo <= obj <= self.hi:
-            raise DecodeError(f"{self.field}: {obj} outside [{self.lo}, {self.hi}]")
-        return obj
+def _in_range(raw: int, lo: int, hi: int, field: str) -> int:
+    if not lo <= raw <= hi:
+        raise DecodeError(f"{field}: {raw} outside [{lo}, {hi}]")
+    return raw
 
 
-class Angle(_Inline):
-    """A heading in 2**16 steps per turn (0.0055 deg); any finite value, sent wrapped."""
-
-    STEPS_PER_RAD = 32768 / math.pi
-
-    def __init__(self, subcon, field: str):
-        super().__init__(subcon)
-        self.field = field
-
-    def _encode(self, obj, context, path):
-        try:
-            raw = round(obj * self.STEPS_PER_RAD)
-        except (TypeError, ValueError, OverflowError):
-            raise EncodeError(self.field, f"{obj!r} is not a finite angle in radians") from None
-        return ((raw + 32768) & 0xFFFF) - 32768
-
-    def _decode(self, obj, context, path):
-        return obj * math.pi / 32768
+def _wrap_angle(value: object, field: str) -> int:
+    try:
+        raw = round(value * _STEPS_PER_RAD)  # type: ignore[operator]
+    except (TypeError, ValueError, OverflowError):
+        raise EncodeError(field, f"{value!r} is not a finite angle in radians") from None
+    return ((raw + 32768) & 0xFFFF) - 32768
 
 
 def _enum_value(enum, value, field: str) -> int:
@@ -174,23 +118,142 @@ def _enum_value(enum, value, field: str) -> int:
         raise EncodeError(field, f"{value!r} is not one of {allowed}") from None
 
 
+def _status_byte(fields) -> int:
+    role, mode, gnss = fields
+    role = _enum_value(Role, role, "role")
+    mode = _enum_value(Mode, mode, "mode")
+    gnss = _enum_value(GnssStatus, gnss, "gnss")
+    return (role << 6) | (mode << 3) | (gnss << 1)
+
+
+def _status_fields(raw: int) -> tuple[Role, Mode, GnssStatus]:
+    if raw & 1:
+        raise DecodeError(f"status byte {raw:#04x}: reserved bit set")
+    try:
+        return Role(raw >> 6), Mode((raw >> 3) & 7), GnssStatus((raw >> 1) & 3)
+    except ValueError:
+        raise DecodeError(f"status byte {raw:#04x}: unknown role, mode or gnss") from None
+
+
+_STEPS_PER_RAD = 32768 / math.pi
+_HELPERS = "from codec.layout import quantize, _index_in, _in_range, _wrap_angle, " + (
+    "_status_byte, _status_fields"
+)
+
+
+class _Inline(Adapter):
+    """An Adapter whose conversion ``Struct.compile()`` writes into the generated code.
+
+    construct reaches an uncompilable subconstruct through several generic calls per field;
+    here a subclass gives its conversion as an expression (`_encode_expr`, `_decode_expr`)
+    around the integer field's own compiled read, and the write packs the integer directly.
+    ``_encode`` / ``_decode`` evaluate the same expressions for uncompiled use.
+    """
+
+    def _encode_expr(self, value: str) -> str:
+        raise NotImplementedError
+
+    def _decode_expr(self, raw: str) -> str:
+        raise NotImplementedError
+
+    def _encode(self, obj, context, path):
+        return eval(self._encode_expr("obj"), _helper_namespace(), {"obj": obj})
+
+    def _decode(self, obj, context, path):
+        return eval(self._decode_expr("obj"), _helper_namespace(), {"obj": obj})
+
+    def _emitparse(self, code):
+        code.append(_HELPERS)
+        return self._decode_expr(self.subcon._compileparse(code))
+
+    def _emitbuild(self, code):
+        code.append(_HELPERS)
+        pack = f"pack_{id(self)}"
+        sub = self.subcon
+        if hasattr(sub, "fmtstr"):
+            code.append(f"{pack} = struct.Struct({sub.fmtstr!r}).pack")
+        else:  # a BytesInteger such as Int24sb
+            code.append(
+                f"def {pack}(v): return v.to_bytes({sub.length}, 'big', signed={sub.signed})"
+            )
+        return f"(io.write({pack}({self._encode_expr('obj')})), obj)[1]"
+
+
+def _helper_namespace() -> dict:
+    return {
+        "quantize": quantize,
+        "_index_in": _index_in,
+        "_in_range": _in_range,
+        "_wrap_angle": _wrap_angle,
+        "_status_byte": _status_byte,
+        "_status_fields": _status_fields,
+    }
+
+
+class Fixed(_Inline):
+    """A fixed-point quantity: wire integer = round(value * per_unit)."""
+
+    def __init__(self, subcon, field: str, per_unit: int, unit: str, lo: int | None = None):
+        super().__init__(subcon)
+        self.field = field
+        self.per_unit = per_unit
+        self.unit = unit
+        self.type_lo, self.hi = _int_range(subcon)
+        self.lo = self.type_lo if lo is None else lo
+
+    def _encode_expr(self, value: str) -> str:
+        return (
+            f"quantize({value}, {self.field!r}, {self.per_unit}, {self.lo}, {self.hi}, "
+            f"{self.unit!r})"
+        )
+
+    def _decode_expr(self, raw: str) -> str:
+        if self.lo == self.type_lo:
+            return f"({raw} / {self.per_unit})"
+        return f"(_in_range({raw}, {self.lo}, {self.hi}, {self.field!r}) / {self.per_unit})"
+
+
+class Ranged(_Inline):
+    """An integer field with a range narrower than (or equal to) its wire type's."""
+
+    def __init__(self, subcon, field: str, lo: int, hi: int):
+        super().__init__(subcon)
+        self.field = field
+        self.lo = lo
+        self.hi = hi
+        self.full = (lo, hi) == _int_range(subcon)
+
+    def _encode_expr(self, value: str) -> str:
+        return f"_index_in({value}, {self.field!r}, {self.lo}, {self.hi})"
+
+    def _decode_expr(self, raw: str) -> str:
+        if self.full:
+            return raw
+        return f"_in_range({raw}, {self.lo}, {self.hi}, {self.field!r})"
+
+
+class Angle(_Inline):
+    """A heading in 2**16 steps per turn (0.0055 deg); any finite value, sent wrapped."""
+
+    def __init__(self, subcon, field: str):
+        super().__init__(subcon)
+        self.field = field
+
+    def _encode_expr(self, value: str) -> str:
+        return f"_wrap_angle({value}, {self.field!r})"
+
+    def _decode_expr(self, raw: str) -> str:
+        return f"({raw} * {math.pi / 32768!r})"
+
+
 class StatusBits(_Inline):
     """role (bits 7-6), mode (bits 5-3), gnss (bits 2-1), bit 0 reserved (0), in one byte."""
 
-    def _encode(self, obj, context, path):
-        role, mode, gnss = obj
-        role = _enum_value(Role, role, "role")
-        mode = _enum_value(Mode, mode, "mode")
-        gnss = _enum_value(GnssStatus, gnss, "gnss")
-        return (role << 6) | (mode << 3) | (gnss << 1)
+    def _encode_expr(self, value: str) -> str:
+        return f"_status_byte({value})"
 
-    def _decode(self, obj, context, path):
-        if obj & 1:
-            raise DecodeError(f"status byte {obj:#04x}: reserved bit set")
-        try:
-            return Role(obj >> 6), Mode((obj >> 3) & 7), GnssStatus((obj >> 1) & 3)
-        except ValueError:
-            raise DecodeError(f"status byte {obj:#04x}: unknown role, mode or gnss") from None
+    def _decode_expr(self, raw: str) -> str:
+        return f"_status_fields({raw})"
 
 
 class DeltaPolylines(_Construct):
