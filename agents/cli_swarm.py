@@ -228,6 +228,9 @@ def _swarm(args) -> int:
         except KeyboardInterrupt:
             launcher.stop()
             print("\nemberline swarm: interrupted; writing what was recorded", file=sys.stderr)
+            if not launcher.truth:
+                print("emberline swarm: nothing was recorded yet", file=sys.stderr)
+                return 130
             summary = launcher.finish()
             _print_summary(summary, launcher.out_dir)
             return 130

@@ -58,6 +58,9 @@ class SwarmOptions:
     swarm: str | None = None
     router_listen: str | None = None
     status_period_s: float = 0.5
+    #: "client": every agent talks through the router; "peer": agents also listen on loopback
+    #: and connect to each other directly (the router only introduces them).
+    zenoh_mode: str = "client"
     agent_args: tuple[str, ...] = ()
 
 
@@ -293,6 +296,9 @@ class SwarmLauncher:
         ]  # fmt: skip
         if o.link:
             argv += ["--link", o.link]
+        if o.zenoh_mode == "peer":
+            host = self.endpoint.split("/")[1].rsplit(":", 1)[0]
+            argv += ["--mode", "peer", "--listen", f"tcp/{host}:0"]
         return self._popen(f"agent{agent_id}", [*argv, *o.agent_args])
 
     def _await_ready(self) -> None:
@@ -437,6 +443,9 @@ class SwarmLauncher:
             extra=extra,
         )
         write_outputs(self.out_dir, summary, self.events, self.truth, world)
+        with (self.out_dir / "truth.jsonl").open("w") as f:
+            for rec in self.truth:
+                f.write(json.dumps(rec, separators=(",", ":")) + "\n")
         return summary
 
     def _apply_final_counters(self) -> None:

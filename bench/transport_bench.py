@@ -154,14 +154,20 @@ def measure_baseline(
 # -- real swarm ---------------------------------------------------------------------------
 
 
-def measure_swarm(n_agents: int, duration_s: float, scenario: str) -> dict:
+def measure_swarm(n_agents: int, duration_s: float, scenario: str, mode: str = "client") -> dict:
     import psutil
 
     from agents.launcher import SwarmLauncher, SwarmOptions
 
     out = tempfile.mkdtemp(prefix=f"transport-bench-{n_agents}-")
     launcher = SwarmLauncher(
-        SwarmOptions(n_agents=n_agents, scenario=scenario, duration_s=duration_s, out_dir=out)
+        SwarmOptions(
+            n_agents=n_agents,
+            scenario=scenario,
+            duration_s=duration_s,
+            out_dir=out,
+            zenoh_mode=mode,
+        )
     )
     try:
         t_start = time.monotonic()
@@ -182,6 +188,7 @@ def measure_swarm(n_agents: int, duration_s: float, scenario: str) -> dict:
     followers = [v for i, v in cpu.items() if i != 0]
     return {
         "n_agents": n_agents,
+        "zenoh_mode": mode,
         "duration_s": duration_s,
         "startup_s": round(startup_s, 2),
         "latency": _pcts(launcher.transport_latency_ms),
@@ -205,7 +212,8 @@ def _swarm_line(r: dict) -> str:
     lat, rep = r["latency"], r["report_guidance_latency_ms"] or {}
     return " | ".join(
         [
-            f"swarm N={r['n_agents']:2d}: zenoh guidance p50 {_fmt(lat['p50_ms'])} ms"
+            f"swarm N={r['n_agents']:2d} {r['zenoh_mode']:6s}: zenoh guidance"
+            f" p50 {_fmt(lat['p50_ms'])} ms"
             f"  p95 {_fmt(lat['p95_ms'])} ms  p99 {_fmt(lat['p99_ms'])} ms (n={lat['n']})",
             f"report p50/p99 {_fmt(rep.get('p50'), 2)}/{_fmt(rep.get('p99'), 2)} ms",
             f"loss max {_fmt(r['guidance_loss_max'], 4)}",
@@ -232,6 +240,11 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--scenario", default="wind-driven", help="sim scenario (default: wind-driven)"
     )
+    parser.add_argument(
+        "--mode",
+        default="client",
+        help="agents' Zenoh mode: client (via the router), peer (direct links), or both",
+    )
     parser.add_argument("--raw-sub", nargs=2, metavar=("ENDPOINT", "COUNT"), help=argparse.SUPPRESS)
     args, _unknown = parser.parse_known_args(argv)
     if args.raw_sub:
@@ -245,11 +258,13 @@ def main(argv=None) -> int:
             f"p95 {_fmt(b['p95_ms'])} ms  p99 {_fmt(b['p99_ms'])} ms  (n={b['n']})",
             flush=True,
         )
+    modes = ["client", "peer"] if args.mode == "both" else [args.mode]
     for n in [int(x) for x in args.agents.split(",") if x.strip()]:
-        r = measure_swarm(n, args.duration, args.scenario)
-        result["swarm"].append(r)
-        if not args.json:
-            print(_swarm_line(r), flush=True)
+        for mode in modes:
+            r = measure_swarm(n, args.duration, args.scenario, mode)
+            result["swarm"].append(r)
+            if not args.json:
+                print(_swarm_line(r), flush=True)
     if args.json:
         print(json.dumps(result, indent=2))
     return 0
