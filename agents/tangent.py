@@ -1,10 +1,11 @@
 """``tangent_follow`` (paper Appendix A): fly along the perceived perimeter at a stand-off.
 
 The leader keeps the fire on its left (counter-clockwise around a closed perimeter), at
-``standoff_m`` outside it on the unburned side. Each call finds the nearest perimeter point,
-walks ``lookahead_m`` forward along the perimeter, and heads for the look-ahead point pushed
-out by the stand-off, corrected by the cross-track error: heading vector
-``t_la * lookahead + (-e) * n_out`` where ``e`` is how far outside the stand-off line we are.
+``standoff_m`` outside it on the unburned side. Each call finds the nearest perimeter point
+and heads along the perimeter's tangent there, corrected by the cross-track error over the
+look-ahead distance: heading vector ``t * lookahead + (-e) * n_out`` where ``e`` is how far
+outside the stand-off line we are. It also walks ``lookahead_m`` forward along the perimeter
+to report the curvature ahead (the leader slows for tight turns).
 
 Segments that run along the camera footprint's border are not fire perimeter (the pipeline
 closes cut regions along the border) and are never followed.
@@ -167,12 +168,10 @@ def tangent_follow(
             break
         seg, s_in = nxt, 0.0
     t_la = (path[seg + 1] - path[seg]) / seg_len[seg]
-    # Blend: tangent at the look-ahead (plus the walked tangent near us) and cross-track.
-    t_mix = t_la + t_near
-    norm = np.hypot(*t_mix)
-    t_mix = t_near if norm < 1e-9 else t_mix / norm
-    n_mix = np.array([t_mix[1], -t_mix[0]])
-    h = t_mix * params.lookahead_m - e_m * n_mix
+    # Heading: the tangent where we are, corrected by the cross-track error over the
+    # look-ahead distance. (Steering at the look-ahead point itself would cut every curve
+    # inside by about L^2 / 2R; the look-ahead serves as a curvature preview instead.)
+    h = t_near * params.lookahead_m - e_m * n_out
     heading = math.atan2(h[1], h[0])
     return TangentResult(
         vx_mps=params.v0_mps * math.cos(heading),
