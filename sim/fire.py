@@ -12,11 +12,11 @@ from an ignition ``s`` (ignited at ``t_s``) is ``t_s + (1 / R(phi)) * integral o
 Fronts in real fuel are not smooth: an optional smooth random displacement of the front
 (``front_roughness_m``, length scale ``roughness_scale_m``, tapered to zero near the
 ignition) adds ``rough(x) / R(phi)`` to the arrival time, fingers and bays of a few metres.
-Without it the model is exact for uniform fuel (it reproduces the analytic ellipse); it slows the front through
-slow fuel, delays it across a road with a small multiplier and stops it at a road with
-``m = 0``. Rays do not bend around slow patches (a straight-ray Huygens approximation: fronts
-stay convex-ish in a patch of slow fuel instead of wrapping around it); several ignitions
-(spot fires) combine by taking the earliest arrival.
+Without it the model is exact for uniform fuel (it reproduces the analytic ellipse); it
+slows the front through slow fuel, delays it across a road with a small multiplier and stops
+it at a road with ``m = 0``. Rays do not bend around slow patches (a straight-ray Huygens
+approximation: a front does not wrap around a slow patch or the end of a barrier, it is
+delayed behind it); several ignitions (spot fires) combine by taking the earliest arrival.
 
 Computation, all in compiled OpenCV/numpy: resample the slowness raster onto a polar grid
 around the ignition (``cv2.remap``), cumulative-sum along each ray (float64), divide by
@@ -101,8 +101,9 @@ def _arrival_one(
     r_max = min(reach_m, diag_m) + 2 * cell
     dr = cell
     n_r = math.ceil(r_max / dr) + 1
-    # Angular sampling fine enough for the sharp head of a very elongated ellipse.
-    n_ang = 4096 if scn.eccentricity < 0.95 else 8192
+    # Angular sampling: even at LB = 8 the head lobe (R > R_h / 2) spans 2 x 7 degrees,
+    # about 80 rays at 4096.
+    n_ang = 4096
     ang = np.arange(n_ang + 1) * (2 * math.pi / n_ang)  # one extra row closes the seam
     src = grid.world_to_pixel(np.array([[ign.x_m, ign.y_m]]))[0]
     radii_px = (np.arange(n_r - 1) + 0.5) * (dr / cell)  # midpoints of each radial step
@@ -136,14 +137,17 @@ def _arrival_one(
     out = np.full((n, n), NEVER_S, np.float32)
     if c1 <= c0 or r1 <= r0:
         return out
-    dx = (np.arange(c0, c1, dtype=np.float64) - src[0])[None, :]
-    dy = (src[1] - np.arange(r0, r1, dtype=np.float64))[:, None]
-    rad = np.sqrt(dx * dx + dy * dy) * (cell / dr)
-    theta = np.mod(np.arctan2(dy, dx), 2 * math.pi) * (n_ang / (2 * math.pi))
+    dx = (np.arange(c0, c1, dtype=np.float64) - src[0]).astype(np.float32)[None, :]
+    dy = (src[1] - np.arange(r0, r1, dtype=np.float64)).astype(np.float32)[:, None]
+    rad = np.sqrt(dx * dx + dy * dy)
+    rad *= np.float32(cell / dr)
+    theta = np.arctan2(dy, dx)
+    theta[theta < 0] += np.float32(2 * math.pi)
+    theta *= np.float32(n_ang / (2 * math.pi))
     sub = cv2.remap(
         t_polar,
-        rad.astype(np.float32),
-        theta.astype(np.float32),
+        rad,
+        theta,
         cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_CONSTANT,
         borderValue=NEVER_S,

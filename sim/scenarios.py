@@ -53,7 +53,7 @@ class Scenario:
     domain_m: float = 2048.0  # square world, centred on the origin
     cell_m: float = 1.0  # fire/fuel raster cell (the appearance raster is twice as fine)
     duration_s: float = 60.0  # suggested mission length
-    horizon_s: float = 900.0  # fire is modelled up to this mission time
+    horizon_s: float = 600.0  # fire is modelled up to this mission time
     leader_alt_m: float = 120.0  # suggested leader camera altitude above ground
     follower_alt_m: float = 100.0  # suggested follower altitude (first follower)
     alt_separation_m: float = 8.0  # suggested extra altitude per further follower

@@ -10,6 +10,7 @@ evaluation reference is the region ``arrival <= t`` (burning or burned).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -17,6 +18,7 @@ import math
 import os
 import pathlib
 import tempfile
+from collections.abc import Iterator
 
 import cv2
 import numpy as np
@@ -30,7 +32,7 @@ from .scenarios import Scenario, ScenarioError
 __all__ = ["BURNED", "BURNING", "MODEL_VERSION", "UNBURNED", "World"]
 
 #: Bumped whenever the landscape or fire model changes (invalidates the disk cache).
-MODEL_VERSION = 5
+MODEL_VERSION = 6
 
 UNBURNED, BURNING, BURNED = 0, 1, 2
 
@@ -80,6 +82,30 @@ def _world_key(scn: Scenario, seed: int) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
+_CACHE_NAMES = ("fuel", "bgr", "ambient", "arrival")
+
+
+@contextlib.contextmanager
+def _file_lock(path: pathlib.Path) -> Iterator[None]:
+    """Exclusive advisory lock (POSIX ``flock``); a no-op where that is unavailable."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - non-POSIX
+        yield
+        return
+    try:
+        f = open(path, "a+b")  # noqa: SIM115 - held for the duration of the context
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX)
+        yield
+    finally:
+        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+        f.close()
+
+
 def _save_atomic(path: pathlib.Path, arr: np.ndarray) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npy")
     try:
@@ -120,31 +146,42 @@ class World:
     # --- construction ----------------------------------------------------------------
     def _load(self, cache: bool) -> tuple[Landscape, np.ndarray]:
         root = _cache_dir() if cache else None
-        names = ("fuel", "bgr", "ambient", "arrival")
-        if root is not None:
-            paths = [root / f"{self.key}-{n}.npy" for n in names]
-            if all(p.exists() for p in paths):
-                try:
-                    # Memory-mapped: processes of one host share the page cache.
-                    fuel, bgr, amb, arr = (np.load(p, mmap_mode="r") for p in paths)
-                    scn = self.scenario
-                    n = round(scn.domain_m / scn.cell_m)
-                    if fuel.shape == (n, n) and bgr.shape == (2 * n, 2 * n, 3):
-                        self.cache_hit = True
-                        land = Landscape(
-                            Grid(n, scn.cell_m), Grid(2 * n, scn.cell_m / 2), fuel, bgr, amb
-                        )
-                        return land, arr
-                except (OSError, ValueError):
-                    pass
-        land = build_landscape(self.scenario, self.seed)
-        arrival = arrival_time_s(land.fuel_mult, land.fuel_grid, self.scenario, self.seed)
-        if root is not None:
-            for n, a in zip(
-                names, (land.fuel_mult, land.bgr, land.ambient_code, arrival), strict=True
+        if root is None:
+            return self._build()
+        paths = [root / f"{self.key}-{n}.npy" for n in _CACHE_NAMES]
+        hit = self._try_cache(paths)
+        if hit is not None:
+            return hit
+        # One process builds, the others wait for it and then read its files.
+        with _file_lock(root / f"{self.key}.lock"):
+            hit = self._try_cache(paths)
+            if hit is not None:
+                return hit
+            land, arrival = self._build()
+            for p, a in zip(
+                paths, (land.fuel_mult, land.bgr, land.ambient_code, arrival), strict=True
             ):
-                _save_atomic(root / f"{self.key}-{n}.npy", a)
+                _save_atomic(p, a)
         return land, arrival
+
+    def _build(self) -> tuple[Landscape, np.ndarray]:
+        land = build_landscape(self.scenario, self.seed)
+        return land, arrival_time_s(land.fuel_mult, land.fuel_grid, self.scenario, self.seed)
+
+    def _try_cache(self, paths: list[pathlib.Path]) -> tuple[Landscape, np.ndarray] | None:
+        if not all(p.exists() for p in paths):
+            return None
+        try:
+            # Memory-mapped: processes of one host share the page cache.
+            fuel, bgr, amb, arr = (np.load(p, mmap_mode="r") for p in paths)
+        except (OSError, ValueError):
+            return None
+        scn = self.scenario
+        n = round(scn.domain_m / scn.cell_m)
+        if fuel.shape != (n, n) or bgr.shape != (2 * n, 2 * n, 3) or arr.shape != (n, n):
+            return None
+        self.cache_hit = True
+        return Landscape(Grid(n, scn.cell_m), Grid(2 * n, scn.cell_m / 2), fuel, bgr, amb), arr
 
     # --- fire state --------------------------------------------------------------------
     def fire_state(self, t_s: float) -> np.ndarray:

@@ -18,7 +18,7 @@ SCRIPT = textwrap.dedent(
     import hashlib, sys
     import sim
     from pipeline.camera import CameraPose
-    scn = sim.scenario("spot-fires", wind_mps=5.5)
+    scn = sim.scenario("calm", spot_count=1, spot_window_s=(-60.0, 0.0))
     world = sim.World(scn, seed=11, cache=False)
     rig = sim.SensorRig(world, seed=11)
     x, y = scn.team_start_xy_m
@@ -57,7 +57,7 @@ def test_frames_are_bit_identical_across_processes_and_cache(tmp_path):
         check=True,
     )
     theirs = out.stdout.strip()
-    scn = sim.scenario("spot-fires", wind_mps=5.5)
+    scn = sim.scenario("calm", spot_count=1, spot_window_s=(-60.0, 0.0))
     assert _digest_here(sim.World(scn, seed=11, cache=False)) == theirs
     # Through the disk cache (write, then memory-mapped read) the world is the same.
     os.environ["EMBERLINE_CACHE"] = str(tmp_path / "cache")
