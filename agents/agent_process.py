@@ -25,6 +25,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from dataclasses import dataclass, field
 
 __all__ = ["AgentProcessOptions", "mission_now_s", "run_agent"]
@@ -135,6 +136,15 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
     stop.wake = bus.interrupt
     try:
         return _loop(opts, bus, stop, log)
+    except Exception as exc:
+        # A crash is reported on the truth channel, so the launcher's record says why.
+        traceback.print_exc()
+        with contextlib.suppress(Exception):
+            report = _bus_report(opts, bus, 0.0)
+            report["t_s"] = None
+            report["error"] = f"{type(exc).__name__}: {exc}"
+            bus.publish(f"truth/{opts.agent_id}/final", _json(report))
+        return 1
     finally:
         bus.close()
 

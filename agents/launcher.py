@@ -399,6 +399,10 @@ class SwarmLauncher:
                 self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
             elif parts[2] == "final":
                 self.finals[sender] = obj
+                if obj.get("error"):
+                    t_s = round(self.mission_now_s(), 3)
+                    crash = {"t_s": t_s, "agent": sender, "kind": "crashed", "error": obj["error"]}
+                    self.events.append(crash)
                 self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
 
     # -- outputs --------------------------------------------------------------------------
