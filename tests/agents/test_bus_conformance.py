@@ -294,3 +294,23 @@ def test_the_bus_is_a_context_manager(harness):
         assert bus.endpoint_id == 4
     with pytest.raises(BusClosedError):
         buses[4].publish("guidance", b"x")
+
+
+def _peer_events_until(bus, done, timeout_s=10.0) -> list[tuple[int, bool]]:
+    events: list[tuple[int, bool]] = []
+    deadline = time.monotonic() + timeout_s
+    while True:
+        events += bus.peer_events()
+        if done(events) or time.monotonic() > deadline:
+            return events
+        if hasattr(bus, "wait"):  # Zenoh: liveliness arrives asynchronously
+            bus.wait(0.02)
+
+
+def test_a_closed_endpoint_is_reported_to_the_others_as_a_lost_peer(harness):
+    buses = harness.open([0, 1, 2])
+    buses[2].close()
+    for watcher in (0, 1):
+        events = _peer_events_until(buses[watcher], lambda ev: (2, False) in ev)
+        assert (2, False) in events
+        assert all(peer != watcher for peer, _ in events)
