@@ -44,8 +44,9 @@ from pathlib import Path
 import numpy as np
 
 from agents.formation import FormationParams, slot_offset
+from agents.report_perimeter import boundary_jitter_m, perimeter_iou, perimeter_length_m
 
-__all__ = ["load_truth", "summarize", "write_outputs"]
+__all__ = ["load_truth", "summarize", "tracks_by_agent", "write_outputs"]
 
 SETTLE_S = 10.0
 
@@ -70,7 +71,7 @@ def _pcts(values, qs=(50, 95, 99)) -> dict:
     return {f"p{q}": _pct(values, q) for q in qs}
 
 
-def _tracks(records: list[dict]) -> dict[int, dict[str, np.ndarray]]:
+def tracks_by_agent(records: list[dict]) -> dict[int, dict[str, np.ndarray]]:
     by_id: dict[int, list[dict]] = defaultdict(list)
     for r in records:
         by_id[int(r["id"])].append(r)
@@ -168,69 +169,6 @@ def _initial_leader(tracks) -> int | None:
     return None
 
 
-def _fill(polys_px, shape) -> np.ndarray:
-    import cv2
-
-    m = np.zeros(shape, dtype=np.uint8)
-    pts = [np.round(np.asarray(p) * 8).astype(np.int32).reshape(-1, 1, 2) for p in polys_px]
-    if pts:
-        cv2.fillPoly(m, pts, 1, lineType=cv2.LINE_8, shift=3)
-    return m.astype(bool)
-
-
-def _iou_in_footprint(world, polylines, closed, footprint, t_s, cell_m=0.5) -> float | None:
-    fp = np.asarray(footprint, dtype=np.float64).reshape(-1, 2)
-    if len(fp) < 3:
-        return None
-    x0, y0 = fp.min(axis=0)
-    x1, y1 = fp.max(axis=0)
-    truth = world.truth_mask_world(t_s, (x0, y0, x1, y1), cell_m)
-
-    def to_px(p):
-        p = np.asarray(p, dtype=np.float64).reshape(-1, 2)
-        return np.column_stack([(p[:, 0] - x0) / cell_m - 0.5, (y1 - p[:, 1]) / cell_m - 0.5])
-
-    foot = _fill([to_px(fp)], truth.shape)
-    polys = [to_px(p) for p, c in zip(polylines, closed, strict=False) if c and len(p) >= 3]
-    pred = _fill(polys, truth.shape)
-    t = truth & foot
-    p = pred & foot
-    union = int((t | p).sum())
-    if union == 0:
-        return 1.0
-    return float((t & p).sum()) / union
-
-
-def _perimeter_iou(tracks, world, leader_sent) -> tuple[float | None, int]:
-    if world is None:
-        return None, 0
-    vals = []
-    for _i, tr in tracks.items():
-        for r in tr["records"]:
-            per = r.get("perimeter")
-            if not per or r.get("role") == "leader":
-                continue
-            src = per.get("src") or {}
-            sent = leader_sent.get((src.get("sender"), src.get("term"), src.get("seq")))
-            if sent is None or not sent.get("footprint_m"):
-                continue
-            frame_t = (sent.get("src") or {}).get("frame_t_s", sent.get("t_s"))
-            iou = _iou_in_footprint(
-                world, per["polylines_m"], per["closed"], sent["footprint_m"], frame_t
-            )
-            if iou is not None:
-                vals.append(iou)
-    return (float(np.mean(vals)) if vals else None), len(vals)
-
-
-def _perimeter_length(world, t_s) -> float:
-    total = 0.0
-    for p in world.truth_polygons_m(t_s):
-        q = np.vstack([p, p[:1]])
-        total += float(np.hypot(*np.diff(q, axis=0).T).sum())
-    return total
-
-
 def _separation(tracks, buffer_m, layer_m, dt=0.1):
     ids = sorted(tracks)
     if len(ids) < 2:
@@ -313,26 +251,6 @@ def _jitter(tracks) -> dict:
     }
 
 
-def _boundary_jitter(tracks) -> float | None:
-    """Mean distance (m) between consecutive received perimeters' vertices and the previous
-    perimeter's vertices (nearest vertex), over followers: how much the picture shakes."""
-    vals = []
-    for tr in tracks.values():
-        prev = None
-        for r in tr["records"]:
-            per = r.get("perimeter")
-            if not per or r.get("role") == "leader":
-                continue
-            pts = np.vstack(
-                [np.asarray(p).reshape(-1, 2) for p in per["polylines_m"]] or [np.zeros((0, 2))]
-            )
-            if prev is not None and len(pts) and len(prev):
-                d = np.hypot(pts[:, None, 0] - prev[None, :, 0], pts[:, None, 1] - prev[None, :, 1])
-                vals.append(float(np.median(d.min(axis=1))))
-            prev = pts
-    return float(np.mean(vals)) if vals else None
-
-
 def summarize(
     truth_records: list[dict],
     events: list[dict],
@@ -358,7 +276,7 @@ def summarize(
     world : sim.World for the perimeter figures (None skips them).
     kill : ``{"t_s", "agent"}`` when a leader was killed on purpose.
     """
-    tracks = _tracks(truth_records)
+    tracks = tracks_by_agent(truth_records)
     if layer_m is None:
         layer_m = 0.75 * float(getattr(scenario, "alt_separation_m", 8.0))
     t_end = max((tr["t"][-1] for tr in tracks.values()), default=0.0)
@@ -404,11 +322,11 @@ def summarize(
                 "guidance_rx": sum(len(r.get("guidance_rx", [])) for r in rs),
             }
         )
-    iou, n_iou = _perimeter_iou(tracks, world, leader_sent)
+    iou, n_iou = perimeter_iou(tracks, world, leader_sent)
     path_norm = None
     perim_len = None
     if world is not None and agents:
-        perim_len = _perimeter_length(world, t_end)
+        perim_len = perimeter_length_m(world, t_end)
         if perim_len > 0:
             path_norm = float(np.mean([a["path_length_m"] for a in agents]) / perim_len)
     modes = defaultdict(int)
@@ -448,7 +366,7 @@ def summarize(
         "loop_ms": _pcts(loops, (50, 95)),
         "mode_entries": dict(modes),
         **_jitter(tracks),
-        "boundary_jitter_m": _boundary_jitter(tracks),
+        "boundary_jitter_m": boundary_jitter_m(tracks),
     }
     if link_stats is not None:
         summary["link_stats"] = link_stats
@@ -491,6 +409,9 @@ def write_outputs(
     with (out / "events.jsonl").open("w") as f:
         for e in sorted(events, key=lambda e: (e.get("t_s", 0.0), e.get("agent", 0))):
             f.write(json.dumps(e, default=_json_default) + "\n")
+
+    from agents.plot import plot_tracks  # matplotlib only when writing
+
     plot_tracks(out / "tracks.png", truth_records, world, summary)
 
 
@@ -500,65 +421,3 @@ def _json_default(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
     return str(o)
-
-
-def plot_tracks(path, truth_records: list[dict], world, summary: dict | None = None) -> None:
-    """Tracks over the final fire: truth perimeter, each UAV's path, the leader's last picture."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tracks = _tracks(truth_records)
-    fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
-    t_end = max((tr["t"][-1] for tr in tracks.values()), default=0.0)
-    if world is not None:
-        for k, p in enumerate(world.truth_polygons_m(t_end)):
-            q = np.vstack([p, p[:1]])
-            ax.fill(
-                q[:, 0],
-                q[:, 1],
-                color="#f4a582",
-                alpha=0.5,
-                label="fire (truth)" if k == 0 else None,
-            )
-            ax.plot(
-                q[:, 0],
-                q[:, 1],
-                color="#b2182b",
-                lw=1.2,
-                label="truth perimeter" if k == 0 else None,
-            )
-    cmap = plt.get_cmap("tab10")
-    last_leader_perimeter = None
-    for i, tr in sorted(tracks.items()):
-        xy = tr["xyz"]
-        ax.plot(xy[:, 0], xy[:, 1], color=cmap(i % 10), lw=1.0, label=f"UAV {i}")
-        ax.plot(xy[-1, 0], xy[-1, 1], "o", color=cmap(i % 10), ms=4)
-        for r in tr["records"]:
-            newer = last_leader_perimeter is None or r["t_s"] >= last_leader_perimeter[0]
-            if r.get("role") == "leader" and r.get("perimeter") and newer:
-                last_leader_perimeter = (r["t_s"], r["perimeter"])
-    if last_leader_perimeter is not None:
-        for k, p in enumerate(last_leader_perimeter[1]["polylines_m"]):
-            q = np.asarray(p).reshape(-1, 2)
-            if len(q):
-                q = np.vstack([q, q[:1]])
-                ax.plot(
-                    q[:, 0],
-                    q[:, 1],
-                    "k--",
-                    lw=1.2,
-                    label="leader's last perimeter" if k == 0 else None,
-                )
-    ax.set_aspect("equal")
-    ax.set_xlabel("east (m)")
-    ax.set_ylabel("north (m)")
-    title = "Emberline mission"
-    if summary:
-        title += f" — {summary.get('scenario')} seed {summary.get('seed')}"
-    ax.set_title(title)
-    ax.legend(loc="best", fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)

@@ -15,7 +15,6 @@ diagnostic figure.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -31,6 +30,9 @@ from agents.nav import NavFilter, NavParams, YawFilter
 from agents.perception import Perception
 from agents.replay import ReplayVerdict, ReplayWindow
 from agents.tangent import TangentParams
+from agents.telemetry import advance, truth_record
+from agents.telemetry import mode_name as _mode_name
+from agents.telemetry import role_name as _role_name
 
 __all__ = ["AgentConfig", "AgentRuntime", "ConfigError", "StepOutput", "initial_layout"]
 
@@ -269,21 +271,19 @@ class AgentRuntime:
             if msg is not None:
                 actions += agent.handle(ev.MessageReceived(int(sender), msg, now_s), now_s)
         if now_s >= self._next["camera"]:
-            self._next["camera"] = _advance(
-                self._next["camera"], 1.0 / self.config.camera_hz, now_s
-            )
+            self._next["camera"] = advance(self._next["camera"], 1.0 / self.config.camera_hz, now_s)
             if agent.is_leader:
-                actions += self._camera(now_s)
+                actions += self._camera(now_s, out)
             elif self.perception.running:
                 self.perception.stop()
         if now_s >= self._next["control"]:
-            self._next["control"] = _advance(self._next["control"], 1.0 / self._control_hz(), now_s)
+            self._next["control"] = advance(self._next["control"], 1.0 / self._control_hz(), now_s)
             self._battery(now_s)
             actions += agent.handle(ev.Tick(now_s, self.battery_frac), now_s)
         self._roles_held.add(agent.role)
         self._execute(actions, now_s, out)
         if now_s >= self._next["truth"]:
-            self._next["truth"] = _advance(self._next["truth"], 1.0 / self.config.truth_hz, now_s)
+            self._next["truth"] = advance(self._next["truth"], 1.0 / self.config.truth_hz, now_s)
             out.publish.append((f"truth/{self.id}", self._truth_record(now_s)))
         out.next_wake_s = min(min(self._next.values()), self.t_s + self._dt)
         if not agent.is_leader:
@@ -335,12 +335,22 @@ class AgentRuntime:
                     self.yaw.update_course(fix.vx_mps, fix.vy_mps, 0.1)
         # Sub-step remainder: keep t_s on the physics grid; the next step catches up.
 
-    def _camera(self, now_s: float) -> list:
+    def _camera(self, now_s: float, out: StepOutput) -> list:
         tr = self.truth
         sol = self.nav.solution(now_s)
-        res = self.perception.process(
-            now_s, (tr.x_m, tr.y_m, tr.z_m, tr.yaw_rad), (sol.x_m, sol.y_m, sol.z_m, sol.yaw_rad)
-        )
+        try:
+            res = self.perception.process(
+                now_s,
+                (tr.x_m, tr.y_m, tr.z_m, tr.yaw_rad),
+                (sol.x_m, sol.y_m, sol.z_m, sol.yaw_rad),
+            )
+        except Exception as exc:  # a failed frame must not take the agent down
+            self.counters["frame_errors"] = self.counters.get("frame_errors", 0) + 1
+            if self.counters["frame_errors"] <= 3:
+                out.events.append(
+                    self._event(now_s, "perception_error", error=f"{type(exc).__name__}: {exc}")
+                )
+            return []
         t0 = time.perf_counter()
         actions = self.agent.handle(res.frame, now_s)
         # Frame-to-publish: the pipeline plus the guidance build (eps scheduling + encode).
@@ -419,73 +429,10 @@ class AgentRuntime:
         return {"t_s": round(now_s, 3), "agent": self.id, "kind": kind, **fields}
 
     def _truth_record(self, now_s: float) -> bytes:
-        a, tr = self.agent, self.truth
-        sol = self.nav.solution(now_s)
-        err = math.hypot(sol.x_m - tr.x_m, sol.y_m - tr.y_m)
-        rx = a.guidance_rx
-        a.guidance_rx = []
-        sent = a.sent_guidance
-        a.sent_guidance = []
-        loop = self._pending_loop_ms
-        self._pending_loop_ms = []
-        age = None
-        if a.last_valid_guidance_ts_s is not None:
-            age = now_s - a.last_valid_guidance_ts_s
-        rec = {
-            "id": self.id,
-            "pid": self.pid,
-            "t_s": round(now_s, 4),
-            "x": tr.x_m,
-            "y": tr.y_m,
-            "z": tr.z_m,
-            "yaw": tr.yaw_rad,
-            "vx": tr.vx_mps,
-            "vy": tr.vy_mps,
-            "est": [sol.x_m, sol.y_m, sol.z_m],
-            "nav_err_m": err,
-            "pos_sigma_m": sol.pos_sigma_m,
-            "gnss": sol.gnss_status,
-            "role": _role_name(a.role),
-            "mode": _mode_name(int(a.mode)),
-            "term": a.lead.term,
-            "leader": a.lead.leader,
-            "valid_leader": a.lead.has_valid_leader(now_s),
-            "slot": a.slot() if not a.is_leader else 0,
-            "target": None if a.target_xy is None else [float(v) for v in a.target_xy],
-            "health": a.health(now_s),
-            "battery": self.battery_frac,
-            "path_m": self._path_m,
-            "guidance_age_s": age,
-            "guidance_rx": [list(r) for r in rx],
-            "sent_guidance": sent,
-            "loop_ms": loop,
-            "counters": dict(self.counters),
-            "roles_held": sorted(_role_name(r) for r in self._roles_held),
-        }
-        if a.is_leader and self._last_frame is not None:
-            rec["frame"] = self._last_frame
-        if now_s >= self._next["perimeter"]:
-            self._next["perimeter"] = _advance(
-                self._next["perimeter"], 1.0 / self.config.perimeter_truth_hz, now_s
-            )
-            if a.perimeter:
-                rec["perimeter"] = {
-                    "polylines_m": [np.asarray(p).round(2).tolist() for p in a.perimeter],
-                    "closed": list(a.perimeter_closed),
-                    "src": a.perimeter_src,
-                    "footprint_m": None
-                    if a.perimeter_footprint is None
-                    else np.asarray(a.perimeter_footprint).tolist(),
-                }
-        return json.dumps(rec, separators=(",", ":")).encode("utf-8")
+        return truth_record(self, now_s)
 
 
 # ---- helpers ------------------------------------------------------------------------------------
-
-
-def _advance(t_next: float, period: float, now_s: float) -> float:
-    t_next += period
-    return t_next if t_next > now_s else now_s + period
 
 
 def _wrap(a: float) -> float:
@@ -534,15 +481,3 @@ def _fix_fields(fix) -> tuple[tuple[float, float, float], int, float | None]:
         status = {"nominal": 0, "degraded": 1, "lost": 2}.get(status, 1)
     sigma = getattr(fix, "sigma_m", None)
     return xyz, int(status), sigma
-
-
-_MODE_NAMES = {0: "NOMINAL", 1: "DEGRADED", 2: "HANDOVER", 3: "AVOID", 4: "SAFE_HOLD"}
-_ROLE_NAMES = {0: "follower", 1: "leader", 2: "candidate"}
-
-
-def _mode_name(m: int) -> str:
-    return _MODE_NAMES.get(int(m), str(m))
-
-
-def _role_name(r: int) -> str:
-    return _ROLE_NAMES.get(int(r), str(r))

@@ -1,0 +1,60 @@
+"""The follower's duty: fly the formation slot (offset or perimeter-slot) with consensus.
+
+A mixin of ``agents.agent.Agent``; see ``agents.formation`` for the geometry.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.formation import (
+    consensus_term,
+    formation_velocity,
+    offset_target,
+    rotate,
+    slot_offset,
+)
+
+__all__ = ["FollowerDuty"]
+
+
+class FollowerDuty:
+    """Follower commands (mixed into ``Agent``)."""
+
+    def slot(self) -> int:
+        """This follower's slot: its rank among the non-leader ids, from 1."""
+        others = [i for i in range(self.p.n_agents) if i != self.lead.leader]
+        return others.index(self.id) + 1 if self.id in others else 1
+
+    def _follower_command(self, me: np.ndarray, now_s: float, peers: dict) -> np.ndarray:
+        est = self.leader_est
+        if est is None:
+            self.target_xy = None
+            return np.zeros(2)
+        fp = self.p.formation_params
+        slot = self.slot()
+        target, v_t = offset_target(est, slot, now_s, fp)
+        if self.p.formation == "perimeter-slot":
+            head, _ = est.propagate(now_s)
+            behind = self.track.behind(head, slot * fp.slot_spacing_m)
+            if behind is not None:
+                target = behind
+                v_t = np.array([est.vx_mps, est.vy_mps])
+        self.target_xy = target
+        # Consensus on the virtual leader among fresh follower peers (offset mode).
+        cons = np.zeros(2)
+        if self.p.formation == "offset":
+            _, yaw = est.propagate(now_s)
+            others = [i for i in range(self.p.n_agents) if i != self.lead.leader]
+            mine = me[:2] - rotate(yaw, slot_offset(slot, fp))
+            virt = []
+            for j, q in peers.items():
+                if j == self.lead.leader or j not in others:
+                    continue
+                o_j = slot_offset(others.index(j) + 1, fp)
+                virt.append(q[:2] - rotate(yaw, o_j))
+            cons = consensus_term(mine, virt)
+            cons = np.clip(cons, -5.0, 5.0)
+        return formation_velocity(me[:2], target, v_t, cons, fp)
+
+    # ---- outgoing messages ----------------------------------------------------------------
