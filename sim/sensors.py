@@ -333,13 +333,16 @@ class SensorRig:
         )
         arr = self._warp_arrival(h_rgb, self.rgb)
         burned = cv2.compare(arr, t_s, cv2.CMP_LE)
-        if cv2.countNonZero(burned):
-            char = cv2.convertScaleAbs(img, alpha=0.2, beta=16)
-            cv2.copyTo(char, burned, img)
-            flaming = cv2.bitwise_and(burned, cv2.compare(arr, t_s - s.residence_s, cv2.CMP_GT))
+        x, y, bw, bh = cv2.boundingRect(burned)
+        if bw and bh:  # work only inside the burned part of the image
+            roi = img[y : y + bh, x : x + bw]
+            b_roi = burned[y : y + bh, x : x + bw]
+            # Char keeps a faint trace of the field pattern it burned.
+            cv2.copyTo(cv2.convertScaleAbs(roi, alpha=0.16, beta=18), b_roi, roi)
+            young = cv2.compare(arr[y : y + bh, x : x + bw], t_s - s.residence_s, cv2.CMP_GT)
             # Flames seen from above through their own smoke: dull orange, darker than
             # vegetation, brighter than char, so the RGB edge sits on the leading edge.
-            cv2.add(img, (10, 45, 140, 0), dst=img, mask=flaming)
+            cv2.add(roi, (10, 45, 140, 0), dst=roi, mask=cv2.bitwise_and(b_roi, young))
         if s.smoke_density > 0:
             self._add_smoke(img, h_rgb, t_s)
         if s.glare > 0:

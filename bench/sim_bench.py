@@ -1,0 +1,173 @@
+"""Benchmark of the proving ground: world construction, world step, frame-pair rendering, memory.
+
+``python -m bench.sim_bench [--json] [--frames N] [--scenario NAME ...]``
+
+On one OpenCV thread (``cv2.setNumThreads(1)``) it measures, per scenario:
+
+- world construction with the disk cache disabled (landscape + fire solve) and from the cache;
+- one world step: the whole-domain fire state at ``t`` (``World.fire_state``) for ``t`` advancing
+  by 1 s;
+- one thermal + RGB frame pair (``SensorRig.render``) at 9 Hz along the fire edge, median and
+  p95, with the thermal-only and RGB-only parts, against a baseline measured in the same run
+  (one bare ``cv2.warpPerspective`` of the RGB ground raster into 1280x720, the floor any
+  renderer of this design pays);
+- resident memory of the process after building the world and the rig.
+
+Figures, never assertions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+
+__all__ = ["main"]
+
+
+def _stats_ms(samples: list[float]) -> dict[str, float]:
+    import numpy as np
+
+    a = np.asarray(samples) * 1e3
+    return {
+        "median_ms": round(float(np.median(a)), 3),
+        "p95_ms": round(float(np.percentile(a, 95)), 3),
+    }
+
+
+def _bench_scenario(name: str, n_frames: int) -> dict:
+    import cv2
+    import psutil
+
+    import sim
+    from pipeline.camera import CameraPose, homography_world_to_pixel
+
+    proc = psutil.Process()
+    scn = sim.scenario(name)
+    rss0 = proc.memory_info().rss
+    t0 = time.perf_counter()
+    world = sim.World(scn, seed=0, cache=False)
+    build_s = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        old = os.environ.get("EMBERLINE_CACHE")
+        os.environ["EMBERLINE_CACHE"] = tmp
+        try:
+            sim.World(scn, seed=0)  # writes the cache
+            t0 = time.perf_counter()
+            sim.World(scn, seed=0)
+            cached_s = time.perf_counter() - t0
+        finally:
+            if old is None:
+                del os.environ["EMBERLINE_CACHE"]
+            else:
+                os.environ["EMBERLINE_CACHE"] = old
+    t0 = time.perf_counter()
+    rig = sim.SensorRig(world, seed=0)
+    rig_s = time.perf_counter() - t0
+    rss = proc.memory_info().rss
+
+    steps = []
+    for k in range(30):
+        t = time.perf_counter()
+        world.fire_state(float(k))
+        steps.append(time.perf_counter() - t)
+
+    x0, y0 = scn.team_start_xy_m
+    th = scn.wind_dir_rad
+    poses = [
+        CameraPose(
+            x0 + 5.0 * (i / 9) * math.cos(th),
+            y0 + 5.0 * (i / 9) * math.sin(th),
+            scn.leader_alt_m,
+            th,
+        )
+        for i in range(n_frames)
+    ]
+    for i in range(3):  # warm-up
+        rig.render(poses[i], i / 9)
+    pair, thermal, rgb, base = [], [], [], []
+    h_app = world.landscape.appearance_grid.pixel_to_world_affine()
+    for i, pose in enumerate(poses):
+        t_s = i / 9.0
+        t = time.perf_counter()
+        rig.render(pose, t_s)
+        pair.append(time.perf_counter() - t)
+        h_th = homography_world_to_pixel(rig.thermal, pose)
+        h_rgb = homography_world_to_pixel(rig.rgb, pose)
+        t = time.perf_counter()
+        arr = rig._warp_arrival(h_th, rig.thermal)
+        rig._render_thermal(h_th, arr, pose, t_s, i)
+        thermal.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        rig._render_rgb(h_rgb, pose, t_s, i)
+        rgb.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        cv2.warpPerspective(world.landscape.bgr, h_rgb @ h_app, (1280, 720), flags=cv2.INTER_LINEAR)
+        base.append(time.perf_counter() - t)
+    return {
+        "scenario": name,
+        "world_build_s": round(build_s, 3),
+        "world_build_cached_s": round(cached_s, 4),
+        "rig_build_s": round(rig_s, 3),
+        "world_step": _stats_ms(steps),
+        "frame_pair": _stats_ms(pair),
+        "thermal_only": _stats_ms(thermal),
+        "rgb_only": _stats_ms(rgb),
+        "baseline_bare_rgb_warp": _stats_ms(base),
+        "rss_mb": round(rss / 2**20, 1),
+        "world_and_rig_mb": round((rss - rss0) / 2**20, 1),
+        "domain_m": scn.domain_m,
+        "cell_m": scn.cell_m,
+        "frames": n_frames,
+        "burned_area_t0_m2": round(world.burned_area_m2(0.0)),
+        "head_ros_mps": round(scn.head_ros_mps, 3),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.sim_bench", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of a table"
+    )
+    parser.add_argument(
+        "--frames", type=int, default=60, help="frame pairs rendered per scenario (default 60)"
+    )
+    parser.add_argument(
+        "--scenario",
+        action="append",
+        default=None,
+        help="scenario to measure (repeatable; default: calm, smoke, spot-fires)",
+    )
+    args, _unknown = parser.parse_known_args(argv)
+    import cv2
+
+    cv2.setNumThreads(1)
+    names = args.scenario or ["calm", "smoke", "spot-fires"]
+    results = [_bench_scenario(n, max(5, args.frames)) for n in names]
+    if args.json:
+        print(json.dumps({"bench": "sim", "opencv_threads": 1, "results": results}, indent=1))
+        return 0
+    print("sim bench (one OpenCV thread; medians / p95 in ms)")
+    hdr = f"{'scenario':12s} {'build s':>8s} {'cached s':>8s} {'step':>12s} {'pair':>14s} {'thermal':>12s} {'rgb':>12s} {'bare warp':>12s} {'MB':>6s}"
+    print(hdr)
+    for r in results:
+
+        def f(k):
+            return f"{r[k]['median_ms']:.2f}/{r[k]['p95_ms']:.2f}"
+
+        print(
+            f"{r['scenario']:12s} {r['world_build_s']:8.2f} {r['world_build_cached_s']:8.3f} {f('world_step'):>12s} "
+            f"{f('frame_pair'):>14s} {f('thermal_only'):>12s} {f('rgb_only'):>12s} {f('baseline_bare_rgb_warp'):>12s} "
+            f"{r['world_and_rig_mb']:6.0f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
