@@ -82,27 +82,51 @@ def rgb_only(rgb, h_rgb, shape, cfg, rp) -> list[np.ndarray]:
 
 
 def canny_contours(rgb, h_rgb, shape, cfg, rp) -> list[np.ndarray]:
-    """Full-frame Canny, closing, the largest external contours filled."""
+    """Full-frame Canny, closing, and the largest dark regions its contours enclose.
+
+    Canny runs on the full-resolution luminance; the regions it encloses are labelled at half
+    resolution (each half-resolution pixel holding an edge is an edge). The frame border counts
+    as an edge, so that a fire cut by the border is still enclosed; of the regions, the largest
+    ones darker than the frame's median luminance (burned ground is dark) are taken as the
+    fire, which is all an RGB-only edge-follower can know.
+    """
     lum = sense.luminance(rgb)
     edges = cv2.Canny(lum, cfg.canny_low * 2, cfg.canny_high * 2, L2gradient=True)
-    edges = cv2.morphologyEx(edges, cv2.MORPH_CLOSE, thermal.structuring_element(2))
-    contours, _ = cv2.findContours(edges, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    contours = sorted(contours, key=cv2.contourArea, reverse=True)[:_MAX_FIRES]
-    filled = np.zeros_like(edges)
-    cv2.drawContours(filled, contours, -1, 255, thickness=cv2.FILLED)
-    mask = _to_thermal_grid(filled, h_rgb, shape)
+    h, w = edges.shape
+    small = cv2.resize(edges, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+    small = cv2.compare(small, 0, cv2.CMP_GT)
+    small = cv2.morphologyEx(small, cv2.MORPH_CLOSE, thermal.structuring_element(1))
+    cv2.rectangle(small, (0, 0), (small.shape[1] - 1, small.shape[0] - 1), 255, 1)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(cv2.bitwise_not(small), connectivity=4)
+    area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
+    # mean luminance per region from every other half-resolution pixel (plenty for a mean)
+    sub_labels = labels[::2, ::2].ravel()
+    sub_lum = lum[::4, ::4][: labels[::2, ::2].shape[0], : labels[::2, ::2].shape[1]].ravel()
+    sums = np.bincount(sub_labels, weights=sub_lum, minlength=n)
+    mean_lum = sums / np.maximum(np.bincount(sub_labels, minlength=n), 1)
+    median = float(np.median(sub_lum))
+    dark = [k for k in np.argsort(-area) if k != 0 and mean_lum[k] < median]
+    chosen = np.zeros(n, dtype=np.uint8)
+    chosen[np.asarray(dark[:_MAX_FIRES], dtype=np.intp)] = 255
+    filled = thermal.fill_holes(chosen[labels])
+    # the enclosing edge pixels belong to the region they bound
+    filled = cv2.dilate(filled, thermal.structuring_element(1))
+    mask = _to_thermal_grid(filled, _half_res(h_rgb), shape)
     return _polygons_from_mask(mask, cfg, rp, largest=_MAX_FIRES)
 
 
-@functools.lru_cache(maxsize=32)
-def _snake_matrix(n: int, alpha: float, beta: float, gamma: float) -> np.ndarray:
-    """(γI + A)^-1 for a closed snake of n points (A: tension α, rigidity β), cached per n."""
+@functools.lru_cache(maxsize=64)
+def _snake_eigenvalues(n: int, alpha: float, beta: float, gamma: float) -> np.ndarray:
+    """Eigenvalues of γI + A for a closed snake of n points (A circulant: tension α, rigidity β).
+
+    A closed snake's internal-energy matrix is circulant, so the semi-implicit step
+    ``(γI + A) x = γ x_prev + f`` is solved exactly by one FFT each way.
+    """
     row = np.zeros(n)
     row[0] = 2 * alpha + 6 * beta
     row[1] = row[-1] = -alpha - 4 * beta
     row[2] = row[-2] = beta
-    a = np.stack([np.roll(row, i) for i in range(n)])
-    return np.linalg.inv(a + gamma * np.eye(n))
+    return np.fft.rfft(row).real + gamma
 
 
 def active_contour(
@@ -139,14 +163,15 @@ def active_contour(
     peak = float(max(np.abs(fx).max(), np.abs(fy).max(), 1e-6))
     fx /= peak
     fy /= peak
-    inv = _snake_matrix(len(pts), alpha, beta, gamma)
+    eig = _snake_eigenvalues(len(pts), alpha, beta, gamma)
     h, w = energy.shape
     for _ in range(iterations):
         mx = pts[:, 0].astype(np.float32).reshape(1, -1)
         my = pts[:, 1].astype(np.float32).reshape(1, -1)
         ex = cv2.remap(fx, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
         ey = cv2.remap(fy, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
-        pts = inv @ (gamma * pts + np.stack([ex, ey], axis=1))
+        rhs = gamma * pts + np.stack([ex, ey], axis=1)
+        pts = np.fft.irfft(np.fft.rfft(rhs, axis=0) / eig[:, None], n=len(pts), axis=0)
         pts[:, 0] = np.clip(pts[:, 0], 0, w - 1)
         pts[:, 1] = np.clip(pts[:, 1], 0, h - 1)
     return pts

@@ -58,8 +58,6 @@ class PipelineConfig:
     #: A hot class fewer than this many cool-class standard deviations above the cool mean
     #: is no separate mode (no fire without calibration; no burned area for the weak split).
     min_separation: float = 6.0
-    #: The weak threshold is at most this many deviations above the unburned-ground mode.
-    weak_sigma: float = 6.0
     #: Structuring-element radius r of the open–close, in GSD multiples.
     morph_radius_gsd: float = 1.0
     #: Regions smaller than this ground area are dropped (a spot fire smaller than this is noise).
@@ -71,10 +69,14 @@ class PipelineConfig:
     logit_ramp_levels: float = 24.0
 
     # --- C. Edge extract ----------------------------------------------------------------------
+    #: Spacing of boundary samples along the front, thermal pixels (the accuracy that matters is
+    #: across the front, sampled at ``band_step_px``; along it the front is smooth at this scale).
+    arc_step_px: float = 2.0
     #: Half-width of the band searched for RGB edges around the thermal boundary, GSD multiples.
     band_half_width_gsd: float = 4.5
-    #: Sample spacing across the band, in thermal pixels (RGB is ~2× finer than thermal).
-    band_step_px: float = 0.5
+    #: Sample spacing across the band, thermal pixels; 0 = one RGB pixel (the RGB's native
+    #: resolution, from the homography's scale), clamped to [0.25, 1].
+    band_step_px: float = 0.0
     #: Hysteresis thresholds on the Sobel magnitude of 8-bit luminance (low, high).
     canny_low: float = 20.0
     canny_high: float = 50.0
@@ -88,14 +90,14 @@ class PipelineConfig:
     tau_e: float = 0.35
     #: Magnitude at which edge confidence saturates to 1 (Sobel units).
     confidence_full_magnitude: float = 160.0
-    #: Fragments with fewer supported boundary samples than this are pruned (continuity).
-    min_fragment_samples: int = 6
+    #: Supported fragments shorter than this along the front are pruned (continuity), pixels.
+    min_fragment_px: float = 10.0
     #: Largest jump of the edge offset between neighbouring samples within one fragment (px).
     max_offset_step_px: float = 1.0
     #: Minimum luminance step across an accepted edge (local contrast check), 8-bit levels.
     min_contrast_levels: float = 12.0
-    #: Spatial gaps up to this many samples between supported fragments are interpolated.
-    bridge_gap_samples: int = 8
+    #: Spatial gaps up to this long between supported fragments are interpolated, pixels.
+    bridge_gap_px: float = 16.0
     #: Temporal carry-over: an offset seen in the last frames bridges this many frames of gap.
     carry_frames: int = 3
     #: Confidence credited to a sample that falls back to the thermal boundary / is carried over.
@@ -137,7 +139,7 @@ class PipelineConfig:
             "sense_subsample",
             "morph_radius_gsd",
             "band_half_width_gsd",
-            "band_step_px",
+            "arc_step_px",
             "gate_gsd",
             "rdp_eps_gsd",
             "confidence_full_magnitude",
@@ -157,6 +159,8 @@ class PipelineConfig:
             )
         if self.canny_low > self.canny_high:
             raise ConfigError("PipelineConfig.canny_low must not exceed canny_high")
+        if self.band_step_px < 0:
+            raise ConfigError("PipelineConfig.band_step_px must be >= 0 (0 = RGB native)")
         if self.max_vertices < 3:
             raise ConfigError("PipelineConfig.max_vertices must be >= 3")
 

@@ -24,8 +24,6 @@ __all__ = ["Pipeline", "ThermalFront", "thermal_front"]
 
 #: Offsets searched for the thermal threshold crossing around the mask contour (thermal px).
 _CROSSING_OFFSETS = band.band_offsets(half_width_px=2.0, step_px=0.5)
-#: Arc-length spacing of boundary samples (thermal px).
-_ARC_STEP_PX = 1.0
 
 
 @dataclass(frozen=True)
@@ -51,12 +49,13 @@ def _thresholds_counts(
 
     strong: Otsu's t* on the cropped histogram. weak: Otsu again on the histogram cropped to
     the cool class (levels <= t*), which separates unburned ground from the cooling burned
-    area, but never more than ``weak_sigma`` standard deviations above the unburned mode;
-    when the cool class holds a single mode there is nothing to separate and weak = strong.
+    area, moved to the middle of the empty gap between the two (``valley_level``); when the
+    cool class holds a single mode there is nothing to separate and weak = strong.
     Without calibration, a frame whose hot class is not ``min_separation`` cool-class
     deviations above the cool mean holds no fire.
     """
-    hist = thermal.histogram(proxy)
+    # every other row and column: the same histogram shape at a quarter of the cost
+    hist = thermal.histogram(np.ascontiguousarray(proxy[::2, ::2]))
     c = cfg.otsu_crop_bins
     t_level, _ = thermal.otsu_threshold(hist, crop_bins=c)
     per_level = (hi - lo) / 255.0
@@ -66,9 +65,8 @@ def _thresholds_counts(
         cool = hist[: t_level + 1]
         t2_level, _ = thermal.otsu_threshold(cool, crop_bins=c)
         if thermal.separation(cool, t2_level, crop_bins=c) >= cfg.min_separation:
-            mu0, sigma0, _ = thermal.class_stats(cool, t2_level, crop_bins=c)
-            level = min(t2_level + 0.5, mu0 + cfg.weak_sigma * max(sigma0, 1.0))
-            weak = lo + level * per_level
+            level = thermal.valley_level(cool, c, t2_level)
+            weak = lo + (level + 0.5) * per_level
     calibrated = counts_to_kelvin is not None and counts_to_kelvin[0] > 0
     if not calibrated and thermal.separation(hist, t_level, crop_bins=c) < cfg.min_separation:
         return None
@@ -144,7 +142,7 @@ def thermal_front(
     h, w = mask.shape
     boundaries, normals, borders = [], [], []
     for contour in contours:
-        pts = band.resample_closed(contour, step_px=_ARC_STEP_PX, smooth=1)
+        pts = band.resample_closed(contour, step_px=cfg.arc_step_px, smooth=1)
         if len(pts) < 3:
             continue
         on_border = band.border_mask(pts, (h, w), margin_px=0.75)
@@ -183,11 +181,21 @@ def _fuse_params(cfg: PipelineConfig, rp: ResolvedParams) -> fuse.FuseParams:
         canny_high=cfg.canny_high,
         confidence_full_magnitude=cfg.confidence_full_magnitude,
         min_contrast_levels=cfg.min_contrast_levels,
-        min_fragment_samples=cfg.min_fragment_samples,
+        min_fragment_samples=max(2, round(cfg.min_fragment_px / cfg.arc_step_px)),
         max_offset_step_px=cfg.max_offset_step_px,
-        bridge_gap_samples=cfg.bridge_gap_samples,
+        bridge_gap_samples=max(0, round(cfg.bridge_gap_px / cfg.arc_step_px)),
         use_direction_table=cfg.use_direction_table,
     )
+
+
+def _rgb_pixel_in_thermal_px(thermal_to_rgb: np.ndarray, boundary: np.ndarray) -> float:
+    """Size of one RGB pixel in thermal pixels near the boundary (local homography scale)."""
+    c = boundary.mean(axis=0)
+    probe = c + np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    q = band.apply_homography(thermal_to_rgb, probe)
+    jac = np.stack([q[1] - q[0], q[2] - q[0]], axis=1)
+    scale = float(np.sqrt(abs(np.linalg.det(jac))))  # RGB px per thermal px
+    return float(np.clip(1.0 / max(scale, 1e-6), 0.25, 1.0))
 
 
 def fuse_boundary(
@@ -214,13 +222,14 @@ def fuse_boundary(
     rgb_offset_median : float — median RGB offset of supported samples (NaN if none)
     """
     t0 = timer()
-    offsets = band.band_offsets(half_width_px=rp.band_half_width_px, step_px=cfg.band_step_px)
+    step_px = cfg.band_step_px or _rgb_pixel_in_thermal_px(thermal_to_rgb, boundary)
+    offsets = band.band_offsets(half_width_px=rp.band_half_width_px, step_px=step_px)
     mx, my = band.strip_maps(boundary, normals, offsets, homography=thermal_to_rgb)
     strip = band.sample_strip(rgb, mx, my)
     lum = sense.luminance(strip) if cfg.use_luminance else strip[..., 1]
     lum = lum.astype(np.float32)
     fp = _fuse_params(cfg, rp)
-    off, conf, _polarity = fuse.edge_candidates(lum, offsets, fp)
+    off, conf, _polarity = fuse.edge_candidates(lum, offsets, fp, centre_px=fallback_offset_px)
     t1 = timer()
     timings["edges"] = timings.get("edges", 0.0) + (t1 - t0) * 1e3
     off[on_border] = np.nan

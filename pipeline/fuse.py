@@ -53,11 +53,12 @@ class FuseParams:
     max_offset_step_px: float
     bridge_gap_samples: int
     use_direction_table: bool = True
+    prior_slope: float = 0.5
 
 
 def edge_candidates(
-    lum_strip: np.ndarray, offsets: np.ndarray, params: FuseParams
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    lum_strip: np.ndarray, offsets: np.ndarray, params: FuseParams, *, centre_px: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Best gated RGB edge per boundary sample.
 
     Parameters
@@ -66,6 +67,9 @@ def edge_candidates(
         Luminance across (rows) and along (columns) the band.
     offsets : ndarray of float32, shape (M,)
     params : FuseParams
+    centre_px : float
+        Where the RGB edge is expected relative to the thermal boundary (the offset seen in
+        recent frames); among candidates of one column, those nearer to it are preferred.
 
     Returns
     -------
@@ -83,28 +87,26 @@ def edge_candidates(
         use_table=params.use_direction_table,
     )
     m, n = lum_strip.shape
-    # C_e: edge strength × alignment of its gradient with the boundary normal
-    with np.errstate(divide="ignore", invalid="ignore"):
-        align = np.abs(g_across) / np.maximum(mag, 1e-6)
-    conf = np.minimum(mag / params.confidence_full_magnitude, 1.0) * align
-    # local contrast: luminance step across the edge, one sample pair either side
-    pad = np.pad(lum_strip, ((2, 2), (0, 0)), mode="edge")
-    step = pad[4:, :] - pad[:-4, :]
-    gated = np.abs(offsets) <= params.gate_px
-    ok = edges & gated[:, None] & (conf >= params.tau_e)
-    ok &= np.abs(step) >= params.min_contrast_levels
+    # C_e = min(|g|/g_full, 1) · |g_across|/|g| (strength × alignment with the boundary normal)
+    # = |g_across| / max(|g|, g_full); kept signed to read the edge polarity off it
+    signed = g_across / np.maximum(mag, np.float32(params.confidence_full_magnitude))
+    gated = (np.abs(offsets) <= params.gate_px)[:, None]
+    ok = edges & gated & (np.abs(signed) >= params.tau_e)
     # texture edges inside the band come in both polarities; the fire edge has one
-    weight = np.where(ok, conf, 0.0)
-    polarity = 1.0 if float(np.sum(weight * np.sign(g_across))) >= 0 else -1.0
-    ok &= np.sign(g_across) == polarity
-    prior = 1.0 - 0.25 * np.abs(offsets) / max(params.gate_px, 1e-6)
-    score = np.where(ok, conf * prior[:, None], -1.0)
+    polarity = 1.0 if float(signed[ok].sum()) >= 0 else -1.0
+    ok &= (signed * np.float32(polarity)) > 0
+    dist = np.abs(offsets - np.float32(centre_px)) / max(params.gate_px, 1e-6)
+    prior = np.clip(1.0 - params.prior_slope * dist, 0.05, 1.0).astype(np.float32)
+    score = np.where(ok, np.abs(signed) * prior[:, None], np.float32(-1.0))
     j = np.argmax(score, axis=0)
     cols = np.arange(n)
     found = score[j, cols] > 0
+    # local contrast at the chosen pixel: luminance step two samples either side
+    step = lum_strip[np.minimum(j + 2, m - 1), cols] - lum_strip[np.maximum(j - 2, 0), cols]
+    found &= step * polarity >= params.min_contrast_levels
     # parabolic sub-sample peak of the magnitude across the band
-    jm = np.clip(j - 1, 0, m - 1)
-    jp = np.clip(j + 1, 0, m - 1)
+    jm = np.maximum(j - 1, 0)
+    jp = np.minimum(j + 1, m - 1)
     a, b, c = mag[jm, cols], mag[j, cols], mag[jp, cols]
     denom = a - 2.0 * b + c
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -114,7 +116,7 @@ def edge_candidates(
     offset_px = offsets[j] + delta * step_px
     found &= np.abs(offset_px) <= params.gate_px  # gate on the refined position
     offset_px = np.where(found, offset_px, np.nan).astype(np.float64)
-    confidence = np.where(found, conf[j, cols], 0.0).astype(np.float64)
+    confidence = np.where(found, np.abs(signed[j, cols]), 0.0).astype(np.float64)
     return offset_px, confidence, polarity
 
 

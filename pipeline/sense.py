@@ -34,11 +34,12 @@ def counts_range(
         Counts with ``lo < hi`` (``hi = lo + 1`` for a flat frame).
     """
     sample = np.ascontiguousarray(thermal_counts[::subsample, ::subsample]).ravel()
-    hist = np.bincount(sample)
-    cdf = np.cumsum(hist)
-    total = cdf[-1]
-    lo = int(np.searchsorted(cdf, total * low_pct / 100.0, side="left"))
-    hi = int(np.searchsorted(cdf, total * high_pct / 100.0, side="left"))
+    n = sample.size
+    k_lo = min(n - 1, max(0, int(low_pct / 100.0 * (n - 1))))
+    k_hi = min(n - 1, max(0, int(np.ceil(high_pct / 100.0 * (n - 1)))))
+    # two order statistics by partial sort: O(n), no histogram of 65536 bins
+    part = np.partition(sample, (k_lo, k_hi))
+    lo, hi = int(part[k_lo]), int(part[k_hi])
     hi = max(hi, lo + 1)
     return lo, hi
 

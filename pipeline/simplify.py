@@ -179,20 +179,20 @@ def enforce_min_segment(points: np.ndarray, locked: np.ndarray, *, min_len: floa
     keep = np.ones(n, dtype=bool)
     if n <= 3 or min_len <= 0:
         return keep
-    last = points[0]
+    xs, ys = points[:, 0].tolist(), points[:, 1].tolist()  # plain floats: a short scalar loop
+    lock = locked.tolist()
+    lim2 = min_len * min_len
+    lx, ly = xs[0], ys[0]
     for i in range(1, n):
-        if locked[i]:
-            last = points[i]
-            continue
-        if float(np.hypot(*(points[i] - last))) < min_len:
+        if not lock[i] and (xs[i] - lx) ** 2 + (ys[i] - ly) ** 2 < lim2:
             keep[i] = False
         else:
-            last = points[i]
+            lx, ly = xs[i], ys[i]
     # closing segment: the last kept vertex must not crowd the first
     kept_idx = np.flatnonzero(keep)
     if len(kept_idx) > 3:
-        i = kept_idx[-1]
-        if not locked[i] and float(np.hypot(*(points[i] - points[0]))) < min_len:
+        i = int(kept_idx[-1])
+        if not lock[i] and (xs[i] - xs[0]) ** 2 + (ys[i] - ys[0]) ** 2 < lim2:
             keep[i] = False
     return keep
 

@@ -118,20 +118,24 @@ def blend_vertices(
     """
     if not previous or alpha >= 1.0 or len(vertices) == 0:
         return vertices
-    a = np.concatenate([p for p in previous if len(p) >= 2] or [np.zeros((0, 2))])
-    if len(a) == 0:
+    prev = [p for p in previous if len(p) >= 2]
+    if not prev:
         return vertices
-    b = np.concatenate([np.roll(p, -1, axis=0) for p in previous if len(p) >= 2])
-    d = b - a  # (S, 2)
-    rel = vertices[:, None, :] - a[None, :, :]  # (K, S, 2)
-    seg_len2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
-    t = np.clip(np.sum(rel * d[None], axis=2) / seg_len2[None], 0.0, 1.0)
-    nearest = a[None] + t[..., None] * d[None]
-    dist2 = np.sum((vertices[:, None, :] - nearest) ** 2, axis=2)
+    a = np.concatenate(prev)
+    b = np.concatenate([np.roll(p, -1, axis=0) for p in prev])
+    dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]  # (S,)
+    inv_len2 = 1.0 / np.maximum(dx * dx + dy * dy, 1e-12)
+    rx = vertices[:, 0:1] - a[None, :, 0]  # (K, S)
+    ry = vertices[:, 1:2] - a[None, :, 1]
+    t = np.clip((rx * dx + ry * dy) * inv_len2, 0.0, 1.0)
+    ex = rx - t * dx  # vertex minus its nearest point on each segment
+    ey = ry - t * dy
+    dist2 = ex * ex + ey * ey
     k = np.argmin(dist2, axis=1)
     rows = np.arange(len(vertices))
-    best = nearest[rows, k]
     near = dist2[rows, k] <= gate_px * gate_px
     out = vertices.copy()
-    out[near] = alpha * vertices[near] + (1.0 - alpha) * best[near]
+    # nearest = vertex − (ex, ey); blending moves the vertex by (1 − α) of that residual
+    out[near, 0] -= (1.0 - alpha) * ex[rows, k][near]
+    out[near, 1] -= (1.0 - alpha) * ey[rows, k][near]
     return out

@@ -35,6 +35,7 @@ __all__ = [
     "region_has_seed",
     "separation",
     "structuring_element",
+    "valley_level",
 ]
 
 #: Logit value of the decision boundary (mask = logits >= LOGIT_HALF).
@@ -68,6 +69,22 @@ def separation(hist: np.ndarray, t: int, *, crop_bins: int = 0) -> float:
     if not (np.isfinite(mu0) and np.isfinite(mu1)):
         return 0.0
     return (mu1 - mu0) / max(sigma0, 1.0)
+
+
+def valley_level(hist: np.ndarray, lo: int, hi: int, *, smooth_bins: int = 5) -> int:
+    """Middle of the flat bottom of the smoothed histogram between its peak in [lo, hi] and hi.
+
+    Two modes separated by a gap (unburned ground and the cooling burned area) leave a run of
+    near-empty bins between them; its middle is the threshold least sensitive to either mode's
+    spread, where Otsu's split of unequal modes leans towards the smaller one.
+    """
+    h = np.convolve(np.asarray(hist, dtype=np.float64), np.ones(smooth_bins) / smooth_bins, "same")
+    peak = lo + int(np.argmax(h[lo : hi + 1]))
+    seg = h[peak : hi + 1]
+    if len(seg) == 0:
+        return hi
+    floor = float(seg.min()) + 0.02 * float(h[peak])
+    return int(np.median(np.flatnonzero(seg <= floor))) + peak
 
 
 def histogram(proxy: np.ndarray, levels: int = 256) -> np.ndarray:
