@@ -71,9 +71,9 @@ def _unzigzag_table(width: int) -> list[int]:
 _TABLE_MAX_WIDTH = 12
 
 
-#: Bulk reads per polyline before the decoder reads the rest one step at a time (each bulk
-#: read stops at an escape; bounding them keeps a stream of many escapes linear).
-_BULK_READS = 4
+#: Steps read per bulk run; a run stops early at an escape, so this bounds the work wasted
+#: per escape.
+_RUN = 32
 
 
 def _index_or(codes: list[int], code: int, default: int) -> int:
@@ -88,7 +88,7 @@ def _cells(codes: list[int], width: int, start: int) -> list[int]:
     if width <= _TABLE_MAX_WIDTH and (not codes or max(codes) < (1 << width)):
         steps = map(_unzigzag_table(width).__getitem__, codes)
     else:
-        steps = ((z >> 1) ^ -(z & 1) for z in codes)
+        steps = [(z >> 1) ^ -(z & 1) for z in codes]
     return list(accumulate(steps, initial=start))
 
 
@@ -242,26 +242,29 @@ def unpack_polylines(
         codes_x: list[int] = []
         codes_y: list[int] = []
         left = k - 1  # steps still to read
-        bulk_reads = 0 if step else _BULK_READS  # W_x = W_y = 0: every step is escaped
         while left:
-            if bulk_reads < _BULK_READS:
-                # Read the remaining steps as if none were escaped: right up to the first
-                # all-ones code, which marks the first escape at its true position.
-                bulk_reads += 1
-                end = pos - left * step
+            if step:
+                # Read a run of steps as if none were escaped: right up to the first all-ones
+                # code, which marks the first escape at its true position.
+                n = min(left, _RUN)
+                end = pos - n * step
                 if end < 0:
                     raise DecodeError(f"polyline {index}: steps truncated")
                 chunk = (acc >> end) & ((1 << (pos - end)) - 1)
                 pairs = [(chunk >> s) & pair_mask for s in range(pos - end - step, -1, -step)]
                 run_x = list(map(rshift, pairs, repeat(wy)))
                 run_y = list(map(and_, pairs, repeat(ey)))
-                run = min(_index_or(run_x, ex, left), _index_or(run_y, ey, left))
+                run = min(_index_or(run_x, ex, n), _index_or(run_y, ey, n))
+                if run == n:
+                    codes_x += run_x
+                    codes_y += run_y
+                    pos = end
+                    left -= n
+                    continue
                 codes_x += run_x[:run]
                 codes_y += run_y[:run]
                 pos -= run * step
                 left -= run
-                if not left:
-                    break
             # One step, escapes included.
             pos -= wx
             if pos < 0:
