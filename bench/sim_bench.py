@@ -153,18 +153,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({"bench": "sim", "opencv_threads": 1, "results": results}, indent=1))
         return 0
-    print("sim bench (one OpenCV thread; medians / p95 in ms)")
-    hdr = f"{'scenario':12s} {'build s':>8s} {'cached s':>8s} {'step':>12s} {'pair':>14s} {'thermal':>12s} {'rgb':>12s} {'bare warp':>12s} {'MB':>6s}"
-    print(hdr)
+    print("sim bench (one OpenCV thread; median/p95 ms; baseline = bare RGB warp, same run)")
+    cols = ("world_step", "frame_pair", "thermal_only", "rgb_only", "baseline_bare_rgb_warp")
+    print(
+        f"{'scenario':12s} {'build s':>8s} {'cached s':>8s} "
+        + " ".join(f"{c[:12]:>13s}" for c in cols)
+        + "     MB"
+    )
     for r in results:
-
-        def f(k):
-            return f"{r[k]['median_ms']:.2f}/{r[k]['p95_ms']:.2f}"
-
+        cells = " ".join(f"{r[c]['median_ms']:6.2f}/{r[c]['p95_ms']:6.2f}" for c in cols)
         print(
-            f"{r['scenario']:12s} {r['world_build_s']:8.2f} {r['world_build_cached_s']:8.3f} {f('world_step'):>12s} "
-            f"{f('frame_pair'):>14s} {f('thermal_only'):>12s} {f('rgb_only'):>12s} {f('baseline_bare_rgb_warp'):>12s} "
-            f"{r['world_and_rig_mb']:6.0f}"
+            f"{r['scenario']:12s} {r['world_build_s']:8.2f} {r['world_build_cached_s']:8.3f} "
+            f"{cells} {r['world_and_rig_mb']:6.0f}"
         )
     return 0
 
