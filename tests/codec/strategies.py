@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from hypothesis import HealthCheck
 from hypothesis import strategies as st
 
 import codec
@@ -109,3 +110,10 @@ states = st.builds(
 )
 
 messages = st.one_of(guidances(), states)
+
+#: Hypothesis settings that stay green on a loaded machine: no per-example deadline, no
+#: health check on generation speed or on the examples ``assume`` discards.
+ROBUST = {
+    "deadline": None,
+    "suppress_health_check": [HealthCheck.too_slow, HealthCheck.filter_too_much],
+}

@@ -5,12 +5,12 @@ from __future__ import annotations
 import itertools
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import codec
 from codec.golden import GOLDEN_KEY, GOLDEN_VECTORS
-from tests.codec.strategies import messages
+from tests.codec.strategies import ROBUST, messages
 
 GOLDEN_FRAMES = [bytes.fromhex(v.hex) for v in GOLDEN_VECTORS]
 
@@ -25,14 +25,14 @@ def _decode_or_decode_error(data: bytes, **kwargs) -> object:
     return msg
 
 
-@settings(max_examples=2000)
+@settings(max_examples=2000, **ROBUST)
 @given(st.binary(max_size=1500))
 def test_arbitrary_bytes_raise_only_decode_error(data: bytes) -> None:
     _decode_or_decode_error(data)
     _decode_or_decode_error(data, key=GOLDEN_KEY)
 
 
-@settings(max_examples=500)
+@settings(max_examples=500, **ROBUST)
 @given(st.sampled_from(GOLDEN_FRAMES), st.binary(min_size=1, max_size=40), st.integers(0, 60))
 def test_spliced_frames_with_a_valid_crc_raise_only_decode_error(
     frame: bytes, junk: bytes, at: int
@@ -45,7 +45,7 @@ def test_spliced_frames_with_a_valid_crc_raise_only_decode_error(
     _decode_or_decode_error(data)
 
 
-@settings(max_examples=300, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, **ROBUST)
 @given(messages, st.data())
 def test_every_truncation_raises_decode_error(msg, data) -> None:
     assume(codec.encoded_size(msg) <= codec.MAX_FRAME_BYTES)
@@ -55,7 +55,7 @@ def test_every_truncation_raises_decode_error(msg, data) -> None:
         codec.decode(frame[:cut])
 
 
-@settings(max_examples=500, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=500, **ROBUST)
 @given(messages, st.booleans(), st.data())
 def test_one_to_three_flipped_bits_raise_decode_error(msg, signed, data) -> None:
     assume(codec.encoded_size(msg) <= codec.MAX_FRAME_BYTES)

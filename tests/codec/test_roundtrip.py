@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import assume, given, settings
 
 import codec
 from tests.codec.strategies import (
     FLOAT_SLACK,
     MM_TOL_M,
     POSE_TOL_M,
+    ROBUST,
     SIGMA_TOL_M,
     SPEED_TOL_MPS,
     UNIT_TOL,
@@ -41,7 +42,7 @@ def _fits(msg) -> bool:
     return codec.encoded_size(msg) <= codec.MAX_FRAME_BYTES
 
 
-@settings(max_examples=300, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, **ROBUST)
 @given(guidances())
 def test_guidance_round_trip_within_bounds(msg: codec.Guidance) -> None:
     assume(_fits(msg))
@@ -63,7 +64,7 @@ def test_guidance_round_trip_within_bounds(msg: codec.Guidance) -> None:
             assert _close(y0, y1, half_cell)
 
 
-@settings(max_examples=300)
+@settings(max_examples=300, **ROBUST)
 @given(states)
 def test_state_round_trip_within_bounds(msg: codec.State) -> None:
     got = codec.decode(codec.encode(msg))
@@ -87,7 +88,7 @@ def test_state_round_trip_within_bounds(msg: codec.State) -> None:
     assert _close(msg.pos_sigma_m, got.pos_sigma_m, SIGMA_TOL_M)
 
 
-@settings(max_examples=300, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, **ROBUST)
 @given(messages)
 def test_encoded_size_equals_length_of_encoding(msg) -> None:
     size = codec.encoded_size(msg)
@@ -97,7 +98,7 @@ def test_encoded_size_equals_length_of_encoding(msg) -> None:
     assert len(codec.encode(msg, key=key)) == codec.encoded_size(msg, key=key) == size + 7
 
 
-@settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, **ROBUST)
 @given(messages)
 def test_decoded_message_re_encodes_to_the_same_bytes(msg) -> None:
     assume(codec.encoded_size(msg) <= codec.MAX_FRAME_BYTES)

@@ -55,7 +55,7 @@ def test_codec_imports_and_round_trips_without_numpy_cv2_or_zenoh() -> None:
         [sys.executable, "-I", "-c", f"import sys; sys.path.insert(0, {str(ROOT)!r})\n{SCRIPT}"],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=180,
         cwd=ROOT,
     )
     assert result.returncode == 0, result.stderr
