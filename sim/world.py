@@ -255,17 +255,44 @@ class World:
         list of ndarray (N, 2) float64
             Closed polygons (first vertex not repeated) in world metres, largest first.
         """
-        mask = (self.arrival_s <= np.float32(t_s)).astype(np.uint8)
-        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        arr = self.arrival_s
+        mask = cv2.compare(arr, float(np.float32(t_s)), cv2.CMP_LE)
+        x, y, w, h = cv2.boundingRect(mask)
+        if w == 0 or h == 0:
+            return []
+        # One-cell margin so contours close inside the crop.
+        x0, y0 = max(0, x - 1), max(0, y - 1)
+        x1, y1 = min(arr.shape[1], x + w + 1), min(arr.shape[0], y + h + 1)
+        contours, _ = cv2.findContours(
+            np.ascontiguousarray(mask[y0:y1, x0:x1]),
+            cv2.RETR_EXTERNAL,
+            cv2.CHAIN_APPROX_NONE,
+            offset=(x0, y0),
+        )
         polys = []
         for c in contours:
             if len(c) < 3:
                 continue
-            c = cv2.approxPolyDP(c, tol_m / self.grid.cell_m, True)
-            cr = c[:, 0, :].astype(np.float64)
-            polys.append(self.grid.pixel_to_world(cr))
+            cr = self._refine_to_level(c[:, 0, :], float(t_s))
+            cr = cv2.approxPolyDP(cr.astype(np.float32)[:, None, :], tol_m / self.grid.cell_m, True)
+            polys.append(self.grid.pixel_to_world(cr[:, 0, :].astype(np.float64)))
         polys.sort(key=lambda p: -abs(_shoelace(p)))
         return polys
+
+    def _refine_to_level(self, cr: np.ndarray, t_s: float) -> np.ndarray:
+        """Move boundary cell centres onto the ``arrival == t_s`` level (one Newton step)."""
+        arr = self.arrival_s
+        n = arr.shape[0]
+        c = np.clip(cr[:, 0], 1, n - 2)
+        r = np.clip(cr[:, 1], 1, n - 2)
+        t0 = arr[r, c].astype(np.float64)
+        gx = 0.5 * (arr[r, c + 1].astype(np.float64) - arr[r, c - 1])
+        gy = 0.5 * (arr[r + 1, c].astype(np.float64) - arr[r - 1, c])
+        g2 = gx * gx + gy * gy
+        ok = (g2 > 1e-12) & (np.abs(gx) < 1e3) & (np.abs(gy) < 1e3)  # not next to a barrier
+        k = np.where(ok, (t_s - t0) / np.where(ok, g2, 1.0), 0.0)
+        step = np.clip(np.column_stack([k * gx, k * gy]), -0.75, 0.75)
+        return cr.astype(np.float64) + step
 
     # --- smoke ---------------------------------------------------------------------------
     def smoke_field(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:

@@ -126,3 +126,23 @@ def test_burned_area_grows_monotonically():
     world = sim.World(sim.scenario("wind-driven"), seed=0)
     areas = [world.burned_area_m2(t) for t in np.linspace(-100, 120, 12)]
     assert all(b >= a for a, b in itertools.pairwise(areas))
+
+
+def test_truth_polygons_fill_to_the_truth_mask():
+    import cv2
+
+    world = sim.World(sim.scenario("spot-fires"), seed=0)
+    t_s = 20.0
+    polys = world.truth_polygons_m(t_s)
+    assert len(polys) >= 1
+    bounds = (-700.0, -700.0, 700.0, 700.0)
+    cell = 0.5
+    truth = world.truth_mask_world(t_s, bounds, cell)
+    filled = np.zeros(truth.shape, np.uint8)
+    for p in polys:
+        px = np.column_stack(
+            [(p[:, 0] - bounds[0]) / cell - 0.5, (bounds[3] - p[:, 1]) / cell - 0.5]
+        )
+        cv2.fillPoly(filled, [np.round(px * 16).astype(np.int32)], 1, cv2.LINE_8, 4)
+    assert _iou(filled.astype(bool), truth) > 0.99
+    assert world.truth_polygons_m(-1e5) == []
