@@ -29,6 +29,7 @@ from pipeline.camera import (
     RGB_1280,
     CameraIntrinsics,
     CameraPose,
+    footprint_m,
     gsd_m,
     homography_world_to_pixel,
     intrinsic_matrix,
@@ -241,8 +242,15 @@ class SensorRig:
 
     # --- rendering -----------------------------------------------------------------------
     def render(self, pose: CameraPose, t_s: float) -> FramePair:
-        """Render the thermal + RGB pair seen from ``pose`` at mission time ``t_s``."""
+        """Render the thermal + RGB pair seen from ``pose`` at mission time ``t_s``.
+
+        Raises
+        ------
+        pipeline.camera.CameraError
+            For a pose below the ground or pitched so that the image reaches the horizon.
+        """
         t_s = float(t_s)
+        footprint_m(self.rgb, pose)  # validates the pose; the RGB field is the larger one
         h_th = homography_world_to_pixel(self.thermal, pose)
         h_rgb = homography_world_to_pixel(self.rgb, pose)
         frame_no = round(t_s * 1000.0)

@@ -23,7 +23,7 @@ from collections.abc import Iterator
 import cv2
 import numpy as np
 
-from pipeline.camera import CameraIntrinsics, CameraPose, homography_world_to_pixel
+from pipeline.camera import CameraIntrinsics, CameraPose, footprint_m, homography_world_to_pixel
 
 from .fire import NEVER_S, Ignition, arrival_time_s, ignitions
 from .landscape import Grid, Landscape, build_landscape
@@ -204,7 +204,11 @@ class World:
         return homography_world_to_pixel(intrinsics, pose) @ self._raster_to_world
 
     def arrival_in_camera(self, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
-        """Arrival time seen by each camera pixel, float32 (H, W) (bilinear, NEVER_S outside)."""
+        """Arrival time seen by each camera pixel, float32 (H, W) (bilinear, NEVER_S outside).
+
+        Raises ``pipeline.camera.CameraError`` when the image reaches the horizon.
+        """
+        footprint_m(intrinsics, pose)  # validates the pose
         h = self.raster_homography(intrinsics, pose)
         return cv2.warpPerspective(
             self.arrival_s,

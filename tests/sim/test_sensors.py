@@ -184,3 +184,13 @@ def test_texture_scenario_has_more_rgb_edges_off_the_fire():
         return np.count_nonzero(edges) / edges.size
 
     assert edge_density("texture") > 1.5 * edge_density("calm")
+
+
+def test_render_rejects_poses_that_see_the_horizon(calm):
+    from pipeline.camera import CameraError
+
+    world, rig = calm
+    with pytest.raises(CameraError, match="horizon"):
+        rig.render(CameraPose(0.0, 0.0, 120.0, pitch_rad=-0.3), 0.0)
+    with pytest.raises(CameraError, match="alt_m"):
+        world.truth_mask(BOSON_640, CameraPose(0.0, 0.0, -5.0), 0.0)
