@@ -149,6 +149,32 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
         bus.close()
 
 
+def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
+    """Pay the leader's one-off perception costs (imports, sensor rig, first frame) before t = 0.
+
+    Otherwise the first camera step at t = 0 takes a second or more on a loaded machine and the
+    followers' guidance lease runs out before the first guidance: a spurious handover. The
+    frame is thrown away and ``start()`` again gives the runtime a fresh pipeline, so no
+    perception state survives the warm-up.
+    """
+    if opts.agent_id != runtime.config.start_leader:
+        return
+    perception = getattr(runtime, "perception", None)
+    truth = getattr(runtime, "truth", None)
+    if perception is None or truth is None:
+        return
+    t0 = time.perf_counter()
+    try:
+        perception.start()
+        pose = (truth.x_m, truth.y_m, truth.z_m, truth.yaw_rad)
+        perception.process(0.0, pose, pose)
+        perception.start()
+    except Exception as exc:  # a warm-up failure must not stop the agent; step will retry
+        log(f"perception warm-up failed: {type(exc).__name__}: {exc}")
+        return
+    log(f"perception warmed up in {time.perf_counter() - t0:.2f} s")
+
+
 def _read_epoch(stop: _Stop) -> float | None:
     """The launcher's handshake: say ``ready``, then read the epoch line from stdin."""
     print("ready", flush=True)
@@ -167,6 +193,7 @@ def _read_epoch(stop: _Stop) -> float | None:
 def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
     if opts.epoch_unix_s is None:
         runtime = _runtime_for(opts, 0.0)
+        _warm_up(runtime, opts, log)
         epoch = _read_epoch(stop)
         if epoch is None:
             return 0 if stop.flag.is_set() else 1

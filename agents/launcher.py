@@ -25,11 +25,10 @@ import socket
 import subprocess
 import sys
 import time
-from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "free_tcp_endpoint", "guidance_loss"]
+__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "free_tcp_endpoint"]
 
 _READY_TIMEOUT_S = 30.0
 _READY_PER_AGENT_S = 4.0
@@ -70,49 +69,6 @@ def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
         sock.bind((host, 0))
         port = sock.getsockname()[1]
     return f"tcp/{host}:{port}"
-
-
-def guidance_loss(truth_records: list[dict], margin_s: float = 1.0) -> dict[int, float]:
-    """Fraction of the leaders' guidance each follower never received.
-
-    A guidance message counts for a follower when it was sent while that follower was in the
-    mission (between its first and last truth record, ``margin_s`` inside) and the follower
-    was not its sender.
-    """
-    span: dict[int, list[float]] = {}
-    sent: list[tuple[int, int, int, float]] = []
-    got: dict[int, set[tuple[int, int, int]]] = defaultdict(set)
-    for rec in truth_records:
-        i = rec.get("id")
-        if i is None:
-            continue
-        t = float(rec.get("t_s", 0.0))
-        lo_hi = span.setdefault(i, [t, t])
-        lo_hi[0], lo_hi[1] = min(lo_hi[0], t), max(lo_hi[1], t)
-        for s in rec.get("sent_guidance", []):
-            sent.append((i, int(s["term"]), int(s["seq"]), float(s["t_s"])))
-        for g in rec.get("guidance_rx", []):
-            got[i].add((int(g[2]), int(g[3]), int(g[4])))
-    out = {}
-    for i, (lo, hi) in span.items():
-        expected = {
-            (s, term, seq)
-            for s, term, seq, t in sent
-            if s != i and lo + margin_s <= t <= hi - margin_s
-        }
-        if expected:
-            out[i] = 1.0 - len(expected & got[i]) / len(expected)
-    return out
-
-
-def _percentiles(values: list[float]) -> dict[str, float | None]:
-    if not values:
-        return {"p50": None, "p95": None, "p99": None, "n": 0}
-    import numpy as np
-
-    arr = np.asarray(values, dtype=float)
-    p50, p95, p99 = np.percentile(arr, [50, 95, 99])
-    return {"p50": float(p50), "p95": float(p95), "p99": float(p99), "n": int(arr.size)}
 
 
 class _Child:
@@ -411,6 +367,7 @@ class SwarmLauncher:
         """Summarize with ``agents.report`` and write summary.json, events.jsonl, tracks.png."""
         import sim
         from agents.report import summarize, write_outputs
+        from agents.status import guidance_loss, percentiles
 
         o = self.opts
         self._apply_final_counters()
@@ -423,7 +380,7 @@ class SwarmLauncher:
             "beacon_hz": o.beacon_hz,
             "guidance_hz": o.guidance_hz,
             "pids": self.pids(),
-            "transport_latency_ms": _percentiles(self.transport_latency_ms),
+            "transport_latency_ms": percentiles(self.transport_latency_ms),
             "guidance_loss": {str(k): round(v, 5) for k, v in sorted(losses.items())},
             "guidance_loss_max": max(losses.values()) if losses else None,
             "bus": {

@@ -1,4 +1,5 @@
-"""The launcher's live status line and closing table, as pure functions of truth records.
+"""The launcher's live status line, closing table and transport figures: pure functions of
+truth records.
 
 Inputs are the latest ``truth/<id>`` record per agent (dicts as the runtime publishes them:
 ``role``, ``mode``, ``guidance_age_s``, ``x``, ``y``, ``target``...), so the same functions
@@ -8,9 +9,16 @@ serve the process launcher and anything replaying a run.
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 from collections.abc import Mapping, Sequence
 
-__all__ = ["format_status", "format_summary_table", "formation_error_m"]
+__all__ = [
+    "format_status",
+    "format_summary_table",
+    "formation_error_m",
+    "guidance_loss",
+    "percentiles",
+]
 
 _ROLE = {"leader": "L", "follower": "F", "candidate": "C"}
 _MODE = {"NOMINAL": "NOM", "DEGRADED": "DEG", "HANDOVER": "HND", "AVOID": "AVD", "SAFE_HOLD": "SAF"}
@@ -138,3 +146,47 @@ def format_summary_table(summary: Mapping) -> str:
     lines = [f"{k.ljust(width)}  {v}" for k, v in rows]
     bar = "-" * max(len(line) for line in lines)
     return "\n".join([bar, *lines, bar])
+
+
+def guidance_loss(truth_records: list[dict], margin_s: float = 1.0) -> dict[int, float]:
+    """Fraction of the leaders' guidance each follower never received.
+
+    A guidance message counts for a follower when it was sent while that follower was in the
+    mission (between its first and last truth record, ``margin_s`` inside) and the follower
+    was not its sender.
+    """
+    span: dict[int, list[float]] = {}
+    sent: list[tuple[int, int, int, float]] = []
+    got: dict[int, set[tuple[int, int, int]]] = defaultdict(set)
+    for rec in truth_records:
+        i = rec.get("id")
+        if i is None:
+            continue
+        t = float(rec.get("t_s", 0.0))
+        lo_hi = span.setdefault(i, [t, t])
+        lo_hi[0], lo_hi[1] = min(lo_hi[0], t), max(lo_hi[1], t)
+        for s in rec.get("sent_guidance", []):
+            sent.append((i, int(s["term"]), int(s["seq"]), float(s["t_s"])))
+        for g in rec.get("guidance_rx", []):
+            got[i].add((int(g[2]), int(g[3]), int(g[4])))
+    out = {}
+    for i, (lo, hi) in span.items():
+        expected = {
+            (s, term, seq)
+            for s, term, seq, t in sent
+            if s != i and lo + margin_s <= t <= hi - margin_s
+        }
+        if expected:
+            out[i] = 1.0 - len(expected & got[i]) / len(expected)
+    return out
+
+
+def percentiles(values: list[float]) -> dict[str, float | None]:
+    """p50/p95/p99 (and the count ``n``) of ``values``; None figures when there are none."""
+    if not values:
+        return {"p50": None, "p95": None, "p99": None, "n": 0}
+    import numpy as np
+
+    arr = np.asarray(values, dtype=float)
+    p50, p95, p99 = np.percentile(arr, [50, 95, 99])
+    return {"p50": float(p50), "p95": float(p95), "p99": float(p99), "n": int(arr.size)}

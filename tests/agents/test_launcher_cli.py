@@ -6,8 +6,7 @@ from __future__ import annotations
 import pytest
 
 from agents.cli import main
-from agents.launcher import guidance_loss
-from agents.status import format_status, format_summary_table, formation_error_m
+from agents.status import format_status, format_summary_table, formation_error_m, guidance_loss
 
 
 @pytest.mark.parametrize(
