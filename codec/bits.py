@@ -4,15 +4,17 @@ Works in grid units (integers: cell indices relative to an anchor cell); the met
 lives in `codec.layout`. The stream layout, per polyline, most significant bit first::
 
     closed     1 bit
+    order      1 bit            0: codes are the steps; 1: each step minus the previous one
     count_m1   10 bits          K - 1, so K = 1..1024 vertices
     start_x    varlen           zigzag(x_0)   (cells from the anchor)
     start_y    varlen           zigzag(y_0)
     if K > 1:
       width_x  5 bits           W_x, bits per x step
       width_y  5 bits           W_y
-      K-1 times: step_x  W_x bits, zigzag(x_i - x_{i-1}); the all-ones code 2**W_x - 1
-                                 is an escape followed by the step as varlen
-                 step_y  W_y bits, likewise
+      K-1 times: code_x  W_x bits, zigzag(r_i) where r_i = d_i (order 1) or d_i - d_{i-1}
+                                 (order 2, r_1 = d_1), d_i = x_i - x_{i-1}; the all-ones code
+                                 2**W_x - 1 is an escape followed by zigzag(r_i) as varlen
+                 code_y  W_y bits, likewise
 
 then zero bits up to the next byte boundary. ``varlen(z)`` is B = bit_length(z + 1) in 5 bits
 followed by the B - 1 bits of z + 1 below its leading one: 4 + B bits for any z < 2**31.
@@ -42,6 +44,8 @@ __all__ = [
 ]
 
 COUNT_BITS = 10
+#: closed (1 bit), order (1 bit), count_m1
+HEADER_BITS = 2 + COUNT_BITS
 MAX_VERTICES = 1 << COUNT_BITS
 WIDTH_BITS = 5
 LENGTH_BITS = 5
@@ -83,17 +87,19 @@ def _index_or(codes: list[int], code: int, default: int) -> int:
         return default
 
 
-def _cells(codes: list[int], width: int, start: int) -> list[int]:
-    """Cells from the start cell and the zigzag step codes (escaped steps may be wider)."""
+def _cells(codes: list[int], width: int, start: int, order: int) -> list[int]:
+    """Cells from the start cell and the zigzag codes (escaped codes may be wider)."""
     if width <= _TABLE_MAX_WIDTH and (not codes or max(codes) < (1 << width)):
         steps = map(_unzigzag_table(width).__getitem__, codes)
     else:
         steps = [(z >> 1) ^ -(z & 1) for z in codes]
+    if order == 2:
+        steps = accumulate(steps)
     return list(accumulate(steps, initial=start))
 
 
-def _zigzag_steps(v: list[int]) -> list[int]:
-    return [d + d if d >= 0 else -d - d - 1 for d in map(sub, v[1:], v)]
+def _zigzag(values) -> list[int]:
+    return [d + d if d >= 0 else -d - d - 1 for d in values]
 
 
 def _best_width(zs: list[int]) -> tuple[int, int]:
@@ -121,21 +127,36 @@ def _best_width(zs: list[int]) -> tuple[int, int]:
 
 def _plan(
     poly: GridPolyline, ox: int, oy: int
-) -> tuple[int, int, int, list[int], list[int], int, int]:
-    """Zigzag steps and widths of one polyline: (sx, sy, bits, zx, zy, wx, wy)."""
+) -> tuple[int, int, int, list[int], list[int], int, int, int]:
+    """Codes and widths of one polyline: (sx, sy, bits, zx, zy, wx, wy, order).
+
+    Order 1 codes the steps; order 2 codes each step minus the previous one (the first step
+    as is), which is cheaper along a front whose consecutive segments are alike. The encoder
+    takes whichever needs fewer bits (order 1 on a tie).
+    """
     _, xs, ys = poly
     x0 = xs[0] - ox
     y0 = ys[0] - oy
     sx = x0 + x0 if x0 >= 0 else -x0 - x0 - 1
     sy = y0 + y0 if y0 >= 0 else -y0 - y0 - 1
-    bits = 1 + COUNT_BITS + 8 + (sx + 1).bit_length() + (sy + 1).bit_length()
+    bits = HEADER_BITS + 8 + (sx + 1).bit_length() + (sy + 1).bit_length()
     if len(xs) == 1:
-        return sx, sy, bits, [], [], 0, 0
-    zx = _zigzag_steps(xs)
-    zy = _zigzag_steps(ys)
+        return sx, sy, bits, [], [], 0, 0, 1
+    dx = list(map(sub, xs[1:], xs))
+    dy = list(map(sub, ys[1:], ys))
+    zx = _zigzag(dx)
+    zy = _zigzag(dy)
     wx, bx = _best_width(zx)
     wy, by = _best_width(zy)
-    return sx, sy, bits + 2 * WIDTH_BITS + bx + by, zx, zy, wx, wy
+    order = 1
+    if len(dx) > 1:
+        zx2 = _zigzag([dx[0], *map(sub, dx[1:], dx)])
+        zy2 = _zigzag([dy[0], *map(sub, dy[1:], dy)])
+        wx2, bx2 = _best_width(zx2)
+        wy2, by2 = _best_width(zy2)
+        if bx2 + by2 < bx + by:
+            zx, zy, wx, wy, bx, by, order = zx2, zy2, wx2, wy2, bx2, by2, 2
+    return sx, sy, bits + 2 * WIDTH_BITS + bx + by, zx, zy, wx, wy, order
 
 
 def polylines_bit_count(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> int:
@@ -158,9 +179,9 @@ def pack_polylines(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> bytes
     nbits = 0
     for poly in polys:
         closed, xs, _ = poly
-        sx, sy, bits, zx, zy, wx, wy = _plan(poly, ox, oy)
+        sx, sy, bits, zx, zy, wx, wy, order = _plan(poly, ox, oy)
         nbits += bits
-        acc = (acc << 1) | bool(closed)
+        acc = (acc << 2) | (bool(closed) << 1) | (order == 2)
         acc = (acc << COUNT_BITS) | (len(xs) - 1)
         acc = _put_varlen(_put_varlen(acc, sx), sy)
         if not zx:
@@ -216,12 +237,15 @@ def unpack_polylines(
         return ((1 << (b - 1)) | ((acc >> pos) & ((1 << (b - 1)) - 1))) - 1
 
     for index in range(count):
-        pos -= 1 + COUNT_BITS
+        pos -= HEADER_BITS
         if pos < 0:
             raise DecodeError(f"polyline {index}: header truncated")
-        header = (acc >> pos) & ((1 << (1 + COUNT_BITS)) - 1)
-        closed = bool(header >> COUNT_BITS)
+        header = (acc >> pos) & ((1 << HEADER_BITS) - 1)
+        closed = bool(header >> (COUNT_BITS + 1))
+        order = 2 if (header >> COUNT_BITS) & 1 else 1
         k = (header & (MAX_VERTICES - 1)) + 1
+        if order == 2 and k < 3:
+            raise DecodeError(f"polyline {index}: order 2 with {k} vertices")
         x0 = unzigzag(varlen()) + ox
         y0 = unzigzag(varlen()) + oy
         if k == 1:
@@ -285,7 +309,7 @@ def unpack_polylines(
             codes_x.append(a)
             codes_y.append(b)
             left -= 1
-        out.append((closed, _cells(codes_x, wx, x0), _cells(codes_y, wy, y0)))
+        out.append((closed, _cells(codes_x, wx, x0, order), _cells(codes_y, wy, y0, order)))
     used = total - pos
     pad = -used % 8
     if pad and (acc >> (pos - pad)) & ((1 << pad) - 1):

@@ -85,7 +85,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             polylines=(_FRONT, _GAPPED),
         ),
         False,
-        "110002ffffffffffff000300fa02ee002710001388001f404000ff6a0280864940e7784963a131219800e7411c084c8caacc6f4d9fa3762d48b1f4",
+        "110002ffffffffffff000300fa02ee002710001388001f404000ff6a02c04324a0637891f46a57358039d0470213232ab31bd367e8dd8b52be6f",
     ),
     GoldenVector(
         "guidance-signed",
@@ -101,7 +101,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             polylines=(Polyline(((-240.0, 1230.0), (-236.5, 1241.125), (-250.0, 1250.0)), True),),
         ),
         True,
-        "110101002a0001e2400002007d01f4ff9e2601e221002567e00003e8018048527110838b2d78e007c45840677c762286",
+        "110101002a0001e2400002007d01f4ff9e2601e221002567e00003e801802429388841c596bc700745d3a6fdce256e02",
     ),
     GoldenVector(
         "state-follower",
