@@ -37,6 +37,7 @@ from pipeline.camera import (
 
 from .fire import NEVER_S
 from .landscape import AMBIENT_CODE_K, AMBIENT_CODE_ZERO
+from .smoke import composite_smoke, turbulence_tile
 from .world import World
 
 __all__ = ["COUNTS_GAIN_K", "COUNTS_OFFSET_K", "FramePair", "SensorRig", "warp_to_camera"]
@@ -50,7 +51,6 @@ _LUT_T0_S = -1.0
 #: Burned ground first cools fast (flames out, embers) then slowly (``cool_tau_s``).
 _FAST_COOL_TAU_S = 8.0
 _FAST_COOL_FRAC = 0.65
-_SMOKE_GREY = 198.0
 _NOISE_PAD = 48
 _NOISE_BANK = 4
 
@@ -179,7 +179,7 @@ class SensorRig:
             )
             for _ in range(2)
         ]
-        self._turb = self._build_turbulence(rng)
+        self._turb = turbulence_tile(rng)
         self._glare = self._build_glare()
         self._ffc_starts = self._build_ffc_schedule(rng)
         self._frozen: tuple[int, np.ndarray] | None = None
@@ -206,12 +206,6 @@ class SensorRig:
         )
         excess[cool] = s.char_residual_K + start * decay
         return excess.astype(np.float32)
-
-    def _build_turbulence(self, rng: np.random.Generator) -> np.ndarray:
-        from .landscape import smooth_noise
-
-        tile = 0.5 * smooth_noise(rng, 256, 10.0) + 0.25 * smooth_noise(rng, 256, 4.0)
-        return np.clip(1.0 + 0.8 * tile, 0.15, 2.5).astype(np.float32)
 
     def _build_glare(self) -> np.ndarray:
         h, w = self.rgb.shape
@@ -352,7 +346,8 @@ class SensorRig:
             # vegetation, brighter than char, so the RGB edge sits on the leading edge.
             cv2.add(roi, (10, 45, 140, 0), dst=roi, mask=cv2.bitwise_and(b_roi, young))
         if s.smoke_density > 0:
-            self._add_smoke(img, h_rgb, t_s)
+            depth, depth_to_world = self.world.smoke_field(t_s)
+            composite_smoke(img, h_rgb, depth, depth_to_world, self._turb, s, t_s)
         if s.glare > 0:
             self._add_glare(img, pose)
         hsh = _mix(self.seed, frame_no, 0x5AB)
@@ -360,43 +355,6 @@ class SensorRig:
         oy, ox = (hsh >> 8) % _NOISE_PAD, (hsh >> 16) % _NOISE_PAD
         cv2.add(img, noise[oy : oy + h, ox : ox + w], dst=img)
         return img, arr
-
-    def _add_smoke(self, img: np.ndarray, h_rgb: np.ndarray, t_s: float) -> None:
-        s = self.world.scenario
-        w, h = self.rgb.width_px, self.rgb.height_px
-        sw, sh = w // 8, h // 8
-        # Full-resolution pixel -> low-resolution pixel (pixel-centre convention).
-        down = np.array([[1 / 8, 0, 1 / 16 - 0.5], [0, 1 / 8, 1 / 16 - 0.5], [0, 0, 1.0]])
-        depth, d_to_world = self.world.smoke_field(t_s)
-        small = cv2.warpPerspective(
-            depth, down @ h_rgb @ d_to_world, (sw, sh), flags=cv2.INTER_LINEAR
-        )
-        # Turbulent texture anchored to the air mass: it drifts with the wind.
-        wind = s.wind_mps * np.array([math.cos(s.wind_dir_rad), math.sin(s.wind_dir_rad)])
-        cell = 6.0
-        tile_to_world = np.array([[cell, 0, wind[0] * t_s], [0, -cell, wind[1] * t_s], [0, 0, 1.0]])
-        turb = cv2.warpPerspective(
-            self._turb,
-            down @ h_rgb @ tile_to_world,
-            (sw, sh),
-            flags=cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_WRAP,
-        )
-        optical = small * turb * np.float32(2.5 * s.smoke_density)
-        alpha = 1.0 - np.exp(-optical) * np.float32(1.0 - 0.12 * s.smoke_density)
-        if float(alpha.max()) < 1.5 / 255:
-            return
-        a8 = cv2.resize(
-            np.clip(alpha * 255.0, 0, 242).astype(np.uint8), (w, h), interpolation=cv2.INTER_LINEAR
-        )
-        # Blend only inside the smoky part of the image.
-        x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 1, cv2.CMP_GE))
-        if bw == 0 or bh == 0:
-            return
-        a3 = cv2.merge([a8[y : y + bh, x : x + bw]] * 3)
-        roi = img[y : y + bh, x : x + bw]
-        keep = cv2.multiply(roi, cv2.bitwise_not(a3), scale=1 / 255)
-        cv2.add(keep, cv2.convertScaleAbs(a3, alpha=_SMOKE_GREY / 255.0), dst=roi)
 
     def _add_glare(self, img: np.ndarray, pose: CameraPose) -> None:
         h, w = self.rgb.shape

@@ -306,43 +306,10 @@ class World:
         scenario's ``smoke_density`` scaling.
         """
         if self._smoke is None:
-            self._smoke = _SmokeModel(self)
+            from .smoke import SmokeModel
+
+            self._smoke = SmokeModel(self.arrival_s, self.grid, self.scenario)
         return self._smoke.field(t_s), self._smoke.raster_to_world
-
-
-class _SmokeModel:
-    """Smoke emitted by recently burned ground, advected downwind in a spreading wedge."""
-
-    coarse_m = 16.0
-    emit_tau_s = 40.0
-
-    def __init__(self, world: World) -> None:
-        scn = world.scenario
-        f = round(self.coarse_m / world.grid.cell_m)
-        n = world.grid.size_px // f
-        self.arrival = cv2.resize(np.asarray(world.arrival_s), (n, n), interpolation=cv2.INTER_AREA)
-        self.raster_to_world = Grid(n, world.grid.cell_m * f).pixel_to_world_affine()
-        length_px = max(2.0, scn.smoke_length_m / self.coarse_m)
-        half = math.ceil(length_px * 1.2)
-        yy, xx = np.mgrid[-half : half + 1, -half : half + 1].astype(np.float32)
-        th = scn.wind_dir_rad
-        # Kernel offset u = source - receiver: sources lie upwind (-wind) of the receiver.
-        along = -(xx * math.cos(th) - yy * math.sin(th))  # image rows grow southwards
-        across = -xx * math.sin(th) - yy * math.cos(th)
-        width = 0.6 + 0.18 * np.maximum(along, 0)
-        k = np.where(
-            along >= 0, np.exp(-along / length_px) * np.exp(-0.5 * (across / width) ** 2), 0
-        )
-        k /= max(float(k.sum()), 1e-6)
-        # Scale so that a plume downwind of a long burning front has depth about 1.
-        self.kernel = (k * (length_px / 3.0)).astype(np.float32)
-
-    def field(self, t_s: float) -> np.ndarray:
-        age = np.float32(t_s) - self.arrival
-        src = np.where(age >= 0, np.exp(-np.maximum(age, 0) / self.emit_tau_s), 0).astype(
-            np.float32
-        )
-        return cv2.filter2D(src, cv2.CV_32F, self.kernel, borderType=cv2.BORDER_CONSTANT)
 
 
 def _shoelace(p: np.ndarray) -> float:

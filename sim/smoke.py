@@ -1,0 +1,126 @@
+"""Smoke: plumes emitted by recently burned ground, drifting downwind, hazing the RGB image.
+
+World side (:class:`SmokeModel`): on a coarse grid (16 m) every cell that burned emits smoke
+decaying with ``exp(-age / 40 s)``; a plume kernel (exponential decay over
+``smoke_length_m`` downwind, widening with distance) carries it downwind. The result is an
+optical-depth field, about 1 in the core of a plume downwind of a long front.
+
+Camera side (:func:`composite_smoke`): the depth is warped into a 1/8-resolution camera image,
+modulated by a turbulent texture that drifts with the wind, turned into an opacity
+``alpha = 1 - exp(-2.5 * density * depth * turbulence)`` (plus a thin haze) and blended over
+the RGB image towards a light smoke grey. Opacity grows monotonically with the scenario's
+``smoke_density`` at every pixel, so edge contrast falls as density rises. The thermal camera
+(long-wave infrared) sees through this smoke and is not affected.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from .landscape import Grid, smooth_noise
+from .scenarios import Scenario
+
+__all__ = ["SMOKE_GREY", "SmokeModel", "composite_smoke", "turbulence_tile"]
+
+#: Grey level smoke blends towards (sunlit smoke seen from above).
+SMOKE_GREY = 198.0
+
+_TURB_CELL_M = 6.0
+
+
+class SmokeModel:
+    """Plume optical depth on a coarse world grid as a function of time."""
+
+    coarse_m = 16.0
+    emit_tau_s = 40.0
+
+    def __init__(self, arrival_s: np.ndarray, grid: Grid, scn: Scenario) -> None:
+        f = round(self.coarse_m / grid.cell_m)
+        n = grid.size_px // f
+        self.arrival = cv2.resize(np.asarray(arrival_s), (n, n), interpolation=cv2.INTER_AREA)
+        self.raster_to_world = Grid(n, grid.cell_m * f).pixel_to_world_affine()
+        length_px = max(2.0, scn.smoke_length_m / self.coarse_m)
+        half = math.ceil(length_px * 1.2)
+        yy, xx = np.mgrid[-half : half + 1, -half : half + 1].astype(np.float32)
+        th = scn.wind_dir_rad
+        # Kernel offset u = source - receiver: sources lie upwind (-wind) of the receiver.
+        along = -(xx * math.cos(th) - yy * math.sin(th))  # image rows grow southwards
+        across = -xx * math.sin(th) - yy * math.cos(th)
+        width = 0.6 + 0.18 * np.maximum(along, 0)
+        k = np.where(
+            along >= 0, np.exp(-along / length_px) * np.exp(-0.5 * (across / width) ** 2), 0
+        )
+        k /= max(float(k.sum()), 1e-6)
+        # Scale so that a plume downwind of a long burning front has depth about 1.
+        self.kernel = (k * (length_px / 3.0)).astype(np.float32)
+
+    def field(self, t_s: float) -> np.ndarray:
+        """Optical depth at ``t_s``, float32 (n, n) on the grid of :attr:`raster_to_world`."""
+        age = np.float32(t_s) - self.arrival
+        src = np.where(age >= 0, np.exp(-np.maximum(age, 0) / self.emit_tau_s), 0).astype(
+            np.float32
+        )
+        return cv2.filter2D(src, cv2.CV_32F, self.kernel, borderType=cv2.BORDER_CONSTANT)
+
+
+def turbulence_tile(rng: np.random.Generator) -> np.ndarray:
+    """Tileable-by-wrap multiplicative plume texture, float32 (256, 256), mean about 1."""
+    tile = 0.5 * smooth_noise(rng, 256, 10.0) + 0.25 * smooth_noise(rng, 256, 4.0)
+    return np.clip(1.0 + 0.8 * tile, 0.15, 2.5).astype(np.float32)
+
+
+def composite_smoke(
+    img: np.ndarray,
+    h_world_to_px: np.ndarray,
+    depth: np.ndarray,
+    depth_to_world: np.ndarray,
+    turbulence: np.ndarray,
+    scn: Scenario,
+    t_s: float,
+) -> None:
+    """Blend smoke over the BGR image ``img`` in place.
+
+    Parameters
+    ----------
+    img : ndarray (H, W, 3) uint8
+    h_world_to_px : ndarray (3, 3)
+        Ground -> image homography of the camera.
+    depth, depth_to_world : from :meth:`SmokeModel.field` and its raster-to-world matrix.
+    turbulence : from :func:`turbulence_tile`.
+    """
+    h, w = img.shape[:2]
+    sw, sh = w // 8, h // 8
+    # Full-resolution pixel -> low-resolution pixel (pixel-centre convention).
+    down = np.array([[1 / 8, 0, 1 / 16 - 0.5], [0, 1 / 8, 1 / 16 - 0.5], [0, 0, 1.0]])
+    small = cv2.warpPerspective(
+        depth, down @ h_world_to_px @ depth_to_world, (sw, sh), flags=cv2.INTER_LINEAR
+    )
+    # Turbulent texture anchored to the air mass: it drifts with the wind.
+    wind = scn.wind_mps * np.array([math.cos(scn.wind_dir_rad), math.sin(scn.wind_dir_rad)])
+    c = _TURB_CELL_M
+    tile_to_world = np.array([[c, 0, wind[0] * t_s], [0, -c, wind[1] * t_s], [0, 0, 1.0]])
+    turb = cv2.warpPerspective(
+        turbulence,
+        down @ h_world_to_px @ tile_to_world,
+        (sw, sh),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_WRAP,
+    )
+    optical = small * turb * np.float32(2.5 * scn.smoke_density)
+    alpha = 1.0 - np.exp(-optical) * np.float32(1.0 - 0.12 * scn.smoke_density)
+    if float(alpha.max()) < 1.5 / 255:
+        return
+    a8 = cv2.resize(
+        np.clip(alpha * 255.0, 0, 242).astype(np.uint8), (w, h), interpolation=cv2.INTER_LINEAR
+    )
+    # Blend only inside the smoky part of the image.
+    x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 1, cv2.CMP_GE))
+    if bw == 0 or bh == 0:
+        return
+    a3 = cv2.merge([a8[y : y + bh, x : x + bw]] * 3)
+    roi = img[y : y + bh, x : x + bw]
+    keep = cv2.multiply(roi, cv2.bitwise_not(a3), scale=1 / 255)
+    cv2.add(keep, cv2.convertScaleAbs(a3, alpha=SMOKE_GREY / 255.0), dst=roi)
