@@ -157,11 +157,12 @@ class SensorRig:
         self._sat_counts = float(
             min(65535, math.floor((scn.thermal_max_K - COUNTS_OFFSET_K) / COUNTS_GAIN_K))
         )
-        self._excess_lut = self._build_excess_lut()
+        # The thermal chain works in (float) counts: K / gain, offsets folded into constants.
+        self._excess_lut = self._build_excess_lut() * np.float32(1.0 / COUNTS_GAIN_K)
         th_h, th_w = thermal.shape
         self._netd_bank = [
             rng.standard_normal((th_h + _NOISE_PAD, th_w + _NOISE_PAD)).astype(np.float32)
-            * scn.netd_K
+            * np.float32(scn.netd_K / COUNTS_GAIN_K)
             for _ in range(_NOISE_BANK)
         ]
         # Fixed pattern: column and row offsets plus per-pixel offsets (uncorrected NUC residue).
@@ -170,7 +171,10 @@ class SensorRig:
             + 0.3 * rng.standard_normal((th_h, 1))
             + 0.5 * rng.standard_normal((th_h, th_w))
         )
-        self._fpn = (fpn * scn.fpn_K).astype(np.float32)
+        base_counts = (
+            scn.ambient_K - AMBIENT_CODE_ZERO * AMBIENT_CODE_K - COUNTS_OFFSET_K
+        ) / COUNTS_GAIN_K
+        self._fpn_plus_base = (fpn * (scn.fpn_K / COUNTS_GAIN_K) + base_counts).astype(np.float32)
         rgb_h, rgb_w = rgb.shape
         # Non-negative (mean 3 DN) so that one saturating add applies it.
         self._rgb_noise_bank = [
@@ -294,10 +298,9 @@ class SensorRig:
             (w, h),
             border_value=AMBIENT_CODE_ZERO,
         )
-        # Excess temperature from the age of the burn, by a 1-D table lookup.
+        # Excess temperature (in counts) from the age of the burn, by a 1-D table lookup.
         lut_i = (np.float32(t_s - _LUT_T0_S) - arr) * np.float32(1.0 / _LUT_DT_S)
-        np.clip(lut_i, 0, self._excess_lut.size - 1, out=lut_i)
-        excess = self._excess_lut.take(lut_i.astype(np.int32))
+        excess = self._excess_lut.take(lut_i.astype(np.int32), mode="clip")
         # Hot-gas halo: a broad, downwind-leaning glow around the flames.
         if s.halo_frac > 0:
             g = gsd_m(self.thermal, pose.alt_m)
@@ -311,17 +314,15 @@ class SensorRig:
             excess = cv2.scaleAdd(
                 cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR), s.halo_frac, excess
             )
-        kelvin = code.astype(np.float32)
-        kelvin = cv2.scaleAdd(kelvin, AMBIENT_CODE_K, excess)
-        kelvin += np.float32(s.ambient_K - AMBIENT_CODE_ZERO * AMBIENT_CODE_K)
+        counts = cv2.scaleAdd(code.astype(np.float32), AMBIENT_CODE_K / COUNTS_GAIN_K, excess)
         if s.psf_sigma_px > 0:
-            kelvin = cv2.GaussianBlur(kelvin, (0, 0), s.psf_sigma_px)
+            counts = cv2.GaussianBlur(counts, (0, 0), s.psf_sigma_px)
         hsh = _mix(self.seed, frame_no)
         bank = self._netd_bank[hsh % _NOISE_BANK]
         oy, ox = (hsh >> 8) % _NOISE_PAD, (hsh >> 16) % _NOISE_PAD
-        kelvin += bank[oy : oy + h, ox : ox + w]
-        kelvin += self._fpn
-        counts = (kelvin - np.float32(COUNTS_OFFSET_K)) * np.float32(1.0 / COUNTS_GAIN_K)
+        counts += bank[oy : oy + h, ox : ox + w]
+        counts += self._fpn_plus_base
+        # Saturation at the radiometric range limit.
         np.clip(counts, 0.0, self._sat_counts, out=counts)
         return counts.astype(np.uint16)
 

@@ -111,13 +111,13 @@ def composite_smoke(
     )
     optical = small * turb * np.float32(2.5 * scn.smoke_density)
     alpha = 1.0 - np.exp(-optical) * np.float32(1.0 - 0.12 * scn.smoke_density)
-    if float(alpha.max()) < 1.5 / 255:
+    if float(alpha.max()) < 3.0 / 255:
         return
     a8 = cv2.resize(
         np.clip(alpha * 255.0, 0, 242).astype(np.uint8), (w, h), interpolation=cv2.INTER_LINEAR
     )
-    # Blend only inside the smoky part of the image.
-    x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 1, cv2.CMP_GE))
+    # Blend only inside the smoky part of the image (opacity of at least about 1 %).
+    x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 3, cv2.CMP_GE))
     if bw == 0 or bh == 0:
         return
     a3 = cv2.merge([a8[y : y + bh, x : x + bw]] * 3)
