@@ -101,7 +101,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             polylines=(Polyline(((-240.0, 1230.0), (-236.5, 1241.125), (-250.0, 1250.0)), True),),
         ),
         True,
-        "110101002a0001e2400002007d01f4ff9e2601e221002567e00003e801802429388841c596bc700745d3a6fdce256e02",
+        "110101002a0001e2400002007d01f4ff9e2601e221002567e00003e801c02429388940e2ca1e46078ebe3661122c858b",
     ),
     GoldenVector(
         "state-follower",
