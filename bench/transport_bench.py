@@ -1,7 +1,7 @@
 """Transport benchmark: guidance latency (publish → arrival) and CPU per agent process, for
 N = 4, 16, 32 agent processes on loopback, against a raw Zenoh baseline from the same run.
 
-* ``baseline``: a bare Zenoh publisher (this process) and 3 bare subscriber processes in client
+* ``baseline``: a bare Zenoh publisher (this process) and N - 1 bare subscriber processes in client
   mode through the same kind of router, with the guidance QoS (express, INTERACTIVE_HIGH,
   DROP), a 9-byte timestamp attachment and a blocking-receive thread — the floor under which
   no adapter can go on this machine.
@@ -43,7 +43,7 @@ def _pcts(values) -> dict:
 # -- raw Zenoh baseline -------------------------------------------------------------------
 
 
-def _raw_subscriber(endpoint: str, count: int, timeout_s: float) -> int:
+def _raw_subscriber(endpoint: str, count: int) -> int:
     """Child process: receive ``count`` samples, print their latencies (ms) as JSON."""
     import zenoh
 
@@ -68,8 +68,10 @@ def _raw_subscriber(endpoint: str, count: int, timeout_s: float) -> int:
 
         threading.Thread(target=pump, daemon=True).start()
         print("ready", flush=True)
-        done.wait(timeout_s)
+        # The parent closes our stdin once it has published everything (plus a grace period).
+        sys.stdin.readline()
         sub.undeclare()
+        done.wait(1.0)
     print(json.dumps(lat), flush=True)
     return 0
 
@@ -104,6 +106,7 @@ def measure_baseline(
                         endpoint,
                         str(count),
                     ],
+                    stdin=subprocess.PIPE,
                     stdout=subprocess.PIPE,
                     start_new_session=True,
                 )
@@ -128,6 +131,7 @@ def measure_baseline(
                     time.sleep(delay)  # pacing the publisher, not waiting for a result
             wall = time.monotonic() - t0
             cpu1 = [sum(p.cpu_times()[:2]) for p in procs]
+            time.sleep(1.0)  # grace for the last samples in flight
             lat: list[float] = []
             for s in subs:
                 out, _ = s.communicate(timeout=30)
@@ -208,6 +212,16 @@ def _fmt(v, d=3):
     return "-" if v is None else f"{v:.{d}f}"
 
 
+def _baseline_line(b: dict) -> str:
+    lat = b["latency"]
+    return (
+        f"raw zenoh  {b['subscribers']:2d} subscriber processes, {b['rate_hz']:.0f} Hz:"
+        f" p50 {_fmt(lat['p50_ms'])} ms  p95 {_fmt(lat['p95_ms'])} ms"
+        f"  p99 {_fmt(lat['p99_ms'])} ms (n={lat['n']} of {b['sent'] * b['subscribers']})"
+        f" | CPU per subscriber {_fmt(b['cpu_pct_per_subscriber'], 1)} %"
+    )
+
+
 def _swarm_line(r: dict) -> str:
     lat, rep = r["latency"], r["report_guidance_latency_ms"] or {}
     return " | ".join(
@@ -248,18 +262,16 @@ def main(argv=None) -> int:
     parser.add_argument("--raw-sub", nargs=2, metavar=("ENDPOINT", "COUNT"), help=argparse.SUPPRESS)
     args, _unknown = parser.parse_known_args(argv)
     if args.raw_sub:
-        return _raw_subscriber(args.raw_sub[0], int(args.raw_sub[1]), timeout_s=120.0)
-    result = {"baseline": measure_baseline(), "swarm": []}
-    if not args.json:
-        b = result["baseline"]["latency"]
-        print(
-            f"raw zenoh baseline ({result['baseline']['subscribers']} subscriber processes, "
-            f"{result['baseline']['rate_hz']:.0f} Hz): p50 {_fmt(b['p50_ms'])} ms  "
-            f"p95 {_fmt(b['p95_ms'])} ms  p99 {_fmt(b['p99_ms'])} ms  (n={b['n']})",
-            flush=True,
-        )
+        return _raw_subscriber(args.raw_sub[0], int(args.raw_sub[1]))
+    result: dict = {"baseline": [], "swarm": []}
     modes = ["client", "peer"] if args.mode == "both" else [args.mode]
     for n in [int(x) for x in args.agents.split(",") if x.strip()]:
+        # The same fan-out (one publisher, N - 1 bare subscriber processes) right before the
+        # swarm run, so both see the same machine load.
+        base = measure_baseline(n_subscribers=max(1, n - 1), rate_hz=20.0, duration_s=10.0)
+        result["baseline"].append(base)
+        if not args.json:
+            print(_baseline_line(base), flush=True)
         for mode in modes:
             r = measure_swarm(n, args.duration, args.scenario, mode)
             result["swarm"].append(r)
