@@ -189,8 +189,6 @@ def run_mission(
     any_rt = next(iter(runtimes.values()), None)
     if any_rt is not None:
         world, scenario = any_rt.world, any_rt.scenario
-    spacing = config.agent_config(0).spacing_m
-    buffer_m = config.agent_config(0).buffer_m
     summary = summarize(
         truth,
         events,
@@ -198,8 +196,6 @@ def run_mission(
         config.seed,
         world=world if sim_api is None or hasattr(world, "truth_mask_world") else None,
         formation=config.formation,
-        spacing_m=spacing,
-        buffer_m=buffer_m,
         link_stats=net.link_stats() if config.link_spec is not None else None,
         kill=killed,
         extra={

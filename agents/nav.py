@@ -14,8 +14,9 @@ estimated while GNSS is nominal from the course over ground (``YawFilter``). Alt
 The GNSS monitor debounces the fix quality with hysteresis: ``bad_to_degrade`` consecutive
 bad instants (no fix, a degraded/lost status, or a fix rejected by the innovation gate) make
 the solution *degraded*; ``good_to_recover`` consecutive nominal fixes recover it. While
-degraded the filter dead-reckons; ``dr_elapsed_s`` counts from the last fused fix and
-``dr_timed_out`` is raised past ``tau_max_s``.
+degraded the filter dead-reckons (degraded fixes only bound the position once the filter is
+less certain than they are); ``dr_elapsed_s`` counts from the last usable fix (one that passed
+the innovation gate, degraded or not) and ``dr_timed_out`` is raised past ``tau_max_s``.
 """
 
 from __future__ import annotations
@@ -36,12 +37,13 @@ class NavParams:
     accel_bias_walk_mps2_per_sqrt_s: float = 2e-4
     gnss_sigma_m: float = 1.5  # fallback horizontal 1-sigma when a fix carries none
     gnss_sigma_z_m: float = 3.0
-    degraded_sigma_factor: float = 2.5
+    degraded_sigma_factor: float = 1.0  # the sim's receivers report their multipath in sigma
     gate_sigma: float = 5.0  # innovation gate (Mahalanobis radius)
     bad_to_degrade: int = 3
     good_to_recover: int = 5
     fix_timeout_s: float = 0.6  # no fix for this long counts as one bad instant
     tau_max_s: float = 30.0
+    reset_after_rejects: int = 5  # consecutive gated-out nominal fixes before a re-init
 
 
 @dataclass(frozen=True)
@@ -166,10 +168,12 @@ class NavFilter:
         self.Pz = np.diag([1.0, 0.1, 0.05**2])
         self.yaw_rad = yaw_rad
         self.monitor = GnssMonitor(params)
-        self.last_fix_s = t_s  # last fused nominal fix
+        self.last_fix_s = t_s  # last usable fix (passed the gate)
         self.last_seen_fix_s = t_s  # last fix of any kind (for the missing-fix timeout)
         self.gnss_status = 0
         self._missing_mark_s = t_s
+        self._rejected = 0
+        self.resets = 0
 
     # ---- prediction -----------------------------------------------------------------------
 
@@ -244,17 +248,38 @@ class NavFilter:
         m2 = float(r @ np.linalg.solve(S, r))
         accepted = m2 <= p.gate_sigma**2
         good = accepted and status == 0
-        degraded = self.monitor.observe(good)
-        # A degraded receiver's fixes are still fused, with the inflated sigma above (their
-        # multipath bias wanders by metres): they bound the drift, and they stop the
-        # dead-reckoning clock, which only runs while no usable fix arrives at all.
-        del degraded
+        self.monitor.observe(good)
         if not accepted:
+            self._rejected = self._rejected + 1 if status == 0 else 0
+            if self._rejected >= self.params.reset_after_rejects:
+                # Gate lock-out: a run of nominal fixes all disagreeing with us means we are
+                # the ones who are wrong. Re-initialise the position on the fix.
+                self.x[0:2] = np.asarray(xyz_m[:2], dtype=np.float64)
+                self.P[0:2, :] = 0.0
+                self.P[:, 0:2] = 0.0
+                self.P[0, 0] = self.P[1, 1] = sigma**2
+                self.P[2, 2] += 1.0
+                self.P[3, 3] += 1.0
+                self._rejected = 0
+                self.resets += 1
             return
+        self._rejected = 0
+        self.last_fix_s = t_s  # a usable fix: we are not flying blind
         K = self.P @ H.T @ np.linalg.inv(S)
+        if status != 0:
+            # A degraded receiver's error is a wandering multipath bias (metres, changing over
+            # tens of seconds). Fusing it as white noise would corrupt the velocity and bias
+            # states through their correlation with position, so it only bounds the position,
+            # and only once the filter's own uncertainty has grown past the fix's.
+            if math.sqrt(0.5 * (self.P[0, 0] + self.P[1, 1])) < sigma:
+                return
+            K[2:, :] = 0.0
         self.x = self.x + K @ r
-        self.P = (np.eye(6) - K @ H) @ self.P
+        IKH = np.eye(6) - K @ H  # Joseph form: valid for the restricted gain too
+        self.P = IKH @ self.P @ IKH.T + (K * sigma**2) @ K.T
         self.P = 0.5 * (self.P + self.P.T)
+        if status != 0:
+            return
         # Altitude.
         sz = p.gnss_sigma_z_m
         rz = float(xyz_m[2]) - self.z[0]
@@ -263,7 +288,6 @@ class NavFilter:
             Kz = self.Pz[:, 0] / Sz
             self.z = self.z + Kz * rz
             self.Pz = self.Pz - np.outer(Kz, self.Pz[0, :])
-        self.last_fix_s = t_s
 
     def update_velocity(self, vxy_mps: tuple[float, float], sigma_v_mps: float) -> None:
         """Fuse a GNSS velocity (Doppler) measurement; it makes the accelerometer bias

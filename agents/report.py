@@ -258,9 +258,9 @@ def summarize(
     seed: int,
     *,
     world=None,
-    formation: str = "offset",
-    spacing_m: float = 20.0,
-    buffer_m: float = 8.0,
+    formation: str | None = None,
+    spacing_m: float | None = None,
+    buffer_m: float | None = None,
     layer_m: float | None = None,
     link_stats: dict | None = None,
     kill: dict | None = None,
@@ -277,6 +277,13 @@ def summarize(
     kill : ``{"t_s", "agent"}`` when a leader was killed on purpose.
     """
     tracks = tracks_by_agent(truth_records)
+    # Formation geometry and buffers: as given, else as the runtimes recorded them.
+    first = truth_records[0] if truth_records else {}
+    formation = formation or first.get("formation", "offset")
+    spacing_m = float(spacing_m if spacing_m is not None else first.get("spacing_m", 15.0))
+    buffer_m = float(buffer_m if buffer_m is not None else first.get("buffer_m", 8.0))
+    if layer_m is None:
+        layer_m = first.get("layer_m")
     if layer_m is None:
         layer_m = 0.75 * float(getattr(scenario, "alt_separation_m", 8.0))
     t_end = max((tr["t"][-1] for tr in tracks.values()), default=0.0)

@@ -330,9 +330,12 @@ class AgentRuntime:
             else:
                 xyz, status, sigma = _fix_fields(fix)
                 self.nav.update_gnss(self.t_s, xyz, status, sigma)
-                if status == 0 and hasattr(fix, "vx_mps"):
-                    self.nav.update_velocity((fix.vx_mps, fix.vy_mps), 0.1)
-                    self.yaw.update_course(fix.vx_mps, fix.vy_mps, 0.1)
+                if hasattr(fix, "vx_mps"):
+                    # Doppler velocity has no multipath bias: useful even when degraded.
+                    sigma_v = 0.1 if status == 0 else 0.5
+                    self.nav.update_velocity((fix.vx_mps, fix.vy_mps), sigma_v)
+                    if status == 0:
+                        self.yaw.update_course(fix.vx_mps, fix.vy_mps, sigma_v)
         # Sub-step remainder: keep t_s on the physics grid; the next step catches up.
 
     def _camera(self, now_s: float, out: StepOutput) -> list:

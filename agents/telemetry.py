@@ -68,6 +68,11 @@ def truth_record(rt, now_s: float) -> bytes:
         "loop_ms": loop,
         "counters": dict(rt.counters),
         "roles_held": sorted(role_name(r) for r in rt._roles_held),
+        # The geometry the report needs to score formation and buffers, from the source.
+        "formation": rt.config.formation,
+        "spacing_m": a.p.formation_params.spacing_m,
+        "buffer_m": a.p.avoid.buffer_m,
+        "layer_m": a.p.avoid.layer_m,
     }
     if a.is_leader and rt._last_frame is not None:
         rec["frame"] = rt._last_frame
