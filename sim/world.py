@@ -106,6 +106,28 @@ def _file_lock(path: pathlib.Path) -> Iterator[None]:
         f.close()
 
 
+def _prune_cache(root: pathlib.Path, keep_key: str) -> None:
+    """Keep the ``EMBERLINE_CACHE_KEEP`` (default 24, about 100 MB each) most recent worlds.
+
+    Deleting a file another process has memory-mapped is safe on POSIX (the data lives
+    until it is unmapped).
+    """
+    try:
+        keep = max(1, int(os.environ.get("EMBERLINE_CACHE_KEEP", "24")))
+    except ValueError:
+        keep = 24
+    try:
+        stamps: dict[str, float] = {}
+        for f in root.glob("*-arrival.npy"):
+            stamps[f.name.split("-")[0]] = f.stat().st_mtime
+        old = sorted((k for k in stamps if k != keep_key), key=stamps.get, reverse=True)[keep - 1 :]
+        for key in old:
+            for f in root.glob(f"{key}*"):
+                f.unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
 def _save_atomic(path: pathlib.Path, arr: np.ndarray) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npy")
     try:
@@ -181,6 +203,8 @@ class World:
         if fuel.shape != (n, n) or bgr.shape != (2 * n, 2 * n, 3) or arr.shape != (n, n):
             return None
         self.cache_hit = True
+        with contextlib.suppress(OSError):
+            os.utime(paths[-1])  # most recently used, for pruning
         return Landscape(Grid(n, scn.cell_m), Grid(2 * n, scn.cell_m / 2), fuel, bgr, amb), arr
 
     # --- fire state --------------------------------------------------------------------

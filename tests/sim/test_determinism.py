@@ -76,3 +76,17 @@ def test_different_seeds_give_different_worlds():
     b = sim.World(scn, seed=1)
     assert a.key != b.key
     assert not (a.arrival_s == b.arrival_s).all()
+
+
+def test_cache_keeps_only_the_most_recent_worlds(tmp_path, monkeypatch):
+    from sim.world import _prune_cache
+
+    monkeypatch.setenv("EMBERLINE_CACHE_KEEP", "2")
+    for i, key in enumerate(("aaa", "bbb", "ccc", "ddd")):
+        for part in ("fuel", "bgr", "ambient", "arrival"):
+            f = tmp_path / f"{key}-{part}.npy"
+            f.write_bytes(b"x")
+            os.utime(f, (1000 + i, 1000 + i))
+    _prune_cache(tmp_path, keep_key="aaa")
+    left = sorted({p.name.split("-")[0] for p in tmp_path.iterdir()})
+    assert left == ["aaa", "ddd"]  # the new world and the most recent other one
