@@ -16,6 +16,7 @@ __all__ = [
     "apply_homography",
     "band_offsets",
     "border_mask",
+    "half_max_crossing",
     "outward_normals",
     "resample_closed",
     "sample_strip",
@@ -177,6 +178,47 @@ def threshold_crossing(strip: np.ndarray, offsets: np.ndarray, *, level: float) 
     found = np.isfinite(cost[j, cols])
     v0 = v[j, cols]
     v1 = v[j + 1, cols]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.clip((v0 - level) / (v0 - v1), 0.0, 1.0)
+    out = offsets[j] + frac * (offsets[j + 1] - offsets[j])
+    return np.where(found, out, np.nan).astype(np.float64)
+
+
+def half_max_crossing(strip: np.ndarray, offsets: np.ndarray, *, floor: float) -> np.ndarray:
+    """Sub-sample offset of each column's half-maximum crossing (a blurred step's true edge).
+
+    For a step blurred by a symmetric PSF the edge is where the profile passes halfway between
+    its inside and outside levels, wherever the global threshold happens to sit: a very hot
+    front is placed there rather than out in its hot-gas halo. Inside is the highest sample at
+    offsets <= 0, outside the lowest at offsets > 0; the level is never below ``floor`` (the
+    mask threshold), so a faint edge falls back on the threshold crossing.
+
+    Parameters
+    ----------
+    strip : ndarray, shape (M, N)
+        Profiles along the outward normals (row j ↔ ``offsets[j]``, increasing).
+    offsets : ndarray, shape (M,)
+    floor : float
+
+    Returns
+    -------
+    ndarray of float64, shape (N,) (NaN where the profile never falls through the level)
+    """
+    v = strip.astype(np.float32)
+    inner = offsets <= 0
+    inside = v[inner].max(axis=0)
+    outside = v[~inner].min(axis=0)
+    level = np.maximum(0.5 * (inside + outside), np.float32(floor))
+    above = v >= level[None, :]
+    falls = above[:-1] & ~above[1:]
+    mid = 0.5 * (offsets[:-1] + offsets[1:])
+    # the outermost fall: inner dips (a flame band with cooler burned ground behind) are not
+    # the perimeter
+    cost = np.where(falls, -mid[:, None], np.inf)
+    j = np.argmin(cost, axis=0)
+    cols = np.arange(v.shape[1])
+    found = np.isfinite(cost[j, cols])
+    v0, v1 = v[j, cols], v[j + 1, cols]
     with np.errstate(divide="ignore", invalid="ignore"):
         frac = np.clip((v0 - level) / (v0 - v1), 0.0, 1.0)
     out = offsets[j] + frac * (offsets[j + 1] - offsets[j])

@@ -53,10 +53,15 @@ class PipelineConfig:
     #: Proxy levels (of 256) trimmed from each end of the Otsu histogram ("cropped histogram"):
     #: the clipped tails pile up in the extreme bins and would pull the threshold.
     otsu_crop_bins: int = 1
-    #: With calibration, a threshold never below this temperature (warm ground is not fire).
+    #: With calibration: seeds (surely fire) are never below min_seed_temp_k, and the mask
+    #: never extends below min_fire_temp_k (warm ground and sunlit rocks are not fire).
+    min_seed_temp_k: float = 400.0
     min_fire_temp_k: float = 325.0
-    #: A hot class fewer than this many cool-class standard deviations above the cool mean
-    #: is no separate mode (no fire without calibration; no burned area for the weak split).
+    #: Levels holding at most this fraction of the unburned-ground peak form the gap between
+    #: unburned ground and the cooling burned area (the weak threshold sits in its middle).
+    gap_empty_frac: float = 0.02
+    #: Without calibration, a hot class fewer than this many cool-class standard deviations
+    #: above the cool mean is no separate mode: the frame holds no fire.
     min_separation: float = 6.0
     #: Structuring-element radius r of the open–close, in GSD multiples.
     morph_radius_gsd: float = 1.0
@@ -73,7 +78,7 @@ class PipelineConfig:
     #: across the front, sampled at ``band_step_px``; along it the front is smooth at this scale).
     arc_step_px: float = 2.0
     #: Half-width of the band searched for RGB edges around the thermal boundary, GSD multiples.
-    band_half_width_gsd: float = 4.5
+    band_half_width_gsd: float = 3.0
     #: Sample spacing across the band, thermal pixels; 0 = one RGB pixel (the RGB's native
     #: resolution, from the homography's scale), clamped to [0.25, 1].
     band_step_px: float = 0.0
@@ -85,7 +90,7 @@ class PipelineConfig:
 
     # --- D. Fuse ------------------------------------------------------------------------------
     #: Gate d_g = c_g·GSD: RGB edges farther than this from the thermal boundary are ignored.
-    gate_gsd: float = 4.0
+    gate_gsd: float = 2.0
     #: Minimum edge confidence C_e (0..1) for an edge pixel to support the boundary.
     tau_e: float = 0.35
     #: Magnitude at which edge confidence saturates to 1 (Sobel units).

@@ -23,7 +23,8 @@ from .state import PipelineState, blend_vertices
 __all__ = ["Pipeline", "ThermalFront", "thermal_front"]
 
 #: Offsets searched for the thermal threshold crossing around the mask contour (thermal px).
-_CROSSING_OFFSETS = band.band_offsets(half_width_px=2.0, step_px=0.5)
+#: Offsets (thermal px, + outwards) searched for the half-maximum crossing around the contour.
+_CROSSING_OFFSETS = np.arange(-4.0, 2.01, 0.5, dtype=np.float32)
 
 
 @dataclass(frozen=True)
@@ -47,10 +48,10 @@ def _thresholds_counts(
 ) -> tuple[float, float] | None:
     """(strong, weak) thresholds in counts; None when the frame holds nothing hot.
 
-    strong: Otsu's t* on the cropped histogram. weak: Otsu again on the histogram cropped to
-    the cool class (levels <= t*), which separates unburned ground from the cooling burned
-    area, moved to the middle of the empty gap between the two (``valley_level``); when the
-    cool class holds a single mode there is nothing to separate and weak = strong.
+    strong: Otsu's t* on the cropped histogram. weak: in the histogram cropped to the cool
+    class (levels <= t*), the middle of the empty gap above the unburned-ground peak, which
+    separates unburned ground from the cooling burned area (``thermal.ambient_gap``); with no
+    such gap there is nothing to separate and weak = strong.
     Without calibration, a frame whose hot class is not ``min_separation`` cool-class
     deviations above the cool mean holds no fire.
     """
@@ -61,12 +62,9 @@ def _thresholds_counts(
     per_level = (hi - lo) / 255.0
     strong = lo + (t_level + 0.5) * per_level
     weak = strong
-    if t_level - c >= 3:
-        cool = hist[: t_level + 1]
-        t2_level, _ = thermal.otsu_threshold(cool, crop_bins=c)
-        if thermal.separation(cool, t2_level, crop_bins=c) >= cfg.min_separation:
-            level = thermal.valley_level(cool, c, t2_level)
-            weak = lo + (level + 0.5) * per_level
+    gap = thermal.ambient_gap(hist, c, t_level, empty_frac=cfg.gap_empty_frac)
+    if gap is not None:
+        weak = lo + (gap + 0.5) * per_level
     calibrated = counts_to_kelvin is not None and counts_to_kelvin[0] > 0
     if not calibrated and thermal.separation(hist, t_level, crop_bins=c) < cfg.min_separation:
         return None
@@ -91,11 +89,11 @@ def thermal_front(
 
     The mask is a double threshold on the temperature proxy, the same hysteresis idea as
     Canny's: Otsu's t* marks pixels that are surely fire (the burning front), and a weak
-    threshold (Otsu on the histogram cropped to the cool class) extends them over the
+    threshold (the gap above unburned ground in the cool class) extends them over the
     connected, cooling burned ground behind the front, which is part of the perimeter but
     often colder than t*. Warm ground not connected to a surely hot pixel (a sunlit rock) is
-    not fire. With
-    calibration both thresholds are floored at ``min_fire_temp_k``.
+    not fire. With calibration the thresholds are floored at ``min_seed_temp_k`` (strong) and
+    ``min_fire_temp_k`` (weak).
     """
     t0 = timer()
     lo, hi = sense.counts_range(
@@ -120,9 +118,8 @@ def thermal_front(
         strong_counts, weak_counts = found
         if counts_to_kelvin is not None and counts_to_kelvin[0] > 0:
             gain, offset = counts_to_kelvin
-            floor_counts = (cfg.min_fire_temp_k - offset) / gain
-            strong_counts = max(strong_counts, floor_counts)
-            weak_counts = max(weak_counts, floor_counts)
+            strong_counts = max(strong_counts, (cfg.min_seed_temp_k - offset) / gain)
+            weak_counts = max(weak_counts, (cfg.min_fire_temp_k - offset) / gain)
         strong_level = min(_to_level(strong_counts, lo, hi), 300.0)
         weak_level = min(_to_level(weak_counts, lo, hi), strong_level)
     logits = thermal.logits_from_proxy(
@@ -145,13 +142,13 @@ def thermal_front(
         pts = band.resample_closed(contour, step_px=cfg.arc_step_px, smooth=1)
         if len(pts) < 3:
             continue
-        on_border = band.border_mask(pts, (h, w), margin_px=0.75)
+        on_border = band.border_mask(pts, (h, w), margin_px=1.0)
         nrm = band.outward_normals(pts)
         mx, my = band.strip_maps(pts, nrm, _CROSSING_OFFSETS)
-        strip = band.sample_strip(logits, mx, my)
-        cross = band.threshold_crossing(strip, _CROSSING_OFFSETS, level=127.5)
+        strip = band.sample_strip(proxy, mx, my)
+        cross = band.half_max_crossing(strip, _CROSSING_OFFSETS, floor=weak_level)
         # the contour runs through the centres of the outermost mask pixels; without a
-        # crossing (a flat ramp) the edge is half a pixel further out
+        # crossing (a flat profile) the edge is half a pixel further out
         cross = np.where(np.isfinite(cross), cross, 0.5)
         b = pts + cross[:, None] * nrm
         b[on_border] = _snap_to_border(pts[on_border], (h, w))
@@ -162,7 +159,7 @@ def thermal_front(
     return ThermalFront(logits, mask, boundaries, normals, borders, state.threshold_counts)
 
 
-def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 0.75) -> np.ndarray:
+def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 1.0) -> np.ndarray:
     h, w = shape
     out = pts.copy()
     x, y = out[:, 0], out[:, 1]
@@ -448,10 +445,14 @@ class Pipeline:
             out = []
             for p in raw:
                 v = simplify.simplify_closed(p, sp)
-                v = blend_vertices(
+                # vertices on the image border stay exactly there (the filled perimeter must
+                # reach the border pixels); the others are smoothed across frames
+                fixed = (v[:, 0] <= 0) | (v[:, 0] >= w - 1) | (v[:, 1] <= 0) | (v[:, 1] >= h - 1)
+                blended = blend_vertices(
                     v, state.polylines_px, alpha=cfg.vertex_ema, gate_px=rp.vertex_gate_px
                 )
-                out.append(_clip(v, w, h))
+                blended[fixed] = v[fixed]
+                out.append(_clip(blended, w, h))
             state.polylines_px = out
         timings["simplify"] = (timer() - t0) * 1e3
         all_conf = np.concatenate(confs) if confs else np.zeros(0)

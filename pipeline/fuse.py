@@ -53,7 +53,7 @@ class FuseParams:
     max_offset_step_px: float
     bridge_gap_samples: int
     use_direction_table: bool = True
-    prior_slope: float = 0.5
+    prior_slope: float = 0.8
 
 
 def edge_candidates(

@@ -198,16 +198,28 @@ def enforce_min_segment(points: np.ndarray, locked: np.ndarray, *, min_len: floa
 
 
 def prune_angles(
-    points: np.ndarray, locked: np.ndarray, *, min_turn_deg: float, min_interior_deg: float
+    points: np.ndarray,
+    locked: np.ndarray,
+    *,
+    min_turn_deg: float,
+    min_interior_deg: float,
+    eps: float = np.inf,
 ) -> np.ndarray:
-    """Remove near-collinear vertices and needle spikes from a closed polyline (unless locked)."""
+    """Remove near-collinear vertices and needle spikes from a closed polyline (unless locked).
+
+    A vertex turning less than ``min_turn_deg`` goes only if it lies within ``eps`` of the chord
+    of its neighbours (so the RDP bound survives on gently curving fronts); a needle spike
+    (interior angle below ``min_interior_deg``) is noise and always goes.
+    """
     pts = points
     lock = locked
     for _ in range(3):  # removing one vertex changes its neighbours' angles; a few passes suffice
         if len(pts) <= 3:
             break
-        turn = _turn_deg(np.roll(pts, 1, 0), pts, np.roll(pts, -1, 0))
-        drop = ((turn < min_turn_deg) | (turn > 180.0 - min_interior_deg)) & ~lock
+        prev, nxt = np.roll(pts, 1, 0), np.roll(pts, -1, 0)
+        turn = _turn_deg(prev, pts, nxt)
+        flat = (turn < min_turn_deg) & (_segment_distances(pts, prev, nxt) <= eps)
+        drop = (flat | (turn > 180.0 - min_interior_deg)) & ~lock
         # never drop two neighbours in one pass (their removal criteria interact)
         drop &= ~np.roll(drop, 1)
         if not drop.any() or len(pts) - int(drop.sum()) < 3:
@@ -252,6 +264,7 @@ def simplify_closed(points: np.ndarray, params: SimplifyParams) -> np.ndarray:
             locked,
             min_turn_deg=params.min_turn_deg,
             min_interior_deg=params.min_interior_deg,
+            eps=eps,
         )
         if len(v) <= params.max_vertices:
             return v

@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 __all__ = [
+    "ambient_gap",
     "class_stats",
     "ema_logits",
     "fill_holes",
@@ -35,7 +36,6 @@ __all__ = [
     "region_has_seed",
     "separation",
     "structuring_element",
-    "valley_level",
 ]
 
 #: Logit value of the decision boundary (mask = logits >= LOGIT_HALF).
@@ -71,20 +71,30 @@ def separation(hist: np.ndarray, t: int, *, crop_bins: int = 0) -> float:
     return (mu1 - mu0) / max(sigma0, 1.0)
 
 
-def valley_level(hist: np.ndarray, lo: int, hi: int, *, smooth_bins: int = 5) -> int:
-    """Middle of the flat bottom of the smoothed histogram between its peak in [lo, hi] and hi.
+def ambient_gap(
+    hist: np.ndarray, lo: int, hi: int, *, empty_frac: float = 0.02, smooth_bins: int = 5
+) -> int | None:
+    """Middle of the first near-empty run of levels above the histogram's peak in [lo, hi].
 
-    Two modes separated by a gap (unburned ground and the cooling burned area) leave a run of
-    near-empty bins between them; its middle is the threshold least sensitive to either mode's
-    spread, where Otsu's split of unequal modes leans towards the smaller one.
+    The peak of the cool class is the unburned ground; the burned area, cooling but still
+    warmer, forms a second population above a gap. The middle of that gap is the threshold
+    least sensitive to either population's spread (Otsu's split of two unequal populations
+    leans into the smaller one). "Near-empty" is at most ``empty_frac`` of the peak, on the
+    histogram smoothed over ``smooth_bins`` levels. None when no such gap exists below ``hi``.
     """
     h = np.convolve(np.asarray(hist, dtype=np.float64), np.ones(smooth_bins) / smooth_bins, "same")
+    if hi <= lo:
+        return None
     peak = lo + int(np.argmax(h[lo : hi + 1]))
-    seg = h[peak : hi + 1]
-    if len(seg) == 0:
-        return hi
-    floor = float(seg.min()) + 0.02 * float(h[peak])
-    return int(np.median(np.flatnonzero(seg <= floor))) + peak
+    if h[peak] <= 0:
+        return None
+    empty = h[peak : hi + 1] <= empty_frac * h[peak]
+    if not empty.any():
+        return None
+    start = int(np.argmax(empty))
+    run = empty[start:]
+    length = int(np.argmin(run)) if not run.all() else len(run)
+    return peak + start + (length - 1) // 2
 
 
 def histogram(proxy: np.ndarray, levels: int = 256) -> np.ndarray:
