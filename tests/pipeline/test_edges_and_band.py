@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -91,3 +92,23 @@ def test_strip_maps_follow_the_homography():
 def test_border_samples_are_flagged():
     pts = np.array([[0.0, 5.0], [3.0, 3.0], [9.0, 2.0], [4.0, 7.0]])
     assert band.border_mask(pts, (8, 10)).tolist() == [True, False, True, True]
+
+
+def test_half_max_crossing_finds_the_edge_of_a_hot_blurred_step_not_its_halo():
+    offsets = np.arange(-4.0, 2.01, 0.5, dtype=np.float32)
+    # inside 250, outside 10, the step at offset -1.0 blurred linearly over ±1 px: the
+    # half-maximum (130) is crossed at -1.0 although a low threshold (40) is crossed further out
+    profile = np.interp(offsets, [-2.0, 0.0], [250.0, 10.0]).astype(np.float32)
+    strip = np.repeat(profile[:, None], 4, axis=1)
+    x = band.half_max_crossing(strip, offsets, floor=40.0)
+    assert np.allclose(x, -1.0, atol=1e-6)
+    low = band.threshold_crossing(strip, offsets, level=40.0)
+    assert np.all(low > -0.5)
+
+
+def test_half_max_crossing_never_goes_below_the_floor():
+    offsets = np.arange(-4.0, 2.01, 0.5, dtype=np.float32)
+    profile = np.interp(offsets, [-2.0, 0.0], [60.0, 10.0]).astype(np.float32)
+    x = band.half_max_crossing(profile[:, None], offsets, floor=50.0)
+    # the half maximum (35) is below the floor: the floor's crossing (-1.6) is used
+    assert x[0] == pytest.approx(-1.6, abs=1e-6)

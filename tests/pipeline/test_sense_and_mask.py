@@ -152,3 +152,31 @@ def test_small_regions_are_dropped_by_area():
     mask[5:7, 5:7] = 255
     contours = thermal.outer_contours(mask, min_area_px=10)
     assert len(contours) == 1
+
+
+def test_ambient_gap_sits_between_unburned_ground_and_burned_area():
+    hist = np.zeros(256)
+    hist[40:60] = 1000.0  # unburned ground
+    hist[90:140] = 50.0  # cooling burned area, above an empty gap
+    gap = thermal.ambient_gap(hist, 1, 200)
+    assert 60 < gap < 90
+    assert abs(gap - 75) <= 3
+
+
+def test_ambient_gap_is_none_for_a_single_population():
+    rng = np.random.default_rng(2)
+    img = np.clip(rng.normal(100, 10, (200, 200)), 0, 255).astype(np.uint8)
+    hist = thermal.histogram(img)
+    t, _ = thermal.otsu_threshold(hist, crop_bins=1)
+    assert thermal.ambient_gap(hist, 1, t) is None
+
+
+def test_region_seed_test_is_exact_per_region():
+    mask = np.zeros((60, 60), np.uint8)
+    cv2.rectangle(mask, (5, 5), (25, 25), 255, -1)
+    cv2.rectangle(mask, (35, 35), (55, 55), 255, -1)
+    seed = np.zeros_like(mask)
+    seed[40, 40] = 255
+    contours = thermal.outer_contours(mask)
+    flags = sorted(thermal.region_has_seed(c, seed) for c in contours)
+    assert flags == [False, True]
