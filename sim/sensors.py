@@ -72,7 +72,10 @@ class FramePair:
     thermal_to_rgb : ndarray (3, 3) float64
         Homography, thermal pixels -> RGB pixels (boresighted cameras).
     thermal_frozen : bool
-        True while a flat-field correction freezes the thermal image (it repeats).
+        True while a flat-field correction freezes the thermal image (it repeats the first
+        frame rendered in that correction); the truth masks still describe ``pose`` and ``t_s``.
+    rgb_gsd_m : float
+        RGB ground sample distance at the pose's altitude.
     """
 
     thermal_counts: np.ndarray

@@ -1,8 +1,12 @@
 """The world: a pure function of (scenario, seed, t).
 
 Construction computes, once per ``(scenario, seed)``, the ground rasters and the fire's
-arrival-time raster (cached on disk under ``$EMBERLINE_CACHE`` or ``~/.cache/emberline``,
-keyed by a hash of the knobs they depend on, so that many processes share one solve). Every
+arrival-time raster (1-2.5 s on one core). They are cached on disk under ``$EMBERLINE_CACHE``
+(default ``~/.cache/emberline``; ``EMBERLINE_CACHE=""`` disables), keyed by a hash of the knobs
+they depend on and :data:`MODEL_VERSION`, written atomically under a file lock so that many
+processes starting together share one solve, read back memory-mapped (a few ms, pages shared
+between processes), and pruned to the ``$EMBERLINE_CACHE_KEEP`` (default 24) most recent
+worlds of about 100 MB each. Every
 query at a time ``t`` is then cheap: a cell is *unburned* while ``t < arrival``, *burning*
 for ``residence_s`` after arrival and *burned* (cooling exponentially) afterwards. The
 evaluation reference is the region ``arrival <= t`` (burning or burned).
