@@ -102,7 +102,12 @@ class AgentParams:
     def election_config(self) -> ElectionConfig:
         if self.election is not None:
             return self.election
-        return ElectionConfig(lease_s=self.lease_periods / self.guidance_hz)
+        lease_s = self.lease_periods / self.guidance_hz
+        return ElectionConfig(
+            lease_s=lease_s,
+            vouch_s=min(1.0, max(0.3, 2.2 / self.beacon_hz)),
+            max_silence_s=3.0 * lease_s,
+        )
 
 
 @dataclass

@@ -8,8 +8,12 @@ Rules (sans-I/O; time is an argument):
 * Two claimants of the same term are resolved by the lowest id: followers switch to the lower
   id, the higher-id claimant steps down when it hears the other. Hence the team converges on
   one leader even when loss lets two agents claim simultaneously.
-* A follower holds a *lease* on its leader: no valid guidance for ``lease_s`` (about three
-  guidance periods) or a liveliness loss of the leader means the leader is lost.
+* A follower holds a *lease* on its leader: nothing heard from it (guidance or LEADER beacon)
+  for ``lease_s`` (about three guidance periods) or a liveliness loss means the leader is lost.
+  A lapsed lease is only a suspicion while a peer that still hears the leader vouches for it
+  (a fresh NOMINAL/DEGRADED beacon following the same leader and term): one follower's loss
+  burst must not depose a healthy leader. Suspects beacon HANDOVER, so they never vouch for
+  each other, and a dead leader is confirmed about ``vouch_s`` after the last lease lapses.
 * A leader whose health is below ``weak_health`` resigns on purpose when a healthier peer is
   alive: it stops leading and advertises HANDOVER, which followers treat like a lost leader.
 * Reselection ranks the alive candidates (heard within ``alive_s``, health at least
@@ -26,7 +30,7 @@ __all__ = ["ElectionConfig", "Leadership", "PeerView", "rank_candidates"]
 
 NO_LEADER = 255
 ROLE_FOLLOWER, ROLE_LEADER, ROLE_CANDIDATE = 0, 1, 2
-MODE_HANDOVER = 2
+MODE_NOMINAL, MODE_DEGRADED, MODE_HANDOVER = 0, 1, 2
 TERM_MOD = 1 << 16
 
 
@@ -42,6 +46,10 @@ class ElectionConfig:
     resign_hold_s: float = 5.0
     #: a leader resigns only after its health stayed below ``weak_health`` this long
     weak_hold_s: float = 2.0
+    #: a peer's beacon vouches for the leader (it still hears it) for this long
+    vouch_s: float = 0.45
+    #: ... but no vouching keeps a silent leader for longer than this
+    max_silence_s: float = 4.5
 
 
 @dataclass
@@ -100,6 +108,8 @@ class Leadership:
         self.lost_term: int = 0
         self.resigned_at_s: float | None = None
         self._weak_since_s: float | None = None
+        self.lost_reason = ""
+        self._confirmed_s: float | None = None
         self.peers: dict[int, PeerView] = {}
         self.changes: list[tuple[str, int, int, int]] = []  # (reason, old_role, term, leader)
 
@@ -189,6 +199,17 @@ class Leadership:
                 self._leader_lost(now_s, "lease_expired")
             else:
                 return
+        # Leader silent: while a peer that still hears it vouches for it, this is our own
+        # loss burst, not a dead leader; keep following the propagated estimate.
+        if (
+            self.lost_reason == "lease_expired"
+            and now_s - self.last_guidance_s <= cfg.max_silence_s
+            and self._vouched(now_s)
+        ):
+            self._confirmed_s = None
+            return
+        if self._confirmed_s is None:
+            self._confirmed_s = now_s
         # Leader lost: rank and maybe claim.
         candidates = {i: p.health for i, p in self.alive_peers(now_s).items()}
         candidates[self.my_id] = my_health
@@ -199,7 +220,7 @@ class Leadership:
         if self.my_id not in ranking:
             return
         rank = ranking.index(self.my_id)
-        if now_s - self.lost_since_s >= rank * cfg.claim_backoff_s:
+        if now_s - self._confirmed_s >= rank * cfg.claim_backoff_s:
             self.lost_since_s = None
             self.lost_leader = None
             self._set(ROLE_LEADER, (self.term + 1) % TERM_MOD, self.my_id, "claimed")
@@ -214,7 +235,23 @@ class Leadership:
 
     # ---- internals ------------------------------------------------------------------------
 
+    def _vouched(self, now_s: float) -> bool:
+        """A fresh beacon from a follower of our leader, in our term, that is not itself in
+        HANDOVER (nor AVOID/SAFE_HOLD, which hide it): that peer still hears the leader."""
+        for p in self.peers.values():
+            if (
+                now_s - p.last_heard_s <= self.config.vouch_s
+                and p.role == ROLE_FOLLOWER
+                and p.term == self.term
+                and p.leader == self.leader
+                and p.mode in (MODE_NOMINAL, MODE_DEGRADED)
+            ):
+                return True
+        return False
+
     def _leader_lost(self, now_s: float, reason: str) -> None:
+        self.lost_reason = reason
+        self._confirmed_s = None
         self.lost_since_s = now_s
         self.lost_leader = self.leader
         self.lost_term = self.term

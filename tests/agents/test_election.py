@@ -33,8 +33,9 @@ def test_lease_expiry_then_best_candidate_claims_next_term():
     b.on_state(1, state(0, health=0.9), 0.4)
     a.tick(1.0, 0.9)
     assert not a.is_leader and a.has_valid_leader(1.0)
-    a.on_state(2, state(0, health=0.8), 1.8)  # peers keep beaconing, the leader is silent
-    b.on_state(1, state(0, health=0.9), 1.8)
+    # Peers keep beaconing, the leader is silent; they lost it too (HANDOVER beacons).
+    a.on_state(2, state(0, health=0.8, mode=2), 1.8)
+    b.on_state(1, state(0, health=0.9, mode=2), 1.8)
     a.tick(2.0, 0.9)  # lease (1.5 s) expired at 1.9 s
     b.tick(2.0, 0.8)
     assert a.is_leader and a.term == 1
@@ -121,4 +122,27 @@ def test_liveliness_loss_of_the_leader_starts_reselection_at_once():
     f.on_peer_lost(0, 0.6)
     assert f.in_handover and not f.has_valid_leader(0.6)
     f.tick(0.6, 0.9)
+    assert f.is_leader and f.term == 1
+
+
+def test_a_lapsed_lease_is_only_a_suspicion_while_a_peer_still_hears_the_leader():
+    f = Leadership(my_id=1, start_leader=0, config=CFG)
+    f.on_guidance(0, guidance(0), 0.0)
+    for t in (1.6, 1.8, 2.0, 2.2):
+        f.on_state(2, state(0, leader=0, mode=0, health=0.99), t)  # peer 2 still follows 0
+        f.tick(t + 0.01, 0.9)
+    assert f.in_handover and not f.is_leader  # suspicious, but no claim
+    f.on_guidance(0, guidance(0), 2.3)  # the burst ends
+    assert not f.in_handover and f.leader == 0 and f.term == 0
+
+
+def test_vouching_never_keeps_a_silent_leader_beyond_max_silence():
+    cfg = ElectionConfig(lease_s=1.5, vouch_s=0.45, max_silence_s=3.0)
+    f = Leadership(my_id=1, start_leader=0, config=cfg)
+    f.on_guidance(0, guidance(0), 0.0)
+    t = 1.6
+    while t < 3.2:
+        f.on_state(2, state(0, leader=0, mode=0, health=0.5), t)
+        f.tick(t + 0.01, 0.9)
+        t += 0.2
     assert f.is_leader and f.term == 1
