@@ -13,14 +13,17 @@ lives in `codec.layout`. The stream layout, per polyline, most significant bit f
       width_y  5 bits           W_y
       K-1 times: code_x  W_x bits, zigzag(r_i) where r_i = d_i (order 1) or d_i - d_{i-1}
                                  (order 2, r_1 = d_1), d_i = x_i - x_{i-1}; the all-ones code
-                                 2**W_x - 1 is an escape followed by zigzag(r_i) as varlen
+                                 2**W_x - 1 marks an outlier (escape)
                  code_y  W_y bits, likewise
+      per escape, in step order (x before y): zigzag(r_i) as varlen
 
 then zero bits up to the next byte boundary. ``varlen(z)`` is B = bit_length(z + 1) in 5 bits
 followed by the B - 1 bits of z + 1 below its leading one: 4 + B bits for any z < 2**31.
 
 The widths are chosen per polyline and per axis to minimise the bit count: a rare long step
-(a jump across a gap in the front) is escaped instead of widening every step.
+(a jump across a gap in the front) is escaped instead of widening every step. The outliers
+follow the fixed-width block (as in patched frame-of-reference coding), so that the block
+keeps a fixed stride and the decoder reads it in one pass.
 """
 
 from __future__ import annotations
@@ -75,16 +78,16 @@ def _unzigzag_table(width: int) -> list[int]:
 _TABLE_MAX_WIDTH = 12
 
 
-#: Steps read per bulk run; a run stops early at an escape, so this bounds the work wasted
-#: per escape.
-_RUN = 32
-
-
-def _index_or(codes: list[int], code: int, default: int) -> int:
-    try:
-        return codes.index(code)
-    except ValueError:
-        return default
+def _read_block(
+    acc: int, pos: int, end: int, n: int, wy: int, step: int
+) -> tuple[list[int], list[int]]:
+    """The n fixed-width (x, y) code pairs in bits [end, pos) of acc, first pair highest."""
+    if step == 0:
+        return [0] * n, [0] * n
+    chunk = (acc >> end) & ((1 << (pos - end)) - 1)
+    mask = (1 << step) - 1
+    pairs = [(chunk >> s) & mask for s in range(pos - end - step, -1, -step)]
+    return list(map(rshift, pairs, repeat(wy))), list(map(and_, pairs, repeat((1 << wy) - 1)))
 
 
 def _cells(codes: list[int], width: int, start: int, order: int) -> list[int]:
@@ -189,15 +192,24 @@ def pack_polylines(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> bytes
         acc = (((acc << WIDTH_BITS) | wx) << WIDTH_BITS) | wy
         ex = (1 << wx) - 1
         ey = (1 << wy) - 1
+        wxy = wx + wy
         if max(zx) < ex and max(zy) < ey:
-            # No escapes: one shift per vertex.
-            wxy = wx + wy
-            for a, b in zip(zx, zy, strict=False):
+            for a, b in zip(zx, zy, strict=True):
                 acc = (acc << wxy) | (a << wy) | b
             continue
-        for a, b in zip(zx, zy, strict=False):
-            acc = acc << wx | a if a < ex else _put_varlen(acc << wx | ex, a)
-            acc = acc << wy | b if b < ey else _put_varlen(acc << wy | ey, b)
+        # The block holds the escape code in place of an outlier; the outliers follow the
+        # block as varlens, in step order (x before y), so the block keeps a fixed stride.
+        outliers = []
+        for a, b in zip(zx, zy, strict=True):
+            if a >= ex:
+                outliers.append(a)
+                a = ex
+            if b >= ey:
+                outliers.append(b)
+                b = ey
+            acc = (acc << wxy) | (a << wy) | b
+        for z in outliers:
+            acc = _put_varlen(acc, z)
     pad = -nbits % 8
     return (acc << pad).to_bytes((nbits + pad) // 8, "big")
 
@@ -262,53 +274,22 @@ def unpack_polylines(
         ex = (1 << wx) - 1
         ey = (1 << wy) - 1
         step = wx + wy
-        pair_mask = (1 << step) - 1
-        codes_x: list[int] = []
-        codes_y: list[int] = []
-        left = k - 1  # steps still to read
-        while left:
-            if step:
-                # Read a run of steps as if none were escaped: right up to the first all-ones
-                # code, which marks the first escape at its true position.
-                n = min(left, _RUN)
-                end = pos - n * step
-                if end < 0:
-                    raise DecodeError(f"polyline {index}: steps truncated")
-                chunk = (acc >> end) & ((1 << (pos - end)) - 1)
-                pairs = [(chunk >> s) & pair_mask for s in range(pos - end - step, -1, -step)]
-                run_x = list(map(rshift, pairs, repeat(wy)))
-                run_y = list(map(and_, pairs, repeat(ey)))
-                run = min(_index_or(run_x, ex, n), _index_or(run_y, ey, n))
-                if run == n:
-                    codes_x += run_x
-                    codes_y += run_y
-                    pos = end
-                    left -= n
-                    continue
-                codes_x += run_x[:run]
-                codes_y += run_y[:run]
-                pos -= run * step
-                left -= run
-            # One step, escapes included.
-            pos -= wx
-            if pos < 0:
-                raise DecodeError(f"polyline {index}: steps truncated")
-            a = (acc >> pos) & ex
-            if a == ex:
-                a = varlen()
-                if a < ex:
+        end = pos - (k - 1) * step
+        if end < 0:
+            raise DecodeError(f"polyline {index}: {k} vertices do not fit in the data")
+        codes_x, codes_y = _read_block(acc, pos, end, k - 1, wy, step)
+        pos = end
+        if ex in codes_x or ey in codes_y:
+            # Patch the escape codes with the outliers that follow the block, in step order.
+            slots = sorted(
+                [(i, 0) for i, c in enumerate(codes_x) if c == ex]
+                + [(i, 1) for i, c in enumerate(codes_y) if c == ey]
+            )
+            for i, axis in slots:
+                z = varlen()
+                if z < (ey if axis else ex):
                     raise DecodeError(f"polyline {index}: escaped step fits the width")
-            pos -= wy
-            if pos < 0:
-                raise DecodeError(f"polyline {index}: steps truncated")
-            b = (acc >> pos) & ey
-            if b == ey:
-                b = varlen()
-                if b < ey:
-                    raise DecodeError(f"polyline {index}: escaped step fits the width")
-            codes_x.append(a)
-            codes_y.append(b)
-            left -= 1
+                (codes_y if axis else codes_x)[i] = z
         out.append((closed, _cells(codes_x, wx, x0, order), _cells(codes_y, wy, y0, order)))
     used = total - pos
     pad = -used % 8

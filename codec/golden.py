@@ -85,7 +85,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             polylines=(_FRONT, _GAPPED),
         ),
         False,
-        "110002ffffffffffff000300fa02ee002710001388001f404000ff6a02c04324a0637891f46a57358039d0470213232ab31bd367e8dd8b52be6f",
+        "110002ffffffffffff000300fa02ee002710001388001f404000ff6a02c04324a0637891f46a57358039d0470213232ab31bff16a53668dc052e",
     ),
     GoldenVector(
         "guidance-signed",
