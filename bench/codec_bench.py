@@ -238,10 +238,11 @@ def sizes(front: Front) -> dict[str, float]:
 
 
 def _per_call_us(fn: Callable[[], object], loops: int) -> float:
-    t0 = time.perf_counter()
+    """CPU time per call: on a shared machine, wall time mostly measures the neighbours."""
+    t0 = time.process_time_ns()
     for _ in range(loops):
         fn()
-    return (time.perf_counter() - t0) / loops * 1e6
+    return (time.process_time_ns() - t0) / loops / 1000
 
 
 def _stats(samples: list[float]) -> dict[str, float]:
@@ -355,7 +356,7 @@ def print_report(result: dict[str, object]) -> None:
         f"{result['payload_vs_google_total']:.3f}; "
         f"{result['bits_per_vertex_total']:.1f} bits/vertex"
     )
-    print(f"\ntiming, µs per call, median / p95 of {result['samples']} interleaved samples")
+    print(f"\ntiming, CPU µs per call, median / p95 of {result['samples']} interleaved samples")
     print(
         f"{'K':>5}{'encode':>15}{'decode':>15}{'enc+dec':>15}{'encoded_size':>15}"
         f"{'polyline e+d':>15}{'ratio':>7}"
