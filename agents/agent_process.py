@@ -56,12 +56,25 @@ class AgentProcessOptions:
     formation: str = "offset"
     duration_s: float | None = None
     parent_pid: int | None = None
+    #: OpenCV threads in this process (None: OpenCV's default, one per core).
+    cv_threads: int | None = 1
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
 
 def mission_now_s(epoch_unix_s: float) -> float:
     """Mission time: seconds since the shared epoch on this host's wall clock."""
     return time.time() - epoch_unix_s
+
+
+def _limit_threads(n_threads: int | None) -> None:
+    # Many agent processes share a few cores: OpenCV's own thread pool in each would only
+    # oversubscribe them and delay everybody's receive thread.
+    if n_threads is None:
+        return
+    with contextlib.suppress(ImportError):
+        import cv2
+
+        cv2.setNumThreads(int(n_threads))
 
 
 def _die_with_parent(parent_pid: int | None) -> None:
@@ -120,6 +133,7 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
     # The pump thread stamps arrivals; a short GIL switch interval keeps a busy step (the
     # leader's perception) from delaying that stamp by the default 5 ms.
     sys.setswitchinterval(0.0005)
+    _limit_threads(opts.cv_threads)
     stop = _Stop()
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
@@ -132,6 +146,7 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
         seed=opts.seed,
         mode=opts.mode,
         subscriptions=RADIO_SUBSCRIPTIONS,
+        wake_on=URGENT_KEYS,
     )
     stop.wake = bus.interrupt
     try:

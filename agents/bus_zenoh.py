@@ -143,6 +143,10 @@ class ZenohBus(Bus):
         Declare the token ``emberline/<swarm>/alive/<agent_id>`` (an observer may not).
     scouting : bool
         Multicast scouting.
+    wake_on : sequence of str or None
+        The subscriptions whose arrivals wake :meth:`wait` (None: all). An agent wakes on
+        guidance only and collects beacons at its next scheduled step, which halves the
+        wake-ups of a large team.
     """
 
     def __init__(
@@ -159,6 +163,7 @@ class ZenohBus(Bus):
         capacity: int = 4096,
         liveliness: bool = True,
         scouting: bool = False,
+        wake_on: Sequence[str] | None = None,
     ) -> None:
         import zenoh
 
@@ -219,9 +224,12 @@ class ZenohBus(Bus):
         )
         self._pumps = [
             threading.Thread(
-                target=self._pump, args=(sub.handler,), name=f"zenoh-pump-{self._id}", daemon=True
+                target=self._pump,
+                args=(sub.handler, wake_on is None or expr in wake_on),
+                name=f"zenoh-pump-{self._id}-{expr}",
+                daemon=True,
             )
-            for sub in self._subscribers
+            for sub, expr in zip(self._subscribers, subscriptions, strict=True)
         ]
         for pump in self._pumps:
             pump.start()
@@ -365,7 +373,7 @@ class ZenohBus(Bus):
         self._publishers[key] = publisher
         return publisher
 
-    def _pump(self, handler: Any) -> None:
+    def _pump(self, handler: Any, wakes: bool) -> None:
         while True:
             try:
                 sample = handler.recv()
@@ -376,7 +384,8 @@ class ZenohBus(Bus):
                 if len(self._queue) == self._queue.maxlen:
                     self.stats["overflow"] += 1
                 self._queue.append((arrival_ns, sample))
-            self._wake.set()
+            if wakes:
+                self._wake.set()
 
     def _parse(self, sample: Any, arrival_ns: int) -> Delivery | None:
         self.stats["received"] += 1

@@ -213,8 +213,13 @@ class SwarmLauncher:
 
     def _popen(self, name: str, argv: list[str]) -> _Child:
         cmd = [sys.executable, "-m", "agents.cli", *argv, "--parent-pid", str(os.getpid())]
+        env = dict(os.environ)
+        # N processes share a few cores: per-process BLAS thread pools only oversubscribe them.
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.setdefault(var, "1")
         popen = subprocess.Popen(
             cmd,
+            env=env,
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=self._log_file(name),
