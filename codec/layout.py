@@ -147,7 +147,7 @@ class _Inline(Adapter):
     construct reaches an uncompilable subconstruct through several generic calls per field;
     here a subclass gives its conversion as an expression (`_encode_expr`, `_decode_expr`)
     around the integer field's own compiled read, and the write packs the integer directly.
-    ``_encode`` / ``_decode`` evaluate the same expressions for uncompiled use.
+    ``_encode`` / ``_decode`` call the same helpers for uncompiled use.
     """
 
     def _encode_expr(self, value: str) -> str:
@@ -155,12 +155,6 @@ class _Inline(Adapter):
 
     def _decode_expr(self, raw: str) -> str:
         raise NotImplementedError
-
-    def _encode(self, obj, context, path):
-        return eval(self._encode_expr("obj"), _helper_namespace(), {"obj": obj})
-
-    def _decode(self, obj, context, path):
-        return eval(self._decode_expr("obj"), _helper_namespace(), {"obj": obj})
 
     def _emitparse(self, code):
         code.append(_HELPERS)
@@ -177,17 +171,6 @@ class _Inline(Adapter):
                 f"def {pack}(v): return v.to_bytes({sub.length}, 'big', signed={sub.signed})"
             )
         return f"(io.write({pack}({self._encode_expr('obj')})), obj)[1]"
-
-
-def _helper_namespace() -> dict:
-    return {
-        "quantize": quantize,
-        "_index_in": _index_in,
-        "_in_range": _in_range,
-        "_wrap_angle": _wrap_angle,
-        "_status_byte": _status_byte,
-        "_status_fields": _status_fields,
-    }
 
 
 class Fixed(_Inline):
@@ -212,6 +195,12 @@ class Fixed(_Inline):
             return f"({raw} / {self.per_unit})"
         return f"(_in_range({raw}, {self.lo}, {self.hi}, {self.field!r}) / {self.per_unit})"
 
+    def _encode(self, obj, context, path):
+        return quantize(obj, self.field, self.per_unit, self.lo, self.hi, self.unit)
+
+    def _decode(self, obj, context, path):
+        return _in_range(obj, self.lo, self.hi, self.field) / self.per_unit
+
 
 class Ranged(_Inline):
     """An integer field with a range narrower than (or equal to) its wire type's."""
@@ -231,6 +220,12 @@ class Ranged(_Inline):
             return raw
         return f"_in_range({raw}, {self.lo}, {self.hi}, {self.field!r})"
 
+    def _encode(self, obj, context, path):
+        return _index_in(obj, self.field, self.lo, self.hi)
+
+    def _decode(self, obj, context, path):
+        return _in_range(obj, self.lo, self.hi, self.field)
+
 
 class Angle(_Inline):
     """A heading in 2**16 steps per turn (0.0055 deg); any finite value, sent wrapped."""
@@ -245,6 +240,12 @@ class Angle(_Inline):
     def _decode_expr(self, raw: str) -> str:
         return f"({raw} * {math.pi / 32768!r})"
 
+    def _encode(self, obj, context, path):
+        return _wrap_angle(obj, self.field)
+
+    def _decode(self, obj, context, path):
+        return obj * (math.pi / 32768)
+
 
 class StatusBits(_Inline):
     """role (bits 7-6), mode (bits 5-3), gnss (bits 2-1), bit 0 reserved (0), in one byte."""
@@ -254,6 +255,12 @@ class StatusBits(_Inline):
 
     def _decode_expr(self, raw: str) -> str:
         return f"_status_fields({raw})"
+
+    def _encode(self, obj, context, path):
+        return _status_byte(obj)
+
+    def _decode(self, obj, context, path):
+        return _status_fields(obj)
 
 
 class DeltaPolylines(_Construct):

@@ -41,3 +41,18 @@ def test_spec_quotes_the_golden_key() -> None:
     text = SPEC.read_text(encoding="utf-8")
     assert f"key id {GOLDEN_KEY.key_id}" in text
     assert GOLDEN_KEY.secret.decode() in text
+
+
+@pytest.mark.parametrize(
+    "vector", [v for v in GOLDEN_VECTORS if not v.signed], ids=lambda v: v.name
+)
+def test_declared_layout_and_its_compiled_form_agree_on_golden_vectors(vector) -> None:
+    from codec import frame
+
+    layout, fields = frame._fields(vector.message)
+    fields["flags"] = 0
+    declared = layout.defersubcon  # the construct Struct before .compile()
+    body = bytes.fromhex(vector.hex)[:-2]
+    assert declared.build(fields) == body
+    convert = frame._LAYOUTS[body[0] & 0x0F][1]
+    assert convert(declared.parse(body)) == convert(layout.parse(body)) == vector.message
