@@ -49,7 +49,9 @@ def health_score(
     b = min(1.0, max(0.0, (battery_frac - 0.15) / 0.35))  # full credit above 50 %
     g = GNSS_FACTOR.get(int(gnss_status), 0.25)
     link = min(1.0, max(0.05, link_quality))
-    p = min(1.0, max(0.05, perception_confidence))
+    # Perception counts, but never alone decides a handover: smoke lowers every camera's
+    # confidence alike, and a leader swap would not help.
+    p = min(1.0, max(0.3, perception_confidence))
     score = b**weights.battery * g**weights.gnss * link**weights.link * p**weights.perception
     return float(min(1.0, max(0.0, score)))
 

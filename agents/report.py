@@ -270,12 +270,15 @@ def summarize(
 
     Parameters
     ----------
-    truth_records : decoded ``truth/<id>`` records (any order, any agents).
+    truth_records : decoded ``truth/<id>`` records (any order, any agents); raw JSON payloads
+        are decoded first.
     events : the runtimes' event dicts (``t_s``, ``agent``, ``kind``, ...).
     scenario : sim.Scenario (or its name).
     world : sim.World for the perimeter figures (None skips them).
     kill : ``{"t_s", "agent"}`` when a leader was killed on purpose.
     """
+    if truth_records and isinstance(truth_records[0], bytes | str):
+        truth_records = load_truth(truth_records)
     tracks = tracks_by_agent(truth_records)
     # Formation geometry and buffers: as given, else as the runtimes recorded them.
     first = truth_records[0] if truth_records else {}
