@@ -78,11 +78,11 @@ class ZenohHarness:
     def stream(self, sender: Bus, key: str, payloads, receivers) -> dict[int, list[Delivery]]:
         """Publish ``payloads`` and return what each receiver got once all reached it.
 
-        Published in chunks, each waited for, because a burst of hundreds of express messages
+        Published in small chunks, each waited for, because a burst of express messages
         outruns Zenoh's drop-on-congestion queues (a radio link never carries such a burst).
         """
         got: dict[int, list[Delivery]] = {r.endpoint_id: [] for r in receivers}
-        chunk = 20
+        chunk = 5
         for start in range(0, len(payloads), chunk):
             for payload in payloads[start : start + chunk]:
                 sender.publish(key, payload)
