@@ -233,27 +233,28 @@ def _write_reports(args: argparse.Namespace, grid: TrialGrid, rows: list[dict], 
 
 
 class ProgressBar:
-    """A one-line progress bar with an ETA from the mean wall time of the runs done so far."""
+    """A one-line progress bar; the ETA extrapolates the wall time per run executed so far
+    (reused runs excluded), which also accounts for ``--jobs`` and for the machine's load."""
 
     def __init__(self, stream: TextIO, total: int, *, width: int = 24, clock=time.monotonic):
         self._stream, self._total, self._width, self._clock = stream, total, width, clock
         self._start = clock()
-        self._ran_s, self._ran = 0.0, 0
+        self._executed = 0
         self._tty = getattr(stream, "isatty", lambda: False)()
         self._failed = 0
 
     def update(self, done: int, total: int, trial: Trial, row: dict) -> None:
-        if not row.get("reused"):
-            self._ran += 1
-            self._ran_s += float(row.get("wall_s") or 0.0)
+        elapsed_s = self._clock() - self._start
+        self._executed += not row.get("reused")
         self._failed += row.get("status") != "ok"
         remaining = total - done
-        eta = "--" if self._ran == 0 else _fmt_duration(self._ran_s / self._ran * remaining)
+        per_run_s = elapsed_s / self._executed if self._executed else None
+        eta = "--" if per_run_s is None else _fmt_duration(per_run_s * remaining)
         filled = int(self._width * done / max(total, 1))
         bar = "#" * filled + "." * (self._width - filled)
         line = (
             f"[{bar}] {done}/{total} {100 * done / max(total, 1):3.0f}% "
-            f"elapsed {_fmt_duration(self._clock() - self._start)} ETA {eta} "
+            f"elapsed {_fmt_duration(elapsed_s)} ETA {eta} "
             f"failed {self._failed} | loss={trial.loss:g} burst={trial.burst:g} "
             f"beacon={trial.beacon_hz:g}Hz seed={trial.seed} {row.get('status')}"
         )

@@ -275,7 +275,7 @@ def test_progress_bar_shows_count_and_eta():
     bar.update(2, 4, trial, {"status": "crashed", "wall_s": 30.0, "reused": 0})
     first, second = stream.getvalue().splitlines()
     assert "1/4" in first and "ETA 0m30s" in first
-    assert "2/4" in second and "ETA 0m40s" in second and "failed 1" in second
+    assert "2/4" in second and "ETA 0m20s" in second and "failed 1" in second
 
 
 # -- the subprocess runner, against a stand-in for python ----------------------------------------
