@@ -52,8 +52,6 @@ HEADER_BITS = 2 + COUNT_BITS
 MAX_VERTICES = 1 << COUNT_BITS
 WIDTH_BITS = 5
 LENGTH_BITS = 5
-#: Largest zigzag value a varlen carries (B fits in 5 bits).
-MAX_ZIGZAG = (1 << 31) - 2
 
 #: (closed, xs, ys): vertex cells.
 GridPolyline = tuple[bool, list[int], list[int]]

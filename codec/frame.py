@@ -16,6 +16,7 @@ from functools import lru_cache
 
 from construct import ConstructError
 
+from codec.adapters import quantize
 from codec.bits import polylines_bit_count
 from codec.errors import DecodeError, EncodeError
 from codec.grid import MAX_POLYLINES, anchor_cell, to_grid
@@ -28,7 +29,6 @@ from codec.layout import (
     TYPE_GUIDANCE,
     TYPE_STATE,
     VERSION,
-    quantize,
 )
 from codec.messages import AuthKey, Guidance, Pose, State
 
@@ -60,8 +60,6 @@ _MIN_FRAME_BYTES = HEADER_BYTES + CRC_BYTES
 
 #: What ``key=`` accepts: an AuthKey, or the secret alone (its key id is then derived).
 Key = AuthKey | bytes | str
-
-_POSE_XY = ((1 << 23) - 1, "m")
 
 
 def crc16(data: bytes) -> int:
