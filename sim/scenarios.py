@@ -82,6 +82,8 @@ class Scenario:
     residence_s: float = 10.0  # flaming residence time (flame depth = ROS * residence)
     flame_hot_K: float = 1100.0  # temperature at the leading edge of the flames
     flame_cool_K: float = 720.0  # temperature at the trailing edge of the flames
+    preheat_K: float = 60.0  # unburned fuel just ahead of the flames is this much warmer
+    preheat_tau_s: float = 2.0  # preheating decays this long before arrival (ROS * tau ahead)
     char_residual_K: float = 22.0  # burned ground stays this much above ambient
     cool_tau_s: float = 90.0  # exponential cooling time constant of burned ground
     # --- scene --------------------------------------------------------------------------
@@ -122,6 +124,8 @@ class Scenario:
             ("preburn_s", self.preburn_s > 0.0, "> 0"),
             ("residence_s", self.residence_s > 0.0, "> 0"),
             ("cool_tau_s", self.cool_tau_s > 0.0, "> 0"),
+            ("preheat_tau_s", 0.0 <= self.preheat_tau_s <= 30.0, "in [0, 30]"),
+            ("preheat_K", self.preheat_K >= 0.0, ">= 0"),
             ("smoke_density", 0.0 <= self.smoke_density <= 1.0, "in [0, 1]"),
             ("glare", 0.0 <= self.glare <= 1.0, "in [0, 1]"),
             ("fuel_variation", 0.0 <= self.fuel_variation < 0.9, "in [0, 0.9)"),

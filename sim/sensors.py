@@ -47,7 +47,6 @@ COUNTS_GAIN_K = 0.02
 COUNTS_OFFSET_K = 200.0
 
 _LUT_DT_S = 0.05
-_LUT_T0_S = -1.0
 #: Burned ground first cools fast (flames out, embers) then slowly (``cool_tau_s``).
 _FAST_COOL_TAU_S = 8.0
 _FAST_COOL_FRAC = 0.65
@@ -161,6 +160,7 @@ class SensorRig:
             min(65535, math.floor((scn.thermal_max_K - COUNTS_OFFSET_K) / COUNTS_GAIN_K))
         )
         # The thermal chain works in (float) counts: K / gain, offsets folded into constants.
+        self._lut_t0_s = -max(1.0, 8.0 * scn.preheat_tau_s)
         self._excess_lut = self._build_excess_lut() * np.float32(1.0 / COUNTS_GAIN_K)
         th_h, th_w = thermal.shape
         self._netd_bank = [
@@ -198,10 +198,16 @@ class SensorRig:
     def _build_excess_lut(self) -> np.ndarray:
         """Temperature above ambient versus time since the front arrived, 1 x N float32."""
         s = self.world.scenario
-        age = _LUT_T0_S + _LUT_DT_S * np.arange(
-            int((20 * s.cool_tau_s + s.residence_s - _LUT_T0_S) / _LUT_DT_S) + 2
+        t0 = self._lut_t0_s
+        age = t0 + _LUT_DT_S * np.arange(
+            int((20 * s.cool_tau_s + s.residence_s - t0) / _LUT_DT_S) + 2
         )
         excess = np.zeros_like(age)
+        # Radiant preheating: fuel about to ignite is already hot, so the thermal edge runs
+        # ahead of the true (flaming) edge by about ROS * preheat_tau_s.
+        ahead = age < 0
+        if s.preheat_tau_s > 0:
+            excess[ahead] = s.preheat_K * np.exp(age[ahead] / s.preheat_tau_s)
         flaming = (age >= 0) & (age < s.residence_s)
         frac = age[flaming] / s.residence_s
         excess[flaming] = s.flame_hot_K + (s.flame_cool_K - s.flame_hot_K) * frac - s.ambient_K
@@ -302,7 +308,7 @@ class SensorRig:
             border_value=AMBIENT_CODE_ZERO,
         )
         # Excess temperature (in counts) from the age of the burn, by a 1-D table lookup.
-        lut_i = (np.float32(t_s - _LUT_T0_S) - arr) * np.float32(1.0 / _LUT_DT_S)
+        lut_i = (np.float32(t_s - self._lut_t0_s) - arr) * np.float32(1.0 / _LUT_DT_S)
         excess = self._excess_lut.take(lut_i.astype(np.int32), mode="clip")
         # Hot-gas halo: a broad, downwind-leaning glow around the flames.
         if s.halo_frac > 0:
