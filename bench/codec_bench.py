@@ -136,6 +136,7 @@ def make_fronts(seed: int) -> list[Front]:
         (120.0, 0.30, 0.40),
         (250.0, 0.30, 0.45),
         (400.0, 0.50, 0.50),
+        (700.0, 0.25, 0.50),
     ]
     for radius_m, gsd_m, roughness in shapes:
         dense = star_front(rng, radius_m, gsd_m, roughness)
