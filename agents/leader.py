@@ -4,7 +4,7 @@ A mixin of ``agents.agent.Agent`` (it uses the agent's state: navigation solutio
 picture, peers, schedules); kept apart so each module holds one concern.
 
 Speed schedule: on a tight turn the formation's outer slots must fly faster than the leader
-(``formation_speed_factor``); the leader slows so the fastest slot stays within 90 % of
+(``formation_speed_factor``); the leader slows so the fastest slot stays within 80 % of
 ``v_max``, and also waits for followers that fell behind their slots (formation feedback), with
 a gentle acceleration limit so the followers can keep up.
 
@@ -59,7 +59,7 @@ class LeaderDuty:
                 heading = prev + alpha * ((want - prev + math.pi) % (2 * math.pi) - math.pi)
             self._leader_heading = heading
             # Speed schedule: on a tight turn the outer slots would need more than v_max, so
-            # the leader slows until the fastest slot fits (with a 10 % margin).
+            # the leader slows until the fastest slot fits (with a 20 % margin).
             k_prev = self._leader_curv
             k = res.curvature_inv_m if k_prev is None else 0.7 * k_prev + 0.3 * res.curvature_inv_m
             self._leader_curv = k
@@ -67,7 +67,7 @@ class LeaderDuty:
             if self.p.n_agents > 1:
                 slots = [slot_offset(i, self.p.formation_params) for i in range(1, self.p.n_agents)]
                 f = formation_speed_factor(max(abs(k), abs(k_prev or 0.0)) * _sign(k), slots)
-                v = min(v, 0.9 * self.p.formation_params.v_max_mps / f)
+                v = min(v, 0.8 * self.p.formation_params.v_max_mps / f)
                 # Formation feedback: wait for followers that fell behind their slots.
                 v /= 1.0 + self._worst_slot_error_m(me, heading) / self.p.slot_error_scale_m
                 v = max(v, 0.3 * self.p.tangent.v0_mps)

@@ -110,20 +110,23 @@ class YawFilter:
         self.q_gyro = gyro_noise_radps**2
         self.q_bias = bias_walk**2
         self.min_speed_mps = min_speed_mps
+        self.max_turn_radps = 0.25
+        self._rate = 0.0
 
     @property
     def yaw_rad(self) -> float:
         return float(self.x[0])
 
     def predict(self, gyro_z_radps: float, dt_s: float) -> None:
+        self._rate = gyro_z_radps
         self.x[0] = _wrap(self.x[0] + (gyro_z_radps - self.x[1]) * dt_s)
         F = np.array([[1.0, -dt_s], [0.0, 1.0]])
         self.P = F @ self.P @ F.T + np.diag([self.q_gyro * dt_s, self.q_bias * dt_s])
 
     def update_course(self, vx_mps: float, vy_mps: float, sigma_v_mps: float) -> None:
         speed = math.hypot(vx_mps, vy_mps)
-        if speed < self.min_speed_mps:
-            return
+        if speed < self.min_speed_mps or abs(self._rate) > self.max_turn_radps:
+            return  # slow, or turning hard: the heading may lag the course
         r = _wrap(math.atan2(vy_mps, vx_mps) - self.x[0])
         # Turning airframes lag their course a little: floor the measurement noise.
         R = max((sigma_v_mps / speed) ** 2, 0.01**2)
