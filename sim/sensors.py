@@ -352,9 +352,13 @@ class SensorRig:
             # Char keeps a faint trace of the field pattern it burned.
             cv2.copyTo(cv2.convertScaleAbs(roi, alpha=0.16, beta=18), b_roi, roi)
             young = cv2.compare(arr[y : y + bh, x : x + bw], t_s - s.residence_s, cv2.CMP_GT)
-            # Flames seen from above through their own smoke: dull orange, darker than
-            # vegetation, brighter than char, so the RGB edge sits on the leading edge.
-            cv2.add(roi, (10, 45, 140, 0), dst=roi, mask=cv2.bitwise_and(b_roi, young))
+            flames = cv2.bitwise_and(b_roi, young)
+            fx, fy, fw, fh = cv2.boundingRect(flames)
+            if fw and fh:
+                # Flames seen from above through their own smoke: dull orange, darker than
+                # vegetation, brighter than char, so the RGB edge sits on the leading edge.
+                f_roi = roi[fy : fy + fh, fx : fx + fw]
+                cv2.add(f_roi, (10, 45, 140, 0), dst=f_roi, mask=flames[fy : fy + fh, fx : fx + fw])
         if s.smoke_density > 0:
             depth, depth_to_world = self.world.smoke_field(t_s)
             composite_smoke(img, h_rgb, depth, depth_to_world, self._turb, s, t_s)
