@@ -5,6 +5,8 @@ N = 4, 16, 32 agent processes on loopback, against a raw Zenoh baseline from the
   mode through the same kind of router, with the guidance QoS (express, INTERACTIVE_HIGH,
   DROP), a 9-byte timestamp attachment and a blocking-receive thread — the floor under which
   no adapter can go on this machine.
+* ``idle bus``: the same with ZenohBus at both ends and an agent-like receive loop (wait →
+  receive) but no runtime: the adapter's own cost over the raw floor.
 * ``swarm``: ``emberline swarm`` missions (router + N real agent processes: sim, perception,
   codec, ZenohBus) for ``--duration`` seconds each. Latency is the ZenohBus figure (publish
   wall time in the attachment, arrival stamped by the receiving process's pump thread);
@@ -76,9 +78,38 @@ def _raw_subscriber(endpoint: str, count: int) -> int:
     return 0
 
 
+def _bus_subscriber(endpoint: str, agent_id: int) -> int:
+    """Child process: an idle agent loop on a ZenohBus (no runtime); print its latencies."""
+    from agents.bus_zenoh import RADIO_SUBSCRIPTIONS, ZenohBus
+
+    stop = threading.Event()
+    bus = ZenohBus(
+        agent_id,
+        "bench",
+        connect=[endpoint],
+        mode="client",
+        subscriptions=RADIO_SUBSCRIPTIONS,
+        wake_on=("guidance",),
+    )
+    try:
+        threading.Thread(target=lambda: (sys.stdin.readline(), stop.set()), daemon=True).start()
+        print("ready", flush=True)
+        lat: list[float] = []
+        while not stop.is_set():
+            bus.wait(0.05)
+            bus.receive(time.monotonic())
+            lat += bus.take_guidance_latencies_ms()
+    finally:
+        bus.close()
+    print(json.dumps(lat), flush=True)
+    return 0
+
+
 def measure_baseline(
-    n_subscribers: int = 3, rate_hz: float = 50.0, duration_s: float = 10.0
+    n_subscribers: int = 3, rate_hz: float = 50.0, duration_s: float = 10.0, kind: str = "raw"
 ) -> dict:
+    """One publisher, ``n_subscribers`` processes; ``kind`` "raw" (bare Zenoh) or "bus" (an
+    idle ZenohBus agent loop, to separate the adapter's cost from the agents' load)."""
     import psutil
     import zenoh
 
@@ -95,16 +126,16 @@ def measure_baseline(
     subs = []
     try:
         router.stdout.readline()
-        for _ in range(n_subscribers):
+        for k in range(n_subscribers):
             subs.append(
                 subprocess.Popen(
                     [
                         sys.executable,
                         "-m",
                         "bench.transport_bench",
-                        "--raw-sub",
+                        "--raw-sub" if kind == "raw" else "--bus-sub",
                         endpoint,
-                        str(count),
+                        str(count if kind == "raw" else k + 1),
                     ],
                     stdin=subprocess.PIPE,
                     stdout=subprocess.PIPE,
@@ -124,8 +155,15 @@ def measure_baseline(
             time.sleep(0.5)  # let the subscriptions reach the router before timing starts
             cpu0 = [sum(p.cpu_times()[:2]) for p in procs]
             t0 = time.monotonic()
+            if kind == "bus":
+                from agents.bus_zenoh import ZenohBus
+
+                bus = ZenohBus(0, "bench", connect=[endpoint], mode="client")
             for k in range(count):
-                pub.put(b"\x00" * 120, attachment=encode_attachment(0, time.time_ns()))
+                if kind == "bus":
+                    bus.publish("guidance", b"\x00" * 120)
+                else:
+                    pub.put(b"\x00" * 120, attachment=encode_attachment(0, time.time_ns()))
                 delay = t0 + (k + 1) / rate_hz - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)  # pacing the publisher, not waiting for a result
@@ -137,6 +175,8 @@ def measure_baseline(
                 out, _ = s.communicate(timeout=30)
                 lat += json.loads(out.decode().strip().splitlines()[-1])
             pub.undeclare()
+            if kind == "bus":
+                bus.close()
     finally:
         for p in [*subs, router]:
             if p.poll() is None:
@@ -146,6 +186,7 @@ def measure_baseline(
                     p.wait(10)
     cpu = [100.0 * (b - a) / wall for a, b in zip(cpu0, cpu1, strict=True)]
     return {
+        "kind": kind,
         "subscribers": n_subscribers,
         "rate_hz": rate_hz,
         "sent": count,
@@ -214,8 +255,9 @@ def _fmt(v, d=3):
 
 def _baseline_line(b: dict) -> str:
     lat = b["latency"]
+    name = "raw zenoh" if b["kind"] == "raw" else "idle bus "
     return (
-        f"raw zenoh  {b['subscribers']:2d} subscriber processes, {b['rate_hz']:.0f} Hz:"
+        f"{name}  {b['subscribers']:2d} subscriber processes, {b['rate_hz']:.0f} Hz:"
         f" p50 {_fmt(lat['p50_ms'])} ms  p95 {_fmt(lat['p95_ms'])} ms"
         f"  p99 {_fmt(lat['p99_ms'])} ms (n={lat['n']} of {b['sent'] * b['subscribers']})"
         f" | CPU per subscriber {_fmt(b['cpu_pct_per_subscriber'], 1)} %"
@@ -260,18 +302,22 @@ def main(argv=None) -> int:
         help="agents' Zenoh mode: client (via the router), peer (direct links), or both",
     )
     parser.add_argument("--raw-sub", nargs=2, metavar=("ENDPOINT", "COUNT"), help=argparse.SUPPRESS)
+    parser.add_argument("--bus-sub", nargs=2, metavar=("ENDPOINT", "ID"), help=argparse.SUPPRESS)
     args, _unknown = parser.parse_known_args(argv)
     if args.raw_sub:
         return _raw_subscriber(args.raw_sub[0], int(args.raw_sub[1]))
+    if args.bus_sub:
+        return _bus_subscriber(args.bus_sub[0], int(args.bus_sub[1]))
     result: dict = {"baseline": [], "swarm": []}
     modes = ["client", "peer"] if args.mode == "both" else [args.mode]
     for n in [int(x) for x in args.agents.split(",") if x.strip()]:
         # The same fan-out (one publisher, N - 1 bare subscriber processes) right before the
         # swarm run, so both see the same machine load.
-        base = measure_baseline(n_subscribers=max(1, n - 1), rate_hz=20.0, duration_s=10.0)
-        result["baseline"].append(base)
-        if not args.json:
-            print(_baseline_line(base), flush=True)
+        for kind in ("raw", "bus"):
+            base = measure_baseline(max(1, n - 1), rate_hz=20.0, duration_s=10.0, kind=kind)
+            result["baseline"].append(base)
+            if not args.json:
+                print(_baseline_line(base), flush=True)
         for mode in modes:
             r = measure_swarm(n, args.duration, args.scenario, mode)
             result["swarm"].append(r)
