@@ -14,7 +14,7 @@ import hmac
 from collections.abc import Iterable
 from functools import lru_cache
 
-from construct import ConstructError
+from construct import ConstructError, TerminatedError
 
 from codec.adapters import quantize
 from codec.bits import polylines_bit_count
@@ -266,6 +266,8 @@ def decode(data: bytes, *, key: Key | Iterable[Key] | None = None) -> Guidance |
         return _decode(data, keys)
     except DecodeError:
         raise
+    except TerminatedError:
+        raise DecodeError("trailing bytes after the body") from None
     except ConstructError as exc:
         raise DecodeError(f"malformed body: {exc}") from None
     except Exception as exc:  # the contract: nothing but DecodeError, whatever the bytes

@@ -40,7 +40,7 @@ def test_reserved_flag_bits_are_rejected() -> None:
 
 @pytest.mark.parametrize("frame", [FRAME, STATE_FRAME], ids=["guidance", "state"])
 def test_trailing_bytes_are_rejected(frame: bytes) -> None:
-    with pytest.raises(codec.DecodeError):
+    with pytest.raises(codec.DecodeError, match="trailing bytes"):
         codec.decode(_with_crc(frame[:-2] + b"\x00"))
 
 
