@@ -16,6 +16,7 @@ __all__ = [
     "apply_homography",
     "band_offsets",
     "border_mask",
+    "cyclic_shift",
     "half_max_crossing",
     "outward_normals",
     "resample_closed",
@@ -23,6 +24,17 @@ __all__ = [
     "strip_maps",
     "threshold_crossing",
 ]
+
+
+def cyclic_shift(a: np.ndarray, k: int) -> np.ndarray:
+    """``np.roll(a, k, axis=0)`` without its per-call overhead (hot-path helper)."""
+    n = len(a)
+    if n == 0:
+        return a.copy()
+    k %= n
+    if k == 0:
+        return a.copy()
+    return np.concatenate((a[-k:], a[:-k]))
 
 
 def resample_closed(points: np.ndarray, *, step_px: float, smooth: int = 0) -> np.ndarray:
@@ -71,11 +83,11 @@ def outward_normals(points: np.ndarray) -> np.ndarray:
     ndarray of float64, shape (N, 2)
     """
     pts = np.asarray(points, dtype=np.float64)
-    tangent = np.roll(pts, -1, axis=0) - np.roll(pts, 1, axis=0)
+    tangent = cyclic_shift(pts, -1) - cyclic_shift(pts, 1)
     norm = np.maximum(np.hypot(tangent[:, 0], tangent[:, 1]), 1e-12)
     tangent /= norm[:, None]
     x, y = pts[:, 0], pts[:, 1]
-    signed_area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    signed_area = 0.5 * float(np.sum(x * cyclic_shift(y, -1) - cyclic_shift(x, -1) * y))
     # for a polygon positively oriented in the (x, y) number plane, (ty, -tx) points outwards
     sign = 1.0 if signed_area >= 0 else -1.0
     return sign * np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)
@@ -209,15 +221,14 @@ def half_max_crossing(strip: np.ndarray, offsets: np.ndarray, *, floor: float) -
     inside = v[inner].max(axis=0)
     outside = v[~inner].min(axis=0)
     level = np.maximum(0.5 * (inside + outside), np.float32(floor))
-    above = v >= level[None, :]
-    falls = above[:-1] & ~above[1:]
-    mid = 0.5 * (offsets[:-1] + offsets[1:])
-    # the outermost fall: inner dips (a flame band with cooler burned ground behind) are not
-    # the perimeter
-    cost = np.where(falls, -mid[:, None], np.inf)
-    j = np.argmin(cost, axis=0)
+    above = v >= level
+    falls = above[:-1] & ~above[1:]  # (M-1, N): falls between rows j and j+1
+    # the outermost fall (last row with a fall): an inner dip, a flame band with cooler burned
+    # ground behind it, is not the perimeter
+    m = falls.shape[0]
+    j = m - 1 - np.argmax(falls[::-1], axis=0)
     cols = np.arange(v.shape[1])
-    found = np.isfinite(cost[j, cols])
+    found = falls[j, cols]
     v0, v1 = v[j, cols], v[j + 1, cols]
     with np.errstate(divide="ignore", invalid="ignore"):
         frac = np.clip((v0 - level) / (v0 - v1), 0.0, 1.0)

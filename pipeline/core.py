@@ -55,8 +55,7 @@ def _thresholds_counts(
     Without calibration, a frame whose hot class is not ``min_separation`` cool-class
     deviations above the cool mean holds no fire.
     """
-    # every other row and column: the same histogram shape at a quarter of the cost
-    hist = thermal.histogram(np.ascontiguousarray(proxy[::2, ::2]))
+    hist = thermal.histogram(proxy)
     c = cfg.otsu_crop_bins
     t_level, _ = thermal.otsu_threshold(hist, crop_bins=c)
     per_level = (hi - lo) / 255.0
@@ -66,13 +65,10 @@ def _thresholds_counts(
     if gap is not None:
         weak = lo + (gap + 0.5) * per_level
     calibrated = counts_to_kelvin is not None and counts_to_kelvin[0] > 0
-    if not calibrated and thermal.separation(hist, t_level, crop_bins=c) < cfg.min_separation:
+    # the clipped hot tail belongs to the hot class here: judge separation on the whole histogram
+    if not calibrated and thermal.separation(hist, t_level) < cfg.min_separation:
         return None
     return strong, weak
-
-
-def _to_level(counts: float, lo: int, hi: int) -> float:
-    return (counts - lo) / ((hi - lo) / 255.0) - 0.5
 
 
 def thermal_front(
@@ -102,10 +98,12 @@ def thermal_front(
         high_pct=cfg.clip_high_pct,
         subsample=cfg.sense_subsample,
     )
-    proxy = sense.scale_counts(thermal_counts, lo=lo, hi=hi)
+    # the proxy is only needed for the histogram: build it on a 1/16 subsample of the frame
+    sub = np.ascontiguousarray(thermal_counts[::4, ::4])
+    proxy_sub = sense.scale_counts(sub, lo=lo, hi=hi)
     t1 = timer()
     timings["sense"] = (t1 - t0) * 1e3
-    found = _thresholds_counts(proxy, lo, hi, cfg, counts_to_kelvin)
+    found = _thresholds_counts(proxy_sub, lo, hi, cfg, counts_to_kelvin)
     if found is not None and state.threshold_counts is not None:
         a = cfg.threshold_ema
         found = (
@@ -113,24 +111,29 @@ def thermal_front(
             a * found[1] + (1.0 - a) * state.weak_threshold_counts,
         )
     state.threshold_counts, state.weak_threshold_counts = found if found else (None, None)
-    strong_level = weak_level = 300.0  # nothing hot: above every level
+    strong_counts = weak_counts = None
     if found is not None:
         strong_counts, weak_counts = found
         if counts_to_kelvin is not None and counts_to_kelvin[0] > 0:
             gain, offset = counts_to_kelvin
             strong_counts = max(strong_counts, (cfg.min_seed_temp_k - offset) / gain)
             weak_counts = max(weak_counts, (cfg.min_fire_temp_k - offset) / gain)
-        strong_level = min(_to_level(strong_counts, lo, hi), 300.0)
-        weak_level = min(_to_level(weak_counts, lo, hi), strong_level)
-    logits = thermal.logits_from_proxy(
-        proxy, threshold_level=weak_level, ramp_levels=cfg.logit_ramp_levels
-    )
+        weak_counts = min(weak_counts, strong_counts)
+    if weak_counts is None:
+        logits = np.zeros(thermal_counts.shape, np.uint8)  # nothing hot
+    else:
+        logits = thermal.logits_from_counts(
+            thermal_counts,
+            threshold_counts=weak_counts,
+            counts_per_level=(hi - lo) / 255.0,
+            ramp_levels=cfg.logit_ramp_levels,
+        )
     logits = thermal.ema_logits(logits, state.logits, alpha=cfg.mask_ema)
     state.logits = logits
     mask = thermal.open_close(thermal.mask_from_logits(logits), radius_px=rp.morph_radius_px)
     contours = thermal.outer_contours(mask, min_area_px=rp.min_region_px)
-    if contours and strong_level < 255.5:
-        strong = cv2.compare(proxy, strong_level, cv2.CMP_GT)
+    if contours and strong_counts is not None:
+        strong = cv2.compare(thermal_counts, float(strong_counts), cv2.CMP_GT)
         contours = [c for c in contours if thermal.region_has_seed(c, strong)]
     else:
         contours = []
@@ -145,8 +148,8 @@ def thermal_front(
         on_border = band.border_mask(pts, (h, w), margin_px=1.0)
         nrm = band.outward_normals(pts)
         mx, my = band.strip_maps(pts, nrm, _CROSSING_OFFSETS)
-        strip = band.sample_strip(proxy, mx, my)
-        cross = band.half_max_crossing(strip, _CROSSING_OFFSETS, floor=weak_level)
+        strip = band.sample_strip(thermal_counts, mx, my)
+        cross = band.half_max_crossing(strip, _CROSSING_OFFSETS, floor=weak_counts)
         # the contour runs through the centres of the outermost mask pixels; without a
         # crossing (a flat profile) the edge is half a pixel further out
         cross = np.where(np.isfinite(cross), cross, 0.5)
@@ -235,7 +238,8 @@ def fuse_boundary(
     )
     supported = np.isfinite(off)
     conf = np.where(supported, conf, 0.0)
-    median = float(np.median(off[supported])) if supported.sum() >= 8 else float("nan")
+    n_sup = int(supported.sum())
+    median = float(np.sort(off[supported])[n_sup // 2]) if n_sup >= 8 else float("nan")
     off = fuse.bridge_gaps(off, max_gap=fp.bridge_gap_samples)
     source = np.full(len(off), fuse.SOURCE_THERMAL, dtype=np.int8)
     source[supported] = fuse.SOURCE_RGB

@@ -142,9 +142,8 @@ def prune_fragments(offset_px: np.ndarray, *, min_samples: int, max_step_px: flo
     jump[1:] = np.abs(np.diff(np.where(valid, out, 0.0))) > max_step_px
     # split runs at jumps: mark jump positions as run breaks by giving them their own start
     run_id = np.cumsum(~valid | jump)
-    ids, counts = np.unique(run_id[valid], return_counts=True)
-    short = ids[counts < min_samples]
-    out[valid & np.isin(run_id, short)] = np.nan
+    length = np.bincount(run_id, weights=valid.astype(np.float64))  # supported samples per run
+    out[valid & (length[run_id] < min_samples)] = np.nan
     return out
 
 

@@ -18,6 +18,8 @@ __all__ = [
     "hausdorff95_px",
     "iou",
     "jitter_gsd",
+    "jitter_subpixel_gsd",
+    "polyline_signed_distance_px",
     "signed_distance_px",
     "signed_offsets_px",
     "vertex_count",
@@ -191,6 +193,66 @@ def jitter_gsd(pred_masks: Sequence[np.ndarray], truth_masks: Sequence[np.ndarra
         ]
     )
     return float(np.mean(np.std(offsets, axis=0)))
+
+
+def polyline_signed_distance_px(
+    polylines_px: Sequence[np.ndarray], closed: Sequence[bool], points: np.ndarray
+) -> np.ndarray:
+    """Exact signed distance from points to the filled closed polylines (+ outside), pixels.
+
+    Sub-pixel: no rasterization, so a boundary that moves by a tenth of a pixel moves the
+    distance by a tenth of a pixel. ``inf`` for every point when there is no closed polyline.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    polys = [
+        np.asarray(p, np.float32).reshape(-1, 1, 2)
+        for p, c in zip(polylines_px, closed, strict=True)
+        if c and len(p) >= 3
+    ]
+    if not polys:
+        return np.full(len(pts), np.inf)
+    inside = np.full(len(pts), -np.inf)
+    for poly in polys:
+        d = [cv2.pointPolygonTest(poly, (float(x), float(y)), True) for x, y in pts]
+        inside = np.maximum(inside, d)  # + inside the nearest polygon, − outside all
+    return -inside
+
+
+def jitter_subpixel_gsd(
+    pred_polylines: Sequence[Sequence[np.ndarray]],
+    truth_signed_distance: Sequence[np.ndarray],
+    points: np.ndarray,
+) -> float:
+    """Boundary jitter from exact geometry: std over time of the signed offset, in GSD.
+
+    Like :func:`jitter_gsd` but free of the ±0.3 px rasterization noise of two masks: at the
+    sample ``points`` (near the true boundary), the offset per frame is ``sd_truth − sd_pred``
+    with ``sd_pred`` the exact distance to the predicted polygons and ``sd_truth`` a sub-pixel
+    signed distance image of the truth (+ outside; e.g. from a level set).
+
+    Parameters
+    ----------
+    pred_polylines : per frame, a sequence of closed polylines (N, 2) in pixels
+    truth_signed_distance : per frame, float (H, W), pixels
+    points : ndarray (N, 2), (x, y) pixels
+
+    Returns
+    -------
+    float (mean over points of the temporal standard deviation; inf if a frame has no polygon)
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pred_polylines) < 2 or len(pts) == 0:
+        return 0.0
+    cols = np.clip(np.round(pts[:, 0]).astype(np.intp), 0, None)
+    rows = np.clip(np.round(pts[:, 1]).astype(np.intp), 0, None)
+    offsets = []
+    for polys, sd in zip(pred_polylines, truth_signed_distance, strict=True):
+        d_pred = polyline_signed_distance_px(polys, [True] * len(polys), pts)
+        offsets.append(sd[rows, cols].astype(np.float64) - d_pred)
+    stack = np.stack(offsets)
+    if not np.isfinite(stack).all():
+        return float("inf")
+    return float(np.mean(np.std(stack, axis=0)))
 
 
 def vertex_count(polylines_px: Sequence[np.ndarray]) -> int:

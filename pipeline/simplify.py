@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .band import cyclic_shift
+
 __all__ = [
     "SimplifyParams",
     "corner_indices",
@@ -135,10 +137,10 @@ def corner_indices(points: np.ndarray, *, window: int, turn_deg: float) -> np.nd
     n = len(points)
     if n < 2 * window + 3 or window < 1:
         return np.zeros(0, dtype=np.intp)
-    turn = _turn_deg(np.roll(points, window, 0), points, np.roll(points, -window, 0))
+    turn = _turn_deg(cyclic_shift(points, window), points, cyclic_shift(points, -window))
     is_max = np.ones(n, dtype=bool)
     for s in range(1, window + 1):
-        is_max &= (turn >= np.roll(turn, s)) & (turn > np.roll(turn, -s))
+        is_max &= (turn >= cyclic_shift(turn, s)) & (turn > cyclic_shift(turn, -s))
     return np.flatnonzero(is_max & (turn >= turn_deg))
 
 
@@ -216,12 +218,12 @@ def prune_angles(
     for _ in range(3):  # removing one vertex changes its neighbours' angles; a few passes suffice
         if len(pts) <= 3:
             break
-        prev, nxt = np.roll(pts, 1, 0), np.roll(pts, -1, 0)
+        prev, nxt = cyclic_shift(pts, 1), cyclic_shift(pts, -1)
         turn = _turn_deg(prev, pts, nxt)
         flat = (turn < min_turn_deg) & (_segment_distances(pts, prev, nxt) <= eps)
         drop = (flat | (turn > 180.0 - min_interior_deg)) & ~lock
         # never drop two neighbours in one pass (their removal criteria interact)
-        drop &= ~np.roll(drop, 1)
+        drop &= ~cyclic_shift(drop, 1)
         if not drop.any() or len(pts) - int(drop.sum()) < 3:
             break
         pts, lock = pts[~drop], lock[~drop]
@@ -247,7 +249,7 @@ def simplify_closed(points: np.ndarray, params: SimplifyParams) -> np.ndarray:
     if n <= 3:
         return pts.copy()
     seg = np.hypot(*np.diff(pts, axis=0).T)
-    spacing = float(np.median(seg)) if len(seg) else 1.0
+    spacing = float(np.sort(seg)[len(seg) // 2]) if len(seg) else 1.0
     window = max(1, round(params.corner_window_px / max(spacing, 1e-6)))
     corners = corner_indices(pts, window=window, turn_deg=params.corner_turn_deg)
     far = int(np.argmax(np.hypot(*(pts - pts[0]).T)))
@@ -271,6 +273,6 @@ def simplify_closed(points: np.ndarray, params: SimplifyParams) -> np.ndarray:
         eps *= 1.5
         anchors = anchors[: max(2, params.max_vertices // 2)]
     # the veto itself exceeds the cap: keep the K largest-turn vertices
-    turn = _turn_deg(np.roll(v, 1, 0), v, np.roll(v, -1, 0))
+    turn = _turn_deg(cyclic_shift(v, 1), v, cyclic_shift(v, -1))
     sel = np.sort(np.argsort(-turn)[: params.max_vertices])
     return v[sel]

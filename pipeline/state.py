@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .band import apply_homography
+from .band import apply_homography, cyclic_shift
 from .fuse import CarryMemory
 
 __all__ = ["PipelineState", "blend_vertices"]
@@ -122,7 +122,7 @@ def blend_vertices(
     if not prev:
         return vertices
     a = np.concatenate(prev)
-    b = np.concatenate([np.roll(p, -1, axis=0) for p in prev])
+    b = np.concatenate([cyclic_shift(p, -1) for p in prev])
     dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]  # (S,)
     inv_len2 = 1.0 / np.maximum(dx * dx + dy * dy, 1e-12)
     rx = vertices[:, 0:1] - a[None, :, 0]  # (K, S)

@@ -28,6 +28,7 @@ __all__ = [
     "ema_logits",
     "fill_holes",
     "histogram",
+    "logits_from_counts",
     "logits_from_proxy",
     "mask_from_logits",
     "open_close",
@@ -174,6 +175,40 @@ def logits_from_proxy(
     """
     lut = _logit_lut(round(float(threshold_level) * 4.0) / 4.0, float(ramp_levels))
     return cv2.LUT(proxy, lut)
+
+
+def logits_from_counts(
+    thermal_counts: np.ndarray,
+    *,
+    threshold_counts: float,
+    counts_per_level: float,
+    ramp_levels: float,
+) -> np.ndarray:
+    """Mask logits straight from raw counts: the proxy scaling and the logit table in one pass.
+
+    Both maps are linear, so ``logit = 127.5 + (counts − threshold)·slope`` with
+    ``slope = (128/ramp_levels)/counts_per_level``, saturated to 0..255, equals
+    :func:`logits_from_proxy` of the proxy (up to its rounding), without building the proxy.
+
+    Parameters
+    ----------
+    thermal_counts : ndarray of uint16 or uint8, shape (H, W)
+    threshold_counts : float
+        Counts above which a pixel is (weakly) hot: logits >= 128.
+    counts_per_level : float
+        Counts per proxy level, ``(hi − lo)/255`` of the frame's radiometric scaling.
+    ramp_levels : float
+
+    Returns
+    -------
+    ndarray of uint8, shape (H, W)
+    """
+    slope = (LOGIT_HALF / ramp_levels) / max(counts_per_level, 1e-9)
+    zero_at = threshold_counts - 127.5 / slope  # counts whose logit is 0
+    if zero_at > 0:
+        shifted = cv2.subtract(thermal_counts, np.array([zero_at], dtype=np.float64))
+        return cv2.convertScaleAbs(shifted, alpha=slope)
+    return cv2.convertScaleAbs(thermal_counts, alpha=slope, beta=-zero_at * slope)
 
 
 def ema_logits(new: np.ndarray, previous: np.ndarray | None, *, alpha: float) -> np.ndarray:

@@ -180,3 +180,23 @@ def test_region_seed_test_is_exact_per_region():
     contours = thermal.outer_contours(mask)
     flags = sorted(thermal.region_has_seed(c, seed) for c in contours)
     assert flags == [False, True]
+
+
+def test_logits_from_counts_equal_scaling_then_logit_table():
+    rng = np.random.default_rng(5)
+    counts = rng.integers(5000, 40000, (64, 64)).astype(np.uint16)
+    lo, hi = 6000, 38000
+    per_level = (hi - lo) / 255.0
+    threshold_level = 100
+    via_proxy = thermal.logits_from_proxy(
+        sense.scale_counts(counts, lo=lo, hi=hi), threshold_level=threshold_level, ramp_levels=24
+    )
+    direct = thermal.logits_from_counts(
+        counts,
+        threshold_counts=lo + (threshold_level + 0.5) * per_level,
+        counts_per_level=per_level,
+        ramp_levels=24,
+    )
+    # the proxy rounds counts to levels first: the two differ by at most one level's slope
+    assert np.max(np.abs(direct.astype(int) - via_proxy.astype(int))) <= 6
+    assert np.mean((direct >= 128) == (via_proxy >= 128)) > 0.99
