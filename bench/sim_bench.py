@@ -13,6 +13,9 @@ On one OpenCV thread (``cv2.setNumThreads(1)``) it measures, per scenario:
   renderer of this design pays);
 - resident memory of the process after building the world and the rig.
 
+On a shared machine the wall-clock figures include time spent waiting for a core; the frame
+pair is also given in process CPU time, and the bare-warp baseline shows how loaded the run was.
+
 Figures, never assertions.
 """
 
@@ -89,13 +92,14 @@ def _bench_scenario(name: str, n_frames: int) -> dict:
     ]
     for i in range(3):  # warm-up
         rig.render(poses[i], i / 9)
-    pair, thermal, rgb, base = [], [], [], []
+    pair, pair_cpu, thermal, rgb, base = [], [], [], [], []
     h_app = world.landscape.appearance_grid.pixel_to_world_affine()
     for i, pose in enumerate(poses):
         t_s = i / 9.0
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         rig.render(pose, t_s)
         pair.append(time.perf_counter() - t)
+        pair_cpu.append(time.process_time() - c)
         h_th = homography_world_to_pixel(rig.thermal, pose)
         h_rgb = homography_world_to_pixel(rig.rgb, pose)
         t = time.perf_counter()
@@ -115,6 +119,7 @@ def _bench_scenario(name: str, n_frames: int) -> dict:
         "rig_build_s": round(rig_s, 3),
         "world_step": _stats_ms(steps),
         "frame_pair": _stats_ms(pair),
+        "frame_pair_cpu": _stats_ms(pair_cpu),
         "thermal_only": _stats_ms(thermal),
         "rgb_only": _stats_ms(rgb),
         "baseline_bare_rgb_warp": _stats_ms(base),
@@ -154,7 +159,14 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({"bench": "sim", "opencv_threads": 1, "results": results}, indent=1))
         return 0
     print("sim bench (one OpenCV thread; median/p95 ms; baseline = bare RGB warp, same run)")
-    cols = ("world_step", "frame_pair", "thermal_only", "rgb_only", "baseline_bare_rgb_warp")
+    cols = (
+        "world_step",
+        "frame_pair",
+        "frame_pair_cpu",
+        "thermal_only",
+        "rgb_only",
+        "baseline_bare_rgb_warp",
+    )
     print(
         f"{'scenario':12s} {'build s':>8s} {'cached s':>8s} "
         + " ".join(f"{c[:12]:>13s}" for c in cols)
