@@ -58,6 +58,8 @@ class AgentProcessOptions:
     parent_pid: int | None = None
     #: OpenCV threads in this process (None: OpenCV's default, one per core).
     cv_threads: int | None = 1
+    #: Build perception before t = 0: "all" agents, only the starting "leader", or "none".
+    warm_perception: str = "leader"
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
 
@@ -165,14 +167,17 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
 
 
 def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
-    """Pay the leader's one-off perception costs (imports, sensor rig, first frame) before t = 0.
+    """Pay perception's one-off costs (imports, sensor rig, first frame) before t = 0.
 
-    Otherwise the first camera step at t = 0 takes a second or more on a loaded machine and the
-    followers' guidance lease runs out before the first guidance: a spurious handover. The
-    frame is thrown away and ``start()`` again gives the runtime a fresh pipeline, so no
-    perception state survives the warm-up.
+    Otherwise the starting leader's first camera step takes a second or more on a loaded
+    machine and the followers' guidance lease runs out before the first guidance (a spurious
+    handover), and a new leader's first frame after a handover delays its first guidance by
+    as much. The frame is thrown away; ``start()`` again gives a fresh pipeline (no perception
+    state survives the warm-up) and a follower stops it again, keeping only the built rig
+    (about 140 MB per agent, hence ``warm_perception="leader"`` for large teams).
     """
-    if opts.agent_id != runtime.config.start_leader:
+    is_leader = opts.agent_id == runtime.config.start_leader
+    if opts.warm_perception == "none" or (opts.warm_perception == "leader" and not is_leader):
         return
     perception = getattr(runtime, "perception", None)
     truth = getattr(runtime, "truth", None)
@@ -184,6 +189,8 @@ def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
         pose = (truth.x_m, truth.y_m, truth.z_m, truth.yaw_rad)
         perception.process(0.0, pose, pose)
         perception.start()
+        if not is_leader:
+            perception.stop()
     except Exception as exc:  # a warm-up failure must not stop the agent; step will retry
         log(f"perception warm-up failed: {type(exc).__name__}: {exc}")
         return

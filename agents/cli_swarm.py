@@ -163,6 +163,13 @@ def register(subparsers) -> None:
         "--duration", type=_positive, default=None, help="stop by itself at this mission time, s"
     )
     _add_mission_options(p)
+    p.add_argument(
+        "--warm-perception",
+        choices=("all", "leader", "none"),
+        default="leader",
+        help="build the perception pipeline before t=0 in every agent (fast handover, "
+        "~140 MB each), only in the starting leader (default), or not at all",
+    )
     p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
     p.set_defaults(func=_agent)
 
@@ -358,6 +365,7 @@ def _agent(args) -> int:
         formation=args.formation,
         duration_s=args.duration,
         parent_pid=args.parent_pid,
+        warm_perception=args.warm_perception,
     )
     try:
         return run_agent(opts)

@@ -60,6 +60,10 @@ class SwarmOptions:
     #: "client": every agent talks through the router; "peer": agents also listen on loopback
     #: and connect to each other directly (the router only introduces them).
     zenoh_mode: str = "client"
+    #: Agents that build perception before t = 0 ("all", "leader", "none"); "auto": all of
+    #: them when a leader kill is planned or the team is small (fast handover), else the
+    #: starting leader only (each warm agent holds ~140 MB more).
+    warm_perception: str = "auto"
     agent_args: tuple[str, ...] = ()
 
 
@@ -257,6 +261,10 @@ class SwarmLauncher:
         ]  # fmt: skip
         if o.link:
             argv += ["--link", o.link]
+        warm = o.warm_perception
+        if warm == "auto":
+            warm = "all" if o.kill_leader_at_s is not None or o.n_agents <= 8 else "leader"
+        argv += ["--warm-perception", warm]
         if o.zenoh_mode == "peer":
             host = self.endpoint.split("/")[1].rsplit(":", 1)[0]
             argv += ["--mode", "peer", "--listen", f"tcp/{host}:0"]
