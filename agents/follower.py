@@ -38,8 +38,8 @@ class FollowerDuty:
             head, _ = est.propagate(now_s)
             behind = self.track.behind(head, slot * fp.slot_spacing_m)
             if behind is not None:
-                target = behind
-                v_t = np.array([est.vx_mps, est.vy_mps])
+                target, direction = behind
+                v_t = direction * float(np.hypot(est.vx_mps, est.vy_mps))
         self.target_xy = target
         # Consensus on the virtual leader among fresh follower peers (offset mode).
         cons = np.zeros(2)

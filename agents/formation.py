@@ -148,15 +148,16 @@ class LeaderTrack:
     def clear(self) -> None:
         self.points.clear()
 
-    def behind(self, head_xy: np.ndarray, arc_m: float) -> np.ndarray | None:
-        """The point ``arc_m`` behind ``head_xy`` along the track, or None if too short."""
+    def behind(self, head_xy: np.ndarray, arc_m: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """The point ``arc_m`` behind ``head_xy`` along the track and the unit direction of
+        travel there, or None if the track is too short."""
         prev = np.asarray(head_xy, dtype=np.float64)
         remaining = arc_m
         for pt in reversed(self.points):
             q = np.asarray(pt)
             d = float(np.hypot(*(q - prev)))
             if d >= remaining and d > 0:
-                return prev + (q - prev) * (remaining / d)
+                return prev + (q - prev) * (remaining / d), (prev - q) / d
             remaining -= d
             prev = q
         return None

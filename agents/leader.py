@@ -64,7 +64,9 @@ class LeaderDuty:
             k = res.curvature_inv_m if k_prev is None else 0.7 * k_prev + 0.3 * res.curvature_inv_m
             self._leader_curv = k
             v = self.p.tangent.v0_mps
-            if self.p.n_agents > 1:
+            if self.p.n_agents > 1 and self.p.formation == "offset":
+                # (In perimeter-slot mode the followers fly in file on our own track: they
+                # need no more speed than we do, and their slots are not offsets.)
                 slots = [slot_offset(i, self.p.formation_params) for i in range(1, self.p.n_agents)]
                 f = formation_speed_factor(max(abs(k), abs(k_prev or 0.0)) * _sign(k), slots)
                 v = min(v, 0.8 * self.p.formation_params.v_max_mps / f)

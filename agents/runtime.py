@@ -143,9 +143,12 @@ class StepOutput:
     next_wake_s: float = 0.0
 
 
-def initial_layout(scenario, n_agents: int, start_leader: int, spacing_m: float):
+def initial_layout(
+    scenario, n_agents: int, start_leader: int, spacing_m: float, formation: str = "offset"
+):
     """Start poses: the leader on the scenario's start point heading with the fire on its left,
-    every follower on its formation slot. Returns ``[(x, y, z, yaw)]`` by id and the yaw."""
+    every follower on its formation slot (in file behind the leader for perimeter-slot).
+    Returns ``[(x, y, z, yaw)]`` by id and the yaw."""
     sx, sy = scenario.team_start_xy_m
     cx, cy, _a, _b, _th = scenario.ellipse_m(scenario.preburn_s)
     # Counter-clockwise tangent around the fire centre: fire on the left.
@@ -159,7 +162,7 @@ def initial_layout(scenario, n_agents: int, start_leader: int, spacing_m: float)
             poses.append((sx, sy, scenario.leader_alt_m, yaw))
             continue
         slot = others.index(i) + 1
-        o = slot_offset(slot, fp)
+        o = slot_offset(slot, fp) if formation == "offset" else (-slot * spacing_m, 0.0)
         c, s = math.cos(yaw), math.sin(yaw)
         x = sx + c * o[0] - s * o[1]
         y = sy + s * o[0] + c * o[1]
@@ -202,7 +205,7 @@ class AgentRuntime:
         # The world is a pure function of (scenario, seed): a runner may share one copy.
         self.world = world if world is not None else sim.World(self.scenario, config.seed)
         poses, yaw0 = initial_layout(
-            self.scenario, config.n_agents, config.start_leader, config.spacing_m
+            self.scenario, config.n_agents, config.start_leader, config.spacing_m, config.formation
         )
         x, y, z, yaw = poses[self.id]
         self.truth = sim.VehicleState(x, y, z, 0.0, 0.0, 0.0, yaw)

@@ -115,3 +115,17 @@ def test_bad_mission_config_names_the_field():
         MissionConfig(duration_s=10, kill_leader_at_s=20)
     with pytest.raises(MissionError, match="n_agents"):
         MissionConfig(n_agents=0)
+
+
+def test_perimeter_slot_formation_spreads_followers_along_the_leaders_track():
+    res = mission(duration_s=25.0, formation="perimeter-slot")
+    s = res.summary
+    assert s["formation"] == "perimeter-slot"
+    assert s["collision_violations"] == 0
+    assert s["formation_rms_m"] <= 2.0, s["formation_rms_m"]
+    # Followers fly in file behind the leader: slot k about k * spacing behind it.
+    lead = res.runtimes[0].truth
+    for i in (1, 2, 3):
+        f = res.runtimes[i].truth
+        d = ((f.x_m - lead.x_m) ** 2 + (f.y_m - lead.y_m) ** 2) ** 0.5
+        assert 0.6 * 15.0 * i < d < 1.2 * 15.0 * i
