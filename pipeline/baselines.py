@@ -54,7 +54,9 @@ def _polygons_from_mask(
     for c in contours:
         pts = band.resample_closed(c, step_px=1.0, smooth=1)
         if len(pts) >= 3:
-            out.append(simplify.simplify_closed(pts, sp))
+            edge = band.border_mask(pts, mask.shape, margin_px=1.0)
+            pts[edge] = np.clip(np.round(pts[edge]), 0, [mask.shape[1] - 1, mask.shape[0] - 1])
+            out.append(simplify.simplify_closed(pts, sp, on_border=edge))
     return out
 
 

@@ -170,6 +170,14 @@ def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 1.0
     y[y <= margin] = 0.0
     x[x >= w - 1 - margin] = w - 1
     y[y >= h - 1 - margin] = h - 1
+    # the sample nearest an image corner the region fills becomes that corner exactly: the
+    # boundary samples are 2 px apart and would otherwise cut the corner pixel off
+    corner = 2.5
+    near_x = (x <= corner) | (x >= w - 1 - corner)
+    near_y = (y <= corner) | (y >= h - 1 - corner)
+    both = near_x & near_y
+    x[both] = np.where(x[both] < w / 2, 0.0, w - 1.0)
+    y[both] = np.where(y[both] < h / 2, 0.0, h - 1.0)
     return out
 
 
@@ -448,7 +456,8 @@ class Pipeline:
             )
             out = []
             for p in raw:
-                v = simplify.simplify_closed(p, sp)
+                edge = (p[:, 0] <= 0) | (p[:, 0] >= w - 1) | (p[:, 1] <= 0) | (p[:, 1] >= h - 1)
+                v = simplify.simplify_closed(p, sp, on_border=edge)
                 # vertices on the image border stay exactly there (the filled perimeter must
                 # reach the border pixels); the others are smoothed across frames
                 fixed = (v[:, 0] <= 0) | (v[:, 0] >= w - 1) | (v[:, 1] <= 0) | (v[:, 1] >= h - 1)

@@ -211,7 +211,8 @@ def prune_angles(
 
     A vertex turning less than ``min_turn_deg`` goes only if it lies within ``eps`` of the chord
     of its neighbours (so the RDP bound survives on gently curving fronts); a needle spike
-    (interior angle below ``min_interior_deg``) is noise and always goes.
+    (interior angle below ``min_interior_deg``) is noise and goes if it is short (within
+    ``4·eps`` of the chord).
     """
     pts = points
     lock = locked
@@ -220,8 +221,10 @@ def prune_angles(
             break
         prev, nxt = cyclic_shift(pts, 1), cyclic_shift(pts, -1)
         turn = _turn_deg(prev, pts, nxt)
-        flat = (turn < min_turn_deg) & (_segment_distances(pts, prev, nxt) <= eps)
-        drop = (flat | (turn > 180.0 - min_interior_deg)) & ~lock
+        dist = _segment_distances(pts, prev, nxt)
+        flat = (turn < min_turn_deg) & (dist <= eps)
+        needle = (turn > 180.0 - min_interior_deg) & (dist <= 4.0 * eps)
+        drop = (flat | needle) & ~lock
         # never drop two neighbours in one pass (their removal criteria interact)
         drop &= ~cyclic_shift(drop, 1)
         if not drop.any() or len(pts) - int(drop.sum()) < 3:
@@ -230,7 +233,9 @@ def prune_angles(
     return pts
 
 
-def simplify_closed(points: np.ndarray, params: SimplifyParams) -> np.ndarray:
+def simplify_closed(
+    points: np.ndarray, params: SimplifyParams, *, on_border: np.ndarray | None = None
+) -> np.ndarray:
     """All of stage E on one closed polyline sampled about 1 px apart.
 
     Parameters
@@ -238,6 +243,10 @@ def simplify_closed(points: np.ndarray, params: SimplifyParams) -> np.ndarray:
     points : ndarray, shape (N, 2)
         Raw closed polyline (thermal pixels), not repeating its first vertex.
     params : SimplifyParams
+    on_border : ndarray of bool, shape (N,), optional
+        Samples running along the image border. The two ends of each such run (where the
+        perimeter meets the border) are kept like corners: dropping one would cut across the
+        fire, however sharp the angle there.
 
     Returns
     -------
@@ -252,6 +261,11 @@ def simplify_closed(points: np.ndarray, params: SimplifyParams) -> np.ndarray:
     spacing = float(np.sort(seg)[len(seg) // 2]) if len(seg) else 1.0
     window = max(1, round(params.corner_window_px / max(spacing, 1e-6)))
     corners = corner_indices(pts, window=window, turn_deg=params.corner_turn_deg)
+    if on_border is not None and np.any(on_border) and not np.all(on_border):
+        b = np.asarray(on_border, dtype=bool)
+        ends = np.flatnonzero(b != cyclic_shift(b, 1))  # first sample of each run change
+        run_ends = np.unique(np.concatenate([ends, (ends - 1) % n]))
+        corners = np.unique(np.concatenate([corners, run_ends[b[run_ends]]]))
     far = int(np.argmax(np.hypot(*(pts - pts[0]).T)))
     anchors = np.unique(np.concatenate([[0, far], corners])).astype(np.intp)
     eps = params.eps_px
