@@ -157,6 +157,17 @@ def initial_layout(
     fp = FormationParams(spacing_m=spacing_m)
     poses = []
     others = [i for i in range(n_agents) if i != start_leader]
+    # Altitude layers: one per agent, every pair at least one layer apart (the collision
+    # buffer's vertical part), so horizontal conflicts need a layer violation first.
+    sep = scenario.alt_separation_m
+    layer_m = 0.75 * sep
+    follower_alts: list[float] = []
+    j = 0
+    while len(follower_alts) < len(others):
+        z = scenario.follower_alt_m + sep * j
+        j += 1
+        if abs(z - scenario.leader_alt_m) >= layer_m:
+            follower_alts.append(z)
     for i in range(n_agents):
         if i == start_leader:
             poses.append((sx, sy, scenario.leader_alt_m, yaw))
@@ -166,7 +177,7 @@ def initial_layout(
         c, s = math.cos(yaw), math.sin(yaw)
         x = sx + c * o[0] - s * o[1]
         y = sy + s * o[0] + c * o[1]
-        z = scenario.follower_alt_m + scenario.alt_separation_m * (slot - 1)
+        z = follower_alts[slot - 1]
         poses.append((x, y, z, yaw))
     return poses, yaw
 
