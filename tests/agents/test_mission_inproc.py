@@ -129,3 +129,14 @@ def test_perimeter_slot_formation_spreads_followers_along_the_leaders_track():
         f = res.runtimes[i].truth
         d = ((f.x_m - lead.x_m) ** 2 + (f.y_m - lead.y_m) ** 2) ** 0.5
         assert 0.6 * 15.0 * i < d < 1.2 * 15.0 * i
+
+
+def test_a_leader_with_a_failing_battery_hands_over_on_purpose():
+    res = mission(duration_s=14.0, per_agent=((0, (("battery_drop", (5.0, 0.1)),)),))
+    h = res.summary["handovers"]
+    assert len(h) == 1 and h[0]["old"] == 0 and h[0]["new"] != 0
+    assert 7.0 <= h[0]["t_s"] <= 8.5  # after weak_hold_s (2 s) of low health
+    assert not res.runtimes[0].agent.is_leader
+    assert res.runtimes[h[0]["new"]].agent.is_leader
+    reasons = [e.get("reason") for e in res.events if e["kind"] == "role" and e["agent"] == 0]
+    assert "resigned_low_health" in reasons
