@@ -239,7 +239,11 @@ def _jitter(tracks) -> dict:
             inter.extend(np.diff(rx).tolist())
     course_d2 = []
     for tr in tracks.values():
-        rs = [r for r in tr["records"] if r.get("role") == "leader"]
+        rs = [
+            r
+            for r in tr["records"]
+            if r.get("role") == "leader" and math.hypot(r["vx"], r["vy"]) > 2.0
+        ]
         if len(rs) > 3:
             c = np.unwrap([math.atan2(r["vy"], r["vx"]) for r in rs])
             course_d2.extend(np.degrees(np.diff(c, 2)).tolist())
