@@ -1,6 +1,16 @@
 """The proving ground: a wind-driven fire world, its thermal and RGB sensors, vehicles, GNSS/IMU.
 
-The world is a pure function of ``(scenario, seed, t)``; see ``sim.world``. Typical use::
+The world is a pure function of ``(scenario, seed, t)``; see ``sim.world``.
+
+- ``sim.scenarios``: presets (:data:`SCENARIOS`) and every knob, one comment each.
+- ``sim.landscape``: fields, fuel multipliers, road, rocks, tree rows, terrain/sun.
+- ``sim.fire``: the arrival-time solve (exact Anderson ellipse in uniform fuel).
+- ``sim.world``: fire state, truth masks and polygons, the disk cache.
+- ``sim.sensors`` / ``sim.smoke``: thermal + RGB rendering, smoke plumes.
+- ``sim.vehicle``, ``sim.nav``: point-mass kinematics, GNSS schedule, Kalibr-style IMU.
+- ``sim.cli`` / ``sim.views``: ``emberline sim snapshot | frames | scenarios``.
+
+Typical use::
 
     import sim
     from pipeline.camera import CameraPose
