@@ -194,3 +194,21 @@ def test_render_rejects_poses_that_see_the_horizon(calm):
         rig.render(CameraPose(0.0, 0.0, 120.0, pitch_rad=-0.3), 0.0)
     with pytest.raises(CameraError, match="alt_m"):
         world.truth_mask(BOSON_640, CameraPose(0.0, 0.0, -5.0), 0.0)
+
+
+def test_smoke_drifts_downwind_of_the_fire():
+    scn = sim.scenario("smoke")
+    world = sim.World(scn, seed=0)
+    depth, to_world = world.smoke_field(0.0)
+    u = np.array([math.cos(scn.wind_dir_rad), math.sin(scn.wind_dir_rad)])
+    head = np.array(scn.head_xy_m)
+    back = np.array(scn.ignition_point_m)
+
+    def at(p):
+        cr = np.linalg.inv(to_world) @ np.array([p[0], p[1], 1.0])
+        c, r = np.rint(cr[:2]).astype(int)
+        return float(depth[r, c])
+
+    downwind = at(head + 80.0 * u)
+    upwind = at(back - 80.0 * u)
+    assert downwind > 0.2 and upwind < 0.1 * downwind, (downwind, upwind)
