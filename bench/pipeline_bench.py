@@ -126,7 +126,8 @@ _COLOURS = {"truth": (0, 255, 0), "thermal-only": (60, 60, 255), "fusion": (255,
 
 
 def _draw(img, truth, polylines_by_mode, origin, scale):
-    """Outline the truth mask and each mode's polylines on ``img`` (a view ``scale``× at origin)."""
+    """Outline the truth mask and each mode's polylines on ``img``, a ``scale``x view whose top
+    left is the thermal pixel ``origin``."""
     import cv2
     import numpy as np
 
@@ -135,8 +136,8 @@ def _draw(img, truth, polylines_by_mode, origin, scale):
 
     contours, _ = cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     for c in contours:
-        cv2.polylines(img, [to_px(c.reshape(-1, 2) + origin)], True, _COLOURS["truth"], 1,
-                      cv2.LINE_AA, 4)  # fmt: skip
+        cv2.polylines(img, [to_px(c.reshape(-1, 2).astype(np.float64))], True, _COLOURS["truth"],
+                      1, cv2.LINE_AA, 4)  # fmt: skip
     for mode, polylines in polylines_by_mode.items():
         for p in polylines:
             cv2.polylines(img, [to_px(p)], True, _COLOURS[mode], 1, cv2.LINE_AA, 4)
@@ -173,7 +174,7 @@ def _overlay(frame, results, path):
         x0, y0 = int(tb[pick, 0]) - 32, int(tb[pick, 1]) - 32
         zoom = cv2.resize(base[y0 : y0 + 64, x0 : x0 + 64], (256, 256),
                           interpolation=cv2.INTER_NEAREST)  # fmt: skip
-        _draw(zoom, truth[y0 : y0 + 64, x0 : x0 + 64], polys, np.array([x0, y0], float), 4)
+        _draw(zoom, truth, polys, np.array([x0, y0], float), 4)
         panel[:256] = zoom
         cv2.rectangle(full, (x0, y0), (x0 + 64, y0 + 64), (255, 255, 255), 1)
         cv2.putText(panel, "4x zoom of the white box", (6, 276), cv2.FONT_HERSHEY_SIMPLEX, 0.45,

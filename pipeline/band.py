@@ -1,10 +1,12 @@
 """The boundary band: resampled thermal contours, their normals, and images sampled across them.
 
 The RGB band around the thermal boundary is not cut out as a rectangle: it is *resampled* into a
-rectified strip whose columns run along the boundary (arc length, one thermal pixel apart) and
-whose rows run across it (signed offset along the outward normal, ``step_px`` apart). Every pixel
-of the strip is inside the dilated band and nothing outside it is ever read, so the RGB cost is
-O(N_b·width), the paper's O(N_b) boundary complexity, independent of the frame size.
+rectified strip whose columns run along the boundary (arc length, ``arc_step_px`` apart) and
+whose rows run across it (signed offset along the outward normal, ``step_px`` apart, one RGB
+pixel by default). Every pixel of the strip is inside the dilated band and nothing outside it is
+ever read, so the RGB cost is O(N_b·width), the paper's O(N_b) boundary complexity, independent
+of the frame size. The same strips, sampled from the raw thermal counts, give the sub-pixel
+thermal boundary (:func:`half_max_crossing`).
 """
 
 from __future__ import annotations

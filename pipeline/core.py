@@ -4,6 +4,22 @@
 every stage it calls is a pure array function from the stage modules. The per-stage timings in
 ``Perimeter.stage_ms`` are diagnostics measured with an injectable timer; no decision depends
 on them, and time itself (``t_s``) is an argument.
+
+Per frame (fusion):
+
+1. Sense — percentiles of a 1/16 subsample give the radiometric scaling; the proxy histogram
+   is built on that subsample.
+2. Thermal mask — Otsu t* (seeds) and the gap above unburned ground (weak threshold) on the
+   cropped histogram, both EMA-smoothed in counts; full-resolution mask logits straight from
+   counts, EMA-smoothed; open–close with radius r; outer contours (hole filling) of seeded
+   regions larger than the minimum area.
+3. Sub-pixel thermal boundary — half-maximum crossing along each contour normal.
+4. Edge extract — the RGB band around that boundary, resampled through the homography into a
+   rectified strip; Sobel, direction table, NMS, hysteresis on the strip only.
+5. Fuse — per boundary sample, the best gated edge (d_g, τ_e, polarity, contrast), pruned
+   fragments, bridged gaps, temporal carry-over, thermal fallback shifted by the typical
+   RGB–thermal offset.
+6. Simplify — corner veto, RDP (ε), L_min, angle bounds, cap K, vertex EMA.
 """
 
 from __future__ import annotations
@@ -119,24 +135,9 @@ def thermal_front(
             strong_counts = max(strong_counts, (cfg.min_seed_temp_k - offset) / gain)
             weak_counts = max(weak_counts, (cfg.min_fire_temp_k - offset) / gain)
         weak_counts = min(weak_counts, strong_counts)
-    if weak_counts is None:
-        logits = np.zeros(thermal_counts.shape, np.uint8)  # nothing hot
-    else:
-        logits = thermal.logits_from_counts(
-            thermal_counts,
-            threshold_counts=weak_counts,
-            counts_per_level=(hi - lo) / 255.0,
-            ramp_levels=cfg.logit_ramp_levels,
-        )
-    logits = thermal.ema_logits(logits, state.logits, alpha=cfg.mask_ema)
-    state.logits = logits
-    mask = thermal.open_close(thermal.mask_from_logits(logits), radius_px=rp.morph_radius_px)
-    contours = thermal.outer_contours(mask, min_area_px=rp.min_region_px)
-    if contours and strong_counts is not None:
-        strong = cv2.compare(thermal_counts, float(strong_counts), cv2.CMP_GT)
-        contours = [c for c in contours if thermal.region_has_seed(c, strong)]
-    else:
-        contours = []
+    mask, contours = _mask_and_contours(
+        thermal_counts, sub, weak_counts, strong_counts, (hi - lo) / 255.0, cfg, rp, state
+    )
     t2 = timer()
     timings["mask"] = (t2 - t1) * 1e3
     h, w = mask.shape
@@ -159,7 +160,82 @@ def thermal_front(
         normals.append(nrm)
         borders.append(on_border)
     timings["boundary"] = (timer() - t2) * 1e3
-    return ThermalFront(logits, mask, boundaries, normals, borders, state.threshold_counts)
+    return ThermalFront(state.logits, mask, boundaries, normals, borders, state.threshold_counts)
+
+
+def _union(a, b):
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+
+
+def _mask_and_contours(thermal_counts, sub, weak_counts, strong_counts, per_level, cfg, rp, state):
+    """Logits + EMA, open–close, seeded outer contours: on the hot window of the frame only.
+
+    The window is the bounding box of the subsample pixels above the weak threshold, grown by
+    a margin (subsample stride, the structuring element, the crossing search), united with the
+    window where the stored logits were last at or above the boundary. Outside it both the new
+    and the stored logits are below the boundary, so the mask is empty there whatever the EMA;
+    those logits are left as they are (not updated) rather than computed for nothing.
+    """
+    h, w = thermal_counts.shape
+    step = 4  # the subsample stride of ``sub``
+    margin = step + 2 * rp.morph_radius_px + 4
+    new_roi = None
+    if weak_counts is not None:
+        hot = cv2.compare(sub, float(weak_counts), cv2.CMP_GT)
+        if cv2.countNonZero(hot):
+            bx, by, bw, bh = cv2.boundingRect(hot)
+            new_roi = (
+                max(0, step * bx - margin),
+                max(0, step * by - margin),
+                min(w, step * (bx + bw) + margin),
+                min(h, step * (by + bh) + margin),
+            )
+    if state.logits is None or state.logits.shape != (h, w):
+        state.logits, state.hot_roi = np.zeros((h, w), np.uint8), None
+        first = True
+    else:
+        first = False
+    roi = _union(new_roi, state.hot_roi)
+    mask = np.zeros((h, w), np.uint8)
+    if roi is None:
+        return mask, []
+    x0, y0, x1, y1 = roi
+    if weak_counts is None:
+        new = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    else:
+        new = thermal.logits_from_counts(
+            thermal_counts[y0:y1, x0:x1],
+            threshold_counts=weak_counts,
+            counts_per_level=per_level,
+            ramp_levels=cfg.logit_ramp_levels,
+        )
+    window = state.logits[y0:y1, x0:x1]
+    logits = new if first else thermal.ema_logits(new, window, alpha=cfg.mask_ema)
+    window[...] = logits
+    raw = thermal.mask_from_logits(logits)
+    bx, by, bw, bh = cv2.boundingRect(raw)
+    state.hot_roi = (
+        None
+        if bw == 0
+        else (
+            max(0, x0 + bx - margin),
+            max(0, y0 + by - margin),
+            min(w, x0 + bx + bw + margin),
+            min(h, y0 + by + bh + margin),
+        )
+    )
+    sub_mask = thermal.open_close(raw, radius_px=rp.morph_radius_px)
+    mask[y0:y1, x0:x1] = sub_mask
+    contours = thermal.outer_contours(sub_mask, min_area_px=rp.min_region_px)
+    if not contours or strong_counts is None:
+        return mask, []
+    strong = cv2.compare(thermal_counts[y0:y1, x0:x1], float(strong_counts), cv2.CMP_GT)
+    origin = np.array([x0, y0], dtype=np.int32)
+    return mask, [c + origin for c in contours if thermal.region_has_seed(c, strong)]
 
 
 def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 1.0) -> np.ndarray:

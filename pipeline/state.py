@@ -28,6 +28,7 @@ class PipelineState:
     threshold_counts: float | None = None
     weak_threshold_counts: float | None = None
     logits: np.ndarray | None = None
+    hot_roi: tuple[int, int, int, int] | None = None  # (x0, y0, x1, y1) where logits may be hot
     carry: CarryMemory | None = None
     fallback_offset_px: float = 0.0
     polylines_px: list[np.ndarray] = field(default_factory=list)
@@ -39,6 +40,7 @@ class PipelineState:
         self.threshold_counts = None
         self.weak_threshold_counts = None
         self.logits = None
+        self.hot_roi = None
         self.carry = None
         self.fallback_offset_px = 0.0
         self.polylines_px = []
@@ -62,6 +64,7 @@ class PipelineState:
             return
         h, w = shape
         if self.logits is not None:
+            self.hot_roi = (0, 0, w, h)  # the warped logits may be hot anywhere
             # uncovered pixels get the neutral logit: the EMA then leaves the new decision alone
             self.logits = cv2.warpPerspective(
                 self.logits,
