@@ -195,3 +195,20 @@ def test_gsd_ties_scale_with_the_frame():
     assert fine.min_region_px == pytest.approx(400.0) and coarse.min_region_px == pytest.approx(4.0)
     assert fine.morph_radius_px == coarse.morph_radius_px == 2
     assert fine.gate_px == 3.0
+
+
+def test_a_fire_that_goes_out_or_moves_is_followed_within_a_few_frames():
+    pipe = Pipeline()
+    here = make_frame(centre=(200.0, 200.0), axes=(80.0, 60.0))
+    there = make_frame(centre=(460.0, 330.0), axes=(70.0, 50.0))
+    none = make_frame(fire=False)
+    kw = dict(gsd_m=0.5, thermal_to_rgb=here.thermal_to_rgb, counts_to_kelvin=(0.01, 0.0))
+    for k in range(3):
+        pipe.process(here.thermal_counts, here.rgb, t_s=0.1 * k, **kw)
+    for k in range(3):
+        per = pipe.process(there.thermal_counts, there.rgb, t_s=1 + 0.1 * k, **kw)
+    assert len(per.polylines_px) == 1
+    assert metrics.iou(_filled(per), there.truth_thermal) >= 0.95
+    for k in range(3):
+        per = pipe.process(none.thermal_counts, none.rgb, t_s=2 + 0.1 * k, **kw)
+    assert per.empty
