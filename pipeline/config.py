@@ -113,7 +113,7 @@ class PipelineConfig:
 
     # --- E. Simplify --------------------------------------------------------------------------
     #: RDP tolerance ε = k·GSD.
-    rdp_eps_gsd: float = 0.7
+    rdp_eps_gsd: float = 0.5
     #: Minimum segment length L_min, GSD multiples (shorter segments are merged).
     min_segment_gsd: float = 2.0
     #: Vertices turning less than this are dropped (θ_min, near-collinear).
@@ -124,7 +124,7 @@ class PipelineConfig:
     corner_turn_deg: float = 50.0
     corner_window_px: float = 4.0
     #: EMA weight of the new vertex position (0 disables), and the match gate in GSD multiples.
-    vertex_ema: float = 0.5
+    vertex_ema: float = 0.7
     vertex_gate_gsd: float = 1.5
     #: Cap K on vertices per polyline.
     max_vertices: int = 256
