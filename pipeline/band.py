@@ -219,9 +219,9 @@ def half_max_crossing(strip: np.ndarray, offsets: np.ndarray, *, floor: float) -
     ndarray of float64, shape (N,) (NaN where the profile never falls through the level)
     """
     v = strip.astype(np.float32)
-    inner = offsets <= 0
-    inside = v[inner].max(axis=0)
-    outside = v[~inner].min(axis=0)
+    k = int(np.searchsorted(offsets, 0.0, side="right"))  # rows with offset <= 0 (sorted)
+    inside = v[:k].max(axis=0)
+    outside = v[k:].min(axis=0)
     level = np.maximum(0.5 * (inside + outside), np.float32(floor))
     above = v >= level
     falls = above[:-1] & ~above[1:]  # (M-1, N): falls between rows j and j+1

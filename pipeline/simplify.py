@@ -268,10 +268,12 @@ def simplify_closed(
         corners = np.unique(np.concatenate([corners, run_ends[b[run_ends]]]))
     far = int(np.argmax(np.hypot(*(pts - pts[0]).T)))
     anchors = np.unique(np.concatenate([[0, far], corners])).astype(np.intp)
+    is_corner = np.zeros(n, dtype=bool)
+    is_corner[corners] = True
     eps = params.eps_px
     for _ in range(12):
         idx = _rdp_closed(pts, eps, anchors)
-        locked = np.isin(idx, corners)
+        locked = is_corner[idx]
         v = pts[idx]
         keep = enforce_min_segment(v, locked, min_len=params.min_segment_px)
         v, locked = v[keep], locked[keep]
