@@ -188,6 +188,7 @@ class World:
                 paths, (land.fuel_mult, land.bgr, land.ambient_code, arrival), strict=True
             ):
                 _save_atomic(p, a)
+        _prune_cache(root, keep_key=self.key)
         return land, arrival
 
     def _build(self) -> tuple[Landscape, np.ndarray]:

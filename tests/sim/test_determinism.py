@@ -90,3 +90,9 @@ def test_cache_keeps_only_the_most_recent_worlds(tmp_path, monkeypatch):
     _prune_cache(tmp_path, keep_key="aaa")
     left = sorted({p.name.split("-")[0] for p in tmp_path.iterdir()})
     assert left == ["aaa", "ddd"]  # the new world and the most recent other one
+    # Building a world prunes too.
+    monkeypatch.setenv("EMBERLINE_CACHE", str(tmp_path))
+    monkeypatch.setenv("EMBERLINE_CACHE_KEEP", "1")
+    world = sim.World(sim.scenario("calm"), seed=0)
+    left = {p.name.split("-")[0].split(".")[0] for p in tmp_path.iterdir()}
+    assert left == {world.key}
