@@ -60,6 +60,8 @@ _SENSOR_KNOBS = frozenset(
         "flame_hot_K",
         "flame_cool_K",
         "char_residual_K",
+        "preheat_K",
+        "preheat_tau_s",
         "cool_tau_s",
         "origin_lat_deg",
         "origin_lon_deg",
