@@ -216,3 +216,26 @@ def test_publishing_a_malformed_key_is_refused(router, swarm):
             bus.publish("", b"x")
     finally:
         bus.close()
+
+
+def test_a_delayed_link_holds_a_message_until_it_is_due(router, swarm):
+    rx = _bus(router, swarm, 1, link_spec="delay=200ms", seed=3)
+    tx = _bus(router, swarm, 0)
+    try:
+        _until(lambda: _probe(tx, rx))
+        tx.publish("guidance", b"later")
+        deadline = time.monotonic() + TIMEOUT_S
+        offered_at = None
+        while offered_at is None and time.monotonic() < deadline:
+            rx.wait(0.05)
+            now = 100.0  # mission time is whatever the caller says
+            assert [d for d in rx.receive(now) if d[0] == "guidance"] == []
+            if rx.next_due_s() is not None:
+                offered_at = now
+        assert rx.next_due_s() == pytest.approx(offered_at + 0.2)
+        assert rx.receive(offered_at + 0.1) == []
+        assert rx.receive(offered_at + 0.2) == [("guidance", 0, b"later")]
+        assert rx.next_due_s() is None
+    finally:
+        tx.close()
+        rx.close()
