@@ -4,8 +4,9 @@ Stages (paper, Method A–E and Appendix A), each a pure function over numpy arr
 
 ========================  ==========================================================
 ``pipeline.sense``        radiometric scaling with percentile tail clipping, luminance
-``pipeline.thermal``      Otsu on a cropped histogram, mask logits + EMA, open–close,
-                          hole filling, outer contours
+``pipeline.thermal``      Otsu on a cropped histogram, ambient gap, mask logits + EMA,
+                          open–close, hole filling, outer contours, seeds
+``pipeline.front``        stages A–B per frame and the sub-pixel thermal boundary
 ``pipeline.band``         the rectified band around the thermal boundary
 ``pipeline.edges``        separable Sobel, direction table, NMS, hysteresis
 ``pipeline.fuse``         gated edge support, pruning, bridging, carry-over, fallback
@@ -13,6 +14,9 @@ Stages (paper, Method A–E and Appendix A), each a pure function over numpy arr
 ``pipeline.baselines``    rgb-only, canny-contours, snake, grabcut
 ``pipeline.metrics``      IoU, boundary F1, Hausdorff 95, jitter, ``fill_polylines``
 ``pipeline.camera``       pinhole ground-plane camera model
+``pipeline.core``         ``Pipeline``: the modes, stage C–E orchestration, world output
+``pipeline.frames``       recorded frame directories (I/O, outside the stages)
+``pipeline.cli``          ``emberline perceive DIR [--mode NAME] --out OUT``
 ========================  ==========================================================
 
 ``Pipeline(config, mode).process(...) -> Perimeter`` runs one frame pair. Attributes are

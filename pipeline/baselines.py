@@ -252,7 +252,7 @@ def run(
     elif mode == "canny-contours":
         polys = canny_contours(rgb, h_rgb, shape, cfg, rp)
     else:
-        from .core import thermal_front
+        from .front import thermal_front
 
         front = thermal_front(
             thermal_counts,

@@ -1,0 +1,238 @@
+"""Stages A (Sense) and B (Thermal mask) and the sub-pixel thermal boundary they give.
+
+``thermal_front`` turns raw counts into the boundaries that stages C–E refine: the proxy
+histogram on a subsample, Otsu's t* and the ambient-gap weak threshold (EMA-smoothed in counts),
+mask logits with their EMA on the hot window of the frame, open–close, seeded outer contours
+(hole filling), and along each contour's normals the half-maximum crossing of the raw counts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from . import band, sense, thermal
+from .config import PipelineConfig, ResolvedParams
+from .state import PipelineState
+
+__all__ = ["ThermalFront", "thermal_front"]
+
+#: Offsets (thermal px, + outwards) searched for the half-maximum crossing around the contour.
+_CROSSING_OFFSETS = np.arange(-4.0, 2.01, 0.5, dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class ThermalFront:
+    """Result of stages A–B for one frame: the boundaries the later stages refine."""
+
+    logits: np.ndarray  # uint8 (H, W), EMA-smoothed
+    mask: np.ndarray  # uint8 0/255 (H, W), regularized (not hole-filled)
+    boundaries: list[np.ndarray]  # sub-pixel thermal boundary per region, (N, 2)
+    normals: list[np.ndarray]  # outward unit normals, (N, 2)
+    on_border: list[np.ndarray]  # bool (N,), samples running along the image border
+    threshold_counts: float | None
+
+
+def _thresholds_counts(
+    proxy: np.ndarray,
+    lo: int,
+    hi: int,
+    cfg: PipelineConfig,
+    counts_to_kelvin: tuple[float, float] | None,
+) -> tuple[float, float] | None:
+    """(strong, weak) thresholds in counts; None when the frame holds nothing hot.
+
+    strong: Otsu's t* on the cropped histogram. weak: in the histogram cropped to the cool
+    class (levels <= t*), the middle of the empty gap above the unburned-ground peak, which
+    separates unburned ground from the cooling burned area (``thermal.ambient_gap``); with no
+    such gap there is nothing to separate and weak = strong.
+    Without calibration, a frame whose hot class is not ``min_separation`` cool-class
+    deviations above the cool mean holds no fire.
+    """
+    hist = thermal.histogram(proxy)
+    c = cfg.otsu_crop_bins
+    t_level, _ = thermal.otsu_threshold(hist, crop_bins=c)
+    per_level = (hi - lo) / 255.0
+    strong = lo + (t_level + 0.5) * per_level
+    weak = strong
+    gap = thermal.ambient_gap(hist, c, t_level, empty_frac=cfg.gap_empty_frac)
+    if gap is not None:
+        weak = lo + (gap + 0.5) * per_level
+    calibrated = counts_to_kelvin is not None and counts_to_kelvin[0] > 0
+    # the clipped hot tail belongs to the hot class here: judge separation on the whole histogram
+    if not calibrated and thermal.separation(hist, t_level) < cfg.min_separation:
+        return None
+    return strong, weak
+
+
+def thermal_front(
+    thermal_counts: np.ndarray,
+    *,
+    cfg: PipelineConfig,
+    rp: ResolvedParams,
+    state: PipelineState,
+    counts_to_kelvin: tuple[float, float] | None,
+    timings: dict[str, float],
+    timer: Callable[[], float],
+) -> ThermalFront:
+    """Stages A (Sense) and B (Thermal mask) and the sub-pixel thermal boundary.
+
+    The mask is a double threshold on the temperature proxy, the same hysteresis idea as
+    Canny's: Otsu's t* marks pixels that are surely fire (the burning front), and a weak
+    threshold (the gap above unburned ground in the cool class) extends them over the
+    connected, cooling burned ground behind the front, which is part of the perimeter but
+    often colder than t*. Warm ground not connected to a surely hot pixel (a sunlit rock) is
+    not fire. With calibration the thresholds are floored at ``min_seed_temp_k`` (strong) and
+    ``min_fire_temp_k`` (weak).
+    """
+    t0 = timer()
+    lo, hi = sense.counts_range(
+        thermal_counts,
+        low_pct=cfg.clip_low_pct,
+        high_pct=cfg.clip_high_pct,
+        subsample=cfg.sense_subsample,
+    )
+    # the proxy is only needed for the histogram: build it on a 1/16 subsample of the frame
+    sub = np.ascontiguousarray(thermal_counts[::4, ::4])
+    proxy_sub = sense.scale_counts(sub, lo=lo, hi=hi)
+    t1 = timer()
+    timings["sense"] = (t1 - t0) * 1e3
+    found = _thresholds_counts(proxy_sub, lo, hi, cfg, counts_to_kelvin)
+    if found is not None and state.threshold_counts is not None:
+        a = cfg.threshold_ema
+        found = (
+            a * found[0] + (1.0 - a) * state.threshold_counts,
+            a * found[1] + (1.0 - a) * state.weak_threshold_counts,
+        )
+    state.threshold_counts, state.weak_threshold_counts = found if found else (None, None)
+    strong_counts = weak_counts = None
+    if found is not None:
+        strong_counts, weak_counts = found
+        if counts_to_kelvin is not None and counts_to_kelvin[0] > 0:
+            gain, offset = counts_to_kelvin
+            strong_counts = max(strong_counts, (cfg.min_seed_temp_k - offset) / gain)
+            weak_counts = max(weak_counts, (cfg.min_fire_temp_k - offset) / gain)
+        weak_counts = min(weak_counts, strong_counts)
+    mask, contours = _mask_and_contours(
+        thermal_counts, sub, weak_counts, strong_counts, (hi - lo) / 255.0, cfg, rp, state
+    )
+    t2 = timer()
+    timings["mask"] = (t2 - t1) * 1e3
+    h, w = mask.shape
+    boundaries, normals, borders = [], [], []
+    for contour in contours:
+        pts = band.resample_closed(contour, step_px=cfg.arc_step_px, smooth=1)
+        if len(pts) < 3:
+            continue
+        on_border = band.border_mask(pts, (h, w), margin_px=1.0)
+        nrm = band.outward_normals(pts)
+        mx, my = band.strip_maps(pts, nrm, _CROSSING_OFFSETS)
+        strip = band.sample_strip(thermal_counts, mx, my)
+        cross = band.half_max_crossing(strip, _CROSSING_OFFSETS, floor=weak_counts)
+        # the contour runs through the centres of the outermost mask pixels; without a
+        # crossing (a flat profile) the edge is half a pixel further out
+        cross = np.where(np.isfinite(cross), cross, 0.5)
+        b = pts + cross[:, None] * nrm
+        b[on_border] = _snap_to_border(pts[on_border], (h, w))
+        boundaries.append(b)
+        normals.append(nrm)
+        borders.append(on_border)
+    timings["boundary"] = (timer() - t2) * 1e3
+    return ThermalFront(state.logits, mask, boundaries, normals, borders, state.threshold_counts)
+
+
+def _union(a, b):
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+
+
+def _mask_and_contours(thermal_counts, sub, weak_counts, strong_counts, per_level, cfg, rp, state):
+    """Logits + EMA, open–close, seeded outer contours: on the hot window of the frame only.
+
+    The window is the bounding box of the subsample pixels above the weak threshold, grown by
+    a margin (subsample stride, the structuring element, the crossing search), united with the
+    window where the stored logits were last at or above the boundary. Outside it both the new
+    and the stored logits are below the boundary, so the mask is empty there whatever the EMA;
+    those logits are left as they are (not updated) rather than computed for nothing.
+    """
+    h, w = thermal_counts.shape
+    step = 4  # the subsample stride of ``sub``
+    margin = step + 2 * rp.morph_radius_px + 4
+    new_roi = None
+    if weak_counts is not None:
+        hot = cv2.compare(sub, float(weak_counts), cv2.CMP_GT)
+        if cv2.countNonZero(hot):
+            bx, by, bw, bh = cv2.boundingRect(hot)
+            new_roi = (
+                max(0, step * bx - margin),
+                max(0, step * by - margin),
+                min(w, step * (bx + bw) + margin),
+                min(h, step * (by + bh) + margin),
+            )
+    if state.logits is None or state.logits.shape != (h, w):
+        state.logits, state.hot_roi = np.zeros((h, w), np.uint8), None
+        first = True
+    else:
+        first = False
+    roi = _union(new_roi, state.hot_roi)
+    mask = np.zeros((h, w), np.uint8)
+    if roi is None:
+        return mask, []
+    x0, y0, x1, y1 = roi
+    if weak_counts is None:
+        new = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    else:
+        new = thermal.logits_from_counts(
+            thermal_counts[y0:y1, x0:x1],
+            threshold_counts=weak_counts,
+            counts_per_level=per_level,
+            ramp_levels=cfg.logit_ramp_levels,
+        )
+    window = state.logits[y0:y1, x0:x1]
+    logits = new if first else thermal.ema_logits(new, window, alpha=cfg.mask_ema)
+    window[...] = logits
+    raw = thermal.mask_from_logits(logits)
+    bx, by, bw, bh = cv2.boundingRect(raw)
+    state.hot_roi = (
+        None
+        if bw == 0
+        else (
+            max(0, x0 + bx - margin),
+            max(0, y0 + by - margin),
+            min(w, x0 + bx + bw + margin),
+            min(h, y0 + by + bh + margin),
+        )
+    )
+    sub_mask = thermal.open_close(raw, radius_px=rp.morph_radius_px)
+    mask[y0:y1, x0:x1] = sub_mask
+    contours = thermal.outer_contours(sub_mask, min_area_px=rp.min_region_px)
+    if not contours or strong_counts is None:
+        return mask, []
+    strong = cv2.compare(thermal_counts[y0:y1, x0:x1], float(strong_counts), cv2.CMP_GT)
+    origin = np.array([x0, y0], dtype=np.int32)
+    return mask, [c + origin for c in contours if thermal.region_has_seed(c, strong)]
+
+
+def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 1.0) -> np.ndarray:
+    h, w = shape
+    out = pts.copy()
+    x, y = out[:, 0], out[:, 1]
+    x[x <= margin] = 0.0
+    y[y <= margin] = 0.0
+    x[x >= w - 1 - margin] = w - 1
+    y[y >= h - 1 - margin] = h - 1
+    # the sample nearest an image corner the region fills becomes that corner exactly: the
+    # boundary samples are 2 px apart and would otherwise cut the corner pixel off
+    corner = 2.5
+    near_x = (x <= corner) | (x >= w - 1 - corner)
+    near_y = (y <= corner) | (y >= h - 1 - corner)
+    both = near_x & near_y
+    x[both] = np.where(x[both] < w / 2, 0.0, w - 1.0)
+    y[both] = np.where(y[both] < h / 2, 0.0, h - 1.0)
+    return out
