@@ -70,6 +70,8 @@ class AgentParams:
     search_heading_rad: float = 0.0
     lease_periods: float = 3.0
     leader_heading_tau_s: float = 0.8
+    #: followers fly the leader along the received perimeter over gaps longer than this
+    propagate_on_perimeter_after_s: float = 0.45
     #: fault injection for tests and trials: (t_s, term) claim that term at that time
     force_claim: tuple[float, int] | None = None
     leader_accel_mps2: float = 1.0
@@ -300,7 +302,7 @@ class Agent(LeaderDuty, FollowerDuty):
             course_new = math.atan2(vy, vx)
             course_old = math.atan2(old.vy_mps, old.vx_mps)
             dpsi = (course_new - course_old + math.pi) % (2 * math.pi) - math.pi
-            moving = min(math.hypot(vx, vy), math.hypot(old.vx_mps, old.vy_mps)) > 3.0
+            moving = min(math.hypot(vx, vy), math.hypot(old.vx_mps, old.vy_mps)) > 1.0
             w_raw = dpsi / (t_s - old.t_s) if moving else 0.0
             w_raw = max(-0.5, min(0.5, w_raw))  # no airframe of ours turns faster on a front
             w = 0.6 * old.yaw_rate_radps + 0.4 * w_raw

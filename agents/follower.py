@@ -5,15 +5,19 @@ A mixin of ``agents.agent.Agent``; see ``agents.formation`` for the geometry.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agents.formation import (
+    LeaderEstimate,
     consensus_term,
     formation_velocity,
     offset_target,
     rotate,
     slot_offset,
 )
+from agents.tangent import tangent_follow
 
 __all__ = ["FollowerDuty"]
 
@@ -26,8 +30,45 @@ class FollowerDuty:
         others = [i for i in range(self.p.n_agents) if i != self.lead.leader]
         return others.index(self.id) + 1 if self.id in others else 1
 
-    def _follower_command(self, me: np.ndarray, now_s: float, peers: dict) -> np.ndarray:
+    def _leader_now(self, now_s: float) -> LeaderEstimate | None:
+        """The leader's estimated state at ``now_s``.
+
+        Between messages the leader is propagated at its speed. Over a gap longer than a
+        beacon period (a loss burst) it is flown along the received perimeter with the
+        leader's own law (``tangent_follow`` and its heading low-pass): the leader follows
+        that perimeter, so this predicts its turns better than a constant turn rate does.
+        """
         est = self.leader_est
+        if est is None:
+            return None
+        gap = now_s - est.t_s
+        if gap <= self.p.propagate_on_perimeter_after_s or not self.perimeter:
+            return est
+        step = 0.1
+        n = min(int(gap / step) + 1, 30)
+        dt = min(gap, 3.0) / n
+        p = np.array([est.x_m, est.y_m])
+        speed = float(np.hypot(est.vx_mps, est.vy_mps))
+        h = math.atan2(est.vy_mps, est.vx_mps)
+        h0 = h
+        alpha = min(1.0, dt / self.p.leader_heading_tau_s)
+        for _ in range(n):
+            res = tangent_follow(
+                (p[0], p[1]), self.perimeter, self.perimeter_closed, self.p.tangent
+            )
+            if res is None:
+                return est
+            h_prev = h
+            h = h + alpha * ((res.heading_rad - h + math.pi) % (2 * math.pi) - math.pi)
+            p = p + speed * dt * np.array([math.cos(h), math.sin(h)])
+        rate = (h - h_prev) / dt if n > 0 else 0.0
+        del h0
+        return LeaderEstimate(
+            now_s, p[0], p[1], est.z_m, h, speed * math.cos(h), speed * math.sin(h), rate
+        )
+
+    def _follower_command(self, me: np.ndarray, now_s: float, peers: dict) -> np.ndarray:
+        est = self._leader_now(now_s)
         if est is None:
             self.target_xy = None
             return np.zeros(2)

@@ -110,7 +110,7 @@ class YawFilter:
         self.q_gyro = gyro_noise_radps**2
         self.q_bias = bias_walk**2
         self.min_speed_mps = min_speed_mps
-        self.max_turn_radps = 0.25
+        self.max_turn_radps = 1.2
         self._rate = 0.0
 
     @property
