@@ -50,7 +50,6 @@ class FollowerDuty:
         p = np.array([est.x_m, est.y_m])
         speed = float(np.hypot(est.vx_mps, est.vy_mps))
         h = math.atan2(est.vy_mps, est.vx_mps)
-        h0 = h
         alpha = min(1.0, dt / self.p.leader_heading_tau_s)
         for _ in range(n):
             res = tangent_follow(
@@ -61,8 +60,7 @@ class FollowerDuty:
             h_prev = h
             h = h + alpha * ((res.heading_rad - h + math.pi) % (2 * math.pi) - math.pi)
             p = p + speed * dt * np.array([math.cos(h), math.sin(h)])
-        rate = (h - h_prev) / dt if n > 0 else 0.0
-        del h0
+        rate = (h - h_prev) / dt
         return LeaderEstimate(
             now_s, p[0], p[1], est.z_m, h, speed * math.cos(h), speed * math.sin(h), rate
         )
