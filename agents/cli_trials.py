@@ -216,7 +216,13 @@ def _write_reports(args: argparse.Namespace, grid: TrialGrid, rows: list[dict], 
         f"{grid.duration_s:g} s runs, {grid.seeds} seed(s), "
         f"{'in-process' if args.inproc else 'Zenoh processes'}"
     )
-    write_markdown(args.out / "trials.md", stats, rows, title=title, wall_s=wall_s)
+    command = (
+        f"emberline trials --loss {_join(grid.losses)} --burst {_join(grid.bursts)} "
+        f"--beacon-hz {_join(grid.beacon_hz)} --seeds {grid.seeds} --duration "
+        f"{grid.duration_s:g} --scenario {grid.scenario} --agents {grid.agents}"
+        f"{' --inproc' if args.inproc else ''} --jobs {args.jobs} --out {args.out}"
+    )
+    write_markdown(args.out / "trials.md", stats, rows, title=title, wall_s=wall_s, command=command)
     plots = write_plots(args.out, stats)
     counts = {s: sum(1 for r in rows if r["status"] == s) for s in ("ok", "crashed", "timeout")}
     print(
@@ -230,6 +236,10 @@ def _write_reports(args: argparse.Namespace, grid: TrialGrid, rows: list[dict], 
             f" (goal {check['target']})"
         )
     print(f"wrote {args.out / 'trials.csv'}, {args.out / 'trials.md'} and {len(plots)} plots")
+
+
+def _join(values: Sequence[float]) -> str:
+    return ",".join(f"{v:g}" for v in values)
 
 
 class ProgressBar:
@@ -288,7 +298,13 @@ def _table_metrics(stats: Sequence[SettingStats]) -> list[str]:
 
 
 def write_markdown(
-    path: Path, stats: Sequence[SettingStats], rows: Sequence[dict], *, title: str, wall_s: float
+    path: Path,
+    stats: Sequence[SettingStats],
+    rows: Sequence[dict],
+    *,
+    title: str,
+    wall_s: float,
+    command: str | None = None,
 ) -> None:
     """``trials.md``: mean ± 95 % CI (Student t over seeds) per setting, then the goal checks."""
     metrics = _table_metrics(stats)
@@ -299,10 +315,13 @@ def write_markdown(
         f"# Trials: {title}",
         "",
         f"{len(rows)} runs: {statuses['ok']} ok, {statuses['crashed']} crashed, "
-        f"{statuses['timeout']} timed out; grid wall time {_fmt_duration(wall_s)}. "
+        f"{statuses['timeout']} timed out; this invocation took {_fmt_duration(wall_s)}, the runs "
+        f"themselves {_fmt_duration(sum(float(r.get('wall_s') or 0.0) for r in rows))} "
+        "(summed, reused runs included). "
         "Cells are mean ± 95 % confidence half-width (Student t over the seeds; no ± with one "
         "run). Burst 1 is Bernoulli loss, > 1 Gilbert-Elliott with that mean burst.",
         "",
+        *([f"Command: `{command}`", ""] if command else []),
         "| loss | burst | beacon Hz | ok/runs | " + " | ".join(metrics) + " |",
         "|---:|---:|---:|---:|" + "---:|" * len(metrics),
     ]
@@ -329,6 +348,15 @@ def write_markdown(
     path.write_text("\n".join(lines) + "\n")
 
 
+def _line_points(
+    stats: Sequence[SettingStats], metric: str, rate: float, burst: float
+) -> list[SettingStats]:
+    """The settings on one plotted line, by loss; the 0 % point is shared by every burst."""
+    points = [s for s in stats if s.beacon_hz == rate and (s.burst == burst or s.loss == 0.0)]
+    points = [s for s in points if metric in s.metrics and s.metrics[metric][2] > 0]
+    return sorted(points, key=lambda s: s.loss)
+
+
 def write_plots(out_dir: Path, stats: Sequence[SettingStats]) -> list[Path]:
     """One PNG per figure against loss, one line per (beacon rate, burst), 95 % CI error bars.
 
@@ -347,31 +375,25 @@ def write_plots(out_dir: Path, stats: Sequence[SettingStats]) -> list[Path]:
     written = []
     for metric in metrics:
         fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
-        for rate in rates:
-            for burst in bursts:
-                points = [
-                    s for s in stats if s.beacon_hz == rate and (s.burst == burst or s.loss == 0.0)
-                ]
-                points = [s for s in sorted(points, key=lambda s: s.loss) if metric in s.metrics]
-                points = [s for s in points if s.metrics[metric][2] > 0]
-                if not points:
-                    continue
-                xs = [100 * s.loss for s in points]
-                ys = [s.metrics[metric][0] for s in points]
-                err = [
-                    0.0 if math.isnan(s.metrics[metric][1]) else s.metrics[metric][1]
-                    for s in points
-                ]
-                model = "Bernoulli" if burst <= 1 else f"GE burst {burst:g}"
-                ax.errorbar(
-                    xs,
-                    ys,
-                    yerr=err,
-                    marker="o",
-                    capsize=3,
-                    linestyle="-" if burst <= 1 else "--",
-                    label=f"beacon {rate:g} Hz, {model}",
-                )
+        lines = [(i, rate, burst) for i, rate in enumerate(rates) for burst in bursts]
+        for line_index, (rate_index, rate, burst) in enumerate(lines):
+            points = _line_points(stats, metric, rate, burst)
+            if not points:
+                continue
+            # dodge the lines sideways a little so that their error bars stay apart
+            dodge = 0.12 * (line_index - (len(lines) - 1) / 2)
+            mean_half = [s.metrics[metric][:2] for s in points]
+            model = "Bernoulli" if burst <= 1 else f"GE burst {burst:g}"
+            ax.errorbar(
+                [100 * s.loss + dodge for s in points],
+                [mean for mean, _ in mean_half],
+                yerr=[0.0 if math.isnan(half) else half for _, half in mean_half],
+                color=f"C{rate_index}",
+                marker="o" if burst <= 1 else "s",
+                capsize=3,
+                linestyle="-" if burst <= 1 else "--",
+                label=f"beacon {rate:g} Hz, {model}",
+            )
         ax.set_xlabel("link loss (%)")
         ax.set_ylabel(metric)
         ax.set_title(f"{metric} against loss (mean ± 95 % CI)")
