@@ -423,3 +423,20 @@ def test_a_tiny_real_inproc_grid_end_to_end(tmp_path):
     again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=600)
     assert again.returncode == 0
     assert [r["reused"] for r in read_csv(tmp_path / "trials.csv")] == [1.0, 1.0]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAVE_SWARM, reason="emberline swarm is not built yet")
+def test_a_short_zenoh_trial_at_twenty_percent_loss_holds_formation(tmp_path):
+    # real agent processes over Zenoh; each receiver's links lose 20 % (Bernoulli)
+    args = "trials --loss 0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 20 --agents 3"
+    cmd = [sys.executable, "-m", "agents.cli", *args.split(), "--out", str(tmp_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    (row,) = read_csv(tmp_path / "trials.csv")
+    assert row["status"] == "ok" and row.get("transport") == "zenoh"
+    # issue 6: formation RMS within 1.5x of issue 5's 2 m goal at 0 %, buffers kept, no handover
+    assert row["formation_rms_m"] <= 1.5 * 2.0
+    assert row["collision_violations"] == 0
+    assert row["handovers"] == 0
+    assert row["perimeter_iou"] >= 0.9
