@@ -24,6 +24,7 @@ Per frame (fusion):
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 
@@ -38,6 +39,13 @@ from .state import PipelineState, blend_vertices
 __all__ = ["Pipeline", "fuse_boundary"]
 
 
+@functools.lru_cache(maxsize=32)
+def _resolve(cfg: PipelineConfig, gsd_m: float) -> ResolvedParams:
+    # frozen config and GSD in, frozen parameters out: resolved once per (config, altitude)
+    return cfg.resolve(gsd_m)
+
+
+@functools.lru_cache(maxsize=32)
 def _fuse_params(cfg: PipelineConfig, rp: ResolvedParams) -> fuse.FuseParams:
     return fuse.FuseParams(
         gate_px=rp.gate_px,
@@ -203,7 +211,7 @@ class Pipeline:
         needs_rgb = self.mode != "thermal-only"
         check_frame(thermal_counts, rgb if needs_rgb else None, thermal_to_rgb)
         cfg = self.config
-        rp = cfg.resolve(gsd_m)
+        rp = _resolve(cfg, float(gsd_m))
         timings: dict[str, float] = {}
         shape = thermal_counts.shape
         w2p = None

@@ -60,7 +60,7 @@ class PipelineState:
             return
         prev_to_cur = world_to_pixel @ np.linalg.inv(previous)
         prev_to_cur = prev_to_cur / prev_to_cur[2, 2]
-        if np.allclose(prev_to_cur, np.eye(3), atol=1e-9):
+        if float(np.abs(prev_to_cur - np.eye(3)).max()) <= 1e-9:
             return
         h, w = shape
         if self.logits is not None:
