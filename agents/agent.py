@@ -75,6 +75,8 @@ class AgentParams:
     #: fault injection for tests and trials: (t_s, term) claim that term at that time
     force_claim: tuple[float, int] | None = None
     leader_accel_mps2: float = 1.0
+    #: the leader turns no faster than this speed over its farthest slot's distance
+    slot_turn_speed_mps: float = 8.0
     slot_error_scale_m: float = 10.0
     tangent: TangentParams = field(default_factory=TangentParams)
     formation_params: FormationParams = field(default_factory=FormationParams)

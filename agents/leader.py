@@ -56,7 +56,17 @@ class LeaderDuty:
                 heading = want
             else:
                 alpha = min(1.0, self._tick_dt / self.p.leader_heading_tau_s)
-                heading = prev + alpha * ((want - prev + math.pi) % (2 * math.pi) - math.pi)
+                turn = alpha * ((want - prev + math.pi) % (2 * math.pi) - math.pi)
+                # Bound the turn rate: the formation rotates with us, and the outer slots
+                # (up to ``reach`` metres away) can only keep up with a bounded rotation.
+                if self.p.n_agents > 1 and self.p.formation == "offset":
+                    reach = max(
+                        math.hypot(*slot_offset(i, self.p.formation_params))
+                        for i in range(1, self.p.n_agents)
+                    )
+                    w_max = self.p.slot_turn_speed_mps / max(reach, 1.0)
+                    turn = max(-w_max * self._tick_dt, min(w_max * self._tick_dt, turn))
+                heading = prev + turn
             self._leader_heading = heading
             # Speed schedule: on a tight turn the outer slots would need more than v_max, so
             # the leader slows until the fastest slot fits (with a 20 % margin).
