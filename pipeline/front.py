@@ -214,9 +214,42 @@ def _mask_and_contours(thermal_counts, sub, weak_counts, strong_counts, per_leve
     contours = thermal.outer_contours(sub_mask, min_area_px=rp.min_region_px)
     if not contours or strong_counts is None:
         return mask, []
-    strong = cv2.compare(thermal_counts[y0:y1, x0:x1], float(strong_counts), cv2.CMP_GT)
+    # seeds: a few surely-hot subsample pixels inside a region settle it at once; only a
+    # region without one gets the exact full-resolution test
+    sy, sx = np.nonzero(cv2.compare(sub, float(strong_counts), cv2.CMP_GT))
+    seed_xy = np.stack([sx * step - x0, sy * step - y0], axis=1).astype(np.float32)
+    strong = None
+    seeded = []
+    for c in contours:
+        if _has_subsample_seed(c, seed_xy):
+            seeded.append(c)
+            continue
+        if strong is None:
+            strong = cv2.compare(thermal_counts[y0:y1, x0:x1], float(strong_counts), cv2.CMP_GT)
+        if thermal.region_has_seed(c, strong):
+            seeded.append(c)
     origin = np.array([x0, y0], dtype=np.int32)
-    return mask, [c + origin for c in contours if thermal.region_has_seed(c, strong)]
+    return mask, [c + origin for c in seeded]
+
+
+def _has_subsample_seed(contour: np.ndarray, seed_xy: np.ndarray, tries: int = 16) -> bool:
+    """True if one of up to ``tries`` seed points in the contour's bounding box is inside it."""
+    if len(seed_xy) == 0:
+        return False
+    x, y, w, h = cv2.boundingRect(contour.reshape(-1, 1, 2).astype(np.int32))
+    inside = seed_xy[
+        (seed_xy[:, 0] >= x)
+        & (seed_xy[:, 0] < x + w)
+        & (seed_xy[:, 1] >= y)
+        & (seed_xy[:, 1] < y + h)
+    ]
+    if len(inside) == 0:
+        return False
+    poly = contour.reshape(-1, 1, 2).astype(np.float32)
+    for i in np.linspace(0, len(inside) - 1, num=min(tries, len(inside))).astype(int):
+        if cv2.pointPolygonTest(poly, (float(inside[i, 0]), float(inside[i, 1])), False) >= 0:
+            return True
+    return False
 
 
 def _snap_to_border(pts: np.ndarray, shape: tuple[int, int], margin: float = 1.0) -> np.ndarray:
