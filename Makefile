@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/emberline codec-demo
+	$(BIN)/emberline swarm --agents 4 --scenario wind-driven --duration 60 --loss 0.1 --out runs/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
