@@ -357,6 +357,13 @@ def test_cli_rejects_an_impossible_loss_burst_pair(capsys):
     assert err.startswith("emberline trials: error:") and "burst=1.2" in err
 
 
+def test_cli_rejects_an_unknown_scenario_and_bad_jobs(capsys, tmp_path):
+    assert cli.main(["trials", "--scenario", "nope", "--out", str(tmp_path)]) == 2
+    assert "--scenario 'nope': unknown scenario" in capsys.readouterr().err
+    assert cli.main(["trials", "--jobs", "0", "--out", str(tmp_path)]) == 2
+    assert "--jobs 0" in capsys.readouterr().err
+
+
 def test_cli_rejects_a_bad_list(capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(["trials", "--loss", "0.1,abc"])
