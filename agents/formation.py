@@ -30,8 +30,10 @@ __all__ = [
     "formation_speed_factor",
     "formation_velocity",
     "limit_velocity",
+    "max_turn_rate_radps",
     "offset_target",
     "slot_offset",
+    "turn_first",
 ]
 
 
@@ -85,6 +87,17 @@ def formation_speed_factor(curvature_inv_m: float, slots: list[tuple[float, floa
     for ox, oy in slots:
         f = max(f, math.hypot(1.0 - k * oy, k * ox))
     return f
+
+
+def max_turn_rate_radps(
+    n_agents: int, params: FormationParams, slot_turn_speed_mps: float
+) -> float:
+    """The leader's turn-rate bound: its farthest slot moves at most ``slot_turn_speed_mps``
+    because of the rotation (followers use the same bound on their turn-rate estimate)."""
+    if n_agents < 2:
+        return 0.5
+    reach = max(math.hypot(*slot_offset(i, params)) for i in range(1, n_agents))
+    return slot_turn_speed_mps / max(reach, 1.0)
 
 
 def rotate(yaw_rad: float, v: tuple[float, float]) -> np.ndarray:
@@ -195,6 +208,25 @@ def limit_velocity(
     if dn > max_dv:
         cmd = previous + dv * (max_dv / dn)
     return cmd
+
+
+def turn_first(cmd: np.ndarray, v_now: np.ndarray, min_speed_mps: float = 2.0) -> np.ndarray:
+    """Slow down to turn: scale a command that points far from the current velocity.
+
+    An airframe's acceleration budget is shared between speeding up and turning; asking for
+    full speed at 120 degrees from the current course makes it fly a wide loop the wrong way
+    first. Beyond 60 degrees the commanded speed is scaled by ``(1 + cos) / 1.5`` (down to
+    20 %), so the budget goes into the turn.
+    """
+    cmd = np.asarray(cmd, dtype=np.float64)
+    s_now = float(np.hypot(*v_now))
+    s_cmd = float(np.hypot(*cmd))
+    if s_now < min_speed_mps or s_cmd < 1e-6:
+        return cmd
+    cos_t = float(np.dot(cmd, v_now)) / (s_cmd * s_now)
+    if cos_t >= 0.5:
+        return cmd
+    return cmd * max(0.2, (1.0 + cos_t) / 1.5)
 
 
 def avoidance(

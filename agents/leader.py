@@ -21,7 +21,12 @@ import numpy as np
 import codec
 from agents import events as ev
 from agents.budget import fit_polylines_to_budget
-from agents.formation import formation_speed_factor, rotate, slot_offset
+from agents.formation import (
+    formation_speed_factor,
+    max_turn_rate_radps,
+    rotate,
+    slot_offset,
+)
 from agents.tangent import tangent_follow
 
 __all__ = ["LeaderDuty"]
@@ -60,11 +65,9 @@ class LeaderDuty:
                 # Bound the turn rate: the formation rotates with us, and the outer slots
                 # (up to ``reach`` metres away) can only keep up with a bounded rotation.
                 if self.p.n_agents > 1 and self.p.formation == "offset":
-                    reach = max(
-                        math.hypot(*slot_offset(i, self.p.formation_params))
-                        for i in range(1, self.p.n_agents)
+                    w_max = max_turn_rate_radps(
+                        self.p.n_agents, self.p.formation_params, self.p.slot_turn_speed_mps
                     )
-                    w_max = self.p.slot_turn_speed_mps / max(reach, 1.0)
                     turn = max(-w_max * self._tick_dt, min(w_max * self._tick_dt, turn))
                 heading = prev + turn
             self._leader_heading = heading
