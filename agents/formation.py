@@ -210,18 +210,19 @@ def limit_velocity(
     return cmd
 
 
-def turn_first(cmd: np.ndarray, v_now: np.ndarray, min_speed_mps: float = 2.0) -> np.ndarray:
+def turn_first(cmd: np.ndarray, v_now: np.ndarray, min_speed_mps: float = 6.0) -> np.ndarray:
     """Slow down to turn: scale a command that points far from the current velocity.
 
     An airframe's acceleration budget is shared between speeding up and turning; asking for
     full speed at 120 degrees from the current course makes it fly a wide loop the wrong way
-    first. Beyond 60 degrees the commanded speed is scaled by ``(1 + cos) / 1.5`` (down to
-    20 %), so the budget goes into the turn.
+    first. When both the course and the command are fast (``min_speed_mps``) and more than
+    60 degrees apart, the commanded speed is scaled by ``(1 + cos) / 1.5`` (down to 20 %), so
+    the budget goes into the turn. Slow manoeuvres turn well enough on their own.
     """
     cmd = np.asarray(cmd, dtype=np.float64)
     s_now = float(np.hypot(*v_now))
     s_cmd = float(np.hypot(*cmd))
-    if s_now < min_speed_mps or s_cmd < 1e-6:
+    if s_now < min_speed_mps or s_cmd < min_speed_mps:
         return cmd
     cos_t = float(np.dot(cmd, v_now)) / (s_cmd * s_now)
     if cos_t >= 0.5:
