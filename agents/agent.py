@@ -34,7 +34,6 @@ from agents.formation import (
     LeaderTrack,
     avoidance,
     limit_velocity,
-    max_turn_rate_radps,
     turn_first,
 )
 from agents.health import health_score
@@ -308,15 +307,7 @@ class Agent(LeaderDuty, FollowerDuty):
             dpsi = (course_new - course_old + math.pi) % (2 * math.pi) - math.pi
             moving = min(math.hypot(vx, vy), math.hypot(old.vx_mps, old.vy_mps)) > 1.0
             w_raw = dpsi / (t_s - old.t_s) if moving else 0.0
-            # The leader bounds its own turn rate for the formation's sake: a larger estimate
-            # is noise, and at a far slot it would be amplified into metres per second.
-            w_max = (
-                max_turn_rate_radps(
-                    self.p.n_agents, self.p.formation_params, self.p.slot_turn_speed_mps
-                )
-                if self.p.formation == "offset"
-                else 0.5
-            )
+            w_max = 0.5  # rad/s: no airframe of ours turns faster along a front
             w_raw = max(-w_max, min(w_max, w_raw))
             w = 0.6 * old.yaw_rate_radps + 0.4 * w_raw
         self.leader_est = LeaderEstimate(t_s, pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad, vx, vy, w)

@@ -48,6 +48,7 @@ class FormationParams:
     k_consensus: float = 0.15
     v_max_mps: float = 15.0
     a_max_mps2: float = 4.0
+    a_brake_mps2: float = 1.5  # the approach-speed cap's deceleration
 
 
 @dataclass(frozen=True)
@@ -183,8 +184,20 @@ def formation_velocity(
     consensus_xy: np.ndarray,
     params: FormationParams,
 ) -> np.ndarray:
-    """Feed-forward plus proportional plus consensus: the unlimited command (2,) m/s."""
-    return target_v + params.k_pos_per_s * (target_xy - my_xy) + params.k_consensus * consensus_xy
+    """Feed-forward plus proportional plus consensus: the command (2,) m/s.
+
+    The correction towards the target is capped at ``sqrt(2 a_brake d)``: a follower far from
+    its slot closes in no faster than it can stop there, instead of overshooting at full speed
+    and orbiting the slot with its wide turn radius.
+    """
+    err = target_xy - my_xy
+    d = float(np.hypot(*err))
+    corr = params.k_pos_per_s * err
+    cap = math.sqrt(2.0 * params.a_brake_mps2 * d)
+    n = params.k_pos_per_s * d
+    if n > cap > 0:
+        corr *= cap / n
+    return target_v + corr + params.k_consensus * consensus_xy
 
 
 def consensus_term(my_virtual_xy: np.ndarray, neighbour_virtual_xy: list[np.ndarray]) -> np.ndarray:
@@ -210,24 +223,23 @@ def limit_velocity(
     return cmd
 
 
-def turn_first(cmd: np.ndarray, v_now: np.ndarray, min_speed_mps: float = 6.0) -> np.ndarray:
-    """Slow down to turn: scale a command that points far from the current velocity.
+def turn_first(cmd: np.ndarray, v_now: np.ndarray, min_speed_mps: float = 1.0) -> np.ndarray:
+    """Brake to reverse: shrink a command that points backwards from the current course.
 
-    An airframe's acceleration budget is shared between speeding up and turning; asking for
-    full speed at 120 degrees from the current course makes it fly a wide loop the wrong way
-    first. When both the course and the command are fast (``min_speed_mps``) and more than
-    60 degrees apart, the commanded speed is scaled by ``(1 + cos) / 1.5`` (down to 20 %), so
-    the budget goes into the turn. Slow manoeuvres turn well enough on their own.
+    A turn-rate-limited airframe asked for full speed at 150 degrees from its course keeps
+    accelerating roughly along its course while it slowly turns, and flies a wide loop away
+    from where it was sent. When the command is more than 100 degrees off the course, its
+    speed is cut to half the current speed: the airframe brakes, and turns as it slows.
     """
     cmd = np.asarray(cmd, dtype=np.float64)
     s_now = float(np.hypot(*v_now))
     s_cmd = float(np.hypot(*cmd))
-    if s_now < min_speed_mps or s_cmd < min_speed_mps:
+    if s_now < min_speed_mps or s_cmd < 1e-6:
         return cmd
     cos_t = float(np.dot(cmd, v_now)) / (s_cmd * s_now)
-    if cos_t >= 0.5:
+    if cos_t >= -0.17:
         return cmd
-    return cmd * max(0.2, (1.0 + cos_t) / 1.5)
+    return cmd * min(1.0, 0.5 * s_now / s_cmd)
 
 
 def avoidance(

@@ -46,11 +46,12 @@ def test_outer_slots_need_more_speed_on_a_left_turn():
     assert formation_speed_factor(1 / 80, slots) > 1.3
 
 
-def test_turn_first_slows_a_command_that_points_backwards():
+def test_turn_first_brakes_a_command_that_points_backwards():
     v_now = np.array([12.0, 0.0])
     assert np.allclose(turn_first(np.array([12.0, 1.0]), v_now), [12.0, 1.0])
+    assert np.allclose(turn_first(np.array([0.0, 12.0]), v_now), [0.0, 12.0])  # 90 deg
     back = turn_first(np.array([-12.0, 0.0]), v_now)
-    assert np.hypot(*back) == pytest.approx(0.2 * 12.0)
+    assert np.hypot(*back) == pytest.approx(6.0) and back[0] < 0
 
 
 def test_velocity_limits_clip_speed_and_acceleration():
