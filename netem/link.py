@@ -116,7 +116,8 @@ class Link:
             seq = self._seq
             self._seq += 1
             if self._perfect:
-                self._enqueue(now_s, seq, payload)
+                # no queue limit applies, so the due time is not tracked for it
+                self._enqueue(now_s, seq, payload, track_due=False)
                 return
             if self._loss.drop():
                 stats.dropped += 1
@@ -156,9 +157,11 @@ class Link:
             heapq.heappop(due)
         return len(due)
 
-    def _enqueue(self, due_s: float, seq: int, payload: bytes) -> None:
+    def _enqueue(self, due_s: float, seq: int, payload: bytes, *, track_due: bool = True) -> None:
         heapq.heappush(self._pending, (due_s, self._order, seq, payload))
-        heapq.heappush(self._inflight_due_s, due_s)
+        if track_due:
+            # pruned by _count_in_flight on the next admission, so it stays under the limit
+            heapq.heappush(self._inflight_due_s, due_s)
         self._order += 1
         if seq not in self._seq_refs:
             heapq.heappush(self._pending_seqs, seq)

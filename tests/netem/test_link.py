@@ -255,3 +255,20 @@ def test_link_seed_is_stable_across_processes_and_releases():
 
 def test_link_repr_names_its_spec_and_seed():
     assert repr(netem.Link("loss=0.1", 4)) == "Link('loss=0.1', seed=4)"
+
+
+def _largest_internal_container(link: netem.Link) -> int:
+    return max(len(v) for v in vars(link).values() if isinstance(v, list | dict | set))
+
+
+@pytest.mark.parametrize("spec", ["none", "loss=0", "delay=5ms"])
+def test_a_link_polled_as_it_goes_keeps_its_state_bounded(spec):
+    link = netem.Link(spec, 2)
+    delivered = 0
+    for i in range(10_000):
+        now_s = i * 0.01
+        link.offer(_payload(i), now_s)
+        delivered += len(link.poll(now_s))
+    assert delivered + link.stats.in_flight == 10_000
+    # nothing kept per packet once it has been delivered
+    assert _largest_internal_container(link) <= 5
