@@ -59,7 +59,7 @@ GridPolyline = tuple[bool, list[int], list[int]]
 
 def zigzag(d: int) -> int:
     """Map a signed integer to an unsigned one: 0, -1, 1, -2, ... -> 0, 1, 2, 3, ..."""
-    return (d << 1) ^ (d >> 63)
+    return (d << 1) ^ -(d < 0)
 
 
 def unzigzag(z: int) -> int:

@@ -53,7 +53,7 @@ FLAG_AUTH = 0x01  # key id + 48-bit tag before the CRC
 FLAG_EXTENSION = 0x02  # length-prefixed extension block after the body
 FLAGS_KNOWN = FLAG_AUTH | FLAG_EXTENSION
 
-#: kind(1) flags(1) sender(1) seq(2) ts_ms(2) term(2)
+#: kind(1) flags(1) sender(1) seq(2) ts_ms(4) term(2)
 HEADER_BYTES = 11
 
 

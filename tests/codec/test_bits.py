@@ -12,6 +12,7 @@ from codec.bits import (
     pack_polylines,
     polylines_bit_count,
     unpack_polylines,
+    unzigzag,
     zigzag,
 )
 
@@ -27,6 +28,12 @@ def _round_trip(polys, ox=0, oy=0):
 
 def test_zigzag_maps_small_magnitudes_to_small_codes() -> None:
     assert [zigzag(d) for d in (0, -1, 1, -2, 2, -3)] == [0, 1, 2, 3, 4, 5]
+
+
+def test_zigzag_round_trips_beyond_64_bits() -> None:
+    for d in (2**63, -(2**63), 2**70 + 5, -(2**70) - 5):
+        assert zigzag(d) >= 0
+        assert unzigzag(zigzag(d)) == d
 
 
 def test_best_width_escapes_a_lone_outlier_instead_of_widening() -> None:
