@@ -5,9 +5,16 @@ Rules (sans-I/O; time is an argument):
 * A *term* is a leadership epoch (uint16 on the wire). Every valid Guidance names its term.
   Guidance of a lower term than ours is stale and ignored. A higher term always wins: we adopt
   its sender as leader at once, stepping down if we were leading or claiming.
-* Two claimants of the same term are resolved by the lowest id: followers switch to the lower
-  id, the higher-id claimant steps down when it hears the other. Hence the team converges on
-  one leader even when loss lets two agents claim simultaneously.
+* Two claimants of the same term are resolved like reselection: highest score, then lowest
+  id (``clash_winner``). A claimant's score is its health *as seen on the wire* (the ``health``
+  of its latest State beacon; our own is the health we last beaconed, i.e. passed to
+  ``tick``), rounded down to a class of ``clash_score_step`` so that the small drift between
+  two observers' samples of the same peer rarely changes the verdict. An unknown score, or
+  a contest heard for longer than ``clash_s`` (the two sides disagree), falls back to lowest
+  id, which every observer evaluates identically. A claimant whose latest beacon shows that
+  it stepped down in this term (FOLLOWER of someone else) loses; two claimants that each
+  stepped down for the other are resolved by the lower id claiming the term again. Hence the
+  team converges on one leader even when loss lets two agents claim simultaneously.
 * A follower holds a *lease* on its leader: nothing heard from it (guidance or LEADER beacon)
   for ``lease_s`` (about three guidance periods) or a liveliness loss means the leader is lost.
   A lapsed lease is only a suspicion while a peer that still hears the leader vouches for it
@@ -26,7 +33,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["ElectionConfig", "Leadership", "PeerView", "rank_candidates"]
+__all__ = [
+    "ElectionConfig",
+    "Leadership",
+    "PeerView",
+    "clash_winner",
+    "rank_candidates",
+    "score_class",
+]
 
 NO_LEADER = 255
 ROLE_FOLLOWER, ROLE_LEADER, ROLE_CANDIDATE = 0, 1, 2
@@ -50,6 +64,10 @@ class ElectionConfig:
     vouch_s: float = 0.45
     #: ... but no vouching keeps a silent leader for longer than this
     max_silence_s: float = 4.5
+    #: same-term clash: health is compared in classes of this width (0..1)
+    clash_score_step: float = 0.1
+    #: same-term clash heard for longer than this: lowest id decides alone
+    clash_s: float = 2.0
 
 
 @dataclass
@@ -68,6 +86,27 @@ def term_newer(a: int, b: int) -> bool:
     """True when term ``a`` is after ``b`` (16-bit serial arithmetic)."""
     d = (a - b) % TERM_MOD
     return 0 < d < TERM_MOD // 2
+
+
+def score_class(health: float | None, step: float) -> int | None:
+    """The wire health (1/255 resolution) as a class of width ``step``; None if unknown."""
+    if health is None:
+        return None
+    wire = round(min(1.0, max(0.0, float(health))) * 255.0)
+    return int(wire // max(step * 255.0, 1.0))
+
+
+def clash_winner(
+    a: int, b: int, score_a: int | None, score_b: int | None, *, id_only: bool = False
+) -> int:
+    """Winner of a same-term clash between claimants ``a`` and ``b``.
+
+    Highest score class, then lowest id; an unknown score (None) or ``id_only`` leaves the
+    lowest id alone to decide, so every observer reaches the same verdict from the same ids.
+    """
+    if not id_only and score_a is not None and score_b is not None and score_a != score_b:
+        return a if score_a > score_b else b
+    return min(a, b)
 
 
 def rank_candidates(
@@ -111,6 +150,9 @@ class Leadership:
         self.lost_reason = ""
         self._confirmed_s: float | None = None
         self.peers: dict[int, PeerView] = {}
+        self.my_health: float | None = None  # as last passed to tick (and beaconed)
+        self._clash_term: int | None = None
+        self._clash_since_s = 0.0
         self.changes: list[tuple[str, int, int, int]] = []  # (reason, old_role, term, leader)
 
     # ---- queries --------------------------------------------------------------------------
@@ -156,6 +198,17 @@ class Leadership:
         ):
             # Our leader resigned on purpose: reselect now rather than wait for the lease.
             self._leader_lost(now_s, "leader_resigned")
+        elif (
+            sender == self.leader
+            and not self.is_leader
+            and self.lost_since_s is None
+            and int(msg.role) == ROLE_FOLLOWER
+            and int(msg.term) == self.term
+            and int(msg.leader) == self.my_id
+            and self.my_id < sender
+        ):
+            # Each of two claimants stepped down for the other: the lower id takes the term.
+            self._set(ROLE_LEADER, self.term, self.my_id, "claimed")
 
     def on_guidance(self, sender: int, msg, now_s: float) -> bool:
         """A Guidance message; True when it is from the leader we now follow."""
@@ -174,6 +227,7 @@ class Leadership:
     def tick(self, now_s: float, my_health: float) -> None:
         """Lease expiry, deliberate resignation, and claiming after a loss."""
         cfg = self.config
+        self.my_health = float(my_health)
         if self.is_leader:
             alive = self.alive_peers(now_s)
             better = [
@@ -276,13 +330,53 @@ class Leadership:
                 self.changes.append(("leader_heard_again", self.role, self.term, self.leader))
             self._heard_leader(now_s)
             return True
-        # Same term, different claimant: the lowest id wins.
-        if self.leader == NO_LEADER or sender < self.leader or self.lost_leader == self.leader:
+        # Same term, different claimant: highest score, then lowest id.
+        if (
+            self.leader == NO_LEADER
+            or self.lost_leader == self.leader
+            or self._clash_verdict(sender, self.leader, term, now_s) == sender
+        ):
             new_role = ROLE_FOLLOWER if self.is_leader else self.role
+            # The reason keeps its historical name: consumers clear tracks on it.
             self._set(new_role, term, sender, "lower_id_claimant")
             self._heard_leader(now_s)
             return True
         return False
+
+    def _clash_verdict(self, a: int, b: int, term: int, now_s: float) -> int:
+        """Which of the same-term claimants ``a`` (just heard) and ``b`` (ours) wins."""
+        if self._clash_term != term:
+            self._clash_term, self._clash_since_s = term, now_s
+        for x, y in ((a, b), (b, a)):
+            if self._stepped_down(x, term):
+                return y
+        step = self.config.clash_score_step
+        id_only = now_s - self._clash_since_s > self.config.clash_s
+        return clash_winner(
+            a,
+            b,
+            score_class(self._score(a), step),
+            score_class(self._score(b), step),
+            id_only=id_only,
+        )
+
+    def _score(self, agent: int) -> float | None:
+        if agent == self.my_id:
+            return self.my_health
+        p = self.peers.get(agent)
+        return p.health if p is not None else None
+
+    def _stepped_down(self, agent: int, term: int) -> bool:
+        """The latest beacon of ``agent`` shows it following someone else in ``term``."""
+        if agent == self.my_id:
+            return False
+        p = self.peers.get(agent)
+        return (
+            p is not None
+            and p.term == term
+            and p.role == ROLE_FOLLOWER
+            and p.leader not in (agent, NO_LEADER)
+        )
 
     def _resigned(self, peer: int) -> bool:
         p = self.peers.get(peer)

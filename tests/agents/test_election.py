@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import random
 from types import SimpleNamespace
 
-from agents.election import ElectionConfig, Leadership, rank_candidates
+from agents.election import (
+    ElectionConfig,
+    Leadership,
+    clash_winner,
+    rank_candidates,
+    score_class,
+)
 
 CFG = ElectionConfig(lease_s=1.5, alive_s=1.5, claim_backoff_s=0.6, weak_health=0.35)
 
@@ -146,3 +153,118 @@ def test_vouching_never_keeps_a_silent_leader_beyond_max_silence():
         f.tick(t + 0.01, 0.9)
         t += 0.2
     assert f.is_leader and f.term == 1
+
+
+def _claim_pair(h1, h2):
+    """Agents 1 and 2 both claim term 1 after leader 0 vanished; each knows the other's
+    health from a beacon heard before the claim."""
+    c1 = Leadership(my_id=1, start_leader=0, config=CFG)
+    c2 = Leadership(my_id=2, start_leader=0, config=CFG)
+    c1.on_state(2, state(0, health=h2, mode=2), 0.9)
+    c2.on_state(1, state(0, health=h1, mode=2), 0.9)
+    c1.tick(0.95, h1)
+    c2.tick(0.95, h2)
+    c1.force_claim(1)
+    c2.force_claim(1)
+    assert c1.is_leader and c2.is_leader and c1.term == c2.term == 1
+    return c1, c2
+
+
+def test_same_term_clash_is_won_by_the_healthier_claimant_at_both():
+    c1, c2 = _claim_pair(0.55, 0.9)
+    c1.on_state(2, state(1, role=1, leader=2, health=0.9), 1.0)
+    c1.on_guidance(2, guidance(1), 1.0)
+    c2.on_state(1, state(1, role=1, leader=1, health=0.55), 1.0)
+    c2.on_guidance(1, guidance(1), 1.0)
+    assert not c1.is_leader and c1.leader == 2
+    assert c2.is_leader and c2.leader == 2
+    # A follower that knows both healths picks the same one, in either order of arrival.
+    for order in ((1, 2), (2, 1)):
+        f = Leadership(my_id=3, start_leader=0, config=CFG)
+        f.on_state(1, state(1, role=1, leader=1, health=0.55), 1.0)
+        f.on_state(2, state(1, role=1, leader=2, health=0.9), 1.0)
+        for sender in order:
+            f.on_guidance(sender, guidance(1), 1.1)
+        assert f.leader == 2 and f.term == 1
+
+
+def test_same_term_clash_with_equal_health_is_won_by_the_lowest_id():
+    c1, c2 = _claim_pair(0.8, 0.8)
+    c1.on_state(2, state(1, role=1, leader=2, health=0.81), 1.0)
+    c2.on_state(1, state(1, role=1, leader=1, health=0.8), 1.0)
+    assert c1.is_leader and c1.leader == 1
+    assert not c2.is_leader and c2.leader == 1
+
+
+def test_a_clash_with_an_unknown_score_falls_back_to_the_lowest_id():
+    assert clash_winner(1, 2, None, 9) == 1
+    assert clash_winner(3, 2, 7, 9) == 2
+    assert clash_winner(3, 2, 9, 7) == 3
+    assert clash_winner(3, 2, 9, 7, id_only=True) == 2
+    assert score_class(0.91, 0.1) == score_class(0.95, 0.1) != score_class(0.85, 0.1)
+
+
+def test_a_long_disagreement_ends_on_the_lowest_id():
+    """Each claimant believes it is healthier (stale views): after clash_s both apply the id
+    rule, so the split ends."""
+    c1, c2 = _claim_pair(0.9, 0.9)
+    c1.tick(1.0, 0.9)
+    c2.tick(1.0, 0.9)
+    c1.on_state(2, state(1, role=1, leader=2, health=0.5), 1.0)  # c1 thinks 2 is weak
+    c2.on_state(1, state(1, role=1, leader=1, health=0.5), 1.0)  # c2 thinks 1 is weak
+    assert c1.is_leader and c2.is_leader
+    t = 1.0 + CFG.clash_s + 0.1
+    c1.on_guidance(2, guidance(1), t)
+    c2.on_guidance(1, guidance(1), t)
+    assert c1.is_leader and not c2.is_leader and c2.leader == 1
+
+
+def test_two_claimants_that_each_stepped_down_for_the_other_resolve_on_the_lower_id():
+    c1, c2 = _claim_pair(0.8, 0.8)
+    c1._set(0, 1, 2, "lower_id_claimant")  # both deferred (views crossed in flight)
+    c2._set(0, 1, 1, "lower_id_claimant")
+    c2.on_state(1, state(1, role=0, leader=2, health=0.8), 1.2)
+    assert not c2.is_leader  # the higher id waits
+    c1.on_state(2, state(1, role=0, leader=1, health=0.8), 1.2)
+    assert c1.is_leader and c1.term == 1
+    c2.on_state(1, state(1, role=1, leader=1, health=0.8), 1.3)
+    assert not c2.is_leader and c2.leader == 1 and c2.has_valid_leader(1.3)
+
+
+def _beacon(x: Leadership):
+    return state(
+        x.term, role=x.role, leader=x.leader, health=x.my_health or 0.0, mode=2 * x.in_handover
+    )
+
+
+def test_two_claimants_under_loss_converge_on_one_leader():
+    """Five agents, leader 0 gone, 1 and 2 claim term 1 at once; 30 % loss on every link and
+    drifting health. Within a few seconds everyone follows the same leader in the same term,
+    and it is the healthier claimant when the health gap is clear."""
+    for seed in range(12):
+        rng = random.Random(seed)
+        base = {1: 0.55, 2: 0.9, 3: 0.7, 4: 0.7}
+        agents = {i: Leadership(my_id=i, start_leader=0, config=CFG) for i in base}
+        for x in agents.values():
+            x.on_peer_lost(0, 0.5)
+            x.tick(0.5, base[x.my_id])
+        agents[1].force_claim(1)
+        agents[2].force_claim(1)
+        t = 0.5
+        while t < 12.0:
+            t = round(t + 0.1, 3)
+            for i, x in agents.items():
+                x.tick(t, base[i] + rng.uniform(-0.02, 0.02))
+            msgs = [(i, _beacon(x), x.is_leader) for i, x in agents.items()]
+            for i, beacon, leads in msgs:
+                for j, y in agents.items():
+                    if j == i or rng.random() < 0.3:
+                        continue
+                    y.on_state(i, beacon, t)
+                    if leads and rng.random() < 0.7:
+                        y.on_guidance(i, guidance(beacon.term), t)
+        leaders = [i for i, x in agents.items() if x.is_leader]
+        assert len(leaders) == 1, (seed, leaders)
+        assert {x.leader for x in agents.values()} == set(leaders), seed
+        assert len({x.term for x in agents.values()}) == 1, seed
+        assert leaders == [2], seed
