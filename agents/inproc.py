@@ -171,14 +171,11 @@ def run_mission(
                 pe = bus.peer_events()
                 if _pass > 0 and not deliveries and not pe:
                     continue
-                out = rt.step(t, deliveries, pe)
-                for key, payload in out.publish:
-                    if key.startswith("truth/"):
-                        truth.append(json.loads(payload))
-                    else:
-                        bus.publish(key, payload, t)
-                        published = True
-                events.extend(out.events)
+                # Publish the step's messages before the camera frame runs (as the agent
+                # process does), then perceive at the same simulated instant.
+                out = rt.step(t, deliveries, pe, perceive=False)
+                published |= _emit(out, bus, t, truth, events)
+                published |= _emit(rt.perceive(t), bus, t, truth, events)
             if not published:
                 break
         if progress is not None and t >= next_progress:
@@ -210,6 +207,20 @@ def run_mission(
     if return_result:
         return MissionResult(summary, truth, events, dict(runtimes))
     return summary
+
+
+def _emit(out, bus, t: float, truth: list[dict], events: list[dict]) -> bool:
+    """Publish one StepOutput's messages at ``t``, collect its truth and events; True when
+    anything went on the bus."""
+    published = False
+    for key, payload in out.publish:
+        if key.startswith("truth/"):
+            truth.append(json.loads(payload))
+        else:
+            bus.publish(key, payload, t)
+            published = True
+    events.extend(out.events)
+    return published
 
 
 def _link_text(spec) -> str:

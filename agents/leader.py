@@ -114,10 +114,6 @@ class LeaderDuty:
             worst = max(worst, float(np.hypot(*(q - target))))
         return worst
 
-    def preview_guidance(self, now_s: float) -> codec.Guidance:
-        """The Guidance this leader would send now (no sequence number used, nothing logged)."""
-        return self._build_guidance(now_s, self._seq["guidance"])[0]
-
     def _guidance_msg(self, now_s: float) -> codec.Guidance:
         msg, info = self._build_guidance(now_s, self._next_seq("guidance"))
         self.sent_guidance.append(info)

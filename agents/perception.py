@@ -22,7 +22,11 @@ __all__ = ["Perception", "PerceptionResult"]
 
 @dataclass(frozen=True)
 class PerceptionResult:
-    """One processed frame: the agent event plus diagnostics for truth telemetry."""
+    """One processed frame: the agent event plus diagnostics for truth telemetry.
+
+    ``loop_ms`` is the wall time of the whole frame (render + pipeline + conversion);
+    ``frame.process_ms`` the pipeline alone.
+    """
 
     frame: ev.SensorFrame
     loop_ms: float
@@ -67,10 +71,11 @@ class Perception:
         if self._pipe is None:
             self.start()
         x, y, alt, yaw = true_pose
+        t_frame = time.perf_counter()  # diagnostics only: the loop time figure, not logic
         frame = self._rig.render(CameraPose(x, y, alt, yaw, -math.pi / 2), t_s)
         ex, ey, ealt, eyaw = est_pose
         pose_est = CameraPose(ex, ey, max(ealt, 1.0), eyaw, -math.pi / 2)
-        t0 = time.perf_counter()  # diagnostics only: the loop time figure, not logic
+        t0 = time.perf_counter()
         per = self._pipe.process(
             frame.thermal_counts,
             frame.rgb,
@@ -81,7 +86,8 @@ class Perception:
             thermal_intrinsics=frame.thermal_intrinsics,
             pose=pose_est,
         )
-        loop_ms = (time.perf_counter() - t0) * 1000.0
+        t1 = time.perf_counter()
+        process_ms = (t1 - t0) * 1000.0
         fp = footprint_m(frame.thermal_intrinsics, pose_est)
         polys = per.polylines_m or ()
         sf = ev.SensorFrame(
@@ -93,6 +99,7 @@ class Perception:
             confidence=float(per.confidence),
             gsd_m=float(per.gsd_m),
             footprint_m=tuple((float(a), float(b)) for a, b in np.asarray(fp).reshape(-1, 2)),
-            process_ms=loop_ms,
+            process_ms=process_ms,
         )
+        loop_ms = (time.perf_counter() - t_frame) * 1000.0
         return PerceptionResult(sf, loop_ms, est_pose)

@@ -18,10 +18,18 @@ min_separation_m
     ``collision_buffer_m`` horizontally *and* inside the altitude layer.
 guidance_latency_ms
     Publish-to-receive over every guidance a follower accepted (receive time minus the
-    message's timestamp, both mission time).
+    message's timestamp, both mission time), percentiles p50/p95/p99. The leader stamps a
+    guidance with the control tick that builds it and publishes it before running the camera
+    frame due at that instant, so the leader's perception time is not in this figure.
 guidance_age_ms_p95
-    95th percentile over follower truth samples of "now minus the timestamp of the newest
-    accepted guidance".
+    95th percentile over follower truth samples, from ``SETTLE_S`` after the follower's first
+    record, of "now minus the timestamp of the newest accepted guidance".
+loop_ms
+    The leader's frame-to-publish processing time (wall clock, diagnostics), p50/p95: for
+    each camera frame whose perimeter a sent guidance carried, render + pipeline + handing the
+    perimeter to the agent logic, plus the control tick that built that guidance (budget fit
+    included) and its encode. The wait for the guidance schedule is not included; frames
+    superseded before any guidance carried them give no sample.
 handovers
     One entry per new leadership term that was claimed: ``t_s`` of the claim, ``old`` and
     ``new`` leader, ``gap_s`` = the longest time any survivor went between the last guidance

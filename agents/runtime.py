@@ -253,10 +253,15 @@ class AgentRuntime:
         self._roles_held: set[int] = {self.agent.role}
         self._nav_err_max = 0.0
         self._last_frame: dict | None = None
+        # Loop-time bookkeeping (diagnostics): the newest frame's (t_s, ms) and the last tick's ms.
+        self._frame_ms: tuple[float, float] | None = None
+        self._tick_ms: float | None = None
 
     # ---- the one entry point ----------------------------------------------------------------
 
-    def step(self, now_s: float, deliveries=(), peer_events=()) -> StepOutput:
+    def step(
+        self, now_s: float, deliveries=(), peer_events=(), *, perceive: bool = True
+    ) -> StepOutput:
         """Advance to mission time ``now_s``, consume deliveries and liveliness, act.
 
         Parameters
@@ -267,6 +272,12 @@ class AgentRuntime:
             What the bus delivered since the last step (``Bus.receive``).
         peer_events : iterable of (peer_id, alive)
             Liveliness changes (``bus.peer_events()``).
+        perceive : bool
+            Run the camera frame (when due, while leading) inside this step, before the
+            control tick. ``False`` leaves it to :meth:`perceive`, which a driver calls after
+            publishing this step's output: the guidance then leaves with the previous frame's
+            perimeter (at most ``1 / camera_hz`` old) and its timestamp is not delayed by the
+            frame's render and pipeline time.
         """
         out = StepOutput()
         now_s = max(float(now_s), self.t_s)
@@ -284,27 +295,56 @@ class AgentRuntime:
             msg = self._decode(key, int(sender), payload)
             if msg is not None:
                 actions += agent.handle(ev.MessageReceived(int(sender), msg, now_s), now_s)
-        if now_s >= self._next["camera"]:
-            self._next["camera"] = advance(self._next["camera"], 1.0 / self.config.camera_hz, now_s)
-            if agent.is_leader:
-                actions += self._camera(now_s, out)
-            elif self.perception.running:
-                self.perception.stop()
+        if perceive:
+            actions += self._camera_if_due(now_s, out)
+        self._tick_ms = None
         if now_s >= self._next["control"]:
             self._next["control"] = advance(self._next["control"], 1.0 / self._control_hz(), now_s)
             self._battery(now_s)
+            t0 = time.perf_counter()  # diagnostics only: part of the loop-time figure
             actions += agent.handle(ev.Tick(now_s, self.battery_frac), now_s)
+            self._tick_ms = (time.perf_counter() - t0) * 1000.0
         self._roles_held.add(agent.role)
         self._execute(actions, now_s, out)
         if now_s >= self._next["truth"]:
             self._next["truth"] = advance(self._next["truth"], 1.0 / self.config.truth_hz, now_s)
             out.publish.append((f"truth/{self.id}", self._truth_record(now_s)))
-        out.next_wake_s = min(min(self._next.values()), self.t_s + self._dt)
-        if not agent.is_leader:
-            out.next_wake_s = min(self._next["control"], self._next["truth"], self.t_s + self._dt)
+        out.next_wake_s = self._next_wake_s()
+        return out
+
+    def perceive(self, now_s: float) -> StepOutput:
+        """Run the camera frame at mission time ``now_s`` if one is due (leader only).
+
+        Exactly the camera part of ``step``: render, pipeline, hand the perimeter to the agent
+        logic (the next guidance carries it). A follower stops its perception here. Call it
+        after publishing the output of ``step(now_s, ..., perceive=False)``, with the freshest
+        mission time (the same instant on simulated time).
+        """
+        out = StepOutput()
+        now_s = max(float(now_s), self.t_s)
+        self._advance_physics(now_s)
+        actions = self._camera_if_due(now_s, out)
+        self._roles_held.add(self.agent.role)
+        self._execute(actions, now_s, out)
+        out.next_wake_s = self._next_wake_s()
         return out
 
     # ---- internals ----------------------------------------------------------------------------
+
+    def _next_wake_s(self) -> float:
+        if not self.agent.is_leader:
+            return min(self._next["control"], self._next["truth"], self.t_s + self._dt)
+        return min(min(self._next.values()), self.t_s + self._dt)
+
+    def _camera_if_due(self, now_s: float, out: StepOutput) -> list:
+        if now_s < self._next["camera"]:
+            return []
+        self._next["camera"] = advance(self._next["camera"], 1.0 / self.config.camera_hz, now_s)
+        if self.agent.is_leader:
+            return self._camera(now_s, out)
+        if self.perception.running:
+            self.perception.stop()
+        return []
 
     def _control_hz(self) -> float:
         c = self.config
@@ -370,10 +410,10 @@ class AgentRuntime:
             return []
         t0 = time.perf_counter()
         actions = self.agent.handle(res.frame, now_s)
-        # Frame-to-publish: the pipeline plus the guidance build (eps scheduling + encode).
-        if self.agent.is_leader and self.agent.nav is not None:
-            codec.encode(self.agent.preview_guidance(now_s), key=self.config.key)
-        self._pending_loop_ms.append(res.loop_ms + (time.perf_counter() - t0) * 1000.0)
+        # Frame-to-publish, first part: render + pipeline + handing the perimeter over. The
+        # rest (the tick that builds the guidance carrying it, and its encode) is added when
+        # that guidance is sent; a frame superseded before any guidance carries it counts not.
+        self._frame_ms = (now_s, res.loop_ms + (time.perf_counter() - t0) * 1000.0)
         self._last_frame = {"t_s": now_s, "footprint_m": [list(p) for p in res.frame.footprint_m]}
         return actions
 
@@ -408,11 +448,14 @@ class AgentRuntime:
             if isinstance(a, ev.SetVelocity):
                 self.cmd_v = (a.vx_mps, a.vy_mps, a.vz_mps)
             elif isinstance(a, ev.Publish):
+                t0 = time.perf_counter()
                 try:
                     data = codec.encode(a.message, key=self.config.key)
                 except codec.EncodeError as exc:
                     out.events.append(self._event(now_s, "encode_error", error=str(exc)))
                     continue
+                if a.key == "guidance":
+                    self._note_loop_ms((time.perf_counter() - t0) * 1000.0)
                 out.publish.append((a.key, data))
                 self.counters["sent"] += 1
             elif isinstance(a, ev.ChangeState):
@@ -441,6 +484,17 @@ class AgentRuntime:
                 )
             elif isinstance(a, ev.Log) and a.kind != "guidance_ignored":
                 out.events.append(self._event(now_s, a.kind, **a.fields))
+
+    def _note_loop_ms(self, encode_ms: float) -> None:
+        """Close the loop-time sample of the frame whose perimeter this guidance carries."""
+        if self._frame_ms is None or self._tick_ms is None:
+            return
+        frame_t_s, frame_ms = self._frame_ms
+        src = self.agent.perimeter_src
+        if src.get("sender") != self.id or src.get("frame_t_s") != frame_t_s:
+            return
+        self._pending_loop_ms.append(frame_ms + self._tick_ms + encode_ms)
+        self._frame_ms = None
 
     def _event(self, now_s: float, kind: str, **fields) -> dict:
         return {"t_s": round(now_s, 3), "agent": self.id, "kind": kind, **fields}
