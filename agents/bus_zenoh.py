@@ -35,6 +35,7 @@ from agents.bus import Bus, BusClosedError, Delivery, is_radio_key
 __all__ = [
     "DEFAULT_SUBSCRIPTIONS",
     "KEY_ROOT",
+    "LATENCY_SAMPLES_MAX",
     "RADIO_SUBSCRIPTIONS",
     "ZenohBus",
     "ZenohBusError",
@@ -47,6 +48,8 @@ __all__ = [
 KEY_ROOT = "emberline"
 #: What an agent listens to: the radio keys only (it never reads truth).
 RADIO_SUBSCRIPTIONS: tuple[str, ...] = ("guidance", "state/*")
+#: Guidance latency samples held between two ``take_guidance_latencies_ms`` calls.
+LATENCY_SAMPLES_MAX = 4096
 #: Default subscriptions: radio keys and the truth channel.
 DEFAULT_SUBSCRIPTIONS: tuple[str, ...] = ("guidance", "state/*", "truth/**")
 
@@ -184,7 +187,9 @@ class ZenohBus(Bus):
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._queue: deque[tuple[int, Any]] = deque(maxlen=capacity)
-        self._latency_ms: list[float] = []
+        # bounded: a consumer that never takes the samples (e.g. the ground bridge) keeps
+        # only the most recent ones
+        self._latency_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES_MAX)
         self.stats: dict[str, int] = {
             "published": 0,
             "received": 0,
@@ -206,32 +211,46 @@ class ZenohBus(Bus):
                 f"listen={list(listen)}): {exc}"
             ) from exc
         self._publishers: dict[str, Any] = {}
-        self._subscribers = [
-            self._session.declare_subscriber(
-                self._prefix + sub,
-                zenoh.handlers.RingChannel(capacity),
-                allowed_origin=zenoh.Locality.REMOTE,
+        self._subscribers: list[Any] = []
+        self._alive_sub: Any = None
+        self._token: Any = None
+        self._pumps: list[threading.Thread] = []
+        try:
+            self._declare(zenoh, subscriptions, capacity, liveliness, wake_on)
+        except BaseException as exc:
+            # Nothing may outlive a bus that failed to build: undeclare and close the session.
+            self.close()
+            if isinstance(exc, Exception) and not isinstance(exc, ZenohBusError):
+                raise ZenohBusError(
+                    f"cannot set up the Zenoh bus of agent {self._id} in swarm {swarm!r}: {exc}"
+                ) from exc
+            raise
+
+    def _declare(self, zenoh, subscriptions, capacity, liveliness, wake_on) -> None:
+        # One entity at a time, each kept as soon as it exists, so close() releases a partial set.
+        for sub in subscriptions:
+            self._subscribers.append(
+                self._session.declare_subscriber(
+                    self._prefix + sub,
+                    zenoh.handlers.RingChannel(capacity),
+                    allowed_origin=zenoh.Locality.REMOTE,
+                )
             )
-            for sub in subscriptions
-        ]
         self._alive_sub = self._session.liveliness().declare_subscriber(
             self._alive_prefix + "*", zenoh.handlers.RingChannel(256), history=True
         )
-        self._token = (
-            self._session.liveliness().declare_token(f"{self._alive_prefix}{self._id}")
-            if liveliness
-            else None
-        )
-        self._pumps = [
-            threading.Thread(
+        if liveliness:
+            self._token = self._session.liveliness().declare_token(
+                f"{self._alive_prefix}{self._id}"
+            )
+        for sub, expr in zip(self._subscribers, subscriptions, strict=True):
+            pump = threading.Thread(
                 target=self._pump,
                 args=(sub.handler, wake_on is None or expr in wake_on),
                 name=f"zenoh-pump-{self._id}-{expr}",
                 daemon=True,
             )
-            for sub, expr in zip(self._subscribers, subscriptions, strict=True)
-        ]
-        for pump in self._pumps:
+            self._pumps.append(pump)
             pump.start()
 
     # -- Bus -------------------------------------------------------------------------------
@@ -290,16 +309,15 @@ class ZenohBus(Bus):
             return
         self._closed = True
         self._wake.set()
-        entities = [*self._publishers.values(), *self._subscribers, self._alive_sub]
-        if self._token is not None:
-            entities.append(self._token)
-        for entity in entities:
+        entities = [*self._publishers.values(), *self._subscribers, self._alive_sub, self._token]
+        for entity in (e for e in entities if e is not None):
             # Already gone with a closing session: nothing is left to release.
             with contextlib.suppress(Exception):
                 entity.undeclare()
         self._session.close()
         for pump in self._pumps:
-            pump.join(timeout=2.0)
+            if pump.is_alive():
+                pump.join(timeout=2.0)
 
     # -- extras of this transport ---------------------------------------------------------
 
@@ -332,9 +350,12 @@ class ZenohBus(Bus):
     def take_guidance_latencies_ms(self) -> list[float]:
         """Publish→arrival latencies (ms, wall clock) of guidance received since the last call.
 
-        Measured when the sample reaches this process, before the link's impairment.
+        Measured when the sample reaches this process, before the link's impairment. At most
+        ``LATENCY_SAMPLES_MAX`` are held between calls (the oldest are dropped first).
         """
-        samples, self._latency_ms = self._latency_ms, []
+        with self._lock:
+            samples = list(self._latency_ms)
+            self._latency_ms.clear()
         return samples
 
     def link_stats(self) -> dict[int, dict[str, int]]:

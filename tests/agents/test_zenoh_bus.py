@@ -239,3 +239,55 @@ def test_a_delayed_link_holds_a_message_until_it_is_due(router, swarm):
     finally:
         tx.close()
         rx.close()
+
+
+class _SessionSpy:
+    """A real session that records whether it was closed."""
+
+    def __init__(self, session) -> None:
+        self._session = session
+        self.closed = False
+
+    def close(self):
+        self.closed = True
+        return self._session.close()
+
+    def __getattr__(self, name):
+        return getattr(self._session, name)
+
+
+def test_a_bus_that_fails_to_declare_its_subscribers_closes_its_session(router, swarm, monkeypatch):
+    import threading
+
+    opened = []
+    real_open = zenoh.open
+
+    def spy_open(cfg):
+        opened.append(_SessionSpy(real_open(cfg)))
+        return opened[-1]
+
+    monkeypatch.setattr(zenoh, "open", spy_open)
+    with pytest.raises(ZenohBusError, match="cannot set up the Zenoh bus of agent 3"):
+        # the first subscription is declared, the second is not a valid key expression
+        _bus(router, swarm, 3, subscriptions=("guidance", "state//x"))
+    assert len(opened) == 1 and opened[0].closed
+    assert not [t for t in threading.enumerate() if t.name.startswith("zenoh-pump-3-")]
+
+
+def test_unread_guidance_latency_samples_are_bounded(router, swarm, monkeypatch):
+    import agents.bus_zenoh
+
+    monkeypatch.setattr(agents.bus_zenoh, "LATENCY_SAMPLES_MAX", 8)
+    rx = _bus(router, swarm, 1, subscriptions=("guidance",))
+    tx = _bus(router, swarm, 0)
+    try:
+        _until(lambda: _probe_guidance(tx, rx))
+        received = 0
+        for _ in range(40):
+            tx.publish("guidance", b"g")
+            received += len(_poll(rx, lambda g: len(g) >= 1))
+        assert received >= 20
+        assert 1 <= len(rx.take_guidance_latencies_ms()) <= 8
+    finally:
+        tx.close()
+        rx.close()
