@@ -86,14 +86,15 @@ class ReplayWindow:
             w.seen.add(seq)
             self._prune(w)
             return ReplayVerdict.ACCEPT
+        if d_ts > self.max_age_ms:
+            # The sender restarted its sequence (fresh process): follow it. Checked before the
+            # duplicate test: the restarted numbering reuses seq values of the old window.
+            self._senders[key] = _SenderWindow(seq, ts_ms, {seq})
+            return ReplayVerdict.ACCEPT
         if d_seq == 0 or seq in w.seen:
             return ReplayVerdict.DUPLICATE
         if -d_seq < self.window and d_ts >= -self.max_age_ms:
             w.seen.add(seq)
-            return ReplayVerdict.ACCEPT
-        if d_ts > self.max_age_ms:
-            # The sender restarted its sequence (fresh process): follow it.
-            self._senders[key] = _SenderWindow(seq, ts_ms, {seq})
             return ReplayVerdict.ACCEPT
         return ReplayVerdict.STALE
 

@@ -57,3 +57,27 @@ def test_restarted_sender_is_followed_when_its_clock_is_clearly_newer():
     assert w.check(1, 40_000, 10_000) == A
     assert w.check(1, 0, 30_000) == A  # seq far behind, timestamp 20 s newer: a restart
     assert w.check(1, 1, 30_200) == A
+
+
+def test_restarted_sender_reusing_seen_seq_values_is_followed_not_called_duplicate():
+    w = ReplayWindow(max_age_ms=2000)
+    for s in range(0, 5):
+        assert w.check(1, s, 1000 + 200 * s) == A
+    # The sender restarts 60 s later: its numbering starts again at 0, a seq already seen.
+    assert w.check(1, 0, 61_000) == A
+    assert w.check(1, 1, 61_200) == A
+    assert w.check(1, 1, 61_200) == ReplayVerdict.DUPLICATE  # a link duplicate still is one
+    assert w.check(1, 4, 1800) == ReplayVerdict.STALE  # the old run's messages are stale now
+
+
+def test_timestamps_wrap_at_32_bits():
+    w = ReplayWindow(max_age_ms=2000)
+    near_end = (1 << 32) - 300
+    assert w.check(1, 10, near_end) == A
+    assert w.check(1, 11, (near_end + 200) % (1 << 32)) == A
+    assert w.check(1, 12, (near_end + 400) % (1 << 32)) == A  # wrapped to 100 ms
+    # A newer seq whose stamp is 3 s behind the newest, across the wrap, is stale.
+    assert w.check(1, 13, (near_end - 2600) % (1 << 32)) == ReplayVerdict.STALE
+    # A reordered message from just before the wrap is still accepted once.
+    assert w.check(1, 9, near_end - 200) == A
+    assert w.check(1, 9, near_end - 200) == ReplayVerdict.DUPLICATE
