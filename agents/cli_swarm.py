@@ -235,7 +235,7 @@ def _swarm(args) -> int:
         except KeyboardInterrupt:
             launcher.stop()
             print("\nemberline swarm: interrupted; writing what was recorded", file=sys.stderr)
-            if not launcher.truth:
+            if not launcher.truth_log.count:
                 print("emberline swarm: nothing was recorded yet", file=sys.stderr)
                 return 130
             summary = launcher.finish()

@@ -12,6 +12,10 @@ start mission time t = 0 together however long the imports took.
 
 Everything the launcher reports comes from the truth channel (``truth/...`` keys, never
 impaired): the runtimes' records and events, the agents' transport reports and final counters.
+Records and events are appended to ``truth.jsonl`` and ``events.jsonl`` as they arrive (one
+JSON object a line, flushed), so a launcher that dies mid-mission loses nothing recorded; only
+the latest record per agent (for the live status) stays in memory, and ``finish`` reads the
+files back to summarize.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "free_tcp_endpoint"]
+__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "free_tcp_endpoint", "read_jsonl"]
 
 _READY_TIMEOUT_S = 30.0
 _READY_PER_AGENT_S = 4.0
@@ -75,6 +79,43 @@ def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
     return f"tcp/{host}:{port}"
 
 
+def read_jsonl(path: Path) -> list[dict]:
+    """The JSON objects of a ``.jsonl`` file, skipping lines that do not parse (a torn last line
+    after a crash); an empty list when the file does not exist."""
+    out = []
+    with contextlib.suppress(FileNotFoundError), Path(path).open() as f:
+        for line in f:
+            with contextlib.suppress(ValueError):
+                obj = json.loads(line)
+                if isinstance(obj, dict):
+                    out.append(obj)
+    return out
+
+
+class _JsonlSink:
+    """Appends JSON objects to one file, a line each, flushed per object. The first write
+    truncates it (a new mission replaces an old one in the same directory); a write after
+    ``close`` appends."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.count = 0
+        self._file = None
+
+    def write(self, obj) -> None:
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("a" if self.count else "w")
+        self._file.write(json.dumps(obj, separators=(",", ":"), default=str) + "\n")
+        self._file.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
 class _Child:
     def __init__(self, name: str, popen: subprocess.Popen) -> None:
         self.name = name
@@ -110,9 +151,9 @@ class SwarmLauncher:
         self.agents: dict[int, _Child] = {}
         self.bus = None
         self.epoch_unix_s: float | None = None
-        self.truth: list[dict] = []
+        self.truth_log = _JsonlSink(self.out_dir / "truth.jsonl")
+        self.event_log = _JsonlSink(self.out_dir / "events.jsonl")
         self.latest: dict[int, dict] = {}
-        self.events: list[dict] = []
         self.finals: dict[int, dict] = {}
         self.bus_reports: dict[int, dict] = {}
         self.transport_latency_ms: list[float] = []
@@ -199,6 +240,8 @@ class SwarmLauncher:
                         stream.close()
         for f in self._logs:
             f.close()
+        self.truth_log.close()
+        self.event_log.close()
 
     def pids(self) -> dict[str, int]:
         out = {f"agent{i}": c.pid for i, c in self.agents.items()}
@@ -307,7 +350,7 @@ class SwarmLauncher:
                 if i not in self.dead and not child.alive():
                     self.dead.add(i)
                     code = child.popen.returncode
-                    self.events.append(
+                    self.event_log.write(
                         {"t_s": round(now, 3), "agent": i, "kind": "exited", "code": code}
                     )
             if self.status is not None and now >= next_status:
@@ -338,7 +381,7 @@ class SwarmLauncher:
         self.agents[victim].signal(signal.SIGKILL)
         self.killed = {"t_s": now_s, "agent": victim}
         self.dead.add(victim)
-        self.events.append(
+        self.event_log.write(
             {
                 "t_s": round(now_s, 3),
                 "agent": victim,
@@ -359,10 +402,11 @@ class SwarmLauncher:
                 continue
             parts = key.split("/")
             if len(parts) == 2:
-                self.truth.append(obj)
+                self.truth_log.write(obj)
                 self.latest[sender] = obj
             elif parts[2] == "events":
-                self.events.extend(obj)
+                for event in obj if isinstance(obj, list) else [obj]:
+                    self.event_log.write(event)
             elif parts[2] == "bus":
                 self.bus_reports[sender] = obj
                 self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
@@ -371,22 +415,34 @@ class SwarmLauncher:
                 if obj.get("error"):
                     t_s = round(self.mission_now_s(), 3)
                     crash = {"t_s": t_s, "agent": sender, "kind": "crashed", "error": obj["error"]}
-                    self.events.append(crash)
+                    self.event_log.write(crash)
                 self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
 
     # -- outputs --------------------------------------------------------------------------
 
+    def truth_records(self) -> list[dict]:
+        """Every truth record received so far (read back from ``truth.jsonl``)."""
+        return read_jsonl(self.truth_log.path)
+
     def finish(self) -> dict:
-        """Summarize with ``agents.report`` and write summary.json, events.jsonl, tracks.png."""
+        """Summarize with ``agents.report`` and write summary.json, events.jsonl, tracks.png.
+
+        truth.jsonl is rewritten (atomically) with the clean-exit counters on each agent's last
+        record; until then it holds the records exactly as they arrived.
+        """
         import sim
         from agents.report import summarize, write_outputs
         from agents.status import guidance_loss, percentiles
 
         o = self.opts
-        self._apply_final_counters()
+        self.truth_log.close()
+        self.event_log.close()
+        truth = self.truth_records()
+        events = read_jsonl(self.event_log.path)
+        _apply_final_counters(truth, self.finals)
         scenario = sim.scenario(o.scenario)
         world = sim.World(scenario, o.seed)
-        losses = guidance_loss(self.truth)
+        losses = guidance_loss(truth)
         extra = {
             "transport": "zenoh",
             "link": o.link or "none",
@@ -406,8 +462,8 @@ class SwarmLauncher:
             for sender, stats in (r.get("links") or {}).items():
                 links[f"{sender}->{i}"] = stats
         summary = summarize(
-            self.truth,
-            self.events,
+            truth,
+            events,
             scenario,
             o.seed,
             world=world,
@@ -416,19 +472,27 @@ class SwarmLauncher:
             kill=self.killed,
             extra=extra,
         )
-        write_outputs(self.out_dir, summary, self.events, self.truth, world)
-        with (self.out_dir / "truth.jsonl").open("w") as f:
-            for rec in self.truth:
-                f.write(json.dumps(rec, separators=(",", ":")) + "\n")
+        write_outputs(self.out_dir, summary, events, truth, world)
+        tmp = self.truth_log.path.with_suffix(".jsonl.tmp")
+        with tmp.open("w") as f:
+            for rec in truth:
+                f.write(json.dumps(rec, separators=(",", ":"), default=str) + "\n")
+        os.replace(tmp, self.truth_log.path)
         return summary
 
-    def _apply_final_counters(self) -> None:
-        # The runtimes' truth records carry counters up to their last record; the clean-exit
-        # report has the final ones.
-        for i, final in self.finals.items():
-            recs = [r for r in self.truth if r.get("id") == i]
-            if recs and final.get("counters"):
-                recs[-1]["counters"] = final["counters"]
+
+def _apply_final_counters(truth: list[dict], finals: dict[int, dict]) -> None:
+    """Put each agent's clean-exit counters on its last truth record (in place, one pass).
+
+    The runtimes' records carry counters up to their last record; the clean-exit report has the
+    final ones.
+    """
+    last: dict[int, dict] = {}
+    for rec in truth:
+        last[rec.get("id")] = rec
+    for i, final in finals.items():
+        if i in last and final.get("counters"):
+            last[i]["counters"] = final["counters"]
 
 
 def _read_line(child: _Child, timeout_s: float) -> str:

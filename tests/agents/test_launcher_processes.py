@@ -48,7 +48,9 @@ def mission(tmp_path_factory):
 
 
 def _guidance_rx(launcher, agent_id):
-    return [g for r in launcher.truth if r["id"] == agent_id for g in r.get("guidance_rx", [])]
+    return [
+        g for r in launcher.truth_records() if r["id"] == agent_id for g in r.get("guidance_rx", [])
+    ]
 
 
 def test_agents_run_as_separate_processes(mission):
