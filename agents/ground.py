@@ -2,7 +2,9 @@
 
 ``emberline ground --connect ENDPOINT --swarm NAME --origin LAT,LON,ALT --out FILE.geojson``
 subscribes to ``guidance``, decodes it with the codec, keeps the newest guidance of the
-highest leadership term, and rewrites FILE atomically whenever it changes. Agents work in
+highest leadership term (within a term: the newest timestamp, then sequence number, both
+compared modulo their wrap, so a reordered or duplicated older message never replaces a newer
+one), and rewrites FILE atomically whenever it changes. Agents work in
 a local ENU frame in metres; this is the one place that converts to WGS84, from the
 mission origin, with the exact ENU → ECEF → geodetic transform (no flat-earth shortcut).
 """
@@ -22,9 +24,11 @@ from pathlib import Path
 
 __all__ = [
     "GroundError",
+    "GuidanceTracker",
     "Origin",
     "enu_to_wgs84",
     "guidance_to_geojson",
+    "is_newer_guidance",
     "parse_origin",
     "run_ground",
     "wgs84_to_enu",
@@ -143,7 +147,12 @@ def guidance_to_geojson(guidance, origin: Origin) -> dict:
     features = []
     for k, line in enumerate(guidance.polylines):
         coords = [_lonlat(x, y, origin) for x, y in line.points]
-        if line.closed and len(coords) >= 3:
+        if not coords:
+            continue
+        if len(coords) == 1:
+            # a LineString needs two positions: a perimeter shrunk to one vertex is a Point
+            geometry = {"type": "Point", "coordinates": coords[0]}
+        elif line.closed and len(coords) >= 3:
             geometry = {"type": "Polygon", "coordinates": [[*coords, coords[0]]]}
         else:
             geometry = {"type": "LineString", "coordinates": coords}
@@ -174,6 +183,70 @@ def guidance_to_geojson(guidance, origin: Origin) -> dict:
     return {"type": "FeatureCollection", "features": features}
 
 
+def is_newer_guidance(msg, best) -> bool:
+    """True when guidance ``msg`` should replace ``best`` (the one shown now, or None).
+
+    A higher leadership term wins, a lower one never does; within a term the later ``ts_ms``
+    wins, then the later ``seq`` (uint32 / uint16 serial arithmetic, so the wraps are handled).
+    The same (term, ts_ms, seq) again is a duplicate: not newer.
+    """
+    from agents.replay import seq_delta, ts_delta_ms
+
+    if best is None or msg.term > best.term:
+        return True
+    if msg.term < best.term:
+        return False  # a stale leader's guidance
+    d_ts = ts_delta_ms(msg.ts_ms, best.ts_ms)
+    if d_ts != 0:
+        return d_ts > 0
+    return seq_delta(msg.seq, best.seq) > 0
+
+
+class GuidanceTracker:
+    """Sans-I/O core of the bridge: guidance payloads in, the GeoJSON to write (or None) out.
+
+    Parameters
+    ----------
+    origin : Origin
+        The mission's ENU origin.
+    key : codec key or None
+        The swarm's authentication key (as for ``codec.decode``); a frame that fails it, or any
+        undecodable payload, is counted as malformed.
+
+    Attributes
+    ----------
+    counts : dict
+        ``guidance`` (decoded), ``malformed``, ``written`` (newer guidance turned into GeoJSON).
+    best : codec.Guidance or None
+        The guidance shown now.
+    """
+
+    def __init__(self, origin: Origin, key=None) -> None:
+        self.origin = origin
+        self.key = key
+        self.best = None
+        self.counts = {"guidance": 0, "malformed": 0, "written": 0}
+
+    def offer(self, payload: bytes) -> dict | None:
+        """One received ``guidance`` payload; the FeatureCollection to write when it is newer."""
+        import codec
+
+        try:
+            msg = codec.decode(payload, key=self.key)
+        except codec.DecodeError:
+            self.counts["malformed"] += 1
+            return None
+        if not isinstance(msg, codec.Guidance):
+            self.counts["malformed"] += 1
+            return None
+        self.counts["guidance"] += 1
+        if not is_newer_guidance(msg, self.best):
+            return None
+        self.best = msg
+        self.counts["written"] += 1
+        return guidance_to_geojson(msg, self.origin)
+
+
 def _write_atomic(path: Path, obj: dict) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(obj) + "\n")
@@ -189,9 +262,12 @@ def run_ground(
     duration_s: float | None = None,
     parent_pid: int | None = None,
     stop: threading.Event | None = None,
+    key=None,
 ) -> int:
-    """Bridge until SIGTERM/SIGINT (or ``duration_s``); returns the exit code."""
-    import codec
+    """Bridge until SIGTERM/SIGINT (or ``duration_s``); returns the exit code.
+
+    ``key`` is the swarm's authentication key (None: frames are not authenticated).
+    """
     from agents.bus_zenoh import ZenohBus
 
     stop = stop or threading.Event()
@@ -207,8 +283,7 @@ def run_ground(
         subscriptions=("guidance",),
         liveliness=False,
     )
-    best: tuple[int, float] | None = None
-    counts = {"guidance": 0, "malformed": 0, "written": 0}
+    tracker = GuidanceTracker(origin, key)
     t0 = time.monotonic()
     try:
         while not stop.is_set():
@@ -218,23 +293,12 @@ def run_ground(
                 break
             bus.wait(0.5)
             for _key, _sender, payload in bus.receive(time.monotonic() - t0):
-                try:
-                    msg = codec.decode(payload)
-                except codec.DecodeError:
-                    counts["malformed"] += 1
-                    continue
-                if not isinstance(msg, codec.Guidance):
-                    counts["malformed"] += 1
-                    continue
-                counts["guidance"] += 1
-                rank = (msg.term, time.monotonic())
-                if best is not None and msg.term < best[0]:
-                    continue  # a stale leader's guidance
-                best = rank
-                _write_atomic(path, guidance_to_geojson(msg, origin))
-                counts["written"] += 1
+                geojson = tracker.offer(payload)
+                if geojson is not None:
+                    _write_atomic(path, geojson)
     finally:
         bus.close()
+    counts = tracker.counts
     print(
         f"emberline ground: {counts['guidance']} guidance, {counts['malformed']} malformed, "
         f"{counts['written']} written to {path}",

@@ -11,9 +11,11 @@ from hypothesis import strategies as st
 import codec
 from agents.ground import (
     GroundError,
+    GuidanceTracker,
     Origin,
     enu_to_wgs84,
     guidance_to_geojson,
+    is_newer_guidance,
     parse_origin,
     wgs84_to_enu,
 )
@@ -149,3 +151,60 @@ def test_the_bridge_writes_the_perimeter_it_hears_on_zenoh(tmp_path):
     fc = json.loads(out.read_text())
     assert fc["features"][0]["geometry"]["type"] == "Polygon"
     assert fc["features"][0]["properties"]["term"] == 1
+
+
+def _guidance(term=1, seq=1, ts_ms=1000, points=((0.0, 0.0), (50.0, 0.0), (50.0, 50.0))):
+    return codec.Guidance(
+        sender=0,
+        seq=seq,
+        ts_ms=ts_ms,
+        term=term,
+        gsd_m=0.15,
+        eps_m=0.45,
+        pose=codec.Pose(0.0, 0.0, 80.0, 0.0),
+        v_mps=10.0,
+        polylines=(codec.Polyline(points, True),),
+    )
+
+
+def _shown(tracker: GuidanceTracker, *msgs) -> list:
+    """Offer each message; the (term, seq) shown after each one."""
+    out = []
+    for m in msgs:
+        tracker.offer(codec.encode(m))
+        out.append((tracker.best.term, tracker.best.seq))
+    return out
+
+
+def test_a_reordered_or_duplicated_older_guidance_does_not_replace_the_newer_one():
+    tracker = GuidanceTracker(ORIGIN)
+    newer, older = _guidance(seq=5, ts_ms=3000), _guidance(seq=4, ts_ms=2500)
+    assert _shown(tracker, newer, older, newer) == [(1, 5), (1, 5), (1, 5)]
+    assert tracker.counts == {"guidance": 3, "malformed": 0, "written": 1}
+
+
+def test_within_a_term_newer_means_later_timestamp_then_later_seq_across_the_wraps():
+    tracker = GuidanceTracker(ORIGIN)
+    msgs = [
+        _guidance(seq=65535, ts_ms=2**32 - 100),
+        _guidance(seq=0, ts_ms=50),  # both wrapped: newer
+        _guidance(seq=65534, ts_ms=2**32 - 200),  # from before the wrap: older
+        _guidance(seq=1, ts_ms=50),  # same timestamp, later seq
+    ]
+    assert _shown(tracker, *msgs) == [(1, 65535), (1, 0), (1, 0), (1, 1)]
+
+
+def test_a_higher_term_wins_even_with_an_older_timestamp_and_a_lower_one_never_does():
+    assert is_newer_guidance(_guidance(term=3, ts_ms=10), _guidance(term=2, ts_ms=9000))
+    assert not is_newer_guidance(_guidance(term=1, ts_ms=9000), _guidance(term=2, ts_ms=10))
+    assert is_newer_guidance(_guidance(), None)
+    assert not is_newer_guidance(_guidance(), _guidance())
+
+
+def test_a_one_vertex_perimeter_is_a_point_not_a_linestring():
+    fc = guidance_to_geojson(_guidance(points=((10.0, 20.0),)), ORIGIN)
+    perimeter, leader = fc["features"]
+    assert perimeter["geometry"]["type"] == "Point"
+    assert perimeter["properties"]["kind"] == "perimeter"
+    assert len(perimeter["geometry"]["coordinates"]) == 2
+    assert leader["properties"]["kind"] == "leader"
