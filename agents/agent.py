@@ -149,7 +149,9 @@ class Agent(LeaderDuty, FollowerDuty):
         self.perimeter_footprint: np.ndarray | None = None
         self.perimeter_src: dict = {}
         self.frame_gsd_m = 0.0
-        self.frame_eps_m = 0.0
+        # The simplification tolerance already applied to ``perimeter`` (own frame: the
+        # pipeline's k·GSD; received: the sender's wire eps). It travels with the perimeter.
+        self.perimeter_eps_m = 0.0
         self.confidence = 1.0
         self.last_tangent: ev.SetVelocity | None = None
         self._leader_heading: float | None = None
@@ -231,6 +233,7 @@ class Agent(LeaderDuty, FollowerDuty):
                 np.asarray(frame.footprint_m, dtype=np.float64) if frame.footprint_m else None
             )
             self.frame_gsd_m = float(frame.gsd_m)
+            self.perimeter_eps_m = float(frame.eps_m)
             self.perimeter_src = {"sender": self.id, "frame_t_s": frame.t_s}
 
     def _on_message(self, msg_ev: ev.MessageReceived, now_s: float, actions: list) -> None:
@@ -294,7 +297,7 @@ class Agent(LeaderDuty, FollowerDuty):
                 "recv_s": now_s,
             }
             self.frame_gsd_m = float(msg.gsd_m)
-            self.frame_eps_m = float(msg.eps_m)
+            self.perimeter_eps_m = float(msg.eps_m)
 
     def _update_leader_estimate(self, t_s: float, pose, vx: float, vy: float) -> None:
         old = self.leader_est

@@ -94,18 +94,20 @@ def fit_polylines_to_budget(
 
     Returns
     -------
-    (polylines, closed, eps_m, size_bytes) that fit; the polylines may be fewer (smallest
-    dropped whole) when no tolerance makes all of them fit. An empty list always fits.
+    (polylines, closed, eps_m, size_bytes) that fit; ``eps_m`` is the tolerance applied to the
+    returned polylines (``eps0_m`` when they fit as given, else the raised one). The polylines
+    may be fewer (smallest dropped whole) when no tolerance makes all of them fit. An empty
+    list always fits.
     """
     order = sorted(range(len(polylines_m)), key=lambda i: -_extent(np.asarray(polylines_m[i])))
     polys = [np.asarray(polylines_m[i], dtype=np.float64).reshape(-1, 2) for i in order]
     flags = [bool(closed[i]) for i in order]
-    eps = max(float(eps0_m), 1e-3)
+    eps = float(eps0_m)
     cur = polys
     size = size_of(cur, flags, eps)
     rounds = 0
     while size > budget_bytes and rounds < max_rounds:
-        eps *= growth
+        eps = max(eps, 1e-3) * growth
         cur = [rdp(p, eps, c) for p, c in zip(polys, flags, strict=True)]
         size = size_of(cur, flags, eps)
         rounds += 1

@@ -74,7 +74,8 @@ class SensorFrame:
     """A perception result for one camera frame, in world metres.
 
     ``polylines_m`` are (N, 2) float64 arrays as tuples of (x, y) tuples (hashable, immutable);
-    ``footprint_m`` is the frame's ground footprint (4 corners); ``confidence`` 0..1.
+    ``footprint_m`` is the frame's ground footprint (4 corners); ``confidence`` 0..1;
+    ``eps_m`` the RDP tolerance applied to the polylines (0 when they were not simplified).
     """
 
     t_s: float
@@ -84,6 +85,8 @@ class SensorFrame:
     gsd_m: float
     footprint_m: tuple[tuple[float, float], ...] = ()
     process_ms: float = 0.0
+    #: the simplification tolerance the pipeline applied to these polylines (k·GSD), metres
+    eps_m: float = 0.0
 
 
 @dataclass(frozen=True)

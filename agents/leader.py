@@ -144,11 +144,12 @@ class LeaderDuty:
                 ),
             )
 
-        eps0 = max(self.frame_eps_m, 2.0 * gsd)
+        # The wire eps is the tolerance applied to the polylines sent: the one that came with
+        # the perimeter, raised by the fit only when it simplifies them further.
         polys, flags, eps, size = fit_polylines_to_budget(
             list(self.perimeter),
             list(self.perimeter_closed),
-            eps0,
+            self.perimeter_eps_m,
             self.p.byte_budget,
             lambda ps, fs, e: codec.encoded_size(build(ps, fs, e)),
         )

@@ -43,6 +43,12 @@ class Perception:
         self._rig = None
         self._pipe = None
 
+    def _eps_m(self, gsd_m: float) -> float:
+        """The pipeline's RDP tolerance ε = k·GSD in metres (0 for the unsimplified mode)."""
+        if self.pipeline_mode == "fusion-no-rdp":
+            return 0.0
+        return float(self._pipe.config.rdp_eps_gsd) * gsd_m
+
     def start(self) -> None:
         """Build the rig and a fresh pipeline (a new leader starts its own perception)."""
         import pipeline
@@ -100,6 +106,7 @@ class Perception:
             gsd_m=float(per.gsd_m),
             footprint_m=tuple((float(a), float(b)) for a, b in np.asarray(fp).reshape(-1, 2)),
             process_ms=process_ms,
+            eps_m=self._eps_m(float(per.gsd_m)),
         )
         loop_ms = (time.perf_counter() - t_frame) * 1000.0
         return PerceptionResult(sf, loop_ms, est_pose)

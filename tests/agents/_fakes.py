@@ -115,5 +115,6 @@ class FakePerception:
             gsd_m=gsd_m(BOSON_640, alt),
             footprint_m=tuple(map(tuple, fpe.tolist())),
             process_ms=0.5,
+            eps_m=1.0 * cell,  # approxPolyDP's 1-cell tolerance
         )
         return PerceptionResult(sf, 0.5, est_pose)
