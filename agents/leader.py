@@ -122,6 +122,9 @@ class LeaderDuty:
     def _build_guidance(self, now_s: float, seq: int) -> tuple[codec.Guidance, dict]:
         nav = self.nav
         speed = math.hypot(nav.vx_mps, nav.vy_mps)
+        # The wire's v_mps is the commanded forward speed (the codec's definition): what the
+        # leader will fly until the next message, so followers propagate with it.
+        v_cmd = math.hypot(float(self.cmd_v[0]), float(self.cmd_v[1]))
         ts_ms = round(now_s * 1000.0) % TS_MOD
         # The wire's yaw is the course over ground: followers propagate along it.
         yaw = math.atan2(nav.vy_mps, nav.vx_mps) if speed > 1.0 else nav.yaw_rad
@@ -137,7 +140,7 @@ class LeaderDuty:
                 gsd_m=gsd,
                 eps_m=eps,
                 pose=pose,
-                v_mps=speed,
+                v_mps=v_cmd,
                 polylines=tuple(
                     codec.Polyline(tuple((float(x), float(y)) for x, y in p), bool(c))
                     for p, c in zip(polys, flags, strict=True)

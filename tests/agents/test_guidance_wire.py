@@ -71,3 +71,16 @@ def test_a_follower_that_takes_over_sends_its_own_frames_eps_not_the_last_receiv
     agent.handle(_frame(1.1, eps_m=0.1), 1.1)
     (own,) = _guidance(agent.handle(ev.Tick(1.5, 1.0), 1.5))
     assert own.eps_m == 0.1 and len(own.polylines[0].points) == 12
+
+
+def test_v_mps_is_the_commanded_forward_speed_not_the_measured_ground_speed():
+    agent = Agent(AgentParams(agent_id=0, n_agents=1))
+    for k in range(6):  # the command ramps up from 0 (acceleration limit); ground speed 6 m/s
+        t = 0.1 * k
+        agent.handle(_nav(t, vx=6.0), t)
+        agent.handle(_frame(t, eps_m=0.1), t)
+        sent = _guidance(agent.handle(ev.Tick(t, 1.0), t))
+    (g,) = sent
+    v_cmd = math.hypot(agent.cmd_v[0], agent.cmd_v[1])
+    assert abs(v_cmd - 6.0) > 1.0
+    assert abs(g.v_mps - v_cmd) <= 0.01
