@@ -23,6 +23,37 @@ def real(tmp_path_factory):
     return run_mission(cfg, return_result=True), out
 
 
+@pytest.fixture(scope="module")
+def nominal():
+    """20 s at 0 % loss, no kill: long enough for the 10 s formation settle."""
+    cfg = MissionConfig(n_agents=3, scenario="wind-driven", duration_s=20.0, camera_hz=4.0)
+    return run_mission(cfg, return_result=True)
+
+
+def test_real_pipeline_perimeter_matches_the_sim_truth(nominal):
+    s = nominal.summary
+    assert s["perimeter_iou_samples"] >= 20
+    assert s["perimeter_iou"] >= 0.9, s["perimeter_iou"]
+
+
+def test_real_mission_holds_formation_and_buffers(nominal):
+    s = nominal.summary
+    assert s["formation_samples"] >= 50
+    assert s["formation_rms_m"] <= 3.0, s["formation_rms_m"]
+    assert s["collision_violations"] == 0
+    assert s["handovers"] == []
+
+
+def test_real_mission_reports_loop_time_and_guidance_timing(nominal):
+    s = nominal.summary
+    assert s["loop_ms"]["p95"] is not None and s["loop_ms"]["p95"] > 0
+    assert s["loop_ms"]["p50"] <= s["loop_ms"]["p95"]
+    # In-process simulated time: publish-to-receive is the (perfect) link's, not the camera's.
+    assert abs(s["guidance_latency_ms"]["p95"]) < 1.0
+    assert s["guidance_age_ms_p95"] <= 600
+    assert s["guidance_bytes"]["max"] <= 250
+
+
 def test_outputs_are_written(real):
     _res, out = real
     summary = json.loads((out / "summary.json").read_text())
@@ -35,8 +66,10 @@ def test_outputs_are_written(real):
 def test_leader_perimeter_reaches_followers_from_the_real_pipeline(real):
     res, _out = real
     s = res.summary
-    assert s["perimeter_iou"] is not None and s["perimeter_iou_samples"] > 0
-    assert s["loop_ms"]["p95"] is not None
+    assert s["perimeter_iou_samples"] > 0
+    assert s["perimeter_iou"] >= 0.9, s["perimeter_iou"]  # across the handover too
+    assert s["loop_ms"]["p95"] is not None and s["loop_ms"]["p95"] > 0
+    assert s["collision_violations"] == 0
     assert s["guidance_bytes"]["max"] <= 250
     assert s["messages"]["malformed"] == 0
 
