@@ -60,6 +60,8 @@ class AgentProcessOptions:
     cv_threads: int | None = 1
     #: Build perception before t = 0: "all" agents, only the starting "leader", or "none".
     warm_perception: str = "leader"
+    #: The swarm's authentication secret (``codec`` key; None: frames are not authenticated).
+    key: bytes | None = None
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
 
@@ -117,6 +119,7 @@ def _runtime_for(opts: AgentProcessOptions, start_s: float):
         guidance_hz=opts.guidance_hz,
         beacon_hz=opts.beacon_hz,
         formation=opts.formation,
+        key=opts.key,
     )
     if opts.agent_overrides:
         config = replace(config, **dict(opts.agent_overrides))

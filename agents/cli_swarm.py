@@ -1,15 +1,24 @@
 """``emberline swarm``, ``emberline router``, ``emberline agent`` and ``emberline ground``.
 
 Registration is cheap; Zenoh, the sim and the pipeline are imported inside the handlers.
+
+Authentication: ``--key-file PATH`` (swarm, agent, ground) names the swarm's shared secret. A
+file holding only hexadecimal digits (an even number of them; surrounding whitespace and a
+trailing newline are ignored) is the hex spelling of the secret, e.g. ``openssl rand -hex 16 >
+swarm.key``; any other file is the secret itself, byte for byte. Every frame then carries the
+codec's key id and HMAC tag, and frames that fail it are dropped as malformed. The launcher
+passes the path (never the secret) to its agents.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import string
 import sys
+from pathlib import Path
 
-__all__ = ["register"]
+__all__ = ["parse_key", "register"]
 
 
 class _BadInput(Exception):
@@ -52,6 +61,50 @@ def _link_text(args) -> str | None:
     except netem.SpecError as exc:
         raise _BadInput(f"bad link spec {text!r}: {exc}") from exc
     return text
+
+
+def parse_key(data: bytes) -> bytes:
+    """The secret spelled by ``data``: hex digits (even count, whitespace around them ignored)
+    are decoded; anything else is the secret as is. ValueError when it is empty."""
+    text = data.strip()
+    if not text:
+        raise ValueError("the key is empty")
+    if len(text) % 2 == 0 and all(chr(c) in string.hexdigits for c in text):
+        return bytes.fromhex(text.decode())
+    return bytes(data)
+
+
+def _key_from_args(args) -> bytes | None:
+    """The secret of ``--key`` / ``--key-file`` (None without either); _BadInput names why."""
+    text = getattr(args, "key", None)
+    path = getattr(args, "key_file", None)
+    if text is not None and path is not None:
+        raise _BadInput("give --key or --key-file, not both")
+    if text is not None:
+        try:
+            return parse_key(text.encode())
+        except ValueError as exc:
+            raise _BadInput(f"--key: {exc}") from None
+    if path is None:
+        return None
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise _BadInput(f"--key-file {path}: cannot read it ({exc.strerror or exc})") from None
+    try:
+        return parse_key(data)
+    except ValueError as exc:
+        raise _BadInput(f"--key-file {path}: {exc}") from None
+
+
+def _add_key_file_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--key-file",
+        default=None,
+        metavar="PATH",
+        help="authenticate every frame with the secret in PATH (hex digits, or raw bytes); "
+        "frames failing it count as malformed (default: no authentication)",
+    )
 
 
 def _check_scenario(name: str) -> None:
@@ -113,6 +166,7 @@ def register(subparsers) -> None:
         help="run every agent in this process on simulated time (MemoryNetwork)",
     )
     p.add_argument("--out", default=None, help="output directory (default: runs/swarm-<time>)")
+    _add_key_file_option(p)
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.set_defaults(func=_swarm)
 
@@ -170,6 +224,7 @@ def register(subparsers) -> None:
         help="build the perception pipeline before t=0 in every agent (fast handover, "
         "~140 MB each), only in the starting leader (default), or not at all",
     )
+    _add_key_file_option(p)
     p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
     p.set_defaults(func=_agent)
 
@@ -188,6 +243,12 @@ def register(subparsers) -> None:
     )
     p.add_argument("--out", required=True, help="GeoJSON file, rewritten at each new guidance")
     p.add_argument("--duration", type=_positive, default=None, help="stop after this many seconds")
+    _add_key_file_option(p)
+    p.add_argument(
+        "--key",
+        default=None,
+        help="the secret itself, as in a key file (prefer --key-file: argv is visible to ps)",
+    )
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=_ground)
 
@@ -207,10 +268,11 @@ def _swarm(args) -> int:
             raise _BadInput("--kill-leader-at needs at least 2 agents")
         link = _link_text(args)
         _check_scenario(args.scenario)
+        key = _key_from_args(args)
     except _BadInput as exc:
         return _error("swarm", str(exc))
     if args.inproc:
-        summary = _run_inproc(args, link)
+        summary = _run_inproc(args, link, key)
     else:
         from agents.launcher import LaunchError, SwarmLauncher, SwarmOptions
 
@@ -225,6 +287,7 @@ def _swarm(args) -> int:
             guidance_hz=args.guidance_hz,
             formation=args.formation,
             out_dir=args.out,
+            key_file=None if key is None else str(Path(args.key_file).resolve()),
         )
         status = None if args.quiet else _status_printer()
         launcher = SwarmLauncher(opts, status=status)
@@ -249,7 +312,7 @@ def _swarm(args) -> int:
     return 0
 
 
-def _run_inproc(args, link):
+def _run_inproc(args, link, key=None):
     import time
 
     from agents.inproc import MissionConfig, run_mission
@@ -267,6 +330,7 @@ def _run_inproc(args, link):
         beacon_hz=args.beacon_hz,
         formation=args.formation,
         out_dir=args.out,
+        key=key,
     )
     status = None if args.quiet else _status_printer()
 
@@ -347,6 +411,7 @@ def _agent(args) -> int:
                 ) from None
         link = _link_text(args)
         _check_scenario(args.scenario)
+        key = _key_from_args(args)
     except _BadInput as exc:
         return _error("agent", str(exc))
     opts = AgentProcessOptions(
@@ -366,6 +431,7 @@ def _agent(args) -> int:
         duration_s=args.duration,
         parent_pid=args.parent_pid,
         warm_perception=args.warm_perception,
+        key=key,
     )
     try:
         return run_agent(opts)
@@ -378,7 +444,10 @@ def _ground(args) -> int:
 
     try:
         origin = parse_origin(args.origin)
+        key = _key_from_args(args)
     except GroundError as exc:
+        return _error("ground", str(exc))
+    except _BadInput as exc:
         return _error("ground", str(exc))
     return run_ground(
         connect=args.connect,
@@ -387,4 +456,5 @@ def _ground(args) -> int:
         out_path=args.out,
         duration_s=args.duration,
         parent_pid=args.parent_pid,
+        key=key,
     )

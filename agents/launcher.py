@@ -68,6 +68,8 @@ class SwarmOptions:
     #: them when a leader kill is planned or the team is small (fast handover), else the
     #: starting leader only (each warm agent holds ~140 MB more).
     warm_perception: str = "auto"
+    #: File holding the swarm's authentication secret (``--key-file``), passed to every agent.
+    key_file: str | None = None
     agent_args: tuple[str, ...] = ()
 
 
@@ -304,6 +306,8 @@ class SwarmLauncher:
         ]  # fmt: skip
         if o.link:
             argv += ["--link", o.link]
+        if o.key_file:
+            argv += ["--key-file", o.key_file]
         warm = o.warm_perception
         if warm == "auto":
             warm = "all" if o.kill_leader_at_s is not None or o.n_agents <= 8 else "leader"

@@ -34,6 +34,8 @@ def _gone(pids) -> bool:
 @pytest.fixture(scope="module")
 def mission(tmp_path_factory):
     out = tmp_path_factory.mktemp("swarm")
+    key_file = out / "swarm.key"
+    key_file.write_text("00112233445566778899aabbccddeeff\n")
     launcher = SwarmLauncher(
         SwarmOptions(
             n_agents=3,
@@ -41,6 +43,7 @@ def mission(tmp_path_factory):
             duration_s=DURATION_S,
             kill_leader_at_s=KILL_AT_S,
             out_dir=str(out),
+            key_file=str(key_file),  # an authenticated swarm
         )
     )
     summary = launcher.run()
@@ -62,7 +65,8 @@ def test_agents_run_as_separate_processes(mission):
 
 
 def test_followers_receive_the_first_leaders_guidance(mission):
-    launcher, _, _ = mission
+    launcher, summary, _ = mission
+    assert summary["messages"]["malformed"] == 0  # every agent uses the swarm's key
     for follower in (1, 2):
         before_kill = [g for g in _guidance_rx(launcher, follower) if g[0] < KILL_AT_S]
         assert any(g[2] == 0 for g in before_kill), f"agent {follower} got no guidance from 0"
