@@ -38,13 +38,12 @@ from agents.formation import (
 )
 from agents.health import health_score
 from agents.leader import LeaderDuty
+from agents.replay import SEQ_MOD, TS_MOD, ts_delta_ms
 from agents.statemachine import MissionStateMachine, Mode, Trigger
 from agents.tangent import TangentParams
 
 __all__ = ["Agent", "AgentParams"]
 
-TS_MOD = 1 << 32
-SEQ_MOD = 1 << 16
 FORMATIONS = ("offset", "perimeter-slot")
 
 
@@ -167,7 +166,6 @@ class Agent(LeaderDuty, FollowerDuty):
         self.last_valid_guidance_s: float | None = None
         self.last_valid_guidance_ts_s: float | None = None
         self.sent_guidance: list[dict] = []
-        self.log: list[ev.Log] = []
         self._changes_seen = 0
         self._forced = False
 
@@ -246,10 +244,7 @@ class Agent(LeaderDuty, FollowerDuty):
     def _msg_time_s(self, ts_ms: int, now_s: float) -> float:
         """Unwrap a uint32 ms stamp to the mission second nearest ``now_s``."""
         now_ms = round(now_s * 1000.0)
-        d = (int(ts_ms) - now_ms) % TS_MOD
-        if d >= TS_MOD // 2:
-            d -= TS_MOD
-        return (now_ms + d) / 1000.0
+        return (now_ms + ts_delta_ms(int(ts_ms), now_ms)) / 1000.0
 
     def _on_state(self, sender: int, msg, now_s: float) -> None:
         t_msg = self._msg_time_s(msg.ts_ms, now_s)

@@ -27,12 +27,10 @@ from agents.formation import (
     rotate,
     slot_offset,
 )
+from agents.replay import TS_MOD
 from agents.tangent import tangent_follow
 
 __all__ = ["LeaderDuty"]
-
-TS_MOD = 1 << 32
-SEQ_MOD = 1 << 16
 
 
 def _sign(x: float) -> float:

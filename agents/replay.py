@@ -12,8 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["ReplayVerdict", "ReplayWindow", "seq_newer", "ts_delta_ms"]
+__all__ = ["SEQ_MOD", "TS_MOD", "ReplayVerdict", "ReplayWindow", "seq_newer", "ts_delta_ms"]
 
+#: The wire's wrap-around moduli (codec: seq is uint16, ts_ms uint32); the one definition.
 SEQ_MOD = 1 << 16
 TS_MOD = 1 << 32
 

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.formation import FormationParams, slot_offset
+from agents.formation import FormationParams, rotate, slot_offset
 from agents.report_perimeter import boundary_jitter_m, perimeter_iou, perimeter_length_m
 
 __all__ = ["load_truth", "summarize", "tracks_by_agent", "write_outputs"]
@@ -131,7 +131,7 @@ def _handovers(tracks, events, t_end) -> list[dict]:
         (e for e in events if e.get("kind") == "role" and e.get("reason") == "claimed"),
         key=lambda e: (e["term"], e["t_s"]),
     )
-    # Winner per term: the claimant that held it longest (lowest id on a tie).
+    # Winner per term: the lowest-id claimant (the election's tie-break between claimants).
     by_term: dict[int, list[dict]] = defaultdict(list)
     for e in claims:
         by_term[int(e["term"])].append(e)
@@ -228,9 +228,7 @@ def _formation(tracks, handover_times, formation, spacing_m, settle_s=SETTLE_S):
                 if lp is None:
                     continue
                 p_l, yaw = lp
-                o = slot_offset(slot, fp)
-                c, s = math.cos(yaw), math.sin(yaw)
-                target = p_l + np.array([c * o[0] - s * o[1], s * o[0] + c * o[1]])
+                target = p_l + rotate(yaw, slot_offset(slot, fp))
             errs.append(float(np.hypot(r["x"] - target[0], r["y"] - target[1])))
     if not errs:
         return None, 0, None

@@ -25,7 +25,7 @@ import numpy as np
 import codec
 from agents import events as ev
 from agents.agent import Agent, AgentParams
-from agents.formation import AvoidParams, FormationParams, slot_offset
+from agents.formation import AvoidParams, FormationParams, rotate, slot_offset
 from agents.nav import NavFilter, NavParams, YawFilter
 from agents.perception import Perception
 from agents.replay import ReplayVerdict, ReplayWindow
@@ -174,9 +174,8 @@ def initial_layout(
             continue
         slot = others.index(i) + 1
         o = slot_offset(slot, fp) if formation == "offset" else (-slot * spacing_m, 0.0)
-        c, s = math.cos(yaw), math.sin(yaw)
-        x = sx + c * o[0] - s * o[1]
-        y = sy + s * o[0] + c * o[1]
+        dx, dy = rotate(yaw, o)
+        x, y = sx + float(dx), sy + float(dy)
         z = follower_alts[slot - 1]
         poses.append((x, y, z, yaw))
     return poses, yaw

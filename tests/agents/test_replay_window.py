@@ -81,3 +81,13 @@ def test_timestamps_wrap_at_32_bits():
     # A reordered message from just before the wrap is still accepted once.
     assert w.check(1, 9, near_end - 200) == A
     assert w.check(1, 9, near_end - 200) == ReplayVerdict.DUPLICATE
+
+
+def test_agents_unwrap_a_wrapped_stamp_to_the_nearest_mission_time():
+    from agents.agent import Agent, AgentParams
+    from agents.replay import TS_MOD
+
+    agent = Agent(AgentParams(agent_id=0, n_agents=1))
+    now_s = TS_MOD / 1000.0 + 0.5  # just after the first uint32 wrap of the ms clock
+    assert abs(agent._msg_time_s(300, now_s) - (now_s - 0.2)) < 1e-6
+    assert abs(agent._msg_time_s(TS_MOD - 100, now_s) - (now_s - 0.6)) < 1e-6
