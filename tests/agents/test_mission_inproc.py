@@ -99,15 +99,34 @@ def test_gnss_outage_longer_than_tau_max_goes_to_safe_hold_and_climbs():
     assert abs(last["vx"]) < 1.0 and abs(last["vy"]) < 1.0  # holding
 
 
-def test_a_20_s_gnss_outage_inside_tau_max_stays_degraded_and_recovers():
-    res = mission(
+@pytest.fixture(scope="module")
+def outage_20s():
+    return mission(
         n_agents=2,
         duration_s=30.0,
         scenario_overrides=(("gnss_schedule", ((5.0, 25.0, "lost"),)),),
     )
+
+
+def test_a_20_s_gnss_outage_inside_tau_max_stays_degraded_and_recovers(outage_20s):
+    res = outage_20s
     modes = [(e["agent"], e["new"]) for e in res.events if e["kind"] == "mode"]
     assert (0, "DEGRADED") in modes and (0, "NOMINAL") in modes
     assert not any(m == "SAFE_HOLD" for _a, m in modes)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="goal not met in formation flight: the nav filter ends this 20 s outage 5.4 m and "
+    "6.3 m off (residual accelerometer bias ~0.01 m/s^2 after 5 s of GNSS); "
+    "test_nav_filter checks the goal on a single curving track",
+)
+def test_a_20_s_gnss_outage_in_formation_flight_ends_within_5_m(outage_20s):
+    res = outage_20s
+    for i in (0, 1):
+        end = [r for r in res.truth if r["id"] == i and 24.0 <= r["t_s"] <= 25.0]
+        assert end and all(r["gnss"] == 2 for r in end)  # still dead-reckoning
+        assert max(r["nav_err_m"] for r in end) <= 5.0
 
 
 def test_bad_mission_config_names_the_field():
