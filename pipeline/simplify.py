@@ -13,8 +13,14 @@ Order of operations on one closed raw polyline (paper, Method E and Appendix A):
    than ``min_interior_deg`` are removed, unless corners;
 5. cap K: if more than K vertices remain, ε grows until they fit.
 
-Steps 3–4 can move the result by at most ``max(ε, L_min)``; the tests check the RDP bound on
-step 2 alone.
+Bound. Every raw sample lies within ``ε + L_min`` of the result (ε being the final one, raised
+by step 5 when the cap bites), and every result vertex is a raw sample. Step 2 leaves every
+sample within ε of its span; step 3 merges only vertices within ``L_min`` of a kept vertex on
+the new chord, which adds at most ``L_min``; step 4 removes a vertex only if every raw sample
+between its neighbours stays within ``ε + L_min`` of their chord, checked against the raw
+samples themselves, so its passes cannot stack. The one exception is the last resort of step
+5 (the corner veto alone exceeds K), which keeps the K sharpest vertices whatever the bound.
+When the cap bites, the anchors kept are the two far-apart points and the sharpest corners.
 """
 
 from __future__ import annotations
@@ -190,11 +196,14 @@ def enforce_min_segment(points: np.ndarray, locked: np.ndarray, *, min_len: floa
             keep[i] = False
         else:
             lx, ly = xs[i], ys[i]
-    # closing segment: the last kept vertex must not crowd the first
+    # closing segment: the last kept vertex must not crowd the first. It goes only if the
+    # vertices merged into it are within ``min_len`` of the first too: every dropped vertex
+    # then lies within ``min_len`` of a kept one on the new chord (the stated bound).
     kept_idx = np.flatnonzero(keep)
     if len(kept_idx) > 3:
         i = int(kept_idx[-1])
-        if not lock[i] and (xs[i] - xs[0]) ** 2 + (ys[i] - ys[0]) ** 2 < lim2:
+        tail = range(i, n)
+        if not lock[i] and all((xs[j] - xs[0]) ** 2 + (ys[j] - ys[0]) ** 2 < lim2 for j in tail):
             keep[i] = False
     return keep
 
@@ -233,6 +242,82 @@ def prune_angles(
     return pts
 
 
+def _span_chord_distance(raw: np.ndarray, idx: np.ndarray, ks: np.ndarray) -> np.ndarray:
+    """For the vertices ``raw[idx[ks]]`` of a closed ring, the largest distance of the raw
+    samples between each one's neighbours ``idx[k-1]`` and ``idx[k+1]`` to their chord."""
+    n, m = len(raw), len(idx)
+    a_i, b_i = idx[(ks - 1) % m], idx[(ks + 1) % m]
+    lengths = (b_i - a_i) % n + 1
+    offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    owner = np.repeat(np.arange(len(ks)), lengths)
+    j = (a_i[owner] + np.arange(int(lengths.sum())) - offsets[owner]) % n
+    d = _segment_distances(raw[j], raw[a_i][owner], raw[b_i][owner])
+    return np.maximum.reduceat(d, offsets)
+
+
+def _merged_offsets(v: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """For each segment of the ring ``v[keep]``, the largest distance of the vertices merged
+    away inside it to the segment (0 where none was): the raw samples, within ε of the old
+    segments, are within ε plus this of the new one (convexity). Shape (keep.sum(),)."""
+    kidx = np.flatnonzero(keep)
+    extra = np.zeros(len(kidx))
+    gone = np.flatnonzero(~keep)
+    if len(gone) == 0:
+        return extra
+    owner = (np.searchsorted(kidx, gone, side="right") - 1) % len(kidx)
+    d = _segment_distances(v[gone], v[kidx[owner]], v[kidx[(owner + 1) % len(kidx)]])
+    np.maximum.at(extra, owner, d)
+    return extra
+
+
+def _prune_angles_bounded(
+    raw: np.ndarray,
+    idx: np.ndarray,
+    locked: np.ndarray,
+    *,
+    min_turn_deg: float,
+    min_interior_deg: float,
+    eps: float,
+    bound: float,
+    dev: np.ndarray,
+) -> np.ndarray:
+    """Step 4 on the ring ``raw[idx]``: :func:`prune_angles`'s rules, plus a vertex goes only if
+    every raw sample between its neighbours stays within ``bound`` of their chord (so passes
+    cannot stack). ``dev[s]`` bounds the raw samples' distance to segment ``s`` (vertex ``s``
+    to ``s + 1``); the raw samples are measured only where that cheap bound does not suffice.
+    Returns the kept indices into ``raw``."""
+    dev = np.asarray(dev, dtype=np.float64)
+    for _ in range(3):  # removing one vertex changes its neighbours' angles; a few passes suffice
+        if len(idx) <= 3:
+            break
+        v = raw[idx]
+        prev, nxt = cyclic_shift(v, 1), cyclic_shift(v, -1)
+        turn = _turn_deg(prev, v, nxt)
+        dist = _segment_distances(v, prev, nxt)
+        flat = (turn < min_turn_deg) & (dist <= eps)
+        needle = (turn > 180.0 - min_interior_deg) & (dist <= 4.0 * eps)
+        drop = (flat | needle) & ~locked
+        if not drop.any():
+            break
+        # raw samples near the old segments are within dev of them, and the old segments
+        # within dist of the chord (convexity): a cheap bound, exact where it is too loose
+        new_dev = np.maximum(cyclic_shift(dev, 1), dev) + dist
+        loose = np.flatnonzero(drop & (new_dev > bound))
+        if len(loose):
+            new_dev[loose] = _span_chord_distance(raw, idx, loose)
+        drop &= new_dev <= bound
+        # never drop two neighbours in one pass (each check assumed the other stays)
+        drop &= ~cyclic_shift(drop, 1)
+        if not drop.any() or len(idx) - int(drop.sum()) < 3:
+            break
+        # segment k-1 and k merge into one, whose bound is new_dev[k]
+        ks = np.flatnonzero(drop)
+        dev = dev.copy()
+        dev[(ks - 1) % len(idx)] = new_dev[ks]
+        idx, locked, dev = idx[~drop], locked[~drop], dev[~drop]
+    return idx
+
+
 def simplify_closed(
     points: np.ndarray, params: SimplifyParams, *, on_border: np.ndarray | None = None
 ) -> np.ndarray:
@@ -261,33 +346,46 @@ def simplify_closed(
     spacing = float(np.sort(seg)[len(seg) // 2]) if len(seg) else 1.0
     window = max(1, round(params.corner_window_px / max(spacing, 1e-6)))
     corners = corner_indices(pts, window=window, turn_deg=params.corner_turn_deg)
+    border_ends = np.zeros(0, dtype=np.intp)
     if on_border is not None and np.any(on_border) and not np.all(on_border):
         b = np.asarray(on_border, dtype=bool)
         ends = np.flatnonzero(b != cyclic_shift(b, 1))  # first sample of each run change
         run_ends = np.unique(np.concatenate([ends, (ends - 1) % n]))
-        corners = np.unique(np.concatenate([corners, run_ends[b[run_ends]]]))
+        border_ends = run_ends[b[run_ends]]
+        corners = np.unique(np.concatenate([corners, border_ends]))
     far = int(np.argmax(np.hypot(*(pts - pts[0]).T)))
-    anchors = np.unique(np.concatenate([[0, far], corners])).astype(np.intp)
-    is_corner = np.zeros(n, dtype=bool)
-    is_corner[corners] = True
+    # corners from the most significant down (border ends first, then by turn), so that the
+    # cap drops the weakest wherever they sit on the ring
+    if len(corners) > max(0, params.max_vertices // 2 - 2):
+        c = corners
+        strength = _turn_deg(pts[(c - window) % n], pts[c], pts[(c + window) % n])
+        strength[np.isin(c, border_ends)] = np.inf
+        corners = corners[np.argsort(-strength, kind="stable")]
     eps = params.eps_px
     for _ in range(12):
+        anchors = np.unique(np.concatenate([[0, far], corners])).astype(np.intp)
+        is_corner = np.zeros(n, dtype=bool)
+        is_corner[corners] = True
         idx = _rdp_closed(pts, eps, anchors)
         locked = is_corner[idx]
-        v = pts[idx]
-        keep = enforce_min_segment(v, locked, min_len=params.min_segment_px)
-        v, locked = v[keep], locked[keep]
-        v = prune_angles(
-            v,
+        keep = enforce_min_segment(pts[idx], locked, min_len=params.min_segment_px)
+        dev = eps + _merged_offsets(pts[idx], keep)
+        idx, locked = idx[keep], locked[keep]
+        idx = _prune_angles_bounded(
+            pts,
+            idx,
             locked,
             min_turn_deg=params.min_turn_deg,
             min_interior_deg=params.min_interior_deg,
             eps=eps,
+            bound=eps + params.min_segment_px,
+            dev=dev,
         )
+        v = pts[idx]
         if len(v) <= params.max_vertices:
             return v
         eps *= 1.5
-        anchors = anchors[: max(2, params.max_vertices // 2)]
+        corners = corners[: max(0, params.max_vertices // 2 - 2)]
     # the veto itself exceeds the cap: keep the K largest-turn vertices
     turn = _turn_deg(cyclic_shift(v, 1), v, cyclic_shift(v, -1))
     sel = np.sort(np.argsort(-turn)[: params.max_vertices])
