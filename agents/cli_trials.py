@@ -15,16 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-from agents.trials import (
-    KEY_METRICS,
-    SettingStats,
-    Trial,
-    TrialGrid,
-    aggregate,
-    goal_checks,
-    run_grid,
-    subprocess_runner,
-)
+from agents.trial_stats import SettingStats, aggregate, goal_checks
+from agents.trials import KEY_METRICS, Trial, TrialGrid, run_grid, subprocess_runner
 
 __all__ = ["PLOT_METRICS", "ProgressBar", "register", "write_markdown", "write_plots"]
 
