@@ -1,11 +1,14 @@
 """One agent as an operating-system process on a Zenoh bus: ``emberline agent``.
 
-The loop is the whole adapter: receive → ``runtime.step(now)`` → publish, on wall-clock
+The loop is the whole adapter: receive → ``runtime.step(now, perceive=False)`` → publish →
+``runtime.perceive(now')`` → publish, on wall-clock
 mission time (seconds since a shared Unix-time epoch, so that processes on one host, or on
 NTP-synchronised hosts, agree on ``ts_ms``). The process sleeps until the runtime's next wake
 time, the next due message of an impaired link, or the arrival of guidance, whichever comes
 first: guidance is stepped at once (its latency is a mission figure), beacons wait for the
-next scheduled step.
+next scheduled step. The leader's camera frame runs after the step's output is published, so
+the guidance leaves with the previous frame's perimeter and its timestamp is not held back by
+the frame's render and pipeline time (``guidance_latency_ms`` then measures the link).
 
 Besides the runtime's own ``truth/<id>`` records, the process publishes on the truth channel
 (out of band, never impaired, never read by agents): ``truth/<id>/events`` (the runtime's
@@ -244,13 +247,12 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         held.extend(arrived)
         urgent = any(key in URGENT_KEYS for key, _, _ in arrived)
         if urgent or now >= wake_s:
-            out = runtime.step(now, held, bus.peer_events())
+            _publish(bus, opts, runtime.step(now, held, bus.peer_events(), perceive=False))
             held = []
-            for key, payload in out.publish:
-                bus.publish(key, payload)
-            if out.events:
-                bus.publish(f"truth/{opts.agent_id}/events", _json(out.events))
-            wake_s = out.next_wake_s
+            # The frame after the publish, at the time it actually starts.
+            seen = runtime.perceive(mission_now_s(epoch))
+            _publish(bus, opts, seen)
+            wake_s = seen.next_wake_s  # step's wake time predates the frame's scheduling
         if now >= next_report_s:
             next_report_s = now + _BUS_REPORT_PERIOD_S
             bus.publish(f"truth/{opts.agent_id}/bus", _json(_bus_report(opts, bus, now)))
@@ -264,6 +266,13 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
     bus.publish(f"truth/{opts.agent_id}/final", _json(final))
     log(f"stopped at t={now:.2f}s")
     return 0
+
+
+def _publish(bus, opts: AgentProcessOptions, out) -> None:
+    for key, payload in out.publish:
+        bus.publish(key, payload)
+    if out.events:
+        bus.publish(f"truth/{opts.agent_id}/events", _json(out.events))
 
 
 def _bus_report(opts: AgentProcessOptions, bus, now_s: float) -> dict:
