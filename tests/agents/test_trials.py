@@ -411,6 +411,8 @@ def test_cli_runs_a_grid_through_the_subprocess_runner(tmp_path, monkeypatch, ca
 # -- a real grid, once the swarm command exists --------------------------------------------------
 
 HAVE_SWARM = importlib.util.find_spec("agents.cli_swarm") is not None
+#: absolute slack (m) on the single-seed "within 1.5x of the 0 % run" check
+FORMATION_SLACK_M = 0.25
 
 
 @pytest.mark.slow
@@ -435,15 +437,28 @@ def test_a_tiny_real_inproc_grid_end_to_end(tmp_path):
 @pytest.mark.slow
 @pytest.mark.skipif(not HAVE_SWARM, reason="emberline swarm is not built yet")
 def test_a_short_zenoh_trial_at_twenty_percent_loss_holds_formation(tmp_path):
-    # real agent processes over Zenoh; each receiver's links lose 20 % (Bernoulli)
-    args = "trials --loss 0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 20 --agents 3"
-    cmd = [sys.executable, "-m", "agents.cli", *args.split(), "--out", str(tmp_path)]
+    # real agent processes over Zenoh; each receiver's links lose 20 % (Bernoulli). The 0 %
+    # baseline runs alongside (--jobs 2), so both see the same machine load.
+    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 20 --agents 3"
+    cmd = [sys.executable, "-m", "agents.cli", *args.split(), "--jobs", "2", "--out", str(tmp_path)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
-    (row,) = read_csv(tmp_path / "trials.csv")
-    assert row["status"] == "ok" and row.get("transport") == "zenoh"
-    # issue 6: formation RMS within 1.5x of issue 5's 2 m goal at 0 %, buffers kept, no handover
-    assert row["formation_rms_m"] <= 1.5 * 2.0
-    assert row["collision_violations"] == 0
-    assert row["handovers"] == 0
-    assert row["perimeter_iou"] >= 0.9
+    rows = {r["loss"]: r for r in read_csv(tmp_path / "trials.csv")}
+    assert sorted(rows) == [0.0, 0.2]
+    base, lossy = rows[0.0], rows[0.2]
+    for row in (base, lossy):
+        assert row["status"] == "ok" and row.get("transport") == "zenoh"
+        assert row["collision_violations"] == 0
+        assert row["handovers"] == 0
+        assert row["perimeter_iou"] >= 0.9
+    # issue 6: formation RMS at 20 % within 1.5x of the 0 % run measured here; one seed each,
+    # so a small absolute slack keeps a near-zero baseline from making the ratio pure noise
+    assert lossy["formation_rms_m"] <= 1.5 * base["formation_rms_m"] + FORMATION_SLACK_M
+
+
+def test_the_statistics_live_in_trial_stats_and_agents_trials_still_exports_them():
+    from agents import trial_stats, trials
+
+    for name in ("SettingStats", "aggregate", "goal_checks", "mean_ci", "t_quantile"):
+        assert name in trial_stats.__all__ and name in trials.__all__
+        assert getattr(trials, name) is getattr(trial_stats, name)
