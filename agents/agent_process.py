@@ -67,6 +67,29 @@ class AgentProcessOptions:
     key: bytes | None = None
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
+    def agent_config(self):
+        """The runtime's ``AgentConfig``: the fields both share, then ``agent_overrides``."""
+        from dataclasses import replace
+
+        from agents.runtime import AgentConfig
+
+        config = AgentConfig(**{name: getattr(self, name) for name in _AGENT_CONFIG_FIELDS})
+        return replace(config, **dict(self.agent_overrides)) if self.agent_overrides else config
+
+
+#: The AgentProcessOptions fields that are AgentConfig fields of the same name and meaning.
+_AGENT_CONFIG_FIELDS = (
+    "agent_id",
+    "n_agents",
+    "swarm",
+    "scenario",
+    "seed",
+    "guidance_hz",
+    "beacon_hz",
+    "formation",
+    "key",
+)
+
 
 def mission_now_s(epoch_unix_s: float) -> float:
     """Mission time: seconds since the shared epoch on this host's wall clock."""
@@ -109,24 +132,9 @@ class _Stop:
 
 
 def _runtime_for(opts: AgentProcessOptions, start_s: float):
-    from dataclasses import replace
+    from agents.runtime import AgentRuntime
 
-    from agents.runtime import AgentConfig, AgentRuntime
-
-    config = AgentConfig(
-        agent_id=opts.agent_id,
-        n_agents=opts.n_agents,
-        swarm=opts.swarm,
-        scenario=opts.scenario,
-        seed=opts.seed,
-        guidance_hz=opts.guidance_hz,
-        beacon_hz=opts.beacon_hz,
-        formation=opts.formation,
-        key=opts.key,
-    )
-    if opts.agent_overrides:
-        config = replace(config, **dict(opts.agent_overrides))
-    return AgentRuntime(config, start_s)
+    return AgentRuntime(opts.agent_config(), start_s)
 
 
 def run_agent(opts: AgentProcessOptions, *, log=None) -> int:

@@ -18,7 +18,7 @@ import string
 import sys
 from pathlib import Path
 
-__all__ = ["parse_key", "register"]
+__all__ = ["mission_fields", "parse_key", "register"]
 
 
 class _BadInput(Exception):
@@ -137,6 +137,28 @@ def _add_mission_options(p: argparse.ArgumentParser) -> None:
         help="netem spec applied to every radio link, e.g. 'ge:loss=0.1,burst=3'",
     )
     p.add_argument("--loss", type=_probability, default=None, help="shorthand for --link loss=P")
+
+
+def mission_fields(args, *, team: bool = True) -> dict:
+    """The keyword arguments every mission config takes from the command line, spelled as the
+    configs spell them (``SwarmOptions``, ``MissionConfig``, ``AgentProcessOptions`` and
+    ``AgentConfig`` share these names): the ``_add_mission_options`` flags, plus with ``team``
+    the swarm command's team size, duration, leader kill and output directory."""
+    fields = {
+        "scenario": args.scenario,
+        "seed": args.seed,
+        "guidance_hz": args.guidance_hz,
+        "beacon_hz": args.beacon_hz,
+        "formation": args.formation,
+    }
+    if team:
+        fields.update(
+            n_agents=args.agents,
+            duration_s=args.duration,
+            kill_leader_at_s=args.kill_leader_at,
+            out_dir=args.out,
+        )
+    return fields
 
 
 def register(subparsers) -> None:
@@ -277,16 +299,8 @@ def _swarm(args) -> int:
         from agents.launcher import LaunchError, SwarmLauncher, SwarmOptions
 
         opts = SwarmOptions(
-            n_agents=args.agents,
-            scenario=args.scenario,
-            seed=args.seed,
-            duration_s=args.duration,
-            kill_leader_at_s=args.kill_leader_at,
+            **mission_fields(args),
             link=link,
-            beacon_hz=args.beacon_hz,
-            guidance_hz=args.guidance_hz,
-            formation=args.formation,
-            out_dir=args.out,
             key_file=None if key is None else str(Path(args.key_file).resolve()),
         )
         status = None if args.quiet else _status_printer()
@@ -319,19 +333,7 @@ def _run_inproc(args, link, key=None):
 
     if args.out is None:
         args.out = f"runs/swarm-inproc-{time.strftime('%Y%m%d-%H%M%S')}"
-    config = MissionConfig(
-        n_agents=args.agents,
-        scenario=args.scenario,
-        seed=args.seed,
-        duration_s=args.duration,
-        kill_leader_at_s=args.kill_leader_at,
-        link_spec=link,
-        guidance_hz=args.guidance_hz,
-        beacon_hz=args.beacon_hz,
-        formation=args.formation,
-        out_dir=args.out,
-        key=key,
-    )
+    config = MissionConfig(**mission_fields(args), link_spec=link, key=key)
     status = None if args.quiet else _status_printer()
 
     def progress(st: dict) -> None:
@@ -421,13 +423,9 @@ def _agent(args) -> int:
         connect=tuple(args.connect),
         listen=tuple(args.listen),
         mode=args.mode,
-        scenario=args.scenario,
-        seed=args.seed,
+        **mission_fields(args, team=False),
         epoch_unix_s=epoch,
         link=link,
-        guidance_hz=args.guidance_hz,
-        beacon_hz=args.beacon_hz,
-        formation=args.formation,
         duration_s=args.duration,
         parent_pid=args.parent_pid,
         warm_perception=args.warm_perception,

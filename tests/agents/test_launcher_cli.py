@@ -109,3 +109,53 @@ def test_guidance_loss_counts_what_each_follower_missed_while_present():
     assert loss[1] == pytest.approx(1 / 10)
     assert loss[2] == 0.0
     assert 0 not in loss
+
+
+def test_swarm_and_swarm_inproc_build_the_same_mission_from_the_same_flags(tmp_path, monkeypatch):
+    import agents.inproc
+    import agents.launcher
+
+    seen = {}
+    monkeypatch.setattr(
+        agents.inproc,
+        "run_mission",
+        lambda cfg, progress=None: seen.setdefault("inproc", cfg) and {},
+    )
+    monkeypatch.setattr(
+        agents.launcher.SwarmLauncher,
+        "run",
+        lambda self: seen.setdefault("zenoh", self.opts) and {},
+    )
+    argv = ["swarm", "--agents", "3", "--scenario", "calm", "--seed", "7", "--duration", "12"]
+    argv += ["--kill-leader-at", "5", "--beacon-hz", "4", "--guidance-hz", "3", "--quiet"]
+    argv += ["--formation", "perimeter-slot", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    assert main([*argv, "--inproc"]) == 0
+    names = ["n_agents", "scenario", "seed", "duration_s", "kill_leader_at_s", "beacon_hz"]
+    names += ["guidance_hz", "formation", "out_dir"]
+    expected = [3, "calm", 7, 12.0, 5.0, 4.0, 3.0, "perimeter-slot", str(tmp_path)]
+    for config in (seen["zenoh"], seen["inproc"]):
+        assert [getattr(config, n) for n in names] == expected
+
+
+def test_an_agent_process_builds_its_agent_config_from_its_options_and_overrides():
+    from agents.agent_process import AgentProcessOptions
+
+    opts = AgentProcessOptions(
+        agent_id=2,
+        n_agents=3,
+        swarm="s1",
+        connect=("tcp/127.0.0.1:1",),
+        scenario="calm",
+        seed=9,
+        guidance_hz=3.0,
+        beacon_hz=4.0,
+        formation="perimeter-slot",
+        key=b"k",
+        agent_overrides=(("byte_budget", 200),),
+    )
+    config = opts.agent_config()
+    got = (config.agent_id, config.n_agents, config.swarm, config.scenario, config.seed)
+    assert got == (2, 3, "s1", "calm", 9)
+    assert (config.guidance_hz, config.beacon_hz, config.formation) == (3.0, 4.0, "perimeter-slot")
+    assert (config.key, config.byte_budget) == (b"k", 200)
