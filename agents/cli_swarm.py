@@ -438,21 +438,23 @@ def _agent(args) -> int:
 
 
 def _ground(args) -> int:
+    from agents.bus_zenoh import ZenohBusError
     from agents.ground import GroundError, parse_origin, run_ground
 
     try:
         origin = parse_origin(args.origin)
         key = _key_from_args(args)
-    except GroundError as exc:
+    except (GroundError, _BadInput) as exc:
         return _error("ground", str(exc))
-    except _BadInput as exc:
+    try:
+        return run_ground(
+            connect=args.connect,
+            swarm=args.swarm,
+            origin=origin,
+            out_path=args.out,
+            duration_s=args.duration,
+            parent_pid=args.parent_pid,
+            key=key,
+        )
+    except ZenohBusError as exc:  # e.g. no router at --connect
         return _error("ground", str(exc))
-    return run_ground(
-        connect=args.connect,
-        swarm=args.swarm,
-        origin=origin,
-        out_path=args.out,
-        duration_s=args.duration,
-        parent_pid=args.parent_pid,
-        key=key,
-    )

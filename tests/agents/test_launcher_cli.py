@@ -47,6 +47,17 @@ def test_an_agent_with_no_router_to_reach_says_so(capsys):
     assert endpoint.split("/")[1] in capsys.readouterr().err
 
 
+def test_a_ground_bridge_with_no_router_to_reach_says_so(tmp_path, capsys):
+    from tests.agents.test_bus_conformance import free_tcp_endpoint
+
+    endpoint = free_tcp_endpoint()
+    argv = ["ground", "--connect", endpoint, "--origin", "1,2,3", "--out", str(tmp_path / "g")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("emberline ground: error: ") and endpoint.split("/")[1] in err
+    assert "Traceback" not in err
+
+
 def test_every_option_has_help_text():
     from agents.cli import build_parser
 
