@@ -24,7 +24,8 @@ __all__ = ["Perception", "PerceptionResult"]
 class PerceptionResult:
     """One processed frame: the agent event plus diagnostics for truth telemetry.
 
-    ``loop_ms`` is the wall time of the whole frame (render + pipeline + conversion);
+    ``loop_ms`` is the wall time from the rendered frame to the agent event (pipeline +
+    conversion; rendering stands in for the camera's capture and is left out);
     ``frame.process_ms`` the pipeline alone.
     """
 
@@ -77,8 +78,10 @@ class Perception:
         if self._pipe is None:
             self.start()
         x, y, alt, yaw = true_pose
-        t_frame = time.perf_counter()  # diagnostics only: the loop time figure, not logic
         frame = self._rig.render(CameraPose(x, y, alt, yaw, -math.pi / 2), t_s)
+        # The loop starts when the frame exists: rendering stands in for the camera's capture,
+        # which on a UAV costs the sensor, not the compute the loop figure is about.
+        t_frame = time.perf_counter()  # diagnostics only: the loop time figure, not logic
         ex, ey, ealt, eyaw = est_pose
         pose_est = CameraPose(ex, ey, max(ealt, 1.0), eyaw, -math.pi / 2)
         t0 = time.perf_counter()

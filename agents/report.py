@@ -26,10 +26,11 @@ guidance_age_ms_p95
     record, of "now minus the timestamp of the newest accepted guidance".
 loop_ms
     The leader's frame-to-publish processing time (wall clock, diagnostics), p50/p95: for
-    each camera frame whose perimeter a sent guidance carried, render + pipeline + handing the
-    perimeter to the agent logic, plus the control tick that built that guidance (budget fit
-    included) and its encode. The wait for the guidance schedule is not included; frames
-    superseded before any guidance carried them give no sample.
+    each camera frame whose perimeter a sent guidance carried, from the frame's arrival (the
+    sim's rendering stands in for the camera's capture and is left out) through the pipeline
+    and handing the perimeter to the agent logic, plus the control tick that built that
+    guidance (budget fit included) and its encode. The wait for the guidance schedule is not
+    included; frames superseded before any guidance carried them give no sample.
 handovers
     One entry per new leadership term that was claimed: ``t_s`` of the claim, ``old`` and
     ``new`` leader, ``gap_s`` = the longest time any survivor went between the last guidance
