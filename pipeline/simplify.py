@@ -17,10 +17,11 @@ Bound. Every raw sample lies within ``ε + L_min`` of the result (ε being the f
 by step 5 when the cap bites), and every result vertex is a raw sample. Step 2 leaves every
 sample within ε of its span; step 3 merges only vertices within ``L_min`` of a kept vertex on
 the new chord, which adds at most ``L_min``; step 4 removes a vertex only if every raw sample
-between its neighbours stays within ``ε + L_min`` of their chord, checked against the raw
-samples themselves, so its passes cannot stack. The one exception is the last resort of step
-5 (the corner veto alone exceeds K), which keeps the K sharpest vertices whatever the bound.
-When the cap bites, the anchors kept are the two far-apart points and the sharpest corners.
+between its neighbours stays within ``ε + L_min`` of their chord (a convexity bound carried
+per segment, and the raw samples themselves where that bound is too loose), so its passes
+cannot stack. The one exception is the last resort of step 5 (the corner veto alone exceeds
+K), which keeps the K sharpest vertices whatever the bound. When the cap bites, the anchors
+kept are the two far-apart points, the border ends, then the sharpest corners.
 """
 
 from __future__ import annotations
@@ -221,7 +222,8 @@ def prune_angles(
     A vertex turning less than ``min_turn_deg`` goes only if it lies within ``eps`` of the chord
     of its neighbours (so the RDP bound survives on gently curving fronts); a needle spike
     (interior angle below ``min_interior_deg``) is noise and goes if it is short (within
-    ``4·eps`` of the chord).
+    ``4·eps`` of the chord). These are local rules only: removals may stack over the passes.
+    :func:`simplify_closed` adds a check against the raw samples that keeps its stated bound.
     """
     pts = points
     lock = locked
