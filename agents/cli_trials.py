@@ -314,15 +314,16 @@ def write_markdown(
         "run). Burst 1 is Bernoulli loss, > 1 Gilbert-Elliott with that mean burst.",
         "",
         *([f"Command: `{command}`", ""] if command else []),
-        "| loss | burst | beacon Hz | ok/runs | " + " | ".join(metrics) + " |",
+        "| " + " | ".join(["loss", "burst", "beacon Hz", "ok/runs", *metrics]) + " |",
         "|---:|---:|---:|---:|" + "---:|" * len(metrics),
     ]
     for s in stats:
-        cells = " | ".join(_cell(s.metrics.get(m)) for m in metrics)
-        lines.append(f"| {s.loss:g} | {s.burst:g} | {s.beacon_hz:g} | {s.ok}/{s.runs} | {cells} |")
+        cells = [f"{s.loss:g}", f"{s.burst:g}", f"{s.beacon_hz:g}", f"{s.ok}/{s.runs}"]
+        cells += [_cell(s.metrics.get(m)) for m in metrics]
+        lines.append("| " + " | ".join(cells) + " |")
     checks = goal_checks(stats)
     if checks:
-        lines += ["", "## Goals at 20 % loss (issue 6)", "", "| setting | check | value | goal | |"]
+        lines += ["", "## Goals at 20 % loss", "", "| setting | check | value | goal | |"]
         lines.append("|---|---|---:|---|---|")
         for c in checks:
             verdict = "pass" if c["pass"] else "**FAIL**"
@@ -347,6 +348,29 @@ def _line_points(
     points = [s for s in stats if s.beacon_hz == rate and (s.burst == burst or s.loss == 0.0)]
     points = [s for s in points if metric in s.metrics and s.metrics[metric][2] > 0]
     return sorted(points, key=lambda s: s.loss)
+
+
+#: name suffix -> unit shown on a plot's axis
+_UNITS = (
+    ("_ms", "ms"),
+    ("_m", "m"),
+    ("_deg", "deg"),
+    ("_gsd", "GSD"),
+    ("_norm", "ratio"),
+)
+
+
+def axis_label(metric: str) -> str:
+    """A readable axis label with the unit the metric's name carries, e.g. ``formation rms (m)``."""
+    for suffix, unit in _UNITS:
+        if metric.endswith(suffix):
+            return f"{metric[: -len(suffix)].replace('_', ' ')} ({unit})"
+        if f"{suffix}_" in metric:
+            head, tail = metric.split(f"{suffix}_", 1)
+            return f"{head.replace('_', ' ')} {tail.replace('_', ' ')} ({unit})"
+    if metric.endswith("iou"):
+        return f"{metric.replace('_', ' ')} (0-1)"
+    return metric.replace("_", " ")
 
 
 def write_plots(out_dir: Path, stats: Sequence[SettingStats]) -> list[Path]:
@@ -387,7 +411,8 @@ def write_plots(out_dir: Path, stats: Sequence[SettingStats]) -> list[Path]:
                 label=f"beacon {rate:g} Hz, {model}",
             )
         ax.set_xlabel("link loss (%)")
-        ax.set_ylabel(metric)
+        ax.set_ylabel(axis_label(metric))
+        ax.ticklabel_format(axis="y", useOffset=False)  # an offset axis hides the values
         ax.set_title(f"{metric} against loss (mean ± 95 % CI)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)

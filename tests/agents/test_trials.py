@@ -462,3 +462,24 @@ def test_the_statistics_live_in_trial_stats_and_agents_trials_still_exports_them
     for name in ("SettingStats", "aggregate", "goal_checks", "mean_ci", "t_quantile"):
         assert name in trial_stats.__all__ and name in trials.__all__
         assert getattr(trials, name) is getattr(trial_stats, name)
+
+
+def test_plot_axes_carry_the_unit_from_the_metric_name() -> None:
+    from agents.cli_trials import axis_label
+
+    assert axis_label("formation_rms_m") == "formation rms (m)"
+    assert axis_label("guidance_age_ms_p95") == "guidance age p95 (ms)"
+    assert axis_label("boundary_jitter_gsd") == "boundary jitter (GSD)"
+    assert axis_label("perimeter_iou") == "perimeter iou (0-1)"
+
+
+def test_markdown_table_rows_match_the_header_when_every_run_failed(tmp_path):
+    trials = SMALL.trials()
+    rows = run_grid(
+        trials, tmp_path, FakeRunner(crash={(t.loss, t.burst, t.beacon_hz, t.seed) for t in trials})
+    )
+    stats = aggregate(rows)
+    cli_trials.write_markdown(tmp_path / "trials.md", stats, rows, title="test", wall_s=1.0)
+    table = [ln for ln in (tmp_path / "trials.md").read_text().splitlines() if ln.startswith("|")]
+    widths = {ln.count("|") for ln in table[: len(stats) + 2]}
+    assert len(widths) == 1, table[:3]
