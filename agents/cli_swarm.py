@@ -37,6 +37,25 @@ def _positive(text: str) -> float:
     return value
 
 
+def _rate_hz(limit_name: str):
+    """An argparse type for a rate in (0, max] Hz, the max being the runtime's own limit
+    (``agents.runtime.<limit_name>``, imported only when a value is parsed)."""
+
+    def parse(text: str) -> float:
+        from agents import runtime
+
+        limit = getattr(runtime, limit_name)
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and 0 < value <= limit):
+            raise argparse.ArgumentTypeError(f"must be a rate in (0, {limit:g}] Hz, got {text!r}")
+        return value
+
+    return parse
+
+
 def _probability(text: str) -> float:
     value = float(text)
     if not 0.0 <= value <= 1.0:
@@ -120,10 +139,16 @@ def _add_mission_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="world, sensor and link seed (default: 0)")
     p.add_argument(
-        "--beacon-hz", type=_positive, default=5.0, help="State beacon rate, Hz (default: 5)"
+        "--beacon-hz",
+        type=_rate_hz("BEACON_HZ_MAX"),
+        default=5.0,
+        help="State beacon rate, Hz, at most the runtime's BEACON_HZ_MAX (default: 5)",
     )
     p.add_argument(
-        "--guidance-hz", type=_positive, default=2.0, help="leader Guidance rate, Hz (default: 2)"
+        "--guidance-hz",
+        type=_rate_hz("GUIDANCE_HZ_MAX"),
+        default=2.0,
+        help="leader Guidance rate, Hz, at most the runtime's GUIDANCE_HZ_MAX (default: 2)",
     )
     p.add_argument(
         "--formation",

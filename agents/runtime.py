@@ -34,7 +34,20 @@ from agents.telemetry import advance, truth_record
 from agents.telemetry import mode_name as _mode_name
 from agents.telemetry import role_name as _role_name
 
-__all__ = ["AgentConfig", "AgentRuntime", "ConfigError", "StepOutput", "initial_layout"]
+__all__ = [
+    "BEACON_HZ_MAX",
+    "GUIDANCE_HZ_MAX",
+    "AgentConfig",
+    "AgentRuntime",
+    "ConfigError",
+    "StepOutput",
+    "initial_layout",
+]
+
+#: Highest leader Guidance rate an AgentConfig accepts, Hz (rates must lie in (0, max]).
+GUIDANCE_HZ_MAX = 20.0
+#: Highest State beacon rate an AgentConfig accepts, Hz (rates must lie in (0, max]).
+BEACON_HZ_MAX = 50.0
 
 
 class ConfigError(ValueError):
@@ -88,8 +101,12 @@ class AgentConfig:
                 f"in 0..{self.n_agents - 1}",
             ),
             ("n_agents", 1 <= self.n_agents <= 255, "in 1..255"),
-            ("guidance_hz", 0 < self.guidance_hz <= 20, "in (0, 20]"),
-            ("beacon_hz", 0 < self.beacon_hz <= 50, "in (0, 50]"),
+            (
+                "guidance_hz",
+                0 < self.guidance_hz <= GUIDANCE_HZ_MAX,
+                f"in (0, {GUIDANCE_HZ_MAX:g}]",
+            ),
+            ("beacon_hz", 0 < self.beacon_hz <= BEACON_HZ_MAX, f"in (0, {BEACON_HZ_MAX:g}]"),
             ("camera_hz", 0 < self.camera_hz <= 30, "in (0, 30]"),
             ("physics_hz", 5 <= self.physics_hz <= 500, "in [5, 500]"),
             ("byte_budget", 40 <= self.byte_budget <= 1400, "in [40, 1400]"),

@@ -125,9 +125,13 @@ class TrialGrid:
         for burst in self.bursts:
             if not burst >= 1.0:
                 raise ValueError(f"--burst {burst:g}: a mean burst length must be >= 1")
+        from agents.runtime import BEACON_HZ_MAX
+
         for rate in self.beacon_hz:
-            if not rate > 0.0:
-                raise ValueError(f"--beacon-hz {rate:g}: a beacon rate must be > 0")
+            if not 0.0 < rate <= BEACON_HZ_MAX:
+                raise ValueError(
+                    f"--beacon-hz {rate:g}: a beacon rate must be in (0, {BEACON_HZ_MAX:g}] Hz"
+                )
         if self.seeds < 1:
             raise ValueError(f"--seeds {self.seeds}: need at least one seed")
         if self.agents < 2:
