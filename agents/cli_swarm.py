@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import string
 import sys
 from pathlib import Path
@@ -69,6 +70,8 @@ def _link_text(args) -> str | None:
     if getattr(args, "link", None) and args.link.strip().lower() not in ("", "none"):
         parts.append(args.link.strip())
     if getattr(args, "loss", None):
+        if parts and _spec_sets_loss(parts[0]):
+            raise _BadInput("--loss and --link both set the loss; give one")
         parts.append(f"loss={args.loss}")
     if not parts:
         return None
@@ -80,6 +83,64 @@ def _link_text(args) -> str | None:
     except netem.SpecError as exc:
         raise _BadInput(f"bad link spec {text!r}: {exc}") from exc
     return text
+
+
+def _spec_sets_loss(spec: str) -> bool:
+    """Whether a netem spec names a ``loss`` field (``loss=P``, ``ge:loss=P,...``)."""
+    for clause in spec.replace(";", ",").split(","):
+        name = clause.split(":")[-1].split("=")[0].strip().lower()
+        if name == "loss":
+            return True
+    return False
+
+
+def _check_out_dir(path: str) -> None:
+    """Create the output directory now, so a bad ``--out`` is an error line, not a traceback
+    after the mission ran."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise _BadInput(f"--out {path}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _BadInput(f"--out {path}: cannot create it ({exc.strerror or exc})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise _BadInput(f"--out {path}: the directory is not writable")
+
+
+def _check_out_file(path: str) -> None:
+    """A file the ground bridge will rewrite: its directory must exist and be writable."""
+    out = Path(path)
+    if out.is_dir():
+        raise _BadInput(f"--out {path}: is a directory; give a file path")
+    parent = out.parent
+    if not parent.is_dir():
+        raise _BadInput(f"--out {path}: the directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise _BadInput(f"--out {path}: the directory {parent} is not writable")
+
+
+def _check_endpoints(option: str, endpoints) -> None:
+    """Zenoh endpoints are ``<protocol>/<address>``; refuse anything else before Zenoh does."""
+    for endpoint in endpoints:
+        proto, _, address = endpoint.partition("/")
+        if not proto or not address:
+            raise _BadInput(
+                f"{option} {endpoint!r}: not a Zenoh endpoint "
+                "(want <protocol>/<address>, e.g. tcp/127.0.0.1:7447)"
+            )
+
+
+#: How far from now an ``agent --epoch`` may lie, s (a mistyped or 1970 epoch is refused).
+EPOCH_WINDOW_S = 86400.0
+
+
+def _check_epoch(epoch_unix_s: float, now_unix_s: float) -> None:
+    if not math.isfinite(epoch_unix_s) or abs(epoch_unix_s - now_unix_s) > EPOCH_WINDOW_S:
+        raise _BadInput(
+            f"--epoch {epoch_unix_s:g} is more than a day from now ({now_unix_s:.0f}); "
+            "give the Unix time of mission t=0, or '-' to read it from stdin"
+        )
 
 
 def parse_key(data: bytes) -> bytes:
@@ -316,6 +377,8 @@ def _swarm(args) -> int:
         link = _link_text(args)
         _check_scenario(args.scenario)
         key = _key_from_args(args)
+        if args.out is not None:
+            _check_out_dir(args.out)
     except _BadInput as exc:
         return _error("swarm", str(exc))
     if args.inproc:
@@ -436,6 +499,11 @@ def _agent(args) -> int:
                 raise _BadInput(
                     f"--epoch must be Unix seconds or '-', got {args.epoch!r}"
                 ) from None
+            import time
+
+            _check_epoch(epoch, time.time())
+        _check_endpoints("--connect", args.connect)
+        _check_endpoints("--listen", args.listen)
         link = _link_text(args)
         _check_scenario(args.scenario)
         key = _key_from_args(args)
@@ -469,6 +537,8 @@ def _ground(args) -> int:
     try:
         origin = parse_origin(args.origin)
         key = _key_from_args(args)
+        _check_endpoints("--connect", args.connect)
+        _check_out_file(args.out)
     except (GroundError, _BadInput) as exc:
         return _error("ground", str(exc))
     try:

@@ -39,10 +39,13 @@ def test_an_out_of_range_loss_is_rejected_by_the_parser(capsys):
 
 
 def test_an_agent_with_no_router_to_reach_says_so(capsys):
+    import time
+
     from tests.agents.test_bus_conformance import free_tcp_endpoint
 
     endpoint = free_tcp_endpoint()
-    argv = ["agent", "--id", "0", "--agents", "2", "--connect", endpoint, "--epoch", "0"]
+    epoch = f"{time.time():.3f}"
+    argv = ["agent", "--id", "0", "--agents", "2", "--connect", endpoint, "--epoch", epoch]
     assert main(argv) == 2
     assert endpoint.split("/")[1] in capsys.readouterr().err
 
