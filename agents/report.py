@@ -41,6 +41,12 @@ perimeter_iou
     averaged over the (1 Hz) samples of the run.
 path_length_norm
     Mean path length per UAV divided by the truth perimeter length at the end.
+agents[i].final_role, last_role, alive_at_end
+    ``last_role`` is the role of the agent's last truth record. ``alive_at_end`` is false for
+    an agent that was killed (``kill`` or a ``killed`` event), exited early (an ``exited``
+    event) or whose truth stream ended more than ``END_MARGIN_S`` before the mission's end;
+    its ``final_role`` is then ``"killed"`` (killed on purpose) or ``"stopped"`` instead of
+    the role it last reported, so that a dead leader is not listed as a second leader.
 """
 
 from __future__ import annotations
@@ -58,6 +64,8 @@ from agents.report_perimeter import boundary_jitter_m, perimeter_iou, perimeter_
 __all__ = ["load_truth", "summarize", "tracks_by_agent", "write_outputs"]
 
 SETTLE_S = 10.0
+#: An agent whose last truth record is older than this at the mission's end did not finish, s.
+END_MARGIN_S = 1.0
 
 
 def load_truth(payloads) -> list[dict]:
@@ -310,6 +318,10 @@ def summarize(
     latencies, ages, loops = [], [], []
     leader_sent = {}
     sent = recv = malformed = stale = dup = 0
+    killed_ids = {e.get("agent") for e in events if e.get("kind") == "killed"}
+    if kill is not None:
+        killed_ids.add(kill.get("agent"))
+    exited_ids = {e.get("agent") for e in events if e.get("kind") == "exited"}
     agents = []
     for i, tr in sorted(tracks.items()):
         rs = tr["records"]
@@ -337,7 +349,10 @@ def summarize(
                 "pid": last.get("pid"),
                 "roles_held": sorted(roles),
                 "path_length_m": round(float(last.get("path_m", 0.0)), 2),
-                "final_role": last.get("role"),
+                "final_role": _final_role(i, tr, last, killed_ids, exited_ids, t_end),
+                "last_role": last.get("role"),
+                "alive_at_end": _final_role(i, tr, last, killed_ids, exited_ids, t_end)
+                not in ("killed", "stopped"),
                 "final_mode": last.get("mode"),
                 "nav_err_max_m": round(max(r.get("nav_err_m", 0.0) for r in rs), 3),
                 "guidance_rx": sum(len(r.get("guidance_rx", [])) for r in rs),
@@ -396,6 +411,16 @@ def summarize(
     if extra:
         summary.update(extra)
     return summary
+
+
+def _final_role(i, track, last: dict, killed_ids, exited_ids, t_end: float):
+    """The role an agent ended the mission in: ``"killed"``/``"stopped"`` when it did not live
+    to the end (see the module docstring), else its last reported role."""
+    if i in killed_ids:
+        return "killed"
+    if i in exited_ids or track["t"][-1] < t_end - END_MARGIN_S:
+        return "stopped"
+    return last.get("role")
 
 
 def _kill_figures(kill: dict, tracks, handovers) -> dict:
