@@ -1,5 +1,11 @@
 """``emberline perceive DIR [--mode NAME] --out OUT``: perimeters of a recorded frame directory.
 
+DIR holds ``frames.json`` and its images (format in :mod:`pipeline.frames`). OUT receives
+``perimeters.json`` (thermal-pixel polylines of every frame) and, when the frames carry camera
+poses, the world perimeters: ``perimeters.geojson`` (RFC 7946: WGS84 longitude, latitude) when
+``frames.json`` has an ``origin``, else ``perimeters_enu.json`` (local ENU metres, x east,
+y north; not GeoJSON, since GeoJSON coordinates are WGS84 by definition).
+
 Registration is cheap (no numpy/OpenCV import); the handler imports the pipeline.
 """
 
@@ -25,8 +31,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="run the perception pipeline over a recorded frame directory",
         description=(
             "Read DIR/frames.json and its thermal/RGB images, run the perception pipeline on "
-            "every frame and write OUT/perimeters.json (thermal-pixel polylines) and, when the "
-            "frames carry camera poses, OUT/perimeters.geojson (world metres)."
+            "every frame and write OUT/perimeters.json (thermal-pixel polylines). When the "
+            "frames carry camera poses, the world perimeters are written too: "
+            "OUT/perimeters.geojson (WGS84 lon/lat, RFC 7946) if frames.json has an "
+            '"origin": {"lat_deg", "lon_deg", "alt_m"} (the local ENU frame\'s origin, written '
+            "by `emberline sim frames`), otherwise OUT/perimeters_enu.json (local ENU metres, "
+            "x east, y north). "
+            "frames.json: {gsd_m, thermal_to_rgb (3x3), counts_to_kelvin?, "
+            "thermal_intrinsics?, origin?, frames: [{t_s, thermal, rgb, pose?: {x_m, y_m, "
+            "alt_m, yaw_rad, pitch_rad}}]}; image paths are relative to DIR and must stay "
+            "inside it."
         ),
     )
     p.add_argument("dir", metavar="DIR", help="frame directory holding frames.json and images")
@@ -88,9 +102,13 @@ def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
     from .camera import CameraPose
     from .core import Pipeline
     from .frames import FrameDirError, load_frame_dir, read_frame
+    from .geodesy import GeoOrigin
     from .perimeter import PipelineInputError
 
     fd = load_frame_dir(root)
+    origin = None
+    if fd.origin is not None:
+        origin = GeoOrigin(fd.origin["lat_deg"], fd.origin["lon_deg"], fd.origin["alt_m"])
     pipe = Pipeline(mode=mode)
     records, features, times = [], [], []
     shape_t = shape_rgb = None
@@ -133,16 +151,10 @@ def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
             }
         )
         if per.polylines_m is not None:
-            rings = []
-            for p in per.polylines_m:
-                ring = np.round(p, 3).tolist()
-                if ring and ring[0] != ring[-1]:
-                    ring.append(ring[0])
-                rings.append([ring])
             features.append(
                 {
                     "type": "Feature",
-                    "geometry": {"type": "MultiPolygon", "coordinates": rings},
+                    "geometry": _world_geometry(per.polylines_m, per.closed, origin),
                     "properties": {"t_s": entry.t_s, "confidence": round(per.confidence, 4)},
                 }
             )
@@ -150,15 +162,19 @@ def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
     written = [os.path.join(out, "perimeters.json")]
     with open(written[0], "w", encoding="utf-8") as fh:
         json.dump({"mode": mode, "frames": records}, fh)
-    if features:
+    if features and origin is not None:
         written.append(os.path.join(out, "perimeters.geojson"))
+        with open(written[1], "w", encoding="utf-8") as fh:
+            json.dump({"type": "FeatureCollection", "features": features}, fh)
+    elif features:
+        # no WGS84 origin: local metres, in a file that does not claim to be GeoJSON
+        written.append(os.path.join(out, "perimeters_enu.json"))
         with open(written[1], "w", encoding="utf-8") as fh:
             json.dump(
                 {
-                    "type": "FeatureCollection",
-                    # world frame of the recording: local ENU metres, not WGS84
-                    "properties": {"coordinates": "local ENU metres (x east, y north)"},
-                    "features": features,
+                    "coordinates": "local ENU metres (x east, y north); no WGS84 origin given",
+                    "mode": mode,
+                    "frames": features,
                 },
                 fh,
             )
@@ -167,4 +183,50 @@ def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
         "with_fire": sum(1 for r in records if r["polylines"]),
         "median_ms": float(np.median(times)) if times else 0.0,
         "written": ", ".join(written),
+    }
+
+
+def _world_geometry(polylines_m, closed, origin) -> dict:
+    """GeoJSON-shaped geometry of one frame's world perimeters.
+
+    With ``origin`` the coordinates are WGS84 ``[lon_deg, lat_deg]`` (8 decimals, ~1 mm) and
+    polygon rings run counter-clockwise (RFC 7946 right-hand rule); without it they are local
+    ENU ``[x_m, y_m]`` (3 decimals). Closed polylines become polygons (rings closed, at least
+    four positions), open ones line strings.
+    """
+    import numpy as np
+
+    from .geodesy import enu_to_wgs84
+
+    polygons, lines = [], []
+    for p, is_closed in zip(polylines_m, closed, strict=True):
+        pts = np.asarray(p, dtype=np.float64)[:, :2]
+        if is_closed and len(pts) >= 2 and np.array_equal(pts[0], pts[-1]):
+            pts = pts[:-1]
+        if is_closed:
+            if len(pts) < 3:
+                continue
+            x, y = pts[:, 0], pts[:, 1]
+            if float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) < 0:
+                pts = pts[::-1]  # clockwise in ENU is clockwise in lon/lat too
+            pts = np.vstack([pts, pts[:1]])
+        elif len(pts) < 2:
+            continue
+        if origin is not None:
+            coords = np.round(enu_to_wgs84(origin, pts)[:, :2], 8).tolist()
+        else:
+            coords = np.round(pts, 3).tolist()
+        if is_closed:
+            coords[-1] = coords[0]  # exactly closed after rounding
+            polygons.append([coords])
+        else:
+            lines.append(coords)
+    if not lines:
+        return {"type": "MultiPolygon", "coordinates": polygons}
+    return {
+        "type": "GeometryCollection",
+        "geometries": [
+            {"type": "MultiPolygon", "coordinates": polygons},
+            {"type": "MultiLineString", "coordinates": lines},
+        ],
     }

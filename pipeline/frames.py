@@ -7,12 +7,19 @@ Format (shared with ``emberline sim frames``)::
       "thermal_to_rgb": [[...], [...], [...]],      # 3×3, thermal px → RGB px
       "counts_to_kelvin": [gain, offset],            # optional, K = gain·counts + offset
       "thermal_intrinsics": {"width_px", "height_px", "hfov_rad"},   # optional
+      "origin": {"lat_deg", "lon_deg", "alt_m"},     # optional, WGS84 origin of the ENU frame
       "frames": [{"t_s": <s>, "thermal": <file>, "rgb": <file>,
                   "pose": {"x_m", "y_m", "alt_m", "yaw_rad", "pitch_rad"}}, ...]   # pose optional
     }
 
-Thermal images are 16- or 8-bit single-channel PNG/TIFF; RGB images PNG/JPEG. Every problem is
-reported as a :class:`FrameDirError` whose message names the file or the frame.
+Poses are in a local ENU frame (x east, y north, metres; altitude above the ground plane);
+``origin`` places that frame's origin on the WGS84 ellipsoid (``alt_m`` = ellipsoidal height of
+the ground plane) so that world perimeters can be written as GeoJSON longitude/latitude.
+
+Image paths are relative to DIR and must stay inside it. Thermal images are 16- or 8-bit
+single-channel PNG/TIFF; RGB images PNG/JPEG. Every problem is reported as a
+:class:`FrameDirError` whose message starts with the file at fault relative to DIR
+(``frames.json: frame 3 (t_s=0.33): thermal file 'x.png' not found``).
 """
 
 from __future__ import annotations
@@ -34,18 +41,20 @@ class FrameDirError(ValueError):
 
 @dataclass(frozen=True)
 class FrameEntry:
-    """One frame of a recorded sequence (paths are absolute)."""
+    """One frame of a recorded sequence (``*_path`` absolute, ``*_file`` as in frames.json)."""
 
     index: int
     t_s: float
     thermal_path: str
     rgb_path: str
     pose: dict[str, float] | None
+    thermal_file: str = ""
+    rgb_file: str = ""
 
     @property
     def name(self) -> str:
         """How error messages refer to this frame."""
-        return f"frame {self.index} (t_s={self.t_s:g})"
+        return f"frames.json: frame {self.index} (t_s={self.t_s:g})"
 
 
 @dataclass(frozen=True)
@@ -58,6 +67,8 @@ class FrameDir:
     counts_to_kelvin: tuple[float, float] | None
     thermal_intrinsics: dict[str, float] | None
     frames: tuple[FrameEntry, ...]
+    #: WGS84 origin of the local ENU frame ``{"lat_deg", "lon_deg", "alt_m"}``, or None
+    origin: dict[str, float] | None = None
 
 
 def _number(value: Any, what: str) -> float:
@@ -84,17 +95,17 @@ def load_frame_dir(root: str) -> FrameDir:
     if not os.path.isdir(root):
         raise FrameDirError(f"{root}: not a directory")
     if not os.path.isfile(path):
-        raise FrameDirError(f"{path}: not found (a frame directory needs frames.json)")
+        raise FrameDirError(f"frames.json: not found in {root} (a frame directory needs it)")
     try:
         with open(path, encoding="utf-8") as fh:
             meta = json.load(fh)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FrameDirError(f"{path}: not valid JSON ({exc})") from exc
+        raise FrameDirError(f"frames.json: not valid JSON ({exc})") from exc
     if not isinstance(meta, dict):
-        raise FrameDirError(f"{path}: the top level must be an object")
+        raise FrameDirError("frames.json: the top level must be an object")
     for key in ("gsd_m", "thermal_to_rgb", "frames"):
         if key not in meta:
-            raise FrameDirError(f"{path}: missing key {key!r}")
+            raise FrameDirError(f"frames.json: missing key {key!r}")
     gsd = _number(meta["gsd_m"], "frames.json: gsd_m")
     if gsd <= 0:
         raise FrameDirError(f"frames.json: gsd_m must be > 0, got {gsd}")
@@ -114,29 +125,56 @@ def load_frame_dir(root: str) -> FrameDir:
                 "frames.json: thermal_intrinsics needs width_px, height_px and hfov_rad"
             )
         intr = {k: _number(intr[k], f"frames.json: thermal_intrinsics.{k}") for k in intr}
+    origin = _origin(meta.get("origin"))
     frames = meta["frames"]
     if not isinstance(frames, list):
         raise FrameDirError("frames.json: 'frames' must be a list")
     entries = []
     for i, fr in enumerate(frames):
         if not isinstance(fr, dict):
-            raise FrameDirError(f"frame {i}: must be an object")
+            raise FrameDirError(f"frames.json: frame {i}: must be an object")
         for key in ("t_s", "thermal", "rgb"):
             if key not in fr:
-                raise FrameDirError(f"frame {i}: missing key {key!r}")
-        t_s = _number(fr["t_s"], f"frame {i}: t_s")
-        for key in ("thermal", "rgb"):
-            if not isinstance(fr[key], str) or not fr[key]:
-                raise FrameDirError(f"frame {i} (t_s={t_s:g}): {key!r} must be a file name")
+                raise FrameDirError(f"frames.json: frame {i}: missing key {key!r}")
+        t_s = _number(fr["t_s"], f"frames.json: frame {i}: t_s")
+        name = f"frames.json: frame {i} (t_s={t_s:g})"
+        paths = {key: _inside(root, fr[key], f"{name}: {key}") for key in ("thermal", "rgb")}
         pose = fr.get("pose")
         if pose is not None:
-            pose = _pose(pose, f"frame {i} (t_s={t_s:g})")
+            pose = _pose(pose, name)
         entries.append(
-            FrameEntry(
-                i, t_s, os.path.join(root, fr["thermal"]), os.path.join(root, fr["rgb"]), pose
-            )
+            FrameEntry(i, t_s, paths["thermal"], paths["rgb"], pose, fr["thermal"], fr["rgb"])
         )
-    return FrameDir(root, gsd, h, ck, intr, tuple(entries))
+    return FrameDir(root, gsd, h, ck, intr, tuple(entries), origin)
+
+
+def _inside(root: str, rel: Any, what: str) -> str:
+    """Absolute path of ``rel`` under ``root``; a path leaving the directory is an error."""
+    if not isinstance(rel, str) or not rel:
+        raise FrameDirError(f"{what} must be a file name, got {rel!r}")
+    base = os.path.realpath(root)
+    path = os.path.realpath(os.path.join(base, rel))
+    if os.path.isabs(rel) or os.path.commonpath([base, path]) != base:
+        raise FrameDirError(f"{what} file {rel!r} is outside the frame directory")
+    return path
+
+
+def _origin(value: Any) -> dict[str, float] | None:
+    if value is None:
+        return None
+    keys = ("lat_deg", "lon_deg", "alt_m")
+    if not isinstance(value, dict) or not {"lat_deg", "lon_deg"} <= set(value):
+        raise FrameDirError("frames.json: origin needs lat_deg, lon_deg (and optionally alt_m)")
+    out = {k: _number(value.get(k, 0.0), f"frames.json: origin.{k}") for k in keys}
+    if not -90.0 <= out["lat_deg"] <= 90.0:
+        raise FrameDirError(
+            f"frames.json: origin.lat_deg must be in [-90, 90], got {out['lat_deg']}"
+        )
+    if not -180.0 <= out["lon_deg"] <= 180.0:
+        raise FrameDirError(
+            f"frames.json: origin.lon_deg must be in [-180, 180], got {out['lon_deg']}"
+        )
+    return out
 
 
 def _pose(pose: Any, name: str) -> dict[str, float]:
@@ -159,30 +197,27 @@ def _pose(pose: Any, name: str) -> dict[str, float]:
     return out
 
 
-def _read_image(path: str, what: str, name: str, *, thermal: bool) -> np.ndarray:
+def _read_image(path: str, what: str, name: str, *, thermal: bool, rel: str = "") -> np.ndarray:
     import cv2
 
+    shown = rel or os.path.basename(path)
+
     if not os.path.isfile(path):
-        raise FrameDirError(f"{name}: {what} file {os.path.basename(path)!r} not found")
+        raise FrameDirError(f"{name}: {what} file {shown!r} not found")
     if os.path.getsize(path) == 0:
-        raise FrameDirError(f"{name}: {what} file {os.path.basename(path)!r} is empty")
+        raise FrameDirError(f"{name}: {what} file {shown!r} is empty")
     flags = cv2.IMREAD_UNCHANGED if thermal else cv2.IMREAD_COLOR
     img = cv2.imread(path, flags)
     if img is None or img.size == 0:
-        raise FrameDirError(
-            f"{name}: {what} file {os.path.basename(path)!r} is empty or not a readable image"
-        )
+        raise FrameDirError(f"{name}: {what} file {shown!r} is empty or not a readable image")
     if thermal:
         if img.ndim == 3 and img.shape[2] >= 3 and np.array_equal(img[..., 0], img[..., 1]):
             img = img[..., 0]  # grey stored as colour
         if img.ndim != 2:
-            raise FrameDirError(
-                f"{name}: thermal file {os.path.basename(path)!r} must be single-channel"
-            )
+            raise FrameDirError(f"{name}: thermal file {shown!r} must be single-channel")
         if img.dtype not in (np.uint8, np.uint16):
             raise FrameDirError(
-                f"{name}: thermal file {os.path.basename(path)!r} must be 8- or 16-bit, "
-                f"got {img.dtype}"
+                f"{name}: thermal file {shown!r} must be 8- or 16-bit, got {img.dtype}"
             )
     return np.ascontiguousarray(img)
 
@@ -191,8 +226,8 @@ def read_frame(
     entry: FrameEntry, *, expect_thermal: tuple[int, int] | None, expect_rgb: tuple[int, int] | None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Read one frame's images; sizes must match the first frame's (when given)."""
-    t = _read_image(entry.thermal_path, "thermal", entry.name, thermal=True)
-    rgb = _read_image(entry.rgb_path, "RGB", entry.name, thermal=False)
+    t = _read_image(entry.thermal_path, "thermal", entry.name, thermal=True, rel=entry.thermal_file)
+    rgb = _read_image(entry.rgb_path, "RGB", entry.name, thermal=False, rel=entry.rgb_file)
     if expect_thermal is not None and t.shape[:2] != expect_thermal:
         raise FrameDirError(
             f"{entry.name}: thermal size {t.shape[1]}x{t.shape[0]} differs from the first "

@@ -202,6 +202,12 @@ def _frames(args: argparse.Namespace) -> int:
         "gsd_m": fp.gsd_m,
         "thermal_to_rgb": fp.thermal_to_rgb.tolist(),
         "counts_to_kelvin": list(fp.counts_to_kelvin),
+        # WGS84 position of the ENU frame the poses are in (perceive writes GeoJSON from it)
+        "origin": {
+            "lat_deg": scn.origin_lat_deg,
+            "lon_deg": scn.origin_lon_deg,
+            "alt_m": scn.origin_alt_m,
+        },
         "source": {
             "scenario": scn.name,
             "seed": args.seed,

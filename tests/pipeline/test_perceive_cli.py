@@ -40,7 +40,7 @@ def _perceive(tmp_path, *args):
 
 
 def test_perceive_writes_perimeters_json_and_geojson(tmp_path, capsys):
-    frame = _write_dir(tmp_path)
+    frame = _write_dir(tmp_path, origin={"lat_deg": 38.7, "lon_deg": 27.9, "alt_m": 240.0})
     assert _perceive(tmp_path) == 0
     out = json.loads((tmp_path / "out" / "perimeters.json").read_text())
     assert [f["t_s"] for f in out["frames"]] == [0.0, 0.5]
@@ -140,3 +140,96 @@ def test_colour_thermal_image_is_rejected(tmp_path, capsys):
     frame = _write_dir(tmp_path, n=1)
     cv2.imwrite(str(tmp_path / "t0.png"), frame.rgb[:512, :640])
     _expect_error(tmp_path, capsys, "must be single-channel")
+
+
+_ORIGIN = {"lat_deg": 38.7012, "lon_deg": 27.9104, "alt_m": 240.0}
+
+
+def test_enu_to_wgs84_known_points():
+    from pipeline.geodesy import GeoOrigin, enu_to_wgs84
+
+    o = GeoOrigin(**_ORIGIN)
+    lon_lat_h = enu_to_wgs84(o, np.array([[0.0, 0.0], [0.0, 1000.0], [1000.0, 0.0]]))
+    assert lon_lat_h[0] == pytest.approx([27.9104, 38.7012, 240.0], abs=1e-9)
+    # 1000 m north: ~0.009 deg of latitude (meridian radius ~6.36e6 m at 38.7 deg), lon unchanged
+    dlat = lon_lat_h[1, 1] - 38.7012
+    assert dlat == pytest.approx(1000.0 / 6.3603e6 * 180 / math.pi, rel=1e-3)
+    assert dlat == pytest.approx(0.008993, abs=3e-5)
+    assert lon_lat_h[1, 0] == pytest.approx(27.9104, abs=1e-12)
+    # 1000 m east: 1000 / ((N + h) cos lat) rad of longitude
+    n_m = 6378137.0 / math.sqrt(1 - 0.00669438 * math.sin(math.radians(38.7012)) ** 2)
+    dlon = 1000.0 / ((n_m + 240.0) * math.cos(math.radians(38.7012))) * 180 / math.pi
+    assert lon_lat_h[2, 0] - 27.9104 == pytest.approx(dlon, rel=1e-6)
+    # at the equator, 1000 m east of lon 0 is ~0.008983 deg
+    eq = enu_to_wgs84(GeoOrigin(0.0, 0.0), np.array([[1000.0, 0.0]]))
+    assert eq[0, 0] == pytest.approx(0.0089832, abs=1e-6) and abs(eq[0, 1]) < 1e-9
+
+
+def test_perceive_with_origin_writes_wgs84_geojson(tmp_path):
+    _write_dir(tmp_path, origin=_ORIGIN)
+    assert _perceive(tmp_path) == 0
+    geo = json.loads((tmp_path / "out" / "perimeters.geojson").read_text())
+    assert geo["type"] == "FeatureCollection" and len(geo["features"]) == 2
+    assert not (tmp_path / "out" / "perimeters_enu.json").exists()
+    for feat in geo["features"]:
+        assert feat["type"] == "Feature" and feat["geometry"]["type"] == "MultiPolygon"
+        assert feat["properties"]["t_s"] in (0.0, 0.5)
+        for polygon in feat["geometry"]["coordinates"]:
+            for ring in polygon:
+                assert len(ring) >= 4 and ring[0] == ring[-1]
+                lon, lat = np.array(ring).T
+                assert ((lon >= -180) & (lon <= 180)).all() and ((lat >= -90) & (lat <= 90)).all()
+                # the camera is at (10, 20) m from the origin at 171.5 m: within ~200 m of it
+                assert np.abs(lon - 27.9104).max() < 0.003 and np.abs(lat - 38.7012).max() < 0.003
+                # RFC 7946: exterior rings counter-clockwise
+                area2 = np.dot(lon[:-1], lat[1:]) - np.dot(lon[1:], lat[:-1])
+                assert area2 > 0
+
+
+def test_perceive_with_poses_but_no_origin_writes_local_metres_not_geojson(tmp_path, capsys):
+    _write_dir(tmp_path)
+    assert _perceive(tmp_path) == 0
+    assert not (tmp_path / "out" / "perimeters.geojson").exists()
+    enu = json.loads((tmp_path / "out" / "perimeters_enu.json").read_text())
+    assert "ENU metres" in enu["coordinates"] and len(enu["frames"]) == 2
+    ring = enu["frames"][0]["geometry"]["coordinates"][0][0]
+    assert ring[0] == ring[-1]
+    # metres around the camera at (10, 20): not degrees
+    xy = np.array(ring)
+    assert np.abs(xy - [10.0, 20.0]).max() < 300 and np.abs(xy).max() > 1.0
+    assert "perimeters_enu.json" in capsys.readouterr().out
+
+
+def test_bad_origin_is_reported(tmp_path, capsys):
+    _write_dir(tmp_path, origin={"lat_deg": 120.0, "lon_deg": 0.0})
+    _expect_error(tmp_path, capsys, "frames.json: origin.lat_deg must be in [-90, 90]")
+
+
+def test_perceive_help_names_both_world_outputs(capsys):
+    with pytest.raises(SystemExit):
+        main(["perceive", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "perimeters.geojson" in out and "perimeters_enu.json" in out and "origin" in out
+
+
+def test_frame_path_outside_the_directory_is_rejected(tmp_path, capsys):
+    sub = tmp_path / "d"
+    sub.mkdir()
+    _write_dir(sub)
+    meta = json.loads((sub / "frames.json").read_text())
+    meta["frames"][1]["thermal"] = "../../etc/passwd"
+    (sub / "frames.json").write_text(json.dumps(meta))
+    assert main(["perceive", str(sub), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "frames.json: frame 1 (t_s=0.5): thermal file '../../etc/passwd' is outside" in err
+
+
+def test_error_messages_name_frames_json_and_the_path_relative_to_dir(tmp_path, capsys):
+    (tmp_path / "img").mkdir()
+    _write_dir(tmp_path)
+    meta = json.loads((tmp_path / "frames.json").read_text())
+    meta["frames"][0]["thermal"] = "img/missing.png"
+    (tmp_path / "frames.json").write_text(json.dumps(meta))
+    _expect_error(
+        tmp_path, capsys, "frames.json: frame 0 (t_s=0): thermal file 'img/missing.png' not found"
+    )

@@ -42,6 +42,14 @@ def test_frames_writes_the_perceive_directory_format(tmp_path):
     assert meta["gsd_m"] > 0 and np.array(meta["thermal_to_rgb"]).shape == (3, 3)
     gain, offset = meta["counts_to_kelvin"]
     assert len(meta["frames"]) == 3
+    import sim
+
+    scn = sim.scenario("wind-driven")
+    assert meta["origin"] == {
+        "lat_deg": scn.origin_lat_deg,
+        "lon_deg": scn.origin_lon_deg,
+        "alt_m": scn.origin_alt_m,
+    }
     fr = meta["frames"][1]
     assert fr["t_s"] > meta["frames"][0]["t_s"]
     assert set(fr["pose"]) == {"x_m", "y_m", "alt_m", "yaw_rad", "pitch_rad"}
