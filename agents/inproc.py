@@ -116,7 +116,8 @@ def run_mission(
     progress : callable, optional
         Called about every ``config.progress_every_s`` simulated seconds with a status dict
         ``{"t_s", "duration_s", "agents": [{"id", "role", "mode", "term", "leader",
-        "guidance_age_s", "alive"}]}``.
+        "guidance_age_s", "alive", "x", "y", "target"}]}`` (``x``, ``y``, ``target`` from the
+        agent's latest truth record, None before its first).
     sim_api, perception_factory :
         Stand-ins for tests (see ``AgentRuntime``); missions use the real sim and pipeline.
     """
@@ -142,6 +143,8 @@ def run_mission(
     n_steps = round(config.duration_s / dt)
     killed: dict | None = None
     next_progress = 0.0
+    latest_truth: dict[int, dict] = {}
+    n_seen = 0
     for k in range(n_steps + 1):
         t = k * dt
         net.set_time(t)
@@ -180,7 +183,10 @@ def run_mission(
                 break
         if progress is not None and t >= next_progress:
             next_progress += config.progress_every_s
-            progress(_status(t, config, runtimes, killed))
+            for rec in truth[n_seen:]:
+                latest_truth[int(rec["id"])] = rec
+            n_seen = len(truth)
+            progress(_status(t, config, runtimes, killed, latest_truth))
     world = None
     scenario = None
     any_rt = next(iter(runtimes.values()), None)
@@ -232,7 +238,10 @@ def _link_text(spec) -> str:
     return to_text() if to_text else str(spec)
 
 
-def _status(t: float, config: MissionConfig, runtimes, killed) -> dict:
+def _status(t: float, config: MissionConfig, runtimes, killed, latest_truth=None) -> dict:
+    """The progress dict; each live agent carries its latest truth position and formation
+    target (``x``, ``y``, ``target``) so the status line can show the formation error."""
+    latest_truth = latest_truth or {}
     agents = []
     for i in range(config.n_agents):
         rt = runtimes.get(i)
@@ -250,6 +259,7 @@ def _status(t: float, config: MissionConfig, runtimes, killed) -> dict:
                 "term": a.lead.term,
                 "leader": a.lead.leader,
                 "guidance_age_s": age,
+                **{k: latest_truth.get(i, {}).get(k) for k in ("x", "y", "target")},
             }
         )
     return {"t_s": t, "duration_s": config.duration_s, "agents": agents, "killed": killed}

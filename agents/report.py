@@ -21,6 +21,8 @@ guidance_latency_ms
     message's timestamp, both mission time), percentiles p50/p95/p99. The leader stamps a
     guidance with the control tick that builds it and publishes it before running the camera
     frame due at that instant, so the leader's perception time is not in this figure.
+    On simulated time (``--inproc``) it is the netem link's delay only (zero on a link
+    without delay); the summary table then prints ``n/a (simulated time)`` for zeros.
 guidance_age_ms_p95
     95th percentile over follower truth samples, from ``SETTLE_S`` after the follower's first
     record, of "now minus the timestamp of the newest accepted guidance".

@@ -88,8 +88,23 @@ def _fmt(value, unit: str = "", digits: int = 2) -> str:
     return f"{value}{unit}"
 
 
+def _latency_cell(summary: Mapping, lat: Mapping) -> str:
+    text = " / ".join(_fmt(lat.get(k), " ms") for k in ("p50", "p95", "p99"))
+    if summary.get("transport") != "inproc":
+        return text
+    if not any(lat.get(k) for k in ("p50", "p95", "p99")):
+        return "n/a (simulated time)"
+    return f"{text} (simulated link delay)"
+
+
 def format_summary_table(summary: Mapping) -> str:
-    """A readable, fixed-width table of a mission summary (summary.json as a dict)."""
+    """A readable, fixed-width table of a mission summary (summary.json as a dict).
+
+    On simulated time (``summary["transport"] == "inproc"``) a message is received at the
+    instant it is sent unless the netem link delays it, so a zero guidance latency is shown
+    as ``n/a (simulated time)`` (summary.json keeps the numbers) and a non-zero one is marked
+    as the simulated link delay.
+    """
     lat = summary.get("guidance_latency_ms") or {}
     msgs = summary.get("messages") or {}
     loop = summary.get("loop_ms") or {}
@@ -101,10 +116,7 @@ def format_summary_table(summary: Mapping) -> str:
         ("formation RMS", _fmt(summary.get("formation_rms_m"), " m")),
         ("min separation", _fmt(summary.get("min_separation_m"), " m")),
         ("collision violations", _fmt(summary.get("collision_violations"))),
-        (
-            "guidance latency p50/p95/p99",
-            " / ".join(_fmt(lat.get(k), " ms") for k in ("p50", "p95", "p99")),
-        ),
+        ("guidance latency p50/p95/p99", _latency_cell(summary, lat)),
         ("guidance age p95", _fmt(summary.get("guidance_age_ms_p95"), " ms", 0)),
         (
             "messages sent/recv/malformed",
