@@ -122,8 +122,48 @@ def _setup(args: argparse.Namespace):
     )
     world = sim.World(scn, args.seed)
     rig = sim.SensorRig(world, args.seed)
-    os.makedirs(args.out, exist_ok=True)
     return scn, world, rig, pose
+
+
+def world_bounds_m(scn) -> tuple[float, float]:
+    """``(lo, hi)`` world ENU bounds of the square domain, m (the same for x and y)."""
+    # the fuel raster is a whole number of cells, centred on the origin
+    half = 0.5 * round(scn.domain_m / scn.cell_m) * scn.cell_m
+    return -half, half
+
+
+def _check_over_world(scn, rig, poses, args: argparse.Namespace) -> None:
+    """Raise ScenarioError when a camera footprint leaves the simulated world."""
+    import sim
+    from pipeline.camera import CameraError, footprint_m
+
+    lo, hi = world_bounds_m(scn)
+    where = f"x and y in [{lo:g}, {hi:g}] m"
+    for k, pose in enumerate(poses):
+        # the flags name the start position only; later poses follow from the motion
+        flag = (
+            ""
+            if k
+            else " ".join(
+                f"--{n} {v:g}" for n, v in (("x", args.x), ("y", args.y)) if v is not None
+            )
+        )
+        try:
+            fp = footprint_m(rig.rgb, pose)
+        except CameraError as exc:
+            raise sim.ScenarioError(f"camera pose: {exc}") from exc
+        if lo <= fp.min() and fp.max() <= hi:
+            continue
+        if not (lo <= pose.x_m <= hi and lo <= pose.y_m <= hi):
+            what = flag or f"camera at ({pose.x_m:.0f}, {pose.y_m:.0f}) m" + (
+                " on the last frame (--count, --hz, --speed-mps)" if k else ""
+            )
+            raise sim.ScenarioError(f"{what}: the camera must be over the world, {where}")
+        raise sim.ScenarioError(
+            f"camera at ({pose.x_m:.0f}, {pose.y_m:.0f}) m, {pose.alt_m:g} m up: its footprint "
+            f"(x {fp[:, 0].min():.0f}..{fp[:, 0].max():.0f}, y {fp[:, 1].min():.0f}.."
+            f"{fp[:, 1].max():.0f} m) leaves the world, {where}"
+        )
 
 
 def _snapshot(args: argparse.Namespace) -> int:
@@ -132,7 +172,9 @@ def _snapshot(args: argparse.Namespace) -> int:
     from .views import draw_world_view, false_colour_thermal, truth_overlay
 
     try:
-        _scn, world, rig, pose = _setup(args)
+        scn, world, rig, pose = _setup(args)
+        _check_over_world(scn, rig, [pose], args)
+        os.makedirs(args.out, exist_ok=True)
     except (sim.ScenarioError, ValueError, OSError) as exc:
         return _fail(str(exc))
     import cv2
@@ -157,26 +199,33 @@ def _frames(args: argparse.Namespace) -> int:
         return _fail(f"--count must be >= 1, got {args.count}")
     if not args.hz > 0:
         return _fail(f"--hz must be > 0, got {args.hz}")
+    from pipeline.camera import CameraPose
+
     try:
         scn, _world, rig, pose0 = _setup(args)
+        times = [args.t0 + i / args.hz for i in range(args.count)]
+        poses = []
+        for t in times:
+            d = args.speed_mps * (t - args.t0)
+            poses.append(
+                CameraPose(
+                    pose0.x_m + d * math.cos(pose0.yaw_rad),
+                    pose0.y_m + d * math.sin(pose0.yaw_rad),
+                    pose0.alt_m,
+                    pose0.yaw_rad,
+                    pose0.pitch_rad,
+                )
+            )
+        # the path is straight: its two ends bound every footprint
+        _check_over_world(scn, rig, [poses[0], poses[-1]], args)
+        os.makedirs(args.out, exist_ok=True)
     except (sim.ScenarioError, ValueError, OSError) as exc:
         return _fail(str(exc))
     import cv2
     import numpy as np
 
-    from pipeline.camera import CameraPose
-
     frames = []
-    for i in range(args.count):
-        t = args.t0 + i / args.hz
-        d = args.speed_mps * (t - args.t0)
-        pose = CameraPose(
-            pose0.x_m + d * math.cos(pose0.yaw_rad),
-            pose0.y_m + d * math.sin(pose0.yaw_rad),
-            pose0.alt_m,
-            pose0.yaw_rad,
-            pose0.pitch_rad,
-        )
+    for i, (t, pose) in enumerate(zip(times, poses, strict=True)):
         fp = rig.render(pose, t)
         names = {k: f"{k}_{i:04d}.png" for k in ("thermal", "rgb", "truth")}
         cv2.imwrite(os.path.join(args.out, names["thermal"]), fp.thermal_counts)

@@ -80,3 +80,33 @@ def test_scenarios_lists_presets_and_knobs(capsys):
     assert main(["sim", "scenarios"]) == 0
     out = capsys.readouterr().out
     assert "spot-fires" in out and "wind_mps = " in out
+
+
+def test_snapshot_rejects_a_camera_outside_the_world(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["sim", "snapshot", "--scenario", "calm", "--x", "99999", "--out", str(out)])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.startswith(
+        "emberline sim: error: --x 99999: the camera must be over the world, "
+        "x and y in [-1024, 1024] m"
+    )
+    assert not out.exists()
+
+
+def test_snapshot_rejects_a_footprint_that_leaves_the_world(capsys, tmp_path):
+    # the centre is inside, the footprint is not
+    rc = main(["sim", "snapshot", "--scenario", "calm", "--y", "1000", "--out", str(tmp_path)])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "footprint" in err and "leaves the world, x and y in [-1024, 1024] m" in err
+
+
+def test_frames_rejects_a_path_that_flies_off_the_world(tmp_path, capsys):
+    args = ["sim", "frames", "--scenario", "calm", "--out", str(tmp_path / "o")]
+    assert main([*args, "--count", "3", "--hz", "1", "--speed-mps", "2000"]) == 2
+    err = capsys.readouterr().err
+    assert "the camera must be over the world" in err and "last frame" in err
+    assert main([*args, "--x", "-5000", "--count", "1"]) == 2
+    assert "--x -5000: the camera must be over the world" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
