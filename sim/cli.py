@@ -5,11 +5,12 @@
 ``world.png`` (top view: fire state, camera footprint, vehicle).
 
 ``emberline sim frames --scenario NAME --out DIR --count N`` writes the frame-directory format
-that ``emberline perceive`` reads: 16-bit thermal PNGs, RGB PNGs, the truth masks, and
-``frames.json``.
+that ``emberline perceive`` reads: ``thermal_NNNN.png`` (16-bit counts), ``rgb_NNNN.png``,
+``truth_NNNN.png`` (true fire mask) and ``frames.json`` (with the scenario's WGS84 origin).
+Camera footprints must stay over the world domain.
 
-``emberline sim scenarios`` lists the presets and their knobs. Every knob can be overridden
-with ``--set knob=value`` (repeatable).
+``emberline sim scenarios`` lists the presets, what each overrides, and every knob. Every
+knob can be overridden with ``--set knob=value`` (repeatable).
 """
 
 from __future__ import annotations
@@ -69,14 +70,42 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=lambda _a: (p.print_help(), 2)[1])
 
     snap = sub.add_parser(
-        "snapshot", help="write thermal.png, rgb.png, truth.png and world.png for one instant"
+        "snapshot",
+        help="write thermal.png, rgb.png, truth.png and world.png for one instant",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Render one instant of a scenario from one camera pose and write to OUT:\n"
+            "  thermal.png  the thermal frame in false colour\n"
+            "  rgb.png      the RGB frame\n"
+            "  truth.png    the true fire perimeter drawn over the RGB frame\n"
+            "  world.png    top view of the world: fire state, camera footprint, vehicle\n"
+            "The camera defaults to the team start at the scenario's leader altitude, looking\n"
+            "down (nadir), yawed along the wind; it must stay over the world.\n\n"
+            "example:\n"
+            "  emberline sim snapshot --scenario smoke --t 30 --out /tmp/smoke"
+        ),
     )
     _add_common(snap)
     snap.add_argument("--t", type=float, default=0.0, help="mission time in seconds (default 0)")
     snap.set_defaults(func=_snapshot)
 
     fr = sub.add_parser(
-        "frames", help="record a frame sequence in the `emberline perceive` directory format"
+        "frames",
+        help="record a frame sequence in the `emberline perceive` directory format",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Fly the camera in a straight line along its yaw at --speed-mps and record --count\n"
+            "frames at --hz into OUT, in the directory format `emberline perceive` reads:\n"
+            "  thermal_NNNN.png  16-bit thermal counts (K = gain*counts + offset)\n"
+            "  rgb_NNNN.png      RGB frame\n"
+            "  truth_NNNN.png    true fire mask in thermal pixels (0/255)\n"
+            "  frames.json       GSD, thermal->RGB homography, counts_to_kelvin, the WGS84\n"
+            "                    origin of the ENU frame, and per frame t_s, files and pose\n"
+            "Every camera footprint must stay over the world.\n\n"
+            "example:\n"
+            "  emberline sim frames --scenario wind-driven --count 20 --out /tmp/wd\n"
+            "  emberline perceive /tmp/wd --out /tmp/wd-out"
+        ),
     )
     _add_common(fr)
     fr.add_argument("--count", type=int, default=30, help="number of frame pairs (default 30)")
@@ -94,7 +123,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     fr.set_defaults(func=_frames)
 
-    ls = sub.add_parser("scenarios", help="list scenario presets and every knob with its default")
+    ls = sub.add_parser(
+        "scenarios",
+        help="list scenario presets and every knob with its default",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Print every scenario preset with its description and the knobs it overrides\n"
+            "relative to the defaults, then every knob with its default value. Any knob can\n"
+            "be changed for one run with --set KNOB=VALUE on `sim snapshot` / `sim frames`.\n\n"
+            "example:\n"
+            "  emberline sim scenarios"
+        ),
+    )
     ls.set_defaults(func=_scenarios)
 
 
@@ -275,10 +315,15 @@ def _scenarios(_args: argparse.Namespace) -> int:
 
     import sim
 
+    knobs = [f for f in dataclasses.fields(sim.Scenario) if f.name not in ("name", "doc")]
     for name in sim.SCENARIOS:
+        scn = sim.scenario(name)
         print(f"{name:12s} {sim.SCENARIO_DOCS[name]}")
-    print("\nknobs (defaults; presets override some):")
-    for f in dataclasses.fields(sim.Scenario):
-        if f.name not in ("name", "doc"):
-            print(f"  {f.name} = {f.default!r}")
+        changed = [
+            f"{f.name}={getattr(scn, f.name)!r}" for f in knobs if getattr(scn, f.name) != f.default
+        ]
+        print(f"{'':12s} overrides: {', '.join(changed) if changed else '(none)'}")
+    print("\nknobs (defaults):")
+    for f in knobs:
+        print(f"  {f.name} = {f.default!r}")
     return 0

@@ -110,3 +110,30 @@ def test_frames_rejects_a_path_that_flies_off_the_world(tmp_path, capsys):
     assert main([*args, "--x", "-5000", "--count", "1"]) == 2
     assert "--x -5000: the camera must be over the world" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def _help(capsys, *cmd):
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["sim", *cmd, "--help"])
+    return capsys.readouterr().out
+
+
+def test_each_sim_subcommand_help_says_what_it_writes_with_an_example(capsys):
+    snap = _help(capsys, "snapshot")
+    assert "world.png" in snap and "example:" in snap and "emberline sim snapshot --" in snap
+    frames = _help(capsys, "frames")
+    for name in ("thermal_NNNN.png", "rgb_NNNN.png", "truth_NNNN.png", "frames.json"):
+        assert name in frames
+    assert "emberline sim frames --" in frames
+    scen = _help(capsys, "scenarios")
+    assert "overrides" in scen and "emberline sim scenarios" in scen
+
+
+def test_scenarios_lists_what_each_preset_overrides(capsys):
+    assert main(["sim", "scenarios"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    smoke = lines.index(next(ln for ln in lines if ln.startswith("smoke ")))
+    assert "smoke_density=0.8" in lines[smoke + 1] and "overrides:" in lines[smoke + 1]
+    assert any(ln.strip() == "domain_m = 2048.0" for ln in lines)
