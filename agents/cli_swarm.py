@@ -381,8 +381,65 @@ def _swarm(args) -> int:
             _check_out_dir(args.out)
     except _BadInput as exc:
         return _error("swarm", str(exc))
+    interrupted = _Interrupts()
+    with interrupted:
+        return _swarm_run(args, link, key, interrupted)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that both stop the mission the same way."""
+
+
+class _Interrupts:
+    """While active, SIGTERM raises ``_Terminated`` (once: a second one during the clean
+    shutdown is ignored); ``code`` is the exit status an interruption should give."""
+
+    def __init__(self) -> None:
+        self.code = 130
+        self._previous = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._on_term)
+        return self
+
+    def _on_term(self, signum, frame) -> None:
+        import signal
+
+        self.code = 128 + signum
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise _Terminated()
+
+    def interrupted(self, exc: BaseException) -> int:
+        if isinstance(exc, _Terminated):
+            self.code = 143
+        return self.code
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
+def _swarm_run(args, link, key, interrupts: _Interrupts) -> int:
     if args.inproc:
-        summary = _run_inproc(args, link, key)
+        try:
+            summary = _run_inproc(args, link, key)
+        except KeyboardInterrupt as exc:  # before the mission loop started: nothing recorded
+            print("\nemberline swarm: interrupted; nothing was recorded yet", file=sys.stderr)
+            return interrupts.interrupted(exc)
+        if summary.get("interrupted_at_s") is not None:
+            print(
+                f"\nemberline swarm: interrupted at t={summary['interrupted_at_s']:.1f} s; "
+                "wrote what was recorded",
+                file=sys.stderr,
+            )
+            _print_summary(summary, args.out)
+            return interrupts.code
     else:
         from agents.launcher import LaunchError, SwarmLauncher, SwarmOptions
 
@@ -397,15 +454,16 @@ def _swarm(args) -> int:
             summary = launcher.run()
         except LaunchError as exc:
             return _error("swarm", str(exc))
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
+            code = interrupts.interrupted(exc)
             launcher.stop()
             print("\nemberline swarm: interrupted; writing what was recorded", file=sys.stderr)
             if not launcher.truth_log.count:
                 print("emberline swarm: nothing was recorded yet", file=sys.stderr)
-                return 130
+                return code
             summary = launcher.finish()
             _print_summary(summary, launcher.out_dir)
-            return 130
+            return code
         finally:
             if status is not None:
                 status.end()

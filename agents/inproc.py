@@ -145,48 +145,55 @@ def run_mission(
     next_progress = 0.0
     latest_truth: dict[int, dict] = {}
     n_seen = 0
-    for k in range(n_steps + 1):
-        t = k * dt
-        net.set_time(t)
-        if (
-            config.kill_leader_at_s is not None
-            and killed is None
-            and t >= config.kill_leader_at_s - 1e-9
-        ):
-            leaders = sorted(i for i, rt in runtimes.items() if rt.agent.is_leader)
-            if leaders:
-                victim = leaders[0]
-                killed = {"t_s": t, "agent": victim}
-                events.append({"t_s": round(t, 3), "agent": victim, "kind": "killed"})
-                rt = runtimes.pop(victim)
-                bus = buses.pop(victim)
-                if config.liveliness:
-                    bus.close()
-                else:
-                    bus.close_silently()
-                del rt
-        # Step everyone at t, then let receivers react at the same t until quiet.
-        for _pass in range(4):
-            published = False
-            for i, rt in runtimes.items():
-                bus = buses[i]
-                deliveries = bus.receive(t)
-                pe = bus.peer_events()
-                if _pass > 0 and not deliveries and not pe:
-                    continue
-                # Publish the step's messages before the camera frame runs (as the agent
-                # process does), then perceive at the same simulated instant.
-                out = rt.step(t, deliveries, pe, perceive=False)
-                published |= _emit(out, bus, t, truth, events)
-                published |= _emit(rt.perceive(t), bus, t, truth, events)
-            if not published:
-                break
-        if progress is not None and t >= next_progress:
-            next_progress += config.progress_every_s
-            for rec in truth[n_seen:]:
-                latest_truth[int(rec["id"])] = rec
-            n_seen = len(truth)
-            progress(_status(t, config, runtimes, killed, latest_truth))
+    # Ctrl-C or SIGTERM (raised as KeyboardInterrupt by the CLI) ends the loop early: the
+    # summary then covers what was recorded, with ``interrupted_at_s``.
+    interrupted_at_s = None
+    t = 0.0
+    try:
+        for k in range(n_steps + 1):
+            t = k * dt
+            net.set_time(t)
+            if (
+                config.kill_leader_at_s is not None
+                and killed is None
+                and t >= config.kill_leader_at_s - 1e-9
+            ):
+                leaders = sorted(i for i, rt in runtimes.items() if rt.agent.is_leader)
+                if leaders:
+                    victim = leaders[0]
+                    killed = {"t_s": t, "agent": victim}
+                    events.append({"t_s": round(t, 3), "agent": victim, "kind": "killed"})
+                    rt = runtimes.pop(victim)
+                    bus = buses.pop(victim)
+                    if config.liveliness:
+                        bus.close()
+                    else:
+                        bus.close_silently()
+                    del rt
+            # Step everyone at t, then let receivers react at the same t until quiet.
+            for _pass in range(4):
+                published = False
+                for i, rt in runtimes.items():
+                    bus = buses[i]
+                    deliveries = bus.receive(t)
+                    pe = bus.peer_events()
+                    if _pass > 0 and not deliveries and not pe:
+                        continue
+                    # Publish the step's messages before the camera frame runs (as the agent
+                    # process does), then perceive at the same simulated instant.
+                    out = rt.step(t, deliveries, pe, perceive=False)
+                    published |= _emit(out, bus, t, truth, events)
+                    published |= _emit(rt.perceive(t), bus, t, truth, events)
+                if not published:
+                    break
+            if progress is not None and t >= next_progress:
+                next_progress += config.progress_every_s
+                for rec in truth[n_seen:]:
+                    latest_truth[int(rec["id"])] = rec
+                n_seen = len(truth)
+                progress(_status(t, config, runtimes, killed, latest_truth))
+    except KeyboardInterrupt:
+        interrupted_at_s = round(t, 3)
     world = None
     scenario = None
     any_rt = next(iter(runtimes.values()), None)
@@ -206,6 +213,7 @@ def run_mission(
             "link": _link_text(config.link_spec),
             "beacon_hz": config.beacon_hz,
             "guidance_hz": config.guidance_hz,
+            **({} if interrupted_at_s is None else {"interrupted_at_s": interrupted_at_s}),
         },
     )
     if config.out_dir is not None and world is not None:
