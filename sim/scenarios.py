@@ -239,7 +239,8 @@ _PRESETS: dict[str, tuple[str, dict[str, typing.Any]]] = {
         dict(wind_mps=6.0, preburn_s=200.0, smoke_density=0.25, road_ahead_m=110.0),
     ),
     "smoke": (
-        "dense plumes drift over the front and lower RGB contrast; thermal sees through",
+        "plumes drift downwind and thicken over the head of the front; along the flank (the "
+        "team start) they haze the burned side. RGB contrast drops; thermal sees through",
         dict(wind_mps=4.0, smoke_density=0.8, smoke_length_m=350.0),
     ),
     "saturation": (

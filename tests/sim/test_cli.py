@@ -137,3 +137,23 @@ def test_scenarios_lists_what_each_preset_overrides(capsys):
     smoke = lines.index(next(ln for ln in lines if ln.startswith("smoke ")))
     assert "smoke_density=0.8" in lines[smoke + 1] and "overrides:" in lines[smoke + 1]
     assert any(ln.strip() == "domain_m = 2048.0" for ln in lines)
+
+
+def test_smoke_preset_plume_is_densest_over_the_head_as_documented():
+    import math
+
+    import sim
+
+    scn = sim.scenario("smoke")
+    assert "head" in sim.SCENARIO_DOCS["smoke"] and "flank" in sim.SCENARIO_DOCS["smoke"]
+    depth, raster_to_world = sim.World(scn, 0).smoke_field(0.0)
+    inv = np.linalg.inv(raster_to_world)
+
+    def depth_at(x_m, y_m):
+        col, row, _ = inv @ [x_m, y_m, 1.0]
+        return float(depth[round(row), round(col)])
+
+    cx, cy, a, b, th = scn.ellipse_m(scn.preburn_s)
+    head = depth_at(cx + a * math.cos(th), cy + a * math.sin(th))
+    flank = depth_at(cx - b * math.sin(th), cy + b * math.cos(th))
+    assert head > 1.3 * flank > 0
