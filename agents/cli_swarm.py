@@ -19,7 +19,7 @@ import string
 import sys
 from pathlib import Path
 
-__all__ = ["mission_fields", "parse_key", "register"]
+__all__ = ["mission_fields", "output_paths", "parse_key", "register"]
 
 
 class _BadInput(Exception):
@@ -519,7 +519,21 @@ def _print_summary(summary: dict, out_dir) -> None:
     from agents.status import format_summary_table
 
     print(format_summary_table(summary))
-    print(f"outputs: {out_dir}/summary.json, events.jsonl, tracks.png")
+    print("outputs: " + ", ".join(output_paths(out_dir)))
+
+
+def output_paths(out_dir) -> list[str]:
+    """Full paths of the files a mission wrote in ``out_dir`` (directories end in ``/``), in
+    the order summary.json, events.jsonl, tracks.png, truth.jsonl, logs/."""
+    out = Path(out_dir).resolve()
+    paths = []
+    for name in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl", "logs"):
+        path = out / name
+        if path.is_dir():
+            paths.append(f"{path}/")
+        elif path.exists():
+            paths.append(str(path))
+    return paths
 
 
 def _router(args) -> int:

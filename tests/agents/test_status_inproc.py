@@ -42,3 +42,28 @@ def test_process_missions_print_latency_as_measured():
     lat = {"p50": 0.0, "p95": 0.5, "p99": 1.0}
     table = format_summary_table(_summary(guidance_latency_ms=lat))
     assert "0.00 ms / 0.50 ms / 1.00 ms" in table and "n/a" not in table
+
+
+def test_outputs_line_gives_the_full_path_of_every_file_written(tmp_path, capsys, monkeypatch):
+    from agents.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["swarm", "--inproc", "--agents", "2", "--duration", "3", "--out", "run"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("outputs: "))
+    paths = line.removeprefix("outputs: ").split(", ")
+    run = tmp_path.resolve() / "run"
+    assert paths[:3] == [str(run / n) for n in ("summary.json", "events.jsonl", "tracks.png")]
+    assert all(p.startswith("/") for p in paths)
+
+
+def test_output_paths_list_truth_and_logs_of_a_process_mission(tmp_path):
+    from agents.cli_swarm import output_paths
+
+    for name in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl"):
+        (tmp_path / name).write_text("")
+    (tmp_path / "logs").mkdir()
+    out = tmp_path.resolve()
+    assert output_paths(tmp_path) == [
+        *(str(out / n) for n in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl")),
+        f"{out / 'logs'}/",
+    ]
