@@ -194,10 +194,31 @@ def _check_scenario(name: str) -> None:
         raise _BadInput(f"unknown scenario {name!r} (choose from {', '.join(sim.SCENARIOS)})")
 
 
-def _add_mission_options(p: argparse.ArgumentParser) -> None:
+#: ``sim.SCENARIOS``, spelled here so that building the parsers does not import the sim (a
+#: test keeps the two equal); the handlers check names against ``sim.SCENARIOS`` itself.
+SCENARIO_NAMES = (
+    "calm",
+    "wind-driven",
+    "smoke",
+    "saturation",
+    "spot-fires",
+    "gps-outage",
+    "texture",
+)
+
+
+def _add_scenario_option(p: argparse.ArgumentParser, what: str = "sim scenario") -> None:
     p.add_argument(
-        "--scenario", default="wind-driven", help="sim scenario name (default: %(default)s)"
+        "--scenario",
+        default="wind-driven",
+        metavar="NAME",
+        help=f"{what}: {', '.join(SCENARIO_NAMES)} (default: %(default)s; "
+        "see 'emberline sim scenarios')",
     )
+
+
+def _add_mission_options(p: argparse.ArgumentParser) -> None:
+    _add_scenario_option(p)
     p.add_argument("--seed", type=int, default=0, help="world, sensor and link seed (default: 0)")
     p.add_argument(
         "--beacon-hz",
@@ -252,8 +273,12 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "swarm",
         help="run a mission: a Zenoh router and N agent processes (or --inproc on simulated time)",
-        description="Start a router and N agent processes (agent 0 leads), show a live status "
-        "line, stop cleanly, write DIR/summary.json, DIR/events.jsonl and DIR/tracks.png.",
+        description="Start a Zenoh router and N agent processes (agent 0 leads) on wall-clock "
+        "time, show a live status line, stop cleanly, write DIR/summary.json, DIR/events.jsonl, "
+        "DIR/tracks.png, DIR/truth.jsonl and DIR/logs/. With --inproc no router or process is "
+        "started: every agent runs in this process on an in-memory radio network on simulated "
+        "time, faster than real time, and writes the same summary.json, events.jsonl and "
+        "tracks.png. Example: emberline swarm --agents 4 --scenario calm --duration 30 --inproc",
     )
     p.add_argument(
         "--agents", type=int, default=4, help="number of agents, the leader included (default: 4)"
@@ -278,7 +303,13 @@ def register(subparsers) -> None:
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.set_defaults(func=_swarm)
 
-    p = subparsers.add_parser("router", help="run a Zenoh router for agents to connect to")
+    p = subparsers.add_parser(
+        "router",
+        help="run a Zenoh router for agents to connect to",
+        description="Run a Zenoh router that agent processes and the ground bridge connect to "
+        "(what 'emberline swarm' starts for you); it runs until SIGTERM or Ctrl-C. "
+        "Example: emberline router --listen tcp/0.0.0.0:7447",
+    )
     p.add_argument(
         "--listen",
         action="append",
@@ -294,7 +325,15 @@ def register(subparsers) -> None:
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=_router)
 
-    p = subparsers.add_parser("agent", help="run one agent process against a Zenoh router or peers")
+    p = subparsers.add_parser(
+        "agent",
+        help="run one agent process against a Zenoh router or peers",
+        description="Run one UAV agent (its own sim world, vehicle, sensors and agent logic) "
+        "that talks to the rest of the team over Zenoh, for a team spread over several hosts or "
+        "started by hand; every agent of a team must be given the same --agents, --scenario, "
+        "--seed and --epoch. Example: emberline agent --id 1 --agents 3 --connect "
+        "tcp/127.0.0.1:7447 --epoch $(($(date +%s) + 10))",
+    )
     p.add_argument(
         "--id", type=int, required=True, help="this agent's id, 0..N-1 (0 starts as leader)"
     )
@@ -322,7 +361,10 @@ def register(subparsers) -> None:
         help="Unix time of mission t=0; '-' prints 'ready' and reads it from stdin (default: -)",
     )
     p.add_argument(
-        "--duration", type=_positive, default=None, help="stop by itself at this mission time, s"
+        "--duration",
+        type=_positive,
+        default=None,
+        help="stop by itself at this mission time, s (default: run until SIGTERM or Ctrl-C)",
     )
     _add_mission_options(p)
     p.add_argument(
@@ -337,7 +379,13 @@ def register(subparsers) -> None:
     p.set_defaults(func=_agent)
 
     p = subparsers.add_parser(
-        "ground", help="ground-station bridge: latest perimeter as GeoJSON (WGS84)"
+        "ground",
+        help="ground-station bridge: latest perimeter as GeoJSON (WGS84)",
+        description="Listen to the leader's Guidance messages and keep the latest fire "
+        "perimeter as a WGS84 GeoJSON file, rewritten atomically at each new guidance, for a "
+        "map or an incident-command tool. The ENU origin comes from --scenario unless --origin "
+        "is given. Example: emberline ground --connect tcp/127.0.0.1:7447 --scenario calm "
+        "--out perimeter.geojson",
     )
     p.add_argument(
         "--connect",
@@ -346,11 +394,21 @@ def register(subparsers) -> None:
         help="Zenoh endpoint to connect to (repeatable)",
     )
     p.add_argument("--swarm", default="emberline", help="swarm name (default: %(default)s)")
+    _add_scenario_option(p, "the mission's scenario, whose ENU origin is used")
     p.add_argument(
-        "--origin", required=True, help="mission ENU origin as LAT,LON,ALT (degrees, degrees, m)"
+        "--origin",
+        default=None,
+        help="mission ENU origin as LAT,LON,ALT (degrees, degrees, m); it must match the "
+        "origin of the scenario the agents fly, or the perimeter lands in the wrong place "
+        "(default: the --scenario's origin, see 'emberline sim scenarios')",
     )
     p.add_argument("--out", required=True, help="GeoJSON file, rewritten at each new guidance")
-    p.add_argument("--duration", type=_positive, default=None, help="stop after this many seconds")
+    p.add_argument(
+        "--duration",
+        type=_positive,
+        default=None,
+        help="stop after this many seconds (default: run until SIGTERM or Ctrl-C)",
+    )
     _add_key_file_option(p)
     p.add_argument(
         "--key",
@@ -602,12 +660,24 @@ def _agent(args) -> int:
         return _error("agent", str(exc))
 
 
+def _ground_origin(args, parse_origin):
+    """``--origin`` when given, else the ``--scenario``'s origin."""
+    if args.origin is not None:
+        return parse_origin(args.origin)
+    _check_scenario(args.scenario)
+    import sim
+    from agents.ground import Origin
+
+    sc = sim.scenario(args.scenario)
+    return Origin(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m)
+
+
 def _ground(args) -> int:
     from agents.bus_zenoh import ZenohBusError
     from agents.ground import GroundError, parse_origin, run_ground
 
     try:
-        origin = parse_origin(args.origin)
+        origin = _ground_origin(args, parse_origin)
         key = _key_from_args(args)
         _check_endpoints("--connect", args.connect)
         _check_out_file(args.out)

@@ -36,7 +36,15 @@ def test_a_missing_or_empty_key_file_is_bad_input(command, tmp_path, capsys):
     argv = {
         "swarm": ["swarm", "--inproc"],
         "agent": ["agent", "--id", "0", "--agents", "2", "--connect", "tcp/127.0.0.1:1"],
-        "ground": ["ground", "--connect", "x", "--origin", "1,2,3", "--out", "f.geojson"],
+        "ground": [
+            "ground",
+            "--connect",
+            "tcp/127.0.0.1:1",
+            "--origin",
+            "1,2,3",
+            "--out",
+            "f.geojson",
+        ],
     }[command]
     assert main([*argv, "--key-file", str(tmp_path / "nope.key")]) == 2
     assert "--key-file" in capsys.readouterr().err
@@ -93,7 +101,7 @@ def test_ground_passes_the_key_to_the_bridge(key_file, monkeypatch):
 
     seen = []
     monkeypatch.setattr(agents.ground, "run_ground", lambda **kw: seen.append(kw["key"]) or 0)
-    argv = ["ground", "--connect", "x", "--origin", "1,2,3", "--out", "f.geojson"]
+    argv = ["ground", "--connect", "tcp/127.0.0.1:1", "--origin", "1,2,3", "--out", "f.geojson"]
     assert main([*argv, "--key-file", str(key_file)]) == 0
     assert main([*argv, "--key", SECRET.hex()]) == 0
     assert seen == [SECRET, SECRET]
