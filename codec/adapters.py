@@ -279,7 +279,7 @@ class DeltaPolylines(_Construct):
 
 
 class ExtensionBlock(_Construct):
-    """One length byte, then that many bytes of TLVs (type, length, value) that a v1 decoder
+    """One length byte, then that many bytes of TLVs (type, length, value) that a decoder
     skips. Parsed here rather than with ``Prefixed`` because construct's compiled ``Prefixed``
     does not notice a short read."""
 

@@ -1,37 +1,36 @@
-"""Delta-coded vertex arrays, bit-packed with a plain integer accumulator.
+"""Delta-coded vertex arrays, Rice-coded and bit-packed with a plain integer accumulator.
 
 Works in grid units (integers: cell indices relative to an anchor cell); the metre conversion
 lives in `codec.layout`. The stream layout, per polyline, most significant bit first::
 
     closed     1 bit
-    order      1 bit            0: codes are the steps; 1: each step minus the previous one
     count_m1   10 bits          K - 1, so K = 1..1024 vertices
     start_x    varlen           zigzag(x_0)   (cells from the anchor)
     start_y    varlen           zigzag(y_0)
     if K > 1:
-      width_x  5 bits           W_x, bits per x step
-      width_y  5 bits           W_y
-      K-1 times: code_x  W_x bits, zigzag(r_i) where r_i = d_i (order 1) or d_i - d_{i-1}
-                                 (order 2, r_1 = d_1), d_i = x_i - x_{i-1}; the all-ones code
-                                 2**W_x - 1 marks an outlier (escape)
-                 code_y  W_y bits, likewise
-      per escape, in step order (x before y): zigzag(r_i) as varlen
+      rice_x   4 bits           k_x, the Rice parameter of the x residuals
+      rice_y   4 bits           k_y
+      K-1 times: rice(zigzag(rx_i), k_x), then rice(zigzag(ry_i), k_y)
 
-then zero bits up to the next byte boundary. ``varlen(z)`` is B = bit_length(z + 1) in 5 bits
-followed by the B - 1 bits of z + 1 below its leading one: 4 + B bits for any z < 2**31.
+then zero bits up to the next byte boundary. The residuals predict each step from the
+previous one: with d_i = x_i - x_{i-1} (i = 1..K-1), r_1 = d_1 and
+r_i = d_i - floor(3 * d_{i-1} / 4). ``rice(z, k)``: q = z >> k; when q < 16, q one bits, a
+zero bit, then the k low bits of z; otherwise (an outlier step) 16 one bits, then varlen(z).
+``varlen(z)`` is B = bit_length(z + 1) in 5 bits followed by the B - 1 bits of z + 1 below
+its leading one: 4 + B bits for any z < 2**31.
 
-The widths are chosen per polyline and per axis to minimise the bit count: a rare long step
-(a jump across a gap in the front) is escaped instead of widening every step. The outliers
-follow the fixed-width block (as in patched frame-of-reference coding), so that the block
-keeps a fixed stride and the decoder reads it in one pass.
+The Rice parameters are chosen per polyline and per axis to minimise the bit count (among the
+candidates of `_best_rice`). Consecutive segments of a simplified fire front tend to be alike
+but shorter or longer, so three quarters of the previous step predicts the next one better
+than none or all of it, and the residuals are near-geometric, which is what Rice codes fit.
 """
 
 from __future__ import annotations
 
-from bisect import bisect_left
+import re
 from functools import lru_cache
 from itertools import accumulate, repeat
-from operator import and_, rshift, sub
+from operator import add, rshift, sub
 
 from codec.errors import DecodeError
 
@@ -47,11 +46,14 @@ __all__ = [
 ]
 
 COUNT_BITS = 10
-#: closed (1 bit), order (1 bit), count_m1
-HEADER_BITS = 2 + COUNT_BITS
+#: closed (1 bit), count_m1
+HEADER_BITS = 1 + COUNT_BITS
 MAX_VERTICES = 1 << COUNT_BITS
-WIDTH_BITS = 5
+RICE_BITS = 4
 LENGTH_BITS = 5
+#: A quotient of this many one bits marks an escape (the value follows as a varlen).
+ESCAPE_ONES = 16
+_ESCAPE = (1 << ESCAPE_ONES) - 1
 
 #: (closed, xs, ys): vertex cells.
 GridPolyline = tuple[bool, list[int], list[int]]
@@ -67,74 +69,57 @@ def unzigzag(z: int) -> int:
     return (z >> 1) ^ -(z & 1)
 
 
-@lru_cache(maxsize=16)
-def _unzigzag_table(width: int) -> list[int]:
-    """unzigzag of every code of ``width`` bits (width <= _TABLE_MAX_WIDTH)."""
-    return [(z >> 1) ^ -(z & 1) for z in range(1 << width)]
-
-
-_TABLE_MAX_WIDTH = 12
-
-
-def _read_block(
-    acc: int, pos: int, end: int, n: int, wy: int, step: int
-) -> tuple[list[int], list[int]]:
-    """The n fixed-width (x, y) code pairs in bits [end, pos) of acc, first pair highest."""
-    if step == 0:
-        return [0] * n, [0] * n
-    chunk = (acc >> end) & ((1 << (pos - end)) - 1)
-    mask = (1 << step) - 1
-    pairs = [(chunk >> s) & mask for s in range(pos - end - step, -1, -step)]
-    return list(map(rshift, pairs, repeat(wy))), list(map(and_, pairs, repeat((1 << wy) - 1)))
-
-
-def _cells(codes: list[int], width: int, start: int, order: int) -> list[int]:
-    """Cells from the start cell and the zigzag codes (escaped codes may be wider)."""
-    if width <= _TABLE_MAX_WIDTH and (not codes or max(codes) < (1 << width)):
-        steps = map(_unzigzag_table(width).__getitem__, codes)
-    else:
-        steps = [(z >> 1) ^ -(z & 1) for z in codes]
-    if order == 2:
-        steps = accumulate(steps)
-    return list(accumulate(steps, initial=start))
-
-
 def _zigzag(values) -> list[int]:
     return [d + d if d >= 0 else -d - d - 1 for d in values]
 
 
-def _best_width(zs: list[int]) -> tuple[int, int]:
-    """The fixed width W minimising ``len(zs) * W + sum(4 + B for escaped z)``; (W, bits).
+def _residuals(steps: list[int]) -> list[int]:
+    """r_1 = d_1, r_i = d_i - floor(3 d_{i-1} / 4) (``>> 2`` floors for negatives too)."""
+    return [steps[0], *map(sub, steps[1:], [(d + d + d) >> 2 for d in steps[:-1]])]
 
-    A component z is escaped at width W when z >= 2**W - 1, i.e. when B = bit_length(z + 1)
-    exceeds W, and then costs W + 4 + B bits.
+
+def _steps(residuals) -> accumulate:
+    """Inverse of `_residuals`."""
+    return accumulate(residuals, lambda prev, r: r + ((prev + prev + prev) >> 2))
+
+
+def _rice_cost(zs: list[int], k: int, top: int) -> int:
+    """Bits of ``rice(z, k)`` for every z in zs (``top`` = max(zs))."""
+    if top >> k < ESCAPE_ONES:
+        return len(zs) * (k + 1) + sum(map(rshift, zs, repeat(k)))
+    return sum(
+        k + 1 + (z >> k) if z >> k < ESCAPE_ONES else ESCAPE_ONES + 4 + (z + 1).bit_length()
+        for z in zs
+    )
+
+
+def _best_rice(zs: list[int]) -> tuple[int, int]:
+    """The Rice parameter k and its bit count: the cheapest of k = B - 2, B - 1, B (clipped
+    to 0..15), B = bit_length of the mean of zs without its largest element, rounded down
+    (of that element alone when there is one); ties go to the smaller k.
+
+    For a geometric distribution of mean m the best k is near log2(m) - 0.5, so the three
+    candidates bracket it; trying all sixteen would cost five times as much for the same
+    result on the benchmark's fronts.
     """
-    s = sorted(zs)
-    n = len(s)
-    widest = (s[-1] + 1).bit_length()
-    best_w, best_bits = widest, n * widest
-    escape_bits = 0
-    hi = n
-    # Lower W step by step; the components with B == w + 1 become escapes.
-    for w in range(widest - 1, -1, -1):
-        lo = bisect_left(s, (1 << w) - 1, 0, hi)
-        escape_bits += (hi - lo) * (5 + w)
-        hi = lo
-        bits = n * w + escape_bits
-        if bits < best_bits:
-            best_w, best_bits = w, bits
-    return best_w, best_bits
+    top = max(zs)
+    n = len(zs)
+    # The mean without the largest code, so that one outlier (a jump across a gap) is
+    # escaped instead of raising k for every step.
+    b = ((sum(zs) - top) // (n - 1) if n > 1 else top).bit_length()
+    best_k, best_bits = -1, 0
+    k_max = (1 << RICE_BITS) - 1
+    for k in range(min(max(0, b - 2), k_max), min(b, k_max) + 1):
+        bits = _rice_cost(zs, k, top)
+        if best_k < 0 or bits < best_bits:
+            best_k, best_bits = k, bits
+    return best_k, best_bits
 
 
 def _plan(
     poly: GridPolyline, ox: int, oy: int
-) -> tuple[int, int, int, list[int], list[int], int, int, int]:
-    """Codes and widths of one polyline: (sx, sy, bits, zx, zy, wx, wy, order).
-
-    Order 1 codes the steps; order 2 codes each step minus the previous one (the first step
-    as is), which is cheaper along a front whose consecutive segments are alike. The encoder
-    takes the order whose residuals have the smaller total magnitude (order 1 on a tie).
-    """
+) -> tuple[int, int, int, list[int], list[int], int, int]:
+    """Codes and Rice parameters of one polyline: (sx, sy, bits, zx, zy, kx, ky)."""
     _, xs, ys = poly
     x0 = xs[0] - ox
     y0 = ys[0] - oy
@@ -142,27 +127,48 @@ def _plan(
     sy = y0 + y0 if y0 >= 0 else -y0 - y0 - 1
     bits = HEADER_BITS + 8 + (sx + 1).bit_length() + (sy + 1).bit_length()
     if len(xs) == 1:
-        return sx, sy, bits, [], [], 0, 0, 1
-    dx = list(map(sub, xs[1:], xs))
-    dy = list(map(sub, ys[1:], ys))
-    order = 1
-    if len(dx) > 1:
-        rx = [dx[0], *map(sub, dx[1:], dx)]
-        ry = [dy[0], *map(sub, dy[1:], dy)]
-        # Choose by total magnitude: as good as comparing exact bit counts on every front of
-        # the benchmark, at a quarter of the cost.
-        if sum(map(abs, rx)) + sum(map(abs, ry)) < sum(map(abs, dx)) + sum(map(abs, dy)):
-            dx, dy, order = rx, ry, 2
-    zx = _zigzag(dx)
-    zy = _zigzag(dy)
-    wx, bx = _best_width(zx)
-    wy, by = _best_width(zy)
-    return sx, sy, bits + 2 * WIDTH_BITS + bx + by, zx, zy, wx, wy, order
+        return sx, sy, bits, [], [], 0, 0
+    zx = _zigzag(_residuals(list(map(sub, xs[1:], xs))))
+    zy = _zigzag(_residuals(list(map(sub, ys[1:], ys))))
+    kx, bx = _best_rice(zx)
+    ky, by = _best_rice(zy)
+    return sx, sy, bits + 2 * RICE_BITS + bx + by, zx, zy, kx, ky
 
 
 def polylines_bit_count(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> int:
     """Bits the polylines occupy, before padding to a byte boundary (origin cell ox, oy)."""
     return sum(_plan(p, ox, oy)[2] for p in polys)
+
+
+#: Largest Rice parameter with precomputed code tables (16 << 10 codes each).
+_TABLE_MAX_K = 10
+
+
+@lru_cache(maxsize=2 * (_TABLE_MAX_K + 1))
+def _code_strings(k: int) -> list[str]:
+    """The bit string of rice(z, k) for every z below the escape threshold 16 << k."""
+    if k == 0:
+        return ["1" * z + "0" for z in range(ESCAPE_ONES)]
+    low = f"0{k}b"
+    return ["1" * (z >> k) + "0" + format(z & ((1 << k) - 1), low) for z in range(ESCAPE_ONES << k)]
+
+
+@lru_cache(maxsize=2 * (_TABLE_MAX_K + 1))
+def _code_values(k: int) -> dict[str, int]:
+    """Inverse of `_code_strings`, straight to the signed residual (unzigzag applied)."""
+    return {code: (z >> 1) ^ -(z & 1) for z, code in enumerate(_code_strings(k))}
+
+
+@lru_cache(maxsize=64)
+def _pair_pattern(kx: int, ky: int) -> re.Pattern[str]:
+    """One (x, y) pair of unescaped Rice codes; the unary part ends at the first zero."""
+    ones = f"1{{0,{ESCAPE_ONES - 1}}}0"
+    return re.compile(f"({ones}[01]{{{kx}}})({ones}[01]{{{ky}}})")
+
+
+def _varlen_string(z: int) -> str:
+    z1 = format(z + 1, "b")
+    return format(len(z1), "05b") + z1[1:]
 
 
 def _put_varlen(acc: int, z: int) -> int:
@@ -171,45 +177,48 @@ def _put_varlen(acc: int, z: int) -> int:
     return (((acc << LENGTH_BITS) | b) << (b - 1)) | (z1 - (1 << (b - 1)))
 
 
+def _rice_string(z: int, k: int) -> str:
+    q = z >> k
+    if q >= ESCAPE_ONES:
+        return "1" * ESCAPE_ONES + _varlen_string(z)
+    return "1" * q + "0" + (format(z & ((1 << k) - 1), f"0{k}b") if k else "")
+
+
 def pack_polylines(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> bytes:
     """Bit-pack polylines (see the module docstring), padded with zeros to whole bytes.
 
-    The start vertices are coded relative to the origin cell ``(ox, oy)``.
+    The start vertices are coded relative to the origin cell ``(ox, oy)``. The stream is
+    built as a string of '0'/'1' (codes joined from cached tables, in C) and converted once.
     """
-    acc = 0
+    pieces = []
     nbits = 0
     for poly in polys:
         closed, xs, _ = poly
-        sx, sy, bits, zx, zy, wx, wy, order = _plan(poly, ox, oy)
+        sx, sy, bits, zx, zy, kx, ky = _plan(poly, ox, oy)
         nbits += bits
-        acc = (acc << 2) | (bool(closed) << 1) | (order == 2)
-        acc = (acc << COUNT_BITS) | (len(xs) - 1)
-        acc = _put_varlen(_put_varlen(acc, sx), sy)
+        pieces.append(format((bool(closed) << COUNT_BITS) | (len(xs) - 1), f"0{HEADER_BITS}b"))
+        pieces.append(_varlen_string(sx))
+        pieces.append(_varlen_string(sy))
         if not zx:
             continue
-        acc = (((acc << WIDTH_BITS) | wx) << WIDTH_BITS) | wy
-        ex = (1 << wx) - 1
-        ey = (1 << wy) - 1
-        wxy = wx + wy
-        if max(zx) < ex and max(zy) < ey:
+        pieces.append(format((kx << RICE_BITS) | ky, f"0{2 * RICE_BITS}b"))
+        if (
+            kx <= _TABLE_MAX_K
+            and ky <= _TABLE_MAX_K
+            and max(zx) < ESCAPE_ONES << kx
+            and max(zy) < ESCAPE_ONES << ky
+        ):
+            tx = _code_strings(kx)
+            ty = _code_strings(ky)
+            pieces.append("".join(map(add, map(tx.__getitem__, zx), map(ty.__getitem__, zy))))
+        else:  # escapes, or parameters beyond the tables
             for a, b in zip(zx, zy, strict=True):
-                acc = (acc << wxy) | (a << wy) | b
-            continue
-        # The block holds the escape code in place of an outlier; the outliers follow the
-        # block as varlens, in step order (x before y), so the block keeps a fixed stride.
-        outliers = []
-        for a, b in zip(zx, zy, strict=True):
-            if a >= ex:
-                outliers.append(a)
-                a = ex
-            if b >= ey:
-                outliers.append(b)
-                b = ey
-            acc = (acc << wxy) | (a << wy) | b
-        for z in outliers:
-            acc = _put_varlen(acc, z)
+                pieces.append(_rice_string(a, kx))
+                pieces.append(_rice_string(b, ky))
+    if not nbits:
+        return b""
     pad = -nbits % 8
-    return (acc << pad).to_bytes((nbits + pad) // 8, "big")
+    return (int("".join(pieces), 2) << pad).to_bytes((nbits + pad) // 8, "big")
 
 
 def unpack_polylines(
@@ -229,68 +238,87 @@ def unpack_polylines(
         Truncated stream, non-canonical escape, or non-zero padding.
     """
     total = len(data) * 8
-    acc = int.from_bytes(data, "big")
-    pos = total  # the next field occupies bits [pos - width, pos)
+    # The stream as a string of '0'/'1': str.find locates the end of a unary run in C.
+    bits = format(int.from_bytes(data, "big"), f"0{total}b") if total else ""
+    find = bits.find
+    pos = 0  # index of the next unread bit
     out: list[GridPolyline] = []
 
     def varlen() -> int:
         nonlocal pos
-        pos -= LENGTH_BITS
-        if pos < 0:
+        mid = pos + LENGTH_BITS
+        if mid > total:
             raise DecodeError("polyline data truncated")
-        b = (acc >> pos) & 31
+        b = int(bits[pos:mid], 2)
         if b == 0:
             raise DecodeError("polyline varlen with zero length")
-        pos -= b - 1
-        if pos < 0:
+        pos = mid + b - 1
+        if pos > total:
             raise DecodeError("polyline data truncated")
-        return ((1 << (b - 1)) | ((acc >> pos) & ((1 << (b - 1)) - 1))) - 1
+        return int("1" + bits[mid:pos], 2) - 1
 
     for index in range(count):
-        pos -= HEADER_BITS
-        if pos < 0:
+        end = pos + HEADER_BITS
+        if end > total:
             raise DecodeError(f"polyline {index}: header truncated")
-        header = (acc >> pos) & ((1 << HEADER_BITS) - 1)
-        closed = bool(header >> (COUNT_BITS + 1))
-        order = 2 if (header >> COUNT_BITS) & 1 else 1
+        header = int(bits[pos:end], 2)
+        pos = end
+        closed = bool(header >> COUNT_BITS)
         k = (header & (MAX_VERTICES - 1)) + 1
-        if order == 2 and k < 3:
-            raise DecodeError(f"polyline {index}: order 2 with {k} vertices")
         x0 = unzigzag(varlen()) + ox
         y0 = unzigzag(varlen()) + oy
         if k == 1:
             out.append((closed, [x0], [y0]))
             continue
-        pos -= 2 * WIDTH_BITS
-        if pos < 0:
-            raise DecodeError(f"polyline {index}: widths truncated")
-        widths = (acc >> pos) & 1023
-        wx = widths >> WIDTH_BITS
-        wy = widths & 31
-        if pos < (k - 1) * (wx + wy):
-            raise DecodeError(f"polyline {index}: {k} vertices do not fit in the data")
-        ex = (1 << wx) - 1
-        ey = (1 << wy) - 1
-        step = wx + wy
-        end = pos - (k - 1) * step
-        if end < 0:
-            raise DecodeError(f"polyline {index}: {k} vertices do not fit in the data")
-        codes_x, codes_y = _read_block(acc, pos, end, k - 1, wy, step)
+        end = pos + 2 * RICE_BITS
+        if end > total:
+            raise DecodeError(f"polyline {index}: Rice parameters truncated")
+        params = int(bits[pos:end], 2)
         pos = end
-        if ex in codes_x or ey in codes_y:
-            # Patch the escape codes with the outliers that follow the block, in step order.
-            slots = sorted(
-                [(i, 0) for i, c in enumerate(codes_x) if c == ex]
-                + [(i, 1) for i, c in enumerate(codes_y) if c == ey]
-            )
-            for i, axis in slots:
+        kx = params >> RICE_BITS
+        ky = params & ((1 << RICE_BITS) - 1)
+        n = k - 1
+        if kx <= _TABLE_MAX_K and ky <= _TABLE_MAX_K:
+            # Fast path: match the n pairs with one regex scan and look the codes up in a
+            # table. It applies when they run contiguously from pos (no escape among them),
+            # which the startswith test checks; otherwise the loop below decodes them.
+            limit = min(total, pos + n * (2 * ESCAPE_ONES + kx + ky))
+            pairs = _pair_pattern(kx, ky).findall(bits, pos, limit)[:n]
+            if len(pairs) == n:
+                cx, cy = zip(*pairs, strict=True)
+                block = "".join(map(add, cx, cy))
+                if bits.startswith(block, pos):
+                    pos += len(block)
+                    rx = list(map(_code_values(kx).__getitem__, cx))
+                    ry = list(map(_code_values(ky).__getitem__, cy))
+                    xs = list(accumulate(_steps(rx), initial=x0))
+                    ys = list(accumulate(_steps(ry), initial=y0))
+                    out.append((closed, xs, ys))
+                    continue
+        codes = []
+        append = codes.append
+        for kk in (kx, ky) * n:
+            ones = find("0", pos, pos + ESCAPE_ONES)
+            if ones < 0:
+                if pos + ESCAPE_ONES > total:
+                    raise DecodeError(f"polyline {index}: {k} vertices do not fit in the data")
+                pos += ESCAPE_ONES
                 z = varlen()
-                if z < (ey if axis else ex):
-                    raise DecodeError(f"polyline {index}: escaped step fits the width")
-                (codes_y if axis else codes_x)[i] = z
-        out.append((closed, _cells(codes_x, wx, x0, order), _cells(codes_y, wy, y0, order)))
-    used = total - pos
-    pad = -used % 8
-    if pad and (acc >> (pos - pad)) & ((1 << pad) - 1):
+                if z >> kk < ESCAPE_ONES:
+                    raise DecodeError(f"polyline {index}: escaped value fits the Rice code")
+                append(z)
+                continue
+            end = ones + 1 + kk
+            if end > total:
+                raise DecodeError(f"polyline {index}: {k} vertices do not fit in the data")
+            append(((ones - pos) << kk) | int(bits[ones + 1 : end], 2) if kk else ones - pos)
+            pos = end
+        rx = [(z >> 1) ^ -(z & 1) for z in codes[0::2]]
+        ry = [(z >> 1) ^ -(z & 1) for z in codes[1::2]]
+        xs = list(accumulate(_steps(rx), initial=x0))
+        ys = list(accumulate(_steps(ry), initial=y0))
+        out.append((closed, xs, ys))
+    pad = -pos % 8
+    if pad and "1" in bits[pos : pos + pad]:
         raise DecodeError("non-zero padding after the polylines")
-    return out, (used + pad) // 8
+    return out, (pos + pad) // 8

@@ -23,9 +23,9 @@ from codec.grid import MAX_POLYLINES, anchor_cell, to_grid
 from codec.layout import (
     FLAG_AUTH,
     FLAGS_KNOWN,
-    GUIDANCE_V1,
+    GUIDANCE_V2,
     HEADER_BYTES,
-    STATE_V1,
+    STATE_V2,
     TYPE_GUIDANCE,
     TYPE_STATE,
     VERSION,
@@ -117,7 +117,7 @@ def _fields(msg: object):
         if len(msg.polylines) > MAX_POLYLINES:
             n = len(msg.polylines)
             raise EncodeError("polylines", f"has {n} polylines; allowed 0..{MAX_POLYLINES}")
-        return GUIDANCE_V1, {
+        return GUIDANCE_V2, {
             "sender": msg.sender,
             "seq": msg.seq,
             "ts_ms": msg.ts_ms,
@@ -130,7 +130,7 @@ def _fields(msg: object):
             "extension": None,
         }
     if isinstance(msg, State):
-        return STATE_V1, {
+        return STATE_V2, {
             "sender": msg.sender,
             "seq": msg.seq,
             "ts_ms": msg.ts_ms,
@@ -243,8 +243,8 @@ def _state(c) -> State:
 #: type -> (layout, converter, shortest body): construct's compiled parsers do not all notice
 #: a short read, so the fixed part's length is checked before parsing.
 _LAYOUTS = {
-    TYPE_GUIDANCE: (GUIDANCE_V1, _guidance, GUIDANCE_FIXED_BYTES - CRC_BYTES),
-    TYPE_STATE: (STATE_V1, _state, STATE_BYTES - CRC_BYTES),
+    TYPE_GUIDANCE: (GUIDANCE_V2, _guidance, GUIDANCE_FIXED_BYTES - CRC_BYTES),
+    TYPE_STATE: (STATE_V2, _state, STATE_BYTES - CRC_BYTES),
 }
 
 

@@ -39,7 +39,7 @@ _FRONT = Polyline(
     points=((105.0, 48.0), (112.5, 50.25), (118.0, 57.5), (116.75, 66.0), (108.25, 69.0)),
     closed=True,
 )
-# An open front with one long jump (an escaped step on both axes).
+# An open front with one long jump (long Rice quotients on both axes).
 _GAPPED = Polyline(
     points=(
         (90.0, 20.0),
@@ -69,7 +69,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             polylines=(),
         ),
         False,
-        "1100000001000003e8000100fa02ee002710001388001f40000004e20066be",
+        "2100000001000003e8000100fa02ee002710001388001f40000004e200760e",
     ),
     GoldenVector(
         "guidance-two-fronts",
@@ -85,7 +85,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             polylines=(_FRONT, _GAPPED),
         ),
         False,
-        "110002ffffffffffff000300fa02ee002710001388001f404000ff6a02c04324a0637891f46a57358039d0470213232ab31bff16a53668dc052e",
+        "210002ffffffffffff000300fa02ee002710001388001f404000ff6a028086494152e4406e9355ba4039d047065184041010c181fd57f47dbfce0418f9e8",
     ),
     GoldenVector(
         "guidance-signed",
@@ -101,7 +101,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             polylines=(Polyline(((-240.0, 1230.0), (-236.5, 1241.125), (-250.0, 1250.0)), True),),
         ),
         True,
-        "110101002a0001e2400002007d01f4ff9e2601e221002567e00003e801c02429388940e2ca1e46078ebe3661122c858b",
+        "210101002a0001e2400002007d01f4ff9e2601e221002567e00003e80180485271191c7ff1781500078bc8f0d6eeab2079",
     ),
     GoldenVector(
         "state-follower",
@@ -123,7 +123,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             pos_sigma_m=2.5,
         ),
         False,
-        "12000300070000ea600002010afff7fe000cfd0017708000015effe70000cc9900fa90ad",
+        "22000300070000ea600002010afff7fe000cfd0017708000015effe70000cc9900fa6526",
     ),
     GoldenVector(
         "state-leader-signed",
@@ -145,7 +145,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             pos_sigma_m=0.5,
         ),
         True,
-        "12010003e80036ee800009ff40000000000000002710000004b00000ffceff33003207f70b72db66ef73bf",
+        "22010003e80036ee800009ff40000000000000002710000004b00000ffceff330032073d331cc16a2ba77c",
     ),
 )
 

@@ -37,15 +37,15 @@ __all__ = [
     "FLAGS_KNOWN",
     "FLAG_AUTH",
     "FLAG_EXTENSION",
-    "GUIDANCE_V1",
+    "GUIDANCE_V2",
     "HEADER_BYTES",
-    "STATE_V1",
+    "STATE_V2",
     "TYPE_GUIDANCE",
     "TYPE_STATE",
     "VERSION",
 ]
 
-VERSION = 1
+VERSION = 2
 TYPE_GUIDANCE = 1
 TYPE_STATE = 2
 
@@ -87,7 +87,7 @@ POSE = Struct(
 _EXTENSION = (
     "extension"
     / If(this.flags & FLAG_EXTENSION, ExtensionBlock())
-    * "length byte + TLVs (type, length, value) a v1 decoder skips; v1 encoders send none"
+    * "length byte + TLVs (type, length, value) a decoder skips; current encoders send none"
 )
 
 
@@ -95,7 +95,7 @@ _EXTENSION = (
 # messages
 # ----------------------------------------------------------------------------------------------
 
-GUIDANCE_V1 = Struct(
+GUIDANCE_V2 = Struct(
     *_header(TYPE_GUIDANCE, "Guidance"),
     "gsd_m" / Fixed(Int16ub, "gsd_m", 1000, "m", lo=1) * "ground sample distance, 1 mm",
     "eps_m" / Fixed(Int16ub, "eps_m", 1000, "m") * "RDP tolerance, 1 mm",
@@ -109,7 +109,7 @@ GUIDANCE_V1 = Struct(
     Terminated,
 ).compile()
 
-STATE_V1 = Struct(
+STATE_V2 = Struct(
     *_header(TYPE_STATE, "State"),
     "leader" / Ranged(Int8ub, "leader", 0, 255) * "id of the agent followed; 255 = none",
     "status" / StatusBits(Int8ub) * "role, mode, gnss",

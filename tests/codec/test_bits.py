@@ -1,4 +1,4 @@
-"""The vertex bit stream: widths, escapes, step order, and hand-built streams."""
+"""The vertex bit stream: Rice parameters, escapes, the step predictor, hand-built streams."""
 
 from __future__ import annotations
 
@@ -6,9 +6,13 @@ import pytest
 
 from codec import DecodeError
 from codec.bits import (
-    _best_width,
+    ESCAPE_ONES,
+    _best_rice,
     _plan,
     _put_varlen,
+    _residuals,
+    _rice_cost,
+    _steps,
     pack_polylines,
     polylines_bit_count,
     unpack_polylines,
@@ -26,6 +30,11 @@ def _round_trip(polys, ox=0, oy=0):
     return data
 
 
+def _frame_bits(acc: int, nbits: int) -> bytes:
+    pad = -nbits % 8
+    return (acc << pad).to_bytes((nbits + pad) // 8, "big")
+
+
 def test_zigzag_maps_small_magnitudes_to_small_codes() -> None:
     assert [zigzag(d) for d in (0, -1, 1, -2, 2, -3)] == [0, 1, 2, 3, 4, 5]
 
@@ -36,18 +45,28 @@ def test_zigzag_round_trips_beyond_64_bits() -> None:
         assert unzigzag(zigzag(d)) == d
 
 
-def test_best_width_escapes_a_lone_outlier_instead_of_widening() -> None:
-    codes = [3, 5, 2, 6, 4, 1, 5, 3, 900]
-    width, bits = _best_width(codes)
-    assert width == 3  # 2**3 - 1 = 7 is the escape code
-    assert bits == 9 * 3 + (4 + (900 + 1).bit_length())
+def test_residuals_predict_three_quarters_of_the_previous_step_and_invert() -> None:
+    steps = [8, 8, -5, -5, 0, 17, -1]
+    # floor(3 * 8 / 4) = 6, floor(3 * -5 / 4) = -4 (floors towards minus infinity)
+    assert _residuals(steps) == [8, 2, -11, -1, 4, 17, -13]
+    assert list(_steps(_residuals(steps))) == steps
 
 
-def test_a_straight_front_is_coded_in_second_order() -> None:
-    xs = [10 * i for i in range(20)]
-    ys = [3 * i for i in range(20)]
+def test_rice_parameter_is_the_cheapest_candidate_and_escapes_a_lone_outlier() -> None:
+    codes = [3, 5, 2, 6, 4, 1, 5, 3, 9000]
+    k, bits = _best_rice(codes)
+    assert bits == min(_rice_cost(codes, c, max(codes)) for c in range(k - 1, k + 2) if c >= 0)
+    # 9000 >> k is at least 16 for every candidate: it is escaped, not coded in unary.
+    assert 9000 >> k >= ESCAPE_ONES
+    assert bits < 9 * (k + 1) + (9000 >> k)
+
+
+def test_a_straight_front_costs_about_one_bit_per_axis_and_step() -> None:
+    xs = [8 * i for i in range(20)]
+    ys = [4 * i for i in range(20)]
     plan = _plan((False, xs, ys), 0, 0)
-    assert plan[7] == 2  # residuals: the first step, then zeros
+    # residuals after the first: 8 - 6 = 2 and 4 - 3 = 1, constant: small Rice codes
+    assert plan[2] < 11 + 8 + 10 + 8 + 19 * 2 * 4
     _round_trip([(False, xs, ys)])
 
 
@@ -60,31 +79,32 @@ def test_streams_with_escapes_in_both_axes_and_many_polylines_round_trip() -> No
     _round_trip(polys, 7, -9)
 
 
-def test_hand_built_stream_with_zero_widths_decodes() -> None:
-    # K = 2, start (0, 0); widths 0 and 0, so the single step is two escapes: (+3, -2).
-    acc = (0 << 11) | (0 << 10) | 1  # closed 0, order 1, count_m1 = 1
+def test_hand_built_stream_decodes() -> None:
+    # K = 2, start (0, 0); k_x = 1, k_y = 0; the single step (+3, -2): zigzag 6 and 3.
+    acc = (0 << 10) | 1  # closed 0, count_m1 = 1
     acc = _put_varlen(_put_varlen(acc, 0), 0)
-    acc = (acc << 10) | 0  # W_x = W_y = 0
-    acc = _put_varlen(_put_varlen(acc, zigzag(3)), zigzag(-2))
-    nbits = 12 + 5 + 5 + 10 + (4 + 3) + (4 + 3)
-    pad = -nbits % 8
-    data = (acc << pad).to_bytes((nbits + pad) // 8, "big")
+    acc = (acc << 8) | (1 << 4) | 0
+    acc = (acc << 5) | 0b11100  # 6 with k = 1: q = 3 -> 1110, low bit 0
+    acc = (acc << 4) | 0b1110  # 3 with k = 0: q = 3 -> 1110
+    nbits = 11 + 5 + 5 + 8 + 5 + 4
+    data = _frame_bits(acc, nbits)
     assert unpack_polylines(data, 1) == ([(False, [0, 3], [0, -2])], len(data))
 
 
-def test_non_canonical_escape_and_order_two_with_two_vertices_are_rejected() -> None:
-    acc = 1  # closed 0, order 1, K = 2
-    acc = _put_varlen(_put_varlen(acc, 0), 0)
-    acc = (acc << 10) | (2 << 5) | 2  # W = 2: escape code 3
-    acc = (acc << 4) | 0b1101  # x escaped, y = 1
-    acc = _put_varlen(acc, 1)  # an escaped 1 would have fitted the width
-    nbits = 12 + 10 + 10 + 4 + 5 + 1
-    pad = -nbits % 8
-    with pytest.raises(DecodeError, match="fits the width"):
-        unpack_polylines((acc << pad).to_bytes((nbits + pad) // 8, "big"), 1)
-    header = (1 << 10 | 1) << 20  # order 2 with K = 2
-    with pytest.raises(DecodeError, match="order 2"):
-        unpack_polylines(header.to_bytes(4, "big"), 1)
+def test_hand_built_escape_decodes_and_a_non_canonical_escape_is_rejected() -> None:
+    def stream(z: int) -> bytes:
+        acc = 1  # closed 0, K = 2
+        acc = _put_varlen(_put_varlen(acc, 0), 0)
+        acc = (acc << 8) | (2 << 4) | 0  # k_x = 2, k_y = 0
+        acc = _put_varlen((acc << ESCAPE_ONES) | ((1 << ESCAPE_ONES) - 1), z)
+        acc = (acc << 1) | 0  # y: zigzag 0
+        nbits = 11 + 10 + 8 + ESCAPE_ONES + 4 + (z + 1).bit_length() + 1
+        return _frame_bits(acc, nbits)
+
+    data = stream(zigzag(500))
+    assert unpack_polylines(data, 1) == ([(False, [0, 500], [0, 0])], len(data))
+    with pytest.raises(DecodeError, match="fits the Rice code"):
+        unpack_polylines(stream(zigzag(5)), 1)  # 5 >> 2 < 16: not an outlier
 
 
 def test_truncated_and_padded_streams_are_rejected() -> None:

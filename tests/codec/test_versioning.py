@@ -1,4 +1,4 @@
-"""Version, type, flags, extension block and trailing bytes: what a v1 decoder accepts."""
+"""Version, type, flags, extension block and trailing bytes: what a decoder accepts."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def _patched(frame: bytes, index: int, value: int) -> bytes:
     return _with_crc(bytes(body))
 
 
-@pytest.mark.parametrize("version", [0, 2, 15])
+@pytest.mark.parametrize("version", [0, 1, 3, 15])
 def test_unknown_version_is_rejected(version: int) -> None:
     with pytest.raises(codec.DecodeError, match="unknown version"):
         codec.decode(_patched(FRAME, 0, version << 4 | 1))
@@ -30,7 +30,7 @@ def test_unknown_version_is_rejected(version: int) -> None:
 @pytest.mark.parametrize("message_type", [0, 3, 15])
 def test_unknown_message_type_is_rejected(message_type: int) -> None:
     with pytest.raises(codec.DecodeError, match="unknown message type"):
-        codec.decode(_patched(FRAME, 0, 0x10 | message_type))
+        codec.decode(_patched(FRAME, 0, codec.VERSION << 4 | message_type))
 
 
 def test_reserved_flag_bits_are_rejected() -> None:
@@ -45,7 +45,7 @@ def test_trailing_bytes_are_rejected(frame: bytes) -> None:
 
 
 @pytest.mark.parametrize("frame", [FRAME, STATE_FRAME], ids=["guidance", "state"])
-def test_v1_decoder_skips_an_extension_block(frame: bytes) -> None:
+def test_decoder_skips_an_extension_block(frame: bytes) -> None:
     # A later minor revision appends TLVs after the body and sets flag bit 1.
     body = bytearray(frame[:-2])
     body[1] |= 0x02
