@@ -83,6 +83,19 @@ def _steps(residuals) -> accumulate:
     return accumulate(residuals, lambda prev, r: r + ((prev + prev + prev) >> 2))
 
 
+def _cells(residuals: list[int], start: int) -> list[int]:
+    """Cells from the start cell and the residuals (`_steps`, then the running sum)."""
+    step = 0
+    cell = start
+    out = [start]
+    append = out.append
+    for r in residuals:
+        step = r + ((step + step + step) >> 2)
+        cell += step
+        append(cell)
+    return out
+
+
 def _rice_cost(zs: list[int], k: int, top: int) -> int:
     """Bits of ``rice(z, k)`` for every z in zs (``top`` = max(zs))."""
     if top >> k < ESCAPE_ONES:
@@ -162,8 +175,24 @@ def _code_values(k: int) -> dict[str, int]:
 @lru_cache(maxsize=64)
 def _pair_pattern(kx: int, ky: int) -> re.Pattern[str]:
     """One (x, y) pair of unescaped Rice codes; the unary part ends at the first zero."""
-    ones = f"1{{0,{ESCAPE_ONES - 1}}}0"
-    return re.compile(f"({ones}[01]{{{kx}}})({ones}[01]{{{ky}}})")
+    # The stream holds only '0' and '1', so '.' is any bit. An escape is 16 ones and a varlen
+    # (its 5-bit length B, then B - 1 bits); a malformed one matches as a long unary run,
+    # which is in no code table, so the caller falls back on the bit-by-bit decoder.
+    varlen = "|".join(f"{b:05b}.{{{b - 1}}}" for b in range(1, 1 << LENGTH_BITS))
+    escape = f"1{{{ESCAPE_ONES}}}(?:{varlen})"
+    return re.compile(f"({escape}|1*0.{{{kx}}})({escape}|1*0.{{{ky}}})")
+
+
+def _escaped_residuals(values: list[int | None], codes: tuple[str, ...], k: int) -> bool:
+    """Fill in the escaped residuals (None) from their codes; False if one is not canonical."""
+    for i, v in enumerate(values):
+        if v is None:
+            code = codes[i]
+            z = int("1" + code[ESCAPE_ONES + LENGTH_BITS :], 2) - 1
+            if not code.startswith("1" * ESCAPE_ONES) or z >> k < ESCAPE_ONES:
+                return False
+            values[i] = (z >> 1) ^ -(z & 1)
+    return True
 
 
 def _varlen_string(z: int) -> str:
@@ -184,6 +213,15 @@ def _rice_string(z: int, k: int) -> str:
     return "1" * q + "0" + (format(z & ((1 << k) - 1), f"0{k}b") if k else "")
 
 
+def _code_list(zs: list[int], k: int):
+    """The Rice code strings of zs (k <= _TABLE_MAX_K): table look-ups, escapes computed."""
+    table = _code_strings(k)
+    if max(zs) < ESCAPE_ONES << k:
+        return map(table.__getitem__, zs)
+    limit = ESCAPE_ONES << k
+    return [table[z] if z < limit else _rice_string(z, k) for z in zs]
+
+
 def pack_polylines(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> bytes:
     """Bit-pack polylines (see the module docstring), padded with zeros to whole bytes.
 
@@ -202,16 +240,9 @@ def pack_polylines(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> bytes
         if not zx:
             continue
         pieces.append(format((kx << RICE_BITS) | ky, f"0{2 * RICE_BITS}b"))
-        if (
-            kx <= _TABLE_MAX_K
-            and ky <= _TABLE_MAX_K
-            and max(zx) < ESCAPE_ONES << kx
-            and max(zy) < ESCAPE_ONES << ky
-        ):
-            tx = _code_strings(kx)
-            ty = _code_strings(ky)
-            pieces.append("".join(map(add, map(tx.__getitem__, zx), map(ty.__getitem__, zy))))
-        else:  # escapes, or parameters beyond the tables
+        if kx <= _TABLE_MAX_K and ky <= _TABLE_MAX_K:
+            pieces.append("".join(map(add, _code_list(zx, kx), _code_list(zy, ky))))
+        else:  # parameters beyond the tables
             for a, b in zip(zx, zy, strict=True):
                 pieces.append(_rice_string(a, kx))
                 pieces.append(_rice_string(b, ky))
@@ -282,18 +313,20 @@ def unpack_polylines(
             # Fast path: match the n pairs with one regex scan and look the codes up in a
             # table. It applies when they run contiguously from pos (no escape among them),
             # which the startswith test checks; otherwise the loop below decodes them.
-            limit = min(total, pos + n * (2 * ESCAPE_ONES + kx + ky))
+            limit = min(total, pos + n * 2 * (ESCAPE_ONES + LENGTH_BITS + 31))
             pairs = _pair_pattern(kx, ky).findall(bits, pos, limit)[:n]
             if len(pairs) == n:
                 cx, cy = zip(*pairs, strict=True)
                 block = "".join(map(add, cx, cy))
-                if bits.startswith(block, pos):
+                rx = list(map(_code_values(kx).get, cx))
+                ry = list(map(_code_values(ky).get, cy))
+                if (
+                    bits.startswith(block, pos)
+                    and (None not in rx or _escaped_residuals(rx, cx, kx))
+                    and (None not in ry or _escaped_residuals(ry, cy, ky))
+                ):
                     pos += len(block)
-                    rx = list(map(_code_values(kx).__getitem__, cx))
-                    ry = list(map(_code_values(ky).__getitem__, cy))
-                    xs = list(accumulate(_steps(rx), initial=x0))
-                    ys = list(accumulate(_steps(ry), initial=y0))
-                    out.append((closed, xs, ys))
+                    out.append((closed, _cells(rx, x0), _cells(ry, y0)))
                     continue
         codes = []
         append = codes.append
@@ -315,9 +348,7 @@ def unpack_polylines(
             pos = end
         rx = [(z >> 1) ^ -(z & 1) for z in codes[0::2]]
         ry = [(z >> 1) ^ -(z & 1) for z in codes[1::2]]
-        xs = list(accumulate(_steps(rx), initial=x0))
-        ys = list(accumulate(_steps(ry), initial=y0))
-        out.append((closed, xs, ys))
+        out.append((closed, _cells(rx, x0), _cells(ry, y0)))
     pad = -pos % 8
     if pad and "1" in bits[pos : pos + pad]:
         raise DecodeError("non-zero padding after the polylines")

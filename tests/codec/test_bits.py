@@ -116,3 +116,17 @@ def test_truncated_and_padded_streams_are_rejected() -> None:
     if nbits % 8:
         with pytest.raises(DecodeError, match="padding"):
             unpack_polylines(data[:-1] + bytes([data[-1] | 1]), 1)
+
+
+def test_long_fronts_round_trip_with_one_escape_and_with_wide_rice_parameters() -> None:
+    # A small-step front with one jump: table decoding with one escaped residual patched in.
+    xs = [3 * i + (i % 5) for i in range(60)] + [5000 + i for i in range(30)]
+    ys = [2 * i - (i % 3) for i in range(90)]
+    plan = _plan((True, xs, ys), 0, 0)
+    assert max(plan[3]) >> plan[5] >= ESCAPE_ONES
+    _round_trip([(True, xs, ys)])
+    # Steps of ~2**13 cells: k beyond the code tables, decoded bit by bit.
+    xs = [9000 * i + 37 * (i % 7) for i in range(40)]
+    ys = [-7000 * i for i in range(40)]
+    assert _plan((False, xs, ys), 0, 0)[5] > 10
+    _round_trip([(False, xs, ys)], 5, -5)
