@@ -38,7 +38,14 @@ def _sign(x: float) -> float:
 
 
 class LeaderDuty:
-    """Leader commands and outgoing messages (mixed into ``Agent``)."""
+    """Leader commands and outgoing messages (mixed into ``Agent``).
+
+    ``frame_key`` is the codec key the runtime signs frames with (None: unsigned); the
+    Guidance fit sizes frames with it, so ``byte_budget`` is the whole on-air frame, key id
+    and tag included.
+    """
+
+    frame_key = None
 
     def _leader_command(self, me: np.ndarray) -> np.ndarray:
         res = None
@@ -152,7 +159,7 @@ class LeaderDuty:
             list(self.perimeter_closed),
             self.perimeter_eps_m,
             self.p.byte_budget,
-            lambda ps, fs, e: codec.encoded_size(build(ps, fs, e)),
+            lambda ps, fs, e: codec.encoded_size(build(ps, fs, e), key=self.frame_key),
         )
         info = {
             "seq": seq,

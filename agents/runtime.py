@@ -127,7 +127,7 @@ class AgentConfig:
             guidance_hz=self.guidance_hz,
             beacon_hz=self.beacon_hz,
             formation=self.formation,
-            byte_budget=self.byte_budget - (0 if self.key is None else _auth_bytes()),
+            byte_budget=self.byte_budget,
             cruise_alt_m=cruise,
             layer_step_m=scenario.alt_separation_m,
             n_layers=max(1, self.n_agents),
@@ -143,12 +143,6 @@ class AgentConfig:
             ),
             avoid=AvoidParams(buffer_m=self.buffer_m, layer_m=0.75 * scenario.alt_separation_m),
         )
-
-
-def _auth_bytes() -> int:
-    from codec import frame
-
-    return int(getattr(frame, "AUTH_BYTES", 16))
 
 
 @dataclass
@@ -248,6 +242,7 @@ class AgentRuntime:
         )
         # Each agent keeps its start altitude as its layer, whatever role it takes later.
         self.agent = Agent(config.agent_params(self.scenario, yaw0, z), now_s=epoch_s)
+        self.agent.frame_key = config.key  # budget fits size the signed frame
         self.replay = ReplayWindow()
         self.counters = {"sent": 0, "received": 0, "malformed": 0, "stale": 0, "duplicate": 0}
         self.cmd_v = (0.0, 0.0, 0.0)
