@@ -59,6 +59,7 @@ class AgentConfig:
     """Everything one agent needs to start (all agents of a swarm share all but agent_id).
 
     Rates in Hz, times in seconds. ``key`` is an optional ``codec.AuthKey`` for the tag.
+    ``byte_budget`` is the whole on-air Guidance frame, the key id and tag included.
     ``scenario_overrides`` are ``(knob, value)`` pairs for ``sim.scenario``.
     """
 
