@@ -31,11 +31,13 @@ from typing import TYPE_CHECKING, Any
 __all__ = [
     "MODES",
     "ConfigError",
+    "GeoOrigin",
     "Perimeter",
     "Pipeline",
     "PipelineConfig",
     "PipelineInputError",
     "PipelineState",
+    "enu_to_wgs84",
     "metrics",
 ]
 
@@ -47,12 +49,15 @@ _LAZY = {
     "PipelineInputError": "pipeline.perimeter",
     "Pipeline": "pipeline.core",
     "PipelineState": "pipeline.state",
+    "GeoOrigin": "pipeline.geodesy",
+    "enu_to_wgs84": "pipeline.geodesy",
 }
 
 if TYPE_CHECKING:
     from . import metrics
     from .config import MODES, ConfigError, PipelineConfig
     from .core import Pipeline
+    from .geodesy import GeoOrigin, enu_to_wgs84
     from .perimeter import Perimeter, PipelineInputError
     from .state import PipelineState
 
