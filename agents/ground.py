@@ -22,6 +22,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from pipeline.geodesy import GeoOrigin
+from pipeline.geodesy import enu_to_wgs84 as enu_points_to_wgs84
+
 __all__ = [
     "GroundError",
     "GuidanceTracker",
@@ -83,33 +86,14 @@ def _geodetic_to_ecef(lat_rad: float, lon_rad: float, h_m: float) -> tuple[float
     return x, y, z
 
 
-def _ecef_to_geodetic(x: float, y: float, z: float) -> tuple[float, float, float]:
-    lon = math.atan2(y, x)
-    p = math.hypot(x, y)
-    lat = math.atan2(z, p * (1.0 - _E2))
-    for _ in range(6):  # fixed-point iteration converges to < 1e-12 rad well before this
-        n = _A_M / math.sqrt(1.0 - _E2 * math.sin(lat) ** 2)
-        h = p / math.cos(lat) - n
-        lat = math.atan2(z, p * (1.0 - _E2 * n / (n + h)))
-    n = _A_M / math.sqrt(1.0 - _E2 * math.sin(lat) ** 2)
-    h = p / math.cos(lat) - n
-    return lat, lon, h
-
-
 def enu_to_wgs84(e_m: float, n_m: float, u_m: float, origin: Origin) -> tuple[float, float, float]:
     """Local ENU metres about ``origin`` → (latitude deg, longitude deg, ellipsoidal height m).
 
-    Exact for any offset: ECEF(origin) + R(lat0, lon0)ᵀ·[e, n, u], then back to geodetic.
+    Exact for any offset (the ECEF route of :func:`pipeline.geodesy.enu_to_wgs84`).
     """
-    lat0, lon0 = math.radians(origin.lat_deg), math.radians(origin.lon_deg)
-    x0, y0, z0 = _geodetic_to_ecef(lat0, lon0, origin.alt_m)
-    sl, cl = math.sin(lat0), math.cos(lat0)
-    so, co = math.sin(lon0), math.cos(lon0)
-    x = x0 - so * e_m - sl * co * n_m + cl * co * u_m
-    y = y0 + co * e_m - sl * so * n_m + cl * so * u_m
-    z = z0 + cl * n_m + sl * u_m
-    lat, lon, h = _ecef_to_geodetic(x, y, z)
-    return math.degrees(lat), math.degrees(lon), h
+    geo = GeoOrigin(origin.lat_deg, origin.lon_deg, origin.alt_m)
+    lon, lat, h = enu_points_to_wgs84(geo, [[e_m, n_m, u_m]])[0]
+    return float(lat), float(lon), float(h)
 
 
 def wgs84_to_enu(
