@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.events import NavSolution
+
 __all__ = ["GnssMonitor", "NavFilter", "NavParams", "NavState", "YawFilter"]
 
 
@@ -46,23 +48,8 @@ class NavParams:
     reset_after_rejects: int = 5  # consecutive gated-out nominal fixes before a re-init
 
 
-@dataclass(frozen=True)
-class NavState:
-    """One navigation solution (what ``events.NavSolution`` is built from)."""
-
-    t_s: float
-    x_m: float
-    y_m: float
-    z_m: float
-    vx_mps: float
-    vy_mps: float
-    vz_mps: float
-    yaw_rad: float
-    pos_sigma_m: float
-    gnss_status: int
-    gnss_degraded: bool
-    dr_elapsed_s: float
-    dr_timed_out: bool
+#: One navigation solution: the filter emits the agent event itself (no copy in between).
+NavState = NavSolution
 
 
 class GnssMonitor:

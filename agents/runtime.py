@@ -297,7 +297,7 @@ class AgentRuntime:
         agent = self.agent
         actions: list = []
         sol = self.nav.solution(now_s)
-        actions += agent.handle(_nav_event(sol), now_s)
+        actions += agent.handle(sol, now_s)
         for peer_id, alive in peer_events:
             if int(peer_id) == self.id:
                 continue
@@ -524,24 +524,6 @@ def _wrap(a: float) -> float:
 
 def _sub_seed(seed: int, agent_id: int, stream: int) -> int:
     return (int(seed) * 1_000_003 + agent_id * 7919 + stream * 104_729) % (2**31 - 1)
-
-
-def _nav_event(s) -> ev.NavSolution:
-    return ev.NavSolution(
-        t_s=s.t_s,
-        x_m=s.x_m,
-        y_m=s.y_m,
-        z_m=s.z_m,
-        vx_mps=s.vx_mps,
-        vy_mps=s.vy_mps,
-        vz_mps=s.vz_mps,
-        yaw_rad=s.yaw_rad,
-        pos_sigma_m=s.pos_sigma_m,
-        gnss_status=s.gnss_status,
-        gnss_degraded=s.gnss_degraded,
-        dr_elapsed_s=s.dr_elapsed_s,
-        dr_timed_out=s.dr_timed_out,
-    )
 
 
 def _imu_body(sample) -> tuple[np.ndarray, float]:
