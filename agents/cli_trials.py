@@ -55,26 +55,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     d = TrialGrid()
+
+    def _csv(values) -> str:
+        return ",".join(f"{v:g}" for v in values)
+
     p.add_argument(
         "--loss",
         type=_float_list,
         default=d.losses,
         metavar="P,P,...",
-        help="link loss fractions to try (default 0,0.05,0.1,0.15,0.2)",
+        help=f"link loss fractions to try (default {_csv(d.losses)})",
     )
     p.add_argument(
         "--burst",
         type=_float_list,
         default=d.bursts,
         metavar="B,B,...",
-        help="mean loss-burst lengths; 1 = Bernoulli, >1 = Gilbert-Elliott (default 1,3)",
+        help=(
+            "mean loss-burst lengths; 1 = Bernoulli, >1 = Gilbert-Elliott "
+            f"(default {_csv(d.bursts)})"
+        ),
     )
     p.add_argument(
         "--beacon-hz",
         type=_float_list,
         default=d.beacon_hz,
         metavar="F,F,...",
-        help="State beacon rates in Hz (default 2,5,10)",
+        help=f"State beacon rates in Hz (default {_csv(d.beacon_hz)})",
     )
     p.add_argument(
         "--seeds",
