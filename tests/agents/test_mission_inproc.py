@@ -46,6 +46,9 @@ def test_guidance_flows_every_follower_and_nobody_hands_over(nominal):
         if a["id"] != 0:
             assert a["guidance_rx"] >= 2.0 * 25 - 2
     assert s["guidance_age_ms_p95"] <= 600
+    # The fake perception reports the true fire, so this checks the path, not perception:
+    # perimeter -> budget fit -> wire -> follower -> report's footprint IoU. Perception quality
+    # on the real sim is asserted in test_mission_real_sim.py.
     assert s["perimeter_iou"] > 0.9
     assert s["guidance_bytes"]["max"] <= 250
 
