@@ -1,9 +1,21 @@
 """The Zenoh transport: one agent's :class:`~agents.bus.Bus` endpoint on a Zenoh session.
 
 A thin adapter, no protocol or control logic: it maps swarm-relative keys to
-``emberline/<swarm>/<key>``, puts the sender id (and the publish wall time, for latency figures)
-in the Zenoh attachment, pulls received samples from a ``RingChannel`` and applies the receiving
-side of the radio link (one seeded ``netem.Link`` per sender) before handing payloads over.
+``emberline/<swarm>/<key>``, puts the sender id, the publish wall time (for latency figures) and
+a per-key publication counter in the Zenoh attachment, pulls received samples from a
+``RingChannel`` and applies the receiving side of the radio link (one seeded ``netem.Link`` per
+sender) before handing payloads over.
+
+Delivery. ``delivery="radio"`` (what agents fly with) publishes radio keys with
+``CongestionControl.DROP``: a put that finds Zenoh's transmit queue full is dropped rather than
+blocking the agent's loop, as a radio drops what it cannot send. That happens when a burst
+meets a starved transmit thread (a busy CPU), at the publisher or at the router. Those losses
+happen before the receiver sees anything, so the receiver counts them from gaps in the
+publication counter: ``stats["transport_lost"]`` (and ``"transport_late"`` for a counter that
+goes backwards). ``delivery="reliable"`` publishes with ``CongestionControl.BLOCK`` and
+``Reliability.RELIABLE`` for a consumer that needs every message (tools and tests that check
+exact delivery); ``put`` may then wait for queue space. Truth keys always wait for queue space
+(never dropped, lowest priority): they are the evaluation's record, not radio traffic.
 
 Threads. A Zenoh callback would run on Zenoh's own threads; we keep those free of Python work
 by using a ``RingChannel``. One small pump thread blocks in the channel's ``recv`` (which
@@ -28,7 +40,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 from agents.bus import Bus, BusClosedError, Delivery, is_radio_key
 
@@ -37,10 +49,12 @@ __all__ = [
     "KEY_ROOT",
     "LATENCY_SAMPLES_MAX",
     "RADIO_SUBSCRIPTIONS",
+    "Attachment",
     "ZenohBus",
     "ZenohBusError",
     "decode_attachment",
     "encode_attachment",
+    "seq_gap",
     "zenoh_config",
 ]
 
@@ -53,9 +67,12 @@ LATENCY_SAMPLES_MAX = 4096
 #: Default subscriptions: radio keys and the truth channel.
 DEFAULT_SUBSCRIPTIONS: tuple[str, ...] = ("guidance", "state/*", "truth/**")
 
-# Attachment: sender id (uint8) then the publisher's wall clock in ns since the Unix epoch
-# (int64, little-endian). A 1-byte attachment (sender only) is accepted too.
-_ATTACHMENT = struct.Struct("<Bq")
+# Attachment: sender id (uint8), the publisher's wall clock in ns since the Unix epoch (int64)
+# and the publication counter of that key at that sender (uint32), little-endian. A 1-byte
+# attachment (sender only) is accepted too.
+_ATTACHMENT = struct.Struct("<BqI")
+_SEQ_MOD = 1 << 32
+_DELIVERIES = ("radio", "reliable")
 _VALID_KEY = re.compile(r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
 _SWARM = re.compile(r"^[A-Za-z0-9_\-]+$")
 _STATE_KEY = re.compile(r"^state/(\d{1,3})$")
@@ -67,21 +84,40 @@ class ZenohBusError(RuntimeError):
     """The Zenoh session could not be opened or configured (the message names the endpoints)."""
 
 
-def encode_attachment(sender_id: int, publish_ns: int) -> bytes:
-    """Pack the sender id (0..255) and the publish wall time (ns since the Unix epoch)."""
-    return _ATTACHMENT.pack(sender_id, publish_ns)
+class Attachment(NamedTuple):
+    """What a publication carries beside its payload."""
+
+    sender_id: int
+    #: publish wall time, ns since the Unix epoch (None in a sender-only attachment)
+    publish_ns: int | None
+    #: publication counter of this key at this sender, mod 2**32 (None: not counted)
+    seq: int | None
 
 
-def decode_attachment(data: bytes | None) -> tuple[int, int | None] | None:
-    """``(sender_id, publish_ns or None)`` from an attachment, or None when it is malformed."""
+def encode_attachment(sender_id: int, publish_ns: int, seq: int = 0) -> bytes:
+    """Pack the sender id (0..255), the publish wall time (ns since the Unix epoch) and the
+    key's publication counter (taken mod 2**32)."""
+    return _ATTACHMENT.pack(sender_id, publish_ns, seq % _SEQ_MOD)
+
+
+def decode_attachment(data: bytes | None) -> Attachment | None:
+    """The :class:`Attachment` of a sample, or None when it is missing or malformed."""
     if data is None:
         return None
     if len(data) == _ATTACHMENT.size:
-        sender, publish_ns = _ATTACHMENT.unpack(data)
-        return sender, publish_ns
+        return Attachment(*_ATTACHMENT.unpack(data))
     if len(data) == 1:
-        return data[0], None
+        return Attachment(data[0], None, None)
     return None
+
+
+def seq_gap(last: int, seq: int) -> int:
+    """Publications missed between counter values ``last`` and ``seq`` (mod 2**32): 0 for the
+    next one, k for k missing, negative when ``seq`` is not newer than ``last``."""
+    delta = (seq - last) % _SEQ_MOD
+    if delta >= _SEQ_MOD // 2:
+        delta -= _SEQ_MOD
+    return delta - 1
 
 
 def zenoh_config(
@@ -150,6 +186,9 @@ class ZenohBus(Bus):
         The subscriptions whose arrivals wake :meth:`wait` (None: all). An agent wakes on
         guidance only and collects beacons at its next scheduled step, which halves the
         wake-ups of a large team.
+    delivery : {"radio", "reliable"}
+        ``"radio"``: radio keys are dropped, and counted by the receivers, when Zenoh's queue is
+        full (see the module doc). ``"reliable"``: ``put`` waits for queue space instead.
     """
 
     def __init__(
@@ -167,6 +206,7 @@ class ZenohBus(Bus):
         liveliness: bool = True,
         scouting: bool = False,
         wake_on: Sequence[str] | None = None,
+        delivery: str = "radio",
     ) -> None:
         import zenoh
 
@@ -176,6 +216,12 @@ class ZenohBus(Bus):
             raise ValueError(f"swarm name must be letters, digits, '-' or '_', got {swarm!r}")
         if mode not in ("peer", "client"):
             raise ValueError(f"mode must be 'peer' or 'client', got {mode!r}")
+        if delivery not in _DELIVERIES:
+            raise ValueError(f"delivery must be one of {_DELIVERIES}, got {delivery!r}")
+        self._delivery = delivery
+        # publication counters of our keys, and the last counter seen per (sender, key)
+        self._published_seq: dict[str, int] = {}
+        self._last_seq: dict[tuple[int, str], int] = {}
         self._id = int(agent_id)
         self._swarm = swarm
         self._prefix = f"{KEY_ROOT}/{swarm}/"
@@ -200,6 +246,8 @@ class ZenohBus(Bus):
             "bad_attachment": 0,
             "sender_mismatch": 0,
             "overflow": 0,
+            "transport_lost": 0,
+            "transport_late": 0,
         }
         self._zenoh = zenoh
         cfg = zenoh_config(mode=mode, connect=connect, listen=listen, scouting=scouting)
@@ -273,7 +321,9 @@ class ZenohBus(Bus):
         publisher = self._publishers.get(key)
         if publisher is None:
             publisher = self._declare_publisher(key)
-        publisher.put(bytes(payload), attachment=encode_attachment(self._id, time.time_ns()))
+        seq = self._published_seq.get(key, 0)
+        self._published_seq[key] = seq + 1
+        publisher.put(bytes(payload), attachment=encode_attachment(self._id, time.time_ns(), seq))
         self.stats["published"] += 1
 
     def receive(self, now_s: float) -> list[Delivery]:
@@ -372,7 +422,13 @@ class ZenohBus(Bus):
         if not isinstance(key, str) or not _VALID_KEY.match(key):
             raise ValueError(f"bad bus key {key!r}: expected e.g. 'guidance' or 'state/3'")
         zenoh = self._zenoh
-        if key == "guidance":
+        if self._delivery == "reliable":
+            qos = {
+                "priority": zenoh.Priority.DATA_HIGH if is_radio_key(key) else zenoh.Priority.DATA,
+                "congestion_control": zenoh.CongestionControl.BLOCK,
+                "reliability": zenoh.Reliability.RELIABLE,
+            }
+        elif key == "guidance":
             # Guidance is latency-critical: skip batching, jump the queue, never block on it.
             qos = {
                 "express": True,
@@ -386,9 +442,11 @@ class ZenohBus(Bus):
                 "congestion_control": zenoh.CongestionControl.DROP,
             }
         else:
+            # Truth is the evaluation's record, not radio traffic: it waits for queue space
+            # rather than vanish under load, at the lowest priority so it never delays the radio.
             qos = {
                 "priority": zenoh.Priority.DATA_LOW,
-                "congestion_control": zenoh.CongestionControl.DROP,
+                "congestion_control": zenoh.CongestionControl.BLOCK,
             }
         publisher = self._session.declare_publisher(self._prefix + key, **qos)
         self._publishers[key] = publisher
@@ -424,18 +482,32 @@ class ZenohBus(Bus):
         if ident is None:
             self.stats["bad_attachment"] += 1
             return None
-        sender, publish_ns = ident
+        sender, publish_ns, seq = ident
         if sender == self._id:
             self.stats["self"] += 1
             return None
         if state and int(state.group(1)) != sender:
             self.stats["sender_mismatch"] += 1
             return None
+        if seq is not None:
+            self._count_gap(sender, key, seq)
         if not is_radio_key(key):
             self.stats["truth_received"] += 1
         elif key == "guidance" and publish_ns is not None:
             self._latency_ms.append((arrival_ns - publish_ns) / 1e6)
         return key, sender, sample.payload.to_bytes()
+
+    def _count_gap(self, sender: int, key: str, seq: int) -> None:
+        last = self._last_seq.get((sender, key))
+        if last is not None:
+            gap = seq_gap(last, seq)
+            if gap >= 0:
+                self.stats["transport_lost"] += gap
+            elif seq != 0:  # an older publication overtaken by a newer one
+                self.stats["transport_late"] += 1
+                return
+            # seq 0 not after ``last``: the sender restarted its counters, nothing was lost
+        self._last_seq[(sender, key)] = seq
 
     def _link(self, sender: int) -> Any:
         link = self._links.get(sender)

@@ -447,6 +447,9 @@ class SwarmLauncher:
         scenario = sim.scenario(o.scenario)
         world = sim.World(scenario, o.seed)
         losses = guidance_loss(truth)
+        buses = {
+            i: r.get("bus") or {} for i, r in sorted({**self.bus_reports, **self.finals}.items())
+        }
         extra = {
             "transport": "zenoh",
             "link": o.link or "none",
@@ -456,9 +459,9 @@ class SwarmLauncher:
             "transport_latency_ms": percentiles(self.transport_latency_ms),
             "guidance_loss": {str(k): round(v, 5) for k, v in sorted(losses.items())},
             "guidance_loss_max": max(losses.values()) if losses else None,
-            "bus": {
-                str(i): r.get("bus") for i, r in sorted({**self.bus_reports, **self.finals}.items())
-            },
+            "bus": {str(i): stats for i, stats in buses.items()},
+            # radio messages Zenoh dropped on a full queue before any receiver saw them
+            "transport_lost": sum(stats.get("transport_lost", 0) for stats in buses.values()),
             "clean_exit": {str(i): self.agents[i].popen.returncode for i in sorted(self.agents)},
         }
         links = {}

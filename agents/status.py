@@ -133,6 +133,8 @@ def format_summary_table(summary: Mapping) -> str:
                 " / ".join(_fmt(transport.get(k), " ms", 3) for k in ("p50", "p95", "p99")),
             )
         )
+    if summary.get("transport_lost") is not None:
+        rows.append(("zenoh queue drops (all receivers)", _fmt(summary["transport_lost"])))
     if summary.get("guidance_loss_max") is not None:
         rows.append(
             ("worst follower guidance loss", _fmt(100 * summary["guidance_loss_max"], " %"))

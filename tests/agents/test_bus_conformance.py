@@ -31,10 +31,18 @@ def free_tcp_endpoint() -> str:
 
 
 class ZenohHarness:
-    """ZenohBus endpoints in client mode around one in-process router."""
+    """ZenohBus endpoints in client mode around one in-process router.
+
+    The endpoints use ``delivery="reliable"``: these tests check exact delivery and the loss
+    statistics of the netem models, which Zenoh's drop-on-congestion (the radio setting, whose
+    losses the receiver counts; see ``test_zenoh_bus``) would blur on a busy machine.
+    """
 
     name = "zenoh"
-    timeout_s = 10.0
+    #: the longest a wait may take in all, s
+    timeout_s = 20.0
+    #: a stream that brought nothing new for this long is taken as complete, s
+    quiet_s = 3.0
 
     def __init__(self, router_endpoint: str) -> None:
         self.router_endpoint = router_endpoint
@@ -54,6 +62,7 @@ class ZenohHarness:
                 mode="client",
                 link_spec=link_spec,
                 seed=seed,
+                delivery="reliable",
             )
             self.buses.append(bus)
             out[agent_id] = bus
@@ -66,30 +75,43 @@ class ZenohHarness:
     def publish(self, bus: Bus, key: str, payload: bytes) -> None:
         bus.publish(key, payload)
 
-    def collect(self, bus: Bus, done: Callable[[list[Delivery]], bool]) -> list[Delivery]:
+    def collect(
+        self, bus: Bus, done: Callable[[list[Delivery]], bool], quiet_s: float | None = None
+    ) -> list[Delivery]:
+        """Receive until ``done(got)`` holds, within ``timeout_s`` in all; with ``quiet_s``, also
+        stop once nothing new came for that long (a stream whose tail the link lost)."""
         got: list[Delivery] = []
-        deadline = time.monotonic() + self.timeout_s
-        while not done(got) and time.monotonic() < deadline:
+        start = last_change = time.monotonic()
+        while not done(got):
+            now = time.monotonic()
+            if now - start > self.timeout_s:
+                break
+            if quiet_s is not None and now - last_change > quiet_s:
+                break
             bus.wait(0.05)
             # late settle probes are not part of any test
-            got.extend(d for d in bus.receive(self.now()) if not d[0].endswith("/probe"))
+            new = [d for d in bus.receive(self.now()) if not d[0].endswith("/probe")]
+            if new or not _settled(bus):
+                last_change = time.monotonic()
+            got.extend(new)
         return got
 
     def stream(self, sender: Bus, key: str, payloads, receivers) -> dict[int, list[Delivery]]:
-        """Publish ``payloads`` and return what each receiver got once all reached it.
+        """Publish ``payloads`` and return what each receiver got.
 
-        Published in small chunks, each waited for, because a burst of express messages
-        outruns Zenoh's drop-on-congestion queues (a radio link never carries such a burst).
+        Published in chunks, each collected until every message of it has reached the
+        receiver's link (or the stream went quiet), so the test's loop never outruns the
+        receivers' queues (a radio link never carries such a burst).
         """
         got: dict[int, list[Delivery]] = {r.endpoint_id: [] for r in receivers}
-        chunk = 5
+        chunk = 10
         for start in range(0, len(payloads), chunk):
             for payload in payloads[start : start + chunk]:
                 sender.publish(key, payload)
             sent = min(start + chunk, len(payloads))
             for r in receivers:
                 done = self._offered_check(r, sender.endpoint_id, sent, got[r.endpoint_id])
-                got[r.endpoint_id].extend(self.collect(r, done))
+                got[r.endpoint_id].extend(self.collect(r, done, self.quiet_s))
         return got
 
     def _offered_check(self, bus, sender, n, before):

@@ -10,6 +10,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 
 def _wait_for_line(stream, marker: str, timeout_s: float) -> str:
     """Read stderr lines until one holds ``marker`` (bounded by ``timeout_s``)."""
@@ -28,6 +30,7 @@ def _wait_for_line(stream, marker: str, timeout_s: float) -> str:
     raise AssertionError(f"no {marker!r} line within {timeout_s} s: {''.join(seen)!r}")
 
 
+@pytest.mark.slow
 def test_sigterm_on_an_inproc_swarm_writes_the_summary_and_exits_143(tmp_path):
     out = tmp_path / "run"
     argv = ["swarm", "--inproc", "--agents", "2", "--duration", "900", "--out", str(out)]

@@ -14,6 +14,7 @@ from agents.bus_zenoh import (
     ZenohBusError,
     decode_attachment,
     encode_attachment,
+    seq_gap,
     zenoh_config,
 )
 from tests.agents.test_bus_conformance import free_tcp_endpoint
@@ -55,9 +56,10 @@ def _until(predicate):
         time.sleep(0.01)
 
 
-def test_attachment_round_trips_sender_and_publish_time():
-    assert decode_attachment(encode_attachment(7, 123456789)) == (7, 123456789)
-    assert decode_attachment(b"\x05") == (5, None)
+def test_attachment_round_trips_sender_publish_time_and_counter():
+    assert decode_attachment(encode_attachment(7, 123456789, 42)) == (7, 123456789, 42)
+    assert decode_attachment(encode_attachment(7, 1, 2**32 + 5)).seq == 5
+    assert decode_attachment(b"\x05") == (5, None, None)
     assert decode_attachment(b"") is None
     assert decode_attachment(b"\x01\x02") is None
     assert decode_attachment(None) is None
@@ -97,6 +99,79 @@ def test_wrongly_keyed_or_unattributed_samples_are_counted_and_dropped(router, s
         bus.close()
 
 
+def test_the_counter_gap_is_what_was_missed_with_wraparound():
+    assert seq_gap(4, 5) == 0
+    assert seq_gap(4, 9) == 4
+    assert seq_gap(2**32 - 1, 1) == 1
+    assert seq_gap(9, 4) < 0
+    assert seq_gap(5, 5) < 0
+
+
+def test_publications_missing_before_the_receiver_are_counted_from_the_counter(router, swarm):
+    bus = _bus(router, swarm, 1)
+    raw = zenoh.open(zenoh_config(mode="client", connect=[router[0]]))
+    try:
+        prefix = f"emberline/{swarm}/"
+        _until(lambda: _raw_probe(raw, prefix, bus))
+        before = dict(bus.stats)
+        # counters 0, 1, then 5 (2, 3, 4 lost upstream), 4 (late), 0 (the sender restarted), 1;
+        # BLOCK, so that these six themselves always arrive
+        sent = (0, 1, 5, 4, 0, 1)
+        for seq in sent:
+            raw.put(
+                prefix + "state/2",
+                b"%d" % seq,
+                attachment=encode_attachment(2, 0, seq),
+                congestion_control=zenoh.CongestionControl.BLOCK,
+            )
+        got = _poll(bus, lambda g: len(g) >= len(sent))
+        assert [p for k, _, p in got if k == "state/2"] == [b"%d" % q for q in sent]
+        delta = {k: bus.stats[k] - before[k] for k in before}
+        assert delta["transport_lost"] == 3
+        assert delta["transport_late"] == 1
+    finally:
+        raw.close()
+        bus.close()
+
+
+def _raw_probe(raw, prefix, bus) -> bool:
+    raw.put(prefix + "truth/2", b"probe", attachment=encode_attachment(2, 0))
+    bus.wait(0.05)
+    return bool(bus.receive(0.0))
+
+
+def test_radio_delivery_accounts_for_every_message_of_a_burst(router, swarm):
+    """Radio publishers drop when Zenoh's queue is full (a burst on a busy machine): whatever
+    arrives arrives in order, and every message before the last one received either arrived or
+    is counted as lost in transport."""
+    rx = _bus(router, swarm, 1)
+    tx = _bus(router, swarm, 2)
+    try:
+        _until(lambda: _probe(tx, rx))
+        rx.receive(0.0)
+        before = rx.stats["transport_lost"]
+        n = 1500
+        for i in range(n):  # one burst, as fast as the loop goes
+            tx.publish("state/2", i.to_bytes(4, "big"))
+        got: list[int] = []
+        last_change = start = time.monotonic()
+        while time.monotonic() - last_change < 1.0 and time.monotonic() - start < TIMEOUT_S:
+            rx.wait(0.05)
+            new = [int.from_bytes(p, "big") for k, _, p in rx.receive(0.0) if k == "state/2"]
+            if new:
+                last_change = time.monotonic()
+            got += new
+            if got and got[-1] == n - 1:
+                break
+        assert got, "nothing of the burst arrived"
+        assert got == sorted(set(got))
+        lost = rx.stats["transport_lost"] - before
+        assert len(got) + lost == got[-1] - got[0] + 1
+    finally:
+        tx.close()
+        rx.close()
+
+
 def test_peer_events_report_a_peer_joining_and_leaving(router, swarm):
     a = _bus(router, swarm, 0)
     events = []
@@ -122,7 +197,8 @@ def test_impairment_is_exactly_the_seeded_netem_link_of_that_sender_and_receiver
     spec = "ge:loss=0.3,burst=2;dup=0.1"
     seed = 1234
     rx = _bus(router, swarm, 5, link_spec=spec, seed=seed)
-    tx = _bus(router, swarm, 2)
+    # reliable: a message Zenoh dropped before the link would shift the link's random stream
+    tx = _bus(router, swarm, 2, delivery="reliable")
     try:
         _until(lambda: _probe(tx, rx))
         rx.receive(0.0)

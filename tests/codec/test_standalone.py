@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import codec
 
 ROOT = Path(codec.__file__).resolve().parent.parent
@@ -50,6 +52,7 @@ print("standalone ok", codec.__file__)
 """
 
 
+@pytest.mark.slow
 def test_codec_imports_and_round_trips_without_numpy_cv2_or_zenoh() -> None:
     result = subprocess.run(
         [sys.executable, "-I", "-c", f"import sys; sys.path.insert(0, {str(ROOT)!r})\n{SCRIPT}"],

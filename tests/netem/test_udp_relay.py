@@ -166,8 +166,12 @@ def test_zenoh_over_the_relay_sees_the_configured_loss():
         subscriber = server.declare_subscriber("netem/test", on_sample)
         endpoint = f"udp/127.0.0.1:{relay.address[1]}"
         client = zenoh.open(_zenoh_config(zenoh, connect=[endpoint]))
-        # express: one put, one datagram (no batching), so messages are lost independently
-        publisher = client.declare_publisher("netem/test", express=True)
+        # express: one put, one datagram (no batching), so messages are lost independently.
+        # BLOCK: the loop waits for Zenoh's transmit queue instead of Zenoh dropping what it
+        # cannot send yet, so every put reaches the relay and the loss seen is the relay's.
+        publisher = client.declare_publisher(
+            "netem/test", express=True, congestion_control=zenoh.CongestionControl.BLOCK
+        )
         assert wait_for(b"hello", publisher), "no route through the relay"
         for i in range(n):
             publisher.put(i.to_bytes(4, "big"))
@@ -175,6 +179,10 @@ def test_zenoh_over_the_relay_sees_the_configured_loss():
         with arrived:
             data = [p for p in seen if len(p) == 4]
         subscriber.undeclare()
+        # every put reached the relay (control datagrams ride along), so what is missing is
+        # what the relay dropped
+        ((_, to_server, _),) = relay.flows()
+        assert to_server.stats.offered >= n
     finally:
         if client is not None:
             client.close()

@@ -1,0 +1,19 @@
+"""Suite-wide settings: the time limit of tests marked ``slow``.
+
+Every test has a time limit (``timeout`` in ``pyproject.toml``), so that a stuck one fails with
+its stack instead of holding the suite. Tests marked ``slow`` start processes or fly whole
+missions: they get :data:`SLOW_TIMEOUT_S` unless they set their own ``@pytest.mark.timeout``.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+#: time limit of a ``slow`` test, s (a few times its duration on a loaded 2-core machine)
+SLOW_TIMEOUT_S = 240
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.get_closest_marker("slow") and not item.get_closest_marker("timeout"):
+            item.add_marker(pytest.mark.timeout(SLOW_TIMEOUT_S))
