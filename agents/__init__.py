@@ -1,7 +1,25 @@
-"""Agents: sans-I/O leader/follower logic, the mission state machine, transports and the CLI.
+"""Agents: the sans-I/O agent — what one UAV decides, given events and the time.
 
-The public names below load on first use (PEP 562), so that ``import agents`` — and with it
-``emberline --help`` — does not pull in OpenCV or Zenoh until something needs them.
+=========================  ====================================================================
+``agents.agent``           ``Agent.handle(event, now_s) -> actions``: the facade
+``agents.params``          ``AgentParams``: one agent's fixed parameters
+``agents.events``          the events an agent takes and the actions it returns
+``agents.statemachine``    the mission state machine (paper, Appendix B) as one table
+``agents.leader``          the leader's duty: tangent_follow, guidance, ε scheduling
+``agents.follower``        the follower's duty: formation on the received guidance
+``agents.formation``       offset and perimeter-slot formations, collision buffers
+``agents.tangent``         ``tangent_follow`` along a perimeter
+``agents.budget``          ε scheduling: polylines fitted to the guidance byte budget
+``agents.election``        leader reselection by score and term
+``agents.health``          the health score that triggers a handover
+``agents.nav``             the navigation filter with inertial fallback
+``agents.replay``          the per-sender replay window, timestamp and sequence arithmetic
+=========================  ====================================================================
+
+Agents import ``codec``, ``pipeline``'s simplification, numpy and the standard library; never
+``zenoh``, ``sim``, threads, sockets or a clock (import-linter contracts in ``pyproject.toml``
+and ``tests/test_layers.py`` hold them to it). ``swarm`` runs them on a clock.
+Names load on first use (PEP 562).
 """
 
 from __future__ import annotations
@@ -11,28 +29,16 @@ from typing import Any
 
 #: public name -> module that defines it
 _EXPORTS: dict[str, str] = {
-    "Bus": "agents.bus",
-    "BusClosedError": "agents.bus",
-    "MemoryBus": "agents.bus_memory",
-    "MemoryNetwork": "agents.bus_memory",
-    "ZenohBus": "agents.bus_zenoh",
-    "ZenohBusError": "agents.bus_zenoh",
-    "AgentConfig": "agents.runtime",
-    "AgentRuntime": "agents.runtime",
-    "ConfigError": "agents.runtime",
-    "StepOutput": "agents.runtime",
-    "MissionConfig": "agents.inproc",
-    "MissionError": "agents.inproc",
-    "run_mission": "agents.inproc",
+    "Agent": "agents.agent",
+    "AgentParams": "agents.params",
     "MissionStateMachine": "agents.statemachine",
+    "Mode": "agents.statemachine",
     "TRANSITIONS": "agents.statemachine",
     "ElectionConfig": "agents.election",
     "Leadership": "agents.election",
     "rank_candidates": "agents.election",
-    "summarize": "agents.report",
-    "write_outputs": "agents.report",
-    "enu_to_wgs84": "agents.ground",
-    "wgs84_to_enu": "agents.ground",
+    "NavFilter": "agents.nav",
+    "ReplayWindow": "agents.replay",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -8,7 +8,7 @@ comparison isolates the coding:
 
 * ``emberline``: our Guidance frame (31 fixed bytes incl. CRC) and its polyline payload
   (count byte + bit stream);
-* ``twkb``: a small TWKB LineString encoder (`agents.cli_demo.twkb_linestring`: type and
+* ``twkb``: a small TWKB LineString encoder (`codec.demo.twkb_linestring`: type and
   metadata bytes, varint point count, zigzag varint deltas), fed the same cells; and
   ``twkbD``, the same encoder at the coarsest *decimal* precision (TWKB's own kind) whose
   error bound is no worse than ours, 10^-p <= GSD;
@@ -37,7 +37,7 @@ import numpy as np
 import polyline as gpolyline
 
 import codec
-from agents.cli_demo import (
+from codec.demo import (
     MAVLINK_BYTES_PER_VERTEX,
     decimal_cells,
     geojson_linestring,

@@ -49,7 +49,7 @@ def _raw_subscriber(endpoint: str, count: int) -> int:
     """Child process: receive ``count`` samples, print their latencies (ms) as JSON."""
     import zenoh
 
-    from agents.bus_zenoh import zenoh_config
+    from transport.zenoh_config import zenoh_config
 
     lat: list[float] = []
     with zenoh.open(zenoh_config(mode="client", connect=[endpoint])) as session:
@@ -80,7 +80,8 @@ def _raw_subscriber(endpoint: str, count: int) -> int:
 
 def _bus_subscriber(endpoint: str, agent_id: int) -> int:
     """Child process: an idle agent loop on a ZenohBus (no runtime); print its latencies."""
-    from agents.bus_zenoh import RADIO_SUBSCRIPTIONS, ZenohBus
+    from transport.zenoh_bus import ZenohBus
+    from transport.zenoh_config import RADIO_SUBSCRIPTIONS
 
     stop = threading.Event()
     bus = ZenohBus(
@@ -113,13 +114,13 @@ def measure_baseline(
     import psutil
     import zenoh
 
-    from agents.bus_zenoh import encode_attachment, zenoh_config
-    from agents.launcher import free_tcp_endpoint
+    from swarm.launcher import free_tcp_endpoint
+    from transport.zenoh_config import encode_attachment, zenoh_config
 
     endpoint = free_tcp_endpoint()
     count = int(rate_hz * duration_s)
     router = subprocess.Popen(
-        [sys.executable, "-m", "agents.cli", "router", "--listen", endpoint],
+        [sys.executable, "-m", "emberline", "router", "--listen", endpoint],
         stdout=subprocess.PIPE,
         start_new_session=True,
     )
@@ -156,7 +157,7 @@ def measure_baseline(
             cpu0 = [sum(p.cpu_times()[:2]) for p in procs]
             t0 = time.monotonic()
             if kind == "bus":
-                from agents.bus_zenoh import ZenohBus
+                from transport.zenoh_bus import ZenohBus
 
                 bus = ZenohBus(0, "bench", connect=[endpoint], mode="client")
             for k in range(count):
@@ -202,7 +203,7 @@ def measure_baseline(
 def measure_swarm(n_agents: int, duration_s: float, scenario: str, mode: str = "client") -> dict:
     import psutil
 
-    from agents.launcher import SwarmLauncher, SwarmOptions
+    from swarm.launcher import SwarmLauncher, SwarmOptions
 
     out = tempfile.mkdtemp(prefix=f"transport-bench-{n_agents}-")
     launcher = SwarmLauncher(

@@ -1,11 +1,9 @@
-"""Local ENU metres → WGS84 longitude/latitude, for writing GeoJSON (RFC 7946).
+"""Local ENU metres ↔ WGS84, for what people and their tools read (GeoJSON, KML, the ground
+bridge): one implementation, on ``pymap3d`` (exact ENU → ECEF → geodetic on the WGS84
+ellipsoid, numpy-vectorised; no flat-earth shortcut, so any offset is exact).
 
-The exact route: ENU offsets are rotated into ECEF at the origin, added to the origin's ECEF
-position and converted back to geodetic coordinates (Bowring's closed form, refined by a few
-fixed-point steps; sub-millimetre anywhere on Earth). No approximation of a flat earth is made,
-so the result is exact for any offset, not only over a few kilometres.
-
-Pure numpy; no dependency on the rest of the project.
+Agents work in a local ENU frame in metres about a mission origin; only outputs for people
+convert, through :func:`enu_to_wgs84` and back through :func:`wgs84_to_enu`.
 """
 
 from __future__ import annotations
@@ -14,15 +12,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pymap3d
 
-__all__ = ["GeoOrigin", "enu_to_wgs84"]
-
-# WGS84 ellipsoid
-_A_M = 6378137.0
-_F = 1.0 / 298.257223563
-_E2 = _F * (2.0 - _F)
-_B_M = _A_M * (1.0 - _F)
-_EP2 = _E2 / (1.0 - _E2)
+__all__ = ["GeoOrigin", "enu_to_wgs84", "parse_origin", "wgs84_to_enu"]
 
 
 @dataclass(frozen=True)
@@ -51,19 +43,38 @@ class GeoOrigin:
             raise ValueError(f"origin lon_deg must be in [-180, 180], got {self.lon_deg}")
 
 
-def _geodetic_to_ecef(lat: float, lon: float, h: float) -> np.ndarray:
-    n = _A_M / math.sqrt(1.0 - _E2 * math.sin(lat) ** 2)
-    return np.array(
-        [
-            (n + h) * math.cos(lat) * math.cos(lon),
-            (n + h) * math.cos(lat) * math.sin(lon),
-            (n * (1.0 - _E2) + h) * math.sin(lat),
-        ]
-    )
+def parse_origin(text: str) -> GeoOrigin:
+    """``"LAT,LON[,ALT]"`` (degrees, degrees, metres) → :class:`GeoOrigin`; ValueError names
+    the bad part."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) not in (2, 3):
+        raise ValueError(f"want LAT,LON,ALT, got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"want three numbers LAT,LON,ALT, got {text!r}") from None
+    lat, lon = values[0], values[1]
+    alt = values[2] if len(values) == 3 else 0.0
+    if not -90.0 <= lat <= 90.0:
+        raise ValueError(f"latitude {lat} is outside [-90, 90]")
+    if not -180.0 <= lon <= 180.0:
+        raise ValueError(f"longitude {lon} is outside [-180, 180]")
+    if not math.isfinite(alt):
+        raise ValueError(f"altitude {alt} is not finite")
+    return GeoOrigin(lat, lon, alt)
+
+
+def _columns3(points: np.ndarray, name: str) -> np.ndarray:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] not in (2, 3):
+        raise ValueError(f"{name} must have shape (N, 2) or (N, 3), got {p.shape}")
+    if p.shape[1] == 2:
+        p = np.column_stack([p, np.zeros(len(p))])
+    return p
 
 
 def enu_to_wgs84(origin: GeoOrigin, enu_m: np.ndarray) -> np.ndarray:
-    """Convert local ENU points to WGS84 ``(lon_deg, lat_deg, h_m)``.
+    """Local ENU points → WGS84 ``(lon_deg, lat_deg, h_m)``.
 
     Parameters
     ----------
@@ -78,33 +89,20 @@ def enu_to_wgs84(origin: GeoOrigin, enu_m: np.ndarray) -> np.ndarray:
         Longitude (deg, in (-180, 180]), latitude (deg) and ellipsoidal height (m), in that
         order (GeoJSON's lon, lat order).
     """
-    p = np.asarray(enu_m, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] not in (2, 3):
-        raise ValueError(f"enu_m must have shape (N, 2) or (N, 3), got {p.shape}")
-    if p.shape[1] == 2:
-        p = np.column_stack([p, np.zeros(len(p))])
-    lat0, lon0 = math.radians(origin.lat_deg), math.radians(origin.lon_deg)
-    sl, cl = math.sin(lat0), math.cos(lat0)
-    so, co = math.sin(lon0), math.cos(lon0)
-    # columns: the east, north and up unit vectors in ECEF
-    rot = np.array([[-so, -sl * co, cl * co], [co, -sl * so, cl * so], [0.0, cl, sl]])
-    ecef = _geodetic_to_ecef(lat0, lon0, origin.alt_m) + p @ rot.T
-    x, y, z = ecef[:, 0], ecef[:, 1], ecef[:, 2]
-    lon = np.arctan2(y, x)
-    r = np.hypot(x, y)
-    # Bowring's initial guess, then fixed-point refinement of the latitude
-    beta = np.arctan2(z * _A_M, r * _B_M)
-    lat = np.arctan2(z + _EP2 * _B_M * np.sin(beta) ** 3, r - _E2 * _A_M * np.cos(beta) ** 3)
-    for _ in range(3):
-        n = _A_M / np.sqrt(1.0 - _E2 * np.sin(lat) ** 2)
-        h = np.where(
-            np.abs(np.cos(lat)) > 1e-9,
-            r / np.maximum(np.cos(lat), 1e-300) - n,
-            np.abs(z) - _B_M,
-        )
-        lat = np.arctan2(z, r * (1.0 - _E2 * n / (n + h)))
-    n = _A_M / np.sqrt(1.0 - _E2 * np.sin(lat) ** 2)
-    h = np.where(
-        np.abs(np.cos(lat)) > 1e-9, r / np.maximum(np.cos(lat), 1e-300) - n, np.abs(z) - _B_M
+    p = _columns3(enu_m, "enu_m")
+    lat, lon, h = pymap3d.enu2geodetic(
+        p[:, 0], p[:, 1], p[:, 2], origin.lat_deg, origin.lon_deg, origin.alt_m
     )
-    return np.column_stack([np.degrees(lon), np.degrees(lat), h])
+    lon = (np.asarray(lon) + 180.0) % 360.0 - 180.0
+    lon = np.where(lon == -180.0, 180.0, lon)
+    return np.column_stack([lon, np.asarray(lat), np.asarray(h)])
+
+
+def wgs84_to_enu(origin: GeoOrigin, lon_lat_h: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`enu_to_wgs84`: ``(lon_deg, lat_deg[, h_m])`` rows → ENU metres
+    ``(e, n, u)`` about ``origin`` (h = 0 when only two columns)."""
+    p = _columns3(lon_lat_h, "lon_lat_h")
+    e, n, u = pymap3d.geodetic2enu(
+        p[:, 1], p[:, 0], p[:, 2], origin.lat_deg, origin.lon_deg, origin.alt_m
+    )
+    return np.column_stack([np.asarray(e), np.asarray(n), np.asarray(u)])

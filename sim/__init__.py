@@ -20,56 +20,63 @@ Typical use::
     rig = sim.SensorRig(world, seed=1)
     x, y = scn.team_start_xy_m
     frame = rig.render(CameraPose(x, y, scn.leader_alt_m, yaw_rad=scn.wind_dir_rad), t_s=0.0)
+
+Names load on first use (PEP 562): ``import sim`` or ``from sim.scenarios import SCENARIOS``
+does not import OpenCV until a world or a sensor is built.
 """
 
 from __future__ import annotations
 
-from .fire import NEVER_S, Ignition, arrival_time_s, ignitions, spread_rate_mps
-from .nav import GRAVITY_MPS2, Gnss, GnssFix, GnssStatus, Imu, ImuParams, ImuSample
-from .scenarios import (
-    SCENARIO_DOCS,
-    SCENARIOS,
-    Scenario,
-    ScenarioError,
-    length_to_breadth,
-    parse_override,
-    scenario,
-)
-from .sensors import COUNTS_GAIN_K, COUNTS_OFFSET_K, FramePair, SensorRig
-from .vehicle import VehicleLimits, VehicleState, altitude_hold_vz, step_vehicle
-from .world import BURNED, BURNING, MODEL_VERSION, UNBURNED, World
+import importlib
+from typing import Any
 
-__all__ = [
-    "BURNED",
-    "BURNING",
-    "COUNTS_GAIN_K",
-    "COUNTS_OFFSET_K",
-    "GRAVITY_MPS2",
-    "MODEL_VERSION",
-    "NEVER_S",
-    "SCENARIOS",
-    "SCENARIO_DOCS",
-    "UNBURNED",
-    "FramePair",
-    "Gnss",
-    "GnssFix",
-    "GnssStatus",
-    "Ignition",
-    "Imu",
-    "ImuParams",
-    "ImuSample",
-    "Scenario",
-    "ScenarioError",
-    "SensorRig",
-    "VehicleLimits",
-    "VehicleState",
-    "World",
-    "altitude_hold_vz",
-    "arrival_time_s",
-    "ignitions",
-    "length_to_breadth",
-    "parse_override",
-    "scenario",
-    "spread_rate_mps",
-    "step_vehicle",
-]
+#: public name -> module that defines it
+_EXPORTS: dict[str, str] = {
+    "NEVER_S": "sim.fire",
+    "Ignition": "sim.fire",
+    "arrival_time_s": "sim.fire",
+    "ignitions": "sim.fire",
+    "spread_rate_mps": "sim.fire",
+    "GRAVITY_MPS2": "sim.nav",
+    "Gnss": "sim.nav",
+    "GnssFix": "sim.nav",
+    "GnssStatus": "sim.nav",
+    "Imu": "sim.nav",
+    "ImuParams": "sim.nav",
+    "ImuSample": "sim.nav",
+    "SCENARIO_DOCS": "sim.scenarios",
+    "SCENARIOS": "sim.scenarios",
+    "Scenario": "sim.scenarios",
+    "ScenarioError": "sim.scenarios",
+    "length_to_breadth": "sim.scenarios",
+    "parse_override": "sim.scenarios",
+    "scenario": "sim.scenarios",
+    "COUNTS_GAIN_K": "sim.sensors",
+    "COUNTS_OFFSET_K": "sim.sensors",
+    "FramePair": "sim.sensors",
+    "SensorRig": "sim.sensors",
+    "VehicleLimits": "sim.vehicle",
+    "VehicleState": "sim.vehicle",
+    "altitude_hold_vz": "sim.vehicle",
+    "step_vehicle": "sim.vehicle",
+    "BURNED": "sim.world",
+    "BURNING": "sim.world",
+    "MODEL_VERSION": "sim.world",
+    "UNBURNED": "sim.world",
+    "World": "sim.world",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module_name = _EXPORTS.get(name)
+    if module_name is None:
+        raise AttributeError(f"module 'sim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module_name), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -8,7 +8,8 @@ import numpy as np
 
 import codec
 from agents import events as ev
-from agents.agent import Agent, AgentParams
+from agents.agent import Agent
+from agents.params import AgentParams
 
 
 def test_leader_is_propagated_along_the_received_perimeter_through_a_gap():

@@ -9,7 +9,8 @@ import numpy as np
 
 import codec
 from agents import events as ev
-from agents.agent import Agent, AgentParams
+from agents.agent import Agent
+from agents.params import AgentParams
 
 
 def _nav(t_s, vx=0.0, vy=0.0):

@@ -23,6 +23,6 @@ def test_an_unknown_name_is_an_attribute_error() -> None:
 
 
 def test_importing_the_package_loads_neither_zenoh_nor_opencv() -> None:
-    code = "import sys, agents, agents.cli; print('zenoh' in sys.modules, 'cv2' in sys.modules)"
+    code = "import sys, agents, emberline.cli; print('zenoh' in sys.modules, 'cv2' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]

@@ -84,7 +84,8 @@ def test_timestamps_wrap_at_32_bits():
 
 
 def test_agents_unwrap_a_wrapped_stamp_to_the_nearest_mission_time():
-    from agents.agent import Agent, AgentParams
+    from agents.agent import Agent
+    from agents.params import AgentParams
     from agents.replay import TS_MOD
 
     agent = Agent(AgentParams(agent_id=0, n_agents=1))

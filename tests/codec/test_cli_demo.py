@@ -8,11 +8,11 @@ import io
 import pytest
 
 import codec
-from agents.cli_demo import (
+from codec.cli import register
+from codec.demo import (
     decimal_cells,
     demo_front,
     grid_cells,
-    register,
     run_demo,
     twkb_linestring,
 )

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from agents.cli import main
+from emberline.cli import main
 
 from .synthetic import make_frame
 

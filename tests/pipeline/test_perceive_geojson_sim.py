@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from agents.cli import main
+from emberline.cli import main
 
 
 def test_geojson_from_sim_frames_lies_inside_the_wgs84_footprint(tmp_path, capsys):

@@ -8,7 +8,7 @@ import pytest
 
 sim = pytest.importorskip("sim")
 
-from agents.cli import main  # noqa: E402
+from emberline.cli import main  # noqa: E402
 from pipeline import Pipeline, metrics  # noqa: E402
 from pipeline.camera import CameraPose  # noqa: E402
 

@@ -7,7 +7,7 @@ import json
 import cv2
 import numpy as np
 
-from agents.cli import main
+from emberline.cli import main
 
 
 def test_snapshot_writes_four_pictures(tmp_path, capsys):

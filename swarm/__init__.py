@@ -1,0 +1,62 @@
+"""Swarm: one agent on a clock, agent processes, the in-process runner, the launcher, the report.
+
+=========================  ====================================================================
+``swarm.config``           ``AgentConfig`` (one agent's mission settings), limits, start layout
+``swarm.runtime``          ``AgentRuntime``: an agent with its airframe, sensors and codec,
+                           stepped at ``now_s``
+``swarm.camera``           the leader's camera duty: sim frames through the pipeline
+``swarm.telemetry``        truth records (out of band) and physics advance
+``swarm.process``          ``emberline agent``: one runtime on a Zenoh bus, wall-clock time
+``swarm.inproc``           ``run_mission``: every runtime on a ``MemoryNetwork``, simulated time
+``swarm.launcher``         ``emberline swarm``: router + N agent processes, watched and stopped
+``swarm.records``          truth.jsonl / events.jsonl streamed as they arrive
+``swarm.report``           ``summarize``: summary.json from truth records
+``swarm.figures``          the report's figures: formation, separation, handovers, jitter
+``swarm.tracks``           truth records as per-agent tracks
+``swarm.perimeter_figures`` perimeter IoU, length and jitter against the sim's truth
+``swarm.plot``             tracks.png
+``swarm.status``           the live status line and the summary table
+``swarm.options``          the mission options shared by ``swarm``, ``agent`` and ``trials``
+``swarm.cli``              registers ``emberline swarm`` and ``emberline agent``
+=========================  ====================================================================
+
+Nothing here decides what an agent decides (that is ``agents``); this package runs agents on a
+clock, on a bus from ``transport``, in a world from ``sim``, and measures them.
+Names load on first use (PEP 562).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+#: public name -> module that defines it
+_EXPORTS: dict[str, str] = {
+    "AgentConfig": "swarm.config",
+    "ConfigError": "swarm.config",
+    "AgentRuntime": "swarm.runtime",
+    "StepOutput": "swarm.runtime",
+    "MissionConfig": "swarm.inproc",
+    "MissionError": "swarm.inproc",
+    "run_mission": "swarm.inproc",
+    "SwarmLauncher": "swarm.launcher",
+    "SwarmOptions": "swarm.launcher",
+    "LaunchError": "swarm.launcher",
+    "summarize": "swarm.report",
+    "write_outputs": "swarm.report",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module_name = _EXPORTS.get(name)
+    if module_name is None:
+        raise AttributeError(f"module 'swarm' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module_name), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,0 +1,355 @@
+"""``emberline swarm`` and ``emberline agent``: a mission, and one agent process of a team.
+
+Registration is cheap; Zenoh, the sim and the pipeline are imported inside the handlers.
+
+Authentication: ``--key-file PATH`` names the swarm's shared secret (``codec.keys`` says what
+the file holds). Every frame then carries the codec's key id and HMAC tag, and frames that
+fail it are dropped as malformed. The launcher passes the path (never the secret) to its
+agents.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from sim.options import check_scenario
+from sim.scenarios import ScenarioError
+from swarm.options import add_mission_options, check_out_dir, link_text, mission_fields
+from transport.options import (
+    OptionError,
+    add_key_file_option,
+    check_endpoints,
+    error,
+    key_from_args,
+    positive,
+)
+
+__all__ = ["EPOCH_WINDOW_S", "check_epoch", "output_paths", "register"]
+
+#: How far from now an ``agent --epoch`` may lie, s (a mistyped or 1970 epoch is refused).
+EPOCH_WINDOW_S = 86400.0
+
+
+def check_epoch(epoch_unix_s: float, now_unix_s: float) -> None:
+    """OptionError unless the epoch lies within a day of now."""
+    if not math.isfinite(epoch_unix_s) or abs(epoch_unix_s - now_unix_s) > EPOCH_WINDOW_S:
+        raise OptionError(
+            f"--epoch {epoch_unix_s:g} is more than a day from now ({now_unix_s:.0f}); "
+            "give the Unix time of mission t=0, or '-' to read it from stdin"
+        )
+
+
+def register(subparsers) -> None:
+    """Add the swarm and agent subcommands."""
+    p = subparsers.add_parser(
+        "swarm",
+        help="run a mission: a Zenoh router and N agent processes (or --inproc on simulated time)",
+        description="Start a Zenoh router and N agent processes (agent 0 leads) on wall-clock "
+        "time, show a live status line, stop cleanly, write DIR/summary.json, DIR/events.jsonl, "
+        "DIR/tracks.png, DIR/truth.jsonl and DIR/logs/. With --inproc no router or process is "
+        "started: every agent runs in this process on an in-memory radio network on simulated "
+        "time, faster than real time, and writes the same summary.json, events.jsonl and "
+        "tracks.png. Example: emberline swarm --agents 4 --scenario calm --duration 30 --inproc",
+    )
+    p.add_argument(
+        "--agents", type=int, default=4, help="number of agents, the leader included (default: 4)"
+    )
+    add_mission_options(p)
+    p.add_argument(
+        "--duration", type=positive, default=60.0, help="mission length, s (default: 60)"
+    )
+    p.add_argument(
+        "--kill-leader-at",
+        type=float,
+        default=None,
+        help="SIGKILL the current leader at this mission time, s",
+    )
+    p.add_argument(
+        "--inproc",
+        action="store_true",
+        help="run every agent in this process on simulated time (MemoryNetwork)",
+    )
+    p.add_argument("--out", default=None, help="output directory (default: runs/swarm-<time>)")
+    add_key_file_option(p)
+    p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.set_defaults(func=_swarm)
+
+    p = subparsers.add_parser(
+        "agent",
+        help="run one agent process against a Zenoh router or peers",
+        description="Run one UAV agent (its own sim world, vehicle, sensors and agent logic) "
+        "that talks to the rest of the team over Zenoh, for a team spread over several hosts or "
+        "started by hand; every agent of a team must be given the same --agents, --scenario, "
+        "--seed and --epoch. Example: emberline agent --id 1 --agents 3 --connect "
+        "tcp/127.0.0.1:7447 --epoch $(($(date +%s) + 10))",
+    )
+    p.add_argument(
+        "--id", type=int, required=True, help="this agent's id, 0..N-1 (0 starts as leader)"
+    )
+    p.add_argument("--agents", type=int, required=True, help="team size N")
+    p.add_argument(
+        "--swarm",
+        default="emberline",
+        help="swarm name: keys live under emberline/<swarm>/ (default: %(default)s)",
+    )
+    p.add_argument(
+        "--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)"
+    )
+    p.add_argument(
+        "--listen", action="append", default=[], help="Zenoh endpoint to listen on (peer mode)"
+    )
+    p.add_argument(
+        "--mode",
+        choices=("client", "peer"),
+        default="client",
+        help="Zenoh session mode (default: client)",
+    )
+    p.add_argument(
+        "--epoch",
+        default="-",
+        help="Unix time of mission t=0; '-' prints 'ready' and reads it from stdin (default: -)",
+    )
+    p.add_argument(
+        "--duration",
+        type=positive,
+        default=None,
+        help="stop by itself at this mission time, s (default: run until SIGTERM or Ctrl-C)",
+    )
+    add_mission_options(p)
+    p.add_argument(
+        "--warm-perception",
+        choices=("all", "leader", "none"),
+        default="leader",
+        help="build the perception pipeline before t=0 in every agent (fast handover, "
+        "~140 MB each), only in the starting leader (default), or not at all",
+    )
+    add_key_file_option(p)
+    p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
+    p.set_defaults(func=_agent)
+
+
+# -- handlers -----------------------------------------------------------------------------
+
+
+def _swarm(args) -> int:
+    try:
+        if not 1 <= args.agents <= 254:
+            raise OptionError(f"--agents must be in 1..254, got {args.agents}")
+        if args.kill_leader_at is not None and not 0 <= args.kill_leader_at <= args.duration:
+            raise OptionError(
+                f"--kill-leader-at {args.kill_leader_at} is outside [0, --duration {args.duration}]"
+            )
+        if args.kill_leader_at is not None and args.agents < 2:
+            raise OptionError("--kill-leader-at needs at least 2 agents")
+        link = link_text(args)
+        check_scenario(args.scenario)
+        key = key_from_args(args)
+        if args.out is not None:
+            check_out_dir(args.out)
+    except (OptionError, ScenarioError) as exc:
+        return error("swarm", str(exc))
+    interrupted = _Interrupts()
+    with interrupted:
+        return _swarm_run(args, link, key, interrupted)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that both stop the mission the same way."""
+
+
+class _Interrupts:
+    """While active, SIGTERM raises ``_Terminated`` (once: a second one during the clean
+    shutdown is ignored); ``code`` is the exit status an interruption should give."""
+
+    def __init__(self) -> None:
+        self.code = 130
+        self._previous = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._on_term)
+        return self
+
+    def _on_term(self, signum, frame) -> None:
+        import signal
+
+        self.code = 128 + signum
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise _Terminated()
+
+    def interrupted(self, exc: BaseException) -> int:
+        if isinstance(exc, _Terminated):
+            self.code = 143
+        return self.code
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+
+def _swarm_run(args, link, key, interrupts: _Interrupts) -> int:
+    if args.inproc:
+        try:
+            summary = _run_inproc(args, link, key)
+        except KeyboardInterrupt as exc:  # before the mission loop started: nothing recorded
+            print("\nemberline swarm: interrupted; nothing was recorded yet", file=sys.stderr)
+            return interrupts.interrupted(exc)
+        if summary.get("interrupted_at_s") is not None:
+            print(
+                f"\nemberline swarm: interrupted at t={summary['interrupted_at_s']:.1f} s; "
+                "wrote what was recorded",
+                file=sys.stderr,
+            )
+            _print_summary(summary, args.out)
+            return interrupts.code
+    else:
+        from swarm.launcher import LaunchError, SwarmLauncher, SwarmOptions
+
+        opts = SwarmOptions(
+            **mission_fields(args),
+            link=link,
+            key_file=None if key is None else str(Path(args.key_file).resolve()),
+        )
+        status = None if args.quiet else _status_printer()
+        launcher = SwarmLauncher(opts, status=status)
+        try:
+            summary = launcher.run()
+        except LaunchError as exc:
+            return error("swarm", str(exc))
+        except KeyboardInterrupt as exc:
+            code = interrupts.interrupted(exc)
+            launcher.stop()
+            print("\nemberline swarm: interrupted; writing what was recorded", file=sys.stderr)
+            if not launcher.truth_log.count:
+                print("emberline swarm: nothing was recorded yet", file=sys.stderr)
+                return code
+            summary = launcher.finish()
+            _print_summary(summary, launcher.out_dir)
+            return code
+        finally:
+            if status is not None:
+                status.end()
+        args.out = str(launcher.out_dir)
+    _print_summary(summary, args.out)
+    return 0
+
+
+def _run_inproc(args, link, key=None):
+    import time
+
+    from swarm.inproc import MissionConfig, run_mission
+
+    if args.out is None:
+        args.out = f"runs/swarm-inproc-{time.strftime('%Y%m%d-%H%M%S')}"
+    config = MissionConfig(**mission_fields(args), link_spec=link, key=key)
+    status = None if args.quiet else _status_printer()
+
+    def progress(st: dict) -> None:
+        from swarm.status import format_status
+
+        latest = {a["id"]: a for a in st["agents"] if a.get("alive")}
+        dead = [a["id"] for a in st["agents"] if not a.get("alive")]
+        status(format_status(st["t_s"], st["duration_s"], latest, args.agents, dead))
+
+    try:
+        return run_mission(config, progress=progress if status else None)
+    finally:
+        if status is not None:
+            status.end()
+
+
+class _status_printer:  # lower-case: it is used like a function
+    """Rewrites one stderr line on a terminal; prints a line every few seconds otherwise."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.count = 0
+
+    def __call__(self, line: str) -> None:
+        self.count += 1
+        if self.tty:
+            print("\r" + line + "\x1b[K", end="", file=sys.stderr, flush=True)
+        elif self.count % 10 == 1:
+            print(line, file=sys.stderr, flush=True)
+
+    def end(self) -> None:
+        if self.tty and self.count:
+            print(file=sys.stderr)
+
+
+def _print_summary(summary: dict, out_dir) -> None:
+    from swarm.status import format_summary_table
+
+    print(format_summary_table(summary))
+    print("outputs: " + ", ".join(output_paths(out_dir)))
+
+
+def output_paths(out_dir) -> list[str]:
+    """Full paths of the files a mission wrote in ``out_dir`` (directories end in ``/``), in
+    the order summary.json, events.jsonl, tracks.png, truth.jsonl, logs/."""
+    out = Path(out_dir).resolve()
+    paths = []
+    for name in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl", "logs"):
+        path = out / name
+        if path.is_dir():
+            paths.append(f"{path}/")
+        elif path.exists():
+            paths.append(str(path))
+    return paths
+
+
+def _agent(args) -> int:
+    from swarm.process import AgentProcessOptions, run_agent
+    from transport.zenoh_config import ZenohBusError
+
+    try:
+        if not 1 <= args.agents <= 254:
+            raise OptionError(f"--agents must be in 1..254, got {args.agents}")
+        if not 0 <= args.id < args.agents:
+            raise OptionError(f"--id must be in 0..{args.agents - 1}, got {args.id}")
+        if not args.connect and not args.listen:
+            raise OptionError("give at least one --connect (or --listen) endpoint")
+        epoch = None
+        if args.epoch != "-":
+            try:
+                epoch = float(args.epoch)
+            except ValueError:
+                raise OptionError(
+                    f"--epoch must be Unix seconds or '-', got {args.epoch!r}"
+                ) from None
+            import time
+
+            check_epoch(epoch, time.time())
+        check_endpoints("--connect", args.connect)
+        check_endpoints("--listen", args.listen)
+        link = link_text(args)
+        check_scenario(args.scenario)
+        key = key_from_args(args)
+    except (OptionError, ScenarioError) as exc:
+        return error("agent", str(exc))
+    opts = AgentProcessOptions(
+        agent_id=args.id,
+        n_agents=args.agents,
+        swarm=args.swarm,
+        connect=tuple(args.connect),
+        listen=tuple(args.listen),
+        mode=args.mode,
+        **mission_fields(args, team=False),
+        epoch_unix_s=epoch,
+        link=link,
+        duration_s=args.duration,
+        parent_pid=args.parent_pid,
+        warm_perception=args.warm_perception,
+        key=key,
+    )
+    try:
+        return run_agent(opts)
+    except ZenohBusError as exc:
+        return error("agent", str(exc))

@@ -1,0 +1,274 @@
+"""Run a whole mission in one process on simulated time, faster than real time.
+
+``run_mission(MissionConfig(...))`` builds N ``AgentRuntime`` objects on one ``MemoryNetwork``
+and steps them on a fixed simulated-time grid (the physics rate). Within one instant the
+runner delivers what was just published and lets the receivers react at the same instant
+(a few passes at most), so the in-memory bus adds no latency of its own: latency, loss and
+jitter come only from the ``netem`` link spec. Truth telemetry is collected directly from
+every runtime's output (it is out-of-band and never impaired).
+
+Killing the leader at ``kill_leader_at_s`` stops stepping the agent that leads at that time
+and closes its endpoint, which (with ``liveliness=True``) the others see as a liveliness loss,
+as Zenoh would report it.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+from swarm.config import AgentConfig
+from swarm.report import summarize, write_outputs
+from swarm.runtime import AgentRuntime
+from transport.memory import MemoryNetwork
+
+__all__ = ["MissionConfig", "MissionError", "run_mission"]
+
+
+class MissionError(ValueError):
+    """A MissionConfig field is out of range (the message names it)."""
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """One mission: team, scenario, radio, timing. Every agent gets the same AgentConfig
+    except its id (plus ``per_agent`` overrides, e.g. a battery drop for one agent)."""
+
+    n_agents: int = 4
+    scenario: str = "wind-driven"
+    seed: int = 0
+    duration_s: float = 60.0
+    kill_leader_at_s: float | None = None
+    link_spec: object | None = None  # netem.LinkSpec, a spec string, or None (perfect)
+    guidance_hz: float = 2.0
+    beacon_hz: float = 5.0
+    formation: str = "offset"
+    out_dir: str | None = None
+    camera_hz: float = 9.0
+    byte_budget: int = 250
+    key: object | None = None
+    swarm: str = "inproc"
+    liveliness: bool = True
+    physics_hz: float = 25.0
+    tau_max_s: float = 30.0
+    pipeline_mode: str = "fusion"
+    scenario_overrides: tuple[tuple[str, object], ...] = ()
+    agent_overrides: tuple[tuple[str, object], ...] = ()
+    per_agent: tuple[tuple[int, tuple[tuple[str, object], ...]], ...] = ()
+    progress_every_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.n_agents <= 254:
+            raise MissionError(f"MissionConfig.n_agents={self.n_agents} must be in 1..254")
+        if not self.duration_s > 0:
+            raise MissionError(f"MissionConfig.duration_s={self.duration_s} must be > 0")
+        if self.kill_leader_at_s is not None and not 0 <= self.kill_leader_at_s <= self.duration_s:
+            raise MissionError(
+                f"MissionConfig.kill_leader_at_s={self.kill_leader_at_s} must be in "
+                f"[0, duration_s={self.duration_s}]"
+            )
+
+    def agent_config(self, agent_id: int) -> AgentConfig:
+        base = AgentConfig(
+            agent_id=agent_id,
+            n_agents=self.n_agents,
+            swarm=self.swarm,
+            scenario=self.scenario,
+            seed=self.seed,
+            guidance_hz=self.guidance_hz,
+            beacon_hz=self.beacon_hz,
+            formation=self.formation,
+            byte_budget=self.byte_budget,
+            key=self.key,
+            camera_hz=self.camera_hz,
+            physics_hz=self.physics_hz,
+            tau_max_s=self.tau_max_s,
+            pipeline_mode=self.pipeline_mode,
+            scenario_overrides=self.scenario_overrides,
+        )
+        over = dict(self.agent_overrides)
+        over.update(dict(dict(self.per_agent).get(agent_id, ())))
+        return replace(base, **over) if over else base
+
+
+@dataclass
+class MissionResult:
+    """Everything a mission produced (``run_mission`` returns ``summary``; tests use this)."""
+
+    summary: dict
+    truth: list[dict] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    runtimes: dict[int, AgentRuntime] = field(default_factory=dict)
+
+
+def run_mission(
+    config: MissionConfig,
+    *,
+    progress: Callable[[dict], None] | None = None,
+    sim_api=None,
+    perception_factory=None,
+    return_result: bool = False,
+):
+    """Run ``config`` to the end; return the summary dict (or a ``MissionResult``).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called about every ``config.progress_every_s`` simulated seconds with a status dict
+        ``{"t_s", "duration_s", "agents": [{"id", "role", "mode", "term", "leader",
+        "guidance_age_s", "alive", "x", "y", "target"}]}`` (``x``, ``y``, ``target`` from the
+        agent's latest truth record, None before its first).
+    sim_api, perception_factory :
+        Stand-ins for tests (see ``AgentRuntime``); missions use the real sim and pipeline.
+    """
+    net = MemoryNetwork(config.link_spec, seed=config.seed)
+    runtimes: dict[int, AgentRuntime] = {}
+    buses = {}
+    world = None
+    for i in range(config.n_agents):
+        runtimes[i] = AgentRuntime(
+            config.agent_config(i),
+            0.0,
+            sim_api=sim_api,
+            perception_factory=perception_factory,
+            world=world,
+        )
+        world = runtimes[i].world
+        buses[i] = net.attach(i, receive_truth=False)
+    for b in buses.values():
+        b.peer_events()  # everyone was there from the start: no "found" events at t = 0
+    truth: list[dict] = []
+    events: list[dict] = []
+    dt = 1.0 / config.physics_hz
+    n_steps = round(config.duration_s / dt)
+    killed: dict | None = None
+    next_progress = 0.0
+    latest_truth: dict[int, dict] = {}
+    n_seen = 0
+    # Ctrl-C or SIGTERM (raised as KeyboardInterrupt by the CLI) ends the loop early: the
+    # summary then covers what was recorded, with ``interrupted_at_s``.
+    interrupted_at_s = None
+    t = 0.0
+    try:
+        for k in range(n_steps + 1):
+            t = k * dt
+            net.set_time(t)
+            if (
+                config.kill_leader_at_s is not None
+                and killed is None
+                and t >= config.kill_leader_at_s - 1e-9
+            ):
+                leaders = sorted(i for i, rt in runtimes.items() if rt.agent.is_leader)
+                if leaders:
+                    victim = leaders[0]
+                    killed = {"t_s": t, "agent": victim}
+                    events.append({"t_s": round(t, 3), "agent": victim, "kind": "killed"})
+                    rt = runtimes.pop(victim)
+                    bus = buses.pop(victim)
+                    if config.liveliness:
+                        bus.close()
+                    else:
+                        bus.close_silently()
+                    del rt
+            # Step everyone at t, then let receivers react at the same t until quiet.
+            for _pass in range(4):
+                published = False
+                for i, rt in runtimes.items():
+                    bus = buses[i]
+                    deliveries = bus.receive(t)
+                    pe = bus.peer_events()
+                    if _pass > 0 and not deliveries and not pe:
+                        continue
+                    # Publish the step's messages before the camera frame runs (as the agent
+                    # process does), then perceive at the same simulated instant.
+                    out = rt.step(t, deliveries, pe, perceive=False)
+                    published |= _emit(out, bus, t, truth, events)
+                    published |= _emit(rt.perceive(t), bus, t, truth, events)
+                if not published:
+                    break
+            if progress is not None and t >= next_progress:
+                next_progress += config.progress_every_s
+                for rec in truth[n_seen:]:
+                    latest_truth[int(rec["id"])] = rec
+                n_seen = len(truth)
+                progress(_status(t, config, runtimes, killed, latest_truth))
+    except KeyboardInterrupt:
+        interrupted_at_s = round(t, 3)
+    world = None
+    scenario = None
+    any_rt = next(iter(runtimes.values()), None)
+    if any_rt is not None:
+        world, scenario = any_rt.world, any_rt.scenario
+    summary = summarize(
+        truth,
+        events,
+        scenario if scenario is not None else config.scenario,
+        config.seed,
+        world=world if sim_api is None or hasattr(world, "truth_mask_world") else None,
+        formation=config.formation,
+        link_stats=net.link_stats() if config.link_spec is not None else None,
+        kill=killed,
+        extra={
+            "transport": "inproc",
+            "link": _link_text(config.link_spec),
+            "beacon_hz": config.beacon_hz,
+            "guidance_hz": config.guidance_hz,
+            **({} if interrupted_at_s is None else {"interrupted_at_s": interrupted_at_s}),
+        },
+    )
+    if config.out_dir is not None and world is not None:
+        write_outputs(config.out_dir, summary, events, truth, world)
+    if return_result:
+        return MissionResult(summary, truth, events, dict(runtimes))
+    return summary
+
+
+def _emit(out, bus, t: float, truth: list[dict], events: list[dict]) -> bool:
+    """Publish one StepOutput's messages at ``t``, collect its truth and events; True when
+    anything went on the bus."""
+    published = False
+    for key, payload in out.publish:
+        if key.startswith("truth/"):
+            truth.append(json.loads(payload))
+        else:
+            bus.publish(key, payload, t)
+            published = True
+    events.extend(out.events)
+    return published
+
+
+def _link_text(spec) -> str:
+    if spec is None:
+        return "none"
+    if isinstance(spec, str):
+        return spec
+    to_text = getattr(spec, "to_text", None)
+    return to_text() if to_text else str(spec)
+
+
+def _status(t: float, config: MissionConfig, runtimes, killed, latest_truth=None) -> dict:
+    """The progress dict; each live agent carries its latest truth position and formation
+    target (``x``, ``y``, ``target``) so the status line can show the formation error."""
+    latest_truth = latest_truth or {}
+    agents = []
+    for i in range(config.n_agents):
+        rt = runtimes.get(i)
+        if rt is None:
+            agents.append({"id": i, "alive": False})
+            continue
+        a = rt.agent
+        age = None if a.last_valid_guidance_ts_s is None else t - a.last_valid_guidance_ts_s
+        agents.append(
+            {
+                "id": i,
+                "alive": True,
+                "role": {0: "follower", 1: "leader", 2: "candidate"}.get(a.role, str(a.role)),
+                "mode": a.mode.name,
+                "term": a.lead.term,
+                "leader": a.lead.leader,
+                "guidance_age_s": age,
+                **{k: latest_truth.get(i, {}).get(k) for k in ("x", "y", "target")},
+            }
+        )
+    return {"t_s": t, "duration_s": config.duration_s, "agents": agents, "killed": killed}

@@ -1,0 +1,511 @@
+"""Start a router and N agent processes, watch them, stop them cleanly: ``emberline swarm``.
+
+Process model: the router and each agent are separate processes started with ``subprocess``
+(never a fork of a process holding a Zenoh session), each in its own session/process group
+so that a terminal's Ctrl-C reaches only the launcher, which then stops everyone in order.
+Children also die with the launcher (``PR_SET_PDEATHSIG`` plus a parent-pid check).
+
+Start-up handshake (out of band, over the children's stdio): each agent prints ``ready``
+once its runtime is built; when all are ready (bounded wait) the launcher writes the mission
+epoch (Unix seconds, a moment in the near future) to every agent's stdin, so all of them
+start mission time t = 0 together however long the imports took.
+
+Everything the launcher reports comes from the truth channel (``truth/...`` keys, never
+impaired): the runtimes' records and events, the agents' transport reports and final counters.
+Records and events are appended to ``truth.jsonl`` and ``events.jsonl`` as they arrive (one
+JSON object a line, flushed), so a launcher that dies mid-mission loses nothing recorded; only
+the latest record per agent (for the live status) stays in memory, and ``finish`` reads the
+files back to summarize.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "free_tcp_endpoint", "read_jsonl"]
+
+_READY_TIMEOUT_S = 30.0
+_READY_PER_AGENT_S = 4.0
+_EPOCH_MARGIN_S = 1.0
+_STOP_TIMEOUT_S = 8.0
+
+
+class LaunchError(RuntimeError):
+    """A child process failed to start or to become ready (the message says which)."""
+
+
+@dataclass(frozen=True)
+class SwarmOptions:
+    """One process-based mission (``emberline swarm`` flags)."""
+
+    n_agents: int = 4
+    scenario: str = "wind-driven"
+    seed: int = 0
+    duration_s: float = 60.0
+    kill_leader_at_s: float | None = None
+    link: str | None = None
+    beacon_hz: float = 5.0
+    guidance_hz: float = 2.0
+    formation: str = "offset"
+    out_dir: str | None = None
+    swarm: str | None = None
+    router_listen: str | None = None
+    status_period_s: float = 0.5
+    #: "client": every agent talks through the router; "peer": agents also listen on loopback
+    #: and connect to each other directly (the router only introduces them).
+    zenoh_mode: str = "client"
+    #: Agents that build perception before t = 0 ("all", "leader", "none"); "auto": all of
+    #: them when a leader kill is planned or the team is small (fast handover), else the
+    #: starting leader only (each warm agent holds ~140 MB more).
+    warm_perception: str = "auto"
+    #: File holding the swarm's authentication secret (``--key-file``), passed to every agent.
+    key_file: str | None = None
+    agent_args: tuple[str, ...] = ()
+
+
+def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
+    """A ``tcp/host:port`` endpoint on a port that was free a moment ago."""
+    with socket.socket() as sock:
+        sock.bind((host, 0))
+        port = sock.getsockname()[1]
+    return f"tcp/{host}:{port}"
+
+
+def read_jsonl(path: Path) -> list[dict]:
+    """The JSON objects of a ``.jsonl`` file, skipping lines that do not parse (a torn last line
+    after a crash); an empty list when the file does not exist."""
+    out = []
+    with contextlib.suppress(FileNotFoundError), Path(path).open() as f:
+        for line in f:
+            with contextlib.suppress(ValueError):
+                obj = json.loads(line)
+                if isinstance(obj, dict):
+                    out.append(obj)
+    return out
+
+
+class _JsonlSink:
+    """Appends JSON objects to one file, a line each, flushed per object. The first write
+    truncates it (a new mission replaces an old one in the same directory); a write after
+    ``close`` appends."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.count = 0
+        self._file = None
+
+    def write(self, obj) -> None:
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("a" if self.count else "w")
+        self._file.write(json.dumps(obj, separators=(",", ":"), default=str) + "\n")
+        self._file.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+class _Child:
+    def __init__(self, name: str, popen: subprocess.Popen) -> None:
+        self.name = name
+        self.popen = popen
+        self.pid = popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def signal(self, signum: int) -> None:
+        # Each child leads its own process group: signal the group, grandchildren included.
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(self.pid, signum)
+
+
+class SwarmLauncher:
+    """Run one mission as processes. ``run()`` returns the summary; ``stop()`` is idempotent.
+
+    Parameters
+    ----------
+    options : SwarmOptions
+    status : callable(str) or None
+        Receives the live status line about every ``status_period_s`` (the CLI prints it).
+    """
+
+    def __init__(self, options: SwarmOptions, *, status=None) -> None:
+        self.opts = options
+        self.status = status
+        self.swarm = options.swarm or f"swarm{os.getpid()}"
+        self.endpoint = options.router_listen or free_tcp_endpoint()
+        self.out_dir = Path(options.out_dir or f"runs/swarm-{time.strftime('%Y%m%d-%H%M%S')}")
+        self.router: _Child | None = None
+        self.agents: dict[int, _Child] = {}
+        self.bus = None
+        self.epoch_unix_s: float | None = None
+        self.truth_log = _JsonlSink(self.out_dir / "truth.jsonl")
+        self.event_log = _JsonlSink(self.out_dir / "events.jsonl")
+        self.latest: dict[int, dict] = {}
+        self.finals: dict[int, dict] = {}
+        self.bus_reports: dict[int, dict] = {}
+        self.transport_latency_ms: list[float] = []
+        self.killed: dict | None = None
+        self.dead: set[int] = set()
+        self._stopped = False
+        self._logs = []
+
+    # -- lifecycle ------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start the router and the agents; return once mission time is about to start."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.router = self._spawn_router()
+        for i in range(self.opts.n_agents):
+            self.agents[i] = self._spawn_agent(i)
+        # Open our own session only now: nothing is forked after a Zenoh session exists here.
+        from transport.zenoh_bus import ZenohBus
+
+        self.bus = ZenohBus(
+            255,
+            self.swarm,
+            connect=[self.endpoint],
+            mode="client",
+            subscriptions=("truth/**",),
+            capacity=65536,
+            liveliness=False,
+        )
+        self._await_ready()
+        self.epoch_unix_s = time.time() + _EPOCH_MARGIN_S
+        for child in self.agents.values():
+            with contextlib.suppress(BrokenPipeError, OSError):
+                child.popen.stdin.write(f"{self.epoch_unix_s!r}\n".encode())
+                child.popen.stdin.flush()
+
+    def run(self) -> dict:
+        """Start (if needed), run the mission to its end, stop, write outputs; the summary."""
+        try:
+            if self.epoch_unix_s is None:
+                self.start()
+            self.watch()
+        finally:
+            self.stop()
+        return self.finish()
+
+    def mission_now_s(self) -> float:
+        return time.time() - (self.epoch_unix_s or time.time())
+
+    def stop(self) -> None:
+        """Stop agents (SIGTERM, then SIGKILL after a bounded wait), then the router."""
+        if self._stopped:
+            return
+        self._stopped = True
+        live = [c for c in self.agents.values() if c.alive()]
+        for child in live:
+            child.signal(signal.SIGTERM)
+        deadline = time.monotonic() + _STOP_TIMEOUT_S
+        while any(c.alive() for c in live) and time.monotonic() < deadline:
+            self._drain(0.05)
+        self._drain(0.0)
+        for child in live:
+            if child.alive():
+                child.signal(signal.SIGKILL)
+        for child in self.agents.values():
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                child.popen.wait(timeout=5.0)
+        # A final report may still be in flight from the last agent to exit.
+        end = time.monotonic() + 0.5
+        while len(self.finals) < len(self.agents) - len(self.dead) and time.monotonic() < end:
+            self._drain(0.05)
+        if self.bus is not None:
+            self.bus.close()
+        if self.router is not None:
+            self.router.signal(signal.SIGTERM)
+            try:
+                self.router.popen.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self.router.signal(signal.SIGKILL)
+                self.router.popen.wait(timeout=5.0)
+        for child in [*self.agents.values(), *([self.router] if self.router else [])]:
+            for stream in (child.popen.stdin, child.popen.stdout):
+                if stream is not None:
+                    with contextlib.suppress(OSError):
+                        stream.close()
+        for f in self._logs:
+            f.close()
+        self.truth_log.close()
+        self.event_log.close()
+
+    def pids(self) -> dict[str, int]:
+        out = {f"agent{i}": c.pid for i, c in self.agents.items()}
+        if self.router is not None:
+            out["router"] = self.router.pid
+        return out
+
+    # -- children -------------------------------------------------------------------------
+
+    def _log_file(self, name: str):
+        logs = self.out_dir / "logs"
+        logs.mkdir(exist_ok=True)
+        f = open(logs / f"{name}.log", "wb")  # noqa: SIM115 (closed in stop)
+        self._logs.append(f)
+        return f
+
+    def _popen(self, name: str, argv: list[str]) -> _Child:
+        cmd = [sys.executable, "-m", "emberline", *argv, "--parent-pid", str(os.getpid())]
+        env = dict(os.environ)
+        # N processes share a few cores: per-process BLAS thread pools only oversubscribe them.
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.setdefault(var, "1")
+        popen = subprocess.Popen(
+            cmd,
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._log_file(name),
+            start_new_session=True,
+            close_fds=True,
+        )
+        return _Child(name, popen)
+
+    def _spawn_router(self) -> _Child:
+        from transport.router import READY_PREFIX
+
+        child = self._popen("router", ["router", "--listen", self.endpoint])
+        line = _read_line(child, 20.0)
+        if not line.startswith(READY_PREFIX):
+            child.signal(signal.SIGKILL)
+            raise LaunchError(
+                f"the router on {self.endpoint} did not start (see {self.out_dir}/logs/router.log)"
+            )
+        return child
+
+    def _spawn_agent(self, agent_id: int) -> _Child:
+        o = self.opts
+        argv = [
+            "agent",
+            "--id", str(agent_id),
+            "--agents", str(o.n_agents),
+            "--swarm", self.swarm,
+            "--connect", self.endpoint,
+            "--scenario", o.scenario,
+            "--seed", str(o.seed),
+            "--epoch", "-",
+            "--beacon-hz", str(o.beacon_hz),
+            "--guidance-hz", str(o.guidance_hz),
+            "--formation", o.formation,
+        ]  # fmt: skip
+        if o.link:
+            argv += ["--link", o.link]
+        if o.key_file:
+            argv += ["--key-file", o.key_file]
+        warm = o.warm_perception
+        if warm == "auto":
+            warm = "all" if o.kill_leader_at_s is not None or o.n_agents <= 8 else "leader"
+        argv += ["--warm-perception", warm]
+        if o.zenoh_mode == "peer":
+            host = self.endpoint.split("/")[1].rsplit(":", 1)[0]
+            argv += ["--mode", "peer", "--listen", f"tcp/{host}:0"]
+        return self._popen(f"agent{agent_id}", [*argv, *o.agent_args])
+
+    def _await_ready(self) -> None:
+        timeout_s = _READY_TIMEOUT_S + _READY_PER_AGENT_S * self.opts.n_agents
+        deadline = time.monotonic() + timeout_s
+        waiting = dict(self.agents)
+        while waiting:
+            remaining = deadline - time.monotonic()
+            dead = [i for i, c in waiting.items() if not c.alive()]
+            if dead or remaining <= 0:
+                what = f"agent {dead[0]} exited" if dead else f"agents {sorted(waiting)} not ready"
+                raise LaunchError(
+                    f"{what} during start-up ({timeout_s:.0f} s allowed; see {self.out_dir}/logs)"
+                )
+            streams = {c.popen.stdout: i for i, c in waiting.items()}
+            readable, _, _ = select.select(list(streams), [], [], min(0.2, remaining))
+            for stream in readable:
+                i = streams[stream]
+                line = stream.readline().decode(errors="replace").strip()
+                if line == "ready":
+                    del waiting[i]
+            self._drain(0.0)
+
+    # -- the watch loop -------------------------------------------------------------------
+
+    def watch(self) -> None:
+        """Run the mission to its end: leader kill, crash detection, status, truth collection."""
+        o = self.opts
+        next_status = 0.0
+        while True:
+            now = self.mission_now_s()
+            if now >= o.duration_s:
+                break
+            if o.kill_leader_at_s is not None and self.killed is None and now >= o.kill_leader_at_s:
+                self._kill_leader(now)
+            for i, child in self.agents.items():
+                if i not in self.dead and not child.alive():
+                    self.dead.add(i)
+                    code = child.popen.returncode
+                    self.event_log.write(
+                        {"t_s": round(now, 3), "agent": i, "kind": "exited", "code": code}
+                    )
+            if self.status is not None and now >= next_status:
+                next_status = now + o.status_period_s
+                self.status(self.status_line(now))
+            self._drain(min(0.05, max(0.0, o.duration_s - now)))
+
+    def status_line(self, now_s: float) -> str:
+        from swarm.status import format_status
+
+        return format_status(
+            now_s, self.opts.duration_s, self.latest, self.opts.n_agents, sorted(self.dead)
+        )
+
+    def current_leader(self) -> int:
+        """The live agent that leads by the latest truth (highest term), else the lowest live id."""
+        leaders = [
+            (rec.get("term", 0), -i)
+            for i, rec in self.latest.items()
+            if rec.get("role") == "leader" and i not in self.dead
+        ]
+        if leaders:
+            return -max(leaders)[1]
+        return min(i for i in self.agents if i not in self.dead)
+
+    def _kill_leader(self, now_s: float) -> None:
+        victim = self.current_leader()
+        self.agents[victim].signal(signal.SIGKILL)
+        self.killed = {"t_s": now_s, "agent": victim}
+        self.dead.add(victim)
+        self.event_log.write(
+            {
+                "t_s": round(now_s, 3),
+                "agent": victim,
+                "kind": "killed",
+                "pid": self.agents[victim].pid,
+            }
+        )
+
+    def _drain(self, wait_s: float) -> None:
+        if self.bus is None or self.bus.closed:
+            return
+        if wait_s > 0:
+            self.bus.wait(wait_s)
+        for key, sender, payload in self.bus.receive(self.mission_now_s()):
+            try:
+                obj = json.loads(payload)
+            except ValueError:
+                continue
+            parts = key.split("/")
+            if len(parts) == 2:
+                self.truth_log.write(obj)
+                self.latest[sender] = obj
+            elif parts[2] == "events":
+                for event in obj if isinstance(obj, list) else [obj]:
+                    self.event_log.write(event)
+            elif parts[2] == "bus":
+                self.bus_reports[sender] = obj
+                self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
+            elif parts[2] == "final":
+                self.finals[sender] = obj
+                if obj.get("error"):
+                    t_s = round(self.mission_now_s(), 3)
+                    crash = {"t_s": t_s, "agent": sender, "kind": "crashed", "error": obj["error"]}
+                    self.event_log.write(crash)
+                self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
+
+    # -- outputs --------------------------------------------------------------------------
+
+    def truth_records(self) -> list[dict]:
+        """Every truth record received so far (read back from ``truth.jsonl``)."""
+        return read_jsonl(self.truth_log.path)
+
+    def finish(self) -> dict:
+        """Summarize with ``swarm.report`` and write summary.json, events.jsonl, tracks.png.
+
+        truth.jsonl is rewritten (atomically) with the clean-exit counters on each agent's last
+        record; until then it holds the records exactly as they arrived.
+        """
+        import sim
+        from swarm.report import summarize, write_outputs
+        from swarm.status import guidance_loss, percentiles
+
+        o = self.opts
+        self.truth_log.close()
+        self.event_log.close()
+        truth = self.truth_records()
+        events = read_jsonl(self.event_log.path)
+        _apply_final_counters(truth, self.finals)
+        scenario = sim.scenario(o.scenario)
+        world = sim.World(scenario, o.seed)
+        losses = guidance_loss(truth)
+        buses = {
+            i: r.get("bus") or {} for i, r in sorted({**self.bus_reports, **self.finals}.items())
+        }
+        extra = {
+            "transport": "zenoh",
+            "link": o.link or "none",
+            "beacon_hz": o.beacon_hz,
+            "guidance_hz": o.guidance_hz,
+            "pids": self.pids(),
+            "transport_latency_ms": percentiles(self.transport_latency_ms),
+            "guidance_loss": {str(k): round(v, 5) for k, v in sorted(losses.items())},
+            "guidance_loss_max": max(losses.values()) if losses else None,
+            "bus": {str(i): stats for i, stats in buses.items()},
+            # radio messages Zenoh dropped on a full queue before any receiver saw them
+            "transport_lost": sum(stats.get("transport_lost", 0) for stats in buses.values()),
+            "clean_exit": {str(i): self.agents[i].popen.returncode for i in sorted(self.agents)},
+        }
+        links = {}
+        for i, r in {**self.bus_reports, **self.finals}.items():
+            for sender, stats in (r.get("links") or {}).items():
+                links[f"{sender}->{i}"] = stats
+        summary = summarize(
+            truth,
+            events,
+            scenario,
+            o.seed,
+            world=world,
+            formation=o.formation,
+            link_stats=links or None,
+            kill=self.killed,
+            extra=extra,
+        )
+        write_outputs(self.out_dir, summary, events, truth, world)
+        tmp = self.truth_log.path.with_suffix(".jsonl.tmp")
+        with tmp.open("w") as f:
+            for rec in truth:
+                f.write(json.dumps(rec, separators=(",", ":"), default=str) + "\n")
+        os.replace(tmp, self.truth_log.path)
+        return summary
+
+
+def _apply_final_counters(truth: list[dict], finals: dict[int, dict]) -> None:
+    """Put each agent's clean-exit counters on its last truth record (in place, one pass).
+
+    The runtimes' records carry counters up to their last record; the clean-exit report has the
+    final ones.
+    """
+    last: dict[int, dict] = {}
+    for rec in truth:
+        last[rec.get("id")] = rec
+    for i, final in finals.items():
+        if i in last and final.get("counters"):
+            last[i]["counters"] = final["counters"]
+
+
+def _read_line(child: _Child, timeout_s: float) -> str:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and child.alive():
+        readable, _, _ = select.select([child.popen.stdout], [], [], 0.2)
+        if readable:
+            return child.popen.stdout.readline().decode(errors="replace").strip()
+    return ""

@@ -1,0 +1,153 @@
+"""The mission options ``swarm``, ``agent`` and ``trials`` share, and the configs they fill.
+
+``add_mission_options`` declares the flags that shape one mission (scenario, seed, rates,
+formation, link); ``mission_fields`` reads them back under the names every mission config
+uses (``SwarmOptions``, ``MissionConfig``, ``AgentProcessOptions``, ``AgentConfig``), so one
+flag reaches every config the same way. Values are checked when parsed (rates against the
+runtime's own limits) or before anything starts (:func:`link_text`, :func:`check_out_dir`),
+with :class:`transport.options.OptionError` naming the option.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+from sim.options import add_scenario_option
+from transport.options import OptionError
+
+__all__ = [
+    "add_mission_options",
+    "check_out_dir",
+    "link_text",
+    "mission_fields",
+    "probability",
+    "rate_hz",
+]
+
+
+def rate_hz(limit_name: str):
+    """An argparse type for a rate in (0, max] Hz, the max being the runtime's own limit
+    (``swarm.config.<limit_name>``, imported only when a value is parsed)."""
+
+    def parse(text: str) -> float:
+        from swarm import config
+
+        limit = getattr(config, limit_name)
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and 0 < value <= limit):
+            raise argparse.ArgumentTypeError(f"must be a rate in (0, {limit:g}] Hz, got {text!r}")
+        return value
+
+    return parse
+
+
+def probability(text: str) -> float:
+    """An argparse type: a number in [0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {text!r}")
+    return value
+
+
+def add_mission_options(p: argparse.ArgumentParser) -> None:
+    """--scenario, --seed, --beacon-hz, --guidance-hz, --formation, --link, --loss."""
+    add_scenario_option(p)
+    p.add_argument("--seed", type=int, default=0, help="world, sensor and link seed (default: 0)")
+    p.add_argument(
+        "--beacon-hz",
+        type=rate_hz("BEACON_HZ_MAX"),
+        default=5.0,
+        help="State beacon rate, Hz, at most the runtime's BEACON_HZ_MAX (default: 5)",
+    )
+    p.add_argument(
+        "--guidance-hz",
+        type=rate_hz("GUIDANCE_HZ_MAX"),
+        default=2.0,
+        help="leader Guidance rate, Hz, at most the runtime's GUIDANCE_HZ_MAX (default: 2)",
+    )
+    p.add_argument(
+        "--formation",
+        choices=("offset", "perimeter-slot"),
+        default="offset",
+        help="follower formation: leader-frame offsets or perimeter slots (default: offset)",
+    )
+    p.add_argument(
+        "--link",
+        default=None,
+        help="netem spec applied to every radio link, e.g. 'ge:loss=0.1,burst=3'",
+    )
+    p.add_argument("--loss", type=probability, default=None, help="shorthand for --link loss=P")
+
+
+def mission_fields(args: argparse.Namespace, *, team: bool = True) -> dict:
+    """The keyword arguments every mission config takes from the command line, spelled as the
+    configs spell them: the :func:`add_mission_options` flags, plus with ``team`` the swarm
+    command's team size, duration, leader kill and output directory."""
+    fields = {
+        "scenario": args.scenario,
+        "seed": args.seed,
+        "guidance_hz": args.guidance_hz,
+        "beacon_hz": args.beacon_hz,
+        "formation": args.formation,
+    }
+    if team:
+        fields.update(
+            n_agents=args.agents,
+            duration_s=args.duration,
+            kill_leader_at_s=args.kill_leader_at,
+            out_dir=args.out,
+        )
+    return fields
+
+
+def link_text(args: argparse.Namespace) -> str | None:
+    """The effective netem spec of ``--link`` and ``--loss`` (validated), or None."""
+    parts = []
+    if getattr(args, "link", None) and args.link.strip().lower() not in ("", "none"):
+        parts.append(args.link.strip())
+    if getattr(args, "loss", None):
+        if parts and _spec_sets_loss(parts[0]):
+            raise OptionError("--loss and --link both set the loss; give one")
+        parts.append(f"loss={args.loss}")
+    if not parts:
+        return None
+    import netem
+
+    text = ";".join(parts)
+    try:
+        netem.parse_spec(text)
+    except netem.SpecError as exc:
+        raise OptionError(f"bad link spec {text!r}: {exc}") from exc
+    return text
+
+
+def _spec_sets_loss(spec: str) -> bool:
+    """Whether a netem spec names a ``loss`` field (``loss=P``, ``ge:loss=P,...``)."""
+    for clause in spec.replace(";", ",").split(","):
+        name = clause.split(":")[-1].split("=")[0].strip().lower()
+        if name == "loss":
+            return True
+    return False
+
+
+def check_out_dir(path: str) -> None:
+    """Create the output directory now, so a bad ``--out`` is an error line, not a traceback
+    after the mission ran."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise OptionError(f"--out {path}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OptionError(f"--out {path}: cannot create it ({exc.strerror or exc})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise OptionError(f"--out {path}: the directory is not writable")

@@ -1,0 +1,307 @@
+"""One agent as an operating-system process on a Zenoh bus: ``emberline agent``.
+
+The loop is the whole adapter: receive → ``runtime.step(now, perceive=False)`` → publish →
+``runtime.perceive(now')`` → publish, on wall-clock
+mission time (seconds since a shared Unix-time epoch, so that processes on one host, or on
+NTP-synchronised hosts, agree on ``ts_ms``). The process sleeps until the runtime's next wake
+time, the next due message of an impaired link, or the arrival of guidance, whichever comes
+first: guidance is stepped at once (its latency is a mission figure), beacons wait for the
+next scheduled step. The leader's camera frame runs after the step's output is published, so
+the guidance leaves with the previous frame's perimeter and its timestamp is not held back by
+the frame's render and pipeline time (``guidance_latency_ms`` then measures the link).
+
+Besides the runtime's own ``truth/<id>`` records, the process publishes on the truth channel
+(out of band, never impaired, never read by agents): ``truth/<id>/events`` (the runtime's
+events, as they happen), ``truth/<id>/bus`` (about 1 Hz: transport counters and the
+publish→arrival latencies of the guidance it received) and, on a clean exit (SIGTERM or
+SIGINT), ``truth/<id>/final`` with its final counters.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import json
+import os
+import select
+import signal
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+
+__all__ = ["AgentProcessOptions", "mission_now_s", "run_agent"]
+
+#: Keys whose arrival wakes the loop at once (everything else waits for the next step).
+URGENT_KEYS = ("guidance",)
+_BUS_REPORT_PERIOD_S = 1.0
+_PR_SET_PDEATHSIG = 1
+
+
+@dataclass(frozen=True)
+class AgentProcessOptions:
+    """How to run one agent process (``emberline agent`` flags, one for one)."""
+
+    agent_id: int
+    n_agents: int
+    swarm: str
+    connect: tuple[str, ...]
+    scenario: str = "wind-driven"
+    seed: int = 0
+    #: Unix time of mission t = 0; None: print ``ready`` once built, then read it from stdin.
+    epoch_unix_s: float | None = None
+    listen: tuple[str, ...] = ()
+    mode: str = "client"
+    link: str | None = None
+    guidance_hz: float = 2.0
+    beacon_hz: float = 5.0
+    formation: str = "offset"
+    duration_s: float | None = None
+    parent_pid: int | None = None
+    #: OpenCV threads in this process (None: OpenCV's default, one per core).
+    cv_threads: int | None = 1
+    #: Build perception before t = 0: "all" agents, only the starting "leader", or "none".
+    warm_perception: str = "leader"
+    #: The swarm's authentication secret (``codec`` key; None: frames are not authenticated).
+    key: bytes | None = None
+    agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
+
+    def agent_config(self):
+        """The runtime's ``AgentConfig``: the fields both share, then ``agent_overrides``."""
+        from dataclasses import replace
+
+        from swarm.config import AgentConfig
+
+        config = AgentConfig(**{name: getattr(self, name) for name in _AGENT_CONFIG_FIELDS})
+        return replace(config, **dict(self.agent_overrides)) if self.agent_overrides else config
+
+
+#: The AgentProcessOptions fields that are AgentConfig fields of the same name and meaning.
+_AGENT_CONFIG_FIELDS = (
+    "agent_id",
+    "n_agents",
+    "swarm",
+    "scenario",
+    "seed",
+    "guidance_hz",
+    "beacon_hz",
+    "formation",
+    "key",
+)
+
+
+def mission_now_s(epoch_unix_s: float) -> float:
+    """Mission time: seconds since the shared epoch on this host's wall clock."""
+    return time.time() - epoch_unix_s
+
+
+def _limit_threads(n_threads: int | None) -> None:
+    # Many agent processes share a few cores: OpenCV's own thread pool in each would only
+    # oversubscribe them and delay everybody's receive thread.
+    if n_threads is None:
+        return
+    with contextlib.suppress(ImportError):
+        import cv2
+
+        cv2.setNumThreads(int(n_threads))
+
+
+def _die_with_parent(parent_pid: int | None) -> None:
+    # If the launcher is killed outright, the kernel sends us SIGTERM (Linux only).
+    if parent_pid is None or not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent_pid:  # it died before prctl took effect
+        raise SystemExit(1)
+
+
+class _Stop:
+    """Set by SIGTERM/SIGINT; wakes the loop through the bus."""
+
+    def __init__(self) -> None:
+        self.flag = threading.Event()
+        self.wake = None
+
+    def __call__(self, signum, frame) -> None:
+        self.flag.set()
+        if self.wake is not None:
+            self.wake()
+
+
+def _runtime_for(opts: AgentProcessOptions, start_s: float):
+    from swarm.runtime import AgentRuntime
+
+    return AgentRuntime(opts.agent_config(), start_s)
+
+
+def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
+    """Run one agent until SIGTERM/SIGINT, ``duration_s``, or the parent's death.
+
+    Returns the process exit code (0 on a clean stop).
+    """
+    from transport.zenoh_bus import ZenohBus
+    from transport.zenoh_config import RADIO_SUBSCRIPTIONS
+
+    log = log or (lambda msg: print(f"agent {opts.agent_id}: {msg}", file=sys.stderr, flush=True))
+    _die_with_parent(opts.parent_pid)
+    # The pump thread stamps arrivals; a short GIL switch interval keeps a busy step (the
+    # leader's perception) from delaying that stamp by the default 5 ms.
+    sys.setswitchinterval(0.0005)
+    _limit_threads(opts.cv_threads)
+    stop = _Stop()
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    bus = ZenohBus(
+        opts.agent_id,
+        opts.swarm,
+        connect=opts.connect,
+        listen=opts.listen,
+        link_spec=opts.link,
+        seed=opts.seed,
+        mode=opts.mode,
+        subscriptions=RADIO_SUBSCRIPTIONS,
+        wake_on=URGENT_KEYS,
+    )
+    stop.wake = bus.interrupt
+    try:
+        return _loop(opts, bus, stop, log)
+    except Exception as exc:
+        # A crash is reported on the truth channel, so the launcher's record says why.
+        traceback.print_exc()
+        with contextlib.suppress(Exception):
+            report = _bus_report(opts, bus, 0.0)
+            report["t_s"] = None
+            report["error"] = f"{type(exc).__name__}: {exc}"
+            bus.publish(f"truth/{opts.agent_id}/final", _json(report))
+        return 1
+    finally:
+        bus.close()
+
+
+def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
+    """Pay perception's one-off costs (imports, sensor rig, first frame) before t = 0.
+
+    Otherwise the starting leader's first camera step takes a second or more on a loaded
+    machine and the followers' guidance lease runs out before the first guidance (a spurious
+    handover), and a new leader's first frame after a handover delays its first guidance by
+    as much. The frame is thrown away; ``start()`` again gives a fresh pipeline (no perception
+    state survives the warm-up) and a follower stops it again, keeping only the built rig
+    (about 140 MB per agent, hence ``warm_perception="leader"`` for large teams).
+    """
+    is_leader = opts.agent_id == runtime.config.start_leader
+    if opts.warm_perception == "none" or (opts.warm_perception == "leader" and not is_leader):
+        return
+    perception = getattr(runtime, "perception", None)
+    truth = getattr(runtime, "truth", None)
+    if perception is None or truth is None:
+        return
+    t0 = time.perf_counter()
+    try:
+        perception.start()
+        pose = (truth.x_m, truth.y_m, truth.z_m, truth.yaw_rad)
+        perception.process(0.0, pose, pose)
+        perception.start()
+        if not is_leader:
+            perception.stop()
+    except Exception as exc:  # a warm-up failure must not stop the agent; step will retry
+        log(f"perception warm-up failed: {type(exc).__name__}: {exc}")
+        return
+    log(f"perception warmed up in {time.perf_counter() - t0:.2f} s")
+
+
+def _read_epoch(stop: _Stop) -> float | None:
+    """The launcher's handshake: say ``ready``, then read the epoch line from stdin."""
+    print("ready", flush=True)
+    line = b""
+    while not stop.flag.is_set():
+        readable, _, _ = select.select([sys.stdin], [], [], 0.2)
+        if readable:
+            line = sys.stdin.buffer.readline()
+            break
+    try:
+        return float(line.decode().strip())
+    except ValueError:
+        return None  # stopped, or the launcher went away (EOF)
+
+
+def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
+    if opts.epoch_unix_s is None:
+        runtime = _runtime_for(opts, 0.0)
+        _warm_up(runtime, opts, log)
+        epoch = _read_epoch(stop)
+        if epoch is None:
+            return 0 if stop.flag.is_set() else 1
+    else:
+        epoch = opts.epoch_unix_s
+        runtime = _runtime_for(opts, max(0.0, mission_now_s(epoch)))
+    # Wait for the mission to start (bounded by the epoch itself, interruptible).
+    while not stop.flag.is_set() and mission_now_s(epoch) < 0:
+        bus.wait(min(0.2, -mission_now_s(epoch)))
+        bus.receive(0.0)  # nothing is due before t = 0; keep the queue short
+    log(f"running (pid {os.getpid()})")
+    held: list = []
+    next_report_s = 0.0
+    wake_s = 0.0
+    while not stop.flag.is_set():
+        if opts.parent_pid is not None and os.getppid() != opts.parent_pid:
+            log("parent gone; stopping")
+            break
+        now = mission_now_s(epoch)
+        if opts.duration_s is not None and now >= opts.duration_s:
+            break
+        arrived = bus.receive(now)
+        held.extend(arrived)
+        urgent = any(key in URGENT_KEYS for key, _, _ in arrived)
+        if urgent or now >= wake_s:
+            _publish(bus, opts, runtime.step(now, held, bus.peer_events(), perceive=False))
+            held = []
+            # The frame after the publish, at the time it actually starts.
+            seen = runtime.perceive(mission_now_s(epoch))
+            _publish(bus, opts, seen)
+            wake_s = seen.next_wake_s  # step's wake time predates the frame's scheduling
+        if now >= next_report_s:
+            next_report_s = now + _BUS_REPORT_PERIOD_S
+            bus.publish(f"truth/{opts.agent_id}/bus", _json(_bus_report(opts, bus, now)))
+        due = bus.next_due_s()
+        until = wake_s if due is None else min(wake_s, due)
+        bus.wait(max(0.0, min(until - mission_now_s(epoch), 0.5)))
+    now = mission_now_s(epoch)
+    final = _bus_report(opts, bus, now)
+    final["counters"] = dict(getattr(runtime, "counters", {}))
+    final["final"] = True
+    bus.publish(f"truth/{opts.agent_id}/final", _json(final))
+    log(f"stopped at t={now:.2f}s")
+    return 0
+
+
+def _publish(bus, opts: AgentProcessOptions, out) -> None:
+    for key, payload in out.publish:
+        bus.publish(key, payload)
+    if out.events:
+        bus.publish(f"truth/{opts.agent_id}/events", _json(out.events))
+
+
+def _bus_report(opts: AgentProcessOptions, bus, now_s: float) -> dict:
+    return {
+        "id": opts.agent_id,
+        "pid": os.getpid(),
+        "t_s": round(now_s, 4),
+        "bus": dict(bus.stats),
+        "links": {str(k): v for k, v in bus.link_stats().items()},
+        "guidance_latency_ms": [round(v, 4) for v in bus.take_guidance_latencies_ms()],
+    }
+
+
+def _json(obj) -> bytes:
+    return json.dumps(obj, separators=(",", ":"), default=_json_default).encode()
+
+
+def _json_default(o):
+    if hasattr(o, "item"):
+        return o.item()
+    if hasattr(o, "tolist"):
+        return o.tolist()
+    return str(o)

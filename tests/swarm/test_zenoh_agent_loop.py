@@ -1,0 +1,83 @@
+"""The agent process loop (``swarm.process``) on a fake bus and a fake runtime: each
+wake-up steps without the camera, publishes that output, then runs the camera frame and
+publishes its output, so a guidance timestamp is never taken behind the frame's processing."""
+
+from __future__ import annotations
+
+import time
+
+import swarm.process as ap
+from swarm.runtime import StepOutput
+
+
+class _Bus:
+    def __init__(self) -> None:
+        self.stats: dict = {}
+        self.published: list[tuple[str, bytes]] = []
+
+    def receive(self, now_s):
+        return []
+
+    def peer_events(self):
+        return []
+
+    def publish(self, key, payload):
+        self.published.append((key, payload))
+
+    def next_due_s(self):
+        return None
+
+    def wait(self, timeout_s):
+        return False
+
+    def link_stats(self):
+        return {}
+
+    def take_guidance_latencies_ms(self):
+        return []
+
+
+class _Runtime:
+    def __init__(self, bus: _Bus, stop, n_wakes: int) -> None:
+        self.counters: dict = {}
+        self.bus, self.stop, self.n_wakes = bus, stop, n_wakes
+        self.calls: list[tuple] = []
+
+    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True):
+        self.calls.append(("step", now_s, perceive, len(self.bus.published)))
+        if sum(c[0] == "step" for c in self.calls) > self.n_wakes:
+            self.stop.flag.set()  # a loop that never calls perceive() still ends
+        out = StepOutput()
+        out.publish.append(("guidance", b"step"))
+        out.next_wake_s = now_s
+        return out
+
+    def perceive(self, now_s):
+        self.calls.append(("perceive", now_s, None, len(self.bus.published)))
+        out = StepOutput()
+        out.events.append({"kind": "frame"})
+        out.next_wake_s = now_s
+        if sum(c[0] == "perceive" for c in self.calls) == self.n_wakes:
+            self.stop.flag.set()
+        return out
+
+
+def test_each_wake_publishes_the_step_then_runs_the_frame_and_publishes_it(monkeypatch):
+    bus, stop = _Bus(), ap._Stop()
+    runtime = _Runtime(bus, stop, n_wakes=3)
+    monkeypatch.setattr(ap, "_runtime_for", lambda opts, start_s: runtime)
+    opts = ap.AgentProcessOptions(
+        agent_id=0, n_agents=2, swarm="t", connect=(), epoch_unix_s=time.time() - 5.0
+    )
+    assert ap._loop(opts, bus, stop, log=lambda msg: None) == 0
+    kinds = [c[0] for c in runtime.calls]
+    assert kinds == ["step", "perceive"] * 3
+    steps, frames = runtime.calls[0::2], runtime.calls[1::2]
+    assert all(perceive is False for _, _, perceive, _ in steps)
+    for (_, t_step, _, _), (_, t_frame, _, n_before) in zip(steps, frames, strict=True):
+        assert t_frame >= t_step  # the frame's own, later, mission time
+        # the step's guidance was already published when the frame started
+        assert ("guidance", b"step") in bus.published[:n_before]
+    keys = [k for k, _ in bus.published]
+    assert keys.count("truth/0/events") == 3  # the frame's events are published too
+    assert keys[-1] == "truth/0/final"

@@ -1,0 +1,485 @@
+"""The trial grid without processes (an injected run function), its statistics and outputs, the
+subprocess runner against a stand-in executable, the command line, and a tiny real
+in-process grid end to end."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import netem
+from emberline import cli
+from trials import (
+    RunResult,
+    Trial,
+    TrialGrid,
+    aggregate,
+    flatten_summary,
+    goal_checks,
+    link_spec_for,
+    mean_ci,
+    read_csv,
+    run_grid,
+    subprocess_runner,
+    t_quantile,
+)
+from trials.progress import ProgressBar
+from trials.report import write_markdown, write_plots
+
+SMALL = TrialGrid(losses=(0.0, 0.2), bursts=(1.0, 3.0), beacon_hz=(2.0, 5.0), seeds=3)
+
+
+def _fake_summary(trial: Trial) -> dict:
+    return {
+        "formation_rms_m": 1.0 + 2.0 * trial.loss + 0.1 * trial.seed,
+        "min_separation_m": 8.0 - trial.loss,
+        "perimeter_iou": 0.95 - 0.1 * trial.loss,
+        "guidance_age_ms_p95": 500.0 * (1 + trial.loss) / trial.beacon_hz,
+        "path_length_norm": 1.2,
+        "jitter_gsd": 0.5 + trial.loss,
+        "handovers": [],
+        "guidance_latency_ms": {"p50": 0.4, "p95": 0.9, "p99": 1.5},
+        "messages": {"sent": 100, "received": 90, "malformed": 0},
+        "agents": [{"id": 0, "pid": 1}],
+    }
+
+
+class FakeRunner:
+    """Writes a summary.json like the swarm does; crashes or raises on chosen trials."""
+
+    def __init__(self, crash=(), raise_on=(), interrupt_at=None):
+        self.calls: list[Trial] = []
+        self.crash, self.raise_on, self.interrupt_at = set(crash), set(raise_on), interrupt_at
+
+    def __call__(self, trial: Trial, run_dir: Path) -> RunResult:
+        self.calls.append(trial)
+        if self.interrupt_at is not None and len(self.calls) == self.interrupt_at:
+            raise KeyboardInterrupt
+        key = (trial.loss, trial.burst, trial.beacon_hz, trial.seed)
+        if key in self.raise_on:
+            raise RuntimeError("launcher exploded")
+        if key in self.crash:
+            return RunResult("crashed", None, 1, 0.5, "Traceback: boom")
+        summary = _fake_summary(trial)
+        (run_dir / "summary.json").write_text(json.dumps(summary))
+        return RunResult("ok", summary, 0, 1.0)
+
+
+# -- the grid -------------------------------------------------------------------------------------
+
+
+def test_default_grid_runs_zero_loss_once_per_beacon_rate_and_seed():
+    trials = TrialGrid().trials()
+    assert len(trials) == 3 * 3 + 4 * 2 * 3 * 3  # 0 % loss needs no burst axis
+    assert {t.burst for t in trials if t.loss == 0.0} == {1.0}
+    assert len({t.setting for t in trials}) == len(trials)
+
+
+def test_burst_one_is_bernoulli_and_longer_bursts_are_gilbert_elliott():
+    assert link_spec_for(0.0, 3.0) == "none"
+    assert link_spec_for(0.2, 1.0) == "loss=0.2"
+    assert link_spec_for(0.2, 3.0) == "ge:loss=0.2,burst=3"
+    spec = netem.parse_spec(link_spec_for(0.15, 3.0))
+    assert spec.expected_loss == pytest.approx(0.15)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "named"),
+    [
+        ({"losses": (1.0,)}, "--loss 1"),
+        ({"bursts": (0.5,)}, "--burst 0.5"),
+        ({"beacon_hz": (0.0,)}, "--beacon-hz 0"),
+        ({"seeds": 0}, "--seeds 0"),
+        ({"agents": 1}, "--agents 1"),
+        ({"duration_s": -1.0}, "--duration -1"),
+    ],
+)
+def test_grid_rejects_bad_axes_naming_the_option(kwargs, named):
+    with pytest.raises(ValueError, match=named):
+        TrialGrid(**kwargs)
+
+
+# -- running it -----------------------------------------------------------------------------------
+
+
+def test_grid_writes_one_csv_row_per_run_with_the_summary_figures(tmp_path):
+    trials = SMALL.trials()
+    rows = run_grid(trials, tmp_path, FakeRunner())
+    assert len(rows) == len(trials) == 2 * 3 + 2 * 2 * 3
+    with open(tmp_path / "trials.csv", newline="") as fh:
+        reader = csv.DictReader(fh)
+        header = reader.fieldnames
+        table = list(reader)
+    assert header[:6] == ["loss", "burst", "beacon_hz", "seed", "scenario", "status"]
+    for name in ("formation_rms_m", "perimeter_iou", "guidance_age_ms_p95", "jitter_gsd"):
+        assert name in header
+    assert "guidance_latency_ms_p95" in header and "messages_received" in header
+    assert len(table) == len(trials)
+    assert {r["status"] for r in table} == {"ok"}
+    assert {r["handovers"] for r in table} == {"0"}  # a list is reported by its length
+    assert all((tmp_path / "runs" / t.setting / "trial.json").exists() for t in trials)
+
+
+def test_a_crashed_or_raising_run_is_a_row_and_the_grid_goes_on(tmp_path):
+    runner = FakeRunner(crash={(0.2, 3.0, 5.0, 1)}, raise_on={(0.0, 1.0, 2.0, 0)})
+    trials = SMALL.trials()
+    rows = run_grid(trials, tmp_path, runner)
+    assert len(runner.calls) == len(trials)
+    crashed = [r for r in rows if r["status"] == "crashed"]
+    assert len(crashed) == 2
+    assert any("launcher exploded" in r["message"] for r in crashed)
+    table = read_csv(tmp_path / "trials.csv")
+    assert sum(r["status"] == "crashed" for r in table) == 2
+    assert all("formation_rms_m" not in r for r in table if r["status"] == "crashed")
+
+
+def test_interrupted_grid_resumes_without_redoing_finished_runs(tmp_path):
+    trials = SMALL.trials()
+    with pytest.raises(KeyboardInterrupt):
+        run_grid(trials, tmp_path, FakeRunner(interrupt_at=5))
+    assert len(read_csv(tmp_path / "trials.csv")) == 4  # finished rows survive the interrupt
+
+    second = FakeRunner()
+    rows = run_grid(trials, tmp_path, second, resume=True)
+    assert len(second.calls) == len(trials) - 4
+    assert [r["reused"] for r in rows[:4]] == [1, 1, 1, 1]
+    assert rows[0]["formation_rms_m"] == _fake_summary(trials[0])["formation_rms_m"]
+
+
+def test_resume_retries_crashed_runs(tmp_path):
+    trials = SMALL.trials()[:3]
+    run_grid(trials, tmp_path, FakeRunner(crash={(0.0, 1.0, 2.0, 1)}))
+    again = FakeRunner()
+    rows = run_grid(trials, tmp_path, again, resume=True)
+    assert [t.seed for t in again.calls] == [1]
+    assert {r["status"] for r in rows} == {"ok"}
+
+
+def test_without_resume_a_stale_summary_cannot_mask_a_crash(tmp_path):
+    trials = SMALL.trials()[:1]
+    run_grid(trials, tmp_path, FakeRunner())
+    rows = run_grid(trials, tmp_path, FakeRunner(crash={(0.0, 1.0, 2.0, 0)}))
+    assert rows[0]["status"] == "crashed"
+    assert not (tmp_path / "runs" / trials[0].setting / "summary.json").exists()
+
+
+def test_parallel_jobs_give_the_same_rows_in_grid_order(tmp_path):
+    trials = SMALL.trials()
+    serial = run_grid(trials, tmp_path / "serial", FakeRunner())
+    parallel = run_grid(trials, tmp_path / "parallel", FakeRunner(), jobs=3)
+    assert parallel == serial
+
+
+def test_an_interrupted_parallel_grid_stops_the_runs_still_going(tmp_path):
+    class StoppableRunner(FakeRunner):
+        stopped = False
+
+        def stop_all(self):
+            self.stopped = True
+
+    runner = StoppableRunner(interrupt_at=3)
+    with pytest.raises(KeyboardInterrupt):
+        run_grid(SMALL.trials(), tmp_path, runner, jobs=2)
+    assert runner.stopped
+
+
+def test_flatten_summary_keeps_scalars_flattens_dicts_and_counts_lists():
+    flat = flatten_summary(
+        {
+            "a_m": 1.5,
+            "lat": {"p50": 1, "p99": 3},
+            "handovers": [{"t_s": 1}],
+            "agents": [{}],
+            "ok": True,
+            "name": "x",
+        }
+    )
+    assert flat == {"a_m": 1.5, "lat_p50": 1, "lat_p99": 3, "handovers": 1, "ok": 1, "name": "x"}
+
+
+# -- statistics -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("df", "expected"), [(1, 12.7062), (2, 4.3027), (4, 2.7764), (10, 2.2281), (29, 2.0452)]
+)
+def test_t_quantile_matches_the_table(df, expected):
+    assert t_quantile(0.975, df) == pytest.approx(expected, abs=1e-4)
+
+
+def test_t_quantile_tends_to_the_normal_and_is_symmetric():
+    assert t_quantile(0.975, 1e6) == pytest.approx(1.959964, abs=1e-4)
+    assert t_quantile(0.025, 5) == pytest.approx(-t_quantile(0.975, 5))
+
+
+def test_mean_ci_is_the_student_t_interval():
+    mean, half, n = mean_ci([1.0, 2.0, 3.0, float("nan"), None])
+    assert (mean, n) == (2.0, 3)
+    assert half == pytest.approx(t_quantile(0.975, 2) * 1.0 / math.sqrt(3))
+    assert math.isnan(mean_ci([4.0])[1]) and mean_ci([4.0])[0] == 4.0
+    assert mean_ci([])[2] == 0
+
+
+def test_aggregate_groups_by_setting_and_ignores_failed_runs(tmp_path):
+    rows = run_grid(SMALL.trials(), tmp_path, FakeRunner(crash={(0.2, 3.0, 5.0, 1)}))
+    stats = aggregate(rows)
+    assert len(stats) == 2 + 2 * 2
+    cell = next(s for s in stats if (s.loss, s.burst, s.beacon_hz) == (0.2, 3.0, 5.0))
+    assert (cell.runs, cell.ok) == (3, 2)
+    mean, half, n = cell.metrics["formation_rms_m"]
+    values = [1.4 + 0.0, 1.4 + 0.2]  # seeds 0 and 2
+    assert n == 2 and mean == pytest.approx(sum(values) / 2)
+    assert half == pytest.approx(t_quantile(0.975, 1) * 0.2 / math.sqrt(2) / math.sqrt(2))
+
+
+def test_goal_checks_compare_twenty_percent_with_zero(tmp_path):
+    stats = aggregate(run_grid(SMALL.trials(), tmp_path, FakeRunner()))
+    checks = goal_checks(stats)
+    ratios = [c for c in checks if c["check"].startswith("formation_rms_m")]
+    assert len(ratios) == 4  # 2 bursts x 2 beacon rates
+    assert all(c["value"] == pytest.approx(1.5 / 1.1) and c["pass"] for c in ratios)
+    assert all(c["pass"] for c in checks if "IoU" in c["check"])
+
+
+# -- outputs --------------------------------------------------------------------------------------
+
+
+def test_markdown_and_plots_are_written(tmp_path):
+    rows = run_grid(SMALL.trials(), tmp_path, FakeRunner(crash={(0.2, 1.0, 2.0, 0)}))
+    stats = aggregate(rows)
+    write_markdown(tmp_path / "trials.md", stats, rows, title="test", wall_s=12.0)
+    text = (tmp_path / "trials.md").read_text()
+    assert "| loss | burst | beacon Hz | ok/runs | formation_rms_m |" in text
+    assert "| 0.2 | 1 | 2 | 2/3 |" in text
+    assert " ± " in text and "## Goals" in text and "## Failed runs" in text
+    plots = write_plots(tmp_path, stats)
+    names = {p.name for p in plots}
+    assert {"formation_rms_m.png", "guidance_age_ms_p95.png", "perimeter_iou.png"} <= names
+    assert {"path_length_norm.png", "jitter_gsd.png"} <= names
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in plots)
+
+
+def test_progress_bar_shows_count_and_eta():
+    clock = iter([0.0, 10.0, 20.0]).__next__
+    stream = io.StringIO()
+    bar = ProgressBar(stream, 4, clock=clock)
+    trial = SMALL.trials()[0]
+    bar.update(1, 4, trial, {"status": "ok", "wall_s": 10.0, "reused": 0})
+    bar.update(2, 4, trial, {"status": "crashed", "wall_s": 30.0, "reused": 0})
+    first, second = stream.getvalue().splitlines()
+    assert "1/4" in first and "ETA 0m30s" in first
+    assert "2/4" in second and "ETA 0m20s" in second and "failed 1" in second
+
+
+# -- the subprocess runner, against a stand-in for python ----------------------------------------
+
+FAKE_PYTHON = """#!/bin/sh
+# stands in for `python -m emberline swarm ... --out DIR`: the last argument is DIR
+for last; do :; done
+case "$FAKE_MODE" in
+  ok) echo '{"formation_rms_m": 1.0}' > "$last/summary.json" ;;
+  crash) echo "Traceback: swarm died" >&2; exit 3 ;;
+  hang) exec sleep 30 ;;
+esac
+"""
+
+
+@pytest.fixture
+def fake_python(tmp_path):
+    path = tmp_path / "fake-python"
+    path.write_text(FAKE_PYTHON)
+    path.chmod(path.stat().st_mode | stat.S_IEXEC)
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("mode", "status"), [("ok", "ok"), ("crash", "crashed"), ("hang", "timeout")]
+)
+def test_subprocess_runner_reports_ok_crash_and_timeout(
+    tmp_path, fake_python, monkeypatch, mode, status
+):
+    monkeypatch.setenv("FAKE_MODE", mode)
+    run = subprocess_runner(inproc=True, timeout_s=1.0, python=fake_python)
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    result = run(SMALL.trials()[0], run_dir)
+    assert result.status == status
+    if mode == "crash":
+        assert result.returncode == 3 and "swarm died" in result.message
+    if mode == "ok":
+        assert result.summary == {"formation_rms_m": 1.0}
+
+
+def test_subprocess_runner_passes_the_swarm_contract_arguments(tmp_path):
+    recorder = tmp_path / "record-python"
+    recorder.write_text('#!/bin/sh\nfor last; do :; done\necho "$@" > "$last/argv.txt"\n')
+    recorder.chmod(0o755)
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    trial = Trial(0.2, 3.0, 5.0, 2, "calm", 4, 30.0)
+    subprocess_runner(inproc=True, timeout_s=5.0, python=str(recorder))(trial, run_dir)
+    argv = (run_dir / "argv.txt").read_text().split()
+    assert argv == [
+        "-m",
+        "emberline",
+        "swarm",
+        "--agents",
+        "4",
+        "--scenario",
+        "calm",
+        "--seed",
+        "2",
+        "--duration",
+        "30",
+        "--link",
+        "ge:loss=0.2,burst=3",
+        "--beacon-hz",
+        "5",
+        "--inproc",
+        "--out",
+        str(run_dir),
+    ]
+
+
+# -- the command line ------------------------------------------------------------------------------
+
+
+def test_cli_rejects_an_impossible_loss_burst_pair(capsys):
+    assert cli.main(["trials", "--loss", "0.7", "--burst", "1.2"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("emberline trials: error:") and "burst=1.2" in err
+
+
+def test_cli_rejects_an_unknown_scenario_and_bad_jobs(capsys, tmp_path):
+    assert cli.main(["trials", "--scenario", "nope", "--out", str(tmp_path)]) == 2
+    assert "--scenario: unknown scenario 'nope'" in capsys.readouterr().err
+    assert cli.main(["trials", "--jobs", "0", "--out", str(tmp_path)]) == 2
+    assert "--jobs 0" in capsys.readouterr().err
+
+
+def test_cli_rejects_a_bad_list(capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["trials", "--loss", "0.1,abc"])
+    assert info.value.code == 2
+    assert "comma-separated" in capsys.readouterr().err
+
+
+def test_cli_runs_a_grid_through_the_subprocess_runner(tmp_path, monkeypatch, capsys):
+    calls = []
+
+    def fake_runner(*, inproc, timeout_s):
+        def run(trial, run_dir):
+            calls.append((trial, inproc))
+            summary = _fake_summary(trial)
+            (run_dir / "summary.json").write_text(json.dumps(summary))
+            return RunResult("ok", summary, 0, 0.1)
+
+        return run
+
+    import trials.cli
+
+    monkeypatch.setattr(trials.cli, "subprocess_runner", fake_runner)
+    argv = [
+        "trials",
+        "--loss",
+        "0,0.2",
+        "--burst",
+        "1",
+        "--beacon-hz",
+        "5",
+        "--seeds",
+        "2",
+        "--inproc",
+        "--out",
+        str(tmp_path),
+    ]
+    assert cli.main(argv) == 0
+    assert len(calls) == 4 and all(inproc for _, inproc in calls)
+    out = capsys.readouterr()
+    assert "4 runs (4 ok" in out.out and "4/4" in out.err
+    assert (tmp_path / "trials.md").exists() and (tmp_path / "formation_rms_m.png").exists()
+    assert cli.main([*argv, "--resume"]) == 0
+    assert len(calls) == 4  # everything reused
+
+
+# -- a real grid --------------------------------------------------
+
+#: absolute slack (m) on the single-seed "within 1.5x of the 0 % run" check
+FORMATION_SLACK_M = 0.25
+
+
+@pytest.mark.slow
+def test_a_tiny_real_inproc_grid_end_to_end(tmp_path):
+    # 12 s: the formation figures start after the swarm's 10 s settle
+    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 12 --agents 3"
+    cmd = [sys.executable, "-m", "emberline", *args.split(), "--inproc", "--out", str(tmp_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = read_csv(tmp_path / "trials.csv")
+    assert [(r["loss"], r["status"]) for r in rows] == [(0.0, "ok"), (0.2, "ok")]
+    for name in ("formation_rms_m", "min_separation_m", "perimeter_iou", "guidance_age_ms_p95"):
+        assert all(name in r for r in rows), name
+    assert "## Goals" in (tmp_path / "trials.md").read_text()
+    assert (tmp_path / "formation_rms_m.png").exists()
+    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0
+    assert [r["reused"] for r in read_csv(tmp_path / "trials.csv")] == [1.0, 1.0]
+
+
+@pytest.mark.slow
+def test_a_short_zenoh_trial_at_twenty_percent_loss_holds_formation(tmp_path):
+    # real agent processes over Zenoh; each receiver's links lose 20 % (Bernoulli). The 0 %
+    # baseline runs alongside (--jobs 2), so both see the same machine load.
+    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 20 --agents 3"
+    cmd = [sys.executable, "-m", "emberline", *args.split(), "--jobs", "2", "--out", str(tmp_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = {r["loss"]: r for r in read_csv(tmp_path / "trials.csv")}
+    assert sorted(rows) == [0.0, 0.2]
+    base, lossy = rows[0.0], rows[0.2]
+    for row in (base, lossy):
+        assert row["status"] == "ok" and row.get("transport") == "zenoh"
+        assert row["collision_violations"] == 0
+        assert row["handovers"] == 0
+        assert row["perimeter_iou"] >= 0.9
+    # issue 6: formation RMS at 20 % within 1.5x of the 0 % run measured here; one seed each,
+    # so a small absolute slack keeps a near-zero baseline from making the ratio pure noise
+    assert lossy["formation_rms_m"] <= 1.5 * base["formation_rms_m"] + FORMATION_SLACK_M
+
+
+def test_the_package_exports_the_statistics_from_trials_stats():
+    import trials
+    from trials import stats
+
+    for name in ("SettingStats", "aggregate", "goal_checks", "mean_ci", "t_quantile"):
+        assert name in stats.__all__ and name in trials.__all__
+        assert getattr(trials, name) is getattr(stats, name)
+
+
+def test_plot_axes_carry_the_unit_from_the_metric_name() -> None:
+    from trials.report import axis_label
+
+    assert axis_label("formation_rms_m") == "formation rms (m)"
+    assert axis_label("guidance_age_ms_p95") == "guidance age p95 (ms)"
+    assert axis_label("boundary_jitter_gsd") == "boundary jitter (GSD)"
+    assert axis_label("perimeter_iou") == "perimeter iou (0-1)"
+
+
+def test_markdown_table_rows_match_the_header_when_every_run_failed(tmp_path):
+    trials = SMALL.trials()
+    rows = run_grid(
+        trials, tmp_path, FakeRunner(crash={(t.loss, t.burst, t.beacon_hz, t.seed) for t in trials})
+    )
+    stats = aggregate(rows)
+    write_markdown(tmp_path / "trials.md", stats, rows, title="test", wall_s=1.0)
+    table = [ln for ln in (tmp_path / "trials.md").read_text().splitlines() if ln.startswith("|")]
+    widths = {ln.count("|") for ln in table[: len(stats) + 2]}
+    assert len(widths) == 1, table[:3]

@@ -1,0 +1,68 @@
+"""A Zenoh router process for a swarm: ``emberline router --listen ENDPOINT``.
+
+Agents (in client mode) connect to it; it forwards their publications and liveliness tokens
+to each other. Routing is Zenoh's own (native threads), so this process does nothing but hold
+the session open until SIGTERM/SIGINT. It prints one line ``emberline router: listening on
+<endpoints>`` on stdout once the session is open, which a launcher can wait for.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import sys
+import threading
+from collections.abc import Sequence
+
+__all__ = ["READY_PREFIX", "run_router"]
+
+#: The line a launcher waits for on the router's stdout.
+READY_PREFIX = "emberline router: listening on "
+_PR_SET_PDEATHSIG = 1
+
+
+def run_router(
+    listen: Sequence[str],
+    *,
+    connect: Sequence[str] = (),
+    scouting: bool = False,
+    parent_pid: int | None = None,
+    stop: threading.Event | None = None,
+) -> int:
+    """Open a Zenoh router session on ``listen`` and hold it until ``stop`` or a signal.
+
+    Parameters
+    ----------
+    listen : sequence of str
+        Endpoints to listen on, e.g. ``["tcp/127.0.0.1:7447"]``.
+    connect : sequence of str
+        Other routers to join (to span hosts).
+    scouting : bool
+        Multicast scouting (off by default: agents connect explicitly).
+    parent_pid : int, optional
+        Exit when this parent process dies (Linux ``PR_SET_PDEATHSIG`` plus a check).
+    stop : threading.Event, optional
+        Set it to stop (tests); by default SIGTERM/SIGINT stop the router.
+    """
+    import zenoh
+
+    from transport.zenoh_config import zenoh_config
+
+    if parent_pid is not None and sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent_pid:
+            return 1
+    stop = stop or threading.Event()
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(signum, lambda *_: stop.set())
+    cfg = zenoh_config(mode="router", listen=listen, connect=connect, scouting=scouting)
+    with zenoh.open(cfg):
+        print(READY_PREFIX + " ".join(listen), flush=True)
+        while not stop.wait(0.5):
+            if parent_pid is not None and os.getppid() != parent_pid:
+                break
+    return 0

@@ -1,0 +1,405 @@
+"""The Zenoh transport: one agent's :class:`~transport.bus.Bus` endpoint on a Zenoh session.
+
+A thin adapter, no protocol or control logic: it maps swarm-relative keys to
+``emberline/<swarm>/<key>``, puts the sender id, the publish wall time (for latency figures) and
+a per-key publication counter in the Zenoh attachment, pulls received samples from a
+``RingChannel`` and applies the receiving side of the radio link (one seeded ``netem.Link`` per
+sender) before handing payloads over.
+
+Delivery. ``delivery="radio"`` (what agents fly with) publishes radio keys with
+``CongestionControl.DROP``: a put that finds Zenoh's transmit queue full is dropped rather than
+blocking the agent's loop, as a radio drops what it cannot send. That happens when a burst
+meets a starved transmit thread (a busy CPU), at the publisher or at the router. Those losses
+happen before the receiver sees anything, so the receiver counts them from gaps in the
+publication counter: ``stats["transport_lost"]`` (and ``"transport_late"`` for a counter that
+goes backwards). ``delivery="reliable"`` publishes with ``CongestionControl.BLOCK`` and
+``Reliability.RELIABLE`` for a consumer that needs every message (tools and tests that check
+exact delivery); ``put`` may then wait for queue space. Truth keys always wait for queue space
+(never dropped, lowest priority): they are the evaluation's record, not radio traffic.
+
+Threads. A Zenoh callback would run on Zenoh's own threads; we keep those free of Python work
+by using a ``RingChannel``. One small pump thread blocks in the channel's ``recv`` (which
+releases the GIL), stamps each sample's arrival time and queues it, and wakes :meth:`wait`, so
+an agent loop can sleep until its next deadline *or* the next arrival without polling.
+Everything else (parsing keys, impairment, counters) happens in the caller's thread, in
+:meth:`receive`.
+
+Keys. Radio keys are ``guidance`` and ``state/<id>``; ``truth/...`` carries evaluation
+telemetry and is never impaired. A sample whose key is outside this namespace, whose attachment
+is missing or malformed, or whose ``state/<id>`` disagrees with the attached sender, is counted
+in :attr:`ZenohBus.stats` and dropped.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import threading
+import time
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+from transport.bus import Bus, BusClosedError, Delivery, frame_radio, is_radio_key, unframe_radio
+from transport.zenoh_config import (
+    DEFAULT_SUBSCRIPTIONS,
+    KEY_ROOT,
+    ZenohBusError,
+    decode_attachment,
+    encode_attachment,
+    publisher_qos,
+    seq_gap,
+    zenoh_config,
+)
+
+#: Guidance latency samples held between two ``take_guidance_latencies_ms`` calls.
+LATENCY_SAMPLES_MAX = 4096
+_DELIVERIES = ("radio", "reliable")
+_VALID_KEY = re.compile(r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
+_SWARM = re.compile(r"^[A-Za-z0-9_\-]+$")
+_STATE_KEY = re.compile(r"^state/(\d{1,3})$")
+_TRUTH_KEY = re.compile(r"^truth/\d{1,3}(/[A-Za-z0-9_\-]+)*$")
+
+__all__ = ["LATENCY_SAMPLES_MAX", "ZenohBus"]
+
+
+class ZenohBus(Bus):
+    """One agent's endpoint on a Zenoh swarm bus.
+
+    Parameters
+    ----------
+    agent_id : int
+        This endpoint's id, 0..255 (255 for an observer that never publishes radio keys).
+    swarm : str
+        Swarm name: keys live under ``emberline/<swarm>/``.
+    connect, listen : sequence of str
+        Explicit Zenoh endpoints (e.g. the router's ``tcp/127.0.0.1:7447``).
+    link_spec : netem.LinkSpec | str | None
+        Receive-side impairment applied to radio keys, one independent link per sender, seeded
+        with ``netem.link_seed(seed, sender, agent_id)``. None: no impairment.
+    seed : int
+        Base seed of the links.
+    mode : {"peer", "client"}
+        Zenoh session mode.
+    subscriptions : sequence of str
+        Swarm-relative key expressions to receive (agents need only :data:`RADIO_SUBSCRIPTIONS`).
+    capacity : int
+        Samples held between two :meth:`receive` calls; beyond it the oldest are dropped and
+        counted (``stats["overflow"]``).
+    liveliness : bool
+        Declare the token ``emberline/<swarm>/alive/<agent_id>`` (an observer may not).
+    scouting : bool
+        Multicast scouting.
+    wake_on : sequence of str or None
+        The subscriptions whose arrivals wake :meth:`wait` (None: all). An agent wakes on
+        guidance only and collects beacons at its next scheduled step, which halves the
+        wake-ups of a large team.
+    delivery : {"radio", "reliable"}
+        ``"radio"``: radio keys are dropped, and counted by the receivers, when Zenoh's queue is
+        full (see the module doc). ``"reliable"``: ``put`` waits for queue space instead.
+    """
+
+    def __init__(
+        self,
+        agent_id: int,
+        swarm: str,
+        *,
+        connect: Sequence[str] = (),
+        listen: Sequence[str] = (),
+        link_spec: Any = None,
+        seed: int = 0,
+        mode: str = "peer",
+        subscriptions: Sequence[str] = DEFAULT_SUBSCRIPTIONS,
+        capacity: int = 4096,
+        liveliness: bool = True,
+        scouting: bool = False,
+        wake_on: Sequence[str] | None = None,
+        delivery: str = "radio",
+    ) -> None:
+        import zenoh
+
+        if not 0 <= int(agent_id) <= 255:
+            raise ValueError(f"agent_id must be in 0..255, got {agent_id}")
+        if not _SWARM.match(swarm):
+            raise ValueError(f"swarm name must be letters, digits, '-' or '_', got {swarm!r}")
+        if mode not in ("peer", "client"):
+            raise ValueError(f"mode must be 'peer' or 'client', got {mode!r}")
+        if delivery not in _DELIVERIES:
+            raise ValueError(f"delivery must be one of {_DELIVERIES}, got {delivery!r}")
+        self._delivery = delivery
+        # publication counters of our keys, and the last counter seen per (sender, key)
+        self._published_seq: dict[str, int] = {}
+        self._last_seq: dict[tuple[int, str], int] = {}
+        self._id = int(agent_id)
+        self._swarm = swarm
+        self._prefix = f"{KEY_ROOT}/{swarm}/"
+        self._alive_prefix = f"{self._prefix}alive/"
+        self._link_spec = link_spec
+        self._seed = int(seed)
+        self._links: dict[int, Any] = {}
+        self._closed = False
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._queue: deque[tuple[int, Any]] = deque(maxlen=capacity)
+        # bounded: a consumer that never takes the samples (e.g. the ground bridge) keeps
+        # only the most recent ones
+        self._latency_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES_MAX)
+        self.stats: dict[str, int] = {
+            "published": 0,
+            "received": 0,
+            "delivered": 0,
+            "truth_received": 0,
+            "self": 0,
+            "bad_key": 0,
+            "bad_attachment": 0,
+            "sender_mismatch": 0,
+            "overflow": 0,
+            "transport_lost": 0,
+            "transport_late": 0,
+        }
+        self._zenoh = zenoh
+        cfg = zenoh_config(mode=mode, connect=connect, listen=listen, scouting=scouting)
+        try:
+            self._session = zenoh.open(cfg)
+        except Exception as exc:
+            raise ZenohBusError(
+                f"cannot open a Zenoh {mode} session (connect={list(connect)}, "
+                f"listen={list(listen)}): {exc}"
+            ) from exc
+        self._publishers: dict[str, Any] = {}
+        self._subscribers: list[Any] = []
+        self._alive_sub: Any = None
+        self._token: Any = None
+        self._pumps: list[threading.Thread] = []
+        try:
+            self._declare(zenoh, subscriptions, capacity, liveliness, wake_on)
+        except BaseException as exc:
+            # Nothing may outlive a bus that failed to build: undeclare and close the session.
+            self.close()
+            if isinstance(exc, Exception) and not isinstance(exc, ZenohBusError):
+                raise ZenohBusError(
+                    f"cannot set up the Zenoh bus of agent {self._id} in swarm {swarm!r}: {exc}"
+                ) from exc
+            raise
+
+    def _declare(self, zenoh, subscriptions, capacity, liveliness, wake_on) -> None:
+        # One entity at a time, each kept as soon as it exists, so close() releases a partial set.
+        for sub in subscriptions:
+            self._subscribers.append(
+                self._session.declare_subscriber(
+                    self._prefix + sub,
+                    zenoh.handlers.RingChannel(capacity),
+                    allowed_origin=zenoh.Locality.REMOTE,
+                )
+            )
+        self._alive_sub = self._session.liveliness().declare_subscriber(
+            self._alive_prefix + "*", zenoh.handlers.RingChannel(256), history=True
+        )
+        if liveliness:
+            self._token = self._session.liveliness().declare_token(
+                f"{self._alive_prefix}{self._id}"
+            )
+        for sub, expr in zip(self._subscribers, subscriptions, strict=True):
+            pump = threading.Thread(
+                target=self._pump,
+                args=(sub.handler, wake_on is None or expr in wake_on),
+                name=f"zenoh-pump-{self._id}-{expr}",
+                daemon=True,
+            )
+            self._pumps.append(pump)
+            pump.start()
+
+    # -- Bus -------------------------------------------------------------------------------
+
+    @property
+    def endpoint_id(self) -> int:
+        return self._id
+
+    @property
+    def swarm(self) -> str:
+        return self._swarm
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def publish(self, key: str, payload: bytes) -> None:
+        """Put ``payload`` under ``emberline/<swarm>/<key>``; never blocks on a full link."""
+        self._check_open()
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            publisher = self._declare_publisher(key)
+        seq = self._published_seq.get(key, 0)
+        self._published_seq[key] = seq + 1
+        publisher.put(bytes(payload), attachment=encode_attachment(self._id, time.time_ns(), seq))
+        self.stats["published"] += 1
+
+    def receive(self, now_s: float) -> list[Delivery]:
+        """Drain arrivals, pass radio keys through their sender's link, return what is due."""
+        self._check_open()
+        with self._lock:
+            arrived = list(self._queue)
+            self._queue.clear()
+            self._wake.clear()
+        out: list[Delivery] = []
+        for arrival_ns, sample in arrived:
+            parsed = self._parse(sample, arrival_ns)
+            if parsed is None:
+                continue
+            key, sender, payload = parsed
+            if self._link_spec is None or not is_radio_key(key):
+                out.append((key, sender, payload))
+            else:
+                self._link(sender).offer(frame_radio(key, payload), now_s)
+        for sender, link in self._links.items():
+            for data in link.poll(now_s):
+                unpacked = unframe_radio(data, sender)
+                if unpacked is None:
+                    self.stats["bad_key"] += 1
+                    continue
+                out.append((unpacked[0], sender, unpacked[1]))
+        self.stats["delivered"] += len(out)
+        return out
+
+    def close(self) -> None:
+        """Undeclare everything and close the session. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._wake.set()
+        entities = [*self._publishers.values(), *self._subscribers, self._alive_sub, self._token]
+        for entity in (e for e in entities if e is not None):
+            # Already gone with a closing session: nothing is left to release.
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        self._session.close()
+        for pump in self._pumps:
+            if pump.is_alive():
+                pump.join(timeout=2.0)
+
+    # -- extras of this transport ---------------------------------------------------------
+
+    def wait(self, timeout_s: float) -> bool:
+        """Block up to ``timeout_s`` for an arrival (or close); True if something arrived."""
+        if timeout_s <= 0:
+            return self._wake.is_set()
+        return self._wake.wait(timeout_s)
+
+    def interrupt(self) -> None:
+        """Wake a thread blocked in :meth:`wait` (safe from a signal handler)."""
+        self._wake.set()
+
+    def next_due_s(self) -> float | None:
+        """Earliest time a message held by an impaired link becomes due (None: nothing held)."""
+        dues = [d for d in (link.next_due_s() for link in self._links.values()) if d is not None]
+        return min(dues) if dues else None
+
+    def peer_events(self) -> list[tuple[int, bool]]:
+        """Liveliness changes since the last call: ``(peer_id, alive)``, own token excluded."""
+        self._check_open()
+        events: list[tuple[int, bool]] = []
+        while (sample := self._alive_sub.try_recv()) is not None:
+            suffix = str(sample.key_expr)[len(self._alive_prefix) :]
+            if not suffix.isdigit() or int(suffix) == self._id:
+                continue
+            events.append((int(suffix), sample.kind == self._zenoh.SampleKind.PUT))
+        return events
+
+    def take_guidance_latencies_ms(self) -> list[float]:
+        """Publish→arrival latencies (ms, wall clock) of guidance received since the last call.
+
+        Measured when the sample reaches this process, before the link's impairment. At most
+        ``LATENCY_SAMPLES_MAX`` are held between calls (the oldest are dropped first).
+        """
+        with self._lock:
+            samples = list(self._latency_ms)
+            self._latency_ms.clear()
+        return samples
+
+    def link_stats(self) -> dict[int, dict[str, int]]:
+        """Per-sender link counters (empty without impairment)."""
+        return {sender: link.stats.as_dict() for sender, link in self._links.items()}
+
+    # -- internals ------------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BusClosedError(f"ZenohBus {self._id} of swarm {self._swarm!r} is closed")
+
+    def _declare_publisher(self, key: str) -> Any:
+        if not isinstance(key, str) or not _VALID_KEY.match(key):
+            raise ValueError(f"bad bus key {key!r}: expected e.g. 'guidance' or 'state/3'")
+        qos = publisher_qos(self._zenoh, key, self._delivery)
+        publisher = self._session.declare_publisher(self._prefix + key, **qos)
+        self._publishers[key] = publisher
+        return publisher
+
+    def _pump(self, handler: Any, wakes: bool) -> None:
+        while True:
+            try:
+                sample = handler.recv()
+            except Exception:  # the channel closed: the subscriber was undeclared
+                return
+            arrival_ns = time.time_ns()
+            with self._lock:
+                if len(self._queue) == self._queue.maxlen:
+                    self.stats["overflow"] += 1
+                self._queue.append((arrival_ns, sample))
+            if wakes:
+                self._wake.set()
+
+    def _parse(self, sample: Any, arrival_ns: int) -> Delivery | None:
+        self.stats["received"] += 1
+        full_key = str(sample.key_expr)
+        if not full_key.startswith(self._prefix):
+            self.stats["bad_key"] += 1
+            return None
+        key = full_key[len(self._prefix) :]
+        state = _STATE_KEY.match(key)
+        if not (key == "guidance" or state or _TRUTH_KEY.match(key)):
+            self.stats["bad_key"] += 1
+            return None
+        raw = sample.attachment
+        ident = decode_attachment(raw.to_bytes() if raw is not None else None)
+        if ident is None:
+            self.stats["bad_attachment"] += 1
+            return None
+        sender, publish_ns, seq = ident
+        if sender == self._id:
+            self.stats["self"] += 1
+            return None
+        if state and int(state.group(1)) != sender:
+            self.stats["sender_mismatch"] += 1
+            return None
+        if seq is not None:
+            self._count_gap(sender, key, seq)
+        if not is_radio_key(key):
+            self.stats["truth_received"] += 1
+        elif key == "guidance" and publish_ns is not None:
+            self._latency_ms.append((arrival_ns - publish_ns) / 1e6)
+        return key, sender, sample.payload.to_bytes()
+
+    def _count_gap(self, sender: int, key: str, seq: int) -> None:
+        last = self._last_seq.get((sender, key))
+        if last is not None:
+            gap = seq_gap(last, seq)
+            if gap >= 0:
+                self.stats["transport_lost"] += gap
+            elif seq != 0:  # an older publication overtaken by a newer one
+                self.stats["transport_late"] += 1
+                return
+            # seq 0 not after ``last``: the sender restarted its counters, nothing was lost
+        self._last_seq[(sender, key)] = seq
+
+    def _link(self, sender: int) -> Any:
+        link = self._links.get(sender)
+        if link is None:
+            import netem
+
+            link = netem.Link(self._link_spec, netem.link_seed(self._seed, sender, self._id))
+            self._links[sender] = link
+        return link
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else "open"
+        return f"ZenohBus(id={self._id}, swarm={self._swarm!r}, {state})"

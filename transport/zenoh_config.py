@@ -1,0 +1,147 @@
+"""Zenoh set-up shared by the bus, the router and tools: configuration, keys, the attachment.
+
+``zenoh_config`` builds a ``zenoh.Config`` with explicit endpoints and scouting on or off. The
+attachment is what every publication carries beside its payload: the sender id, the publish
+wall time and a per-key publication counter (:class:`Attachment`); receivers count the
+publications missing between two counters with :func:`seq_gap`.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+from transport.bus import is_radio_key
+
+__all__ = [
+    "DEFAULT_SUBSCRIPTIONS",
+    "KEY_ROOT",
+    "RADIO_SUBSCRIPTIONS",
+    "Attachment",
+    "ZenohBusError",
+    "decode_attachment",
+    "encode_attachment",
+    "publisher_qos",
+    "seq_gap",
+    "zenoh_config",
+]
+
+#: Every Emberline key lives under ``emberline/<swarm>/``.
+KEY_ROOT = "emberline"
+#: What an agent listens to: the radio keys only (it never reads truth).
+RADIO_SUBSCRIPTIONS: tuple[str, ...] = ("guidance", "state/*")
+#: Default subscriptions: radio keys and the truth channel.
+DEFAULT_SUBSCRIPTIONS: tuple[str, ...] = ("guidance", "state/*", "truth/**")
+
+# Attachment: sender id (uint8), the publisher's wall clock in ns since the Unix epoch (int64)
+# and the publication counter of that key at that sender (uint32), little-endian. A 1-byte
+# attachment (sender only) is accepted too.
+_ATTACHMENT = struct.Struct("<BqI")
+_SEQ_MOD = 1 << 32
+_MODES = ("peer", "client", "router")
+
+
+class ZenohBusError(RuntimeError):
+    """The Zenoh session could not be opened or configured (the message names the endpoints)."""
+
+
+class Attachment(NamedTuple):
+    """What a publication carries beside its payload."""
+
+    sender_id: int
+    #: publish wall time, ns since the Unix epoch (None in a sender-only attachment)
+    publish_ns: int | None
+    #: publication counter of this key at this sender, mod 2**32 (None: not counted)
+    seq: int | None
+
+
+def encode_attachment(sender_id: int, publish_ns: int, seq: int = 0) -> bytes:
+    """Pack the sender id (0..255), the publish wall time (ns since the Unix epoch) and the
+    key's publication counter (taken mod 2**32)."""
+    return _ATTACHMENT.pack(sender_id, publish_ns, seq % _SEQ_MOD)
+
+
+def decode_attachment(data: bytes | None) -> Attachment | None:
+    """The :class:`Attachment` of a sample, or None when it is missing or malformed."""
+    if data is None:
+        return None
+    if len(data) == _ATTACHMENT.size:
+        return Attachment(*_ATTACHMENT.unpack(data))
+    if len(data) == 1:
+        return Attachment(data[0], None, None)
+    return None
+
+
+def seq_gap(last: int, seq: int) -> int:
+    """Publications missed between counter values ``last`` and ``seq`` (mod 2**32): 0 for the
+    next one, k for k missing, negative when ``seq`` is not newer than ``last``."""
+    delta = (seq - last) % _SEQ_MOD
+    if delta >= _SEQ_MOD // 2:
+        delta -= _SEQ_MOD
+    return delta - 1
+
+
+def zenoh_config(
+    *,
+    mode: str = "peer",
+    connect: Sequence[str] = (),
+    listen: Sequence[str] = (),
+    scouting: bool = False,
+) -> Any:
+    """A ``zenoh.Config`` with explicit endpoints and multicast scouting on or off.
+
+    Parameters
+    ----------
+    mode : {"peer", "client", "router"}
+    connect, listen : sequence of str
+        Zenoh endpoints such as ``"tcp/127.0.0.1:7447"``. An empty ``listen`` keeps Zenoh's
+        default for the mode (a peer then listens on an ephemeral port of every interface).
+    scouting : bool
+        Multicast scouting (off in tests: peers only find each other through the endpoints).
+    """
+    import zenoh
+
+    if mode not in _MODES:
+        raise ZenohBusError(f"mode must be one of {_MODES}, not {mode!r}")
+    obj: dict[str, Any] = {
+        "mode": mode,
+        "connect": {"endpoints": list(connect)},
+        "scouting": {"multicast": {"enabled": bool(scouting)}},
+    }
+    if listen:
+        obj["listen"] = {"endpoints": list(listen)}
+    try:
+        return zenoh.Config.from_json5(json.dumps(obj))
+    except Exception as exc:  # zenoh raises ZError for a bad endpoint string
+        raise ZenohBusError(f"bad Zenoh configuration {obj}: {exc}") from exc
+
+
+def publisher_qos(zenoh: Any, key: str, delivery: str) -> dict[str, Any]:
+    """``declare_publisher`` keyword arguments for a swarm-relative ``key``.
+
+    ``delivery="radio"``: guidance skips batching, jumps the queue and is dropped rather than
+    block (``express``, ``INTERACTIVE_HIGH``, ``DROP``); beacons the same at ``DATA_HIGH``.
+    ``delivery="reliable"``: radio keys wait for queue space (``BLOCK``, ``RELIABLE``). Truth
+    is the evaluation's record, not radio traffic: it always waits for queue space, at the
+    lowest priority so that it never delays the radio.
+    """
+    if not is_radio_key(key):
+        return {
+            "priority": zenoh.Priority.DATA_LOW,
+            "congestion_control": zenoh.CongestionControl.BLOCK,
+        }
+    if delivery == "reliable":
+        return {
+            "priority": zenoh.Priority.DATA_HIGH,
+            "congestion_control": zenoh.CongestionControl.BLOCK,
+            "reliability": zenoh.Reliability.RELIABLE,
+        }
+    return {
+        "express": True,
+        "priority": zenoh.Priority.INTERACTIVE_HIGH
+        if key == "guidance"
+        else zenoh.Priority.DATA_HIGH,
+        "congestion_control": zenoh.CongestionControl.DROP,
+    }

@@ -1,0 +1,225 @@
+"""``emberline trials``: the loss × burst × beacon-rate grid of swarm runs, its tables and plots.
+
+The grid lives in ``trials.grid`` and runs through ``trials.runner``; this module is the command
+line: it checks the options, runs the grid with a progress bar and writes the reports.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from sim.options import add_scenario_option, check_scenario
+from sim.scenarios import ScenarioError
+from trials.grid import TrialGrid
+from trials.progress import ProgressBar, fmt_duration
+from trials.report import write_markdown, write_plots
+from trials.runner import run_grid, subprocess_runner
+from trials.stats import aggregate, goal_checks
+
+__all__ = ["register"]
+
+
+def _float_list(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(part) for part in text.split(",") if part.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated numbers") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated finite numbers")
+    return tuple(dict.fromkeys(values))
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``emberline trials``."""
+    p = subparsers.add_parser(
+        "trials",
+        help="run the packet-loss trial grid (loss x burst x beacon rate x seed) of swarm runs",
+        description=(
+            "Run `emberline swarm` over a grid of link losses, loss-burst lengths and beacon "
+            "rates, several seeds each, and write DIR/trials.csv (one row per run), "
+            "DIR/trials.md (mean ± 95 % CI per setting, and the loss goals) and PNG plots "
+            "against loss. A burst of 1 is Bernoulli loss, > 1 a Gilbert-Elliott model with "
+            "that mean burst. Exit code 0 when every run succeeded, 1 when some crashed or "
+            "timed out, 2 for bad options."
+        ),
+    )
+    d = TrialGrid()
+
+    def _csv(values) -> str:
+        return ",".join(f"{v:g}" for v in values)
+
+    p.add_argument(
+        "--loss",
+        type=_float_list,
+        default=d.losses,
+        metavar="P,P,...",
+        help=f"link loss fractions to try (default {_csv(d.losses)})",
+    )
+    p.add_argument(
+        "--burst",
+        type=_float_list,
+        default=d.bursts,
+        metavar="B,B,...",
+        help=(
+            "mean loss-burst lengths; 1 = Bernoulli, >1 = Gilbert-Elliott "
+            f"(default {_csv(d.bursts)})"
+        ),
+    )
+    p.add_argument(
+        "--beacon-hz",
+        type=_float_list,
+        default=d.beacon_hz,
+        metavar="F,F,...",
+        help=f"State beacon rates in Hz (default {_csv(d.beacon_hz)})",
+    )
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=d.seeds,
+        metavar="N",
+        help=f"seeds per setting, 0..N-1 (default {d.seeds})",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=d.duration_s,
+        metavar="S",
+        help=f"mission seconds per run (default {d.duration_s:g})",
+    )
+    add_scenario_option(p, "sim scenario of every run")
+    p.set_defaults(scenario=d.scenario)
+    p.add_argument(
+        "--agents",
+        type=int,
+        default=d.agents,
+        metavar="N",
+        help=f"agents per swarm, the leader included (default {d.agents})",
+    )
+    p.add_argument(
+        "--inproc",
+        action="store_true",
+        help="run each swarm in one process on simulated time (much faster)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs/trials"),
+        metavar="DIR",
+        help="output directory (default runs/trials)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse every run whose summary.json exists instead of redoing it",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="runs at once (default 1; each --inproc run keeps one core busy)",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-clock limit per run (default 120 s + 4x the duration)",
+    )
+    p.set_defaults(func=_handle)
+
+
+def _error(message: str) -> int:
+    print(f"emberline trials: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _handle(args: argparse.Namespace) -> int:
+    import netem
+
+    try:
+        grid = TrialGrid(
+            losses=args.loss,
+            bursts=args.burst,
+            beacon_hz=args.beacon_hz,
+            seeds=args.seeds,
+            scenario=args.scenario,
+            agents=args.agents,
+            duration_s=args.duration,
+        )
+        trials = grid.trials()
+        for trial in trials:
+            netem.parse_spec(trial.link)
+    except (ValueError, netem.SpecError) as exc:
+        return _error(str(exc))
+    try:
+        check_scenario(args.scenario)
+    except ScenarioError as exc:
+        return _error(f"--scenario: {exc}")
+    timeout_s = args.timeout if args.timeout is not None else 120.0 + 4.0 * grid.duration_s
+    if timeout_s <= 0:
+        return _error(f"--timeout {timeout_s:g}: must be > 0 seconds")
+    if args.jobs < 1:
+        return _error(f"--jobs {args.jobs}: must be >= 1")
+    run_fn = subprocess_runner(inproc=args.inproc, timeout_s=timeout_s)
+    progress = ProgressBar(sys.stderr, len(trials))
+    started = time.monotonic()
+    rows: list[dict] = []
+    try:
+        rows = run_grid(
+            trials,
+            args.out,
+            run_fn,
+            resume=args.resume,
+            on_done=progress.update,
+            jobs=args.jobs,
+        )
+    finally:
+        progress.close()
+        if not rows:  # interrupted: tabulate whatever the CSV holds
+            from trials.table import read_csv
+
+            csv_path = args.out / "trials.csv"
+            rows = read_csv(csv_path) if csv_path.exists() else []
+        if rows:
+            _write_reports(args, grid, rows, time.monotonic() - started)
+    failed = sum(1 for r in rows if r["status"] != "ok")
+    return 0 if failed == 0 else 1
+
+
+def _write_reports(args: argparse.Namespace, grid: TrialGrid, rows: list[dict], wall_s: float):
+    stats = aggregate(rows)
+    title = (
+        f"`emberline trials` — scenario {grid.scenario}, {grid.agents} agents, "
+        f"{grid.duration_s:g} s runs, {grid.seeds} seed(s), "
+        f"{'in-process' if args.inproc else 'Zenoh processes'}"
+    )
+    command = (
+        f"emberline trials --loss {_join(grid.losses)} --burst {_join(grid.bursts)} "
+        f"--beacon-hz {_join(grid.beacon_hz)} --seeds {grid.seeds} --duration "
+        f"{grid.duration_s:g} --scenario {grid.scenario} --agents {grid.agents}"
+        f"{' --inproc' if args.inproc else ''} --jobs {args.jobs} --out {args.out}"
+    )
+    write_markdown(args.out / "trials.md", stats, rows, title=title, wall_s=wall_s, command=command)
+    plots = write_plots(args.out, stats)
+    counts = {s: sum(1 for r in rows if r["status"] == s) for s in ("ok", "crashed", "timeout")}
+    print(
+        f"{len(rows)} runs ({counts['ok']} ok, {counts['crashed']} crashed, "
+        f"{counts['timeout']} timed out) in {fmt_duration(wall_s)}"
+    )
+    for check in goal_checks(stats):
+        mark = "PASS" if check["pass"] else "FAIL"
+        print(
+            f"  {mark} {check['setting']}: {check['check']} = {check['value']:.3g}"
+            f" (goal {check['target']})"
+        )
+    print(f"wrote {args.out / 'trials.csv'}, {args.out / 'trials.md'} and {len(plots)} plots")
+
+
+def _join(values: Sequence[float]) -> str:
+    return ",".join(f"{v:g}" for v in values)
