@@ -2,7 +2,8 @@
 
 The paper's discussion names "epsilon scheduling" as the guard against over-long messages:
 instead of truncating a message (which would cut a polygon open), the leader re-runs
-Ramer-Douglas-Peucker on the world polylines with a larger tolerance until the encoded size
+Ramer-Douglas-Peucker (``pipeline.simplify``'s, the perception's own) on the world polylines
+with a larger tolerance until the encoded size
 fits. Only when even the coarsest useful shapes do not fit are the smallest polylines left out
 (whole, never cut), largest-first order kept.
 """
@@ -13,61 +14,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["fit_polylines_to_budget", "rdp"]
+from pipeline.simplify import rdp, rdp_ring
 
-
-def rdp(points: np.ndarray, eps_m: float, closed: bool = False) -> np.ndarray:
-    """Ramer-Douglas-Peucker simplification of an (N, 2) float64 path (iterative).
-
-    For a closed polygon the split starts at the vertex farthest from the first one, so both
-    halves keep their shape; the result has no repeated end point. At least 2 points (open)
-    or 3 points (closed) are kept when the input has them.
-    """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    n = len(pts)
-    if n <= 2 or eps_m <= 0:
-        return pts.copy()
-    if closed:
-        far = int(np.argmax(np.hypot(*(pts - pts[0]).T)))
-        if far == 0:
-            return pts[:1].copy()
-        a = _rdp_open(pts[: far + 1], eps_m)
-        b = _rdp_open(np.vstack([pts[far:], pts[:1]]), eps_m)
-        out = np.vstack([a[:-1], b[:-1]])
-        if len(out) < 3 and n >= 3:
-            third = int(np.argmax(_seg_dist(pts, pts[0], pts[far])))
-            idx = sorted({0, far, third})
-            out = pts[idx]
-        return out
-    return _rdp_open(pts, eps_m)
-
-
-def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ab = b - a
-    L2 = float(ab @ ab)
-    if L2 < 1e-18:
-        return np.hypot(*(p - a).T)
-    u = np.clip(((p - a) @ ab) / L2, 0.0, 1.0)
-    q = a + np.outer(u, ab)
-    return np.hypot(*(p - q).T)
-
-
-def _rdp_open(pts: np.ndarray, eps_m: float) -> np.ndarray:
-    keep = np.zeros(len(pts), dtype=bool)
-    keep[0] = keep[-1] = True
-    stack = [(0, len(pts) - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j <= i + 1:
-            continue
-        d = _seg_dist(pts[i + 1 : j], pts[i], pts[j])
-        k = int(np.argmax(d))
-        if d[k] > eps_m:
-            m = i + 1 + k
-            keep[m] = True
-            stack.append((i, m))
-            stack.append((m, j))
-    return pts[keep]
+__all__ = ["fit_polylines_to_budget"]
 
 
 def _extent(pts: np.ndarray) -> float:
@@ -108,7 +57,7 @@ def fit_polylines_to_budget(
     rounds = 0
     while size > budget_bytes and rounds < max_rounds:
         eps = max(eps, 1e-3) * growth
-        cur = [rdp(p, eps, c) for p, c in zip(polys, flags, strict=True)]
+        cur = [rdp_ring(p, eps) if c else rdp(p, eps) for p, c in zip(polys, flags, strict=True)]
         size = size_of(cur, flags, eps)
         rounds += 1
     while size > budget_bytes and cur:

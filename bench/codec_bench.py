@@ -45,6 +45,7 @@ from codec.demo import (
     polyline_payload_bytes,
     twkb_linestring,
 )
+from pipeline.simplify import rdp_ring
 
 TIMING_K = (16, 64, 256)
 
@@ -86,42 +87,6 @@ def star_front(
     return cells[keep] * gsd_m
 
 
-def rdp(points: np.ndarray, eps_m: float) -> np.ndarray:
-    """Ramer-Douglas-Peucker of an open polyline (N, 2), iterative, keeps both ends."""
-    n = len(points)
-    keep = np.zeros(n, dtype=bool)
-    keep[0] = keep[-1] = True
-    stack = [(0, n - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j <= i + 1:
-            continue
-        a = points[i]
-        seg = points[j] - a
-        rel = points[i + 1 : j] - a
-        length = math.hypot(*seg)
-        if length == 0.0:
-            dist = np.hypot(rel[:, 0], rel[:, 1])
-        else:
-            dist = np.abs(seg[0] * rel[:, 1] - seg[1] * rel[:, 0]) / length
-        k = int(np.argmax(dist))
-        if dist[k] > eps_m:
-            m = i + 1 + k
-            keep[m] = True
-            stack.append((i, m))
-            stack.append((m, j))
-    return points[keep]
-
-
-def rdp_closed(points: np.ndarray, eps_m: float) -> np.ndarray:
-    """RDP of a closed outline: split at the vertex farthest from the first, simplify halves."""
-    far = int(np.argmax(np.hypot(*(points - points[0]).T)))
-    ring = np.vstack([points, points[:1]])
-    first = rdp(ring[: far + 1], eps_m)
-    second = rdp(ring[far:], eps_m)
-    return np.vstack([first, second[1:-1]])
-
-
 def make_fronts(seed: int) -> list[Front]:
     """A reproducible set of fronts, K from ~16 to ~500 after RDP at eps = 2-4 GSD."""
     rng = np.random.default_rng(seed)
@@ -142,7 +107,7 @@ def make_fronts(seed: int) -> list[Front]:
         dense = star_front(rng, radius_m, gsd_m, roughness)
         centre = (float(rng.uniform(-3000, 3000)), float(rng.uniform(-3000, 3000)))
         for eps_gsd in (2.0, 3.0, 4.0):
-            pts = rdp_closed(dense, eps_gsd * gsd_m) + np.array(centre)
+            pts = rdp_ring(dense, eps_gsd * gsd_m) + np.array(centre)
             name = f"r{radius_m:g}m-gsd{gsd_m:g}-eps{eps_gsd:g}"
             fronts.append(Front(name, gsd_m, eps_gsd * gsd_m, pts, centre))
     return fronts
@@ -154,10 +119,10 @@ def front_with_k(seed: int, k: int, gsd_m: float = 0.15) -> Front:
     radius_m = 0.55 * k * gsd_m * 3.0  # about right at eps = 3 GSD for this roughness
     dense = star_front(rng, radius_m, gsd_m, 0.35)
     lo, hi = 0.2 * gsd_m, 40.0 * gsd_m
-    best = rdp_closed(dense, 3 * gsd_m)
+    best = rdp_ring(dense, 3 * gsd_m)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        pts = rdp_closed(dense, mid)
+        pts = rdp_ring(dense, mid)
         if abs(len(pts) - k) < abs(len(best) - k):
             best = pts
         if len(pts) == k:

@@ -114,7 +114,7 @@ def measure_baseline(
     import psutil
     import zenoh
 
-    from swarm.launcher import free_tcp_endpoint
+    from transport.router import free_tcp_endpoint
     from transport.zenoh_config import encode_attachment, zenoh_config
 
     endpoint = free_tcp_endpoint()

@@ -11,57 +11,53 @@ Standalone (stdlib + construct). The layout is specified in ``codec/SPEC.md``.
 True
 >>> codec.decode(data).sender
 0
+
+Names load on first use (PEP 562), so that importing a submodule such as ``codec.keys`` or
+``codec.cli`` does not load construct.
 """
 
-from codec.bits import MAX_VERTICES
-from codec.errors import CodecError, DecodeError, EncodeError
-from codec.frame import (
-    MAX_FRAME_BYTES,
-    STATE_BYTES,
-    crc16,
-    decode,
-    encode,
-    encoded_size,
-    key_id_of,
-)
-from codec.grid import COORD_LIMIT_M, MAX_POLYLINES
-from codec.layout import VERSION
-from codec.messages import (
-    NO_AGENT,
-    AuthKey,
-    GnssStatus,
-    Guidance,
-    Message,
-    Mode,
-    Polyline,
-    Pose,
-    Role,
-    State,
-)
+import importlib
+from typing import Any
 
-__all__ = [
-    "COORD_LIMIT_M",
-    "MAX_FRAME_BYTES",
-    "MAX_POLYLINES",
-    "MAX_VERTICES",
-    "NO_AGENT",
-    "STATE_BYTES",
-    "VERSION",
-    "AuthKey",
-    "CodecError",
-    "DecodeError",
-    "EncodeError",
-    "GnssStatus",
-    "Guidance",
-    "Message",
-    "Mode",
-    "Polyline",
-    "Pose",
-    "Role",
-    "State",
-    "crc16",
-    "decode",
-    "encode",
-    "encoded_size",
-    "key_id_of",
-]
+#: public name -> module that defines it
+_EXPORTS: dict[str, str] = {
+    "MAX_VERTICES": "codec.bits",
+    "CodecError": "codec.errors",
+    "DecodeError": "codec.errors",
+    "EncodeError": "codec.errors",
+    "MAX_FRAME_BYTES": "codec.frame",
+    "STATE_BYTES": "codec.frame",
+    "crc16": "codec.frame",
+    "decode": "codec.frame",
+    "encode": "codec.frame",
+    "encoded_size": "codec.frame",
+    "key_id_of": "codec.frame",
+    "COORD_LIMIT_M": "codec.grid",
+    "MAX_POLYLINES": "codec.grid",
+    "VERSION": "codec.layout",
+    "NO_AGENT": "codec.messages",
+    "AuthKey": "codec.messages",
+    "GnssStatus": "codec.messages",
+    "Guidance": "codec.messages",
+    "Message": "codec.messages",
+    "Mode": "codec.messages",
+    "Polyline": "codec.messages",
+    "Pose": "codec.messages",
+    "Role": "codec.messages",
+    "State": "codec.messages",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module_name = _EXPORTS.get(name)
+    if module_name is None:
+        raise AttributeError(f"module 'codec' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module_name), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

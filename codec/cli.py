@@ -5,13 +5,19 @@ from __future__ import annotations
 import argparse
 import sys
 
-from codec import demo
-
 __all__ = ["register"]
+
+DESCRIPTION = (
+    "Generate a seeded star-shaped fire front, simplify it with RDP at eps = k * GSD, "
+    "optionally raise eps until the Guidance fits a byte budget (what the leader does every "
+    "broadcast), encode it, print the frame in hex, decode it back, check the vertex error "
+    "bound, and compare the size with TWKB, Google encoded polyline, GeoJSON and a MAVLink "
+    "fence upload of the same vertices. Example: emberline codec-demo --budget-bytes 250"
+)
 
 
 def _handler(args: argparse.Namespace) -> int:
-    from codec import CodecError
+    from codec import CodecError, demo
 
     try:
         return demo.run_demo(args)
@@ -24,7 +30,7 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "codec-demo",
         help="encode a realistic fire perimeter, print the bytes, decode it, compare sizes",
-        description=demo.__doc__.split("\n\n")[1],
+        description=DESCRIPTION,
     )
     parser.add_argument("--seed", type=int, default=1, help="seed of the fire front (default 1)")
     parser.add_argument(

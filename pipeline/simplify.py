@@ -41,6 +41,7 @@ __all__ = [
     "prune_angles",
     "rdp",
     "rdp_indices",
+    "rdp_ring",
     "simplify_closed",
 ]
 
@@ -116,6 +117,29 @@ def rdp(points: np.ndarray, eps: float) -> np.ndarray:
     """RDP-simplified copy of an open polyline (see :func:`rdp_indices`)."""
     pts = np.asarray(points, dtype=np.float64)
     return pts[rdp_indices(pts, eps)]
+
+
+def rdp_ring(points: np.ndarray, eps: float) -> np.ndarray:
+    """RDP-simplified copy of a closed outline (no repeated end point).
+
+    Anchored at the first vertex and the vertex farthest from it, so both halves keep their
+    shape; every input vertex stays within ``eps`` of the result (see :func:`rdp_indices`).
+    At least three vertices are kept when the input has them, so a polygon stays a polygon.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n = len(pts)
+    if n <= 3:
+        return pts.copy()
+    far = int(np.argmax(np.hypot(*(pts - pts[0]).T)))
+    if far == 0:
+        return pts[:1].copy()
+    idx = _rdp_closed(pts, eps, np.array([0, far]))
+    if len(idx) < 3:
+        chord = _segment_distances(
+            pts, np.repeat(pts[:1], n, 0), np.repeat(pts[far : far + 1], n, 0)
+        )
+        idx = np.unique([0, far, int(np.argmax(chord))])
+    return pts[idx]
 
 
 def _turn_deg(prev: np.ndarray, cur: np.ndarray, nxt: np.ndarray) -> np.ndarray:

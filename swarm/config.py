@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from agents.formation import AvoidParams, FormationParams, rotate, slot_offset
 from agents.params import AgentParams
 from agents.tangent import TangentParams
+from swarm.limits import BEACON_HZ_MAX, GUIDANCE_HZ_MAX
 
 __all__ = [
     "BEACON_HZ_MAX",
@@ -21,11 +22,6 @@ __all__ = [
     "ConfigError",
     "initial_layout",
 ]
-
-#: Highest leader Guidance rate an AgentConfig accepts, Hz (rates must lie in (0, max]).
-GUIDANCE_HZ_MAX = 20.0
-#: Highest State beacon rate an AgentConfig accepts, Hz (rates must lie in (0, max]).
-BEACON_HZ_MAX = 50.0
 
 
 class ConfigError(ValueError):

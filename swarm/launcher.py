@@ -25,14 +25,17 @@ import json
 import os
 import select
 import signal
-import socket
 import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "free_tcp_endpoint", "read_jsonl"]
+from swarm.children import Child, agent_argv, read_line
+from swarm.records import JsonlSink, apply_final_counters, read_jsonl, rewrite_jsonl
+from transport.router import free_tcp_endpoint
+
+__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions"]
 
 _READY_TIMEOUT_S = 30.0
 _READY_PER_AGENT_S = 4.0
@@ -73,66 +76,6 @@ class SwarmOptions:
     agent_args: tuple[str, ...] = ()
 
 
-def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
-    """A ``tcp/host:port`` endpoint on a port that was free a moment ago."""
-    with socket.socket() as sock:
-        sock.bind((host, 0))
-        port = sock.getsockname()[1]
-    return f"tcp/{host}:{port}"
-
-
-def read_jsonl(path: Path) -> list[dict]:
-    """The JSON objects of a ``.jsonl`` file, skipping lines that do not parse (a torn last line
-    after a crash); an empty list when the file does not exist."""
-    out = []
-    with contextlib.suppress(FileNotFoundError), Path(path).open() as f:
-        for line in f:
-            with contextlib.suppress(ValueError):
-                obj = json.loads(line)
-                if isinstance(obj, dict):
-                    out.append(obj)
-    return out
-
-
-class _JsonlSink:
-    """Appends JSON objects to one file, a line each, flushed per object. The first write
-    truncates it (a new mission replaces an old one in the same directory); a write after
-    ``close`` appends."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.count = 0
-        self._file = None
-
-    def write(self, obj) -> None:
-        if self._file is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = self.path.open("a" if self.count else "w")
-        self._file.write(json.dumps(obj, separators=(",", ":"), default=str) + "\n")
-        self._file.flush()
-        self.count += 1
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-
-
-class _Child:
-    def __init__(self, name: str, popen: subprocess.Popen) -> None:
-        self.name = name
-        self.popen = popen
-        self.pid = popen.pid
-
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    def signal(self, signum: int) -> None:
-        # Each child leads its own process group: signal the group, grandchildren included.
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(self.pid, signum)
-
-
 class SwarmLauncher:
     """Run one mission as processes. ``run()`` returns the summary; ``stop()`` is idempotent.
 
@@ -149,12 +92,12 @@ class SwarmLauncher:
         self.swarm = options.swarm or f"swarm{os.getpid()}"
         self.endpoint = options.router_listen or free_tcp_endpoint()
         self.out_dir = Path(options.out_dir or f"runs/swarm-{time.strftime('%Y%m%d-%H%M%S')}")
-        self.router: _Child | None = None
-        self.agents: dict[int, _Child] = {}
+        self.router: Child | None = None
+        self.agents: dict[int, Child] = {}
         self.bus = None
         self.epoch_unix_s: float | None = None
-        self.truth_log = _JsonlSink(self.out_dir / "truth.jsonl")
-        self.event_log = _JsonlSink(self.out_dir / "events.jsonl")
+        self.truth_log = JsonlSink(self.out_dir / "truth.jsonl")
+        self.event_log = JsonlSink(self.out_dir / "events.jsonl")
         self.latest: dict[int, dict] = {}
         self.finals: dict[int, dict] = {}
         self.bus_reports: dict[int, dict] = {}
@@ -260,7 +203,7 @@ class SwarmLauncher:
         self._logs.append(f)
         return f
 
-    def _popen(self, name: str, argv: list[str]) -> _Child:
+    def _popen(self, name: str, argv: list[str]) -> Child:
         cmd = [sys.executable, "-m", "emberline", *argv, "--parent-pid", str(os.getpid())]
         env = dict(os.environ)
         # N processes share a few cores: per-process BLAS thread pools only oversubscribe them.
@@ -275,13 +218,13 @@ class SwarmLauncher:
             start_new_session=True,
             close_fds=True,
         )
-        return _Child(name, popen)
+        return Child(name, popen)
 
-    def _spawn_router(self) -> _Child:
+    def _spawn_router(self) -> Child:
         from transport.router import READY_PREFIX
 
         child = self._popen("router", ["router", "--listen", self.endpoint])
-        line = _read_line(child, 20.0)
+        line = read_line(child, 20.0)
         if not line.startswith(READY_PREFIX):
             child.signal(signal.SIGKILL)
             raise LaunchError(
@@ -289,33 +232,9 @@ class SwarmLauncher:
             )
         return child
 
-    def _spawn_agent(self, agent_id: int) -> _Child:
-        o = self.opts
-        argv = [
-            "agent",
-            "--id", str(agent_id),
-            "--agents", str(o.n_agents),
-            "--swarm", self.swarm,
-            "--connect", self.endpoint,
-            "--scenario", o.scenario,
-            "--seed", str(o.seed),
-            "--epoch", "-",
-            "--beacon-hz", str(o.beacon_hz),
-            "--guidance-hz", str(o.guidance_hz),
-            "--formation", o.formation,
-        ]  # fmt: skip
-        if o.link:
-            argv += ["--link", o.link]
-        if o.key_file:
-            argv += ["--key-file", o.key_file]
-        warm = o.warm_perception
-        if warm == "auto":
-            warm = "all" if o.kill_leader_at_s is not None or o.n_agents <= 8 else "leader"
-        argv += ["--warm-perception", warm]
-        if o.zenoh_mode == "peer":
-            host = self.endpoint.split("/")[1].rsplit(":", 1)[0]
-            argv += ["--mode", "peer", "--listen", f"tcp/{host}:0"]
-        return self._popen(f"agent{agent_id}", [*argv, *o.agent_args])
+    def _spawn_agent(self, agent_id: int) -> Child:
+        argv = agent_argv(self.opts, agent_id, self.swarm, self.endpoint)
+        return self._popen(f"agent{agent_id}", argv)
 
     def _await_ready(self) -> None:
         timeout_s = _READY_TIMEOUT_S + _READY_PER_AGENT_S * self.opts.n_agents
@@ -443,7 +362,7 @@ class SwarmLauncher:
         self.event_log.close()
         truth = self.truth_records()
         events = read_jsonl(self.event_log.path)
-        _apply_final_counters(truth, self.finals)
+        apply_final_counters(truth, self.finals)
         scenario = sim.scenario(o.scenario)
         world = sim.World(scenario, o.seed)
         losses = guidance_loss(truth)
@@ -480,32 +399,5 @@ class SwarmLauncher:
             extra=extra,
         )
         write_outputs(self.out_dir, summary, events, truth, world)
-        tmp = self.truth_log.path.with_suffix(".jsonl.tmp")
-        with tmp.open("w") as f:
-            for rec in truth:
-                f.write(json.dumps(rec, separators=(",", ":"), default=str) + "\n")
-        os.replace(tmp, self.truth_log.path)
+        rewrite_jsonl(self.truth_log.path, truth)
         return summary
-
-
-def _apply_final_counters(truth: list[dict], finals: dict[int, dict]) -> None:
-    """Put each agent's clean-exit counters on its last truth record (in place, one pass).
-
-    The runtimes' records carry counters up to their last record; the clean-exit report has the
-    final ones.
-    """
-    last: dict[int, dict] = {}
-    for rec in truth:
-        last[rec.get("id")] = rec
-    for i, final in finals.items():
-        if i in last and final.get("counters"):
-            last[i]["counters"] = final["counters"]
-
-
-def _read_line(child: _Child, timeout_s: float) -> str:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and child.alive():
-        readable, _, _ = select.select([child.popen.stdout], [], [], 0.2)
-        if readable:
-            return child.popen.stdout.readline().decode(errors="replace").strip()
-    return ""

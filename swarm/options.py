@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 
 from sim.options import add_scenario_option
+from swarm import limits
 from transport.options import OptionError
 
 __all__ = [
@@ -30,12 +31,10 @@ __all__ = [
 
 def rate_hz(limit_name: str):
     """An argparse type for a rate in (0, max] Hz, the max being the runtime's own limit
-    (``swarm.config.<limit_name>``, imported only when a value is parsed)."""
+    (``swarm.limits.<limit_name>``)."""
 
     def parse(text: str) -> float:
-        from swarm import config
-
-        limit = getattr(config, limit_name)
+        limit = getattr(limits, limit_name)
         try:
             value = float(text)
         except ValueError:

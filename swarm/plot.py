@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm.report import tracks_by_agent
+from swarm.tracks import tracks_by_agent
 
 __all__ = ["plot_tracks"]
 

@@ -60,216 +60,20 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.formation import FormationParams, rotate, slot_offset
+from swarm.figures import (
+    SETTLE_S,
+    find_handovers,
+    formation_error,
+    jitter,
+    kill_figures,
+    separation,
+)
 from swarm.perimeter_figures import boundary_jitter_m, perimeter_iou, perimeter_length_m
+from swarm.tracks import load_truth, percentile_of, percentiles_of, tracks_by_agent
 
-__all__ = ["load_truth", "summarize", "tracks_by_agent", "write_outputs"]
-
-SETTLE_S = 10.0
+__all__ = ["summarize", "write_outputs"]
 #: An agent whose last truth record is older than this at the mission's end did not finish, s.
 END_MARGIN_S = 1.0
-
-
-def load_truth(payloads) -> list[dict]:
-    """Decode truth payloads (bytes/str JSON) into records, skipping undecodable ones."""
-    out = []
-    for p in payloads:
-        try:
-            out.append(json.loads(p))
-        except (ValueError, TypeError):
-            continue
-    return out
-
-
-def _pct(values, q) -> float | None:
-    v = [x for x in values if x is not None and math.isfinite(x)]
-    return float(np.percentile(v, q)) if v else None
-
-
-def _pcts(values, qs=(50, 95, 99)) -> dict:
-    return {f"p{q}": _pct(values, q) for q in qs}
-
-
-def tracks_by_agent(records: list[dict]) -> dict[int, dict[str, np.ndarray]]:
-    by_id: dict[int, list[dict]] = defaultdict(list)
-    for r in records:
-        by_id[int(r["id"])].append(r)
-    tracks = {}
-    for i, rs in by_id.items():
-        rs.sort(key=lambda r: r["t_s"])
-        tracks[i] = {
-            "t": np.array([r["t_s"] for r in rs]),
-            "xyz": np.array([[r["x"], r["y"], r["z"]] for r in rs]),
-            "v": np.array([[r.get("vx", 0.0), r.get("vy", 0.0)] for r in rs]),
-            "yaw": np.array([r.get("yaw", 0.0) for r in rs]),
-            "records": rs,
-        }
-    return tracks
-
-
-def _interp_pose(track: dict, t: float):
-    ts = track["t"]
-    if t < ts[0] - 0.3 or t > ts[-1] + 0.3:
-        return None
-    x = np.interp(t, ts, track["xyz"][:, 0])
-    y = np.interp(t, ts, track["xyz"][:, 1])
-    vx = np.interp(t, ts, track["v"][:, 0])
-    vy = np.interp(t, ts, track["v"][:, 1])
-    k = int(np.clip(np.searchsorted(ts, t), 0, len(ts) - 1))
-    yaw = math.atan2(vy, vx) if math.hypot(vx, vy) > 1.0 else float(track["yaw"][k])
-    return np.array([x, y]), yaw
-
-
-def _behind_on_track(track: dict, t: float, arc_m: float):
-    ts, xyz = track["t"], track["xyz"]
-    k = int(np.searchsorted(ts, t, side="right"))
-    pts = xyz[:k, :2][::-1]
-    head = _interp_pose(track, t)
-    if head is None or len(pts) == 0:
-        return None
-    prev, remaining = head[0], arc_m
-    for q in pts:
-        d = float(np.hypot(*(q - prev)))
-        if d >= remaining and d > 0:
-            return prev + (q - prev) * (remaining / d)
-        remaining -= d
-        prev = q
-    return None
-
-
-def _handovers(tracks, events, t_end) -> list[dict]:
-    claims = sorted(
-        (e for e in events if e.get("kind") == "role" and e.get("reason") == "claimed"),
-        key=lambda e: (e["term"], e["t_s"]),
-    )
-    # Winner per term: the lowest-id claimant (the election's tie-break between claimants).
-    by_term: dict[int, list[dict]] = defaultdict(list)
-    for e in claims:
-        by_term[int(e["term"])].append(e)
-    out = []
-    prev_leader, prev_term = _initial_leader(tracks), 0
-    for term in sorted(by_term):
-        cands = by_term[term]
-        e = min(cands, key=lambda c: c["agent"])
-        new = int(e["agent"])
-        t_h = float(e["t_s"])
-        gaps = []
-        for i, tr in tracks.items():
-            if tr["t"][-1] < t_h + 0.5 or (i == prev_leader and tr["t"][-1] < t_h + 1.0):
-                continue  # not a survivor
-            if i == prev_leader:
-                continue
-            rx = [g for r in tr["records"] for g in r.get("guidance_rx", [])]
-            old = [g[0] for g in rx if g[3] == prev_term and g[0] <= t_h + 1e-6]
-            new_rx = [g[0] for g in rx if g[3] >= term and g[0] >= t_h - 1e-6]
-            last_old = max(old) if old else None
-            first_new = t_h if i == new else min(new_rx) if new_rx else t_end
-            if last_old is not None:
-                gaps.append(first_new - last_old)
-        out.append(
-            {
-                "t_s": round(t_h, 3),
-                "old": prev_leader,
-                "new": new,
-                "term": term,
-                "claimants": sorted({int(c["agent"]) for c in cands}),
-                "gap_s": round(max(gaps), 3) if gaps else None,
-            }
-        )
-        prev_leader, prev_term = new, term
-    return out
-
-
-def _initial_leader(tracks) -> int | None:
-    for _i, tr in sorted(tracks.items()):
-        r = tr["records"][0]
-        if r.get("role") == "leader":
-            return int(r["id"])
-    return None
-
-
-def _separation(tracks, buffer_m, layer_m, dt=0.1):
-    ids = sorted(tracks)
-    if len(ids) < 2:
-        return None, None, 0
-    t0 = min(tr["t"][0] for tr in tracks.values())
-    t1 = max(tr["t"][-1] for tr in tracks.values())
-    grid = np.arange(t0, t1 + 1e-9, dt)
-    pos, alive = {}, {}
-    for i in ids:
-        tr = tracks[i]
-        pos[i] = np.column_stack([np.interp(grid, tr["t"], tr["xyz"][:, k]) for k in range(3)])
-        alive[i] = (grid >= tr["t"][0]) & (grid <= tr["t"][-1])
-    min3d, minh, violations = math.inf, math.inf, 0
-    for a_idx, a in enumerate(ids):
-        for b in ids[a_idx + 1 :]:
-            both = alive[a] & alive[b]
-            if not both.any():
-                continue
-            d = pos[a][both] - pos[b][both]
-            dh = np.hypot(d[:, 0], d[:, 1])
-            d3 = np.sqrt(dh**2 + d[:, 2] ** 2)
-            min3d = min(min3d, float(d3.min()))
-            minh = min(minh, float(dh.min()))
-            violations += int(((dh < buffer_m) & (np.abs(d[:, 2]) < layer_m)).sum())
-    return min3d, minh, violations
-
-
-def _formation(tracks, handover_times, formation, spacing_m, settle_s=SETTLE_S):
-    fp = FormationParams(spacing_m=spacing_m)
-    errs = []
-    for i, tr in tracks.items():
-        for r in tr["records"]:
-            if r.get("role") != "follower" or not r.get("valid_leader"):
-                continue
-            t = r["t_s"]
-            if t < tr["t"][0] + settle_s or any(0 <= t - th < settle_s for th in handover_times):
-                continue
-            lt = tracks.get(int(r["leader"]))
-            if lt is None or int(r["leader"]) == i:
-                continue
-            slot = int(r.get("slot") or 0)
-            if slot < 1:
-                continue
-            target = None
-            if formation == "perimeter-slot":
-                target = _behind_on_track(lt, t, slot * spacing_m)
-            if target is None:
-                lp = _interp_pose(lt, t)
-                if lp is None:
-                    continue
-                p_l, yaw = lp
-                target = p_l + rotate(yaw, slot_offset(slot, fp))
-            errs.append(float(np.hypot(r["x"] - target[0], r["y"] - target[1])))
-    if not errs:
-        return None, 0, None
-    e = np.asarray(errs)
-    return float(np.sqrt(np.mean(e**2))), len(errs), float(np.percentile(e, 95))
-
-
-def _jitter(tracks) -> dict:
-    """Guidance inter-arrival jitter (ms) at followers and the leader's course jitter (deg)."""
-    inter = []
-    for tr in tracks.values():
-        rx = sorted(g[0] for r in tr["records"] for g in r.get("guidance_rx", []))
-        if len(rx) > 2:
-            inter.extend(np.diff(rx).tolist())
-    course_d2 = []
-    for tr in tracks.values():
-        rs = [
-            r
-            for r in tr["records"]
-            if r.get("role") == "leader" and math.hypot(r["vx"], r["vy"]) > 2.0
-        ]
-        if len(rs) > 3:
-            c = np.unwrap([math.atan2(r["vy"], r["vx"]) for r in rs])
-            course_d2.extend(np.degrees(np.diff(c, 2)).tolist())
-    return {
-        "guidance_interarrival_jitter_ms": float(np.std(inter) * 1000.0) if inter else None,
-        "leader_course_jitter_deg": float(np.sqrt(np.mean(np.square(course_d2))))
-        if course_d2
-        else None,
-    }
 
 
 def summarize(
@@ -312,11 +116,11 @@ def summarize(
         layer_m = 0.75 * float(getattr(scenario, "alt_separation_m", 8.0))
     t_end = max((tr["t"][-1] for tr in tracks.values()), default=0.0)
     t_start = min((tr["t"][0] for tr in tracks.values()), default=0.0)
-    handovers = _handovers(tracks, events, t_end)
-    formation_rms, n_form, formation_p95 = _formation(
+    handovers = find_handovers(tracks, events, t_end)
+    formation_rms, n_form, formation_p95 = formation_error(
         tracks, [h["t_s"] for h in handovers], formation, spacing_m
     )
-    min3d, minh, violations = _separation(tracks, buffer_m, layer_m)
+    min3d, minh, violations = separation(tracks, buffer_m, layer_m)
     latencies, ages, loops = [], [], []
     leader_sent = {}
     sent = recv = malformed = stale = dup = 0
@@ -386,8 +190,8 @@ def summarize(
         "min_horizontal_separation_m": None if minh is None or not math.isfinite(minh) else minh,
         "collision_buffer_m": buffer_m,
         "collision_violations": violations,
-        "guidance_latency_ms": _pcts(latencies),
-        "guidance_age_ms_p95": _pct(ages, 95),
+        "guidance_latency_ms": percentiles_of(latencies),
+        "guidance_age_ms_p95": percentile_of(ages, 95),
         "handovers": handovers,
         "messages": {
             "sent": sent,
@@ -396,20 +200,20 @@ def summarize(
             "stale": stale,
             "duplicate": dup,
         },
-        "guidance_bytes": {"max": max(sizes) if sizes else None, "p50": _pct(sizes, 50)},
+        "guidance_bytes": {"max": max(sizes) if sizes else None, "p50": percentile_of(sizes, 50)},
         "perimeter_iou": iou,
         "perimeter_iou_samples": n_iou,
         "perimeter_length_m": perim_len,
         "path_length_norm": path_norm,
-        "loop_ms": _pcts(loops, (50, 95)),
+        "loop_ms": percentiles_of(loops, (50, 95)),
         "mode_entries": dict(modes),
-        **_jitter(tracks),
+        **jitter(tracks),
         "boundary_jitter_m": boundary_jitter_m(tracks),
     }
     if link_stats is not None:
         summary["link_stats"] = link_stats
     if kill is not None:
-        summary["kill"] = _kill_figures(kill, tracks, handovers)
+        summary["kill"] = kill_figures(kill, tracks, handovers)
     if extra:
         summary.update(extra)
     return summary
@@ -423,28 +227,6 @@ def _final_role(i, track, last: dict, killed_ids, exited_ids, t_end: float):
     if i in exited_ids or track["t"][-1] < t_end - END_MARGIN_S:
         return "stopped"
     return last.get("role")
-
-
-def _kill_figures(kill: dict, tracks, handovers) -> dict:
-    """How fast the team replaced a killed leader: new-term guidance at every survivor."""
-    t_k = float(kill["t_s"])
-    after = [h for h in handovers if h["t_s"] >= t_k - 1e-6]
-    out = {"t_s": t_k, "agent": kill.get("agent"), "new_leader": None, "replaced_within_s": None}
-    if not after:
-        return out
-    h = after[0]
-    out["new_leader"] = h["new"]
-    worst = 0.0
-    for i, tr in tracks.items():
-        if i in (kill.get("agent"), h["new"]) or tr["t"][-1] < t_k + 0.5:
-            continue
-        rx = [g for r in tr["records"] for g in r.get("guidance_rx", [])]
-        first = [g[0] for g in rx if g[3] >= h["term"] and g[0] >= t_k]
-        if not first:
-            return out
-        worst = max(worst, min(first) - t_k)
-    out["replaced_within_s"] = round(worst, 3)
-    return out
 
 
 def write_outputs(

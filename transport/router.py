@@ -12,11 +12,12 @@ import contextlib
 import ctypes
 import os
 import signal
+import socket
 import sys
 import threading
 from collections.abc import Sequence
 
-__all__ = ["READY_PREFIX", "run_router"]
+__all__ = ["READY_PREFIX", "free_tcp_endpoint", "run_router"]
 
 #: The line a launcher waits for on the router's stdout.
 READY_PREFIX = "emberline router: listening on "
@@ -66,3 +67,11 @@ def run_router(
             if parent_pid is not None and os.getppid() != parent_pid:
                 break
     return 0
+
+
+def free_tcp_endpoint(host: str = "127.0.0.1") -> str:
+    """A ``tcp/host:port`` endpoint on a port that was free a moment ago."""
+    with socket.socket() as sock:
+        sock.bind((host, 0))
+        port = sock.getsockname()[1]
+    return f"tcp/{host}:{port}"

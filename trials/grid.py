@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from swarm.limits import BEACON_HZ_MAX
+
 __all__ = ["KEY_METRICS", "STATUSES", "Trial", "TrialGrid", "link_spec_for"]
 
 #: Figures tabulated and plotted (when the summaries carry them), in display order.
@@ -85,8 +87,6 @@ class TrialGrid:
         for burst in self.bursts:
             if not burst >= 1.0:
                 raise ValueError(f"--burst {burst:g}: a mean burst length must be >= 1")
-        from swarm.config import BEACON_HZ_MAX
-
         for rate in self.beacon_hz:
             if not 0.0 < rate <= BEACON_HZ_MAX:
                 raise ValueError(

@@ -8,7 +8,7 @@ import numpy as np
 
 import codec
 import sim
-from agents.budget import fit_polylines_to_budget, rdp
+from agents.budget import fit_polylines_to_budget
 from agents.tangent import TangentParams, border_segment_mask, tangent_follow
 
 
@@ -60,13 +60,6 @@ def test_segments_along_the_footprint_border_are_never_followed():
 
 def test_no_usable_perimeter_gives_none():
     assert tangent_follow((0.0, 0.0), [], [], TangentParams()) is None
-
-
-def test_rdp_keeps_a_closed_polygon_closed_and_simplifies():
-    pts = circle(n=400)
-    out = rdp(pts, 0.5, closed=True)
-    assert 10 < len(out) < 100
-    assert len(rdp(pts, 1e6, closed=True)) >= 3
 
 
 def guidance(polys, flags, eps):

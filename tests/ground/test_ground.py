@@ -49,7 +49,7 @@ def test_the_bridge_writes_the_perimeter_it_hears_on_zenoh(tmp_path):
     import zenoh
 
     from ground.bridge import run_ground
-    from tests.transport.test_conformance import free_tcp_endpoint
+    from transport.router import free_tcp_endpoint
     from transport.zenoh_bus import ZenohBus
     from transport.zenoh_config import zenoh_config
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -156,3 +158,23 @@ def test_vertex_ema_pulls_towards_previous_boundary_within_the_gate():
     out = blend_vertices(v, prev, alpha=0.5, gate_px=1.5)
     assert np.allclose(out[0], [5.0, 0.4])
     assert np.allclose(out[1], [5.0, 5.0])
+
+
+def test_rdp_ring_keeps_a_closed_outline_closed_within_eps():
+    a = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    pts = np.column_stack([100 * np.cos(a), 100 * np.sin(a)])
+    out = simplify.rdp_ring(pts, 0.5)
+    assert 10 < len(out) < 100
+    ring = np.vstack([out, out[:1]])
+    # every input vertex within eps of the closed result (segment distance)
+    seg_d = np.min(
+        [
+            simplify._segment_distances(
+                pts, np.repeat(p[None], len(pts), 0), np.repeat(q[None], len(pts), 0)
+            )
+            for p, q in itertools.pairwise(ring)
+        ],
+        axis=0,
+    )
+    assert seg_d.max() <= 0.5 + 1e-9
+    assert len(simplify.rdp_ring(pts, 1e6)) == 3  # a polygon stays a polygon

@@ -41,7 +41,7 @@ def test_an_out_of_range_loss_is_rejected_by_the_parser(capsys):
 def test_an_agent_with_no_router_to_reach_says_so(capsys):
     import time
 
-    from tests.transport.test_conformance import free_tcp_endpoint
+    from transport.router import free_tcp_endpoint
 
     endpoint = free_tcp_endpoint()
     epoch = f"{time.time():.3f}"
@@ -51,7 +51,7 @@ def test_an_agent_with_no_router_to_reach_says_so(capsys):
 
 
 def test_a_ground_bridge_with_no_router_to_reach_says_so(tmp_path, capsys):
-    from tests.transport.test_conformance import free_tcp_endpoint
+    from transport.router import free_tcp_endpoint
 
     endpoint = free_tcp_endpoint()
     argv = ["ground", "--connect", endpoint, "--origin", "1,2,3", "--out", str(tmp_path / "g")]

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import json
 
-from swarm.launcher import SwarmLauncher, SwarmOptions, _apply_final_counters, read_jsonl
+from swarm.launcher import SwarmLauncher, SwarmOptions
+from swarm.records import apply_final_counters, read_jsonl
 
 
 class _FakeBus:
@@ -78,5 +79,5 @@ def test_a_torn_last_line_is_skipped_when_reading_back(tmp_path):
 def test_final_counters_go_on_each_agents_last_record_only(tmp_path):
     truth = [_record(i, t) for t in (0.0, 1.0, 2.0) for i in range(3)]
     finals = {0: {"counters": {"sent": 99}}, 2: {"counters": {"sent": 77}}, 5: {"counters": {}}}
-    _apply_final_counters(truth, finals)
+    apply_final_counters(truth, finals)
     assert [r["counters"]["sent"] for r in truth] == [0, 0, 0, 1, 1, 1, 99, 2, 77]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from swarm.report import SETTLE_S, summarize
+from swarm.figures import SETTLE_S
+from swarm.report import summarize
 
 
 def _rec(i, t_s, role, **kw):

@@ -14,8 +14,7 @@ import uuid
 import psutil
 import pytest
 
-from swarm.launcher import free_tcp_endpoint
-from transport.router import READY_PREFIX
+from transport.router import READY_PREFIX, free_tcp_endpoint
 from transport.zenoh_bus import ZenohBus
 
 pytestmark = pytest.mark.slow

@@ -11,7 +11,6 @@ from __future__ import annotations
 import importlib.util
 import itertools
 import math
-import socket
 import time
 import uuid
 from collections.abc import Callable
@@ -19,15 +18,9 @@ from collections.abc import Callable
 import pytest
 
 from transport.bus import Bus, BusClosedError, Delivery
+from transport.router import free_tcp_endpoint
 
 _HAS_MEMORY = importlib.util.find_spec("transport.memory") is not None
-
-
-def free_tcp_endpoint() -> str:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    return f"tcp/127.0.0.1:{port}"
 
 
 class ZenohHarness:

@@ -9,7 +9,7 @@ import uuid
 import pytest
 
 import netem
-from tests.transport.test_conformance import free_tcp_endpoint
+from transport.router import free_tcp_endpoint
 from transport.zenoh_bus import ZenohBus
 from transport.zenoh_config import (
     ZenohBusError,

@@ -1,0 +1,68 @@
+"""The launcher's child processes: each leads its own process group and talks over stdio; the
+command line of each agent."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import select
+import subprocess
+import time
+
+__all__ = ["Child", "agent_argv", "read_line"]
+
+
+class Child:
+    """One child process of the launcher, leading its own process group."""
+
+    def __init__(self, name: str, popen: subprocess.Popen) -> None:
+        self.name = name
+        self.popen = popen
+        self.pid = popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def signal(self, signum: int) -> None:
+        # Each child leads its own process group: signal the group, grandchildren included.
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(self.pid, signum)
+
+
+def read_line(child: Child, timeout_s: float) -> str:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and child.alive():
+        readable, _, _ = select.select([child.popen.stdout], [], [], 0.2)
+        if readable:
+            return child.popen.stdout.readline().decode(errors="replace").strip()
+    return ""
+
+
+def agent_argv(o, agent_id: int, swarm: str, endpoint: str) -> list[str]:
+    """The ``emberline agent`` arguments of one agent of a launcher's mission (``o`` is its
+    ``SwarmOptions``); the agent reads the epoch from stdin."""
+    argv = [
+        "agent",
+        "--id", str(agent_id),
+        "--agents", str(o.n_agents),
+        "--swarm", swarm,
+        "--connect", endpoint,
+        "--scenario", o.scenario,
+        "--seed", str(o.seed),
+        "--epoch", "-",
+        "--beacon-hz", str(o.beacon_hz),
+        "--guidance-hz", str(o.guidance_hz),
+        "--formation", o.formation,
+    ]  # fmt: skip
+    if o.link:
+        argv += ["--link", o.link]
+    if o.key_file:
+        argv += ["--key-file", o.key_file]
+    warm = o.warm_perception
+    if warm == "auto":
+        warm = "all" if o.kill_leader_at_s is not None or o.n_agents <= 8 else "leader"
+    argv += ["--warm-perception", warm]
+    if o.zenoh_mode == "peer":
+        host = endpoint.split("/")[1].rsplit(":", 1)[0]
+        argv += ["--mode", "peer", "--listen", f"tcp/{host}:0"]
+    return [*argv, *o.agent_args]

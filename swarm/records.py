@@ -1,0 +1,73 @@
+"""What a mission records, as it arrives: ``truth.jsonl`` and ``events.jsonl``, one JSON object a
+line, flushed per object, so a launcher that dies mid-mission loses nothing recorded; and read
+back (a torn last line after a crash is skipped)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from pathlib import Path
+
+__all__ = ["JsonlSink", "apply_final_counters", "read_jsonl", "rewrite_jsonl"]
+
+
+def read_jsonl(path: Path) -> list[dict]:
+    """The JSON objects of a ``.jsonl`` file, skipping lines that do not parse (a torn last line
+    after a crash); an empty list when the file does not exist."""
+    out = []
+    with contextlib.suppress(FileNotFoundError), Path(path).open() as f:
+        for line in f:
+            with contextlib.suppress(ValueError):
+                obj = json.loads(line)
+                if isinstance(obj, dict):
+                    out.append(obj)
+    return out
+
+
+class JsonlSink:
+    """Appends JSON objects to one file, a line each, flushed per object. The first write
+    truncates it (a new mission replaces an old one in the same directory); a write after
+    ``close`` appends."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.count = 0
+        self._file = None
+
+    def write(self, obj) -> None:
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("a" if self.count else "w")
+        self._file.write(json.dumps(obj, separators=(",", ":"), default=str) + "\n")
+        self._file.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def apply_final_counters(truth: list[dict], finals: dict[int, dict]) -> None:
+    """Put each agent's clean-exit counters on its last truth record (in place, one pass).
+
+    The runtimes' records carry counters up to their last record; the clean-exit report has the
+    final ones.
+    """
+    last: dict[int, dict] = {}
+    for rec in truth:
+        last[rec.get("id")] = rec
+    for i, final in finals.items():
+        if i in last and final.get("counters"):
+            last[i]["counters"] = final["counters"]
+
+
+def rewrite_jsonl(path: Path, records: list[dict]) -> None:
+    """Replace ``path`` with ``records``, a line each, atomically (a reader sees the old file or
+    the new one, never half of one)."""
+    tmp = path.with_suffix(".jsonl.tmp")
+    with tmp.open("w") as f:
+        for rec in records:
+            f.write(json.dumps(rec, separators=(",", ":"), default=str) + "\n")
+    os.replace(tmp, path)
