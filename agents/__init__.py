@@ -16,42 +16,22 @@
 ``agents.replay``          the per-sender replay window, timestamp and sequence arithmetic
 =========================  ====================================================================
 
-Agents import ``codec``, ``pipeline``'s simplification, numpy and the standard library; never
+Agents import ``codec``, ``pipeline``'s RDP, numpy and the standard library; never
 ``zenoh``, ``sim``, threads, sockets or a clock (import-linter contracts in ``pyproject.toml``
 and ``tests/test_layers.py`` hold them to it). ``swarm`` runs them on a clock.
-Names load on first use (PEP 562).
+Names load on first use (PEP 562, through ``lazy_loader``).
 """
 
-from __future__ import annotations
+import lazy_loader
 
-import importlib
-from typing import Any
-
-#: public name -> module that defines it
-_EXPORTS: dict[str, str] = {
-    "Agent": "agents.agent",
-    "AgentParams": "agents.params",
-    "MissionStateMachine": "agents.statemachine",
-    "Mode": "agents.statemachine",
-    "TRANSITIONS": "agents.statemachine",
-    "ElectionConfig": "agents.election",
-    "Leadership": "agents.election",
-    "rank_candidates": "agents.election",
-    "NavFilter": "agents.nav",
-    "ReplayWindow": "agents.replay",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module_name = _EXPORTS.get(name)
-    if module_name is None:
-        raise AttributeError(f"module 'agents' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module_name), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submod_attrs={
+        "agent": ["Agent"],
+        "params": ["AgentParams"],
+        "statemachine": ["MissionStateMachine", "Mode", "TRANSITIONS"],
+        "election": ["ElectionConfig", "Leadership", "rank_candidates"],
+        "nav": ["NavFilter"],
+        "replay": ["ReplayWindow"],
+    },
+)

@@ -2,7 +2,7 @@
 
 The paper's discussion names "epsilon scheduling" as the guard against over-long messages:
 instead of truncating a message (which would cut a polygon open), the leader re-runs
-Ramer-Douglas-Peucker (``pipeline.simplify``'s, the perception's own) on the world polylines
+Ramer-Douglas-Peucker (``pipeline.rdp``, the perception's own) on the world polylines
 with a larger tolerance until the encoded size
 fits. Only when even the coarsest useful shapes do not fit are the smallest polylines left out
 (whole, never cut), largest-first order kept.
@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from pipeline.simplify import rdp, rdp_ring
+from pipeline.rdp import rdp, rdp_ring
 
 __all__ = ["fit_polylines_to_budget"]
 

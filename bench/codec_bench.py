@@ -45,7 +45,7 @@ from codec.demo import (
     polyline_payload_bytes,
     twkb_linestring,
 )
-from pipeline.simplify import rdp_ring
+from pipeline.rdp import rdp_ring
 
 TIMING_K = (16, 64, 256)
 

@@ -9,33 +9,16 @@
 
 The bridge subscribes and never publishes on a radio key. It depends on ``transport``,
 ``codec``, ``agents.replay`` and ``pipeline.geodesy``, never on ``swarm``.
-Names load on first use (PEP 562).
+Names load on first use (PEP 562, through ``lazy_loader``).
 """
 
-from __future__ import annotations
+import lazy_loader
 
-import importlib
-from typing import Any
-
-#: public name -> module that defines it
-_EXPORTS: dict[str, str] = {
-    "GuidanceTracker": "ground.tracker",
-    "is_newer_guidance": "ground.tracker",
-    "guidance_to_geojson": "ground.geojson",
-    "run_ground": "ground.bridge",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module_name = _EXPORTS.get(name)
-    if module_name is None:
-        raise AttributeError(f"module 'ground' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module_name), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submod_attrs={
+        "tracker": ["GuidanceTracker", "is_newer_guidance"],
+        "geojson": ["guidance_to_geojson"],
+        "bridge": ["run_ground"],
+    },
+)

@@ -11,6 +11,8 @@ Stages (paper, Method A–E and Appendix A), each a pure function over numpy arr
 ``pipeline.edges``        separable Sobel, direction table, NMS, hysteresis
 ``pipeline.fuse``         gated edge support, pruning, bridging, carry-over, fallback
 ``pipeline.simplify``     RDP (ε = k·GSD), corner veto, L_min, angle bounds, cap K
+``pipeline.rdp``          Ramer–Douglas–Peucker, open and closed (the project's only one)
+``pipeline.geodesy``      ENU ↔ WGS84 on pymap3d (the project's only one)
 ``pipeline.baselines``    rgb-only, canny-contours, snake, grabcut
 ``pipeline.metrics``      IoU, boundary F1, Hausdorff 95, jitter, ``fill_polylines``
 ``pipeline.camera``       pinhole ground-plane camera model
@@ -23,50 +25,16 @@ Stages (paper, Method A–E and Appendix A), each a pure function over numpy arr
 loaded on first use so that ``import pipeline.camera`` and the CLI stay light.
 """
 
-from __future__ import annotations
+import lazy_loader
 
-import importlib
-from typing import TYPE_CHECKING, Any
-
-__all__ = [
-    "MODES",
-    "ConfigError",
-    "GeoOrigin",
-    "Perimeter",
-    "Pipeline",
-    "PipelineConfig",
-    "PipelineInputError",
-    "PipelineState",
-    "enu_to_wgs84",
-    "metrics",
-]
-
-_LAZY = {
-    "MODES": "pipeline.config",
-    "ConfigError": "pipeline.config",
-    "PipelineConfig": "pipeline.config",
-    "Perimeter": "pipeline.perimeter",
-    "PipelineInputError": "pipeline.perimeter",
-    "Pipeline": "pipeline.core",
-    "PipelineState": "pipeline.state",
-    "GeoOrigin": "pipeline.geodesy",
-    "enu_to_wgs84": "pipeline.geodesy",
-}
-
-if TYPE_CHECKING:
-    from . import metrics
-    from .config import MODES, ConfigError, PipelineConfig
-    from .core import Pipeline
-    from .geodesy import GeoOrigin, enu_to_wgs84
-    from .perimeter import Perimeter, PipelineInputError
-    from .state import PipelineState
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    if name == "metrics":
-        return importlib.import_module("pipeline.metrics")
-    raise AttributeError(f"module 'pipeline' has no attribute {name!r}")
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submodules=["metrics"],
+    submod_attrs={
+        "config": ["MODES", "ConfigError", "PipelineConfig"],
+        "perimeter": ["Perimeter", "PipelineInputError"],
+        "core": ["Pipeline"],
+        "state": ["PipelineState"],
+        "geodesy": ["GeoOrigin", "enu_to_wgs84"],
+    },
+)

@@ -21,62 +21,28 @@ Typical use::
     x, y = scn.team_start_xy_m
     frame = rig.render(CameraPose(x, y, scn.leader_alt_m, yaw_rad=scn.wind_dir_rad), t_s=0.0)
 
-Names load on first use (PEP 562): ``import sim`` or ``from sim.scenarios import SCENARIOS``
-does not import OpenCV until a world or a sensor is built.
+Names load on first use (PEP 562, through ``lazy_loader``): ``import sim`` or ``from
+sim.scenarios import SCENARIOS`` does not import OpenCV until a world or a sensor is built.
 """
 
-from __future__ import annotations
+import lazy_loader
 
-import importlib
-from typing import Any
-
-#: public name -> module that defines it
-_EXPORTS: dict[str, str] = {
-    "NEVER_S": "sim.fire",
-    "Ignition": "sim.fire",
-    "arrival_time_s": "sim.fire",
-    "ignitions": "sim.fire",
-    "spread_rate_mps": "sim.fire",
-    "GRAVITY_MPS2": "sim.nav",
-    "Gnss": "sim.nav",
-    "GnssFix": "sim.nav",
-    "GnssStatus": "sim.nav",
-    "Imu": "sim.nav",
-    "ImuParams": "sim.nav",
-    "ImuSample": "sim.nav",
-    "SCENARIO_DOCS": "sim.scenarios",
-    "SCENARIOS": "sim.scenarios",
-    "Scenario": "sim.scenarios",
-    "ScenarioError": "sim.scenarios",
-    "length_to_breadth": "sim.scenarios",
-    "parse_override": "sim.scenarios",
-    "scenario": "sim.scenarios",
-    "COUNTS_GAIN_K": "sim.sensors",
-    "COUNTS_OFFSET_K": "sim.sensors",
-    "FramePair": "sim.sensors",
-    "SensorRig": "sim.sensors",
-    "VehicleLimits": "sim.vehicle",
-    "VehicleState": "sim.vehicle",
-    "altitude_hold_vz": "sim.vehicle",
-    "step_vehicle": "sim.vehicle",
-    "BURNED": "sim.world",
-    "BURNING": "sim.world",
-    "MODEL_VERSION": "sim.world",
-    "UNBURNED": "sim.world",
-    "World": "sim.world",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module_name = _EXPORTS.get(name)
-    if module_name is None:
-        raise AttributeError(f"module 'sim' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module_name), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submod_attrs={
+        "fire": ["NEVER_S", "Ignition", "arrival_time_s", "ignitions", "spread_rate_mps"],
+        "nav": ["GRAVITY_MPS2", "Gnss", "GnssFix", "GnssStatus", "Imu", "ImuParams", "ImuSample"],
+        "scenarios": [
+            "SCENARIO_DOCS",
+            "SCENARIOS",
+            "Scenario",
+            "ScenarioError",
+            "length_to_breadth",
+            "parse_override",
+            "scenario",
+        ],
+        "sensors": ["COUNTS_GAIN_K", "COUNTS_OFFSET_K", "FramePair", "SensorRig"],
+        "vehicle": ["VehicleLimits", "VehicleState", "altitude_hold_vz", "step_vehicle"],
+        "world": ["BURNED", "BURNING", "MODEL_VERSION", "UNBURNED", "World"],
+    },
+)

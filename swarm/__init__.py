@@ -22,41 +22,18 @@
 
 Nothing here decides what an agent decides (that is ``agents``); this package runs agents on a
 clock, on a bus from ``transport``, in a world from ``sim``, and measures them.
-Names load on first use (PEP 562).
+Names load on first use (PEP 562, through ``lazy_loader``).
 """
 
-from __future__ import annotations
+import lazy_loader
 
-import importlib
-from typing import Any
-
-#: public name -> module that defines it
-_EXPORTS: dict[str, str] = {
-    "AgentConfig": "swarm.config",
-    "ConfigError": "swarm.config",
-    "AgentRuntime": "swarm.runtime",
-    "StepOutput": "swarm.runtime",
-    "MissionConfig": "swarm.inproc",
-    "MissionError": "swarm.inproc",
-    "run_mission": "swarm.inproc",
-    "SwarmLauncher": "swarm.launcher",
-    "SwarmOptions": "swarm.launcher",
-    "LaunchError": "swarm.launcher",
-    "summarize": "swarm.report",
-    "write_outputs": "swarm.report",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module_name = _EXPORTS.get(name)
-    if module_name is None:
-        raise AttributeError(f"module 'swarm' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module_name), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submod_attrs={
+        "config": ["AgentConfig", "ConfigError"],
+        "runtime": ["AgentRuntime", "StepOutput"],
+        "inproc": ["MissionConfig", "MissionError", "run_mission"],
+        "launcher": ["SwarmLauncher", "SwarmOptions", "LaunchError"],
+        "report": ["summarize", "write_outputs"],
+    },
+)

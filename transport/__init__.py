@@ -13,40 +13,18 @@
 This is the one package that imports ``zenoh``. It holds no protocol or control logic: what an
 agent decides lives in ``agents``; ``netem`` impairs the receiving side of each radio link.
 The conformance suite in ``tests/transport`` runs the same rules against both backends.
-Names load on first use (PEP 562), so ``import transport`` costs nothing.
+Names load on first use (PEP 562, through ``lazy_loader``), so ``import transport`` costs nothing.
 """
 
-from __future__ import annotations
+import lazy_loader
 
-import importlib
-from typing import Any
-
-#: public name -> module that defines it
-_EXPORTS: dict[str, str] = {
-    "Bus": "transport.bus",
-    "BusClosedError": "transport.bus",
-    "Delivery": "transport.bus",
-    "TRUTH_PREFIX": "transport.bus",
-    "is_radio_key": "transport.bus",
-    "MemoryBus": "transport.memory",
-    "MemoryNetwork": "transport.memory",
-    "ZenohBus": "transport.zenoh_bus",
-    "ZenohBusError": "transport.zenoh_config",
-    "zenoh_config": "transport.zenoh_config",
-    "run_router": "transport.router",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module_name = _EXPORTS.get(name)
-    if module_name is None:
-        raise AttributeError(f"module 'transport' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module_name), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submod_attrs={
+        "bus": ["Bus", "BusClosedError", "Delivery", "TRUTH_PREFIX", "is_radio_key"],
+        "memory": ["MemoryBus", "MemoryNetwork"],
+        "zenoh_bus": ["ZenohBus"],
+        "zenoh_config": ["ZenohBusError", "zenoh_config"],
+        "router": ["run_router"],
+    },
+)

@@ -11,48 +11,19 @@
 =========================  ====================================================================
 
 A trial is a whole ``emberline swarm`` mission; nothing here re-implements one.
-Names load on first use (PEP 562).
+Names load on first use (PEP 562, through ``lazy_loader``).
 """
 
-from __future__ import annotations
+import lazy_loader
 
-import importlib
-from typing import Any
-
-#: public name -> module that defines it
-_EXPORTS: dict[str, str] = {
-    "KEY_METRICS": "trials.grid",
-    "Trial": "trials.grid",
-    "TrialGrid": "trials.grid",
-    "link_spec_for": "trials.grid",
-    "RunResult": "trials.runner",
-    "SubprocessRunner": "trials.runner",
-    "run_grid": "trials.runner",
-    "subprocess_runner": "trials.runner",
-    "flatten_summary": "trials.table",
-    "read_csv": "trials.table",
-    "write_csv": "trials.table",
-    "SettingStats": "trials.stats",
-    "aggregate": "trials.stats",
-    "goal_checks": "trials.stats",
-    "mean_ci": "trials.stats",
-    "t_quantile": "trials.stats",
-    "write_markdown": "trials.report",
-    "write_plots": "trials.report",
-    "ProgressBar": "trials.progress",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module_name = _EXPORTS.get(name)
-    if module_name is None:
-        raise AttributeError(f"module 'trials' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module_name), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submod_attrs={
+        "grid": ["KEY_METRICS", "Trial", "TrialGrid", "link_spec_for"],
+        "runner": ["RunResult", "SubprocessRunner", "run_grid", "subprocess_runner"],
+        "table": ["flatten_summary", "read_csv", "write_csv"],
+        "stats": ["SettingStats", "aggregate", "goal_checks", "mean_ci", "t_quantile"],
+        "report": ["write_markdown", "write_plots"],
+        "progress": ["ProgressBar"],
+    },
+)

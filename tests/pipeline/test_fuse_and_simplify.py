@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline import fuse, simplify
+from pipeline import fuse, rdp, simplify
 from pipeline.band import band_offsets
 from pipeline.state import blend_vertices
 
@@ -98,7 +98,7 @@ def test_carry_memory_bridges_recent_frames_and_forgets_old_ones():
 )
 def test_rdp_keeps_every_input_point_within_eps(points, eps):
     pts = np.array(points, dtype=np.float64)
-    idx = simplify.rdp_indices(pts, eps)
+    idx = rdp.rdp_indices(pts, eps)
     assert idx[0] == 0 and idx[-1] == len(pts) - 1
     assert np.all(np.diff(idx) > 0)
     kept = pts[idx]
@@ -115,8 +115,8 @@ def test_rdp_keeps_every_input_point_within_eps(points, eps):
 def test_rdp_is_idempotent():
     rng = np.random.default_rng(0)
     pts = np.cumsum(rng.normal(size=(200, 2)), axis=0)
-    once = simplify.rdp(pts, 1.0)
-    assert np.array_equal(simplify.rdp(once, 1.0), once)
+    once = rdp.rdp(pts, 1.0)
+    assert np.array_equal(rdp.rdp(once, 1.0), once)
 
 
 def _notched_square(n_per_side: int = 100) -> np.ndarray:
@@ -163,13 +163,13 @@ def test_vertex_ema_pulls_towards_previous_boundary_within_the_gate():
 def test_rdp_ring_keeps_a_closed_outline_closed_within_eps():
     a = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     pts = np.column_stack([100 * np.cos(a), 100 * np.sin(a)])
-    out = simplify.rdp_ring(pts, 0.5)
+    out = rdp.rdp_ring(pts, 0.5)
     assert 10 < len(out) < 100
     ring = np.vstack([out, out[:1]])
     # every input vertex within eps of the closed result (segment distance)
     seg_d = np.min(
         [
-            simplify._segment_distances(
+            rdp.segment_distances(
                 pts, np.repeat(p[None], len(pts), 0), np.repeat(q[None], len(pts), 0)
             )
             for p, q in itertools.pairwise(ring)
@@ -177,4 +177,4 @@ def test_rdp_ring_keeps_a_closed_outline_closed_within_eps():
         axis=0,
     )
     assert seg_d.max() <= 0.5 + 1e-9
-    assert len(simplify.rdp_ring(pts, 1e6)) == 3  # a polygon stays a polygon
+    assert len(rdp.rdp_ring(pts, 1e6)) == 3  # a polygon stays a polygon
