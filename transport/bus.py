@@ -3,7 +3,7 @@
 Keys are relative to the swarm: ``"guidance"``, ``"state/<id>"``, ``"truth/<id>"``. A concrete
 bus maps them to its own namespace (Zenoh: ``emberline/<swarm>/<key>``).
 
-Rules every bus obeys (the conformance suite in ``tests/agents`` checks them on each backend):
+Rules every bus obeys (the conformance suite in ``tests/transport`` checks them on each backend):
 
 * ``publish`` never blocks and never raises for a full or lossy link: a message the link drops
   is counted, not reported.

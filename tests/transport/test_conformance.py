@@ -1,4 +1,4 @@
-"""One conformance suite for every Bus backend (the rules in ``agents/bus.py``).
+"""One conformance suite for every Bus backend (the rules in ``transport/bus.py``).
 
 Each backend gets a small harness that knows how to open endpoints, how its clock works and how
 to tell that a burst of publications has reached a receiver. Zenoh endpoints run on a real
