@@ -19,9 +19,11 @@ from construct import ConstructError, TerminatedError
 from codec.adapters import quantize
 from codec.bits import polylines_bit_count
 from codec.errors import DecodeError, EncodeError
+from codec.extension import build_extension, parse_extension
 from codec.grid import MAX_POLYLINES, anchor_cell, to_grid
 from codec.layout import (
     FLAG_AUTH,
+    FLAG_EXTENSION,
     FLAGS_KNOWN,
     GUIDANCE_V2,
     HEADER_BYTES,
@@ -109,6 +111,15 @@ def _pose_fields(pose: object) -> dict[str, object]:
     return {"x_m": pose.x_m, "y_m": pose.y_m, "z_m": pose.z_m, "yaw_rad": pose.yaw_rad}
 
 
+def _pose_cm(pose: object) -> tuple[int, int]:
+    """The pose's transmitted east and north positions, in 1 cm integers."""
+    fields = _pose_fields(pose)
+    lim = (1 << 23) - 1
+    x_cm = quantize(fields["x_m"], "pose.x_m", 100, -lim - 1, lim, "m")
+    y_cm = quantize(fields["y_m"], "pose.y_m", 100, -lim - 1, lim, "m")
+    return x_cm, y_cm
+
+
 def _fields(msg: object):
     """The construct layout and its input dict for a message."""
     if isinstance(msg, Guidance):
@@ -117,6 +128,8 @@ def _fields(msg: object):
         if len(msg.polylines) > MAX_POLYLINES:
             n = len(msg.polylines)
             raise EncodeError("polylines", f"has {n} polylines; allowed 0..{MAX_POLYLINES}")
+        x_cm, y_cm = _pose_cm(msg.pose)
+        extension = build_extension(msg.footprint, msg.polylines, x_cm, y_cm)
         return GUIDANCE_V2, {
             "sender": msg.sender,
             "seq": msg.seq,
@@ -127,7 +140,7 @@ def _fields(msg: object):
             "pose": _pose_fields(msg.pose),
             "v_mps": msg.v_mps,
             "polylines": msg.polylines,
-            "extension": None,
+            "extension": extension,
         }
     if isinstance(msg, State):
         return STATE_V2, {
@@ -162,7 +175,7 @@ def encode(msg: Guidance | State, *, key: Key | None = None) -> bytes:
     """
     auth = None if key is None else _as_key(key)
     layout, fields = _fields(msg)
-    fields["flags"] = FLAG_AUTH if auth else 0
+    fields["flags"] = (FLAG_AUTH if auth else 0) | (FLAG_EXTENSION if fields["extension"] else 0)
     try:
         body = layout.build(fields)
     except ConstructError as exc:  # not expected: the adapters check every field first
@@ -191,12 +204,13 @@ def encoded_size(msg: Guidance | State, *, key: Key | None = None) -> int:
     if not isinstance(msg, Guidance):
         raise EncodeError("message", f"must be a codec.Guidance or codec.State, got {msg!r}")
     gsd_m = quantize(msg.gsd_m, "gsd_m", 1000, 1, 0xFFFF, "m") / 1000
-    pose = _pose_fields(msg.pose)
-    lim = (1 << 23) - 1
-    x_m = quantize(pose["x_m"], "pose.x_m", 100, -lim - 1, lim, "m") / 100
-    y_m = quantize(pose["y_m"], "pose.y_m", 100, -lim - 1, lim, "m") / 100
+    x_cm, y_cm = _pose_cm(msg.pose)
     cells = to_grid(msg.polylines, gsd_m)
-    bits = polylines_bit_count(cells, anchor_cell(x_m, gsd_m), anchor_cell(y_m, gsd_m))
+    bits = polylines_bit_count(
+        cells, anchor_cell(x_cm / 100, gsd_m), anchor_cell(y_cm / 100, gsd_m)
+    )
+    extension = build_extension(msg.footprint, msg.polylines, x_cm, y_cm)
+    extra += 0 if extension is None else 1 + len(extension)
     return GUIDANCE_FIXED_BYTES + (bits + 7) // 8 + extra
 
 
@@ -206,6 +220,11 @@ def _pose(p) -> Pose:
 
 def _guidance(c) -> Guidance:
     # Item access: construct's Container attribute lookup is several times slower.
+    pose = _pose(c["pose"])
+    footprint, polylines = (), c["polylines"]
+    if c["extension"]:
+        x_cm, y_cm = round(pose.x_m * 100), round(pose.y_m * 100)
+        footprint, polylines = parse_extension(c["extension"], polylines, x_cm, y_cm)
     return Guidance(
         c["sender"],
         c["seq"],
@@ -213,9 +232,10 @@ def _guidance(c) -> Guidance:
         c["term"],
         c["gsd_m"],
         c["eps_m"],
-        _pose(c["pose"]),
+        pose,
         c["v_mps"],
-        c["polylines"],
+        polylines,
+        footprint,
     )
 
 

@@ -54,6 +54,13 @@ _GAPPED = Polyline(
     closed=False,
 )
 
+# A front cut by the camera footprint's east edge (x = 140 m): segment 1 runs along it.
+_CUT = Polyline(
+    points=((120.0, 40.0), (140.0, 45.0), (140.0, 60.0), (125.0, 65.0), (112.5, 52.5)),
+    closed=True,
+    border=((1, 1),),
+)
+
 GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
     GoldenVector(
         "guidance-empty",
@@ -102,6 +109,23 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
         ),
         True,
         "210101002a0001e2400002007d01f4ff9e2601e221002567e00003e80180485271191c7ff1781500078bc8f0d6eeab2079",
+    ),
+    GoldenVector(
+        "guidance-footprint",
+        Guidance(
+            sender=0,
+            seq=7,
+            ts_ms=20000,
+            term=1,
+            gsd_m=0.25,
+            eps_m=0.75,
+            pose=Pose(100.0, 50.0, 80.0, 0.0),
+            v_mps=10.0,
+            polylines=(_CUT,),
+            footprint=((60.0, 20.0), (140.0, 20.0), (140.0, 80.0), (60.0, 80.0)),
+        ),
+        False,
+        "210200000700004e20000100fa02ee002710001388001f40000003e8018088427419b40a2de6add889c0801b011104fe70fed40190fed40190012cfe70012c02060001000100010984",
     ),
     GoldenVector(
         "state-follower",

@@ -82,10 +82,16 @@ class Polyline:
     closed : bool
         True for a polygon (the closing edge from the last vertex back to the first is
         implied; do not repeat the first vertex).
+    border : tuple of (first, count) pairs
+        Runs of segments that lie on the camera footprint's border: the image's edge, not the
+        fire's (segment i joins vertex i to i + 1; a closed polyline of K >= 3 vertices has K
+        segments, the last one closing it). Sorted, disjoint, not wrapping. Empty: every
+        segment is fire edge. Travels in the extension block (``codec.extension``).
     """
 
     points: tuple[tuple[float, float], ...]
     closed: bool
+    border: tuple[tuple[int, int], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,6 +119,10 @@ class Guidance:
         Commanded forward speed, -327.68..327.67 m/s (0.01 m/s steps).
     polylines : tuple of Polyline
         The fronts, at most 255, each of 1..1024 vertices.
+    footprint : tuple of (x_m, y_m) pairs
+        The ground footprint (3..8 corners, world ENU metres) of the camera frame the
+        polylines were seen in: inside it, what is not inside a polyline was seen not burning.
+        Empty: unknown. Travels in the extension block, 0.1 m steps relative to the pose.
     """
 
     sender: int
@@ -124,6 +134,7 @@ class Guidance:
     pose: Pose
     v_mps: float
     polylines: tuple[Polyline, ...]
+    footprint: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

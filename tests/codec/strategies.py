@@ -69,6 +69,20 @@ def walked_polylines(draw, max_points: int = 200) -> codec.Polyline:
     return codec.Polyline(tuple(points), draw(st.booleans()))
 
 
+#: A footprint corner decodes within this of the one sent (0.1 m steps from a 1 cm pose).
+FOOTPRINT_TOL_M = 0.05 + POSE_TOL_M
+
+
+@st.composite
+def border_runs(draw, poly: codec.Polyline) -> codec.Polyline:
+    """The polyline with a random valid set of border runs (sorted, disjoint, not wrapping)."""
+    n = len(poly.points)
+    n_seg = n if poly.closed and n > 2 else n - 1
+    cuts = sorted(set(draw(st.lists(st.integers(0, max(n_seg, 0)), max_size=6))))
+    runs = [(a, b - a) for a, b in zip(cuts[::2], cuts[1::2], strict=False) if b > a]
+    return codec.Polyline(poly.points, poly.closed, tuple(runs))
+
+
 @st.composite
 def guidances(draw) -> codec.Guidance:
     polylines = draw(
@@ -77,6 +91,14 @@ def guidances(draw) -> codec.Guidance:
             st.lists(walked_polylines(), max_size=3),
         )
     )
+    pose = draw(poses)
+    footprint = ()
+    if draw(st.booleans()):
+        near = finite(-3000.0, 3000.0)
+        corners = draw(st.lists(st.tuples(near, near), min_size=3, max_size=8))
+        footprint = tuple((pose.x_m + dx, pose.y_m + dy) for dx, dy in corners)
+    if draw(st.booleans()):
+        polylines = [draw(border_runs(p)) for p in polylines]
     return codec.Guidance(
         sender=draw(ids),
         seq=draw(u16),
@@ -84,9 +106,10 @@ def guidances(draw) -> codec.Guidance:
         term=draw(u16),
         gsd_m=draw(finite(0.001, 65.535)),
         eps_m=draw(finite(0.0, 65.535)),
-        pose=draw(poses),
+        pose=pose,
         v_mps=draw(finite(-327.68, 327.67)),
         polylines=tuple(polylines),
+        footprint=footprint,
     )
 
 

@@ -48,9 +48,10 @@ def test_spec_quotes_the_golden_key() -> None:
 )
 def test_declared_layout_and_its_compiled_form_agree_on_golden_vectors(vector) -> None:
     from codec import frame
+    from codec.layout import FLAG_EXTENSION
 
     layout, fields = frame._fields(vector.message)
-    fields["flags"] = 0
+    fields["flags"] = FLAG_EXTENSION if fields["extension"] else 0
     declared = layout.defersubcon  # the construct Struct before .compile()
     body = bytes.fromhex(vector.hex)[:-2]
     assert declared.build(fields) == body

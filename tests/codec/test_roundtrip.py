@@ -9,6 +9,7 @@ from hypothesis import assume, given, settings
 import codec
 from tests.codec.strategies import (
     FLOAT_SLACK,
+    FOOTPRINT_TOL_M,
     MM_TOL_M,
     POSE_TOL_M,
     ROBUST,
@@ -55,8 +56,12 @@ def test_guidance_round_trip_within_bounds(msg: codec.Guidance) -> None:
     _check_pose(msg.pose, got.pose)
     assert len(got.polylines) == len(msg.polylines)
     half_cell = got.gsd_m / 2
+    assert len(got.footprint) == len(msg.footprint)
+    for (x0, y0), (x1, y1) in zip(msg.footprint, got.footprint, strict=True):
+        assert _close(x0, x1, FOOTPRINT_TOL_M) and _close(y0, y1, FOOTPRINT_TOL_M)
     for sent, back in zip(msg.polylines, got.polylines, strict=True):
         assert back.closed == sent.closed
+        assert back.border == sent.border
         assert len(back.points) == len(sent.points)
         for (x0, y0), (x1, y1) in zip(sent.points, back.points, strict=True):
             # Each vertex lies within half a (decoded) GSD cell on each axis.

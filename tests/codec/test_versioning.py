@@ -7,8 +7,8 @@ import pytest
 import codec
 from codec.golden import GOLDEN_VECTORS
 
-FRAME = bytes.fromhex(GOLDEN_VECTORS[1].hex)
-STATE_FRAME = bytes.fromhex(GOLDEN_VECTORS[3].hex)
+FRAME = bytes.fromhex(next(v.hex for v in GOLDEN_VECTORS if v.name == "guidance-two-fronts"))
+STATE_FRAME = bytes.fromhex(next(v.hex for v in GOLDEN_VECTORS if v.name == "state-follower"))
 
 
 def _with_crc(body: bytes) -> bytes:
@@ -78,3 +78,82 @@ def test_version_and_type_share_the_first_byte() -> None:
     assert FRAME[0] == codec.VERSION << 4 | 1
     assert STATE_FRAME[0] == codec.VERSION << 4 | 2
     assert len(STATE_FRAME) == codec.STATE_BYTES
+
+
+FOOTPRINT = next(v for v in GOLDEN_VECTORS if v.name == "guidance-footprint")
+
+
+def test_the_footprint_and_border_runs_round_trip_and_cost_what_spec_says() -> None:
+    msg = FOOTPRINT.message
+    frame = codec.encode(msg)
+    assert codec.decode(frame) == msg
+    bare = codec.encode(
+        codec.Guidance(
+            *(getattr(msg, f) for f in ("sender", "seq", "ts_ms", "term", "gsd_m", "eps_m")),
+            msg.pose,
+            msg.v_mps,
+            (codec.Polyline(msg.polylines[0].points, True),),
+        )
+    )
+    # 1 length byte, the 4-corner footprint (2 + 1 + 16) and one run (2 + 2 + 4)
+    assert len(frame) - len(bare) == 1 + 19 + 8
+    assert codec.encoded_size(msg) == len(frame)
+
+
+def _with_tlvs(tlvs: bytes) -> bytes:
+    frame = bytes.fromhex(FOOTPRINT.hex)
+    body = bytearray(frame[:-2])
+    cut = len(body) - (1 + body[-28])  # this vector's block is the last 28 body bytes
+    body = body[:cut]
+    return _with_crc(bytes(body) + bytes([len(tlvs)]) + tlvs)
+
+
+@pytest.mark.parametrize(
+    ("tlvs", "match"),
+    [
+        (bytes([1, 5, 1, 0, 0, 0, 0]), "corner count"),
+        (bytes([1, 4, 3, 0, 0, 0]), "length does not match"),
+        (bytes([2, 6, 1, 1, 0, 0, 0, 1]), "polyline 1"),  # no polyline 1
+        (bytes([2, 6, 0, 1, 0, 4, 0, 2]), "run"),  # segments 4..5 of 5
+        (bytes([2, 10, 0, 2, 0, 2, 0, 1, 0, 1, 0, 1]), "run"),  # out of order
+        (bytes([2, 3, 0, 1, 0]), "truncated runs"),
+        (bytes([2, 4, 0, 1, 0]), "announces 4 bytes"),
+        (bytes([1]), "truncated TLV header"),
+    ],
+)
+def test_a_known_tlv_that_does_not_parse_is_rejected(tlvs: bytes, match: str) -> None:
+    with pytest.raises(codec.DecodeError, match=match):
+        codec.decode(_with_tlvs(tlvs))
+
+
+def test_an_unknown_tlv_beside_known_ones_is_skipped() -> None:
+    frame = bytes.fromhex(FOOTPRINT.hex)
+    block = frame[-2 - 27 : -2]
+    assert codec.decode(_with_tlvs(bytes([0x30, 2, 9, 9]) + block)) == FOOTPRINT.message
+
+
+@pytest.mark.parametrize(
+    ("border", "field"),
+    [
+        (((4, 2),), "polylines[0].border[0]"),  # beyond the 5 segments
+        (((2, 1), (1, 1)), "polylines[0].border[1]"),  # out of order
+        (((0, 0),), "polylines[0].border[0]"),  # empty run
+    ],
+)
+def test_bad_border_runs_are_named_when_encoding(border, field) -> None:
+    msg = FOOTPRINT.message
+    bad = codec.Polyline(msg.polylines[0].points, True, border)
+    import dataclasses
+
+    with pytest.raises(codec.EncodeError) as info:
+        codec.encode(dataclasses.replace(msg, polylines=(bad,)))
+    assert info.value.field == field
+
+
+def test_a_footprint_far_from_the_pose_is_named_when_encoding() -> None:
+    import dataclasses
+
+    far = ((5000.0, 0.0), (5100.0, 0.0), (5100.0, 100.0))
+    with pytest.raises(codec.EncodeError) as info:
+        codec.encode(dataclasses.replace(FOOTPRINT.message, footprint=far))
+    assert info.value.field == "footprint[0]"
