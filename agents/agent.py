@@ -39,6 +39,7 @@ from agents.leader import LeaderDuty
 from agents.params import AgentParams
 from agents.replay import SEQ_MOD, TS_MOD, ts_delta_ms
 from agents.statemachine import MissionStateMachine, Mode, Trigger
+from agents.tangent import border_runs
 
 __all__ = ["Agent"]
 
@@ -75,6 +76,8 @@ class Agent(LeaderDuty, FollowerDuty):
         self.perimeter: tuple[np.ndarray, ...] = ()
         self.perimeter_closed: tuple[bool, ...] = ()
         self.perimeter_footprint: np.ndarray | None = None
+        #: per perimeter polyline, the runs of segments on the footprint's border (not fire)
+        self.perimeter_border: tuple[tuple[tuple[int, int], ...], ...] = ()
         self.perimeter_src: dict = {}
         self.frame_gsd_m = 0.0
         # The simplification tolerance already applied to ``perimeter`` (own frame: the
@@ -159,6 +162,11 @@ class Agent(LeaderDuty, FollowerDuty):
             self.perimeter_footprint = (
                 np.asarray(frame.footprint_m, dtype=np.float64) if frame.footprint_m else None
             )
+            tol = self.p.tangent.border_tol_m
+            self.perimeter_border = tuple(
+                border_runs(p, c, self.perimeter_footprint, tol)
+                for p, c in zip(self.perimeter, self.perimeter_closed, strict=True)
+            )
             self.frame_gsd_m = float(frame.gsd_m)
             self.perimeter_eps_m = float(frame.eps_m)
             self.perimeter_src = {"sender": self.id, "frame_t_s": frame.t_s}
@@ -211,7 +219,12 @@ class Agent(LeaderDuty, FollowerDuty):
                 np.asarray(pl.points, dtype=np.float64).reshape(-1, 2) for pl in msg.polylines
             )
             self.perimeter_closed = tuple(bool(pl.closed) for pl in msg.polylines)
-            self.perimeter_footprint = None
+            # the leader's meaning of the perimeter: its frame's footprint, and which segments
+            # run along that footprint's border (the camera's edge, not the fire's)
+            self.perimeter_footprint = (
+                np.asarray(msg.footprint, dtype=np.float64) if msg.footprint else None
+            )
+            self.perimeter_border = tuple(tuple(pl.border) for pl in msg.polylines)
             self.perimeter_src = {
                 "sender": sender,
                 "term": int(msg.term),

@@ -53,7 +53,11 @@ class FollowerDuty:
         alpha = min(1.0, dt / self.p.leader_heading_tau_s)
         for _ in range(n):
             res = tangent_follow(
-                (p[0], p[1]), self.perimeter, self.perimeter_closed, self.p.tangent
+                (p[0], p[1]),
+                self.perimeter,
+                self.perimeter_closed,
+                self.p.tangent,
+                self.perimeter_border,
             )
             if res is None:
                 return est

@@ -28,7 +28,7 @@ from agents.formation import (
     slot_offset,
 )
 from agents.replay import TS_MOD
-from agents.tangent import tangent_follow
+from agents.tangent import border_runs, tangent_follow
 
 __all__ = ["LeaderDuty"]
 
@@ -55,7 +55,7 @@ class LeaderDuty:
                 self.perimeter,
                 self.perimeter_closed,
                 self.p.tangent,
-                self.perimeter_footprint,
+                self.perimeter_border,
             )
         if res is not None:
             # Low-pass the heading: each frame's perimeter is a little different, and every
@@ -135,6 +135,9 @@ class LeaderDuty:
         yaw = math.atan2(nav.vy_mps, nav.vx_mps) if speed > 1.0 else nav.yaw_rad
         pose = codec.Pose(nav.x_m, nav.y_m, nav.z_m, yaw)
         gsd = self.frame_gsd_m if self.frame_gsd_m > 0 else 0.1
+        fp = self.perimeter_footprint
+        footprint = () if fp is None else tuple((float(x), float(y)) for x, y in fp)
+        tol = self.p.tangent.border_tol_m
 
         def build(polys, flags, eps):
             return codec.Guidance(
@@ -147,9 +150,14 @@ class LeaderDuty:
                 pose=pose,
                 v_mps=v_cmd,
                 polylines=tuple(
-                    codec.Polyline(tuple((float(x), float(y)) for x, y in p), bool(c))
+                    codec.Polyline(
+                        tuple((float(x), float(y)) for x, y in p),
+                        bool(c),
+                        border_runs(p, bool(c), fp, tol),
+                    )
                     for p, c in zip(polys, flags, strict=True)
                 ),
+                footprint=footprint,
             )
 
         # The wire eps is the tolerance applied to the polylines sent: the one that came with

@@ -8,7 +8,9 @@ outside the stand-off line we are. It also walks ``lookahead_m`` forward along t
 to report the curvature ahead (the leader slows for tight turns).
 
 Segments that run along the camera footprint's border are not fire perimeter (the pipeline
-closes cut regions along the border) and are never followed.
+closes cut regions along the border) and are never followed. Which ones they are travels on
+the wire as border runs (``codec.Polyline.border``): the leader computes them once, from the
+frame's footprint (:func:`border_runs`), and every agent steers by the same runs.
 
 All geometry is local ENU metres; arrays are float64.
 """
@@ -23,10 +25,16 @@ import numpy as np
 __all__ = [
     "TangentParams",
     "TangentResult",
+    "border_runs",
     "border_segment_mask",
     "oriented_paths",
+    "segment_count",
+    "segment_flags",
     "tangent_follow",
 ]
+
+#: Runs of border segments of one polyline: ``(first segment, count)`` pairs, as on the wire.
+Runs = tuple[tuple[int, int], ...]
 
 
 @dataclass(frozen=True)
@@ -71,44 +79,88 @@ def _point_segment_distance(
 
 
 def border_segment_mask(points: np.ndarray, footprint_m: np.ndarray, tol_m: float) -> np.ndarray:
-    """True for each segment i (points[i] -> points[i+1]) lying on the footprint border.
+    """True for each segment i (points[i] -> points[i+1]) lying on the footprint border: both
+    its ends within ``tol_m`` of the same footprint edge (a segment from one edge across to
+    another is a fire edge that spans the frame, not the border).
 
     Parameters
     ----------
     points : (N, 2) float64, the path (closed paths repeat the first point at the end).
-    footprint_m : (4, 2) float64 corners, or an empty array for "no footprint".
+    footprint_m : (M, 2) float64 corners, or an empty array for "no footprint".
     """
     n_seg = len(points) - 1
     if n_seg <= 0 or len(footprint_m) < 3:
         return np.zeros(max(n_seg, 0), dtype=bool)
     fa = footprint_m
     fb = np.roll(footprint_m, -1, axis=0)
-    near = np.zeros(len(points), dtype=bool)
+    on = np.zeros(n_seg, dtype=bool)
     for a, b in zip(fa, fb, strict=True):
         d, _ = _point_segment_distance(
             points, np.broadcast_to(a, points.shape), np.broadcast_to(b, points.shape)
         )
-        near |= d <= tol_m
-    return near[:-1] & near[1:]
+        near = d <= tol_m
+        on |= near[:-1] & near[1:]
+    return on
+
+
+def segment_count(n_points: int, closed: bool) -> int:
+    """Segments of a polyline: K for a closed one of K >= 3 vertices, else K - 1."""
+    return n_points if closed and n_points > 2 else max(n_points - 1, 0)
+
+
+def segment_flags(n_points: int, closed: bool, runs: Runs) -> np.ndarray:
+    """One bool per segment (``segment_count`` of them): True inside one of ``runs``."""
+    flags = np.zeros(segment_count(n_points, closed), dtype=bool)
+    for start, count in runs:
+        flags[start : start + count] = True
+    return flags
+
+
+def border_runs(points: np.ndarray, closed: bool, footprint_m, tol_m: float) -> Runs:
+    """The runs of segments of a polyline that lie on the footprint's border (both ends within
+    ``tol_m`` of it), in the polyline's own vertex order: what the leader sends."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    fp = np.zeros((0, 2)) if footprint_m is None else np.asarray(footprint_m, dtype=np.float64)
+    n_seg = segment_count(len(pts), closed)
+    if n_seg == 0 or len(fp) < 3:
+        return ()
+    path = np.vstack([pts, pts[:1]]) if n_seg == len(pts) else pts
+    flags = border_segment_mask(path, fp.reshape(-1, 2), tol_m)
+    runs, start = [], None
+    for i, on in enumerate([*flags.tolist(), False]):
+        if on and start is None:
+            start = i
+        elif not on and start is not None:
+            runs.append((start, i - start))
+            start = None
+    return tuple(runs)
 
 
 def oriented_paths(
-    polylines_m: tuple[np.ndarray, ...] | list[np.ndarray], closed: tuple[bool, ...] | list[bool]
-) -> list[np.ndarray]:
-    """Paths with the fire on the left: closed ones counter-clockwise, with the end repeated."""
-    paths = []
-    for pts, is_closed in zip(polylines_m, closed, strict=True):
+    polylines_m: tuple[np.ndarray, ...] | list[np.ndarray],
+    closed: tuple[bool, ...] | list[bool],
+    border: tuple[Runs, ...] | list[Runs] | None = None,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(path, on_border)`` pairs with the fire on the left: closed polylines counter-clockwise
+    with the first vertex repeated at the end; ``on_border`` flags each segment of the path."""
+    out = []
+    runs_of = border if border is not None else [()] * len(polylines_m)
+    for pts, is_closed, runs in zip(polylines_m, closed, runs_of, strict=True):
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
         if len(pts) < 2:
             continue
-        if is_closed:
+        flags = segment_flags(len(pts), bool(is_closed), tuple(runs))
+        if is_closed and len(pts) > 2:
             x, y = pts[:, 0], pts[:, 1]
             area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
             if area2 < 0:
+                # reversed, segment j joins what were vertices K-1-j and K-2-j: old K-2-j
                 pts = pts[::-1]
+                k = len(flags)
+                flags = np.concatenate([flags[k - 2 :: -1], flags[k - 1 :]])
             pts = np.vstack([pts, pts[:1]])
-        paths.append(pts)
-    return paths
+        out.append((pts, flags))
+    return out
 
 
 def tangent_follow(
@@ -116,7 +168,7 @@ def tangent_follow(
     polylines_m: tuple[np.ndarray, ...] | list[np.ndarray],
     closed: tuple[bool, ...] | list[bool],
     params: TangentParams = TangentParams(),
-    footprint_m: np.ndarray | None = None,
+    border: tuple[Runs, ...] | list[Runs] | None = None,
 ) -> TangentResult | None:
     """Velocity command along the perimeter, or None when no perimeter segment is usable.
 
@@ -125,14 +177,14 @@ def tangent_follow(
     position_xy : the follower's (here: the leader's) position, ENU metres.
     polylines_m : perimeter polylines, each (N, 2) float64 world metres.
     closed : whether each polyline is a closed polygon (interior = fire).
-    footprint_m : (4, 2) ground footprint of the frame, to ignore border cuts.
+    border : per polyline, the runs of segments on the camera footprint's border (never
+        followed); None: every segment is fire edge.
     """
     p = np.asarray(position_xy, dtype=np.float64)
-    fp = np.zeros((0, 2)) if footprint_m is None else np.asarray(footprint_m, dtype=np.float64)
     best = None
-    for path in oriented_paths(polylines_m, closed):
+    for path, on_border in oriented_paths(polylines_m, closed, border):
         a, b = path[:-1], path[1:]
-        usable = ~border_segment_mask(path, fp, params.border_tol_m)
+        usable = ~on_border
         seg_len = np.hypot(*(b - a).T)
         usable &= seg_len > 1e-6
         if not usable.any():

@@ -47,9 +47,10 @@ def test_leader_sends_the_pipelines_eps_when_the_perimeter_fits_the_budget():
 
 
 def test_budget_fit_reports_the_raised_eps_it_applied():
-    agent = Agent(AgentParams(agent_id=0, n_agents=2, byte_budget=60))
+    # 80 bytes: 31 fixed, 20 for the footprint, the rest for the fitted front
+    agent = Agent(AgentParams(agent_id=0, n_agents=2, byte_budget=80))
     (g,) = _lead_one_frame(agent, eps_m=0.1, n=400, r_m=80.0)
-    assert codec.encoded_size(g) <= 60
+    assert codec.encoded_size(g) <= 80
     assert g.eps_m > 0.1
     assert len(g.polylines[0].points) < 400
 
@@ -85,3 +86,25 @@ def test_v_mps_is_the_commanded_forward_speed_not_the_measured_ground_speed():
     v_cmd = math.hypot(agent.cmd_v[0], agent.cmd_v[1])
     assert abs(v_cmd - 6.0) > 1.0
     assert abs(g.v_mps - v_cmd) <= 0.01
+
+
+def test_the_guidance_carries_the_frames_footprint_and_which_segments_run_along_it():
+    # a front cut by the footprint's east edge x = 100: its vertices beyond it are on the edge
+    agent = Agent(AgentParams(agent_id=0, n_agents=2))
+    agent.handle(_nav(0.0), 0.0)
+    cut = ((60.0, -20.0), (100.0, -30.0), (100.0, 30.0), (60.0, 20.0), (40.0, 0.0))
+    fp = ((-100.0, -100.0), (100.0, -100.0), (100.0, 100.0), (-100.0, 100.0))
+    frame = ev.SensorFrame(
+        t_s=0.0, polylines_m=(cut,), closed=(True,), confidence=0.9, gsd_m=0.2,
+        footprint_m=fp, eps_m=0.1,
+    )  # fmt: skip
+    agent.handle(frame, 0.0)
+    (g,) = _guidance(agent.handle(ev.Tick(0.0, 1.0), 0.0))
+    back = codec.decode(codec.encode(g))
+    assert back.footprint == fp
+    assert back.polylines[0].border == ((1, 1),)  # (100, -30) -> (100, 30)
+    # a follower steers by the same meaning: it takes the runs from the wire
+    follower = Agent(AgentParams(agent_id=1, n_agents=2))
+    follower.handle(_nav(0.0), 0.0)
+    follower.handle(ev.MessageReceived(0, back, 0.0), 0.0)
+    assert follower.perimeter_border == agent.perimeter_border == (((1, 1),),)

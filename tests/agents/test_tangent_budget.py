@@ -5,11 +5,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 import codec
 import sim
 from agents.budget import fit_polylines_to_budget
-from agents.tangent import TangentParams, border_segment_mask, tangent_follow
+from agents.tangent import (
+    TangentParams,
+    border_runs,
+    border_segment_mask,
+    oriented_paths,
+    segment_flags,
+    tangent_follow,
+)
 
 
 def circle(r=100.0, n=200, cx=0.0, cy=0.0, ccw=True):
@@ -54,8 +62,34 @@ def test_segments_along_the_footprint_border_are_never_followed():
     closed_path = np.vstack([poly, poly[:1]])
     mask = border_segment_mask(closed_path, fp, 1.0)
     assert mask.tolist() == [False, False, False, False, True]
-    res = tangent_follow((-5.0, 0.0), [poly], [True], TangentParams(), fp)
+    runs = border_runs(poly, True, fp, 1.0)
+    assert runs == ((4, 1),)
+    res = tangent_follow((-5.0, 0.0), [poly], [True], TangentParams(), [runs])
     assert res is not None and res.nearest_xy[0] > 1.0  # not the border x = 0
+    # without the runs the border is taken for fire: the nearest point lies on it
+    naive = tangent_follow((-5.0, 0.0), [poly], [True], TangentParams())
+    assert naive is not None and naive.nearest_xy[0] == pytest.approx(0.0)
+
+
+def test_border_flags_follow_a_clockwise_polygon_when_it_is_turned_around():
+    # the same cut region, clockwise: its border segment is 0 -> 1 (x = 0, y -30 -> 30)
+    poly = np.array([[0.0, -30.0], [0.0, 30.0], [20.0, 30.0], [25.0, 0.0], [20.0, -30.0]])
+    fp = np.array([[0.0, -50.0], [80.0, -50.0], [80.0, 50.0], [0.0, 50.0]])
+    runs = border_runs(poly, True, fp, 1.0)
+    assert runs == ((0, 1),)
+    ((path, flags),) = oriented_paths([poly], [True], [runs])
+    on_border = [
+        (tuple(a), tuple(b)) for a, b, f in zip(path[:-1], path[1:], flags, strict=True) if f
+    ]
+    assert on_border == [((0.0, 30.0), (0.0, -30.0))]  # turned around with the polygon
+
+
+def test_a_border_run_across_the_closing_vertex_is_two_runs():
+    poly = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+    fp = np.array([[0.0, 0.0], [50.0, 0.0], [50.0, 10.0], [0.0, 10.0]])
+    # on the border: 0 -> 1 (y = 0), 2 -> 3 (y = 10), 3 -> 0 (x = 0); 1 -> 2 crosses the frame
+    assert border_runs(poly, True, fp, 0.1) == ((0, 1), (2, 2))
+    assert segment_flags(4, True, ((0, 1), (2, 2))).tolist() == [True, False, True, True]
 
 
 def test_no_usable_perimeter_gives_none():
