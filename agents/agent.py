@@ -78,6 +78,8 @@ class Agent(LeaderDuty, FollowerDuty):
         self.perimeter_footprint: np.ndarray | None = None
         #: per perimeter polyline, the runs of segments on the footprint's border (not fire)
         self.perimeter_border: tuple[tuple[tuple[int, int], ...], ...] = ()
+        #: the perception's confidence in ``perimeter`` (None: not known)
+        self.perimeter_confidence: float | None = None
         self.perimeter_src: dict = {}
         self.frame_gsd_m = 0.0
         # The simplification tolerance already applied to ``perimeter`` (own frame: the
@@ -162,6 +164,7 @@ class Agent(LeaderDuty, FollowerDuty):
             self.perimeter_footprint = (
                 np.asarray(frame.footprint_m, dtype=np.float64) if frame.footprint_m else None
             )
+            self.perimeter_confidence = float(frame.confidence)
             tol = self.p.tangent.border_tol_m
             self.perimeter_border = tuple(
                 border_runs(p, c, self.perimeter_footprint, tol)
@@ -225,6 +228,7 @@ class Agent(LeaderDuty, FollowerDuty):
                 np.asarray(msg.footprint, dtype=np.float64) if msg.footprint else None
             )
             self.perimeter_border = tuple(tuple(pl.border) for pl in msg.polylines)
+            self.perimeter_confidence = msg.confidence
             self.perimeter_src = {
                 "sender": sender,
                 "term": int(msg.term),

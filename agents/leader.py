@@ -158,6 +158,7 @@ class LeaderDuty:
                     for p, c in zip(polys, flags, strict=True)
                 ),
                 footprint=footprint,
+                confidence=self.perimeter_confidence if polys else None,
             )
 
         # The wire eps is the tolerance applied to the polylines sent: the one that came with

@@ -12,6 +12,7 @@ the same meaning the leader used:
   polyline index (uint8), run count (uint8), then (first segment, segment count) as uint16
   pairs. Segment i joins vertex i to vertex i + 1 (the last one of a closed polyline joins it
   back to vertex 0); runs are sorted, do not overlap and do not wrap.
+* ``CONFIDENCE`` (type 3): the perception's confidence in the polylines, uint8 in 1/255.
 
 A decoder that does not know a TLV type skips it (the block is compatible within version 2).
 """
@@ -27,6 +28,7 @@ from codec.messages import Polyline
 __all__ = [
     "MAX_FOOTPRINT_CORNERS",
     "TLV_BORDER",
+    "TLV_CONFIDENCE",
     "TLV_FOOTPRINT",
     "build_extension",
     "parse_extension",
@@ -34,6 +36,7 @@ __all__ = [
 
 TLV_FOOTPRINT = 1
 TLV_BORDER = 2
+TLV_CONFIDENCE = 3
 MAX_FOOTPRINT_CORNERS = 8
 _INT16 = (1 << 15) - 1
 _CORNER = struct.Struct(">hh")
@@ -98,10 +101,24 @@ def _border_value(polylines: Sequence[Polyline]) -> bytes:
     return bytes(out)
 
 
+def _confidence_value(confidence: object) -> bytes:
+    try:
+        raw = round(float(confidence) * 255)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raw = -1
+    if not 0 <= raw <= 255:
+        raise EncodeError("confidence", f"{confidence!r} is not a number in [0, 1]")
+    return bytes((raw,))
+
+
 def build_extension(
-    footprint: object, polylines: Sequence[Polyline], x_cm: int, y_cm: int
+    footprint: object,
+    polylines: Sequence[Polyline],
+    x_cm: int,
+    y_cm: int,
+    confidence: float | None = None,
 ) -> bytes | None:
-    """The extension block's TLVs for a Guidance, or None when it carries neither TLV.
+    """The extension block's TLVs for a Guidance, or None when it carries none of them.
 
     ``x_cm``, ``y_cm`` are the pose's transmitted position (1 cm integers).
     """
@@ -114,6 +131,8 @@ def build_extension(
         if len(border) > 255:
             raise EncodeError("polylines", f"border runs take {len(border)} bytes; allowed 255")
         tlvs += bytes((TLV_BORDER, len(border))) + border
+    if confidence is not None:
+        tlvs += bytes((TLV_CONFIDENCE, 1)) + _confidence_value(confidence)
     return bytes(tlvs) if tlvs else None
 
 
@@ -165,22 +184,27 @@ def _parse_border(value: bytes, polylines: tuple[Polyline, ...]) -> dict[int, tu
 
 def parse_extension(
     block: bytes | None, polylines: tuple[Polyline, ...], x_cm: int, y_cm: int
-) -> tuple[tuple[tuple[float, float], ...], tuple[Polyline, ...]]:
-    """``(footprint, polylines with their border runs)`` from a Guidance's extension block.
-
-    Unknown TLV types are skipped; a known one that does not parse is a `DecodeError`.
+) -> tuple[tuple[tuple[float, float], ...], tuple[Polyline, ...], float | None]:
+    """``(footprint, polylines with their border runs, confidence)`` from a Guidance's
+    extension block. Unknown TLV types are skipped; a known one that does not parse is a
+    `DecodeError`.
     """
     footprint: tuple[tuple[float, float], ...] = ()
+    confidence = None
     if not block:
-        return footprint, polylines
+        return footprint, polylines, confidence
     runs_of: dict[int, tuple] = {}
     for kind, value in _tlvs(block):
         if kind == TLV_FOOTPRINT:
             footprint = _parse_footprint(value, x_cm, y_cm)
         elif kind == TLV_BORDER:
             runs_of = _parse_border(value, polylines)
+        elif kind == TLV_CONFIDENCE:
+            if len(value) != 1:
+                raise DecodeError("confidence TLV: length must be 1")
+            confidence = value[0] / 255
     if runs_of:
         polylines = tuple(
             Polyline(p.points, p.closed, runs_of.get(i, ())) for i, p in enumerate(polylines)
         )
-    return footprint, polylines
+    return footprint, polylines, confidence

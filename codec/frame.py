@@ -129,7 +129,7 @@ def _fields(msg: object):
             n = len(msg.polylines)
             raise EncodeError("polylines", f"has {n} polylines; allowed 0..{MAX_POLYLINES}")
         x_cm, y_cm = _pose_cm(msg.pose)
-        extension = build_extension(msg.footprint, msg.polylines, x_cm, y_cm)
+        extension = build_extension(msg.footprint, msg.polylines, x_cm, y_cm, msg.confidence)
         return GUIDANCE_V2, {
             "sender": msg.sender,
             "seq": msg.seq,
@@ -209,7 +209,7 @@ def encoded_size(msg: Guidance | State, *, key: Key | None = None) -> int:
     bits = polylines_bit_count(
         cells, anchor_cell(x_cm / 100, gsd_m), anchor_cell(y_cm / 100, gsd_m)
     )
-    extension = build_extension(msg.footprint, msg.polylines, x_cm, y_cm)
+    extension = build_extension(msg.footprint, msg.polylines, x_cm, y_cm, msg.confidence)
     extra += 0 if extension is None else 1 + len(extension)
     return GUIDANCE_FIXED_BYTES + (bits + 7) // 8 + extra
 
@@ -221,10 +221,10 @@ def _pose(p) -> Pose:
 def _guidance(c) -> Guidance:
     # Item access: construct's Container attribute lookup is several times slower.
     pose = _pose(c["pose"])
-    footprint, polylines = (), c["polylines"]
+    footprint, polylines, confidence = (), c["polylines"], None
     if c["extension"]:
         x_cm, y_cm = round(pose.x_m * 100), round(pose.y_m * 100)
-        footprint, polylines = parse_extension(c["extension"], polylines, x_cm, y_cm)
+        footprint, polylines, confidence = parse_extension(c["extension"], polylines, x_cm, y_cm)
     return Guidance(
         c["sender"],
         c["seq"],
@@ -236,6 +236,7 @@ def _guidance(c) -> Guidance:
         c["v_mps"],
         polylines,
         footprint,
+        confidence,
     )
 
 

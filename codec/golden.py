@@ -123,9 +123,10 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
             v_mps=10.0,
             polylines=(_CUT,),
             footprint=((60.0, 20.0), (140.0, 20.0), (140.0, 80.0), (60.0, 80.0)),
+            confidence=0.8,
         ),
         False,
-        "210200000700004e20000100fa02ee002710001388001f40000003e8018088427419b40a2de6add889c0801b011104fe70fed40190fed40190012cfe70012c02060001000100010984",
+        "210200000700004e20000100fa02ee002710001388001f40000003e8018088427419b40a2de6add889c0801e011104fe70fed40190fed40190012cfe70012c02060001000100010301ccada3",
     ),
     GoldenVector(
         "state-follower",

@@ -123,6 +123,8 @@ class Guidance:
         The ground footprint (3..8 corners, world ENU metres) of the camera frame the
         polylines were seen in: inside it, what is not inside a polyline was seen not burning.
         Empty: unknown. Travels in the extension block, 0.1 m steps relative to the pose.
+    confidence : float or None
+        The perception's confidence in the polylines, 0..1 (steps of 1/255); None: not sent.
     """
 
     sender: int
@@ -135,6 +137,7 @@ class Guidance:
     v_mps: float
     polylines: tuple[Polyline, ...]
     footprint: tuple[tuple[float, float], ...] = ()
+    confidence: float | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 import codec
 from agents import events as ev
@@ -103,6 +104,7 @@ def test_the_guidance_carries_the_frames_footprint_and_which_segments_run_along_
     back = codec.decode(codec.encode(g))
     assert back.footprint == fp
     assert back.polylines[0].border == ((1, 1),)  # (100, -30) -> (100, 30)
+    assert back.confidence == pytest.approx(0.9, abs=0.5 / 255)
     # a follower steers by the same meaning: it takes the runs from the wire
     follower = Agent(AgentParams(agent_id=1, n_agents=2))
     follower.handle(_nav(0.0), 0.0)

@@ -110,6 +110,7 @@ def guidances(draw) -> codec.Guidance:
         v_mps=draw(finite(-327.68, 327.67)),
         polylines=tuple(polylines),
         footprint=footprint,
+        confidence=draw(st.one_of(st.none(), finite(0.0, 1.0))),
     )
 
 

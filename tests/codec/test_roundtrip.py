@@ -56,6 +56,9 @@ def test_guidance_round_trip_within_bounds(msg: codec.Guidance) -> None:
     _check_pose(msg.pose, got.pose)
     assert len(got.polylines) == len(msg.polylines)
     half_cell = got.gsd_m / 2
+    assert (got.confidence is None) == (msg.confidence is None)
+    if msg.confidence is not None:
+        assert _close(msg.confidence, got.confidence, UNIT_TOL)
     assert len(got.footprint) == len(msg.footprint)
     for (x0, y0), (x1, y1) in zip(msg.footprint, got.footprint, strict=True):
         assert _close(x0, x1, FOOTPRINT_TOL_M) and _close(y0, y1, FOOTPRINT_TOL_M)

@@ -95,15 +95,15 @@ def test_the_footprint_and_border_runs_round_trip_and_cost_what_spec_says() -> N
             (codec.Polyline(msg.polylines[0].points, True),),
         )
     )
-    # 1 length byte, the 4-corner footprint (2 + 1 + 16) and one run (2 + 2 + 4)
-    assert len(frame) - len(bare) == 1 + 19 + 8
+    # 1 length byte, the 4-corner footprint (2 + 1 + 16), one run (2 + 2 + 4), confidence (3)
+    assert len(frame) - len(bare) == 1 + 19 + 8 + 3
     assert codec.encoded_size(msg) == len(frame)
 
 
 def _with_tlvs(tlvs: bytes) -> bytes:
     frame = bytes.fromhex(FOOTPRINT.hex)
     body = bytearray(frame[:-2])
-    cut = len(body) - (1 + body[-28])  # this vector's block is the last 28 body bytes
+    cut = len(body) - 31  # this vector's block (length byte + 30) ends its body
     body = body[:cut]
     return _with_crc(bytes(body) + bytes([len(tlvs)]) + tlvs)
 
@@ -119,6 +119,7 @@ def _with_tlvs(tlvs: bytes) -> bytes:
         (bytes([2, 3, 0, 1, 0]), "truncated runs"),
         (bytes([2, 4, 0, 1, 0]), "announces 4 bytes"),
         (bytes([1]), "truncated TLV header"),
+        (bytes([3, 2, 1, 2]), "confidence TLV"),
     ],
 )
 def test_a_known_tlv_that_does_not_parse_is_rejected(tlvs: bytes, match: str) -> None:
@@ -128,7 +129,7 @@ def test_a_known_tlv_that_does_not_parse_is_rejected(tlvs: bytes, match: str) ->
 
 def test_an_unknown_tlv_beside_known_ones_is_skipped() -> None:
     frame = bytes.fromhex(FOOTPRINT.hex)
-    block = frame[-2 - 27 : -2]
+    block = frame[-2 - 30 : -2]
     assert codec.decode(_with_tlvs(bytes([0x30, 2, 9, 9]) + block)) == FOOTPRINT.message
 
 
@@ -157,3 +158,11 @@ def test_a_footprint_far_from_the_pose_is_named_when_encoding() -> None:
     with pytest.raises(codec.EncodeError) as info:
         codec.encode(dataclasses.replace(FOOTPRINT.message, footprint=far))
     assert info.value.field == "footprint[0]"
+
+
+def test_a_confidence_outside_0_1_is_named_when_encoding() -> None:
+    import dataclasses
+
+    with pytest.raises(codec.EncodeError) as info:
+        codec.encode(dataclasses.replace(FOOTPRINT.message, confidence=1.5))
+    assert info.value.field == "confidence"
