@@ -139,6 +139,29 @@ class FireMap:
                 out.append(pts)
         return out
 
+    def polygons(self, *, tol_m: float | None = None) -> list[tuple[np.ndarray, list[np.ndarray]]]:
+        """The burned area as polygons: ``(outer ring, [hole rings])``, ENU metres, outer rings
+        counter-clockwise and holes clockwise (RFC 7946's winding), simplified as in
+        :meth:`rings`."""
+        if not self.burned.any():
+            return []
+        contours, hierarchy = cv2.findContours(
+            self.burned.astype(np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE
+        )
+        tol = self.cell_m if tol_m is None else tol_m
+        rings = [rdp_ring(self._metres(c), tol) if len(c) >= 3 else None for c in contours]
+        out = []
+        for i, h in enumerate(hierarchy[0]):
+            if h[3] != -1 or rings[i] is None or len(rings[i]) < 3:
+                continue  # a hole, or too small to be a polygon
+            holes, j = [], h[2]
+            while j != -1:
+                if rings[j] is not None and len(rings[j]) >= 3:
+                    holes.append(_wound(rings[j], ccw=False))
+                j = hierarchy[0][j][0]
+            out.append((_wound(rings[i], ccw=True), holes))
+        return out
+
     def stretches(self, now_s: float, *, tol_m: float | None = None) -> list[Stretch]:
         """The perimeter cut into stretches of one status each (see the module doc), each
         simplified within ``tol_m`` (default: one cell); ``Stretch.ring`` indexes
@@ -240,6 +263,12 @@ class FireMap:
         age = now_s - seen
         status = np.where(~outside_seen, "unseen", np.where(age <= self.stale_s, "fresh", "stale"))
         return status, seen
+
+
+def _wound(ring: np.ndarray, *, ccw: bool) -> np.ndarray:
+    x, y = ring[:, 0], ring[:, 1]
+    area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return ring if (area2 > 0) == ccw else ring[::-1]
 
 
 def _inside(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:

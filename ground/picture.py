@@ -142,8 +142,14 @@ class TeamPicture:
             return []  # an older beacon than the one shown
         events = []
         if old is None:
-            events.append(self._event(t_s, "joined", msg.sender, f"UAV {msg.sender} joined as "
-                                      f"{ROLE_NAMES.get(int(msg.role))}"))
+            events.append(
+                self._event(
+                    t_s,
+                    "joined",
+                    msg.sender,
+                    f"UAV {msg.sender} joined as {ROLE_NAMES.get(int(msg.role))}",
+                )
+            )
         else:
             for name, attr, names in (
                 ("role", "role", ROLE_NAMES),
@@ -171,8 +177,17 @@ class TeamPicture:
         t_s = _unwrap(msg.ts_ms / 1000.0, now_s)
         if old is not None and msg.term > old.term:
             text = f"leader {old.sender} -> {msg.sender}, term {msg.term}"
-            events.append(self._event(t_s, "handover", msg.sender, text, old=old.sender,
-                                      new=msg.sender, term=int(msg.term)))
+            events.append(
+                self._event(
+                    t_s,
+                    "handover",
+                    msg.sender,
+                    text,
+                    old=old.sender,
+                    new=msg.sender,
+                    term=int(msg.term),
+                )
+            )
         self.guidance, self.guidance_heard_s = msg, now_s
         if msg.footprint:
             polys = [p.points for p in msg.polylines]
@@ -230,7 +245,9 @@ class TeamPicture:
                     "term": int(st.term),
                     "leader": int(st.leader),
                     "beacon_age_s": round(now_s - tr.t_s, 2),
-                    "trail": [[round(x, 1), round(y, 1)] for t, x, y in tr.trail if now_s - t <= trail_s],
+                    "trail": [
+                        [round(x, 1), round(y, 1)] for t, x, y in tr.trail if now_s - t <= trail_s
+                    ],
                 }
             )
         view = None
@@ -274,7 +291,9 @@ class TeamPicture:
                 "burned_area_m2": round(fm.burned_area_m2(), 1),
                 "views": fm.views,
                 "stale_s": fm.stale_s,
-                "rings": [[[round(float(x), 2), round(float(y), 2)] for x, y in r] for r in fm.rings()],
+                "rings": [
+                    [[round(float(x), 2), round(float(y), 2)] for x, y in r] for r in fm.rings()
+                ],
                 "stretches": stretches,
             },
             "events": list(self.events)[-50:],

@@ -92,3 +92,18 @@ def test_coverage_is_the_fraction_of_points_seen_within_the_window():
     assert fm.coverage(x, y, now_s=250.0, window_s=120.0) == pytest.approx(0.5, abs=0.02)
     assert fm.coverage(x, y, now_s=250.0, window_s=300.0) == pytest.approx(1.0)
     assert FireMap().coverage(x, y, 0.0, 60.0) == 0.0
+
+
+def test_polygons_pair_each_outer_ring_with_its_holes_wound_as_rfc_7946_wants():
+    fm = FireMap(cell_m=0.5)
+    rings = [square(10, 10, 90, 90), square(40, 40, 60, 60)]
+    fm.add_view(0.0, square(0, 0, 100, 100), rings, [True, True])
+    fm.add_view(0.0, square(200, 0, 300, 100), [square(210, 10, 220, 20)], [True])
+    polys = fm.polygons()
+    assert sorted(len(holes) for _, holes in polys) == [0, 1]
+
+    def area2(r):
+        return float(np.dot(r[:, 0], np.roll(r[:, 1], -1)) - np.dot(np.roll(r[:, 0], -1), r[:, 1]))
+
+    for outer, holes in polys:
+        assert area2(outer) > 0 and all(area2(h) < 0 for h in holes)
