@@ -9,6 +9,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import shapely
+import shapely.geometry
+import shapely.ops
 from pyproj import Transformer
 
 import codec
