@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 import shapely
 import shapely.geometry
-import shapely.ops
 from pyproj import Transformer
 
 import codec
@@ -61,7 +60,7 @@ def test_geojson_fire_map_is_a_valid_ccw_polygon_whose_acres_are_its_geodesic_ar
     laea = Transformer.from_crs(
         "EPSG:4326", f"+proj=laea +lat_0={ORIGIN.lat_deg} +lon_0={ORIGIN.lon_deg}", always_xy=True
     )
-    area_m2 = shapely.ops.transform(laea.transform, poly).area
+    area_m2 = shapely.transform(poly, lambda xy: np.column_stack(laea.transform(*xy.T))).area
     assert props["GISAcres"] == pytest.approx(area_m2 * ACRES_PER_M2, rel=1e-3)
     assert props["area_ha"] == pytest.approx(area_m2 / 1e4, rel=1e-3)
     # and that area is the fire's (a raster of 0.5 m cells, simplified within a cell)
