@@ -1,10 +1,20 @@
-"""Ground-station bridge: the latest perimeter from the swarm's guidance as GeoJSON in WGS84.
+"""The ground-station bridge: one Zenoh subscription set, every output a crew's tools read.
 
-``emberline ground --connect ENDPOINT --swarm NAME --origin LAT,LON,ALT --out FILE.geojson``
-subscribes to ``guidance`` (never publishing on a radio key), hands each payload to the
-sans-I/O :class:`~ground.tracker.GuidanceTracker` and rewrites FILE atomically whenever the
-newest guidance changes. Agents work in a local ENU frame in metres; the conversion to WGS84
-is ``pipeline.geodesy``'s, from the mission origin.
+``run_bridge(BridgeOptions(...))`` subscribes to ``guidance`` and ``state/*`` (it never
+publishes on a radio key), feeds the sans-I/O :class:`~ground.picture.TeamPicture`, and
+drives any combination of outputs from it:
+
+* ``--mavlink`` links (``ground.mavlink`` over ``ground.links.UdpLink``): QGroundControl,
+  MAVProxy, Mission Planner;
+* ``--tak`` links: Cursor on Target over UDP or a TCP stream (``ground.cot``);
+* ``--geojson`` / ``--kml`` files, rewritten atomically when the picture changed, at most once
+  a second (``ground.gis``);
+* ``--http``: the live web map (``ground.web``).
+
+Each output is isolated: an error in one is counted (``counts[<output>]["errors"]``) and the
+others go on; TCP outputs reconnect with backoff. A router that is not there yet is retried
+with backoff (said once). The bridge stops at ``duration_s``, when ``stop`` is set, when its
+parent process dies, or on SIGTERM/SIGINT (exit status 128 + the signal, as ``swarm``).
 """
 
 from __future__ import annotations
@@ -15,73 +25,264 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Sequence
-from pathlib import Path
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
-from ground.tracker import GuidanceTracker
+from ground.cot import picture_events
+from ground.gis import geojson_text, picture_geojson, picture_kml, write_atomic
+from ground.links import TcpStream, UdpLink, parse_mavlink_spec, parse_tak_spec
+from ground.mavlink import MavlinkGateway
+from ground.picture import TeamPicture
+from ground.web import WebMap
 from pipeline.geodesy import GeoOrigin
 
-__all__ = ["GROUND_ID", "run_ground"]
+__all__ = ["GROUND_ID", "BridgeOptions", "run_bridge"]
 
 #: Id the bridge uses on the bus (it never publishes radio keys).
 GROUND_ID = 254
+#: The loop's period, s: MAVLink telemetry and answers go out at this granularity.
+TICK_S = 0.05
 
 
-def _write_atomic(path: Path, obj: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj) + "\n")
-    os.replace(tmp, path)
+@dataclass
+class BridgeOptions:
+    """What ``emberline ground`` was asked to do (see ``ground.cli``)."""
+
+    connect: Sequence[str]
+    origin: GeoOrigin
+    swarm: str = "emberline"
+    key: bytes | None = None
+    mavlink: Sequence[str] = ()
+    mavlink_key: bytes | None = None
+    tak: Sequence[str] = ()
+    geojson: str | None = None
+    kml: str | None = None
+    incident: str = "Emberline incident"
+    http: str | None = None
+    duration_s: float | None = None
+    parent_pid: int | None = None
+    map_cell_m: float = 1.0
+    #: receives a one-line status every few seconds (None: quiet)
+    status: Callable[[str], None] | None = None
+    counts: dict = field(default_factory=dict)
 
 
-def run_ground(
-    *,
-    connect: Sequence[str],
-    swarm: str,
-    origin: GeoOrigin,
-    out_path: str,
-    duration_s: float | None = None,
-    parent_pid: int | None = None,
-    stop: threading.Event | None = None,
-    key=None,
-) -> int:
-    """Bridge until SIGTERM/SIGINT (or ``duration_s``); returns the exit code.
+class _Outputs:
+    """The outputs of one bridge, each behind its own error counter."""
 
-    ``key`` is the swarm's authentication key (None: frames are not authenticated).
-    """
+    def __init__(self, opts: BridgeOptions, picture: TeamPicture) -> None:
+        self.opts, self.pic = opts, picture
+        self.mavlink = []
+        for spec in opts.mavlink:
+            kind, address = parse_mavlink_spec(spec)
+            link = UdpLink(address, "out" if kind == "udpout" else "in")
+            gw = MavlinkGateway(opts.origin, signing_key=opts.mavlink_key)
+            self.mavlink.append((spec, link, gw))
+        self.tak = []
+        for spec in opts.tak:
+            kind, address = parse_tak_spec(spec)
+            self.tak.append(
+                (spec, UdpLink(address, "out") if kind == "udp" else TcpStream(address))
+            )
+        self.web = None
+        if opts.http:
+            host, _, port = opts.http.rpartition(":")
+            self.web = WebMap(host or "127.0.0.1", int(port)).start()
+        self.errors: dict[str, int] = {}
+        self._files_rev = self._web_rev = -1
+        self._next_files_s = self._next_web_s = self._next_tak_s = 0.0
+        self.files_written = 0
+
+    def guarded(self, name: str, fn, *args) -> None:
+        try:
+            fn(*args)
+        except Exception:  # an output's fault never stops the others
+            self.errors[name] = self.errors.get(name, 0) + 1
+
+    def step(self, wall_s: float, mono_s: float) -> None:
+        now = self.pic.now_s(wall_s)
+        for spec, link, gw in self.mavlink:
+            self.guarded(spec, self._mavlink, link, gw, now)
+        if now is None:
+            return
+        if self.tak and mono_s >= self._next_tak_s:
+            self._next_tak_s = mono_s + 1.0
+            for spec, link in self.tak:
+                self.guarded(spec, self._tak, link, now, mono_s)
+        if self.pic.revision != self._files_rev and mono_s >= self._next_files_s:
+            self._files_rev, self._next_files_s = self.pic.revision, mono_s + 1.0
+            self.guarded("files", self._files, now)
+        if (
+            self.web is not None
+            and self.pic.revision != self._web_rev
+            and mono_s >= self._next_web_s
+        ):
+            self._web_rev, self._next_web_s = self.pic.revision, mono_s + 0.2
+            self.guarded("http", self._publish_web, now)
+
+    def _mavlink(self, link: UdpLink, gw: MavlinkGateway, now: float | None) -> None:
+        for data in link.poll():
+            if now is not None:
+                link.send(gw.receive(data, self.pic, now))
+        if now is not None:
+            link.send(gw.tick(self.pic, now))
+
+    def _tak(self, link, now: float, mono_s: float) -> None:
+        events = picture_events(
+            self.pic, self.opts.origin, now, swarm=self.opts.swarm, epoch_unix_s=self._epoch()
+        )
+        if isinstance(link, TcpStream):
+            link.send(events, mono_s)
+        else:
+            link.send(events)
+
+    def _epoch(self) -> float | None:
+        """Unix time of mission t = 0 (the picture's clock runs on time.time())."""
+        return self.pic.clock.offset_s
+
+    def _files(self, now: float) -> None:
+        if not (self.opts.geojson or self.opts.kml):
+            return
+        fc = picture_geojson(
+            self.pic, self.opts.origin, now, incident=self.opts.incident, epoch_unix_s=self._epoch()
+        )
+        if self.opts.geojson:
+            write_atomic(self.opts.geojson, geojson_text(fc))
+        if self.opts.kml:
+            write_atomic(self.opts.kml, picture_kml(fc, name=self.opts.incident))
+        self.files_written += 1
+
+    def _publish_web(self, now: float) -> None:
+        snap = self.pic.snapshot(now)
+        snap["origin"] = vars(self.opts.origin)
+        self.web.publish(json.dumps(snap, separators=(",", ":")).encode())
+
+    def publish_empty(self) -> None:
+        if self.web is not None:
+            empty = TeamPicture().snapshot(0.0)
+            empty["origin"] = vars(self.opts.origin)
+            self.web.publish(json.dumps(empty).encode())
+
+    def counts(self) -> dict:
+        out = {"errors": dict(self.errors), "files_written": self.files_written}
+        for spec, link, gw in self.mavlink:
+            out[spec] = {**link.counts, **gw.counts}
+        for spec, link in self.tak:
+            out[spec] = dict(link.counts)
+        if self.web is not None:
+            out["http"] = dict(self.web.counts)
+        return out
+
+    def close(self) -> None:
+        for _, link, _ in self.mavlink:
+            link.close()
+        for _, link in self.tak:
+            link.close()
+        if self.web is not None:
+            self.web.close()
+
+
+def _open_bus(opts: BridgeOptions, stop: threading.Event, t0: float, say):
+    """The Zenoh bus, retrying with backoff while no router answers (said once)."""
     from transport.zenoh_bus import ZenohBus
+    from transport.zenoh_config import ZenohBusError
 
+    backoff, told = 0.5, False
+    while not stop.is_set():
+        try:
+            return ZenohBus(
+                GROUND_ID, opts.swarm, connect=opts.connect, mode="client",
+                subscriptions=("guidance", "state/*"), liveliness=False,
+            )  # fmt: skip
+        except ZenohBusError:
+            if not told:
+                say(f"no router at {', '.join(opts.connect)} yet; retrying (Ctrl-C to stop)")
+                told = True
+        if opts.duration_s is not None and time.monotonic() - t0 >= opts.duration_s:
+            return None
+        stop.wait(backoff)
+        backoff = min(10.0, 2 * backoff)
+    return None
+
+
+def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
+    """Bridge until the duration, ``stop``, the parent's death or a signal; the exit status.
+
+    Raises
+    ------
+    ground.links.LinkError
+        An output cannot be set up (a port in use, a bad spec): nothing started.
+    """
     stop = stop or threading.Event()
+    signalled = {"code": 0}
     if threading.current_thread() is threading.main_thread():
+
+        def on_signal(signum, _frame):
+            signalled["code"] = 128 + signum
+            stop.set()
+
         for signum in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(signum, lambda *_: stop.set())
-    path = Path(out_path)
-    bus = ZenohBus(
-        GROUND_ID,
-        swarm,
-        connect=connect,
-        mode="client",
-        subscriptions=("guidance",),
-        liveliness=False,
-    )
-    tracker = GuidanceTracker(origin, key)
+            signal.signal(signum, on_signal)
+
+    def say(text: str) -> None:
+        print(f"emberline ground: {text}", file=sys.stderr, flush=True)
+
+    picture = TeamPicture(opts.key, map_cell_m=opts.map_cell_m)
+    outputs = _Outputs(opts, picture)  # may raise LinkError: nothing is running yet
+    outputs.publish_empty()
+    if outputs.web is not None:
+        say(f"live map at {outputs.web.url}")
     t0 = time.monotonic()
+    bus = _open_bus(opts, stop, t0, say)
+    next_status = time.monotonic() + 2.0
     try:
-        while not stop.is_set():
-            if duration_s is not None and time.monotonic() - t0 >= duration_s:
+        while bus is not None and not stop.is_set():
+            mono = time.monotonic()
+            if opts.duration_s is not None and mono - t0 >= opts.duration_s:
                 break
-            if parent_pid is not None and os.getppid() != parent_pid:
+            if opts.parent_pid is not None and os.getppid() != opts.parent_pid:
                 break
-            bus.wait(0.5)
-            for _key, _sender, payload in bus.receive(time.monotonic() - t0):
-                geojson = tracker.offer(payload)
-                if geojson is not None:
-                    _write_atomic(path, geojson)
+            bus.wait(TICK_S)
+            wall = time.time()
+            for key, sender, payload in bus.receive(mono - t0):
+                picture.offer(key, sender, payload, wall)
+            outputs.step(wall, time.monotonic())
+            if opts.status is not None and mono >= next_status:
+                next_status = mono + 2.0
+                opts.status(_status_line(picture, wall))
     finally:
-        bus.close()
-    counts = tracker.counts
-    print(
-        f"emberline ground: {counts['guidance']} guidance, {counts['malformed']} malformed, "
-        f"{counts['written']} written to {path}",
-        file=sys.stderr,
+        if bus is not None:
+            bus.close()
+        outputs.close()
+    opts.counts.update(picture=dict(picture.counts), outputs=outputs.counts())
+    say(_summary_line(picture, outputs, opts))
+    return signalled["code"]
+
+
+def _status_line(picture: TeamPicture, wall_s: float) -> str:
+    now = picture.now_s(wall_s)
+    c = picture.counts
+    age = None if now is None else picture.guidance_age_s(now)
+    leader = "-" if picture.leader is None else picture.leader
+    return (
+        f"{len(picture.uavs)} UAVs, leader {leader}, "
+        f"guidance age {'-' if age is None else f'{age:.1f} s'}, {c['guidance']} guidance / "
+        f"{c['state']} beacons / {c['malformed'] + c['unauthenticated']} dropped, "
+        f"map {picture.firemap.burned_area_m2() / 1e4:.2f} ha from {picture.firemap.views} views"
     )
-    return 0
+
+
+def _summary_line(picture: TeamPicture, outputs: _Outputs, opts: BridgeOptions) -> str:
+    c = picture.counts
+    files = [f for f in (opts.geojson, opts.kml) if f]
+    if files and outputs.files_written:
+        wrote = f"wrote {', '.join(files)}"
+    elif files:
+        wrote = f"no file written ({', '.join(files)}): no guidance arrived"
+    else:
+        wrote = "no files asked for"
+    errors = sum(outputs.errors.values())
+    return (
+        f"{c['guidance']} guidance, {c['state']} beacons, {c['malformed']} malformed, "
+        f"{c['unauthenticated']} unauthenticated; {wrote}; {errors} output errors"
+    )

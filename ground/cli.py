@@ -1,8 +1,12 @@
-"""``emberline ground``: the ground-station bridge."""
+"""``emberline ground``: the ground-station bridge (``ground.bridge``) and its outputs."""
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import string
+import sys
+from pathlib import Path
 
 from sim.options import add_scenario_option, check_scenario
 from sim.scenarios import ScenarioError
@@ -16,19 +20,97 @@ from transport.options import (
     positive,
 )
 
-__all__ = ["register"]
+__all__ = ["add_output_options", "output_argv", "read_mavlink_key", "register"]
+
+#: The output flags, as (flag, dest): ``swarm --ground`` passes the same ones to the bridge.
+OUTPUT_FLAGS = (
+    ("--mavlink", "mavlink"),
+    ("--mavlink-key", "mavlink_key"),
+    ("--tak", "tak"),
+    ("--geojson", "geojson"),
+    ("--kml", "kml"),
+    ("--incident", "incident"),
+    ("--http", "http"),
+)
+
+
+def add_output_options(p: argparse.ArgumentParser) -> None:
+    """The bridge's outputs (``ground`` and ``swarm --ground`` share them)."""
+    p.add_argument(
+        "--mavlink",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="MAVLink 2 link for QGroundControl, MAVProxy or Mission Planner: "
+        "udpout:HOST:PORT (send to a GCS that listens, QGC's default is "
+        "udpout:127.0.0.1:14550) or udpin:HOST:PORT (repeatable)",
+    )
+    p.add_argument(
+        "--mavlink-key",
+        default=None,
+        metavar="FILE",
+        help="sign MAVLink 2 frames (and require signed requests) with the key in FILE: 64 "
+        "hex digits, or a passphrase whose SHA-256 is the key (as MAVProxy's 'signing setup')",
+    )
+    p.add_argument(
+        "--tak",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="Cursor on Target to TAK: udp://239.2.3.1:6969 (the SA multicast), udp://HOST:PORT "
+        "or tcp://HOST:8087 (a TAK server's streaming input) (repeatable)",
+    )
+    p.add_argument(
+        "--geojson",
+        default=None,
+        metavar="FILE",
+        help="GeoJSON file (RFC 7946), rewritten atomically",
+    )
+    p.add_argument(
+        "--kml", default=None, metavar="FILE", help="KML file for Google Earth, likewise"
+    )
+    p.add_argument(
+        "--incident",
+        default="Emberline incident",
+        metavar="NAME",
+        help="incident name in the GeoJSON/KML properties (default: %(default)s)",
+    )
+    p.add_argument(
+        "--http",
+        default=None,
+        metavar="HOST:PORT",
+        help="serve the live web map here, e.g. 127.0.0.1:8080 (no internet needed)",
+    )
+
+
+def output_argv(args: argparse.Namespace) -> list[str]:
+    """The output flags of ``args`` as ``emberline ground`` arguments (for ``swarm --ground``)."""
+    argv: list[str] = []
+    for flag, dest in OUTPUT_FLAGS:
+        value = getattr(args, dest, None)
+        for v in value if isinstance(value, list) else [value]:
+            if v is not None and not (dest == "incident" and v == "Emberline incident"):
+                argv += [
+                    flag,
+                    str(Path(v).resolve()) if dest in ("geojson", "kml", "mavlink_key") else v,
+                ]
+    return argv
 
 
 def register(subparsers) -> None:
     """Add the ground subcommand."""
     p = subparsers.add_parser(
         "ground",
-        help="ground-station bridge: latest perimeter as GeoJSON (WGS84)",
-        description="Listen to the leader's Guidance messages and keep the latest fire "
-        "perimeter as a WGS84 GeoJSON file, rewritten atomically at each new guidance, for a "
-        "map or an incident-command tool. The ENU origin comes from --scenario unless --origin "
-        "is given. Example: emberline ground --connect tcp/127.0.0.1:7447 --scenario calm "
-        "--out perimeter.geojson",
+        help="ground-station bridge: the team and its fire map in QGC (MAVLink), TAK (CoT), "
+        "GeoJSON/KML and a live web map",
+        description="Listen to the team's guidance and beacons (never publishing on the radio) "
+        "and show the team and the fire map built from all its views: to QGroundControl, "
+        "MAVProxy or Mission Planner over MAVLink 2 (read-only: commands are answered "
+        "unsupported), to TAK as Cursor on Target, as GeoJSON and KML files, and as a live map "
+        "in any browser. The ENU origin comes from --scenario unless --origin is given. Any "
+        "combination of outputs runs in one process; one that fails never stops the others. "
+        "Example: emberline ground --connect tcp/127.0.0.1:7447 --scenario calm --http "
+        "127.0.0.1:8080 --geojson perimeter.geojson --mavlink udpout:127.0.0.1:14550",
     )
     p.add_argument(
         "--connect",
@@ -45,7 +127,14 @@ def register(subparsers) -> None:
         "origin of the scenario the agents fly, or the perimeter lands in the wrong place "
         "(default: the --scenario's origin, see 'emberline sim scenarios')",
     )
-    p.add_argument("--out", required=True, help="GeoJSON file, rewritten at each new guidance")
+    add_output_options(p)
+    p.add_argument("--out", dest="geojson_out", default=None, help=argparse.SUPPRESS)
+    p.add_argument(
+        "--map-cell-m",
+        type=positive,
+        default=1.0,
+        help="fire map raster cell, m (default: %(default)s)",
+    )
     p.add_argument(
         "--duration",
         type=positive,
@@ -58,8 +147,22 @@ def register(subparsers) -> None:
         default=None,
         help="the secret itself, as in a key file (prefer --key-file: argv is visible to ps)",
     )
+    p.add_argument("--quiet", action="store_true", help="no status line")
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=_ground)
+
+
+def read_mavlink_key(path: str) -> bytes:
+    """The 32-byte MAVLink 2 signing key in ``path`` (64 hex digits, or a passphrase)."""
+    try:
+        text = Path(path).read_bytes().strip()
+    except OSError as exc:
+        raise OptionError(f"--mavlink-key {path}: cannot read it ({exc.strerror})") from None
+    if not text:
+        raise OptionError(f"--mavlink-key {path}: the key is empty")
+    if len(text) == 64 and all(chr(c) in string.hexdigits for c in text):
+        return bytes.fromhex(text.decode())
+    return hashlib.sha256(text).digest()
 
 
 def _ground_origin(args):
@@ -78,26 +181,67 @@ def _ground_origin(args):
     return GeoOrigin(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m)
 
 
+def _options(args):
+    from ground.bridge import BridgeOptions
+    from ground.links import LinkError, parse_mavlink_spec, parse_tak_spec
+
+    geojson = args.geojson or args.geojson_out
+    origin = _ground_origin(args)
+    key = key_from_args(args)
+    check_endpoints("--connect", args.connect)
+    for flag, path in (("--geojson", geojson), ("--kml", args.kml)):
+        if path is not None:
+            check_out_file(flag, path)
+    try:
+        for spec in args.mavlink:
+            parse_mavlink_spec(spec)
+        for spec in args.tak:
+            parse_tak_spec(spec)
+    except LinkError as exc:
+        raise OptionError(str(exc)) from None
+    if args.http is not None:
+        port = args.http.rpartition(":")[2]
+        if not port.isdigit() or not 0 <= int(port) < 65536:
+            raise OptionError(f"--http {args.http!r}: want HOST:PORT, e.g. 127.0.0.1:8080")
+    mavlink_key = None if args.mavlink_key is None else read_mavlink_key(args.mavlink_key)
+    return BridgeOptions(
+        connect=args.connect,
+        origin=origin,
+        swarm=args.swarm,
+        key=key,
+        mavlink=tuple(args.mavlink),
+        mavlink_key=mavlink_key,
+        tak=tuple(args.tak),
+        geojson=geojson,
+        kml=args.kml,
+        incident=args.incident,
+        http=args.http,
+        duration_s=args.duration,
+        parent_pid=args.parent_pid,
+        map_cell_m=args.map_cell_m,
+        status=None if args.quiet else _status_printer(),
+    )
+
+
+def _status_printer():
+    def status(line: str) -> None:
+        if sys.stderr.isatty():
+            print("\r" + line + "\x1b[K", end="", file=sys.stderr, flush=True)
+        else:
+            print(f"emberline ground: {line}", file=sys.stderr, flush=True)
+
+    return status
+
+
 def _ground(args) -> int:
-    from ground.bridge import run_ground
-    from transport.zenoh_config import ZenohBusError
+    from ground.bridge import run_bridge
+    from ground.links import LinkError
 
     try:
-        origin = _ground_origin(args)
-        key = key_from_args(args)
-        check_endpoints("--connect", args.connect)
-        check_out_file("--out", args.out)
+        opts = _options(args)
     except (OptionError, ScenarioError) as exc:
         return error("ground", str(exc))
     try:
-        return run_ground(
-            connect=args.connect,
-            swarm=args.swarm,
-            origin=origin,
-            out_path=args.out,
-            duration_s=args.duration,
-            parent_pid=args.parent_pid,
-            key=key,
-        )
-    except ZenohBusError as exc:  # e.g. no router at --connect
+        return run_bridge(opts)
+    except LinkError as exc:  # e.g. the --http port is in use
         return error("ground", str(exc))

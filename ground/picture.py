@@ -1,7 +1,8 @@
 """The ground's picture of the team, built from radio payloads alone (sans-I/O).
 
-``TeamPicture.offer(key, sender, payload, now_s)`` takes one received ``guidance`` or
-``state/<id>`` payload at mission time ``now_s`` and updates:
+``TeamPicture.offer(key, sender, payload, wall_s)`` takes one received ``guidance`` or
+``state/<id>`` payload at receive time ``wall_s`` (any clock; mission time follows from the
+messages' own stamps, :class:`MissionClock`) and updates:
 
 * every UAV's latest beacon (pose, velocity, role, mode, GNSS, battery, health) and a short
   trail;
@@ -105,6 +106,7 @@ class TeamPicture:
         self.firemap = FireMap(map_cell_m, stale_s)
         self.guidance_stale_s = guidance_stale_s
         self.events: deque[dict] = deque(maxlen=max_events)
+        self.clock = MissionClock()
         self.revision = 0  # bumped on every change an output may want to redraw
         self.map_revision = 0  # bumped when the fire map changed
         self.counts = {
@@ -118,7 +120,11 @@ class TeamPicture:
 
     # -- input --------------------------------------------------------------------------------
 
-    def offer(self, key: str, sender: int, payload: bytes, now_s: float) -> list[dict]:
+    def now_s(self, wall_s: float) -> float | None:
+        """Mission time at receive time ``wall_s`` (None before the first valid message)."""
+        return self.clock.now_s(wall_s)
+
+    def offer(self, key: str, sender: int, payload: bytes, wall_s: float) -> list[dict]:
         """One received payload; the events it raised (also appended to :attr:`events`)."""
         try:
             msg = codec.decode(payload, key=self.key)
@@ -130,6 +136,11 @@ class TeamPicture:
         if wrong_key or msg.sender != sender:
             self.counts["malformed"] += 1
             return []
+        ts_s = msg.ts_ms / 1000.0
+        if self.clock.offset_s is not None:
+            ts_s = _unwrap(ts_s, self.clock.now_s(wall_s))
+        self.clock.observe(ts_s, wall_s)
+        now_s = self.clock.now_s(wall_s)
         if isinstance(msg, codec.State):
             return self._on_state(msg, now_s)
         return self._on_guidance(msg, now_s)

@@ -81,9 +81,9 @@ def test_swarm_out_that_cannot_be_created_is_refused(tmp_path, capsys):
 
 def test_ground_out_in_a_missing_directory_is_refused_up_front(tmp_path, capsys):
     out = tmp_path / "nonexistent" / "g.geojson"
-    argv = ["ground", "--connect", "tcp/127.0.0.1:1", "--origin", "1,2,3", "--out", str(out)]
+    argv = ["ground", "--connect", "tcp/127.0.0.1:1", "--origin", "1,2,3", "--geojson", str(out)]
     err = _error_line(argv, capsys)
-    assert "--out" in err and "does not exist" in err
+    assert "--geojson" in err and "does not exist" in err
 
 
 def test_ground_connect_that_is_not_an_endpoint_is_refused(tmp_path, capsys):

@@ -8,8 +8,18 @@ from emberline.cli import main
 
 
 def _help(command: str, capsys) -> str:
-    with pytest.raises(SystemExit) as exc:
-        main([command, "--help"])
+    import os
+
+    columns = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "1000"  # one line per option: no word split at a hyphen
+    try:
+        with pytest.raises(SystemExit) as exc:
+            main([command, "--help"])
+    finally:
+        if columns is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = columns
     assert exc.value.code == 0
     return " ".join(capsys.readouterr().out.split())
 
@@ -51,11 +61,11 @@ def test_ground_origin_defaults_to_the_scenarios_origin(tmp_path, monkeypatch):
 
     seen = {}
 
-    def fake_run_ground(**kw):
-        seen.update(kw)
+    def fake_run_ground(opts):
+        seen.update(vars(opts))
         return 0
 
-    monkeypatch.setattr(ground.bridge, "run_ground", fake_run_ground)
+    monkeypatch.setattr(ground.bridge, "run_bridge", fake_run_ground)
     out = str(tmp_path / "g.geojson")
     argv = ["ground", "--connect", "tcp/127.0.0.1:1", "--scenario", "calm", "--out", out]
     assert main(argv) == 0

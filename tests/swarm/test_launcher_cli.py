@@ -50,14 +50,16 @@ def test_an_agent_with_no_router_to_reach_says_so(capsys):
     assert endpoint.split("/")[1] in capsys.readouterr().err
 
 
-def test_a_ground_bridge_with_no_router_to_reach_says_so(tmp_path, capsys):
+def test_a_ground_bridge_with_no_router_to_reach_retries_and_says_so_once(tmp_path, capsys):
     from transport.router import free_tcp_endpoint
 
     endpoint = free_tcp_endpoint()
-    argv = ["ground", "--connect", endpoint, "--origin", "1,2,3", "--out", str(tmp_path / "g")]
-    assert main(argv) == 2
+    out = tmp_path / "g.geojson"
+    argv = ["ground", "--connect", endpoint, "--origin", "1,2,3", "--geojson", str(out)]
+    assert main([*argv, "--duration", "2", "--quiet"]) == 0
     err = capsys.readouterr().err
-    assert err.startswith("emberline ground: error: ") and endpoint.split("/")[1] in err
+    assert err.count(f"no router at {endpoint} yet; retrying") == 1
+    assert "no file written" in err and not out.exists()
     assert "Traceback" not in err
 
 

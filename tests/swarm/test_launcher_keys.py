@@ -8,8 +8,7 @@ import pytest
 
 import codec
 from emberline.cli import main
-from ground.tracker import GuidanceTracker
-from pipeline.geodesy import GeoOrigin
+from ground.picture import TeamPicture
 from swarm.inproc import MissionConfig, run_mission
 from tests.swarm._fakes import FakePerception, fake_sim
 
@@ -92,7 +91,7 @@ def test_ground_passes_the_key_to_the_bridge(key_file, monkeypatch):
     import ground.bridge
 
     seen = []
-    monkeypatch.setattr(ground.bridge, "run_ground", lambda **kw: seen.append(kw["key"]) or 0)
+    monkeypatch.setattr(ground.bridge, "run_bridge", lambda opts: seen.append(opts.key) or 0)
     argv = ["ground", "--connect", "tcp/127.0.0.1:1", "--origin", "1,2,3", "--out", "f.geojson"]
     assert main([*argv, "--key-file", str(key_file)]) == 0
     assert main([*argv, "--key", SECRET.hex()]) == 0
@@ -100,7 +99,7 @@ def test_ground_passes_the_key_to_the_bridge(key_file, monkeypatch):
     assert main([*argv, "--key", "x", "--key-file", str(key_file)]) == 2
 
 
-def test_a_ground_bridge_with_the_wrong_key_counts_the_guidance_malformed():
+def test_a_ground_bridge_with_the_wrong_key_counts_the_guidance_unauthenticated():
     msg = codec.Guidance(
         sender=0,
         seq=1,
@@ -113,10 +112,11 @@ def test_a_ground_bridge_with_the_wrong_key_counts_the_guidance_malformed():
         polylines=(codec.Polyline(((0.0, 0.0), (50.0, 0.0), (50.0, 50.0)), True),),
     )
     frame = codec.encode(msg, key=SECRET)
-    wrong, right = (GuidanceTracker(GeoOrigin(1.0, 2.0), key) for key in (b"other", SECRET))
-    assert wrong.offer(frame) is None
-    assert wrong.counts == {"guidance": 0, "malformed": 1, "written": 0}
-    assert right.offer(frame) is not None and right.counts["written"] == 1
+    wrong, right = (TeamPicture(key) for key in (b"other", SECRET))
+    wrong.offer("guidance", 0, frame, 0.0)
+    assert wrong.guidance is None and wrong.counts["unauthenticated"] == 1
+    right.offer("guidance", 0, frame, 0.0)
+    assert right.guidance.seq == msg.seq and right.counts["guidance"] == 1
 
 
 def _keyed_mission(**kw):
