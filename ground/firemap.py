@@ -11,6 +11,9 @@ cells) with, per cell, whether it was last seen burned and when it was last seen
   included) and cut into *stretches*, each with the time it was observed and a status:
   ``fresh`` (seen within ``stale_s``), ``stale`` (seen, but longer ago) or ``unseen`` (the
   burned side was seen, the other side never was: where the fire goes there is unknown);
+* ground never seen but enclosed by burned ground counts as burned (``infer_enclosed``): the
+  team flies the perimeter, so a fire's interior is seen only near its edge; once the edge
+  closes around it, the interior is the fire's;
 * a view whose polylines are not all closed carries no area and is kept as an edge only.
 
 Coordinates are ENU metres; times are mission seconds (what the caller passes as ``now_s``).
@@ -66,15 +69,21 @@ class FireMap:
         A stretch seen longer ago than this is ``stale``.
     """
 
-    def __init__(self, cell_m: float = 1.0, stale_s: float = 120.0) -> None:
+    def __init__(
+        self, cell_m: float = 1.0, stale_s: float = 120.0, *, infer_enclosed: bool = True
+    ) -> None:
         if not (math.isfinite(cell_m) and cell_m > 0):
             raise ValueError(f"FireMap cell_m must be > 0, got {cell_m!r}")
         self.cell_m = float(cell_m)
         self.stale_s = float(stale_s)
+        self.infer_enclosed = infer_enclosed
         self.views = 0
         self._x0 = self._y0 = 0.0  # ENU of the grid's cell (0, 0) corner
-        self.burned = np.zeros((0, 0), dtype=bool)
+        #: what the views said, per cell: seen burned
+        self.seen_burned = np.zeros((0, 0), dtype=bool)
+        #: when each cell was last seen, mission s (NaN: never)
         self.seen_s = np.zeros((0, 0), dtype=np.float32)
+        self._area: np.ndarray | None = None
 
     # -- views --------------------------------------------------------------------------------
 
@@ -110,12 +119,36 @@ class FireMap:
             if len(p) >= 3:
                 fire ^= _inside(p, centres).reshape(cols.shape)  # even-odd: holes stay holes
         sel = inside
-        self.burned[r0:r1, c0:c1][sel] = fire[sel]
+        self.seen_burned[r0:r1, c0:c1][sel] = fire[sel]
         self.seen_s[r0:r1, c0:c1][sel] = np.float32(t_s)
         self.views += 1
+        self._area = None
         return True
 
     # -- reading the map ----------------------------------------------------------------------
+
+    @property
+    def burned(self) -> np.ndarray:
+        """The map's burned area per cell: seen burned, plus (``infer_enclosed``) ground never
+        seen that burned ground encloses."""
+        if self._area is None:
+            area = self.seen_burned
+            if self.infer_enclosed and area.any():
+                _, labels = cv2.connectedComponents((~area).astype(np.uint8), connectivity=4)
+                border = np.unique(
+                    np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+                )
+                enclosed = ~area & ~np.isin(labels, border) & ~np.isfinite(self.seen_s)
+                area = area | enclosed
+            self._area = area
+        return self._area
+
+    @property
+    def bounds_m(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) of the raster; cell (row r, col c) is centred at
+        ``(x_min + (c + 0.5) cell_m, y_min + (r + 0.5) cell_m)``."""
+        h, w = self.burned.shape
+        return (self._x0, self._y0, self._x0 + w * self.cell_m, self._y0 + h * self.cell_m)
 
     def burned_area_m2(self) -> float:
         return float(self.burned.sum()) * self.cell_m**2
@@ -198,9 +231,9 @@ class FireMap:
     def _window(self, pts: np.ndarray):
         """The grid rows/cols covering ``pts`` (clipped to the grid) and that window's corner."""
         c0 = max((math.floor((pts[:, 0].min() - self._x0) / self.cell_m)) - 1, 0)
-        c1 = min((math.ceil((pts[:, 0].max() - self._x0) / self.cell_m)) + 1, self.burned.shape[1])
+        c1 = min((math.ceil((pts[:, 0].max() - self._x0) / self.cell_m)) + 1, self.seen_s.shape[1])
         r0 = max((math.floor((pts[:, 1].min() - self._y0) / self.cell_m)) - 1, 0)
-        r1 = min((math.ceil((pts[:, 1].max() - self._y0) / self.cell_m)) + 1, self.burned.shape[0])
+        r1 = min((math.ceil((pts[:, 1].max() - self._y0) / self.cell_m)) + 1, self.seen_s.shape[0])
         offset = (self._x0 + c0 * self.cell_m, self._y0 + r0 * self.cell_m)
         return (r0, r1, c0, c1), offset
 
@@ -209,7 +242,7 @@ class FireMap:
         block = _BLOCK_CELLS * self.cell_m
         lo = np.floor((pts.min(axis=0) - self.cell_m * 4) / block) * block
         hi = np.ceil((pts.max(axis=0) + self.cell_m * 4) / block) * block
-        h, w = self.burned.shape
+        h, w = self.seen_burned.shape
         if h and w:
             lo = np.minimum(lo, [self._x0, self._y0])
             hi = np.maximum(hi, [self._x0 + w * self.cell_m, self._y0 + h * self.cell_m])
@@ -226,10 +259,11 @@ class FireMap:
         if h and w:
             dc = round((self._x0 - lo[0]) / self.cell_m)
             dr = round((self._y0 - lo[1]) / self.cell_m)
-            burned[dr : dr + h, dc : dc + w] = self.burned
+            burned[dr : dr + h, dc : dc + w] = self.seen_burned
             seen[dr : dr + h, dc : dc + w] = self.seen_s
         self._x0, self._y0 = float(lo[0]), float(lo[1])
-        self.burned, self.seen_s = burned, seen
+        self.seen_burned, self.seen_s = burned, seen
+        self._area = None
 
     def _sample(self, grid: np.ndarray, x_m, y_m, fill):
         x = np.asarray(x_m, dtype=np.float64)

@@ -11,22 +11,26 @@ agents.
 from __future__ import annotations
 
 import math
+import socket
 import sys
 from pathlib import Path
 
+from ground.cli import add_output_options, output_argv
 from sim.options import check_scenario
 from sim.scenarios import ScenarioError
+from swarm.console import Interrupts, StatusPrinter, print_summary
 from swarm.options import add_mission_options, check_out_dir, link_text, mission_fields
 from transport.options import (
     OptionError,
     add_key_file_option,
     check_endpoints,
+    check_out_file,
     error,
     key_from_args,
     positive,
 )
 
-__all__ = ["EPOCH_WINDOW_S", "check_epoch", "output_paths", "register"]
+__all__ = ["EPOCH_WINDOW_S", "check_epoch", "register"]
 
 #: How far from now an ``agent --epoch`` may lie, s (a mistyped or 1970 epoch is refused).
 EPOCH_WINDOW_S = 86400.0
@@ -74,6 +78,13 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="output directory (default: runs/swarm-<time>)")
     add_key_file_option(p)
     p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.add_argument(
+        "--ground",
+        action="store_true",
+        help="start the ground-station bridge (emberline ground) beside the team with the "
+        "output flags below; with --inproc only --geojson and --kml apply, written at the end",
+    )
+    add_output_options(p)
     p.set_defaults(func=_swarm)
 
     p = subparsers.add_parser(
@@ -148,53 +159,40 @@ def _swarm(args) -> int:
         key = key_from_args(args)
         if args.out is not None:
             check_out_dir(args.out)
+        _check_ground_flags(args)
     except (OptionError, ScenarioError) as exc:
         return error("swarm", str(exc))
-    interrupted = _Interrupts()
+    interrupted = Interrupts()
     with interrupted:
         return _swarm_run(args, link, key, interrupted)
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C so that both stop the mission the same way."""
+def _check_ground_flags(args) -> None:
+    live = [
+        f for f, v in (("--http", args.http), ("--mavlink", args.mavlink), ("--tak", args.tak)) if v
+    ]
+    files = [f for f, v in (("--geojson", args.geojson), ("--kml", args.kml)) if v]
+    if not args.ground and (live or files or args.mavlink_key):
+        raise OptionError(
+            f"{(live + files + ['--mavlink-key'])[0]} is a bridge output: add --ground"
+        )
+    if args.inproc and live:
+        raise OptionError(f"{live[0]} needs the processes and wall-clock time: drop --inproc")
+    for flag, path in (("--geojson", args.geojson), ("--kml", args.kml)):
+        if path is not None:
+            check_out_file(flag, path)
+    if args.http is not None:
+        host, _, port = args.http.rpartition(":")
+        if not port.isdigit():
+            raise OptionError(f"--http {args.http!r}: want HOST:PORT, e.g. 127.0.0.1:8080")
+        with socket.socket() as probe:  # say now, not after the team started, if it is taken
+            try:
+                probe.bind((host or "127.0.0.1", int(port)))
+            except OSError as exc:
+                raise OptionError(f"--http {args.http}: cannot listen ({exc.strerror})") from None
 
 
-class _Interrupts:
-    """While active, SIGTERM raises ``_Terminated`` (once: a second one during the clean
-    shutdown is ignored); ``code`` is the exit status an interruption should give."""
-
-    def __init__(self) -> None:
-        self.code = 130
-        self._previous = None
-
-    def __enter__(self):
-        import signal
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, self._on_term)
-        return self
-
-    def _on_term(self, signum, frame) -> None:
-        import signal
-
-        self.code = 128 + signum
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        raise _Terminated()
-
-    def interrupted(self, exc: BaseException) -> int:
-        if isinstance(exc, _Terminated):
-            self.code = 143
-        return self.code
-
-    def __exit__(self, *exc) -> None:
-        import signal
-
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
-
-
-def _swarm_run(args, link, key, interrupts: _Interrupts) -> int:
+def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
     if args.inproc:
         try:
             summary = _run_inproc(args, link, key)
@@ -207,7 +205,7 @@ def _swarm_run(args, link, key, interrupts: _Interrupts) -> int:
                 "wrote what was recorded",
                 file=sys.stderr,
             )
-            _print_summary(summary, args.out)
+            print_summary(summary, args.out)
             return interrupts.code
     else:
         from swarm.launcher import LaunchError, SwarmLauncher, SwarmOptions
@@ -216,8 +214,11 @@ def _swarm_run(args, link, key, interrupts: _Interrupts) -> int:
             **mission_fields(args),
             link=link,
             key_file=None if key is None else str(Path(args.key_file).resolve()),
+            ground_argv=tuple(output_argv(args)) if args.ground else None,
         )
-        status = None if args.quiet else _status_printer()
+        if args.ground and args.http:
+            print(f"emberline swarm: live map at http://{args.http}/", file=sys.stderr, flush=True)
+        status = None if args.quiet else StatusPrinter()
         launcher = SwarmLauncher(opts, status=status)
         try:
             summary = launcher.run()
@@ -231,13 +232,13 @@ def _swarm_run(args, link, key, interrupts: _Interrupts) -> int:
                 print("emberline swarm: nothing was recorded yet", file=sys.stderr)
                 return code
             summary = launcher.finish()
-            _print_summary(summary, launcher.out_dir)
+            print_summary(summary, launcher.out_dir)
             return code
         finally:
             if status is not None:
                 status.end()
         args.out = str(launcher.out_dir)
-    _print_summary(summary, args.out)
+    print_summary(summary, args.out)
     return 0
 
 
@@ -249,7 +250,7 @@ def _run_inproc(args, link, key=None):
     if args.out is None:
         args.out = f"runs/swarm-inproc-{time.strftime('%Y%m%d-%H%M%S')}"
     config = MissionConfig(**mission_fields(args), link_spec=link, key=key)
-    status = None if args.quiet else _status_printer()
+    status = None if args.quiet else StatusPrinter()
 
     def progress(st: dict) -> None:
         from swarm.status import format_status
@@ -259,50 +260,30 @@ def _run_inproc(args, link, key=None):
         status(format_status(st["t_s"], st["duration_s"], latest, args.agents, dead))
 
     try:
-        return run_mission(config, progress=progress if status else None)
+        result = run_mission(config, progress=progress if status else None, return_result=True)
     finally:
         if status is not None:
             status.end()
+    if args.ground and result.observer is not None:
+        _write_ground_files(args, result)
+    return result.summary
 
 
-class _status_printer:  # lower-case: it is used like a function
-    """Rewrites one stderr line on a terminal; prints a line every few seconds otherwise."""
+def _write_ground_files(args, result) -> None:
+    """``--inproc --ground``: the ground station's GeoJSON/KML of the whole mission, at the end."""
+    from ground.gis import geojson_text, picture_geojson, picture_kml, write_atomic
+    from pipeline.geodesy import GeoOrigin
+    from sim.scenarios import scenario
 
-    def __init__(self) -> None:
-        self.tty = sys.stderr.isatty()
-        self.count = 0
-
-    def __call__(self, line: str) -> None:
-        self.count += 1
-        if self.tty:
-            print("\r" + line + "\x1b[K", end="", file=sys.stderr, flush=True)
-        elif self.count % 10 == 1:
-            print(line, file=sys.stderr, flush=True)
-
-    def end(self) -> None:
-        if self.tty and self.count:
-            print(file=sys.stderr)
-
-
-def _print_summary(summary: dict, out_dir) -> None:
-    from swarm.status import format_summary_table
-
-    print(format_summary_table(summary))
-    print("outputs: " + ", ".join(output_paths(out_dir)))
-
-
-def output_paths(out_dir) -> list[str]:
-    """Full paths of the files a mission wrote in ``out_dir`` (directories end in ``/``), in
-    the order summary.json, events.jsonl, tracks.png, truth.jsonl, logs/."""
-    out = Path(out_dir).resolve()
-    paths = []
-    for name in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl", "logs"):
-        path = out / name
-        if path.is_dir():
-            paths.append(f"{path}/")
-        elif path.exists():
-            paths.append(str(path))
-    return paths
+    sc = scenario(args.scenario)
+    origin = GeoOrigin(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m)
+    picture = result.observer.picture
+    now = result.summary.get("duration_s") or 0.0
+    fc = picture_geojson(picture, origin, now, incident=args.incident)
+    if args.geojson:
+        write_atomic(args.geojson, geojson_text(fc))
+    if args.kml:
+        write_atomic(args.kml, picture_kml(fc, name=args.incident))
 
 
 def _agent(args) -> int:

@@ -18,7 +18,9 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
+from ground.bridge import GROUND_ID
 from swarm.config import AgentConfig
+from swarm.firemap_figures import FireMapObserver, leader_path_m
 from swarm.report import summarize, write_outputs
 from swarm.runtime import AgentRuntime
 from transport.memory import MemoryNetwork
@@ -100,6 +102,8 @@ class MissionResult:
     truth: list[dict] = field(default_factory=list)
     events: list[dict] = field(default_factory=list)
     runtimes: dict[int, AgentRuntime] = field(default_factory=dict)
+    #: the ground station's picture of the mission (None without the real sim)
+    observer: FireMapObserver | None = None
 
 
 def run_mission(
@@ -138,6 +142,12 @@ def run_mission(
         buses[i] = net.attach(i, receive_truth=False)
     for b in buses.values():
         b.peer_events()  # everyone was there from the start: no "found" events at t = 0
+    # A ground station on the radio (impaired like every receiver) merges the views into a
+    # fire map: the mission's coverage figures (only with the real sim, which has truth).
+    observer = None
+    if hasattr(world, "truth_mask_world"):
+        observer = FireMapObserver(world, key=config.key)
+        ground_bus = net.attach(GROUND_ID, receive_truth=False)
     truth: list[dict] = []
     events: list[dict] = []
     dt = 1.0 / config.physics_hz
@@ -187,6 +197,9 @@ def run_mission(
                     published |= _emit(rt.perceive(t), bus, t, truth, events)
                 if not published:
                     break
+            if observer is not None:
+                for key, sender, payload in ground_bus.receive(t):
+                    observer.offer(key, sender, payload, t)
             if progress is not None and t >= next_progress:
                 next_progress += config.progress_every_s
                 for rec in truth[n_seen:]:
@@ -217,10 +230,12 @@ def run_mission(
             **({} if interrupted_at_s is None else {"interrupted_at_s": interrupted_at_s}),
         },
     )
+    if observer is not None:
+        summary["fire_map"] = observer.figures(t, leader_path_m(summary))
     if config.out_dir is not None and world is not None:
         write_outputs(config.out_dir, summary, events, truth, world)
     if return_result:
-        return MissionResult(summary, truth, events, dict(runtimes))
+        return MissionResult(summary, truth, events, dict(runtimes), observer)
     return summary
 
 

@@ -74,6 +74,8 @@ class SwarmOptions:
     #: File holding the swarm's authentication secret (``--key-file``), passed to every agent.
     key_file: str | None = None
     agent_args: tuple[str, ...] = ()
+    #: ``emberline ground`` output arguments: a bridge starts beside the team (None: none)
+    ground_argv: tuple[str, ...] | None = None
 
 
 class SwarmLauncher:
@@ -93,6 +95,7 @@ class SwarmLauncher:
         self.endpoint = options.router_listen or free_tcp_endpoint()
         self.out_dir = Path(options.out_dir or f"runs/swarm-{time.strftime('%Y%m%d-%H%M%S')}")
         self.router: Child | None = None
+        self.ground: Child | None = None
         self.agents: dict[int, Child] = {}
         self.bus = None
         self.epoch_unix_s: float | None = None
@@ -103,6 +106,7 @@ class SwarmLauncher:
         self.bus_reports: dict[int, dict] = {}
         self.transport_latency_ms: list[float] = []
         self.killed: dict | None = None
+        self.observer = None  # the fire map's figures, once the world is built (start)
         self.dead: set[int] = set()
         self._stopped = False
         self._logs = []
@@ -113,6 +117,8 @@ class SwarmLauncher:
         """Start the router and the agents; return once mission time is about to start."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.router = self._spawn_router()
+        if self.opts.ground_argv is not None:
+            self.ground = self._popen("ground", self._ground_argv())
         for i in range(self.opts.n_agents):
             self.agents[i] = self._spawn_agent(i)
         # Open our own session only now: nothing is forked after a Zenoh session exists here.
@@ -123,16 +129,28 @@ class SwarmLauncher:
             self.swarm,
             connect=[self.endpoint],
             mode="client",
-            subscriptions=("truth/**",),
+            # truth, and the radio as a ground station with a perfect link hears it (the
+            # fire map's figures)
+            subscriptions=("truth/**", "guidance", "state/*"),
             capacity=65536,
             liveliness=False,
         )
         self._await_ready()
+        self.observer = self._observer()
         self.epoch_unix_s = time.time() + _EPOCH_MARGIN_S
         for child in self.agents.values():
             with contextlib.suppress(BrokenPipeError, OSError):
                 child.popen.stdin.write(f"{self.epoch_unix_s!r}\n".encode())
                 child.popen.stdin.flush()
+
+    def _observer(self):
+        import sim
+        from codec.keys import read_key_file
+        from swarm.firemap_figures import FireMapObserver
+
+        world = sim.World(sim.scenario(self.opts.scenario), self.opts.seed)  # cached by now
+        key_file = self.opts.key_file
+        return FireMapObserver(world, key=None if key_file is None else read_key_file(key_file))
 
     def run(self) -> dict:
         """Start (if needed), run the mission to its end, stop, write outputs; the summary."""
@@ -171,6 +189,12 @@ class SwarmLauncher:
             self._drain(0.05)
         if self.bus is not None:
             self.bus.close()
+        if self.ground is not None:
+            self.ground.signal(signal.SIGTERM)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.ground.popen.wait(timeout=5.0)
+            if self.ground.alive():
+                self.ground.signal(signal.SIGKILL)
         if self.router is not None:
             self.router.signal(signal.SIGTERM)
             try:
@@ -178,7 +202,8 @@ class SwarmLauncher:
             except subprocess.TimeoutExpired:
                 self.router.signal(signal.SIGKILL)
                 self.router.popen.wait(timeout=5.0)
-        for child in [*self.agents.values(), *([self.router] if self.router else [])]:
+        others = [c for c in (self.router, self.ground) if c is not None]
+        for child in [*self.agents.values(), *others]:
             for stream in (child.popen.stdin, child.popen.stdout):
                 if stream is not None:
                     with contextlib.suppress(OSError):
@@ -192,6 +217,8 @@ class SwarmLauncher:
         out = {f"agent{i}": c.pid for i, c in self.agents.items()}
         if self.router is not None:
             out["router"] = self.router.pid
+        if self.ground is not None:
+            out["ground"] = self.ground.pid
         return out
 
     # -- children -------------------------------------------------------------------------
@@ -219,6 +246,21 @@ class SwarmLauncher:
             close_fds=True,
         )
         return Child(name, popen)
+
+    def _ground_argv(self) -> list[str]:
+        o = self.opts
+        argv = [
+            "ground",
+            "--connect",
+            self.endpoint,
+            "--swarm",
+            self.swarm,
+            "--scenario",
+            o.scenario,
+        ]
+        if o.key_file:
+            argv += ["--key-file", o.key_file]
+        return [*argv, *o.ground_argv]
 
     def _spawn_router(self) -> Child:
         from transport.router import READY_PREFIX
@@ -318,7 +360,12 @@ class SwarmLauncher:
             return
         if wait_s > 0:
             self.bus.wait(wait_s)
-        for key, sender, payload in self.bus.receive(self.mission_now_s()):
+        now = self.mission_now_s()
+        for key, sender, payload in self.bus.receive(now):
+            if not key.startswith("truth/"):
+                if self.observer is not None and self.epoch_unix_s is not None:
+                    self.observer.offer(key, sender, payload, now)
+                continue
             try:
                 obj = json.loads(payload)
             except ValueError:
@@ -364,7 +411,7 @@ class SwarmLauncher:
         events = read_jsonl(self.event_log.path)
         apply_final_counters(truth, self.finals)
         scenario = sim.scenario(o.scenario)
-        world = sim.World(scenario, o.seed)
+        world = sim.World(scenario, o.seed) if self.observer is None else self.observer.world
         losses = guidance_loss(truth)
         buses = {
             i: r.get("bus") or {} for i, r in sorted({**self.bus_reports, **self.finals}.items())
@@ -398,6 +445,11 @@ class SwarmLauncher:
             kill=self.killed,
             extra=extra,
         )
+        if self.observer is not None:
+            from swarm.firemap_figures import leader_path_m
+
+            t_end = max((r.get("t_s", 0.0) for r in truth), default=0.0)
+            summary["fire_map"] = self.observer.figures(t_end, leader_path_m(summary))
         write_outputs(self.out_dir, summary, events, truth, world)
         rewrite_jsonl(self.truth_log.path, truth)
         return summary

@@ -107,3 +107,18 @@ def test_polygons_pair_each_outer_ring_with_its_holes_wound_as_rfc_7946_wants():
 
     for outer, holes in polys:
         assert area2(outer) > 0 and all(area2(h) < 0 for h in holes)
+
+
+def test_ground_never_seen_inside_a_closed_ring_of_fire_edge_is_the_fires():
+    # a 100 m square fire seen only along its edge: four 30 m strips, the interior never
+    fire = square(0, 0, 100, 100)
+    strips = [square(-15, -15, 115, 15), square(85, -15, 115, 115), square(-15, 85, 115, 115),
+              square(-15, -15, 15, 115)]  # fmt: skip
+    fm = FireMap(cell_m=1.0)
+    for k, strip in enumerate(strips[:3]):
+        fm.add_view(float(k), strip, [fire], [True])
+    open_ring = fm.burned_area_m2()
+    fm.add_view(3.0, strips[3], [fire], [True])
+    assert open_ring < 0.6 * 100 * 100  # the ring is open: the interior stays unknown
+    assert fm.burned_area_m2() == pytest.approx(100 * 100, rel=0.02)
+    assert not FireMap(infer_enclosed=False).infer_enclosed

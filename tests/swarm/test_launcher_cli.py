@@ -135,7 +135,9 @@ def test_swarm_and_swarm_inproc_build_the_same_mission_from_the_same_flags(tmp_p
     monkeypatch.setattr(
         swarm.inproc,
         "run_mission",
-        lambda cfg, progress=None: seen.setdefault("inproc", cfg) and {},
+        lambda cfg, progress=None, return_result=False: (
+            seen.setdefault("inproc", cfg) and swarm.inproc.MissionResult({})
+        ),
     )
     monkeypatch.setattr(
         swarm.launcher.SwarmLauncher,

@@ -50,7 +50,10 @@ def test_swarm_inproc_passes_the_key_to_the_mission(key_file, tmp_path, monkeypa
 
     seen = []
     monkeypatch.setattr(
-        swarm.inproc, "run_mission", lambda cfg, progress=None: seen.append(cfg) or {}
+        swarm.inproc,
+        "run_mission",
+        lambda cfg, progress=None, return_result=False: seen.append(cfg)
+        or swarm.inproc.MissionResult({}),
     )
     argv = ["swarm", "--inproc", "--quiet", "--duration", "1", "--out", str(tmp_path)]
     assert main([*argv, "--key-file", str(key_file)]) == 0

@@ -57,7 +57,7 @@ def test_outputs_line_gives_the_full_path_of_every_file_written(tmp_path, capsys
 
 
 def test_output_paths_list_truth_and_logs_of_a_process_mission(tmp_path):
-    from swarm.cli import output_paths
+    from swarm.console import output_paths
 
     for name in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl"):
         (tmp_path / name).write_text("")
