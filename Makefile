@@ -15,8 +15,12 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 	@echo "==> $(VENV) is ready"
 
+# The live map's address (make demo DEMO_HTTP=127.0.0.1:8090 when 8080 is taken).
+DEMO_HTTP ?= 127.0.0.1:8080
+
 demo: $(STAMP)
-	$(BIN)/emberline swarm --agents 4 --scenario wind-driven --duration 60 --loss 0.1 --out runs/demo
+	$(BIN)/emberline swarm --agents 4 --scenario wind-driven --duration 60 --loss 0.1 --out runs/demo \
+		--ground --http $(DEMO_HTTP) --geojson runs/demo/perimeter.geojson --kml runs/demo/perimeter.kml
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

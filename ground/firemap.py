@@ -14,6 +14,9 @@ cells) with, per cell, whether it was last seen burned and when it was last seen
 * ground never seen but enclosed by burned ground counts as burned (``infer_enclosed``): the
   team flies the perimeter, so a fire's interior is seen only near its edge; once the edge
   closes around it, the interior is the fire's;
+* specks smaller than ``min_region_m2`` (islands of burned cells, holes of unburned ones) are
+  dropped: where two views' polygons meet, a cell or two of disagreement is not a fire or a
+  clearing;
 * a view whose polylines are not all closed carries no area and is kept as an edge only.
 
 Coordinates are ENU metres; times are mission seconds (what the caller passes as ``now_s``).
@@ -70,13 +73,19 @@ class FireMap:
     """
 
     def __init__(
-        self, cell_m: float = 1.0, stale_s: float = 120.0, *, infer_enclosed: bool = True
+        self,
+        cell_m: float = 1.0,
+        stale_s: float = 120.0,
+        *,
+        infer_enclosed: bool = True,
+        min_region_m2: float = 25.0,
     ) -> None:
         if not (math.isfinite(cell_m) and cell_m > 0):
             raise ValueError(f"FireMap cell_m must be > 0, got {cell_m!r}")
         self.cell_m = float(cell_m)
         self.stale_s = float(stale_s)
         self.infer_enclosed = infer_enclosed
+        self.min_region_m2 = float(min_region_m2)
         self.views = 0
         self._x0 = self._y0 = 0.0  # ENU of the grid's cell (0, 0) corner
         #: what the views said, per cell: seen burned
@@ -140,6 +149,10 @@ class FireMap:
                 )
                 enclosed = ~area & ~np.isin(labels, border) & ~np.isfinite(self.seen_s)
                 area = area | enclosed
+            min_cells = self.min_region_m2 / self.cell_m**2
+            if min_cells > 1 and area.any():
+                area = _drop_specks(area, min_cells)  # islands
+                area = ~_drop_specks(~area, min_cells, keep_border=True)  # holes
             self._area = area
         return self._area
 
@@ -297,6 +310,18 @@ class FireMap:
         age = now_s - seen
         status = np.where(~outside_seen, "unseen", np.where(age <= self.stale_s, "fresh", "stale"))
         return status, seen
+
+
+def _drop_specks(mask: np.ndarray, min_cells: float, *, keep_border: bool = False) -> np.ndarray:
+    """``mask`` without its 8-connected regions smaller than ``min_cells`` (with
+    ``keep_border``, regions touching the grid's edge are kept whatever their size)."""
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    small = stats[:, cv2.CC_STAT_AREA] < min_cells
+    small[0] = False  # the background of the labelling
+    if keep_border:
+        edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+        small[edge] = False
+    return mask & ~small[labels] if small.any() else mask
 
 
 def _wound(ring: np.ndarray, *, ccw: bool) -> np.ndarray:

@@ -31,7 +31,8 @@ _KEEPALIVE_S = 15.0
 
 class _Server(ThreadingHTTPServer):
     daemon_threads = True
-    allow_reuse_address = False  # a second bridge on the same port is an error, not a twin
+    # SO_REUSEADDR: a restarted bridge rebinds past TIME_WAIT; two live listeners still clash
+    allow_reuse_address = True
 
 
 class WebMap:

@@ -52,8 +52,9 @@ def test_swarm_inproc_passes_the_key_to_the_mission(key_file, tmp_path, monkeypa
     monkeypatch.setattr(
         swarm.inproc,
         "run_mission",
-        lambda cfg, progress=None, return_result=False: seen.append(cfg)
-        or swarm.inproc.MissionResult({}),
+        lambda cfg, progress=None, return_result=False: (
+            seen.append(cfg) or swarm.inproc.MissionResult({})
+        ),
     )
     argv = ["swarm", "--inproc", "--quiet", "--duration", "1", "--out", str(tmp_path)]
     assert main([*argv, "--key-file", str(key_file)]) == 0
