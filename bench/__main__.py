@@ -10,6 +10,7 @@ BENCH_MODULES = (
     "bench.sim_bench",
     "bench.pipeline_bench",
     "bench.transport_bench",
+    "bench.ground_bench",
 )
 
 

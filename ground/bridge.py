@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import signal
 import sys
 import threading
@@ -70,8 +71,8 @@ class BridgeOptions:
 class _Outputs:
     """The outputs of one bridge, each behind its own error counter."""
 
-    def __init__(self, opts: BridgeOptions, picture: TeamPicture) -> None:
-        self.opts, self.pic = opts, picture
+    def __init__(self, opts: BridgeOptions, picture: TeamPicture, lock: threading.Lock) -> None:
+        self.opts, self.pic, self.lock = opts, picture, lock
         self.mavlink = []
         for spec in opts.mavlink:
             kind, address = parse_mavlink_spec(spec)
@@ -89,6 +90,17 @@ class _Outputs:
             host, _, port = opts.http.rpartition(":")
             self.web = WebMap(host or "127.0.0.1", int(port)).start()
         self.errors: dict[str, int] = {}
+        self._stop = threading.Event()
+        # a GCS's requests are answered at once, by a thread per link that waits on its socket
+        # (the main loop's tick would add up to TICK_S to each of a fence download's ~70 trips)
+        self._responders = [
+            threading.Thread(
+                target=self._respond, args=(spec, link, gw), daemon=True, name=f"ground-mavlink-{k}"
+            )
+            for k, (spec, link, gw) in enumerate(self.mavlink)
+        ]
+        for t in self._responders:
+            t.start()
         self._files_rev = self._web_rev = -1
         self._next_files_s = self._next_web_s = self._next_tak_s = 0.0
         self.files_written = 0
@@ -121,11 +133,25 @@ class _Outputs:
             self.guarded("http", self._publish_web, now)
 
     def _mavlink(self, link: UdpLink, gw: MavlinkGateway, now: float | None) -> None:
+        if now is not None:
+            link.send(gw.tick(self.pic, now))
+
+    def _respond(self, spec: str, link: UdpLink, gw: MavlinkGateway) -> None:
+        while not self._stop.is_set():
+            try:
+                readable, _, _ = select.select([link], [], [], 0.2)
+            except (OSError, ValueError):
+                return  # the socket closed
+            if not readable:
+                continue
+            with self.lock:
+                now = self.pic.now_s(time.time())
+                self.guarded(spec, self._answer, link, gw, now)
+
+    def _answer(self, link: UdpLink, gw: MavlinkGateway, now: float | None) -> None:
         for data in link.poll():
             if now is not None:
                 link.send(gw.receive(data, self.pic, now))
-        if now is not None:
-            link.send(gw.tick(self.pic, now))
 
     def _tak(self, link, now: float, mono_s: float) -> None:
         events = picture_events(
@@ -174,6 +200,9 @@ class _Outputs:
         return out
 
     def close(self) -> None:
+        self._stop.set()
+        for t in self._responders:
+            t.join(2.0)
         for _, link, _ in self.mavlink:
             link.close()
         for _, link in self.tak:
@@ -228,7 +257,8 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
         print(f"emberline ground: {text}", file=sys.stderr, flush=True)
 
     picture = TeamPicture(opts.key, map_cell_m=opts.map_cell_m)
-    outputs = _Outputs(opts, picture)  # may raise LinkError: nothing is running yet
+    lock = threading.Lock()  # the picture, between this loop and the MAVLink responders
+    outputs = _Outputs(opts, picture, lock)  # may raise LinkError: nothing is running yet
     outputs.publish_empty()
     if outputs.web is not None:
         say(f"live map at {outputs.web.url}")
@@ -244,9 +274,10 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
                 break
             bus.wait(TICK_S)
             wall = time.time()
-            for key, sender, payload in bus.receive(mono - t0):
-                picture.offer(key, sender, payload, wall)
-            outputs.step(wall, time.monotonic())
+            with lock:
+                for key, sender, payload in bus.receive(mono - t0):
+                    picture.offer(key, sender, payload, wall)
+                outputs.step(wall, time.monotonic())
             if opts.status is not None and mono >= next_status:
                 next_status = mono + 2.0
                 opts.status(_status_line(picture, wall))

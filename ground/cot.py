@@ -134,7 +134,7 @@ def picture_events(
         out.append(ET.tostring(shape, encoding="utf-8"))
     if g is not None:
         for k, line in enumerate(p for p in g.polylines if p.closed and len(p.points) >= 3):
-            remarks = f"leader {g.sender} view, term {g.term}, age {age:.1f} s{conf}"
+            remarks = f"leader {g.sender} view, term {g.term}, seq {g.seq}, age {age:.1f} s{conf}"
             ring = _ring_lonlat(origin, line.points)
             shape = _shape(
                 f"emberline.{swarm}.view.{k}", f"Leader view {k + 1}", ring, VIEW_STROKE,

@@ -115,18 +115,12 @@ class FireMap:
         polys = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in polylines_m]
         self._cover(np.vstack([fp, *polys]) if polys else fp)
         (r0, r1, c0, c1), offset = self._window(fp)
-        cols, rows = np.meshgrid(np.arange(c1 - c0), np.arange(r1 - r0))
-        centres = np.column_stack(
-            [
-                offset[0] + (cols.ravel() + 0.5) * self.cell_m,
-                offset[1] + (rows.ravel() + 0.5) * self.cell_m,
-            ]
-        )
-        inside = _inside(fp, centres).reshape(cols.shape)
-        fire = np.zeros(cols.shape, dtype=bool)
+        shape = (r1 - r0, c1 - c0)
+        inside = _raster(fp, offset, self.cell_m, shape)
+        fire = np.zeros(shape, dtype=bool)
         for p in polys:
             if len(p) >= 3:
-                fire ^= _inside(p, centres).reshape(cols.shape)  # even-odd: holes stay holes
+                fire ^= _raster(p, offset, self.cell_m, shape)  # even-odd: holes stay holes
         sel = inside
         self.seen_burned[r0:r1, c0:c1][sel] = fire[sel]
         self.seen_s[r0:r1, c0:c1][sel] = np.float32(t_s)
@@ -330,9 +324,27 @@ def _wound(ring: np.ndarray, *, ccw: bool) -> np.ndarray:
     return ring if (area2 > 0) == ccw else ring[::-1]
 
 
-def _inside(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Which points lie inside the polygon (a cell belongs to a polygon when its centre does)."""
-    return Path(polygon).contains_points(points)
+#: fixed-point bits of the vertices handed to OpenCV's rasteriser (1/256 cell)
+_SHIFT = 8
+
+
+def _raster(polygon: np.ndarray, offset, cell_m: float, shape) -> np.ndarray:
+    """The cells of a window (corner ``offset``, ``shape`` rows × cols) whose centre lies
+    inside ``polygon``: exact, and fast. OpenCV fills the polygon (it also takes the cells its
+    edges only touch); the cells along the edges, a thin band, are then decided one by one on
+    their centres."""
+    px = (polygon - np.asarray(offset)) / cell_m - 0.5  # pixel coordinates of the window
+    pts = np.round(px * (1 << _SHIFT)).astype(np.int32).reshape(-1, 1, 2)
+    fill = np.zeros(shape, np.uint8)
+    cv2.fillPoly(fill, [pts], 1, lineType=cv2.LINE_8, shift=_SHIFT)
+    edge = np.zeros(shape, np.uint8)
+    cv2.polylines(edge, [pts], True, 1, thickness=3, lineType=cv2.LINE_8, shift=_SHIFT)
+    rows, cols = np.nonzero(edge)
+    inside = fill.astype(bool)
+    if len(rows):
+        centres = np.column_stack([cols, rows]).astype(np.float64)
+        inside[rows, cols] = Path(px).contains_points(centres)
+    return inside
 
 
 def _runs(status: np.ndarray) -> list[np.ndarray]:

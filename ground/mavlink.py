@@ -37,6 +37,7 @@ must be, with that 32-byte key; anything else is counted and dropped.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mav
@@ -53,6 +54,8 @@ __all__ = ["MODE_MAP", "FenceSnapshot", "MavlinkGateway", "sysid_of"]
 BEACON_FRESH_S = 3.0
 #: a fence transfer nobody asked anything of for this long is forgotten
 TRANSFER_TIMEOUT_S = 10.0
+#: the fence follows the fire map at most this often, s
+FENCE_REFRESH_S = 2.0
 
 
 def sysid_of(agent_id: int) -> int:
@@ -115,6 +118,7 @@ class MavlinkGateway:
             self.parser.signing.allow_unsigned_callback = lambda _mav, _msg_id: False
         self._fences = FenceKeeper(origin, max_fence_vertices, fence_tolerance_m)
         self._fence_revision = -1
+        self._next_fence_s = -math.inf
         self._events_sent = 0
         self.gcs_seen = False
         self.counts = {
@@ -131,12 +135,12 @@ class MavlinkGateway:
 
     def tick(self, picture: TeamPicture, now_s: float) -> list[bytes]:
         """The telemetry due at mission time ``now_s``."""
-        self._refresh_fence(picture)
+        self._refresh_fence(picture, now_s)
         out: list[bytes] = []
         events = list(picture.events)
         new_events = events[self._events_sent :] if self._events_sent <= len(events) else events
         self._events_sent = len(events)
-        snap = {u["id"]: u for u in picture.snapshot(now_s)["uavs"]} if picture.uavs else {}
+        snap = {u["id"]: u for u in picture.uav_entries(now_s, trail_s=0.0)}
         for agent_id, track in picture.uavs.items():
             veh = self._vehicle(agent_id)
             uav = snap[agent_id]
@@ -168,7 +172,7 @@ class MavlinkGateway:
 
     def receive(self, data: bytes, picture: TeamPicture, now_s: float) -> list[bytes]:
         """A GCS's datagram; the answers to send back. Garbage is counted, never raised."""
-        self._refresh_fence(picture)
+        self._refresh_fence(picture, now_s)
         try:
             msgs = self.parser.parse_buffer(bytes(data)) or []
         except Exception:  # a signature failure or a framing error the parser raises
@@ -248,7 +252,7 @@ class MavlinkGateway:
         ):
             reply = tm.autopilot_version(veh.mav, sysid_of(agent_id))
         elif cmd == mav.MAV_CMD_REQUEST_MESSAGE:
-            uavs = {u["id"]: u for u in picture.snapshot(now_s)["uavs"]}
+            uavs = {u["id"]: u for u in picture.uav_entries(now_s, trail_s=0.0)}
             uav, t = uavs.get(agent_id), picture.uavs[agent_id].t_s
             reply = {
                 mav.MAVLINK_MSG_ID_HEARTBEAT: lambda: tm.heartbeat(veh.mav, uav),
@@ -313,9 +317,12 @@ class MavlinkGateway:
     def fence_id(self) -> int:
         return self._fences.fence_id
 
-    def _refresh_fence(self, picture: TeamPicture) -> None:
-        if picture.map_revision != self._fence_revision:
+    def _refresh_fence(self, picture: TeamPicture, now_s: float) -> None:
+        # at most every FENCE_REFRESH_S: decimating the map's polygons is the gateway's
+        # costliest step, and a GCS fetches a fence far less often than the map changes
+        if picture.map_revision != self._fence_revision and now_s >= self._next_fence_s:
             self._fence_revision = picture.map_revision
+            self._next_fence_s = now_s + FENCE_REFRESH_S
             self._fences.update(picture.firemap)
 
     # -- message builders ---------------------------------------------------------------------

@@ -77,8 +77,12 @@ def heartbeat(m, uav):
 
 
 def _latlon(origin, uav) -> tuple[float, float, float]:
-    lon, lat, h = enu_to_wgs84(origin, np.array([[uav["x_m"], uav["y_m"], uav["z_m"]]]))[0]
-    return float(lat), float(lon), float(h)
+    """WGS84 of the UAV entry, converted once per entry (position and GPS_RAW_INT share it)."""
+    cached = uav.get("_wgs84")
+    if cached is None:
+        lon, lat, h = enu_to_wgs84(origin, np.array([[uav["x_m"], uav["y_m"], uav["z_m"]]]))[0]
+        cached = uav["_wgs84"] = (float(lat), float(lon), float(h))
+    return cached
 
 
 def position(m, origin, uav, t_s: float):

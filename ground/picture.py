@@ -228,10 +228,8 @@ class TeamPicture:
         age = self.guidance_age_s(now_s)
         return age is None or age > self.guidance_stale_s
 
-    def snapshot(self, now_s: float, *, trail_s: float = 60.0) -> dict:
-        """The picture as JSON-ready data (ENU metres; headings in degrees from north)."""
-        g = self.guidance
-        age = self.guidance_age_s(now_s)
+    def uav_entries(self, now_s: float, *, trail_s: float = 60.0) -> list[dict]:
+        """Every UAV as the snapshot shows it (cheap: no fire map work)."""
         uavs = []
         for i, tr in sorted(self.uavs.items()):
             st = tr.state
@@ -261,6 +259,13 @@ class TeamPicture:
                     ],
                 }
             )
+        return uavs
+
+    def snapshot(self, now_s: float, *, trail_s: float = 60.0) -> dict:
+        """The picture as JSON-ready data (ENU metres; headings in degrees from north)."""
+        g = self.guidance
+        age = self.guidance_age_s(now_s)
+        uavs = self.uav_entries(now_s, trail_s=trail_s)
         view = None
         if g is not None:
             view = {

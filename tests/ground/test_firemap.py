@@ -122,3 +122,25 @@ def test_ground_never_seen_inside_a_closed_ring_of_fire_edge_is_the_fires():
     assert open_ring < 0.6 * 100 * 100  # the ring is open: the interior stays unknown
     assert fm.burned_area_m2() == pytest.approx(100 * 100, rel=0.02)
     assert not FireMap(infer_enclosed=False).infer_enclosed
+
+
+def test_the_fast_raster_is_exactly_the_cells_whose_centre_is_inside():
+    from matplotlib.path import Path
+
+    from ground.firemap import _raster
+
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        n = int(rng.integers(3, 40))
+        a = np.sort(rng.uniform(0, 2 * math.pi, n))
+        r = rng.uniform(5, 40, n)
+        poly = np.column_stack([50 + r * np.cos(a), 40 + r * np.sin(a)])
+        cell = float(rng.choice([0.25, 0.5, 1.0, 2.0]))
+        offset = (float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)))
+        shape = (int(90 / cell), int(110 / cell))
+        rows, cols = np.indices(shape)
+        centres = np.column_stack(
+            [offset[0] + (cols.ravel() + 0.5) * cell, offset[1] + (rows.ravel() + 0.5) * cell]
+        )
+        want = Path(poly).contains_points(centres).reshape(shape)
+        assert np.array_equal(_raster(poly, offset, cell, shape), want)

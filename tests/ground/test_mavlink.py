@@ -121,15 +121,17 @@ def test_the_connect_handshake_autopilot_version_params_and_unsupported_commands
     assert ack.result == mav.MAV_RESULT_UNSUPPORTED and ack.get_srcSystem() == sysid_of(2)
 
 
-def _download_fence(gcs, sysid, drop=None):
+def _download_fence(gcs, sysid, drop=None, now_s=2.0):
     """QGC's fence download; ``drop`` names one item request whose answer is lost (retried)."""
-    (count,) = gcs.send(gcs.mav.mission_request_list_encode(sysid, 1, mav.MAV_MISSION_TYPE_FENCE))
+    (count,) = gcs.send(
+        gcs.mav.mission_request_list_encode(sysid, 1, mav.MAV_MISSION_TYPE_FENCE), now_s
+    )
     items = []
     for seq in range(count.count):
         req = gcs.mav.mission_request_int_encode(sysid, 1, seq, mav.MAV_MISSION_TYPE_FENCE)
-        got = gcs.send(req)
+        got = gcs.send(req, now_s)
         if seq == drop:
-            got = gcs.send(req)  # the first answer was lost: ask again
+            got = gcs.send(req, now_s)  # the first answer was lost: ask again
         (item,) = got
         assert item.seq == seq and item.mission_type == mav.MAV_MISSION_TYPE_FENCE
         items.append(item)
@@ -178,9 +180,11 @@ def test_a_transfer_serves_its_snapshot_and_fence_id_changes_when_the_fire_grows
     ll = np.array([[it.y / 1e7, it.x / 1e7] for it in items])
     radius = np.hypot(*wgs84_to_enu(ORIGIN, ll)[:, :2].T)
     assert radius.max() < 75.0  # the 60 m fire, not the 90 m one
-    after = _fence_id(gcs.tick(2.5))
+    # the fence follows the map at most every FENCE_REFRESH_S (2 s after the first, at 1.2 s)
+    assert _fence_id(gcs.tick(2.5)) == before
+    after = _fence_id(gcs.tick(3.5))
     assert after != before
-    grown = _download_fence(gcs, sysid)
+    grown = _download_fence(gcs, sysid, now_s=3.6)
     ll = np.array([[it.y / 1e7, it.x / 1e7] for it in grown])
     assert np.hypot(*wgs84_to_enu(ORIGIN, ll)[:, :2].T).max() > 90.0
 
