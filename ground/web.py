@@ -85,7 +85,8 @@ class WebMap:
         with self._cond:
             self._closed = True
             self._cond.notify_all()
-        self._server.shutdown()
+        if self._thread.is_alive():  # shutdown() waits for serve_forever: only if it runs
+            self._server.shutdown()
         self._server.server_close()
 
     # -- used by the handler ------------------------------------------------------------------

@@ -79,7 +79,8 @@ def output_paths(out_dir) -> list[str]:
     the order summary.json, events.jsonl, tracks.png, truth.jsonl, logs/."""
     out = Path(out_dir).resolve()
     paths = []
-    for name in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl", "logs"):
+    names = ("summary.json", "events.jsonl", "tracks.png", "coverage.png", "truth.jsonl", "logs")
+    for name in names:
         path = out / name
         if path.is_dir():
             paths.append(f"{path}/")

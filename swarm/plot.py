@@ -7,7 +7,7 @@ import numpy as np
 
 from swarm.tracks import tracks_by_agent
 
-__all__ = ["plot_tracks"]
+__all__ = ["plot_coverage", "plot_tracks"]
 
 
 def plot_tracks(path, truth_records: list[dict], world, summary: dict | None = None) -> None:
@@ -67,6 +67,40 @@ def plot_tracks(path, truth_records: list[dict], world, summary: dict | None = N
         title += f" — {summary.get('scenario')} seed {summary.get('seed')}"
     ax.set_title(title)
     ax.legend(loc="best", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_coverage(path, fire_map: dict) -> None:
+    """coverage.png: the fraction of the true perimeter the fire map saw within the last 2 and
+    5 minutes, against mission time (the paper's intersection–merge coverage)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    series = np.asarray(fire_map.get("coverage_series") or [], dtype=float).reshape(-1, 3)
+    fig, ax = plt.subplots(figsize=(7, 3.6), dpi=110)
+    if len(series):
+        ax.plot(series[:, 0], 100 * series[:, 1], label="seen within the last 2 min")
+        ax.plot(series[:, 0], 100 * series[:, 2], label="seen within the last 5 min", ls="--")
+    ax.set_xlabel("mission time (s)")
+    ax.set_ylabel("true perimeter covered (%)")
+    ax.set_ylim(0, 105)
+    iou = fire_map.get("fire_map_iou")
+    laps = fire_map.get("laps")
+    ax.set_title(
+        "fire map coverage"
+        + ("" if iou is None else f": map IoU {iou:.2f} at the end")
+        + ("" if laps is None else f", {laps:.2f} laps")
+    )
+    ax.grid(alpha=0.3)
+    if len(series):
+        ax.legend(loc="lower right")
+    else:
+        ax.text(0.5, 0.5, "no coverage sample (a mission shorter than 5 s)", ha="center",
+                transform=ax.transAxes)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

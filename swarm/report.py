@@ -232,7 +232,8 @@ def _final_role(i, track, last: dict, killed_ids, exited_ids, t_end: float):
 def write_outputs(
     out_dir, summary: dict, events: list[dict], truth_records: list[dict], world
 ) -> None:
-    """Write summary.json, events.jsonl and tracks.png into ``out_dir`` (created)."""
+    """Write summary.json, events.jsonl, tracks.png (and coverage.png when the summary has the
+    fire map's figures) into ``out_dir`` (created)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
@@ -240,9 +241,11 @@ def write_outputs(
         for e in sorted(events, key=lambda e: (e.get("t_s", 0.0), e.get("agent", 0))):
             f.write(json.dumps(e, default=_json_default) + "\n")
 
-    from swarm.plot import plot_tracks  # matplotlib only when writing
+    from swarm.plot import plot_coverage, plot_tracks  # matplotlib only when writing
 
     plot_tracks(out / "tracks.png", truth_records, world, summary)
+    if summary.get("fire_map"):
+        plot_coverage(out / "coverage.png", summary["fire_map"])
 
 
 def _json_default(o):
