@@ -6,10 +6,11 @@ from __future__ import annotations
 import contextlib
 import os
 import select
+import signal
 import subprocess
 import time
 
-__all__ = ["Child", "agent_argv", "read_line"]
+__all__ = ["Child", "agent_argv", "ground_argv", "read_line"]
 
 
 class Child:
@@ -22,6 +23,22 @@ class Child:
 
     def alive(self) -> bool:
         return self.popen.poll() is None
+
+    def terminate(self, timeout_s: float) -> None:
+        """SIGTERM, and SIGKILL when it has not exited within ``timeout_s``."""
+        self.signal(signal.SIGTERM)
+        try:
+            self.popen.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.signal(signal.SIGKILL)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.popen.wait(timeout=timeout_s)
+
+    def close_pipes(self) -> None:
+        for stream in (self.popen.stdin, self.popen.stdout):
+            if stream is not None:
+                with contextlib.suppress(OSError):
+                    stream.close()
 
     def signal(self, signum: int) -> None:
         # Each child leads its own process group: signal the group, grandchildren included.
@@ -66,3 +83,12 @@ def agent_argv(o, agent_id: int, swarm: str, endpoint: str) -> list[str]:
         host = endpoint.split("/")[1].rsplit(":", 1)[0]
         argv += ["--mode", "peer", "--listen", f"tcp/{host}:0"]
     return [*argv, *o.agent_args]
+
+
+def ground_argv(o, swarm: str, endpoint: str) -> list[str]:
+    """The ``emberline ground`` arguments of the bridge beside a launcher's team (``o`` is its
+    ``SwarmOptions``, whose ``ground_argv`` holds the output flags)."""
+    argv = ["ground", "--connect", endpoint, "--swarm", swarm, "--scenario", o.scenario]
+    if o.key_file:
+        argv += ["--key-file", o.key_file]
+    return [*argv, *o.ground_argv]

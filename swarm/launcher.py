@@ -31,8 +31,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from swarm.children import Child, agent_argv, read_line
-from swarm.records import JsonlSink, apply_final_counters, read_jsonl, rewrite_jsonl
+from swarm.children import Child, agent_argv, ground_argv, read_line
+from swarm.records import (
+    JsonlSink,
+    apply_final_counters,
+    read_jsonl,
+    rewrite_jsonl,
+    transport_figures,
+)
 from transport.router import free_tcp_endpoint
 
 __all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions"]
@@ -118,7 +124,7 @@ class SwarmLauncher:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.router = self._spawn_router()
         if self.opts.ground_argv is not None:
-            self.ground = self._popen("ground", self._ground_argv())
+            self.ground = self._popen("ground", ground_argv(self.opts, self.swarm, self.endpoint))
         for i in range(self.opts.n_agents):
             self.agents[i] = self._spawn_agent(i)
         # Open our own session only now: nothing is forked after a Zenoh session exists here.
@@ -189,25 +195,11 @@ class SwarmLauncher:
             self._drain(0.05)
         if self.bus is not None:
             self.bus.close()
-        if self.ground is not None:
-            self.ground.signal(signal.SIGTERM)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                self.ground.popen.wait(timeout=5.0)
-            if self.ground.alive():
-                self.ground.signal(signal.SIGKILL)
-        if self.router is not None:
-            self.router.signal(signal.SIGTERM)
-            try:
-                self.router.popen.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                self.router.signal(signal.SIGKILL)
-                self.router.popen.wait(timeout=5.0)
-        others = [c for c in (self.router, self.ground) if c is not None]
+        others = [c for c in (self.ground, self.router) if c is not None]
+        for child in others:  # the bridge, then the router everyone talks through
+            child.terminate(5.0)
         for child in [*self.agents.values(), *others]:
-            for stream in (child.popen.stdin, child.popen.stdout):
-                if stream is not None:
-                    with contextlib.suppress(OSError):
-                        stream.close()
+            child.close_pipes()
         for f in self._logs:
             f.close()
         self.truth_log.close()
@@ -246,21 +238,6 @@ class SwarmLauncher:
             close_fds=True,
         )
         return Child(name, popen)
-
-    def _ground_argv(self) -> list[str]:
-        o = self.opts
-        argv = [
-            "ground",
-            "--connect",
-            self.endpoint,
-            "--swarm",
-            self.swarm,
-            "--scenario",
-            o.scenario,
-        ]
-        if o.key_file:
-            argv += ["--key-file", o.key_file]
-        return [*argv, *o.ground_argv]
 
     def _spawn_router(self) -> Child:
         from transport.router import READY_PREFIX
@@ -402,7 +379,6 @@ class SwarmLauncher:
         """
         import sim
         from swarm.report import summarize, write_outputs
-        from swarm.status import guidance_loss, percentiles
 
         o = self.opts
         self.truth_log.close()
@@ -412,28 +388,18 @@ class SwarmLauncher:
         apply_final_counters(truth, self.finals)
         scenario = sim.scenario(o.scenario)
         world = sim.World(scenario, o.seed) if self.observer is None else self.observer.world
-        losses = guidance_loss(truth)
-        buses = {
-            i: r.get("bus") or {} for i, r in sorted({**self.bus_reports, **self.finals}.items())
-        }
+        transport, links = transport_figures(
+            truth, {**self.bus_reports, **self.finals}, self.transport_latency_ms
+        )
         extra = {
             "transport": "zenoh",
             "link": o.link or "none",
             "beacon_hz": o.beacon_hz,
             "guidance_hz": o.guidance_hz,
             "pids": self.pids(),
-            "transport_latency_ms": percentiles(self.transport_latency_ms),
-            "guidance_loss": {str(k): round(v, 5) for k, v in sorted(losses.items())},
-            "guidance_loss_max": max(losses.values()) if losses else None,
-            "bus": {str(i): stats for i, stats in buses.items()},
-            # radio messages Zenoh dropped on a full queue before any receiver saw them
-            "transport_lost": sum(stats.get("transport_lost", 0) for stats in buses.values()),
+            **transport,
             "clean_exit": {str(i): self.agents[i].popen.returncode for i in sorted(self.agents)},
         }
-        links = {}
-        for i, r in {**self.bus_reports, **self.finals}.items():
-            for sender, stats in (r.get("links") or {}).items():
-                links[f"{sender}->{i}"] = stats
         summary = summarize(
             truth,
             events,

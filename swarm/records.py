@@ -9,7 +9,13 @@ import json
 import os
 from pathlib import Path
 
-__all__ = ["JsonlSink", "apply_final_counters", "read_jsonl", "rewrite_jsonl"]
+__all__ = [
+    "JsonlSink",
+    "apply_final_counters",
+    "read_jsonl",
+    "rewrite_jsonl",
+    "transport_figures",
+]
 
 
 def read_jsonl(path: Path) -> list[dict]:
@@ -71,3 +77,28 @@ def rewrite_jsonl(path: Path, records: list[dict]) -> None:
         for rec in records:
             f.write(json.dumps(rec, separators=(",", ":"), default=str) + "\n")
     os.replace(tmp, path)
+
+
+def transport_figures(
+    truth: list[dict], reports: dict[int, dict], latency_ms: list[float]
+) -> tuple[dict, dict]:
+    """The summary's transport figures from the agents' bus reports (``truth/<id>/bus`` and
+    ``/final``): latency percentiles, each follower's guidance loss, every agent's bus counters
+    and ``transport_lost``; and the per-link netem counters, keyed ``"sender->receiver"``."""
+    from swarm.status import guidance_loss, percentiles
+
+    losses = guidance_loss(truth)
+    buses = {i: r.get("bus") or {} for i, r in sorted(reports.items())}
+    figures = {
+        "transport_latency_ms": percentiles(latency_ms),
+        "guidance_loss": {str(k): round(v, 5) for k, v in sorted(losses.items())},
+        "guidance_loss_max": max(losses.values()) if losses else None,
+        "bus": {str(i): stats for i, stats in buses.items()},
+        # radio messages Zenoh dropped on a full queue before any receiver saw them
+        "transport_lost": sum(stats.get("transport_lost", 0) for stats in buses.values()),
+    }
+    links = {}
+    for i, r in reports.items():
+        for sender, stats in (r.get("links") or {}).items():
+            links[f"{sender}->{i}"] = stats
+    return figures, links

@@ -1,6 +1,7 @@
-"""Real processes: a Zenoh router and 3 agents on a free loopback port; the leader is killed with
-SIGKILL mid-run; every survivor must then receive a new leader's guidance; nothing is left
-running afterwards. Every wait is a bounded poll on a condition."""
+"""Real processes: a Zenoh router, 3 agents and the ground bridge on a free loopback port; the
+leader is killed with SIGKILL mid-run; every survivor must then receive a new leader's guidance;
+the bridge writes the fire map; nothing is left running afterwards. Every wait is a bounded poll
+on a condition."""
 
 from __future__ import annotations
 
@@ -44,6 +45,7 @@ def mission(tmp_path_factory):
             kill_leader_at_s=KILL_AT_S,
             out_dir=str(out),
             key_file=str(key_file),  # an authenticated swarm
+            ground_argv=("--geojson", str(out / "fire.geojson"), "--quiet"),
         )
     )
     summary = launcher.run()
@@ -92,6 +94,20 @@ def test_survivors_stop_cleanly_and_flush_final_counters(mission):
         assert launcher.finals[i]["final"] is True
         assert launcher.finals[i]["counters"]["received"] > 0
     assert launcher.agents[0].popen.returncode == -signal.SIGKILL
+
+
+def test_the_bridge_beside_the_team_writes_the_fire_map_and_the_summary_has_its_figures(mission):
+    import json
+
+    launcher, summary, out = mission
+    assert launcher.ground.popen.returncode in (0, -signal.SIGTERM, 128 + signal.SIGTERM)
+    kinds = {
+        f["properties"]["kind"] for f in json.loads((out / "fire.geojson").read_text())["features"]
+    }
+    assert {"fire_map", "uav"} <= kinds
+    fire = summary["fire_map"]
+    assert fire["fire_map_views"] > 0 and 0.0 < fire["coverage_5min"] <= 1.0
+    assert (out / "coverage.png").exists()
 
 
 def test_no_process_is_left_behind(mission):
