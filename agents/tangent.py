@@ -118,7 +118,8 @@ def segment_flags(n_points: int, closed: bool, runs: Runs) -> np.ndarray:
 
 def border_runs(points: np.ndarray, closed: bool, footprint_m, tol_m: float) -> Runs:
     """The runs of segments of a polyline that lie on the footprint's border (both ends within
-    ``tol_m`` of it), in the polyline's own vertex order: what the leader sends."""
+    ``tol_m`` of the same footprint edge), in the polyline's own vertex order: what the leader
+    sends."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     fp = np.zeros((0, 2)) if footprint_m is None else np.asarray(footprint_m, dtype=np.float64)
     n_seg = segment_count(len(pts), closed)

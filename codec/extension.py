@@ -166,7 +166,7 @@ def _parse_border(value: bytes, polylines: tuple[Polyline, ...]) -> dict[int, tu
             raise DecodeError("border TLV: truncated entry")
         index, count = value[i], value[i + 1]
         i += 2
-        if index >= len(polylines) or index in runs_of or count == 0:
+        if index >= len(polylines) or any(index <= k for k in runs_of) or count == 0:
             raise DecodeError(f"border TLV: bad entry for polyline {index}")
         raw = value[i : i + _RUN.size * count]
         if len(raw) != _RUN.size * count:
@@ -194,7 +194,12 @@ def parse_extension(
     if not block:
         return footprint, polylines, confidence
     runs_of: dict[int, tuple] = {}
+    seen: set[int] = set()
     for kind, value in _tlvs(block):
+        if kind in (TLV_FOOTPRINT, TLV_BORDER, TLV_CONFIDENCE):
+            if kind in seen:
+                raise DecodeError(f"extension block: TLV {kind} appears twice")
+            seen.add(kind)
         if kind == TLV_FOOTPRINT:
             footprint = _parse_footprint(value, x_cm, y_cm)
         elif kind == TLV_BORDER:

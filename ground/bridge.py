@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 from ground.cot import picture_events
 from ground.gis import geojson_text, picture_geojson, picture_kml, write_atomic
-from ground.links import TcpStream, UdpLink, parse_mavlink_spec, parse_tak_spec
+from ground.links import TcpOutput, UdpLink, parse_mavlink_spec, parse_tak_spec
 from ground.mavlink import MavlinkGateway
 from ground.picture import TeamPicture
 from ground.web import WebMap
@@ -73,24 +73,33 @@ class _Outputs:
 
     def __init__(self, opts: BridgeOptions, picture: TeamPicture, lock: threading.Lock) -> None:
         self.opts, self.pic, self.lock = opts, picture, lock
-        self.mavlink = []
+        self.mavlink, self.tak, self.web, self._responders = [], [], None, []
+        self._stop = threading.Event()
+        self.errors: dict[str, int] = {}
+        self._files_rev = self._web_rev = -1
+        self._next_files_s = self._next_web_s = self._next_tak_s = 0.0
+        self.files_written = 0
+        try:
+            self._open()
+        except BaseException:
+            self.close()  # what was already bound is released: a port in use leaks nothing
+            raise
+
+    def _open(self) -> None:
+        opts = self.opts
         for spec in opts.mavlink:
             kind, address = parse_mavlink_spec(spec)
             link = UdpLink(address, "out" if kind == "udpout" else "in")
             gw = MavlinkGateway(opts.origin, signing_key=opts.mavlink_key)
             self.mavlink.append((spec, link, gw))
-        self.tak = []
         for spec in opts.tak:
             kind, address = parse_tak_spec(spec)
             self.tak.append(
-                (spec, UdpLink(address, "out") if kind == "udp" else TcpStream(address))
+                (spec, UdpLink(address, "out") if kind == "udp" else TcpOutput(address))
             )
-        self.web = None
         if opts.http:
             host, _, port = opts.http.rpartition(":")
             self.web = WebMap(host or "127.0.0.1", int(port)).start()
-        self.errors: dict[str, int] = {}
-        self._stop = threading.Event()
         # a GCS's requests are answered at once, by a thread per link that waits on its socket
         # (the main loop's tick would add up to TICK_S to each of a fence download's ~70 trips)
         self._responders = [
@@ -101,9 +110,6 @@ class _Outputs:
         ]
         for t in self._responders:
             t.start()
-        self._files_rev = self._web_rev = -1
-        self._next_files_s = self._next_web_s = self._next_tak_s = 0.0
-        self.files_written = 0
 
     def guarded(self, name: str, fn, *args) -> None:
         try:
@@ -149,18 +155,20 @@ class _Outputs:
                 self.guarded(spec, self._answer, link, gw, now)
 
     def _answer(self, link: UdpLink, gw: MavlinkGateway, now: float | None) -> None:
-        for data in link.poll():
+        for data in link.poll():  # each datagram on its own: one bad one loses no other
             if now is not None:
-                link.send(gw.receive(data, self.pic, now))
+                self.guarded(
+                    f"{link.address[0]}:{link.address[1]}", self._reply, link, gw, data, now
+                )
+
+    def _reply(self, link: UdpLink, gw: MavlinkGateway, data: bytes, now: float) -> None:
+        link.send(gw.receive(data, self.pic, now))
 
     def _tak(self, link, now: float, mono_s: float) -> None:
         events = picture_events(
             self.pic, self.opts.origin, now, swarm=self.opts.swarm, epoch_unix_s=self._epoch()
         )
-        if isinstance(link, TcpStream):
-            link.send(events, mono_s)
-        else:
-            link.send(events)
+        link.send(events)
 
     def _epoch(self) -> float | None:
         """Unix time of mission t = 0 (the picture's clock runs on time.time())."""
@@ -192,7 +200,7 @@ class _Outputs:
     def counts(self) -> dict:
         out = {"errors": dict(self.errors), "files_written": self.files_written}
         for spec, link, gw in self.mavlink:
-            out[spec] = {**link.counts, **gw.counts}
+            out[spec] = {**{f"udp_{k}": v for k, v in link.counts.items()}, **gw.counts}
         for spec, link in self.tak:
             out[spec] = dict(link.counts)
         if self.web is not None:
@@ -244,6 +252,7 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
     """
     stop = stop or threading.Event()
     signalled = {"code": 0}
+    previous = {}
     if threading.current_thread() is threading.main_thread():
 
         def on_signal(signum, _frame):
@@ -251,7 +260,7 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
             stop.set()
 
         for signum in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(signum, on_signal)
+            previous[signum] = signal.signal(signum, on_signal)
 
     def say(text: str) -> None:
         print(f"emberline ground: {text}", file=sys.stderr, flush=True)
@@ -263,9 +272,10 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
     if outputs.web is not None:
         say(f"live map at {outputs.web.url}")
     t0 = time.monotonic()
-    bus = _open_bus(opts, stop, t0, say)
+    bus = None
     next_status = time.monotonic() + 2.0
     try:
+        bus = _open_bus(opts, stop, t0, say)
         while bus is not None and not stop.is_set():
             mono = time.monotonic()
             if opts.duration_s is not None and mono - t0 >= opts.duration_s:
@@ -276,15 +286,17 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
             wall = time.time()
             with lock:
                 for key, sender, payload in bus.receive(mono - t0):
-                    picture.offer(key, sender, payload, wall)
+                    outputs.guarded("picture", picture.offer, key, sender, payload, wall)
                 outputs.step(wall, time.monotonic())
-            if opts.status is not None and mono >= next_status:
-                next_status = mono + 2.0
-                opts.status(_status_line(picture, wall))
+                if opts.status is not None and mono >= next_status:
+                    next_status = mono + 2.0
+                    opts.status(_status_line(picture, wall))
     finally:
         if bus is not None:
             bus.close()
         outputs.close()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     opts.counts.update(picture=dict(picture.counts), outputs=outputs.counts())
     say(_summary_line(picture, outputs, opts))
     return signalled["code"]

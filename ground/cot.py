@@ -7,6 +7,7 @@ standard library (``xml.etree``).
   speed>`` (degrees from north, m/s), ``<contact callsign>``, remarks with role, mode and
   guidance age, and a stale time of a few beacon periods.
 * Each fire-map polygon (and the leader's current view) is a drawing shape, ``u-d-f``, closed,
+  of at most ``MAX_SHAPE_VERTICES`` vertices (one event a datagram),
   with ``<link point>`` vertices, a stroke colour and weight and a fill TAK draws, and remarks
   with the observation time and the perception's confidence.
 
@@ -20,6 +21,7 @@ from datetime import UTC, datetime, timedelta
 
 import numpy as np
 
+from ground.fence import decimate_ring
 from ground.picture import TeamPicture
 from pipeline.geodesy import GeoOrigin, enu_to_wgs84
 
@@ -78,8 +80,18 @@ def _shape(uid, name, ring_lonlat, stroke, fill, remarks, now, stale_s) -> ET.El
     return ev
 
 
+#: most vertices of a CoT shape: 256 links are about 10 kB, one UDP datagram well under the
+#: 64 kB limit (a ragged perimeter simplified only to the map's cell would not be)
+MAX_SHAPE_VERTICES = 256
+
+
 def _ring_lonlat(origin: GeoOrigin, ring) -> list[tuple[float, float]]:
-    ll = enu_to_wgs84(origin, np.asarray(ring, dtype=np.float64).reshape(-1, 2))[:, :2]
+    ring = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
+    if len(ring) > MAX_SHAPE_VERTICES:
+        simple = decimate_ring(ring, MAX_SHAPE_VERTICES)
+        step = -(-len(ring) // MAX_SHAPE_VERTICES)
+        ring = simple if simple is not None else ring[::step]  # a shape TAK can still draw
+    ll = enu_to_wgs84(origin, ring)[:, :2]
     pts = [(float(lon), float(lat)) for lon, lat in ll]
     return [*pts, pts[0]]  # closed: the first vertex again
 

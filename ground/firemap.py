@@ -17,7 +17,8 @@ cells) with, per cell, whether it was last seen burned and when it was last seen
 * specks smaller than ``min_region_m2`` (islands of burned cells, holes of unburned ones) are
   dropped: where two views' polygons meet, a cell or two of disagreement is not a fire or a
   clearing;
-* a view whose polylines are not all closed carries no area and is kept as an edge only.
+* a view whose polylines are not all closed carries no area and is not taken (it changes
+  nothing); one so far from the others that the raster would pass ``max_cells`` is refused.
 
 Coordinates are ENU metres; times are mission seconds (what the caller passes as ``now_s``).
 The grid grows to take any view, in whole blocks, so the map has no fixed extent.
@@ -79,6 +80,7 @@ class FireMap:
         *,
         infer_enclosed: bool = True,
         min_region_m2: float = 25.0,
+        max_cells: int = 4096 * 4096,
     ) -> None:
         if not (math.isfinite(cell_m) and cell_m > 0):
             raise ValueError(f"FireMap cell_m must be > 0, got {cell_m!r}")
@@ -86,6 +88,7 @@ class FireMap:
         self.stale_s = float(stale_s)
         self.infer_enclosed = infer_enclosed
         self.min_region_m2 = float(min_region_m2)
+        self.max_cells = int(max_cells)
         self.views = 0
         self._x0 = self._y0 = 0.0  # ENU of the grid's cell (0, 0) corner
         #: what the views said, per cell: seen burned
@@ -108,6 +111,12 @@ class FireMap:
         ``footprint_m`` is the view's ground footprint (>= 3 corners); ``polylines_m`` the
         perimeter polylines seen in it, ``closed`` one flag each. Closed polylines are burned
         areas (even-odd: a polygon inside another is a hole).
+
+        Raises
+        ------
+        ValueError
+            The view lies so far from the others that the map would pass ``max_cells`` (one
+            bad frame must not take the bridge's memory); the map is left unchanged.
         """
         fp = np.asarray(footprint_m, dtype=np.float64).reshape(-1, 2)
         if len(fp) < 3 or not all(closed):
@@ -261,6 +270,11 @@ class FireMap:
                 return
         new_w = round((hi[0] - lo[0]) / self.cell_m)
         new_h = round((hi[1] - lo[1]) / self.cell_m)
+        if new_w * new_h > self.max_cells:
+            raise ValueError(
+                f"a view at {pts.mean(axis=0).round(0).tolist()} m would grow the fire map to "
+                f"{new_w} x {new_h} cells, over its {self.max_cells} (it stays as it was)"
+            )
         burned = np.zeros((new_h, new_w), dtype=bool)
         seen = np.full((new_h, new_w), _NEVER, dtype=np.float32)
         if h and w:

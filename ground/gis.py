@@ -246,8 +246,12 @@ def _kml_geometry(pm: ET.Element, geometry: dict, props: dict) -> None:
             icon = ET.SubElement(st, "IconStyle")
             ET.SubElement(icon, "heading").text = str(props.get("heading_deg", 0.0))
         pt = ET.SubElement(pm, "Point")
-        ET.SubElement(pt, "altitudeMode").text = "absolute"
-        ET.SubElement(pt, "coordinates").text = _kml_coords([geometry["coordinates"]])
+        # KML's "absolute" is MSL; the ENU up of the mission (height above the origin's
+        # ground, on a flat world) is what "relativeToGround" means
+        ET.SubElement(pt, "altitudeMode").text = "relativeToGround"
+        lon, lat = geometry["coordinates"][:2]
+        agl = props.get("alt_m", 0.0) if props.get("kind") == "uav" else 0.0
+        ET.SubElement(pt, "coordinates").text = _kml_coords([[lon, lat, agl]])
     elif kind == "LineString":
         ls = ET.SubElement(pm, "LineString")
         ET.SubElement(ls, "tessellate").text = "1"

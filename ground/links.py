@@ -2,7 +2,8 @@
 
 Every link is isolated: a send that fails (a GCS that went away, a TAK server that refuses) is
 counted and, for TCP, retried with exponential backoff; nothing here raises into the bridge.
-The sockets are non-blocking; the bridge calls :meth:`send` and :meth:`poll` from its loop.
+The UDP sockets are non-blocking; TCP goes through a writer thread (:class:`TcpOutput`), so a
+slow or unreachable server never holds up the bridge's loop.
 
 Specs (as on the command line):
 
@@ -18,10 +19,20 @@ from __future__ import annotations
 import contextlib
 import errno
 import ipaddress
+import queue
 import socket
+import threading
+import time
 from urllib.parse import urlparse
 
-__all__ = ["LinkError", "TcpStream", "UdpLink", "parse_mavlink_spec", "parse_tak_spec"]
+__all__ = [
+    "LinkError",
+    "TcpOutput",
+    "TcpStream",
+    "UdpLink",
+    "parse_mavlink_spec",
+    "parse_tak_spec",
+]
 
 _MAX_DATAGRAM = 65535
 
@@ -114,11 +125,11 @@ class UdpLink:
 
 
 class TcpStream:
-    """A TCP client that streams to a server, reconnecting with exponential backoff.
+    """A TCP client that streams to a server, reconnecting with exponential backoff (the
+    synchronous core of :class:`TcpOutput`; its calls may block up to ``timeout_s``).
 
-    :meth:`send` never blocks for long: while disconnected (or backing off) what is sent is
-    dropped and counted; a broken connection is closed and retried after ``backoff_s`` (1 s,
-    doubling to ``max_backoff_s``).
+    While disconnected (or backing off) what is sent is dropped and counted; a broken
+    connection is closed and retried after ``backoff_s`` (1 s, doubling to ``max_backoff_s``).
     """
 
     def __init__(
@@ -172,3 +183,43 @@ class TcpStream:
             with contextlib.suppress(OSError):
                 self.sock.close()
             self.sock = None
+
+
+class TcpOutput:
+    """A :class:`TcpStream` behind a writer thread, so that a slow or unreachable server never
+    holds up the caller: :meth:`send` queues the batch and returns; a full queue (the server
+    cannot keep up) drops the oldest batch, counted in ``counts["dropped"]``."""
+
+    def __init__(self, address: tuple[str, int], *, queue_batches: int = 4, **kw) -> None:
+        self.stream = TcpStream(address, **kw)
+        self.address = address
+        self._queue: queue.Queue = queue.Queue(maxsize=queue_batches)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="ground-tcp", daemon=True)
+        self._thread.start()
+
+    @property
+    def counts(self) -> dict:
+        return self.stream.counts
+
+    def send(self, payloads: list[bytes], now_s: float | None = None) -> None:
+        while True:
+            try:
+                self._queue.put_nowait(list(payloads))
+                return
+            except queue.Full:
+                with contextlib.suppress(queue.Empty):
+                    self.stream.counts["dropped"] += len(self._queue.get_nowait())
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                batch = self._queue.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            self.stream.send(batch, time.monotonic())
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(self.stream.timeout_s + 1.0)
+        self.stream.close()

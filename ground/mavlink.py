@@ -137,9 +137,10 @@ class MavlinkGateway:
         """The telemetry due at mission time ``now_s``."""
         self._refresh_fence(picture, now_s)
         out: list[bytes] = []
-        events = list(picture.events)
-        new_events = events[self._events_sent :] if self._events_sent <= len(events) else events
-        self._events_sent = len(events)
+        # the picture keeps its newest events; its running total says how many are new
+        fresh = min(picture.events_total - self._events_sent, len(picture.events))
+        new_events = list(picture.events)[len(picture.events) - fresh :] if fresh > 0 else []
+        self._events_sent = picture.events_total
         snap = {u["id"]: u for u in picture.uav_entries(now_s, trail_s=0.0)}
         for agent_id, track in picture.uavs.items():
             veh = self._vehicle(agent_id)
@@ -198,7 +199,10 @@ class MavlinkGateway:
                 if target not in (0, None, sysid_of(agent_id)):
                     continue
                 veh = self._vehicle(agent_id)
-                self._answer(veh, agent_id, msg, picture, now_s)
+                try:
+                    self._answer(veh, agent_id, msg, picture, now_s)
+                except (ValueError, TypeError, OverflowError, KeyError):
+                    self.counts["bad"] += 1  # a field no GCS should send (NaN, out of range)
                 out += self._drain(veh)
         return out
 
@@ -245,10 +249,10 @@ class MavlinkGateway:
     def _command(self, veh, agent_id, msg, picture, now_s) -> None:
         cmd = msg.command
         src = (msg.get_srcSystem(), msg.get_srcComponent())
+        asked = int(msg.param1) if math.isfinite(msg.param1) and 0 <= msg.param1 < 2**24 else -1
         reply = None
         if cmd == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES or (
-            cmd == mav.MAV_CMD_REQUEST_MESSAGE
-            and int(msg.param1) == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+            cmd == mav.MAV_CMD_REQUEST_MESSAGE and asked == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION
         ):
             reply = tm.autopilot_version(veh.mav, sysid_of(agent_id))
         elif cmd == mav.MAV_CMD_REQUEST_MESSAGE:
@@ -263,7 +267,7 @@ class MavlinkGateway:
                 mav.MAVLINK_MSG_ID_SYS_STATUS: lambda: tm.sys_status(veh.mav, uav),
                 mav.MAVLINK_MSG_ID_GPS_RAW_INT: lambda: tm.gps_raw(veh.mav, self.origin, uav, t),
                 mav.MAVLINK_MSG_ID_MISSION_CURRENT: lambda: tm.mission_current(self.fence_id),
-            }.get(int(msg.param1), lambda: None)()
+            }.get(asked, lambda: None)()
         result = mav.MAV_RESULT_ACCEPTED if reply is not None else mav.MAV_RESULT_UNSUPPORTED
         if reply is None:
             self.counts["unsupported"] += 1

@@ -2,6 +2,11 @@
 
 Each builder takes the UAV's pymavlink ``MAVLink`` object (its system id and sequence) and a
 UAV entry of ``TeamPicture.snapshot``; positions go to WGS84 through ``pipeline.geodesy``.
+
+Altitude: ``relative_alt`` is exact (above the mission origin's ground). ``alt`` carries the
+height above the WGS84 ellipsoid, the frame of the mission origin: MAVLink defines it as MSL,
+and the two differ by the geoid undulation at the site (tens of metres in places), which this
+bridge does not model (no geoid grid ships with it). A GCS showing "AMSL" shows that height.
 """
 
 from __future__ import annotations
@@ -110,12 +115,15 @@ def sys_status(m, uav):
 
 
 def gps_raw(m, origin, uav, t_s: float):
+    """GPS_RAW_INT: no HDOP is known (``eph`` unknown); the navigation's 1-sigma goes in
+    ``h_acc`` (mm) and the ellipsoidal height in ``alt_ellipsoid`` as well as ``alt``."""
     lat, lon, h = _latlon(origin, uav)
-    eph = min(65535, round(uav["pos_sigma_m"] * 100))
+    h_acc_mm = min(2**32 - 1, round(uav["pos_sigma_m"] * 1000))
     cog = round(uav["course_deg"] * 100) % 36000
     return m.gps_raw_int_encode(
         round(t_s * 1e6), GPS_FIX[uav["gnss"]], round(lat * 1e7), round(lon * 1e7),
-        round(h * 1000), eph, 65535, round(uav["speed_mps"] * 100), cog, 255,
+        round(h * 1000), 65535, 65535, round(uav["speed_mps"] * 100), cog, 255,
+        round(h * 1000), h_acc_mm,
     )  # fmt: skip
 
 

@@ -36,17 +36,27 @@ _AUTH_WORDS = ("not signed", "tag mismatch", "key id")
 
 
 class MissionClock:
-    """Mission time at the ground from the messages' own stamps: ``now = wall - offset`` with
-    ``offset`` the smallest ``wall_arrival - ts`` seen (the link's delay floor; the agents'
-    clocks are NTP-synchronised, so the floor is the true offset plus the fastest delivery)."""
+    """Mission time at the ground from the messages' own stamps: ``now = wall - offset``.
 
-    def __init__(self) -> None:
+    Per sender, the offset is the smallest ``wall_arrival - ts`` over the last ``window_s``
+    (the link's delay floor; the agents' clocks are NTP-synchronised, so each floor is the true
+    offset plus the fastest delivery); the clock takes the median over senders, so one agent
+    whose clock runs ahead (or one odd frame) moves it for a window at most and is outvoted by
+    the others.
+    """
+
+    def __init__(self, window_s: float = 30.0) -> None:
+        self.window_s = window_s
+        self._seen: dict[int, deque[tuple[float, float]]] = {}
         self.offset_s: float | None = None
 
-    def observe(self, ts_s: float, wall_s: float) -> None:
-        off = wall_s - ts_s
-        if self.offset_s is None or off < self.offset_s:
-            self.offset_s = off
+    def observe(self, ts_s: float, wall_s: float, sender: int = 0) -> None:
+        seen = self._seen.setdefault(sender, deque())
+        seen.append((wall_s, wall_s - ts_s))
+        while seen and wall_s - seen[0][0] > self.window_s:
+            seen.popleft()
+        floors = sorted(min(off for _, off in obs) for obs in self._seen.values() if obs)
+        self.offset_s = floors[len(floors) // 2] if floors else None
 
     def now_s(self, wall_s: float) -> float | None:
         return None if self.offset_s is None else wall_s - self.offset_s
@@ -106,6 +116,7 @@ class TeamPicture:
         self.firemap = FireMap(map_cell_m, stale_s)
         self.guidance_stale_s = guidance_stale_s
         self.events: deque[dict] = deque(maxlen=max_events)
+        self.events_total = 0  # every event raised so far (``events`` keeps the newest)
         self.clock = MissionClock()
         self.revision = 0  # bumped on every change an output may want to redraw
         self.map_revision = 0  # bumped when the fire map changed
@@ -116,6 +127,7 @@ class TeamPicture:
             "unauthenticated": 0,
             "older": 0,
             "views": 0,
+            "views_out_of_range": 0,
         }
 
     # -- input --------------------------------------------------------------------------------
@@ -139,7 +151,7 @@ class TeamPicture:
         ts_s = msg.ts_ms / 1000.0
         if self.clock.offset_s is not None:
             ts_s = _unwrap(ts_s, self.clock.now_s(wall_s))
-        self.clock.observe(ts_s, wall_s)
+        self.clock.observe(ts_s, wall_s, msg.sender)
         now_s = self.clock.now_s(wall_s)
         if isinstance(msg, codec.State):
             return self._on_state(msg, now_s)
@@ -202,7 +214,14 @@ class TeamPicture:
         self.guidance, self.guidance_heard_s = msg, now_s
         if msg.footprint:
             polys = [p.points for p in msg.polylines]
-            if self.firemap.add_view(t_s, msg.footprint, polys, [p.closed for p in msg.polylines]):
+            try:
+                added = self.firemap.add_view(
+                    t_s, msg.footprint, polys, [p.closed for p in msg.polylines]
+                )
+            except ValueError:  # beyond the map's extent: a view no team of ours can take
+                self.counts["views_out_of_range"] += 1
+                added = False
+            if added:
                 self.counts["views"] += 1
                 self.map_revision += 1
         self.revision += 1
@@ -211,6 +230,7 @@ class TeamPicture:
     def _event(self, t_s: float, kind: str, agent: int, text: str, **extra) -> dict:
         event = {"t_s": round(t_s, 3), "kind": kind, "agent": agent, "text": text, **extra}
         self.events.append(event)
+        self.events_total += 1
         return event
 
     # -- reading ------------------------------------------------------------------------------

@@ -78,7 +78,7 @@ class FireMapObserver:
         h, w = fm.burned.shape
         bounds = fm.bounds_m
         # the world's grid is north-up (row 0 at the top); the map's row 0 is its south edge
-        truth = self.world.truth_mask_world(t_s, bounds, fm.cell_m)[::-1][:h, :w]
+        truth = self.world.truth_mask_world(t_s, bounds, fm.cell_m)[:h, :w][::-1]
         union = np.logical_or(truth, fm.burned).sum()
         return (
             None if union == 0 else round(float(np.logical_and(truth, fm.burned).sum() / union), 4)

@@ -140,14 +140,14 @@ def run_mission(
         )
         world = runtimes[i].world
         buses[i] = net.attach(i, receive_truth=False)
-    for b in buses.values():
-        b.peer_events()  # everyone was there from the start: no "found" events at t = 0
     # A ground station on the radio (impaired like every receiver) merges the views into a
     # fire map: the mission's coverage figures (only with the real sim, which has truth).
     observer = None
     if hasattr(world, "truth_mask_world"):
         observer = FireMapObserver(world, key=config.key)
         ground_bus = net.attach(GROUND_ID, receive_truth=False)
+    for b in buses.values():
+        b.peer_events()  # everyone was there from the start: no "found" events at t = 0
     truth: list[dict] = []
     events: list[dict] = []
     dt = 1.0 / config.physics_hz

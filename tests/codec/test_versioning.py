@@ -120,6 +120,7 @@ def _with_tlvs(tlvs: bytes) -> bytes:
         (bytes([2, 4, 0, 1, 0]), "announces 4 bytes"),
         (bytes([1]), "truncated TLV header"),
         (bytes([3, 2, 1, 2]), "confidence TLV"),
+        (bytes([3, 1, 9, 3, 1, 9]), "appears twice"),
     ],
 )
 def test_a_known_tlv_that_does_not_parse_is_rejected(tlvs: bytes, match: str) -> None:

@@ -170,7 +170,8 @@ def test_the_bridge_drives_every_output_from_one_subscription_and_never_publishe
                 if not (geo.exists() and kml.exists()):
                     return None
                 features = json.loads(geo.read_text())["features"]
-                return features if any(f["properties"]["kind"] == "uav" for f in features) else None
+                kinds = {f["properties"]["kind"] for f in features}
+                return features if {"fire_map", "uav"} <= kinds else None
 
             features = _until(geojson_written, "the GeoJSON and KML files")
             kinds = {f["properties"]["kind"] for f in features}

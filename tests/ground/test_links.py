@@ -104,3 +104,22 @@ def test_ground_with_its_http_port_taken_says_so_in_one_line(tmp_path, capsys):
         assert "add --ground" in capsys.readouterr().err
     finally:
         web.close()
+
+
+def test_a_tcp_output_never_holds_up_its_caller():
+    from ground.links import TcpOutput
+
+    out = TcpOutput(("127.0.0.1", 9), queue_batches=2)
+    slow = threading.Event()
+
+    def stuck_send(payloads, now_s):  # a server that takes forever to answer
+        slow.wait(5)
+
+    out.stream.send = stuck_send
+    t0 = time.monotonic()
+    for _ in range(10):
+        out.send([b"<event/>"])
+    assert time.monotonic() - t0 < 0.5
+    assert out.counts["dropped"] >= 7  # the queue holds 2 batches, one is in the writer
+    slow.set()
+    out.close()

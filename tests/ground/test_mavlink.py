@@ -93,7 +93,8 @@ def test_every_uav_is_its_own_system_and_within_a_metre_of_the_truth(team):
     kinds = {m.get_type() for m in msgs}
     assert {"ATTITUDE", "SYS_STATUS", "GPS_RAW_INT", "MISSION_CURRENT"} <= kinds
     gps = next(m for m in msgs if m.get_type() == "GPS_RAW_INT")
-    assert gps.fix_type == mav.GPS_FIX_TYPE_3D_FIX and gps.eph == 70
+    assert gps.fix_type == mav.GPS_FIX_TYPE_3D_FIX and gps.eph == 65535  # no HDOP known
+    assert gps.h_acc == 700  # the beacon's 1-sigma, mm
 
 
 def test_the_connect_handshake_autopilot_version_params_and_unsupported_commands(team):
@@ -227,3 +228,20 @@ def test_mode_changes_and_handovers_arrive_as_statustext(team):
     texts = {(m.get_srcSystem(), m.text) for m in gcs.tick(1.7) if m.get_type() == "STATUSTEXT"}
     assert (sysid_of(2), "UAV 2 mode NOMINAL -> AVOID") in texts
     assert (sysid_of(1), "leader 0 -> 1, term 2") in texts
+
+
+def test_statustext_goes_on_past_the_events_the_picture_keeps_and_nan_is_counted(team):
+    gcs, _ = team
+    gcs.tick(1.2)
+    texts = 0
+    for k in range(260):  # more mode changes than the picture's 200 kept events
+        mode = codec.Mode.AVOID if k % 2 else codec.Mode.NOMINAL
+        gcs.pic.offer("state/2", 2, codec.encode(_state(2, 1500 + 10 * k, 15.0, -110.0, mode)), 1.5)
+        texts += sum(m.get_type() == "STATUSTEXT" for m in gcs.tick(1.5 + 0.01 * k))
+    assert texts == 259  # every change: the first beacon repeats the fixture's NOMINAL
+    nan = gcs.mav.command_long_encode(sysid_of(0), 1, mav.MAV_CMD_REQUEST_MESSAGE, 0,
+                                      float("nan"), 0, 0, 0, 0, 0, 0)  # fmt: skip
+    params = gcs.mav.param_request_list_encode(sysid_of(0), 1)
+    got = gcs.parse(gcs.gw.receive(nan.pack(gcs.mav) + params.pack(gcs.mav), gcs.pic, 2.0))
+    assert [m.result for m in got if m.get_type() == "COMMAND_ACK"] == [mav.MAV_RESULT_UNSUPPORTED]
+    assert sum(m.get_type() == "PARAM_VALUE" for m in got) == 4  # the next message still served

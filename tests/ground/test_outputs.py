@@ -114,3 +114,24 @@ def test_cot_uavs_and_fire_shapes_parse_back_to_the_picture():
     enu = wgs84_to_enu(ORIGIN, np.array([[lon, lat] for lat, lon in links]))[:, :2]
     assert shapely.Polygon(enu).area == pytest.approx(shapely.Polygon(FIRE).area, rel=0.05)
     assert int(fire.find("detail/strokeColor").get("value")) < 0  # ARGB, alpha 255: negative
+
+
+def test_a_ragged_fire_shape_is_decimated_to_one_datagram():
+    from ground.cot import MAX_SHAPE_VERTICES
+
+    pic = TeamPicture(map_cell_m=0.5)
+    a = np.linspace(0, 2 * math.pi, 900, endpoint=False)
+    r = 80 + 6 * np.sin(37 * a)  # a ragged front: hundreds of corners
+    ring = tuple(zip((r * np.cos(a)).tolist(), (r * np.sin(a)).tolist(), strict=True))
+    g = codec.Guidance(
+        sender=0, seq=1, ts_ms=1000, term=1, gsd_m=0.2, eps_m=0.5,
+        pose=codec.Pose(0.0, -100.0, 80.0, 0.0), v_mps=8.0,
+        polylines=(codec.Polyline(ring, True),),
+        footprint=((-150.0, -150.0), (150.0, -150.0), (150.0, 150.0), (-150.0, 150.0)),
+    )  # fmt: skip
+    pic.offer("guidance", 0, codec.encode(g), 1.0)
+    for event in picture_events(pic, ORIGIN, 1.5):
+        root = ET.fromstring(event)
+        if root.get("type") == SHAPE_TYPE:
+            assert len(root.findall("detail/link")) <= MAX_SHAPE_VERTICES + 1
+            assert len(event) < 60_000

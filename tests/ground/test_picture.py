@@ -92,3 +92,31 @@ def test_the_mission_clock_takes_the_fastest_delivery_as_its_offset():
     clock.observe(ts_s=10.0, wall_s=1010.5)
     clock.observe(ts_s=11.0, wall_s=1011.1)
     assert clock.now_s(1020.0) == pytest.approx(19.9)
+
+
+def test_one_agent_whose_clock_runs_ahead_is_outvoted():
+    clock = MissionClock()
+    for sender in (1, 2, 3):
+        clock.observe(ts_s=10.0, wall_s=1010.01, sender=sender)
+    clock.observe(ts_s=18.0, wall_s=1010.02, sender=4)  # 8 s ahead
+    assert clock.now_s(1010.02) == pytest.approx(10.01, abs=0.02)
+
+
+def test_a_view_far_from_the_others_is_refused_and_counted_not_grown_into():
+    pic = TeamPicture()
+    offer(pic, guidance())
+    far = tuple((x + 80_000.0, y) for x, y in FP)
+    g = codec.Guidance(
+        sender=0, seq=2, ts_ms=1100, term=1, gsd_m=0.2, eps_m=0.5,
+        pose=codec.Pose(80_050.0, 0.0, 90.0, 0.0), v_mps=10.0, polylines=(), footprint=far,
+    )  # fmt: skip
+    offer(pic, g)
+    assert pic.counts["views_out_of_range"] == 1 and pic.firemap.burned.size < 4096 * 4096
+
+
+def test_events_keep_counting_past_the_ones_kept():
+    pic = TeamPicture(max_events=5)
+    for k in range(12):
+        mode = codec.Mode.AVOID if k % 2 else codec.Mode.NOMINAL
+        offer(pic, state(ts_ms=1000 + 100 * k, mode=mode))
+    assert len(pic.events) == 5 and pic.events_total == 12  # joined + 11 mode changes
