@@ -19,7 +19,7 @@ import numpy as np
 
 from ground.picture import TeamPicture
 
-__all__ = ["FireMapObserver", "leader_path_m"]
+__all__ = ["FireMapObserver", "leader_path_m", "observer_for"]
 
 
 class FireMapObserver:
@@ -107,3 +107,13 @@ def leader_path_m(summary: dict) -> float | None:
     """Path length of the agent that led longest (the one that flew the perimeter)."""
     leaders = [a for a in summary.get("agents", []) if "leader" in a.get("roles_held", [])]
     return max((a["path_length_m"] for a in leaders), default=None)
+
+
+def observer_for(scenario: str, seed: int, key_file: str | None) -> FireMapObserver:
+    """An observer for a mission of ``scenario`` and ``seed`` (its world is built, or cached),
+    checking frames with the swarm secret in ``key_file`` (None: unauthenticated)."""
+    import sim
+    from codec.keys import read_key_file
+
+    world = sim.World(sim.scenario(scenario), seed)
+    return FireMapObserver(world, key=None if key_file is None else read_key_file(key_file))

@@ -3,7 +3,8 @@
 Process model: the router and each agent are separate processes started with ``subprocess``
 (never a fork of a process holding a Zenoh session), each in its own session/process group
 so that a terminal's Ctrl-C reaches only the launcher, which then stops everyone in order.
-Children also die with the launcher (``PR_SET_PDEATHSIG`` plus a parent-pid check).
+Children also die with the launcher (``PR_SET_PDEATHSIG`` plus a parent-pid check). With
+``ground_argv`` an ``emberline ground`` bridge runs beside the team as one more child.
 
 Start-up handshake (out of band, over the children's stdio): each agent prints ``ready``
 once its runtime is built; when all are ready (bounded wait) the launcher writes the mission
@@ -32,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from swarm.children import Child, agent_argv, ground_argv, read_line
+from swarm.firemap_figures import observer_for
 from swarm.records import (
     JsonlSink,
     apply_final_counters,
@@ -142,21 +144,12 @@ class SwarmLauncher:
             liveliness=False,
         )
         self._await_ready()
-        self.observer = self._observer()
+        self.observer = observer_for(self.opts.scenario, self.opts.seed, self.opts.key_file)
         self.epoch_unix_s = time.time() + _EPOCH_MARGIN_S
         for child in self.agents.values():
             with contextlib.suppress(BrokenPipeError, OSError):
                 child.popen.stdin.write(f"{self.epoch_unix_s!r}\n".encode())
                 child.popen.stdin.flush()
-
-    def _observer(self):
-        import sim
-        from codec.keys import read_key_file
-        from swarm.firemap_figures import FireMapObserver
-
-        world = sim.World(sim.scenario(self.opts.scenario), self.opts.seed)  # cached by now
-        key_file = self.opts.key_file
-        return FireMapObserver(world, key=None if key_file is None else read_key_file(key_file))
 
     def run(self) -> dict:
         """Start (if needed), run the mission to its end, stop, write outputs; the summary."""
