@@ -7,6 +7,11 @@ The world is a pure function of ``(scenario, seed, t)``; see ``sim.world``.
 - ``sim.fire``: the arrival-time solve (exact Anderson ellipse in uniform fuel).
 - ``sim.world``: fire state, truth masks and polygons, the disk cache.
 - ``sim.sensors`` / ``sim.smoke``: thermal + RGB rendering, smoke plumes.
+- ``sim.appearance``: how real sensors and fires vary in look (heated ground, ash, exposure,
+  boresight error, resolution), behind the scenario knobs; the ``"randomised"`` preset draws
+  them per seed (``sim.scenario("randomised", seed=7)``).
+- ``sim.variation``: :data:`VARIATION_AXES` and :func:`variation_scenario`, one knob swept
+  over a few levels for a robustness table.
 - ``sim.vehicle``, ``sim.nav``: point-mass kinematics, GNSS schedule, Kalibr-style IMU.
 - ``sim.cli`` / ``sim.views``: ``emberline sim snapshot | frames | scenarios``.
 
@@ -33,8 +38,10 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(
         "fire": ["NEVER_S", "Ignition", "arrival_time_s", "ignitions", "spread_rate_mps"],
         "nav": ["GRAVITY_MPS2", "Gnss", "GnssFix", "GnssStatus", "Imu", "ImuParams", "ImuSample"],
         "scenarios": [
+            "RANDOMISED_DRAWS",
             "SCENARIO_DOCS",
             "SCENARIOS",
+            "SEEDED_PRESETS",
             "Scenario",
             "ScenarioError",
             "length_to_breadth",
@@ -42,6 +49,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(
             "scenario",
         ],
         "sensors": ["COUNTS_GAIN_K", "COUNTS_OFFSET_K", "FramePair", "SensorRig"],
+        "variation": ["VARIATION_AXES", "variation_scenario"],
         "vehicle": ["VehicleLimits", "VehicleState", "altitude_hold_vz", "step_vehicle"],
         "world": ["BURNED", "BURNING", "MODEL_VERSION", "UNBURNED", "World"],
     },

@@ -28,7 +28,12 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--scenario", required=True, help="scenario preset name (see `emberline sim scenarios`)"
     )
-    p.add_argument("--seed", type=int, default=0, help="world and sensor seed (default 0)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="world and sensor seed; also draws the knobs of 'randomised' (default 0)",
+    )
     p.add_argument(
         "--set",
         dest="overrides",
@@ -99,7 +104,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "  thermal_NNNN.png  16-bit thermal counts (K = gain*counts + offset)\n"
             "  rgb_NNNN.png      RGB frame\n"
             "  truth_NNNN.png    true fire mask in thermal pixels (0/255)\n"
-            "  frames.json       GSD, thermal->RGB homography, counts_to_kelvin, the WGS84\n"
+            "  frames.json       GSD, thermal->RGB homography (as calibrated), counts_to_kelvin\n"
+            "                    (unless --set radiometric=false), the WGS84\n"
             "                    origin of the ENU frame, and per frame t_s, files and pose\n"
             "Every camera footprint must stay over the world.\n\n"
             "example:\n"
@@ -148,7 +154,7 @@ def _setup(args: argparse.Namespace):
     from pipeline.camera import CameraPose
 
     overrides = dict(sim.parse_override(s) for s in args.overrides)
-    scn = sim.scenario(args.scenario, **overrides)
+    scn = sim.scenario(args.scenario, seed=args.seed, **overrides)
     x0, y0 = scn.team_start_xy_m
     alt = scn.leader_alt_m if args.alt is None else args.alt
     if not alt > 0:
@@ -287,10 +293,12 @@ def _frames(args: argparse.Namespace) -> int:
                 },
             }
         )
+    # absent for an uncalibrated camera (scenario radiometric=false): counts only
+    ck = {} if fp.counts_to_kelvin is None else {"counts_to_kelvin": list(fp.counts_to_kelvin)}
     meta = {
         "gsd_m": fp.gsd_m,
         "thermal_to_rgb": fp.thermal_to_rgb.tolist(),
-        "counts_to_kelvin": list(fp.counts_to_kelvin),
+        **ck,
         # WGS84 position of the ENU frame the poses are in (perceive writes GeoJSON from it)
         "origin": {
             "lat_deg": scn.origin_lat_deg,
@@ -322,7 +330,8 @@ def _scenarios(_args: argparse.Namespace) -> int:
         changed = [
             f"{f.name}={getattr(scn, f.name)!r}" for f in knobs if getattr(scn, f.name) != f.default
         ]
-        print(f"{'':12s} overrides: {', '.join(changed) if changed else '(none)'}")
+        what = "drawn per --seed (seed 0)" if name in sim.SEEDED_PRESETS else "overrides"
+        print(f"{'':12s} {what}: {', '.join(changed) if changed else '(none)'}")
     print("\nknobs (defaults):")
     for f in knobs:
         print(f"  {f.name} = {f.default!r}")

@@ -5,6 +5,11 @@ grid centred on the world origin (:class:`Grid`). Two resolutions: the fuel rast
 ``scenario.cell_m`` (the fire model's grid) and the appearance rasters (RGB colour, thermal
 ambient temperature) twice as fine, so that a camera at 100-150 m sees field, rock and road
 edges that are sharper than the thermal optics can resolve.
+
+Appearance knobs: ``veg_tint`` (colour gain of every field type and tree crown),
+``texture_scale`` (size of the fine grain, tone patches and crop rows) and ``sun_elev_deg``
+(with a value, tree rows and rocks cast shadows away from the sun and terrain shading deepens
+as the sun gets lower; None keeps the nominal, shadowless look).
 """
 
 from __future__ import annotations
@@ -21,11 +26,21 @@ __all__ = [
     "AMBIENT_CODE_K",
     "AMBIENT_CODE_ZERO",
     "FIELD_TYPES",
+    "ROCK_HEIGHT_M",
+    "SHADOW_COOLING_CODE",
+    "SHADOW_GAIN_BGR",
+    "TREE_HEIGHT_M",
     "Grid",
     "Landscape",
+    "add_tree_shadows",
+    "apply_shadow",
     "build_landscape",
+    "fine_grain",
     "road_line_m",
+    "rock_shadow_mask",
+    "shadow_offset_px",
     "smooth_noise",
+    "terrain_shading_gain",
 ]
 
 #: Field types: (name, spread multiplier, BGR colour, thermal offset K). Dry grass spreads
@@ -37,6 +52,10 @@ FIELD_TYPES: tuple[tuple[str, float, tuple[int, int, int], float], ...] = (
     ("shrub", 0.85, (60, 120, 95), -0.5),
     ("forest", 0.7, (45, 92, 60), -2.5),
 )
+
+#: Heights that cast shadows under a low sun: tree rows (hedgerows) and rocks.
+TREE_HEIGHT_M = 8.0
+ROCK_HEIGHT_M = 1.0
 
 #: Appearance ambient temperature code: ``K = ambient_K + (code - ZERO) * CODE_K``.
 AMBIENT_CODE_ZERO = 64
@@ -118,6 +137,108 @@ def smooth_noise(rng: np.random.Generator, size_px: int, scale_px: float) -> np.
     return (out - out.mean()) / max(float(out.std()), 1e-6)
 
 
+def fine_grain(noise: np.ndarray, texture_scale: float) -> np.ndarray:
+    """Fine brightness grain of vegetation: white ``noise`` blurred to ~0.35 m x texture_scale.
+
+    The amplitude does not depend on the grain size (a finer or coarser grain is rescaled to
+    the standard deviation of the nominal one).
+    """
+    grain = cv2.GaussianBlur(noise, (0, 0), 0.7) * 2.2
+    if texture_scale != 1.0:
+        scaled = cv2.GaussianBlur(noise, (0, 0), 0.7 * texture_scale)
+        grain = scaled * np.float32(float(grain.std()) / max(float(scaled.std()), 1e-6))
+    return grain
+
+
+def terrain_shading_gain(sun_elev_deg: float | None) -> float:
+    """Relative brightness change per unit of terrain slope shading.
+
+    A slope's irradiance varies as ``sin(elev) + cos(elev) * slope``, so its relative variation
+    grows as ``1 / tan(elev)``: nominal (0.06) at 45 degrees or with no sun elevation given,
+    capped at 3x for a sun below about 18 degrees.
+    """
+    if sun_elev_deg is None:
+        return 0.06
+    return 0.06 * min(3.0, 1.0 / math.tan(math.radians(sun_elev_deg)))
+
+
+def shadow_offset_px(
+    sun_az_deg: float, sun_elev_deg: float, height_m: float, grid: Grid
+) -> tuple[float, float]:
+    """Raster ``(dcol, drow)`` from an object's foot to the tip of its shadow.
+
+    The shadow of an object ``height_m`` tall points away from the sun and is
+    ``height_m / tan(elevation)`` long (rows grow southwards).
+    """
+    length_px = height_m / math.tan(math.radians(sun_elev_deg)) / grid.cell_m
+    az = math.radians(sun_az_deg)
+    return (-length_px * math.cos(az), length_px * math.sin(az))
+
+
+def rock_shadow_mask(
+    n: int,
+    centres_px: np.ndarray,
+    axes_px: np.ndarray,
+    angles_deg: np.ndarray,
+    offset_px: tuple[float, float],
+) -> np.ndarray:
+    """uint8 (n, n) mask (255) of the ground shaded by the rocks, the rocks themselves left out.
+
+    Each rock's elliptical outline swept by ``offset_px`` away from the sun: the convex hull of
+    the ellipse at the rock and at the shadow's tip.
+    """
+    mask = np.zeros((n, n), np.uint8)
+    dc, dr = offset_px
+    shift = np.array([round(dc), round(dr)], np.int32)
+    rocks = list(
+        zip(
+            np.asarray(centres_px, int).tolist(),
+            np.asarray(axes_px, int).tolist(),
+            np.asarray(angles_deg, float).tolist(),
+            strict=True,
+        )
+    )
+    for centre, axes, ang in rocks:
+        outline = cv2.ellipse2Poly(tuple(centre), tuple(axes), round(ang), 0, 360, 20)
+        hull = cv2.convexHull(np.concatenate([outline, outline + shift]))
+        cv2.fillConvexPoly(mask, hull, 255)
+    for centre, axes, ang in rocks:
+        # The rock's own (antialiased) outline, one pixel wider, stays sunlit.
+        cv2.ellipse(mask, tuple(centre), tuple(axes), ang, 0, 360, 0, -1)
+        cv2.ellipse(mask, tuple(centre), tuple(axes), ang, 0, 360, 0, 2)
+    return mask
+
+
+def add_tree_shadows(
+    mask: np.ndarray, crowns: list[tuple[tuple[int, int], int]], offset_px: tuple[float, float]
+) -> None:
+    """Add to ``mask`` (in place) the shadows of tree crowns ``(centre_px, radius_px)``.
+
+    A crown's disc swept from its foot to ``offset_px`` away from the sun; the crowns
+    themselves (sunlit from above) are left out.
+    """
+    dc, dr = offset_px
+    for (cx, cy), r in crowns:
+        tip = (round(cx + dc), round(cy + dr))
+        cv2.circle(mask, tip, r, 255, -1)
+        cv2.line(mask, (cx, cy), tip, 255, 2 * r + 1)
+    for ctr, r in crowns:
+        cv2.circle(mask, ctr, r, 0, -1)
+
+
+#: Shaded ground is lit by the blue sky only: BGR gains in a shadow.
+SHADOW_GAIN_BGR = (0.55, 0.46, 0.42)
+#: Shaded ground is slightly cooler (in ambient code steps of AMBIENT_CODE_K: 1 K).
+SHADOW_COOLING_CODE = 4
+
+
+def apply_shadow(bgr: np.ndarray, ambient_code: np.ndarray, mask: np.ndarray) -> None:
+    """Darken (bluish: sky light only) and slightly cool the ground under ``mask``, in place."""
+    dark = cv2.multiply(bgr, (*SHADOW_GAIN_BGR, 0.0))
+    cv2.copyTo(dark, mask, bgr)
+    cv2.subtract(ambient_code, SHADOW_COOLING_CODE, dst=ambient_code, mask=mask)
+
+
 def road_line_m(scn: Scenario) -> tuple[np.ndarray, np.ndarray] | None:
     """The road as ``(point_m, unit_direction)`` in world metres, or None without a road."""
     if scn.road_width_m <= 0.0:
@@ -192,9 +313,10 @@ def build_landscape(scn: Scenario, seed: int) -> Landscape:
 
     # --- colour and temperature per field type, modulated by terrain shading -----------
     contrast = scn.texture_contrast
+    tint = np.array(scn.veg_tint)
     mean_bgr = np.mean([t[2] for t in FIELD_TYPES], axis=0)
     lut_bgr = np.array([mean_bgr + contrast * (np.array(t[2]) - mean_bgr) for t in FIELD_TYPES])
-    lut_bgr = np.clip(lut_bgr, 10, 245)
+    lut_bgr = np.clip(lut_bgr * tint, 10, 245)
     lut_k = np.array([t[3] for t in FIELD_TYPES], np.float32)
     height = smooth_noise(rng, n // 8, 300.0 / (8 * app.cell_m))
     gy, gx = np.gradient(height)
@@ -203,13 +325,14 @@ def build_landscape(scn: Scenario, seed: int) -> Landscape:
     shade_small = np.clip(
         0.6 * (gx * math.cos(az) - gy * math.sin(az)) / (np.std(gx) + 1e-6), -2, 2
     )
-    tone_small = smooth_noise(rng, n // 4, 25.0 / (4 * app.cell_m))
+    tex = scn.texture_scale
+    tone_small = smooth_noise(rng, n // 4, 25.0 * tex / (4 * app.cell_m))
     shade_small = cv2.resize(
         shade_small.astype(np.float32), (n // 4, n // 4), interpolation=cv2.INTER_LINEAR
     )
     # Crop rows: stripes inside crop fields, a classic strong non-fire edge texture.
     rows_ang = rng.uniform(0, math.pi)
-    k_px = 2 * math.pi / (4.0 / app.cell_m)  # 4 m row spacing
+    k_px = 2 * math.pi / (4.0 * tex / app.cell_m)  # 4 m row spacing (x texture_scale)
     half = np.arange(0, n, 2, dtype=np.float32)
     stripes = np.sin(
         (half[None, :] * np.float32(k_px * math.cos(rows_ang)))
@@ -217,9 +340,9 @@ def build_landscape(scn: Scenario, seed: int) -> Landscape:
     )
     stripes = cv2.resize(stripes, (n, n), interpolation=cv2.INTER_LINEAR)
     crop = (ids == 1).astype(np.float32)
-    tile = cv2.GaussianBlur(rng.normal(0.0, 1.0, (512, 512)).astype(np.float32), (0, 0), 0.7) * 2.2
+    tile = fine_grain(rng.normal(0.0, 1.0, (512, 512)).astype(np.float32), tex)
     # Brightness modulation: terrain shading, tone patches, fine grain, crop rows.
-    light_small = 1.0 + 0.06 * shade_small + 0.07 * tone_small
+    light_small = 1.0 + terrain_shading_gain(scn.sun_elev_deg) * shade_small + 0.07 * tone_small
     light = cv2.resize(light_small, (n, n), interpolation=cv2.INTER_LINEAR)
     light += 0.05 * cv2.repeat(tile, n // 512, n // 512)
     light += (0.12 * contrast) * stripes * crop
@@ -238,6 +361,7 @@ def build_landscape(scn: Scenario, seed: int) -> Landscape:
     amb_code = cv2.add(base, amb_small, dtype=cv2.CV_8U)
 
     # Tree rows along field edges: dark, cool crowns.
+    crowns: list[tuple[tuple[int, int], int]] = []
     if polys and scn.tree_rows > 0:
         picks = rng.choice(len(polys), size=min(scn.tree_rows, len(polys)), replace=False)
         for k in picks:
@@ -251,8 +375,10 @@ def build_landscape(scn: Scenario, seed: int) -> Landscape:
                 r = int(rng.uniform(1.8, 3.4) / app.cell_m)
                 g = int(rng.integers(70, 100))
                 ctr = (int(c[0]), int(c[1]))
-                cv2.circle(bgr_u8, ctr, r, (int(g * 0.5), g, int(g * 0.55)), -1, cv2.LINE_AA)
+                crown = tuple(int(g * f * t) for f, t in zip((0.5, 1.0, 0.55), tint, strict=True))
+                cv2.circle(bgr_u8, ctr, r, crown, -1, cv2.LINE_AA)
                 cv2.circle(amb_code, ctr, r, AMBIENT_CODE_ZERO - 8, -1)
+                crowns.append((ctr, r))
 
     # Rocks: grey, sun-heated: hot-but-not-fire thermal distractors.
     k = scn.rock_count
@@ -270,6 +396,13 @@ def build_landscape(scn: Scenario, seed: int) -> Landscape:
             bgr_u8, c, axes, float(angles[i]), 0, 360, (g, g, int(g * 1.02)), -1, cv2.LINE_AA
         )
         cv2.ellipse(amb_code, c, axes, float(angles[i]), 0, 360, int(codes[i]), -1)
+    if scn.sun_elev_deg is not None:
+        az, elev = scn.sun_az_deg, scn.sun_elev_deg
+        shadow = rock_shadow_mask(
+            n, centres, axes_px.astype(int), angles, shadow_offset_px(az, elev, ROCK_HEIGHT_M, app)
+        )
+        add_tree_shadows(shadow, crowns, shadow_offset_px(az, elev, TREE_HEIGHT_M, app))
+        apply_shadow(bgr_u8, amb_code, shadow)
 
     # The road: asphalt with light dirt shoulders; stops (or slows) the fire.
     road = road_line_m(scn)

@@ -12,6 +12,12 @@ are present:
 - RGB: sharp char/vegetation edges but texture edges everywhere (fields, crop rows, tree rows,
   rocks, road), smoke plumes advected downwind that lower contrast, sun glare, sensor noise.
 
+Scenario knobs vary the look the way real sensors and fires do (``sim.appearance``): the halo's
+lean and direction, heated ground beyond the front, radiometric gain/offset or uncalibrated
+counts, char and ash levels (ash is brighter than vegetation), exposure and gamma, the RGB
+resolution, and a misaligned RGB boresight: the RGB image is rendered through the actual
+(perturbed) geometry while ``FramePair.thermal_to_rgb`` stays the calibrated, nominal one.
+
 Rendering warps precomputed world rasters into each camera with ``cv2.warpPerspective`` and
 composes them with whole-image OpenCV operations; no per-pixel Python.
 """
@@ -35,16 +41,28 @@ from pipeline.camera import (
     intrinsic_matrix,
 )
 
+from .appearance import (
+    ASH_CELL_M,
+    ash_cover_tile,
+    boresight_error_homography,
+    ground_heat_counts,
+    lean_direction_px,
+    periodic_tile_view,
+    scaled_intrinsics,
+    tone_lut,
+)
 from .fire import NEVER_S
 from .landscape import AMBIENT_CODE_K, AMBIENT_CODE_ZERO
+from .scenarios import CHAR_LEVEL_NOMINAL, Scenario
 from .smoke import composite_smoke, turbulence_tile
 from .world import World
 
 __all__ = ["COUNTS_GAIN_K", "COUNTS_OFFSET_K", "FramePair", "SensorRig", "warp_to_camera"]
 
-#: Radiometric scaling of the simulated thermal counts: ``K = GAIN * counts + OFFSET``.
-COUNTS_GAIN_K = 0.02
-COUNTS_OFFSET_K = 200.0
+#: Default radiometric scaling of the simulated thermal counts, ``K = GAIN * counts + OFFSET``
+#: (the defaults of the scenario knobs ``counts_gain_K`` and ``counts_offset_K``).
+COUNTS_GAIN_K: float = Scenario.counts_gain_K
+COUNTS_OFFSET_K: float = Scenario.counts_offset_K
 
 _LUT_DT_S = 0.05
 #: Burned ground first cools fast (flames out, embers) then slowly (``cool_tau_s``).
@@ -62,19 +80,26 @@ class FramePair:
     ----------
     thermal_counts : ndarray (512, 640) uint16
         Radiometric counts; ``K = counts_to_kelvin[0] * counts + counts_to_kelvin[1]``.
-    rgb : ndarray (720, 1280, 3) uint8
-        OpenCV BGR order.
+    rgb : ndarray (H, W, 3) uint8
+        OpenCV BGR order; ``rgb_intrinsics`` gives the size (720 x 1280 at ``rgb_scale`` 1).
     truth_thermal, truth_rgb : ndarray bool
-        Burning-or-burned ground in thermal / RGB pixels at ``t_s``.
+        Burning-or-burned ground in thermal / RGB pixels at ``t_s``; ``truth_rgb`` describes
+        the actual RGB image (through ``thermal_to_rgb_true``).
     gsd_m : float
         Thermal ground sample distance at the pose's altitude (nadir formula).
     thermal_to_rgb : ndarray (3, 3) float64
-        Homography, thermal pixels -> RGB pixels (boresighted cameras).
+        Homography, thermal pixels -> RGB pixels, of the calibrated (nominally boresighted)
+        rig: what a real rig's calibration file says.
+    counts_to_kelvin : (gain, offset) or None
+        None for an uncalibrated camera (scenario ``radiometric=False``): counts only.
     thermal_frozen : bool
         True while a flat-field correction freezes the thermal image (it repeats the first
         frame rendered in that correction); the truth masks still describe ``pose`` and ``t_s``.
     rgb_gsd_m : float
         RGB ground sample distance at the pose's altitude.
+    thermal_to_rgb_true : ndarray (3, 3) float64 or None
+        The homography actually in effect (with the scenario's boresight error), for
+        evaluation only; equal to ``thermal_to_rgb`` for an aligned rig.
     """
 
     thermal_counts: np.ndarray
@@ -83,13 +108,14 @@ class FramePair:
     truth_rgb: np.ndarray
     gsd_m: float
     thermal_to_rgb: np.ndarray
-    counts_to_kelvin: tuple[float, float]
+    counts_to_kelvin: tuple[float, float] | None
     pose: CameraPose
     t_s: float
     thermal_intrinsics: CameraIntrinsics
     rgb_intrinsics: CameraIntrinsics
     thermal_frozen: bool = False
     rgb_gsd_m: float = 0.0
+    thermal_to_rgb_true: np.ndarray | None = None
 
 
 def warp_to_camera(
@@ -99,12 +125,14 @@ def warp_to_camera(
     *,
     border_value: float = 0.0,
     replicate: bool = False,
+    wrap: bool = False,
 ) -> np.ndarray:
     """Warp ``src`` by the homography ``m`` (src -> dst); affine warp when ``m`` is affine.
 
     A nadir camera's ground homography is exactly affine, and ``cv2.warpAffine`` is cheaper.
+    ``replicate`` extends the border pixels, ``wrap`` tiles ``src``; else ``border_value``.
     """
-    border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
+    border = cv2.BORDER_WRAP if wrap else cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
     scale = abs(m[2, 2])
     if scale > 0 and abs(m[2, 0]) + abs(m[2, 1]) < 1e-12 * scale:
         return cv2.warpAffine(
@@ -138,7 +166,8 @@ class SensorRig:
     seed : int
         Seeds the sensor noise (independent of the world's seed).
     thermal, rgb : CameraIntrinsics
-        Camera models; defaults are the Boson 640 and the 1280x720 RGB camera.
+        Camera models; defaults are the Boson 640 and the 1280x720 RGB camera. The scenario's
+        ``rgb_scale`` scales the RGB resolution (same field of view): see :attr:`rgb`.
     """
 
     def __init__(
@@ -150,22 +179,30 @@ class SensorRig:
     ) -> None:
         self.world = world
         self.seed = int(seed)
-        self.thermal = thermal
-        self.rgb = rgb
         scn = world.scenario
+        self.thermal = thermal
+        #: The RGB camera actually flown: ``rgb`` at the scenario's ``rgb_scale``.
+        self.rgb = rgb = scaled_intrinsics(rgb, scn.rgb_scale)
         rng = np.random.default_rng([self.seed & 0xFFFFFFFF, 0x7E41])
+        #: Calibrated (nominal) thermal -> RGB homography, and the one actually in effect.
         self.thermal_to_rgb = intrinsic_matrix(rgb) @ np.linalg.inv(intrinsic_matrix(thermal))
-        self.counts_to_kelvin = (COUNTS_GAIN_K, COUNTS_OFFSET_K)
-        self._sat_counts = float(
-            min(65535, math.floor((scn.thermal_max_K - COUNTS_OFFSET_K) / COUNTS_GAIN_K))
+        self._rgb_error = boresight_error_homography(rgb, scn.reg_shift_rgb_px, scn.reg_rot_deg)
+        self.thermal_to_rgb_true = (
+            self.thermal_to_rgb
+            if self._rgb_error is None
+            else self._rgb_error @ self.thermal_to_rgb
         )
+        gain, offset = scn.counts_gain_K, scn.counts_offset_K
+        self._gain_K = gain
+        self.counts_to_kelvin = (gain, offset) if scn.radiometric else None
+        self._sat_counts = float(min(65535, math.floor((scn.thermal_max_K - offset) / gain)))
         # The thermal chain works in (float) counts: K / gain, offsets folded into constants.
         self._lut_t0_s = -max(1.0, 8.0 * scn.preheat_tau_s)
-        self._excess_lut = self._build_excess_lut() * np.float32(1.0 / COUNTS_GAIN_K)
+        self._excess_lut = self._build_excess_lut() * np.float32(1.0 / gain)
         th_h, th_w = thermal.shape
         self._netd_bank = [
             rng.standard_normal((th_h + _NOISE_PAD, th_w + _NOISE_PAD)).astype(np.float32)
-            * np.float32(scn.netd_K / COUNTS_GAIN_K)
+            * np.float32(scn.netd_K / gain)
             for _ in range(_NOISE_BANK)
         ]
         # Fixed pattern: column and row offsets plus per-pixel offsets (uncorrected NUC residue).
@@ -174,10 +211,8 @@ class SensorRig:
             + 0.3 * rng.standard_normal((th_h, 1))
             + 0.5 * rng.standard_normal((th_h, th_w))
         )
-        base_counts = (
-            scn.ambient_K - AMBIENT_CODE_ZERO * AMBIENT_CODE_K - COUNTS_OFFSET_K
-        ) / COUNTS_GAIN_K
-        self._fpn_plus_base = (fpn * (scn.fpn_K / COUNTS_GAIN_K) + base_counts).astype(np.float32)
+        base_counts = (scn.ambient_K - AMBIENT_CODE_ZERO * AMBIENT_CODE_K - offset) / gain
+        self._fpn_plus_base = (fpn * (scn.fpn_K / gain) + base_counts).astype(np.float32)
         rgb_h, rgb_w = rgb.shape
         # Non-negative (mean 3 DN) so that one saturating add applies it.
         self._rgb_noise_bank = [
@@ -187,12 +222,21 @@ class SensorRig:
             for _ in range(2)
         ]
         self._turb = turbulence_tile(rng)
-        self._glare = self._build_glare()
+        self._glare = self._build_glare() if scn.glare > 0 else None
         self._ffc_starts = self._build_ffc_schedule(rng)
         self._frozen: tuple[int, np.ndarray] | None = None
         land = world.landscape
         self._app_to_world = land.appearance_grid.pixel_to_world_affine()
         self._fire_to_world = world.grid.pixel_to_world_affine()
+        # Char: today's 0.16 * vegetation + 18 scaled to the scenario's mean char grey.
+        char = scn.char_level / CHAR_LEVEL_NOMINAL
+        self._char_alpha, self._char_beta = 0.16 * char, 18.0 * char
+        # Ash lies on the ground: its pattern follows the world's seed, not the camera's.
+        ash = ash_cover_tile(np.random.default_rng([world.seed & 0xFFFFFFFF, 0xA54]), scn.ash_frac)
+        self._ash = None if ash is None else np.tile(ash, (2, 2))  # see periodic_tile_view
+        c = ASH_CELL_M
+        self._ash_to_world = np.array([[c, 0.0, 0.0], [0.0, -c, 0.0], [0.0, 0.0, 1.0]])
+        self._tone_lut = tone_lut(scn.rgb_exposure, scn.rgb_gamma)
 
     # --- precomputation ------------------------------------------------------------------
     def _build_excess_lut(self) -> np.ndarray:
@@ -260,6 +304,8 @@ class SensorRig:
         footprint_m(self.rgb, pose)  # validates the pose; the RGB field is the larger one
         h_th = homography_world_to_pixel(self.thermal, pose)
         h_rgb = homography_world_to_pixel(self.rgb, pose)
+        if self._rgb_error is not None:  # the RGB camera actually looks slightly elsewhere
+            h_rgb = self._rgb_error @ h_rgb
         frame_no = round(t_s * 1000.0)
         arr_th = self._warp_arrival(h_th, self.thermal)
         truth_th = arr_th <= np.float32(t_s)
@@ -288,6 +334,7 @@ class SensorRig:
             rgb_intrinsics=self.rgb,
             thermal_frozen=frozen,
             rgb_gsd_m=gsd_m(self.rgb, pose.alt_m),
+            thermal_to_rgb_true=self.thermal_to_rgb_true.copy(),
         )
 
     def _warp_arrival(self, h_cam: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
@@ -310,20 +357,32 @@ class SensorRig:
         # Excess temperature (in counts) from the age of the burn, by a 1-D table lookup.
         lut_i = (np.float32(t_s - self._lut_t0_s) - arr) * np.float32(1.0 / _LUT_DT_S)
         excess = self._excess_lut.take(lut_i.astype(np.int32), mode="clip")
-        # Hot-gas halo: a broad, downwind-leaning glow around the flames.
+        # Hot-gas halo: a broad glow around the flames, leaning downwind (halo_dir_deg).
+        lean_rad = s.wind_dir_rad if s.halo_dir_deg is None else math.radians(s.halo_dir_deg)
         if s.halo_frac > 0:
             g = gsd_m(self.thermal, pose.alt_m)
             small = cv2.resize(excess, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
             sig = max(0.5, s.halo_sigma_m / (4 * g))
             small = cv2.GaussianBlur(small, (0, 0), sig)
-            rel = s.wind_dir_rad - pose.yaw_rad
-            shift = 0.8 * sig
+            rel = lean_rad - pose.yaw_rad
+            shift = s.halo_lean * sig
             m = np.float32([[1, 0, -shift * math.sin(rel)], [0, 1, -shift * math.cos(rel)]])
             small = cv2.warpAffine(small, m, (w // 4, h // 4), borderMode=cv2.BORDER_REPLICATE)
             excess = cv2.scaleAdd(
                 cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR), s.halo_frac, excess
             )
-        counts = cv2.scaleAdd(code.astype(np.float32), AMBIENT_CODE_K / COUNTS_GAIN_K, excess)
+        if s.ground_heat_K > 0:
+            heat = ground_heat_counts(
+                cv2.compare(arr, t_s, cv2.CMP_LE),
+                gsd_m(self.thermal, pose.alt_m),
+                s.ground_heat_K / self._gain_K,
+                s.ground_heat_m,
+                s.halo_lean,
+                lean_direction_px(lean_rad, pose.yaw_rad),
+            )
+            if heat is not None:
+                excess = cv2.add(excess, heat)
+        counts = cv2.scaleAdd(code.astype(np.float32), AMBIENT_CODE_K / self._gain_K, excess)
         if s.psf_sigma_px > 0:
             counts = cv2.GaussianBlur(counts, (0, 0), s.psf_sigma_px)
         hsh = _mix(self.seed, frame_no)
@@ -350,8 +409,12 @@ class SensorRig:
             roi = img[y : y + bh, x : x + bw]
             b_roi = burned[y : y + bh, x : x + bw]
             # Char keeps a faint trace of the field pattern it burned.
-            cv2.copyTo(cv2.convertScaleAbs(roi, alpha=0.16, beta=18), b_roi, roi)
+            char = cv2.convertScaleAbs(roi, alpha=self._char_alpha, beta=self._char_beta)
+            cv2.copyTo(char, b_roi, roi)
             young = cv2.compare(arr[y : y + bh, x : x + bw], t_s - s.residence_s, cv2.CMP_GT)
+            if self._ash is not None:
+                out = cv2.bitwise_and(b_roi, cv2.bitwise_not(young))  # burned out
+                self._add_ash(roi, out, h_rgb, (x, y))
             flames = cv2.bitwise_and(b_roi, young)
             fx, fy, fw, fh = cv2.boundingRect(flames)
             if fw and fh:
@@ -362,15 +425,39 @@ class SensorRig:
         if s.smoke_density > 0:
             depth, depth_to_world = self.world.smoke_field(t_s)
             composite_smoke(img, h_rgb, depth, depth_to_world, self._turb, s, t_s)
-        if s.glare > 0:
+        if self._glare is not None:
             self._add_glare(img, pose)
         hsh = _mix(self.seed, frame_no, 0x5AB)
         noise = self._rgb_noise_bank[hsh % 2]
         oy, ox = (hsh >> 8) % _NOISE_PAD, (hsh >> 16) % _NOISE_PAD
         cv2.add(img, noise[oy : oy + h, ox : ox + w], dst=img)
+        if self._tone_lut is not None:
+            cv2.LUT(img, self._tone_lut, dst=img)
         return img, arr
 
+    def _add_ash(
+        self, roi: np.ndarray, out_mask: np.ndarray, h_rgb: np.ndarray, xy0: tuple[int, int]
+    ) -> None:
+        """Blend light ash (the ground-anchored cover tile) over burned-out ground in ``roi``.
+
+        ``out_mask`` (255 on burned-out ground) is ``roi``'s size; ``xy0`` is ``roi``'s image
+        origin.
+        """
+        x, y, cw, ch = cv2.boundingRect(out_mask)
+        if cw == 0 or ch == 0:
+            return
+        shift = np.array([[1.0, 0.0, -xy0[0] - x], [0.0, 1.0, -xy0[1] - y], [0.0, 0.0, 1.0]])
+        src, m, wrap = periodic_tile_view(self._ash, shift @ h_rgb @ self._ash_to_world, (cw, ch))
+        cover = warp_to_camera(src, m, (cw, ch), wrap=wrap)
+        a8 = cv2.bitwise_and(cover, out_mask[y : y + ch, x : x + cw])
+        a3 = cv2.merge([a8] * 3)
+        sub = roi[y : y + ch, x : x + cw]
+        keep = cv2.multiply(sub, cv2.bitwise_not(a3), scale=1 / 255)
+        ash = self.world.scenario.ash_level / 255.0
+        cv2.add(keep, cv2.convertScaleAbs(a3, alpha=ash), dst=sub)
+
     def _add_glare(self, img: np.ndarray, pose: CameraPose) -> None:
+        assert self._glare is not None
         h, w = self.rgb.shape
         rel = math.radians(self.world.scenario.sun_az_deg) - pose.yaw_rad
         r0 = 0.32 * math.hypot(w, h)

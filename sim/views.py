@@ -9,7 +9,7 @@ import numpy as np
 
 from pipeline.camera import CameraIntrinsics, CameraPose, footprint_m
 
-from .sensors import FramePair
+from .sensors import COUNTS_GAIN_K, COUNTS_OFFSET_K, FramePair
 from .world import World
 
 __all__ = ["draw_world_view", "false_colour_thermal", "truth_overlay"]
@@ -19,9 +19,10 @@ def false_colour_thermal(frame: FramePair) -> np.ndarray:
     """Thermal counts as a BGR uint8 image: log-stretched kelvin, inferno palette.
 
     The log stretch keeps the few-kelvin ground variation (rocks, road, slopes) visible next
-    to flames hundreds of kelvin hotter.
+    to flames hundreds of kelvin hotter. Uncalibrated counts (``counts_to_kelvin`` None) are
+    shown through the default scaling, for display only.
     """
-    gain, offset = frame.counts_to_kelvin
+    gain, offset = frame.counts_to_kelvin or (COUNTS_GAIN_K, COUNTS_OFFSET_K)
     kelvin = frame.thermal_counts.astype(np.float32) * np.float32(gain) + np.float32(offset)
     lo = float(np.percentile(kelvin, 0.5)) - 1.0
     hi = max(float(kelvin.max()), lo + 10.0)
@@ -42,6 +43,7 @@ def truth_overlay(frame: FramePair) -> np.ndarray:
     corners = np.array(
         [[[-0.5, -0.5]], [[w - 0.5, -0.5]], [[w - 0.5, h - 0.5]], [[-0.5, h - 0.5]]], np.float64
     )
+    # Where the calibration says the thermal image lies (a misaligned rig shows the offset).
     poly = cv2.perspectiveTransform(corners, frame.thermal_to_rgb)
     cv2.polylines(img, [np.round(poly).astype(np.int32)], True, (255, 255, 0), 2, cv2.LINE_AA)
     return img

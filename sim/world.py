@@ -66,8 +66,27 @@ _SENSOR_KNOBS = frozenset(
         "origin_lat_deg",
         "origin_lon_deg",
         "origin_alt_m",
+        # the thermal and RGB cameras' look, rendered per frame
+        "ground_heat_K",
+        "ground_heat_m",
+        "counts_gain_K",
+        "counts_offset_K",
+        "radiometric",
+        "char_level",
+        "ash_frac",
+        "ash_level",
+        "rgb_exposure",
+        "rgb_gamma",
+        "rgb_scale",
+        "reg_shift_rgb_px",
+        "reg_rot_deg",
     }
 )
+
+# World knobs added after MODEL_VERSION 6: left out of the key at their default, so that the
+# cached worlds of every scenario that does not use them stay valid.
+_KEY_OMITTED_AT_DEFAULT = frozenset({"veg_tint", "texture_scale", "sun_elev_deg"})
+_DEFAULTS = Scenario().as_dict()
 
 
 def _cache_dir() -> pathlib.Path | None:
@@ -83,7 +102,11 @@ def _cache_dir() -> pathlib.Path | None:
 
 
 def _world_key(scn: Scenario, seed: int) -> str:
-    knobs = {k: v for k, v in scn.as_dict().items() if k not in _SENSOR_KNOBS}
+    knobs = {
+        k: v
+        for k, v in scn.as_dict().items()
+        if k not in _SENSOR_KNOBS and not (k in _KEY_OMITTED_AT_DEFAULT and v == _DEFAULTS[k])
+    }
     text = json.dumps({"v": MODEL_VERSION, "seed": int(seed), "knobs": knobs}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 

@@ -115,5 +115,5 @@ def observer_for(scenario: str, seed: int, key_file: str | None) -> FireMapObser
     import sim
     from codec.keys import read_key_file
 
-    world = sim.World(sim.scenario(scenario), seed)
+    world = sim.World(sim.scenario(scenario, seed=seed), seed)
     return FireMapObserver(world, key=None if key_file is None else read_key_file(key_file))

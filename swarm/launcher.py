@@ -379,7 +379,7 @@ class SwarmLauncher:
         truth = self.truth_records()
         events = read_jsonl(self.event_log.path)
         apply_final_counters(truth, self.finals)
-        scenario = sim.scenario(o.scenario)
+        scenario = sim.scenario(o.scenario, seed=o.seed)
         world = sim.World(scenario, o.seed) if self.observer is None else self.observer.world
         transport, links = transport_figures(
             truth, {**self.bus_reports, **self.finals}, self.transport_latency_ms

@@ -75,7 +75,9 @@ class AgentRuntime:
         self._sim = sim_api
         self.config = config
         self.id = config.agent_id
-        self.scenario = sim.scenario(config.scenario, **dict(config.scenario_overrides))
+        self.scenario = sim.scenario(
+            config.scenario, seed=config.seed, **dict(config.scenario_overrides)
+        )
         # The world is a pure function of (scenario, seed): a runner may share one copy.
         self.world = world if world is not None else sim.World(self.scenario, config.seed)
         poses, yaw0 = initial_layout(

@@ -157,3 +157,20 @@ def test_smoke_preset_plume_is_densest_over_the_head_as_documented():
     head = depth_at(cx + a * math.cos(th), cy + a * math.sin(th))
     flank = depth_at(cx - b * math.sin(th), cy + b * math.cos(th))
     assert head > 1.3 * flank > 0
+
+
+def test_frames_of_a_randomised_uncalibrated_rig_carry_no_kelvin_map(tmp_path):
+    import sim
+
+    scn = sim.scenario("randomised", seed=0)
+    assert not scn.radiometric and scn.rgb_scale == 0.75  # what seed 0 draws
+    rc = main(["sim", "frames", "--scenario", "randomised", "--seed", "0", "--count", "2",
+               "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 0
+    meta = json.loads((tmp_path / "frames.json").read_text())
+    assert "counts_to_kelvin" not in meta and meta["source"]["seed"] == 0
+    assert cv2.imread(str(tmp_path / meta["frames"][0]["rgb"])).shape == (540, 960, 3)
+    # The recorded homography is the calibrated one, at the drawn RGB resolution.
+    h = np.array(meta["thermal_to_rgb"])
+    centre = h @ np.array([319.5, 255.5, 1.0])
+    np.testing.assert_allclose(centre[:2] / centre[2], (479.5, 269.5), atol=1e-6)
