@@ -32,8 +32,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from matplotlib.path import Path
 
+from pipeline.metrics import fill_polygons
 from pipeline.rdp import rdp, rdp_ring
 
 __all__ = ["STATUSES", "FireMap", "Stretch"]
@@ -338,27 +338,11 @@ def _wound(ring: np.ndarray, *, ccw: bool) -> np.ndarray:
     return ring if (area2 > 0) == ccw else ring[::-1]
 
 
-#: fixed-point bits of the vertices handed to OpenCV's rasteriser (1/256 cell)
-_SHIFT = 8
-
-
 def _raster(polygon: np.ndarray, offset, cell_m: float, shape) -> np.ndarray:
     """The cells of a window (corner ``offset``, ``shape`` rows × cols) whose centre lies
-    inside ``polygon``: exact, and fast. OpenCV fills the polygon (it also takes the cells its
-    edges only touch); the cells along the edges, a thin band, are then decided one by one on
-    their centres."""
+    inside ``polygon`` (exact: ``pipeline.metrics.fill_polygons``)."""
     px = (polygon - np.asarray(offset)) / cell_m - 0.5  # pixel coordinates of the window
-    pts = np.round(px * (1 << _SHIFT)).astype(np.int32).reshape(-1, 1, 2)
-    fill = np.zeros(shape, np.uint8)
-    cv2.fillPoly(fill, [pts], 1, lineType=cv2.LINE_8, shift=_SHIFT)
-    edge = np.zeros(shape, np.uint8)
-    cv2.polylines(edge, [pts], True, 1, thickness=3, lineType=cv2.LINE_8, shift=_SHIFT)
-    rows, cols = np.nonzero(edge)
-    inside = fill.astype(bool)
-    if len(rows):
-        centres = np.column_stack([cols, rows]).astype(np.float64)
-        inside[rows, cols] = Path(px).contains_points(centres)
-    return inside
+    return fill_polygons([px], shape)
 
 
 def _runs(status: np.ndarray) -> list[np.ndarray]:

@@ -14,6 +14,8 @@ import numpy as np
 __all__ = [
     "boundary_f1",
     "boundary_pixels",
+    "boundary_scores",
+    "fill_polygons",
     "fill_polylines",
     "hausdorff95_px",
     "iou",
@@ -25,7 +27,70 @@ __all__ = [
     "vertex_count",
 ]
 
-_SUBPIXEL_BITS = 4
+
+def fill_polygons(polygons: Sequence[np.ndarray], shape: tuple[int, int]) -> np.ndarray:
+    """Pixels whose centre lies inside the polygons (even–odd over all of them): exact.
+
+    The convention every mask of the project follows: pixel (row r, column c) has its centre at
+    ``(x, y) = (c, r)`` and belongs to a region exactly when that centre is inside or on its
+    boundary (a perimeter clipped to the outermost pixel centres keeps the border pixels). A
+    scanline fill: every polygon edge crossing the row ``y = r`` toggles the pixels to the right
+    of the crossing, and the parity of the toggles is the inside test; each polygon is first
+    grown by 1e-6 px so that centres lying exactly on it count as inside. (OpenCV's
+    ``fillPoly`` also sets the pixels its edges only touch, a mask about half a pixel larger
+    all round.)
+
+    Parameters
+    ----------
+    polygons : sequence of ndarray (N, 2)
+        Closed polygons (the last vertex joins the first), (x, y) pixels; fewer than 3 vertices
+        enclose nothing.
+    shape : (H, W)
+
+    Returns
+    -------
+    ndarray of bool, shape (H, W)
+    """
+    h, w = int(shape[0]), int(shape[1])
+    rows_all, cols_all = [], []
+    for poly in polygons:
+        p = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
+        if len(p) < 3:
+            continue
+        p = _grown(p, 1e-6)
+        x0, y0 = p[:, 0], p[:, 1]
+        x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+        ylo, yhi = np.minimum(y0, y1), np.maximum(y0, y1)
+        # an edge crosses the rows r with ylo <= r < yhi (half-open: a vertex counts once)
+        r0 = np.clip(np.ceil(ylo), 0, h).astype(np.int64)
+        r1 = np.clip(np.ceil(yhi), 0, h).astype(np.int64)
+        k = np.maximum(r1 - r0, 0)
+        if not k.any():
+            continue
+        edge = np.repeat(np.arange(len(p)), k)
+        first = np.repeat(np.cumsum(k) - k, k)
+        r = r0[edge] + (np.arange(int(k.sum())) - first)
+        dy = y1[edge] - y0[edge]
+        x = x0[edge] + (r - y0[edge]) * (x1[edge] - x0[edge]) / dy
+        rows_all.append(r)
+        # the crossing toggles the pixels whose centre lies strictly to its right
+        cols_all.append(np.clip(np.floor(x) + 1, 0, w).astype(np.int64))
+    if not rows_all:
+        return np.zeros((h, w), dtype=bool)
+    flat = np.concatenate(rows_all) * (w + 1) + np.concatenate(cols_all)
+    toggles = np.bincount(flat, minlength=h * (w + 1)).reshape(h, w + 1)
+    return (np.cumsum(toggles[:, :w], axis=1) & 1).astype(bool)
+
+
+def _grown(p: np.ndarray, eps_px: float) -> np.ndarray:
+    """The polygon with every vertex moved ``eps_px`` outwards along both adjacent edge normals."""
+    e = np.roll(p, -1, axis=0) - p
+    length = np.maximum(np.hypot(e[:, 0], e[:, 1]), 1e-300)
+    normal = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]
+    area2 = float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+    if area2 < 0:
+        normal = -normal
+    return p + eps_px * (normal + np.roll(normal, 1, axis=0))
 
 
 def fill_polylines(
@@ -43,21 +108,11 @@ def fill_polylines(
 
     Returns
     -------
-    ndarray of bool, shape (H, W)
+    ndarray of bool, shape (H, W) (see :func:`fill_polygons`)
     """
-    canvas = np.zeros(shape[:2], dtype=np.uint8)
-    scale = 1 << _SUBPIXEL_BITS
-    polys = [
-        np.round(np.asarray(p, dtype=np.float64) * scale).astype(np.int32).reshape(-1, 1, 2)
-        for p, c in zip(polylines_px, closed, strict=True)
-        if c and len(p) >= 3
-    ]
-    for poly in polys:
-        # XOR each polygon in: disjoint fronts add, a polygon inside another makes a hole
-        one = np.zeros_like(canvas)
-        cv2.fillPoly(one, [poly], 1, lineType=cv2.LINE_8, shift=_SUBPIXEL_BITS)
-        canvas ^= one
-    return canvas.astype(bool)
+    return fill_polygons(
+        [p for p, c in zip(polylines_px, closed, strict=True) if c and len(p) >= 3], shape[:2]
+    )
 
 
 def iou(pred_mask: np.ndarray, truth_mask: np.ndarray) -> float:
@@ -118,6 +173,25 @@ def boundary_f1(pred: np.ndarray, truth: np.ndarray, tol_px: float) -> float:
     if precision + recall == 0:
         return 0.0
     return 2 * precision * recall / (precision + recall)
+
+
+def boundary_scores(pred: np.ndarray, truth: np.ndarray, tol_px: float) -> tuple[float, float]:
+    """``(boundary_f1(pred, truth, tol_px), hausdorff95_px(pred, truth))`` in one pass.
+
+    Each mask's distance transform is computed once for both figures.
+    """
+    pb = boundary_pixels(pred).astype(np.intp)
+    tb = boundary_pixels(truth).astype(np.intp)
+    if len(pb) == 0 and len(tb) == 0:
+        return 1.0, 0.0
+    if len(pb) == 0 or len(tb) == 0:
+        return 0.0, float("inf")
+    d1 = _distance_to(truth)[pb[:, 1], pb[:, 0]]
+    d2 = _distance_to(pred)[tb[:, 1], tb[:, 0]]
+    precision = float(np.mean(d1 <= tol_px))
+    recall = float(np.mean(d2 <= tol_px))
+    f1 = 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
+    return f1, float(np.percentile(np.concatenate([d1, d2]), 95))
 
 
 def hausdorff95_px(pred: np.ndarray, truth: np.ndarray) -> float:

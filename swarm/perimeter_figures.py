@@ -10,13 +10,9 @@ __all__ = ["boundary_jitter_m", "iou_in_footprint", "perimeter_iou", "perimeter_
 
 
 def _fill(polys_px, shape) -> np.ndarray:
-    import cv2
+    from pipeline.metrics import fill_polygons
 
-    m = np.zeros(shape, dtype=np.uint8)
-    pts = [np.round(np.asarray(p) * 8).astype(np.int32).reshape(-1, 1, 2) for p in polys_px]
-    if pts:
-        cv2.fillPoly(m, pts, 1, lineType=cv2.LINE_8, shift=3)
-    return m.astype(bool)
+    return fill_polygons(polys_px, shape)
 
 
 def iou_in_footprint(world, polylines, closed, footprint, t_s, cell_m=0.5) -> float | None:
