@@ -6,7 +6,7 @@ whose rows run across it (signed offset along the outward normal, ``step_px`` ap
 pixel by default). Every pixel of the strip is inside the dilated band and nothing outside it is
 ever read, so the RGB cost is O(N_b·width), the paper's O(N_b) boundary complexity, independent
 of the frame size. The same strips, sampled from the raw thermal counts, give the sub-pixel
-thermal boundary (:func:`half_max_crossing`).
+thermal boundary (:func:`steepest_fall`).
 """
 
 from __future__ import annotations
@@ -19,12 +19,11 @@ __all__ = [
     "band_offsets",
     "border_mask",
     "cyclic_shift",
-    "half_max_crossing",
     "outward_normals",
     "resample_closed",
     "sample_strip",
+    "steepest_fall",
     "strip_maps",
-    "threshold_crossing",
 ]
 
 
@@ -166,73 +165,56 @@ def sample_strip(image: np.ndarray, map_x: np.ndarray, map_y: np.ndarray) -> np.
     return cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
-def threshold_crossing(strip: np.ndarray, offsets: np.ndarray, *, level: float) -> np.ndarray:
-    """Sub-sample offset where each column of a strip falls through ``level``, nearest 0.
+def steepest_fall(
+    strip: np.ndarray, offsets: np.ndarray, *, min_fall: float = 0.0, outer_frac: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-sample offset of each column's steepest inside → outside fall, and its steepness.
+
+    A step blurred by a symmetric PSF falls fastest exactly at the step, whatever lies either
+    side of it: a smooth hot-gas halo or heated ground beyond the fire edge adds a long, gentle
+    tail outside, which moves a threshold or half-maximum crossing outwards but hardly moves
+    the steepest point. The slope is the central difference along the column; the peak is
+    refined by a parabola through its neighbours.
 
     Parameters
     ----------
-    strip : ndarray, shape (M, N)
-        Values along each normal (row j ↔ ``offsets[j]``, inside → outside).
+    strip : ndarray, shape (M, N), M >= 3
+        Profiles along the outward normals (row j ↔ ``offsets[j]``, evenly spaced, increasing).
     offsets : ndarray, shape (M,)
-    level : float
+    min_fall : float
+        Columns whose steepest fall is below this (value units per offset unit) have no edge.
+    outer_frac : float
+        The outermost local peak of the fall that reaches this fraction of the column's
+        steepest is taken (1 = the steepest itself): the perimeter is the fire's *outer* edge,
+        and a hotter patch further inside does not move it.
 
     Returns
     -------
-    ndarray of float64, shape (N,)
-        Offset of the inside→outside crossing nearest offset 0 (linear interpolation between
-        samples); NaN where the column never crosses.
+    offset : ndarray of float64, shape (N,) — NaN where no fall reaches ``min_fall``
+    fall : ndarray of float64, shape (N,) — the steepest fall per unit offset (>= 0)
     """
-    v = strip.astype(np.float32)
-    above = v >= level
-    falls = above[:-1] & ~above[1:]  # (M-1, N): crossing between rows j and j+1
-    mid = 0.5 * (offsets[:-1] + offsets[1:])
-    cost = np.where(falls, np.abs(mid)[:, None], np.inf)
-    j = np.argmin(cost, axis=0)
+    v = np.asarray(strip, dtype=np.float32)
+    m = v.shape[0]
+    if m < 3:
+        raise ValueError(f"steepest_fall: need at least 3 rows, got {m}")
+    step = float(offsets[1] - offsets[0])
+    fall = (v[:-2] - v[2:]) * np.float32(0.5 / step)  # (M-2, N), row k ↔ offsets[k + 1]
     cols = np.arange(v.shape[1])
-    found = np.isfinite(cost[j, cols])
-    v0 = v[j, cols]
-    v1 = v[j + 1, cols]
+    k = np.argmax(fall, axis=0)
+    if outer_frac < 1.0:
+        peak = np.ones(fall.shape, dtype=bool)
+        peak[1:] &= fall[1:] >= fall[:-1]
+        peak[:-1] &= fall[:-1] > fall[1:]
+        peak &= fall >= np.float32(outer_frac) * fall[k, cols]
+        last = fall.shape[0] - 1 - np.argmax(peak[::-1], axis=0)
+        k = np.where(peak[last, cols], last, k)
+    best = fall[k, cols]
+    kk = np.clip(k, 1, m - 4)
+    a, b, c = fall[kk - 1, cols], fall[kk, cols], fall[kk + 1, cols]
+    denom = a - 2.0 * b + c
     with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.clip((v0 - level) / (v0 - v1), 0.0, 1.0)
-    out = offsets[j] + frac * (offsets[j + 1] - offsets[j])
-    return np.where(found, out, np.nan).astype(np.float64)
-
-
-def half_max_crossing(strip: np.ndarray, offsets: np.ndarray, *, floor: float) -> np.ndarray:
-    """Sub-sample offset of each column's half-maximum crossing (a blurred step's true edge).
-
-    For a step blurred by a symmetric PSF the edge is where the profile passes halfway between
-    its inside and outside levels, wherever the global threshold happens to sit: a very hot
-    front is placed there rather than out in its hot-gas halo. Inside is the highest sample at
-    offsets <= 0, outside the lowest at offsets > 0; the level is never below ``floor`` (the
-    mask threshold), so a faint edge falls back on the threshold crossing.
-
-    Parameters
-    ----------
-    strip : ndarray, shape (M, N)
-        Profiles along the outward normals (row j ↔ ``offsets[j]``, increasing).
-    offsets : ndarray, shape (M,)
-    floor : float
-
-    Returns
-    -------
-    ndarray of float64, shape (N,) (NaN where the profile never falls through the level)
-    """
-    v = strip.astype(np.float32)
-    k = int(np.searchsorted(offsets, 0.0, side="right"))  # rows with offset <= 0 (sorted)
-    inside = v[:k].max(axis=0)
-    outside = v[k:].min(axis=0)
-    level = np.maximum(0.5 * (inside + outside), np.float32(floor))
-    above = v >= level
-    falls = above[:-1] & ~above[1:]  # (M-1, N): falls between rows j and j+1
-    # the outermost fall (last row with a fall): an inner dip, a flame band with cooler burned
-    # ground behind it, is not the perimeter
-    m = falls.shape[0]
-    j = m - 1 - np.argmax(falls[::-1], axis=0)
-    cols = np.arange(v.shape[1])
-    found = falls[j, cols]
-    v0, v1 = v[j, cols], v[j + 1, cols]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.clip((v0 - level) / (v0 - v1), 0.0, 1.0)
-    out = offsets[j] + frac * (offsets[j + 1] - offsets[j])
-    return np.where(found, out, np.nan).astype(np.float64)
+        delta = np.where(denom < -1e-9, 0.5 * (a - c) / denom, 0.0)
+    delta = np.where(kk == k, np.clip(delta, -0.5, 0.5), 0.0)
+    out = offsets[1:-1][k] + delta * step
+    found = best > max(float(min_fall), 0.0)
+    return np.where(found, out, np.nan).astype(np.float64), np.maximum(best, 0).astype(np.float64)

@@ -1,6 +1,7 @@
-"""Ablation ``rgb-only`` and the baselines ``canny-contours``, ``snake`` and ``grabcut``.
+"""Ablation ``rgb-only`` and the baselines ``canny-contours``, ``otsu-fill``, ``snake``, ``grabcut``
+(the paper's "Ablations and Comparisons", with the plainest thermal answer beside them).
 
-All four return closed polygons in thermal pixels, simplified by the same stage E as fusion
+All five return closed polygons in thermal pixels, simplified by the same stage E as fusion
 (without the vertex EMA, which is part of the method under test), so that only the boundary
 source differs:
 
@@ -8,6 +9,8 @@ source differs:
   class taken as burned ground, open–close and hole filling;
 * ``canny-contours`` — full-frame Canny on the RGB luminance, closing, the largest external
   contours filled (paper: "Canny+contours");
+* ``otsu-fill`` — the simplest thermal answer: Otsu's threshold on the raw 16-bit counts, the
+  largest region, holes filled (no cropping, no weak threshold, no sub-pixel edge, no RGB);
 * ``snake`` — a light active contour (Kass et al. 1988, semi-implicit Euler with a pentadiagonal
   internal-energy matrix) initialised on the thermal boundary and pulled by the RGB edge energy;
 * ``grabcut`` — ``cv2.grabCut`` on the RGB seen in the thermal grid, seeded from the thermal
@@ -115,6 +118,20 @@ def canny_contours(rgb, h_rgb, shape, cfg, rp) -> list[np.ndarray]:
     filled = cv2.dilate(filled, thermal.structuring_element(1))
     mask = _to_thermal_grid(filled, _half_res(h_rgb), shape)
     return _polygons_from_mask(mask, cfg, rp, largest=_MAX_FIRES)
+
+
+def otsu_fill(thermal_counts, shape, cfg, rp) -> list[np.ndarray]:
+    """Plain Otsu on the raw counts, the largest region with its holes filled."""
+    top = 65535 if thermal_counts.dtype == np.uint16 else 255
+    _, hot = cv2.threshold(thermal_counts, 0, top, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+    hot = cv2.compare(hot, 0, cv2.CMP_GT)
+    contours, _ = cv2.findContours(hot, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return []
+    largest = max(contours, key=cv2.contourArea)
+    filled = np.zeros(shape, np.uint8)
+    cv2.drawContours(filled, [largest], -1, 255, thickness=cv2.FILLED)
+    return _polygons_from_mask(filled, cfg, rp, largest=1)
 
 
 @functools.lru_cache(maxsize=64)
@@ -251,6 +268,8 @@ def run(
         polys = rgb_only(rgb, h_rgb, shape, cfg, rp)
     elif mode == "canny-contours":
         polys = canny_contours(rgb, h_rgb, shape, cfg, rp)
+    elif mode == "otsu-fill":
+        polys = otsu_fill(thermal_counts, shape, cfg, rp)
     else:
         from .front import thermal_front
 

@@ -22,6 +22,7 @@ MODES: tuple[str, ...] = (
     "rgb-only",
     "fusion-no-rdp",
     "canny-contours",
+    "otsu-fill",
     "snake",
     "grabcut",
 )
@@ -103,13 +104,61 @@ class PipelineConfig:
     min_contrast_levels: float = 12.0
     #: Spatial gaps up to this long between supported fragments are interpolated, pixels.
     bridge_gap_px: float = 16.0
+    #: Where an RGB edge supports the boundary, the fused sample lies this fraction of the way
+    #: from the thermal boundary (shifted by the typical RGB–thermal offset) to the RGB edge.
+    rgb_weight: float = 0.75
+    #: An RGB edge of the band's minority polarity (ash brighter than the vegetation, among
+    #: char darker than it) scores this fraction of an equal edge of the dominant polarity, and
+    #: is believed only within half the gate.
+    minority_polarity_weight: float = 0.6
     #: Temporal carry-over: an offset seen in the last frames bridges this many frames of gap.
     carry_frames: int = 3
-    #: Confidence credited to a sample that falls back to the thermal boundary / is carried over.
-    thermal_fallback_confidence: float = 0.4
-    carry_confidence_factor: float = 0.7
+    #: Typical position error of a boundary sample (thermal px), for the frame's confidence (an
+    #: expected IoU): an RGB-supported sample's is the spread of the RGB edges about the
+    #: registration model, never below the floor; a sample on the thermal boundary alone has
+    #: the thermal one.
+    sigma_rgb_floor_px: float = 0.15
+    sigma_thermal_px: float = 0.6
     #: Grid cell of the carry-over memory, in thermal pixels.
     carry_cell_px: int = 4
+
+    # --- D'. Registration (pipeline.register) -------------------------------------------------
+    #: Estimate the residual thermal → RGB misregistration from the fire edge, per frame.
+    estimate_registration: bool = True
+    #: Search window beyond the gate for the first frames, thermal px (the largest
+    #: misregistration found at once); it narrows to ``registration_min_search_px`` as the
+    #: estimate settles, and widens again when the estimate misses.
+    registration_search_px: float = 3.0
+    registration_min_search_px: float = 0.5
+    #: Bounds on the estimate: shift length (thermal px) and rotation (degrees).
+    registration_max_px: float = 6.0
+    registration_max_deg: float = 2.0
+    #: Share of each frame's measured residual applied to the estimate (temporal smoothing).
+    registration_gain: float = 0.5
+    #: Ridge prior strength in samples, and the fewest supported samples a fit needs.
+    registration_prior_samples: float = 5.0
+    #: A common offset between the thermal and the RGB edge (a wide PSF moves the steepest
+    #: fall outward all round) is fitted beside the shift, held towards zero by a prior this
+    #: strong (in samples); on a partial arc a uniform offset otherwise reads as a shift.
+    #: ``None`` leaves it out of the model. Chosen on the tuning seeds, with the PSF and
+    #: registration axes (1, 10, 100, none: boundary F1 0.985, 0.988, 0.986, 0.984).
+    registration_bias_prior_samples: float | None = 10.0
+    registration_min_samples: int = 24
+    #: A frame's fit counts only when the RGB edges of at least this share of the boundary
+    #: samples agree with it this well (robust spread and median of what the rigid model
+    #: leaves, thermal px).
+    registration_min_coverage: float = 0.4
+    registration_max_residual_px: float = 0.35
+    #: ... and the common thermal–RGB offset it finds is no larger than this (thermal px): a
+    #: wider one is an inner edge of the fire (char behind flames), not the perimeter. Chosen on
+    #: the tuning seeds (0.35, 0.6, 1.0: boundary F1 0.990, 0.992, 0.992 with the bias fitted).
+    registration_max_bias_px: float = 1.0
+    #: Extra looks at a frame whose fit still moves the estimate a good deal (start-up, or a
+    #: knock on the rig): the band is sampled again through the corrected geometry.
+    registration_rounds: int = 2
+    #: Once settled (three fits, the search window within twice its narrowest), it is measured
+    #: on every n-th frame only; the frames between use it as it stands.
+    registration_every_frames: int = 4
 
     # --- E. Simplify --------------------------------------------------------------------------
     #: RDP tolerance ε = k·GSD.
@@ -136,7 +185,7 @@ class PipelineConfig:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool):
+            if isinstance(value, bool) or value is None:
                 continue
             if not math.isfinite(value):
                 raise ConfigError(f"PipelineConfig.{f.name} must be finite, got {value!r}")
@@ -151,11 +200,21 @@ class PipelineConfig:
             "logit_ramp_levels",
             "carry_cell_px",
             "max_vertices",
+            "registration_every_frames",
         )
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ConfigError(f"PipelineConfig.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("threshold_ema", "mask_ema", "vertex_ema", "tau_e"):
+        for name in (
+            "threshold_ema",
+            "mask_ema",
+            "vertex_ema",
+            "tau_e",
+            "minority_polarity_weight",
+            "rgb_weight",
+            "registration_gain",
+            "registration_min_coverage",
+        ):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"PipelineConfig.{name} must be in [0, 1]")
         if not 0.0 <= self.clip_low_pct < self.clip_high_pct <= 100.0:
@@ -164,6 +223,10 @@ class PipelineConfig:
             )
         if self.canny_low > self.canny_high:
             raise ConfigError("PipelineConfig.canny_low must not exceed canny_high")
+        if not 0.0 <= self.registration_min_search_px <= self.registration_search_px:
+            raise ConfigError(
+                "PipelineConfig.registration_min_search_px must be in [0, registration_search_px]"
+            )
         if self.band_step_px < 0:
             raise ConfigError("PipelineConfig.band_step_px must be >= 0 (0 = RGB native)")
         if self.max_vertices < 3:

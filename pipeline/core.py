@@ -25,18 +25,20 @@ Per frame (fusion):
 from __future__ import annotations
 
 import functools
+import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
-from . import band, fuse, sense, simplify
+from . import band, fuse, register, sense, simplify
 from .config import MODES, ConfigError, PipelineConfig, ResolvedParams
 from .front import thermal_front
 from .perimeter import Perimeter, check_frame
 from .state import PipelineState, blend_vertices
 
-__all__ = ["Pipeline", "fuse_boundary"]
+__all__ = ["Pipeline", "band_evidence", "boundary_sigma_px", "expected_iou", "fuse_band"]
 
 
 @functools.lru_cache(maxsize=32)
@@ -58,6 +60,7 @@ def _fuse_params(cfg: PipelineConfig, rp: ResolvedParams) -> fuse.FuseParams:
         max_offset_step_px=cfg.max_offset_step_px,
         bridge_gap_samples=max(0, round(cfg.bridge_gap_px / cfg.arc_step_px)),
         use_direction_table=cfg.use_direction_table,
+        minority_weight=cfg.minority_polarity_weight,
     )
 
 
@@ -71,72 +74,125 @@ def _rgb_pixel_in_thermal_px(thermal_to_rgb: np.ndarray, boundary: np.ndarray) -
     return float(np.clip(1.0 / max(scale, 1e-6), 0.25, 1.0))
 
 
-def fuse_boundary(
+@dataclass
+class _Band:
+    """One boundary's rectified RGB band and its edge evidence (stage C)."""
+
+    boundary: np.ndarray
+    normals: np.ndarray
+    on_border: np.ndarray
+    offsets: np.ndarray
+    evidence: fuse.EdgeEvidence
+
+
+def band_evidence(
     rgb: np.ndarray,
     thermal_to_rgb: np.ndarray,
     boundary: np.ndarray,
     normals: np.ndarray,
     on_border: np.ndarray,
     *,
+    half_width_px: float,
     cfg: PipelineConfig,
-    rp: ResolvedParams,
+    fp: fuse.FuseParams,
+) -> _Band:
+    """Stage C for one boundary: the RGB band through ``thermal_to_rgb``, Canny, evidence."""
+    step_px = cfg.band_step_px or _rgb_pixel_in_thermal_px(thermal_to_rgb, boundary)
+    offsets = band.band_offsets(half_width_px=half_width_px, step_px=step_px)
+    mx, my = band.strip_maps(boundary, normals, offsets, homography=thermal_to_rgb)
+    strip = band.sample_strip(rgb, mx, my)
+    lum = sense.luminance(strip) if cfg.use_luminance else strip[..., 1]
+    ev = fuse.edge_evidence(lum.astype(np.float32), offsets, fp)
+    return _Band(boundary, normals, on_border, offsets, ev)
+
+
+def _select(
+    b: _Band, fp: fuse.FuseParams, expected, gate_px: float
+) -> tuple[np.ndarray, np.ndarray]:
+    off, conf, pol = fuse.select_edges(
+        b.evidence, b.offsets, fp, expected_px=expected, gate_px=gate_px
+    )
+    off[b.on_border] = np.nan
+    off = fuse.prune_fragments(
+        off, min_samples=fp.min_fragment_samples, max_step_px=fp.max_offset_step_px, polarity=pol
+    )
+    return off, np.where(np.isfinite(off), conf, 0.0)
+
+
+def fuse_band(
+    b: _Band,
+    off: np.ndarray,
+    *,
+    cfg: PipelineConfig,
+    fp: fuse.FuseParams,
     carry: fuse.CarryMemory,
     fallback_offset_px: float,
-    timings: dict[str, float],
-    timer: Callable[[], float],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Stages C–D for one boundary: RGB band edges → fused raw polyline.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stage D after selection: bridging, carry-over, thermal fallback → fused samples.
+
+    ``off`` are registration-corrected RGB offsets along the normals (NaN where unsupported).
 
     Returns
     -------
     points : ndarray (N, 2) — fused boundary samples (thermal px)
     source : ndarray of int8 (N,) — ``fuse.SOURCE_*`` per sample
-    confidence : ndarray (N,) — per-sample confidence
-    rgb_offset_median : float — median RGB offset of supported samples (NaN if none)
     """
-    t0 = timer()
-    step_px = cfg.band_step_px or _rgb_pixel_in_thermal_px(thermal_to_rgb, boundary)
-    offsets = band.band_offsets(half_width_px=rp.band_half_width_px, step_px=step_px)
-    mx, my = band.strip_maps(boundary, normals, offsets, homography=thermal_to_rgb)
-    strip = band.sample_strip(rgb, mx, my)
-    lum = sense.luminance(strip) if cfg.use_luminance else strip[..., 1]
-    lum = lum.astype(np.float32)
-    fp = _fuse_params(cfg, rp)
-    off, conf, _polarity = fuse.edge_candidates(lum, offsets, fp, centre_px=fallback_offset_px)
-    t1 = timer()
-    timings["edges"] = timings.get("edges", 0.0) + (t1 - t0) * 1e3
-    off[on_border] = np.nan
-    off = fuse.prune_fragments(
-        off, min_samples=fp.min_fragment_samples, max_step_px=fp.max_offset_step_px
-    )
     supported = np.isfinite(off)
-    conf = np.where(supported, conf, 0.0)
-    n_sup = int(supported.sum())
-    median = float(np.sort(off[supported])[n_sup // 2]) if n_sup >= 8 else float("nan")
     off = fuse.bridge_gaps(off, max_gap=fp.bridge_gap_samples)
     source = np.full(len(off), fuse.SOURCE_THERMAL, dtype=np.int8)
     source[supported] = fuse.SOURCE_RGB
-    bridged = np.isfinite(off) & ~supported
-    source[bridged] = fuse.SOURCE_BRIDGED
-    mean_conf = float(conf[supported].mean()) if supported.any() else 0.0
-    conf[bridged] = 0.8 * mean_conf
-    missing = ~np.isfinite(off) & ~on_border
+    source[np.isfinite(off) & ~supported] = fuse.SOURCE_BRIDGED
+    missing = ~np.isfinite(off) & ~b.on_border
     if missing.any():
-        remembered = carry.lookup(boundary[missing], max_age=cfg.carry_frames)
+        remembered = carry.lookup(b.boundary[missing], max_age=cfg.carry_frames)
         got = np.isfinite(remembered)
         idx = np.flatnonzero(missing)
         off[idx[got]] = remembered[got]
         source[idx[got]] = fuse.SOURCE_CARRIED
-        conf[idx[got]] = cfg.carry_confidence_factor * max(mean_conf, 0.5)
-        rest = idx[~got]
-        off[rest] = fallback_offset_px
-        conf[rest] = cfg.thermal_fallback_confidence
-    carry.update(boundary[supported], off[supported])
-    off[on_border] = 0.0
-    source[on_border] = fuse.SOURCE_BORDER
-    points = boundary + off[:, None] * normals
-    timings["fuse"] = timings.get("fuse", 0.0) + (timer() - t1) * 1e3
-    return points, source, conf, median
+        off[idx[~got]] = fallback_offset_px
+    carry.update(b.boundary[supported], off[supported])
+    # both cameras measured the edge: the RGB position, pulled a little towards the thermal one
+    # (shifted by their typical offset), averages out part of either sensor's error
+    off = fallback_offset_px + cfg.rgb_weight * (off - fallback_offset_px)
+    off[b.on_border] = 0.0
+    source[b.on_border] = fuse.SOURCE_BORDER
+    return b.boundary + off[:, None] * b.normals, source
+
+
+def boundary_sigma_px(source: np.ndarray, *, rgb_px: float, thermal_px: float) -> np.ndarray:
+    """Typical position error of each fused sample, by where it came from (thermal px).
+
+    An RGB-supported sample is as good as the RGB edges agree with the registration model;
+    bridged and carried samples are interpolated or remembered from such samples; a thermal
+    sample has the thermal boundary's own error; a sample on the image border has none.
+    """
+    table = np.zeros(5)
+    table[fuse.SOURCE_RGB] = rgb_px
+    table[fuse.SOURCE_BRIDGED] = 1.5 * rgb_px
+    table[fuse.SOURCE_CARRIED] = 2.0 * rgb_px
+    table[fuse.SOURCE_THERMAL] = thermal_px
+    return table[source]
+
+
+def expected_iou(sigma_px: np.ndarray, step_px: float, area_px2: float) -> float:
+    """The IoU a perimeter would have if each sample were off by its typical error.
+
+    The region gained or lost along the boundary is about ``Σ σ_i·Δs`` pixels: the confidence
+    is ``1 − Σ σ_i·Δs / A`` for a perimeter enclosing ``A`` pixels, clipped to [0, 1] (0 for
+    nothing found). A long boundary around a small fire, or one that rests on the thermal
+    image alone, gets less.
+    """
+    if area_px2 <= 0:
+        return 0.0
+    return float(np.clip(1.0 - float(np.sum(sigma_px)) * step_px / area_px2, 0.0, 1.0))
+
+
+def _area_px2(polylines: list[np.ndarray]) -> float:
+    total = 0.0
+    for p in polylines:
+        x, y = p[:, 0], p[:, 1]
+        total += 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    return total
 
 
 class Pipeline:
@@ -188,7 +244,8 @@ class Pipeline:
         ----------
         thermal_counts : ndarray of uint16 or uint8, shape (H, W)
             Raw radiometric counts.
-        rgb : ndarray of uint8, shape (H', W', 3), BGR; may be None in ``thermal-only`` mode.
+        rgb : ndarray of uint8, shape (H', W', 3), BGR
+            May be None in ``thermal-only`` and ``otsu-fill``.
         gsd_m : float
             Thermal ground sample distance, metres per pixel.
         thermal_to_rgb : ndarray (3, 3)
@@ -208,7 +265,7 @@ class Pipeline:
         """
         timer = self._timer
         t_start = timer()
-        needs_rgb = self.mode != "thermal-only"
+        needs_rgb = self.mode not in ("thermal-only", "otsu-fill")
         check_frame(thermal_counts, rgb if needs_rgb else None, thermal_to_rgb)
         cfg = self.config
         rp = _resolve(cfg, float(gsd_m))
@@ -222,12 +279,13 @@ class Pipeline:
         self.state.move_to(w2p, shape)
         h_rgb = None if thermal_to_rgb is None else np.asarray(thermal_to_rgb, dtype=np.float64)
         if self.mode in ("fusion", "thermal-only", "fusion-no-rdp"):
-            polylines, confidence = self._fusion_family(
+            polylines, confidence, diagnostics = self._fusion_family(
                 thermal_counts, rgb, h_rgb, cfg, rp, counts_to_kelvin, timings
             )
         else:
             from . import baselines
 
+            diagnostics = {}
             polylines, confidence = baselines.run(
                 self.mode,
                 thermal_counts,
@@ -257,6 +315,7 @@ class Pipeline:
             gsd_m=float(gsd_m),
             t_s=float(t_s),
             stage_ms=timings,
+            diagnostics=diagnostics,
         )
 
     def _fusion_family(self, thermal_counts, rgb, h_rgb, cfg, rp, counts_to_kelvin, timings):
@@ -271,40 +330,13 @@ class Pipeline:
             timings=timings,
             timer=timer,
         )
-        raw, confs = [], []
+        raw, sigmas = [], []
+        diagnostics: dict[str, float] = {}
         if self.mode == "thermal-only":
             raw = list(front.boundaries)
-        else:
-            if state.carry is None or state.carry.shape != thermal_counts.shape:
-                state.carry = fuse.CarryMemory(thermal_counts.shape, cfg.carry_cell_px)
-            medians = []
-            for b, nrm, border in zip(
-                front.boundaries, front.normals, front.on_border, strict=True
-            ):
-                pts, source, conf, median = fuse_boundary(
-                    rgb,
-                    h_rgb,
-                    b,
-                    nrm,
-                    border,
-                    cfg=cfg,
-                    rp=rp,
-                    carry=state.carry,
-                    fallback_offset_px=state.fallback_offset_px,
-                    timings=timings,
-                    timer=timer,
-                )
-                raw.append(pts)
-                confs.append(np.where(source == fuse.SOURCE_BORDER, np.nan, conf))
-                if np.isfinite(median):
-                    medians.append(median)
-            if medians:
-                # where RGB is silent the thermal boundary is shifted by the offset RGB shows
-                # elsewhere (e.g. the hot-gas halo that widens the thermal mask)
-                a = cfg.threshold_ema
-                state.fallback_offset_px = (
-                    a * float(np.median(medians)) + (1 - a) * state.fallback_offset_px
-                )
+            sigmas = [np.where(e, 0.0, cfg.sigma_thermal_px) for e in front.on_border]
+        elif front.boundaries:
+            raw, sigmas, diagnostics = self._fuse(front, rgb, h_rgb, cfg, rp, timings)
         t0 = timer()
         h, w = thermal_counts.shape
         if self.mode == "fusion-no-rdp":
@@ -333,15 +365,192 @@ class Pipeline:
                 out.append(_clip(blended, w, h))
             state.polylines_px = out
         timings["simplify"] = (timer() - t0) * 1e3
-        all_conf = np.concatenate(confs) if confs else np.zeros(0)
-        all_conf = all_conf[np.isfinite(all_conf)]
-        if not out:
-            confidence = 0.0
-        elif self.mode == "thermal-only":
-            confidence = cfg.thermal_fallback_confidence  # never any RGB support
-        else:
-            confidence = float(all_conf.mean()) if all_conf.size else 1.0
-        return out, confidence
+        sigma = np.concatenate(sigmas) if sigmas else np.zeros(0)
+        confidence = expected_iou(sigma, cfg.arc_step_px, _area_px2(out)) if out else 0.0
+        return out, confidence, diagnostics
+
+    def _fuse(self, front, rgb, h_rgb, cfg, rp, timings):
+        """Stages C–D over every boundary of the frame, with the registration estimate."""
+        timer = self._timer
+        state = self.state
+        t0 = timer()
+        shape = front.mask.shape
+        h, w = shape
+        if state.carry is None or state.carry.shape != shape:
+            state.carry = fuse.CarryMemory(shape, cfg.carry_cell_px)
+        if state.registration is None:
+            state.registration = register.Registration(
+                centre_x_px=0.5 * (w - 1), centre_y_px=0.5 * (h - 1)
+            )
+            state.registration_search_px = (
+                cfg.registration_search_px if cfg.estimate_registration else 0.0
+            )
+        fp = _fuse_params(cfg, rp)
+        centre = (state.registration.centre_x_px, state.registration.centre_y_px)
+        search = state.registration_search_px
+
+        def evidence():
+            reg = state.registration
+            h_eff = h_rgb @ reg.matrix() if cfg.estimate_registration else h_rgb
+            half = max(rp.gate_px + search + abs(state.fallback_offset_px), rp.band_half_width_px)
+            return [
+                band_evidence(rgb, h_eff, b, n, e, half_width_px=half, cfg=cfg, fp=fp)
+                for b, n, e in zip(front.boundaries, front.normals, front.on_border, strict=True)
+            ]
+
+        bands = evidence()
+        t_reg = 0.0
+        fit = rejected = None
+        # a settled estimate is measured again every few frames (a rig's error drifts slowly)
+        settled = (
+            state.registration_fits >= 3
+            and search <= 2.0 * cfg.registration_min_search_px + 1e-9
+            and state.frames % cfg.registration_every_frames != 0
+        )
+        n_samples = sum(int((~e).sum()) for e in front.on_border)
+        if cfg.estimate_registration and not settled:
+            before = state.registration
+            for round_no in range(1 + cfg.registration_rounds):
+                t_fit = timer()
+                fit = self._measure_registration(bands, rp.gate_px + search, centre, cfg)
+                t_reg += timer() - t_fit
+                if fit is None or self._fit_is_good(fit, cfg, n_samples):
+                    break
+                # the edges do not agree on one rigid error yet; when the fit still moves the
+                # estimate a good deal (an error partly beyond the search window, at start-up)
+                # take it whole and look again, else this frame measures nothing
+                size = register.Registration(fit.shift_x_px, fit.shift_y_px, fit.rot_rad, *centre)
+                if round_no == cfg.registration_rounds or size.max_displacement_px(w, h) < 0.5:
+                    break
+                state.registration = state.registration.plus(
+                    fit.shift_x_px, fit.shift_y_px, fit.rot_rad
+                ).clipped(cfg.registration_max_px, math.radians(cfg.registration_max_deg))
+                bands = evidence()
+            if fit is not None and not self._fit_is_good(fit, cfg, n_samples):
+                rejected, fit = fit, None
+            if fit is None and state.registration is not before:
+                # the second looks found no agreement either: forget them
+                state.registration = before
+                bands = evidence()
+        t1 = timer()
+        timings["edges"] = (t1 - t0 - t_reg) * 1e3
+        timings["registration"] = t_reg * 1e3
+        # RGB positions are used only through a registration that has been measured
+        use_rgb = fit is not None or state.registration_fits > 0 or not cfg.estimate_registration
+        raw, sigmas = [], []
+        n_rgb = n_all = 0
+        rgb_sigma = cfg.sigma_rgb_floor_px
+        if fit is not None:
+            rgb_sigma = max(rgb_sigma, fit.residual_mad_px)
+        for b in bands:
+            if fit is not None:
+                expected = fit.predicted_offset_px(b.boundary, b.normals, centre)
+                correction = fit.residual_shift_px(b.boundary, b.normals, centre)
+                fallback = fit.bias_px
+            else:
+                expected, correction = state.fallback_offset_px, 0.0
+                fallback = state.fallback_offset_px
+            if use_rgb:
+                off, _conf = _select(b, fp, expected, rp.gate_px)
+            else:
+                off = np.full(len(b.boundary), np.nan)
+            n_rgb += int(np.isfinite(off).sum())
+            n_all += int((~b.on_border).sum())
+            pts, source = fuse_band(
+                b,
+                off - correction,
+                cfg=cfg,
+                fp=fp,
+                carry=state.carry,
+                fallback_offset_px=fallback,
+            )
+            raw.append(pts)
+            sigmas.append(
+                boundary_sigma_px(source, rgb_px=rgb_sigma, thermal_px=cfg.sigma_thermal_px)
+            )
+        diagnostics = {"rgb_support": n_rgb / n_all if n_all else 0.0}
+        if rejected is not None:
+            diagnostics["registration_rejected_residual_px"] = rejected.residual_mad_px
+        if fit is not None:
+            self._update_registration(
+                fit,
+                centre,
+                search,
+                np.concatenate([b.boundary for b in bands]),
+                np.concatenate([b.normals for b in bands]),
+                cfg,
+            )
+            diagnostics.update(
+                registration_residual_px=fit.residual_mad_px,
+                thermal_rgb_offset_px=fit.bias_px,
+            )
+        r = state.registration
+        diagnostics.update(
+            registration_x_px=r.shift_x_px,
+            registration_y_px=r.shift_y_px,
+            registration_rot_deg=math.degrees(r.rot_rad),
+        )
+        timings["fuse"] = (timer() - t1) * 1e3
+        return raw, sigmas, diagnostics
+
+    def _measure_registration(self, bands, window_px, centre, cfg):
+        """One frame's fit of the residual misregistration from the bands' candidate edges."""
+        state = self.state
+        cols, offs, weights = [], [], []
+        start = 0
+        for b in bands:
+            ev = b.evidence
+            o = b.offsets[ev.rows].astype(np.float64)
+            near = np.abs(o - state.fallback_offset_px) <= window_px
+            cols.append(ev.cols[near] + start)
+            offs.append(o[near])
+            weights.append(
+                ev.value[near] * np.where(ev.major[near], 1.0, cfg.minority_polarity_weight)
+            )
+            start += len(b.boundary)
+        return register.fit_residual(
+            np.concatenate([b.boundary for b in bands]),
+            np.concatenate([b.normals for b in bands]),
+            np.concatenate(cols),
+            np.concatenate(offs),
+            np.concatenate(weights),
+            centre_px=centre,
+            reach_px=window_px,
+            prior_samples=cfg.registration_prior_samples,
+            bias_prior_samples=cfg.registration_bias_prior_samples,
+            min_samples=cfg.registration_min_samples,
+        )
+
+    @staticmethod
+    def _fit_is_good(fit, cfg, n_samples: int) -> bool:
+        # the RGB edges of most of the boundary agree with one rigid misregistration, and lie
+        # where the thermal edge is
+        return (
+            fit.samples >= cfg.registration_min_coverage * n_samples
+            and fit.residual_mad_px <= cfg.registration_max_residual_px
+            and abs(fit.bias_px) <= cfg.registration_max_bias_px
+        )
+
+    def _update_registration(self, fit, centre, search, points, normals, cfg) -> None:
+        state = self.state
+        a = cfg.threshold_ema
+        # the thermal boundary's typical offset from the RGB edge, used where RGB is silent
+        state.fallback_offset_px = a * fit.bias_px + (1 - a) * state.fallback_offset_px
+        # the first fits are taken whole, later ones smoothed (a rig's error drifts slowly)
+        state.registration_fits += 1
+        g = max(cfg.registration_gain, 1.0 / state.registration_fits)
+        state.registration = state.registration.plus(
+            g * fit.shift_x_px, g * fit.shift_y_px, g * fit.rot_rad
+        ).clipped(cfg.registration_max_px, math.radians(cfg.registration_max_deg))
+        # how far this frame's edges were from where the estimate put them
+        miss = float(np.percentile(np.abs(fit.residual_shift_px(points, normals, centre)), 95))
+        state.registration_search_px = float(
+            np.clip(
+                0.5 * search + 2.0 * miss,
+                cfg.registration_min_search_px,
+                cfg.registration_search_px,
+            )
+        )
 
 
 def _clip(points: np.ndarray, w: int, h: int) -> np.ndarray:

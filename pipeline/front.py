@@ -20,8 +20,11 @@ from .state import PipelineState
 
 __all__ = ["ThermalFront", "thermal_front"]
 
-#: Offsets (thermal px, + outwards) searched for the half-maximum crossing around the contour.
-_CROSSING_OFFSETS = np.arange(-4.0, 2.01, 0.5, dtype=np.float32)
+#: Offsets (thermal px, + outwards) searched for the steepest fall around the contour: the mask
+#: contour may run well out in a halo, never far inside the fire.
+_EDGE_OFFSETS = np.arange(-10.0, 4.01, 0.5, dtype=np.float32)
+#: The outermost fall at least this fraction of the steepest one is the fire's edge.
+_OUTER_FRAC = 1.0
 
 
 @dataclass(frozen=True)
@@ -62,9 +65,15 @@ def _thresholds_counts(
     if gap is not None:
         weak = lo + (gap + 0.5) * per_level
     calibrated = counts_to_kelvin is not None and counts_to_kelvin[0] > 0
-    # the clipped hot tail belongs to the hot class here: judge separation on the whole histogram
-    if not calibrated and thermal.separation(hist, t_level) < cfg.min_separation:
-        return None
+    # the clipped hot tail belongs to the hot class here: judge separation on the whole histogram,
+    # split at t* or at the gap above unburned ground (a burned area filling much of the frame
+    # leaves Otsu's cool class wide, while the ground's own mode stays narrow)
+    if not calibrated:
+        sep = thermal.separation(hist, t_level)
+        if gap is not None:
+            sep = max(sep, thermal.separation(hist, gap))
+        if sep < cfg.min_separation:
+            return None
     return strong, weak
 
 
@@ -129,12 +138,19 @@ def thermal_front(
             continue
         on_border = band.border_mask(pts, (h, w), margin_px=1.0)
         nrm = band.outward_normals(pts)
-        mx, my = band.strip_maps(pts, nrm, _CROSSING_OFFSETS)
-        strip = band.sample_strip(thermal_counts, mx, my)
-        cross = band.half_max_crossing(strip, _CROSSING_OFFSETS, floor=weak_counts)
+        cross, fall = _thermal_edge(thermal_counts, pts, nrm)
+        if on_border.any() and (~on_border).any():
+            # a halo can carry the mask onto the border above a fire edge that runs just inside
+            # it: where a fire-like edge lies well inside, the sample is no border sample
+            typical = float(np.median(fall[~on_border]))
+            inside = on_border & (cross <= -2.0) & (fall >= 0.5 * typical)
+            on_border &= ~inside
         # the contour runs through the centres of the outermost mask pixels; without a
         # crossing (a flat profile) the edge is half a pixel further out
         cross = np.where(np.isfinite(cross), cross, 0.5)
+        # normals of a rounded contour cross in a sharp bay and find its two sides by turns: a
+        # running median along the boundary keeps one
+        cross = _cyclic_median5(cross)
         b = pts + cross[:, None] * nrm
         b[on_border] = _snap_to_border(pts[on_border], (h, w))
         boundaries.append(b)
@@ -142,6 +158,43 @@ def thermal_front(
         borders.append(on_border)
     timings["boundary"] = (timer() - t2) * 1e3
     return ThermalFront(state.logits, mask, boundaries, normals, borders, state.threshold_counts)
+
+
+def _thermal_edge(
+    thermal_counts: np.ndarray, pts: np.ndarray, nrm: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Offset of the thermal edge (steepest fall) along each normal from the contour, and the
+    steepness there (counts per px).
+
+    A strong halo can carry the mask contour beyond the search window; where the steepest fall
+    lies at the window's inner end, the search continues from there (twice at most).
+    """
+    offsets = _EDGE_OFFSETS
+    mx, my = band.strip_maps(pts, nrm, offsets)
+    cross, fall = band.steepest_fall(
+        band.sample_strip(thermal_counts, mx, my), offsets, outer_frac=_OUTER_FRAC
+    )
+    inner = float(offsets[0]) + 2.0
+    for _ in range(2):
+        far = np.flatnonzero(cross < inner)
+        if len(far) == 0:
+            break
+        start = pts[far] + cross[far, None] * nrm[far]
+        mx, my = band.strip_maps(start, nrm[far], offsets)
+        more, fall_more = band.steepest_fall(
+            band.sample_strip(thermal_counts, mx, my), offsets, outer_frac=_OUTER_FRAC
+        )
+        cross[far] += np.where(np.isfinite(more), more, 0.0)
+        fall[far] = fall_more
+    return cross, fall
+
+
+def _cyclic_median5(v: np.ndarray) -> np.ndarray:
+    """Median of each sample and its two neighbours either side along a closed boundary."""
+    if len(v) < 5:
+        return v
+    stack = np.stack([band.cyclic_shift(v, k) for k in (-2, -1, 0, 1, 2)])
+    return np.median(stack, axis=0)
 
 
 def _union(a, b):

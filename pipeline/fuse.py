@@ -30,10 +30,12 @@ __all__ = [
     "SOURCE_RGB",
     "SOURCE_THERMAL",
     "CarryMemory",
+    "EdgeEvidence",
     "FuseParams",
     "bridge_gaps",
-    "edge_candidates",
+    "edge_evidence",
     "prune_fragments",
+    "select_edges",
 ]
 
 SOURCE_BORDER, SOURCE_RGB, SOURCE_BRIDGED, SOURCE_CARRIED, SOURCE_THERMAL = 0, 1, 2, 3, 4
@@ -54,31 +56,38 @@ class FuseParams:
     bridge_gap_samples: int
     use_direction_table: bool = True
     prior_slope: float = 0.8
+    minority_weight: float = 0.6
 
 
-def edge_candidates(
-    lum_strip: np.ndarray, offsets: np.ndarray, params: FuseParams, *, centre_px: float = 0.0
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """Best gated RGB edge per boundary sample.
+@dataclass(frozen=True, eq=False)
+class EdgeEvidence:
+    """The Canny edges of one rectified band and the candidates stage D selects from.
+
+    The edge confidence ``C_e = |g_across| / max(|g|, g_full)`` (strength × alignment with the
+    boundary normal) is signed by the luminance step across the band: + where the scene is
+    brighter outside the fire (char inside vegetation), − where it is darker (ash or a bright
+    burn scar inside darker vegetation). A *candidate* is a Canny edge pixel with
+    ``|C_e| >= τ_e`` whose luminance step two samples either side agrees with its sign and is at
+    least ``min_contrast_levels`` (local contrast). ``polarity`` is the band's dominant sign.
+    """
+
+    mag: np.ndarray  # float32 (M, N), Sobel magnitude
+    polarity: float  # +1 or −1
+    rows: np.ndarray  # intp (K,), candidate pixels
+    cols: np.ndarray  # intp (K,)
+    value: np.ndarray  # float32 (K,), |C_e|
+    major: np.ndarray  # bool (K,), of the dominant polarity
+
+
+def edge_evidence(lum_strip: np.ndarray, offsets: np.ndarray, params: FuseParams) -> EdgeEvidence:
+    """Canny on the band (stage C) and the candidate edge pixels for stage D.
 
     Parameters
     ----------
     lum_strip : ndarray of float32, shape (M, N)
-        Luminance across (rows) and along (columns) the band.
+        Luminance across (rows, at ``offsets``) and along (columns) the band.
     offsets : ndarray of float32, shape (M,)
     params : FuseParams
-    centre_px : float
-        Where the RGB edge is expected relative to the thermal boundary (the offset seen in
-        recent frames); among candidates of one column, those nearer to it are preferred.
-
-    Returns
-    -------
-    offset_px : ndarray of float64, shape (N,)
-        Sub-sample offset of the chosen edge (NaN where none passes the gate and ``τ_e``).
-    confidence : ndarray of float64, shape (N,)
-        Its confidence C_e in [0, 1] (0 where none).
-    polarity : float
-        +1 when the scene is brighter outside the fire, −1 when darker (majority of edges).
     """
     edges, mag, _g_along, g_across = edge_map(
         lum_strip,
@@ -86,38 +95,80 @@ def edge_candidates(
         high=params.canny_high,
         use_table=params.use_direction_table,
     )
-    m, n = lum_strip.shape
-    # C_e = min(|g|/g_full, 1) · |g_across|/|g| (strength × alignment with the boundary normal)
-    # = |g_across| / max(|g|, g_full); kept signed to read the edge polarity off it
-    signed = g_across / np.maximum(mag, np.float32(params.confidence_full_magnitude))
-    gated = (np.abs(offsets) <= params.gate_px)[:, None]
-    ok = edges & gated & (np.abs(signed) >= params.tau_e)
-    # texture edges inside the band come in both polarities; the fire edge has one
-    polarity = 1.0 if float(signed[ok].sum()) >= 0 else -1.0
-    ok &= (signed * np.float32(polarity)) > 0
-    dist = np.abs(offsets - np.float32(centre_px)) / max(params.gate_px, 1e-6)
-    prior = np.clip(1.0 - params.prior_slope * dist, 0.05, 1.0).astype(np.float32)
-    score = np.where(ok, np.abs(signed) * prior[:, None], np.float32(-1.0))
+    rows, cols = np.nonzero(edges)
+    signed = g_across[rows, cols] / np.maximum(
+        mag[rows, cols], np.float32(params.confidence_full_magnitude)
+    )
+    m = lum_strip.shape[0]
+    step = lum_strip[np.minimum(rows + 2, m - 1), cols] - lum_strip[np.maximum(rows - 2, 0), cols]
+    value = np.abs(signed)
+    keep = (value >= params.tau_e) & (step * np.sign(signed) >= params.min_contrast_levels)
+    rows, cols, signed, value = rows[keep], cols[keep], signed[keep], value[keep]
+    # texture inside the band comes in both polarities; the fire edge mostly has one
+    gated = np.abs(offsets[rows]) <= params.gate_px
+    polarity = 1.0 if float(signed[gated].sum()) >= 0 else -1.0
+    return EdgeEvidence(
+        mag=mag,
+        polarity=polarity,
+        rows=rows,
+        cols=cols,
+        value=value.astype(np.float32, copy=False),
+        major=signed * np.float32(polarity) > 0,
+    )
+
+
+def select_edges(
+    ev: EdgeEvidence,
+    offsets: np.ndarray,
+    params: FuseParams,
+    *,
+    expected_px: np.ndarray | float,
+    gate_px: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The best gated RGB edge per boundary sample, near where the boundary is expected.
+
+    A candidate qualifies within ``gate_px`` of ``expected_px`` (per column); one of the
+    minority polarity (an ash patch among char) only within half the gate, and it scores
+    ``minority_weight`` of an equal edge of the dominant one. Among those qualifying, the
+    strongest wins, weighted down linearly with the distance from the expected offset; its
+    position is refined by a parabola through the magnitude across the band.
+
+    Returns
+    -------
+    offset_px : ndarray of float64 (N,) — NaN where nothing qualifies
+    confidence : ndarray of float64 (N,) — ``|C_e|`` of the chosen edge (0 where none)
+    polarity : ndarray of int8 (N,) — its sign (0 where none)
+    """
+    m, n = ev.mag.shape
+    expected = np.broadcast_to(np.asarray(expected_px, dtype=np.float64), (n,))
+    dist = np.abs(offsets[ev.rows] - expected[ev.cols])
+    ok = dist <= np.where(ev.major, gate_px, 0.5 * gate_px)
+    prior = np.maximum(1.0 - params.prior_slope * dist[ok] / max(gate_px, 1e-6), 0.05)
+    weight = np.where(ev.major[ok], 1.0, params.minority_weight)
+    score = np.full((m, n), -1.0)
+    score[ev.rows[ok], ev.cols[ok]] = ev.value[ok] * weight * prior
     j = np.argmax(score, axis=0)
     cols = np.arange(n)
-    found = score[j, cols] > 0
-    # local contrast at the chosen pixel: luminance step two samples either side
-    step = lum_strip[np.minimum(j + 2, m - 1), cols] - lum_strip[np.maximum(j - 2, 0), cols]
-    found &= step * polarity >= params.min_contrast_levels
-    # parabolic sub-sample peak of the magnitude across the band
+    best = score[j, cols]
+    found = best > 0
     jm = np.maximum(j - 1, 0)
     jp = np.minimum(j + 1, m - 1)
-    a, b, c = mag[jm, cols], mag[j, cols], mag[jp, cols]
+    a, b, c = ev.mag[jm, cols], ev.mag[j, cols], ev.mag[jp, cols]
     denom = a - 2.0 * b + c
     with np.errstate(divide="ignore", invalid="ignore"):
         delta = np.where(np.abs(denom) > 1e-6, 0.5 * (a - c) / denom, 0.0)
     delta = np.clip(delta, -0.5, 0.5)
     step_px = float(offsets[1] - offsets[0]) if m > 1 else 0.0
     offset_px = offsets[j] + delta * step_px
-    found &= np.abs(offset_px) <= params.gate_px  # gate on the refined position
-    offset_px = np.where(found, offset_px, np.nan).astype(np.float64)
-    confidence = np.where(found, np.abs(signed[j, cols]), 0.0).astype(np.float64)
-    return offset_px, confidence, polarity
+    found &= np.abs(offset_px - expected) <= gate_px  # gate on the refined position
+    value = np.zeros((m, n), np.float32)
+    value[ev.rows, ev.cols] = np.where(ev.major, ev.value, -ev.value) * np.float32(ev.polarity)
+    chosen = value[j, cols]
+    return (
+        np.where(found, offset_px, np.nan),
+        np.where(found, np.abs(chosen), 0.0).astype(np.float64),
+        np.where(found, np.sign(chosen), 0).astype(np.int8),
+    )
 
 
 def _runs(flag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,11 +179,18 @@ def _runs(flag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return starts, ends - starts
 
 
-def prune_fragments(offset_px: np.ndarray, *, min_samples: int, max_step_px: float) -> np.ndarray:
+def prune_fragments(
+    offset_px: np.ndarray,
+    *,
+    min_samples: int,
+    max_step_px: float,
+    polarity: np.ndarray | None = None,
+) -> np.ndarray:
     """Continuity check: drop supported runs shorter than ``min_samples``.
 
     A run is a stretch of consecutive finite offsets whose neighbours differ by at most
-    ``max_step_px``. Returns a copy with pruned samples set to NaN.
+    ``max_step_px`` (and, given ``polarity``, have the same edge polarity: a fire edge keeps its
+    polarity along a stretch, texture flips it). Returns a copy with pruned samples NaN.
     """
     out = offset_px.copy()
     valid = np.isfinite(out)
@@ -140,6 +198,8 @@ def prune_fragments(offset_px: np.ndarray, *, min_samples: int, max_step_px: flo
         return out
     jump = np.zeros_like(valid)
     jump[1:] = np.abs(np.diff(np.where(valid, out, 0.0))) > max_step_px
+    if polarity is not None:
+        jump[1:] |= np.diff(np.asarray(polarity, dtype=np.int16)) != 0
     # split runs at jumps: mark jump positions as run breaks by giving them their own start
     run_id = np.cumsum(~valid | jump)
     length = np.bincount(run_id, weights=valid.astype(np.float64))  # supported samples per run

@@ -34,6 +34,12 @@ class Perimeter:
         Frame time in seconds.
     stage_ms : dict of str to float
         Time spent per stage (diagnostics).
+    diagnostics : dict of str to float
+        What fusion measured on this frame: ``rgb_support`` (share of boundary samples an RGB
+        edge supports), ``registration_x_px``/``_y_px``/``_rot_deg`` (the estimated residual
+        thermal → RGB misregistration, thermal px and degrees), ``registration_residual_px``
+        (spread of the RGB edges about that model) and ``thermal_rgb_offset_px`` (how far the
+        RGB edge typically lies outside the thermal boundary). Empty for the baselines.
     """
 
     polylines_px: tuple[np.ndarray, ...]
@@ -43,6 +49,7 @@ class Perimeter:
     gsd_m: float
     t_s: float
     stage_ms: dict[str, float] = field(default_factory=dict)
+    diagnostics: dict[str, float] = field(default_factory=dict)
 
     @property
     def vertex_count(self) -> int:

@@ -17,6 +17,7 @@ import numpy as np
 
 from .band import apply_homography, cyclic_shift
 from .fuse import CarryMemory
+from .register import Registration
 
 __all__ = ["PipelineState", "blend_vertices"]
 
@@ -31,6 +32,9 @@ class PipelineState:
     hot_roi: tuple[int, int, int, int] | None = None  # (x0, y0, x1, y1) where logits may be hot
     carry: CarryMemory | None = None
     fallback_offset_px: float = 0.0
+    registration: Registration | None = None  # residual thermal → RGB misregistration
+    registration_search_px: float = 0.0  # how far the RGB edge may still be from its estimate
+    registration_fits: int = 0  # frames that measured the registration
     polylines_px: list[np.ndarray] = field(default_factory=list)
     world_to_pixel: np.ndarray | None = None  # homography of the previous frame, when posed
     frames: int = 0
@@ -43,6 +47,9 @@ class PipelineState:
         self.hot_roi = None
         self.carry = None
         self.fallback_offset_px = 0.0
+        self.registration = None
+        self.registration_search_px = 0.0
+        self.registration_fits = 0
         self.polylines_px = []
         self.world_to_pixel = None
         self.frames = 0

@@ -73,23 +73,56 @@ def separation(hist: np.ndarray, t: int, *, crop_bins: int = 0) -> float:
 
 
 def ambient_gap(
-    hist: np.ndarray, lo: int, hi: int, *, empty_frac: float = 0.02, smooth_bins: int = 5
+    hist: np.ndarray,
+    lo: int,
+    hi: int,
+    *,
+    empty_frac: float = 0.02,
+    smooth_bins: int = 5,
+    peak_frac: float = 0.3,
+    rise_factor: float = 2.5,
+    rise_frac: float = 0.05,
 ) -> int | None:
-    """Middle of the first near-empty run of levels above the histogram's peak in [lo, hi].
+    """The gap above unburned ground: the first valley above the coldest major mode in [lo, hi].
 
-    The peak of the cool class is the unburned ground; the burned area, cooling but still
-    warmer, forms a second population above a gap. The middle of that gap is the threshold
-    least sensitive to either population's spread (Otsu's split of two unequal populations
-    leans into the smaller one). "Near-empty" is at most ``empty_frac`` of the peak, on the
-    histogram smoothed over ``smooth_bins`` levels. None when no such gap exists below ``hi``.
+    The coldest major mode is the unburned ground (a local maximum holding at least
+    ``peak_frac`` of the highest level: a burned area filling much of the frame can outnumber
+    it). Above it lie, in order, warm ground (sun, rocks, a hot-gas halo), the cooling burned
+    area and the flames. Walking up from the mode, the valley is where the smoothed histogram
+    (over ``smooth_bins`` levels) next rises again, by ``rise_factor`` over its lowest value so
+    far and to at least ``rise_frac`` of the mode: the start of the next population. The
+    threshold is the middle of the run of levels at that valley's floor (levels within
+    ``empty_frac`` of the mode or within 25 % of the floor), the level least sensitive to
+    either population's spread. Without such a rise, the middle of the first near-empty run
+    (at most ``empty_frac`` of the mode); None when there is none below ``hi``.
     """
     h = np.convolve(np.asarray(hist, dtype=np.float64), np.ones(smooth_bins) / smooth_bins, "same")
     if hi <= lo:
         return None
-    peak = lo + int(np.argmax(h[lo : hi + 1]))
-    if h[peak] <= 0:
+    seg = h[lo : hi + 1]
+    top = float(seg.max())
+    if top <= 0:
         return None
-    empty = h[peak : hi + 1] <= empty_frac * h[peak]
+    rising = np.concatenate([[True], seg[1:] >= seg[:-1]])
+    falling = np.concatenate([seg[:-1] > seg[1:], [True]])
+    major = np.flatnonzero(rising & falling & (seg >= peak_frac * top))
+    peak = lo + int(major[0])
+    above = h[peak : hi + 1]
+    floor = np.minimum.accumulate(above)
+    rises = (above >= rise_factor * np.maximum(floor, 1e-9)) & (above >= rise_frac * h[peak])
+    rises[0] = False
+    if rises.any():
+        end = int(np.argmax(rises))
+        valley = int(np.argmin(above[:end]))
+        near = above[:end] <= max(1.25 * above[valley], empty_frac * h[peak])
+        a = valley
+        while a > 0 and near[a - 1]:
+            a -= 1
+        b = valley
+        while b + 1 < end and near[b + 1]:
+            b += 1
+        return peak + (a + b) // 2
+    empty = above <= empty_frac * h[peak]
     if not empty.any():
         return None
     start = int(np.argmax(empty))

@@ -68,16 +68,6 @@ def test_resample_closed_gives_uniform_spacing_and_normals_point_outwards():
         assert np.all(np.sum(n * radial, axis=1) > 0.9)
 
 
-def test_threshold_crossing_of_a_linear_ramp():
-    offsets = band.band_offsets(half_width_px=2.0, step_px=0.5)
-    # values fall from 200 to 0 across the band; level 110 is crossed at offset +0.2
-    strip = (100.0 - 50.0 * offsets)[:, None].repeat(3, axis=1).astype(np.float32)
-    x = band.threshold_crossing(strip, offsets, level=90.0)
-    assert np.allclose(x, 0.2, atol=1e-6)
-    flat = np.full((len(offsets), 2), 50.0, np.float32)
-    assert np.isnan(band.threshold_crossing(flat, offsets, level=90.0)).all()
-
-
 def test_strip_maps_follow_the_homography():
     pts = np.array([[10.0, 20.0], [30.0, 40.0]])
     nrm = np.array([[1.0, 0.0], [0.0, 1.0]])
@@ -94,21 +84,41 @@ def test_border_samples_are_flagged():
     assert band.border_mask(pts, (8, 10)).tolist() == [True, False, True, True]
 
 
-def test_half_max_crossing_finds_the_edge_of_a_hot_blurred_step_not_its_halo():
-    offsets = np.arange(-4.0, 2.01, 0.5, dtype=np.float32)
-    # inside 250, outside 10, the step at offset -1.0 blurred linearly over ±1 px: the
-    # half-maximum (130) is crossed at -1.0 although a low threshold (40) is crossed further out
-    profile = np.interp(offsets, [-2.0, 0.0], [250.0, 10.0]).astype(np.float32)
-    strip = np.repeat(profile[:, None], 4, axis=1)
-    x = band.half_max_crossing(strip, offsets, floor=40.0)
-    assert np.allclose(x, -1.0, atol=1e-6)
-    low = band.threshold_crossing(strip, offsets, level=40.0)
-    assert np.all(low > -0.5)
+def _blurred_step(offsets, edge_px, sigma_px, inside, outside):
+    from math import erf
+
+    z = (offsets - edge_px) / (sigma_px * np.sqrt(2.0))
+    return outside + (inside - outside) * 0.5 * (1.0 - np.vectorize(erf)(z))
 
 
-def test_half_max_crossing_never_goes_below_the_floor():
-    offsets = np.arange(-4.0, 2.01, 0.5, dtype=np.float32)
-    profile = np.interp(offsets, [-2.0, 0.0], [60.0, 10.0]).astype(np.float32)
-    x = band.half_max_crossing(profile[:, None], offsets, floor=50.0)
-    # the half maximum (35) is below the floor: the floor's crossing (-1.6) is used
-    assert x[0] == pytest.approx(-1.6, abs=1e-6)
+def test_steepest_fall_finds_a_blurred_step_not_its_halo():
+    offsets = np.arange(-10.0, 4.01, 0.5, dtype=np.float32)
+    # a hot front at -3 px (PSF 1.3 px) with a broad warm halo reaching far outside it: a low
+    # threshold is crossed out in the halo, the steepest fall stays on the step
+    step = _blurred_step(offsets, -3.0, 1.3, 800.0, 300.0)
+    halo = 60.0 * np.exp(-np.maximum(offsets + 3.0, 0.0) / 6.0)
+    profile = (step + halo).astype(np.float32)
+    strip = np.repeat(profile[:, None], 3, axis=1)
+    x, fall = band.steepest_fall(strip, offsets)
+    assert np.allclose(x, -3.0, atol=0.15)
+    assert np.all(fall > 100.0)
+    assert np.interp(330.0, profile[::-1], offsets[::-1]) > 1.0  # where a threshold would put it
+
+
+def test_steepest_fall_of_a_flat_profile_is_no_edge():
+    offsets = np.arange(-4.0, 4.01, 0.5, dtype=np.float32)
+    strip = np.full((len(offsets), 2), 300.0, np.float32)
+    x, fall = band.steepest_fall(strip, offsets, min_fall=1.0)
+    assert np.all(np.isnan(x)) and np.all(fall == 0.0)
+
+
+def test_steepest_fall_can_prefer_the_outer_edge():
+    offsets = np.arange(-10.0, 4.01, 0.5, dtype=np.float32)
+    # a very hot patch inside (-7 px) and the fire's own rim (-1 px), a third as steep
+    profile = _blurred_step(offsets, -7.0, 1.0, 900.0, 400.0) + _blurred_step(
+        offsets, -1.0, 1.0, 170.0, 0.0
+    )
+    strip = profile.astype(np.float32)[:, None]
+    assert band.steepest_fall(strip, offsets)[0][0] == pytest.approx(-7.0, abs=0.15)
+    outer = band.steepest_fall(strip, offsets, outer_frac=0.3)[0][0]
+    assert outer == pytest.approx(-1.0, abs=0.15)

@@ -32,29 +32,57 @@ def _strip(edge_offset_px: float, n: int = 40, *, dark_inside=True, levels=(40.0
     return offsets, np.repeat(col[:, None], n, axis=1)
 
 
-def test_edge_candidates_find_the_step_at_its_offset():
+def _select(strip, offsets, *, expected=0.0, gate=None):
+    ev = fuse.edge_evidence(strip, offsets, PARAMS)
+    off, conf, pol = fuse.select_edges(
+        ev, offsets, PARAMS, expected_px=expected, gate_px=PARAMS.gate_px if gate is None else gate
+    )
+    return off, conf, pol, ev.polarity
+
+
+def test_selected_edges_sit_on_the_step():
     offsets, strip = _strip(-1.0)
-    off, conf, polarity = fuse.edge_candidates(strip, offsets, PARAMS)
+    off, conf, pol, polarity = _select(strip, offsets)
     assert np.all(np.isfinite(off))
     assert np.allclose(off, -1.25, atol=0.3)  # between the samples either side of the step
-    assert np.all(conf >= PARAMS.tau_e) and polarity == 1.0
+    assert np.all(conf >= PARAMS.tau_e) and polarity == 1.0 and np.all(pol == 1)
 
 
 def test_edges_beyond_the_gate_are_ignored():
     offsets, strip = _strip(2.9)
-    off, conf, _ = fuse.edge_candidates(strip, offsets, PARAMS)
+    off, conf, _, _ = _select(strip, offsets)
     assert np.all(np.isnan(off)) and np.all(conf == 0)
 
 
-def test_opposite_polarity_texture_edge_is_rejected():
+def test_the_gate_follows_the_expected_offset():
+    offsets, strip = _strip(2.0, n=20)
+    assert np.all(np.isnan(_select(strip, offsets, expected=-1.0, gate=1.5)[0]))
+    off = _select(strip, offsets, expected=1.5, gate=1.5)[0]
+    assert np.allclose(off, 1.75, atol=0.3)
+
+
+def test_minority_polarity_edges_are_believed_only_near_the_expected_offset():
     offsets, strip = _strip(-1.0, n=60)
-    # a minority of columns shows a bright-to-dark texture edge instead
-    _, tex = _strip(1.0, n=60, dark_inside=False)
-    strip[:, :15] = tex[:, :15]
-    off, _, polarity = fuse.edge_candidates(strip, offsets, PARAMS)
+    # a minority of columns shows a bright-to-dark edge instead: texture 2 px from where the
+    # boundary is expected, or an ash patch right at it
+    _, far = _strip(1.0, n=60, dark_inside=False)
+    _, near = _strip(-0.75, n=60, dark_inside=False)
+    strip[:, :15] = far[:, :15]
+    strip[:, 15:25] = near[:, 15:25]
+    off, _, pol, polarity = _select(strip, offsets, expected=-1.0)
     assert polarity == 1.0
-    assert np.all(np.isnan(off[:15]) | (off[:15] < 0))
-    assert np.all(np.isfinite(off[15:]))
+    assert np.all(np.isnan(off[:15]))
+    assert np.all(np.isfinite(off[15:25])) and np.all(pol[15:25] == -1)
+    assert np.allclose(off[16:24], -0.75, atol=0.3)
+    assert np.all(np.isfinite(off[25:])) and np.all(pol[25:] == 1)
+
+
+def test_a_polarity_flip_splits_a_fragment():
+    off = np.full(20, 0.5)
+    pol = np.array([1] * 10 + [-1] * 4 + [1] * 6, dtype=np.int8)
+    out = fuse.prune_fragments(off, min_samples=5, max_step_px=1.0, polarity=pol)
+    assert np.all(np.isfinite(out[:10])) and np.all(np.isnan(out[10:14]))
+    assert np.all(np.isfinite(out[14:]))
 
 
 def test_prune_drops_short_and_jumpy_fragments():

@@ -64,7 +64,11 @@ def test_fusion_is_accurate_and_sharper_than_thermal_only(calm_frame):
     thermal = _filled(_run("thermal-only", calm_frame))
     truth = calm_frame.truth_thermal
     assert metrics.iou(fused, truth) >= 0.97
-    assert metrics.boundary_f1(fused, truth, 1.0) > metrics.boundary_f1(thermal, truth, 1.0)
+    assert metrics.boundary_f1(fused, truth, 1.0) >= metrics.boundary_f1(thermal, truth, 1.0)
+    # the halo widens the thermal boundary a little; the RGB edge sits on the truth
+    off_fused = np.abs(metrics.signed_offsets_px(fused, truth)).mean()
+    off_thermal = np.abs(metrics.signed_offsets_px(thermal, truth)).mean()
+    assert off_fused < 0.6 * off_thermal
 
 
 def test_vertex_count_is_capped_and_rdp_off_keeps_the_raw_polyline(calm_frame):

@@ -163,6 +163,16 @@ def test_ambient_gap_sits_between_unburned_ground_and_burned_area():
     assert abs(gap - 75) <= 3
 
 
+def test_ambient_gap_sits_above_the_coldest_mode_even_when_the_burned_area_outnumbers_it():
+    hist = np.zeros(256)
+    hist[20:30] = 400.0  # unburned ground, a narrow mode
+    hist[30:45] = 30.0  # warm ground and a halo tail above it
+    hist[60:120] = 900.0  # the burned area fills most of the frame
+    hist[150:250] = 20.0  # flames
+    gap = thermal.ambient_gap(hist, 1, 140)
+    assert 30 <= gap < 60
+
+
 def test_ambient_gap_is_none_for_a_single_population():
     rng = np.random.default_rng(2)
     img = np.clip(rng.normal(100, 10, (200, 200)), 0, 255).astype(np.uint8)
