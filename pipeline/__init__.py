@@ -4,16 +4,20 @@ Stages (paper, Method A–E and Appendix A), each a pure function over numpy arr
 
 ========================  ==========================================================
 ``pipeline.sense``        radiometric scaling with percentile tail clipping, luminance
-``pipeline.thermal``      Otsu on a cropped histogram, ambient gap, mask logits + EMA,
-                          open–close, hole filling, outer contours, seeds
-``pipeline.front``        stages A–B per frame and the sub-pixel thermal boundary
+``pipeline.thermal``      Otsu on a cropped histogram, ambient gap (above the coldest
+                          mode), mask logits + EMA, open–close, hole filling, contours
+``pipeline.front``        stages A–B per frame; the sub-pixel thermal boundary at the
+                          steepest fall of temperature across the mask's contour
 ``pipeline.band``         the rectified band around the thermal boundary
 ``pipeline.edges``        separable Sobel, direction table, NMS, hysteresis
-``pipeline.fuse``         gated edge support, pruning, bridging, carry-over, fallback
+``pipeline.fuse``         sparse RGB edge evidence with polarity, gated selection,
+                          pruning, bridging, carry-over, fallback
+``pipeline.register``     the residual thermal → RGB misregistration (shift, rotation,
+                          common offset) measured from the fire's edge, per frame
 ``pipeline.simplify``     RDP (ε = k·GSD), corner veto, L_min, angle bounds, cap K
 ``pipeline.rdp``          Ramer–Douglas–Peucker, open and closed (the project's only one)
 ``pipeline.geodesy``      ENU ↔ WGS84 on pymap3d (the project's only one)
-``pipeline.baselines``    rgb-only, canny-contours, snake, grabcut
+``pipeline.baselines``    otsu-fill, rgb-only, canny-contours, snake, grabcut
 ``pipeline.metrics``      IoU, boundary F1, Hausdorff 95, jitter, ``fill_polylines``
 ``pipeline.camera``       pinhole ground-plane camera model
 ``pipeline.core``         ``Pipeline``: the modes, stage C–E orchestration, world output

@@ -140,9 +140,10 @@ class PipelineConfig:
     #: A common offset between the thermal and the RGB edge (a wide PSF moves the steepest
     #: fall outward all round) is fitted beside the shift, held towards zero by a prior this
     #: strong (in samples); on a partial arc a uniform offset otherwise reads as a shift.
-    #: ``None`` leaves it out of the model. Chosen on the tuning seeds, with the PSF and
-    #: registration axes (1, 10, 100, none: boundary F1 0.985, 0.988, 0.986, 0.984).
-    registration_bias_prior_samples: float | None = 10.0
+    #: ``None`` leaves it out of the model. Chosen on the tuning seeds with the PSF,
+    #: registration and halo-width axes (3, 10: boundary F1 0.996, 0.994; IoU min 0.9942,
+    #: 0.9935), and on hovering views of the saturation preset (IoU 0.997, 0.996).
+    registration_bias_prior_samples: float | None = 3.0
     registration_min_samples: int = 24
     #: A frame's fit counts only when the RGB edges of at least this share of the boundary
     #: samples agree with it this well (robust spread and median of what the rigid model
@@ -151,7 +152,7 @@ class PipelineConfig:
     registration_max_residual_px: float = 0.35
     #: ... and the common thermal–RGB offset it finds is no larger than this (thermal px): a
     #: wider one is an inner edge of the fire (char behind flames), not the perimeter. Chosen on
-    #: the tuning seeds (0.35, 0.6, 1.0: boundary F1 0.990, 0.992, 0.992 with the bias fitted).
+    #: the tuning seeds (0.35, 0.6, 1.0: boundary F1 0.990, 0.992, 0.992, bias prior 10).
     registration_max_bias_px: float = 1.0
     #: Extra looks at a frame whose fit still moves the estimate a good deal (start-up, or a
     #: knock on the rig): the band is sampled again through the corrected geometry.

@@ -201,8 +201,8 @@ def fit_residual(
     read a uniform inner edge as a shift. Instead the shift is first found by voting
     (:func:`_vote_shift`), then refined with the rotation by iteratively reweighted least
     squares (Huber) on the candidate nearest the model in each sample, twice (within
-    ``2·inlier_px``, then ``inlier_px``), with a ridge prior of ``prior_samples`` towards the
-    voted shift and no rotation (what the samples do not constrain stays there).
+    ``2·inlier_px``, then ``inlier_px``), with a ridge prior of ``prior_samples`` towards no
+    residual at all (what the samples do not constrain stays at the current estimate).
 
     The common offset ``b`` is held towards zero: the thermal edge (the steepest fall, at the
     flames' leading edge or the burned ground's rim) and the RGB edge (vegetation against
@@ -251,7 +251,10 @@ def fit_residual(
     )
     free_bias = bias_prior_samples is not None
     k = 4 if free_bias else 3
-    theta = prior = np.array([shift[0], shift[1], 0.0, 0.0])[:k]
+    # the vote only picks the candidates; the prior holds what they leave open at the current
+    # estimate (zero residual), so on a partial arc a common offset and a shift share the blame
+    theta = np.array([shift[0], shift[1], 0.0, 0.0])[:k]
+    prior = np.zeros(k)
     a = design[col, :k]
     pick = np.zeros(0, dtype=np.intp)
     for gate in (2.0 * inlier_px, inlier_px):

@@ -82,6 +82,7 @@ def ambient_gap(
     peak_frac: float = 0.3,
     rise_factor: float = 2.5,
     rise_frac: float = 0.05,
+    rise_total_frac: float = 0.001,
 ) -> int | None:
     """The gap above unburned ground: the first valley above the coldest major mode in [lo, hi].
 
@@ -90,7 +91,10 @@ def ambient_gap(
     it). Above it lie, in order, warm ground (sun, rocks, a hot-gas halo), the cooling burned
     area and the flames. Walking up from the mode, the valley is where the smoothed histogram
     (over ``smooth_bins`` levels) next rises again, by ``rise_factor`` over its lowest value so
-    far and to at least ``rise_frac`` of the mode: the start of the next population. The
+    far and to at least ``rise_frac`` of the mode or ``rise_total_frac`` of all pixels
+    (whichever is less: unburned ground filling most of the frame dwarfs a burned area spread
+    over many levels, which still rises far above the empty gap): the start of the next
+    population. The
     threshold is the middle of the run of levels at that valley's floor (levels within
     ``empty_frac`` of the mode or within 25 % of the floor), the level least sensitive to
     either population's spread. Without such a rise, the middle of the first near-empty run
@@ -109,7 +113,8 @@ def ambient_gap(
     peak = lo + int(major[0])
     above = h[peak : hi + 1]
     floor = np.minimum.accumulate(above)
-    rises = (above >= rise_factor * np.maximum(floor, 1e-9)) & (above >= rise_frac * h[peak])
+    least = min(rise_frac * h[peak], rise_total_frac * float(np.sum(hist)))
+    rises = (above >= rise_factor * np.maximum(floor, 1e-9)) & (above >= least)
     rises[0] = False
     if rises.any():
         end = int(np.argmax(rises))

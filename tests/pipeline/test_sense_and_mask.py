@@ -173,6 +173,23 @@ def test_ambient_gap_sits_above_the_coldest_mode_even_when_the_burned_area_outnu
     assert 30 <= gap < 60
 
 
+def test_ambient_gap_finds_a_small_burned_area_behind_a_frame_of_unburned_ground():
+    # a fire cut by the frame edge: unburned ground fills 80 % of the frame, the burned area
+    # (hundreds of pixels per level, spread over 50 levels) is dwarfed by its mode
+    hist = np.zeros(256)
+    hist[0:6] = [1200, 3000, 6600, 4000, 1000, 200]  # unburned ground
+    hist[6:10] = [30, 12, 6, 3]
+    hist[24:80] = 50.0  # cooling burned area
+    hist[80:200] = 8.0  # flames
+    gap = thermal.ambient_gap(hist, 1, 80)
+    assert 8 <= gap < 24
+    # a few stray warm pixels (sunlit rocks) are no population: the gap is not drawn to them
+    hist[24:40] = 0.0
+    hist[16] = 12.0
+    assert 16 < thermal.ambient_gap(hist, 1, 80) < 40
+    assert thermal.ambient_gap(hist, 1, 80, rise_total_frac=0.0) < 16
+
+
 def test_ambient_gap_is_none_for_a_single_population():
     rng = np.random.default_rng(2)
     img = np.clip(rng.normal(100, 10, (200, 200)), 0, 255).astype(np.uint8)
