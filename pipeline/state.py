@@ -71,7 +71,7 @@ class PipelineState:
             return
         h, w = shape
         if self.logits is not None:
-            self.hot_roi = (0, 0, w, h)  # the warped logits may be hot anywhere
+            self.hot_roi = _warped_roi(self.hot_roi, prev_to_cur, w, h)
             # uncovered pixels get the neutral logit: the EMA then leaves the new decision alone
             self.logits = cv2.warpPerspective(
                 self.logits,
@@ -103,6 +103,22 @@ class PipelineState:
                 borderValue=255,
             )
         self.polylines_px = [apply_homography(prev_to_cur, p) for p in self.polylines_px]
+
+
+def _warped_roi(roi, homography: np.ndarray, w: int, h: int):
+    """Where logits hot inside ``roi`` (x0, y0, x1, y1) can be after the warp: its corners'
+    bounding box, grown by 2 px for the interpolation; None stays None (nothing was hot)."""
+    if roi is None:
+        return None
+    x0, y0, x1, y1 = roi
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
+    q = apply_homography(homography, corners)
+    if not np.isfinite(q).all():
+        return (0, 0, w, h)
+    qx0, qy0 = np.floor(q.min(axis=0)).astype(int) - 2
+    qx1, qy1 = np.ceil(q.max(axis=0)).astype(int) + 2
+    box = (max(0, qx0), max(0, qy0), min(w, qx1), min(h, qy1))
+    return box if box[0] < box[2] and box[1] < box[3] else None
 
 
 def blend_vertices(
