@@ -106,7 +106,9 @@ class PipelineConfig:
     bridge_gap_px: float = 16.0
     #: Where an RGB edge supports the boundary, the fused sample lies this fraction of the way
     #: from the thermal boundary (shifted by the typical RGB–thermal offset) to the RGB edge.
-    rgb_weight: float = 0.75
+    #: Chosen on the tuning seeds with the bias prior below (0.5, 0.75: mean IoU 0.99777,
+    #: 0.99768 over randomised, saturation, registration and PSF views; thermal-only 0.99770).
+    rgb_weight: float = 0.5
     #: An RGB edge of the band's minority polarity (ash brighter than the vegetation, among
     #: char darker than it) scores this fraction of an equal edge of the dominant polarity, and
     #: is believed only within half the gate.
@@ -140,10 +142,11 @@ class PipelineConfig:
     #: A common offset between the thermal and the RGB edge (a wide PSF moves the steepest
     #: fall outward all round) is fitted beside the shift, held towards zero by a prior this
     #: strong (in samples); on a partial arc a uniform offset otherwise reads as a shift.
-    #: ``None`` leaves it out of the model. Chosen on the tuning seeds with the PSF,
-    #: registration and halo-width axes (3, 10: boundary F1 0.996, 0.994; IoU min 0.9942,
-    #: 0.9935), and on hovering views of the saturation preset (IoU 0.997, 0.996).
-    registration_bias_prior_samples: float | None = 3.0
+    #: ``None`` leaves it out of the model. Chosen on the tuning seeds: 3 suits the PSF,
+    #: registration and halo-width axes (boundary F1 0.996 against 0.994 for 10) but lets
+    #: misregistration pass as an offset on randomised views (IoU 0.9972 against 0.9990 on
+    #: seed 1); 10 has the best mean over both (see ``rgb_weight``), ``None`` the worst.
+    registration_bias_prior_samples: float | None = 10.0
     registration_min_samples: int = 24
     #: A frame's fit counts only when the RGB edges of at least this share of the boundary
     #: samples agree with it this well (robust spread and median of what the rigid model
