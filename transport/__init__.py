@@ -6,8 +6,11 @@
 ``transport.zenoh_bus``    ``ZenohBus``: one endpoint on a real Zenoh session
 ``transport.zenoh_config`` Zenoh configuration, the attachment, key rules
 ``transport.router``       the router process (``emberline router``)
+``transport.pki``          the team's key directory: CA, certificates, HMAC secret
+``transport.tls``          mutual TLS on every link (``--tls DIR``)
+``transport.acl``          the routers' access rules, generated from the team size
 ``transport.options``      the command-line options of every networked command
-``transport.cli``          registers ``emberline router``
+``transport.cli``          registers ``emberline router`` and ``emberline keys``
 =========================  ====================================================================
 
 This is the one package that imports ``zenoh``. It holds no protocol or control logic: what an

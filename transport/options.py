@@ -18,11 +18,13 @@ from pathlib import Path
 __all__ = [
     "OptionError",
     "add_key_file_option",
+    "add_tls_option",
     "check_endpoints",
     "check_out_file",
     "error",
     "key_from_args",
     "positive",
+    "tls_from_args",
 ]
 
 
@@ -82,12 +84,62 @@ def key_from_args(args: argparse.Namespace) -> bytes | None:
             return parse_key(text.encode())
         except ValueError as exc:
             raise OptionError(f"--key: {exc}") from None
+    if path is None and getattr(args, "tls", None) is not None:
+        # a secure team signs every frame: the key directory's secret
+        secret = Path(args.tls) / "swarm.key"
+        if not secret.is_file():
+            raise OptionError(f"--tls {args.tls}: swarm.key is missing (emberline keys init DIR)")
+        try:
+            return read_key_file(secret)
+        except KeyFileError as exc:
+            raise OptionError(f"--tls {exc}") from None
     if path is None:
         return None
     try:
         return read_key_file(path)
     except KeyFileError as exc:
         raise OptionError(f"--key-file {exc}") from None
+
+
+def add_tls_option(p: argparse.ArgumentParser) -> None:
+    """``--tls DIR``: mutual TLS with the certificates of a key directory."""
+    p.add_argument(
+        "--tls",
+        default=None,
+        metavar="DIR",
+        help="mutual TLS on every Zenoh link with the certificates in DIR (made by 'emberline "
+        "keys init DIR'): only holders of a swarm certificate can connect, and the router "
+        "enforces who may publish what; implies signed frames with DIR/swarm.key unless "
+        "--key-file names another secret",
+    )
+
+
+def tls_from_args(args: argparse.Namespace, name: str):
+    """``(TlsIdentity, manifest)`` of ``--tls DIR`` for identity ``name``; ``(None, None)``
+    without ``--tls``."""
+    from transport.pki import KeysError, read_manifest
+    from transport.tls import identity
+
+    directory = getattr(args, "tls", None)
+    if directory is None:
+        return None, None
+    try:
+        manifest = read_manifest(directory)
+        return identity(directory, name), manifest
+    except KeysError as exc:
+        raise OptionError(str(exc) if str(exc).startswith("--tls") else f"--tls {exc}") from None
+
+
+def tls_swarm(args: argparse.Namespace, manifest: dict | None, default: str) -> str:
+    """The swarm name with ``--tls``: the key directory's, unless ``--swarm`` says the same."""
+    given = getattr(args, "swarm", None)
+    if manifest is None:
+        return given or default
+    if given not in (None, default, manifest["swarm"]):
+        raise OptionError(
+            f"--swarm {given!r}: the keys in --tls {args.tls} are for swarm {manifest['swarm']!r}"
+        )
+    return manifest["swarm"]
 
 
 def check_out_file(option: str, path: str) -> None:

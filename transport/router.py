@@ -31,6 +31,8 @@ def run_router(
     scouting: bool = False,
     parent_pid: int | None = None,
     stop: threading.Event | None = None,
+    tls=None,
+    access_control: dict | None = None,
 ) -> int:
     """Open a Zenoh router session on ``listen`` and hold it until ``stop`` or a signal.
 
@@ -46,6 +48,10 @@ def run_router(
         Exit when this parent process dies (Linux ``PR_SET_PDEATHSIG`` plus a check).
     stop : threading.Event, optional
         Set it to stop (tests); by default SIGTERM/SIGINT stop the router.
+    tls : transport.tls.TlsIdentity, optional
+        Mutual TLS on every link (the router's certificate).
+    access_control : dict, optional
+        Rules the router enforces on every link (``transport.acl``).
     """
     import zenoh
 
@@ -60,7 +66,18 @@ def run_router(
     if threading.current_thread() is threading.main_thread():
         for signum in (signal.SIGTERM, signal.SIGINT):
             signal.signal(signum, lambda *_: stop.set())
-    cfg = zenoh_config(mode="router", listen=listen, connect=connect, scouting=scouting)
+    cfg = zenoh_config(
+        mode="router",
+        listen=listen,
+        connect=connect,
+        scouting=scouting,
+        tls=tls,
+        access_control=access_control,
+    )
+    if tls is not None:
+        from transport.tls import tls_endpoint
+
+        listen = [tls_endpoint(e) for e in listen]
     with zenoh.open(cfg):
         print(READY_PREFIX + " ".join(listen), flush=True)
         while not stop.wait(0.5):

@@ -115,6 +115,7 @@ class ZenohBus(Bus):
         scouting: bool = False,
         wake_on: Sequence[str] | None = None,
         delivery: str = "radio",
+        tls: Any = None,
     ) -> None:
         import zenoh
 
@@ -158,7 +159,7 @@ class ZenohBus(Bus):
             "transport_late": 0,
         }
         self._zenoh = zenoh
-        cfg = zenoh_config(mode=mode, connect=connect, listen=listen, scouting=scouting)
+        cfg = zenoh_config(mode=mode, connect=connect, listen=listen, scouting=scouting, tls=tls)
         try:
             self._session = zenoh.open(cfg)
         except Exception as exc:

@@ -89,6 +89,8 @@ def zenoh_config(
     connect: Sequence[str] = (),
     listen: Sequence[str] = (),
     scouting: bool = False,
+    tls: Any = None,
+    access_control: dict | None = None,
 ) -> Any:
     """A ``zenoh.Config`` with explicit endpoints and multicast scouting on or off.
 
@@ -100,11 +102,23 @@ def zenoh_config(
         default for the mode (a peer then listens on an ephemeral port of every interface).
     scouting : bool
         Multicast scouting (off in tests: peers only find each other through the endpoints).
+    tls : transport.tls.TlsIdentity, optional
+        Mutual TLS on every link with this identity (``tcp/`` endpoints become ``tls/``).
+    access_control : dict, optional
+        A router's access-control rules (``transport.acl.access_control``).
     """
     import zenoh
 
     if mode not in _MODES:
         raise ZenohBusError(f"mode must be one of {_MODES}, not {mode!r}")
+    if tls is not None:
+        from transport.tls import tls_endpoint, tls_link_settings
+
+        try:
+            connect = [tls_endpoint(e) for e in connect]
+            listen = [tls_endpoint(e) for e in listen]
+        except ValueError as exc:
+            raise ZenohBusError(str(exc)) from None
     obj: dict[str, Any] = {
         "mode": mode,
         "connect": {"endpoints": list(connect)},
@@ -112,6 +126,10 @@ def zenoh_config(
     }
     if listen:
         obj["listen"] = {"endpoints": list(listen)}
+    if tls is not None:
+        obj["transport"] = {"link": {"tls": tls_link_settings(tls)}}
+    if access_control is not None:
+        obj["access_control"] = access_control
     try:
         return zenoh.Config.from_json5(json.dumps(obj))
     except Exception as exc:  # zenoh raises ZError for a bad endpoint string
