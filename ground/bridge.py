@@ -53,6 +53,8 @@ class BridgeOptions:
     origin: GeoOrigin
     swarm: str = "emberline"
     key: bytes | None = None
+    #: Mutual TLS identity (``transport.tls.TlsIdentity``, CN ``ground``; None: plain TCP).
+    tls: object | None = None
     mavlink: Sequence[str] = ()
     mavlink_key: bytes | None = None
     tak: Sequence[str] = ()
@@ -229,7 +231,7 @@ def _open_bus(opts: BridgeOptions, stop: threading.Event, t0: float, say):
         try:
             return ZenohBus(
                 GROUND_ID, opts.swarm, connect=opts.connect, mode="client",
-                subscriptions=("guidance", "state/*"), liveliness=False,
+                subscriptions=("guidance", "state/*"), liveliness=False, tls=opts.tls,
             )  # fmt: skip
         except ZenohBusError:
             if not told:

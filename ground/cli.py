@@ -13,11 +13,14 @@ from sim.scenarios import ScenarioError
 from transport.options import (
     OptionError,
     add_key_file_option,
+    add_tls_option,
     check_endpoints,
     check_out_file,
     error,
     key_from_args,
     positive,
+    tls_from_args,
+    tls_swarm,
 )
 
 __all__ = ["add_output_options", "output_argv", "read_mavlink_key", "register"]
@@ -142,6 +145,7 @@ def register(subparsers) -> None:
         help="stop after this many seconds (default: run until SIGTERM or Ctrl-C)",
     )
     add_key_file_option(p)
+    add_tls_option(p)
     p.add_argument(
         "--key",
         default=None,
@@ -188,6 +192,10 @@ def _options(args):
     geojson = args.geojson or args.geojson_out
     origin = _ground_origin(args)
     key = key_from_args(args)
+    from transport.pki import GROUND
+
+    tls, manifest = tls_from_args(args, GROUND)
+    swarm = tls_swarm(args, manifest, "emberline")
     check_endpoints("--connect", args.connect)
     for flag, path in (("--geojson", geojson), ("--kml", args.kml)):
         if path is not None:
@@ -207,8 +215,9 @@ def _options(args):
     return BridgeOptions(
         connect=args.connect,
         origin=origin,
-        swarm=args.swarm,
+        swarm=swarm,
         key=key,
+        tls=tls,
         mavlink=tuple(args.mavlink),
         mavlink_key=mavlink_key,
         tak=tuple(args.tak),

@@ -75,6 +75,8 @@ def agent_argv(o, agent_id: int, swarm: str, endpoint: str) -> list[str]:
         argv += ["--link", o.link]
     if o.key_file:
         argv += ["--key-file", o.key_file]
+    if o.tls_dir:
+        argv += ["--tls", o.tls_dir]
     warm = o.warm_perception
     if warm == "auto":
         warm = "all" if o.kill_leader_at_s is not None or o.n_agents <= 8 else "leader"
@@ -91,4 +93,6 @@ def ground_argv(o, swarm: str, endpoint: str) -> list[str]:
     argv = ["ground", "--connect", endpoint, "--swarm", swarm, "--scenario", o.scenario]
     if o.key_file:
         argv += ["--key-file", o.key_file]
+    if o.tls_dir:
+        argv += ["--tls", o.tls_dir]
     return [*argv, *o.ground_argv]

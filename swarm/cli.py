@@ -6,6 +6,10 @@ Authentication: ``--key-file PATH`` names the swarm's shared secret (``codec.key
 the file holds). Every frame then carries the codec's key id and HMAC tag, and frames that
 fail it are dropped as malformed. The launcher passes the path (never the secret) to its
 agents.
+
+Trust: ``--tls DIR`` (a directory from ``emberline keys init``) runs every Zenoh link as mutual
+TLS with the directory's certificates, has the router enforce who may publish what
+(``transport.acl``) and signs every frame with ``DIR/swarm.key``.
 """
 
 from __future__ import annotations
@@ -23,11 +27,14 @@ from swarm.options import add_mission_options, check_out_dir, link_text, mission
 from transport.options import (
     OptionError,
     add_key_file_option,
+    add_tls_option,
     check_endpoints,
     check_out_file,
     error,
     key_from_args,
     positive,
+    tls_from_args,
+    tls_swarm,
 )
 
 __all__ = ["EPOCH_WINDOW_S", "check_epoch", "register"]
@@ -77,6 +84,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("--out", default=None, help="output directory (default: runs/swarm-<time>)")
     add_key_file_option(p)
+    add_tls_option(p)
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.add_argument(
         "--ground",
@@ -137,6 +145,7 @@ def register(subparsers) -> None:
         "~140 MB each), only in the starting leader (default), or not at all",
     )
     add_key_file_option(p)
+    add_tls_option(p)
     p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
     p.set_defaults(func=_agent)
 
@@ -157,6 +166,7 @@ def _swarm(args) -> int:
         link = link_text(args)
         check_scenario(args.scenario)
         key = key_from_args(args)
+        _check_tls(args)
         if args.out is not None:
             check_out_dir(args.out)
         _check_ground_flags(args)
@@ -165,6 +175,24 @@ def _swarm(args) -> int:
     interrupted = Interrupts()
     with interrupted:
         return _swarm_run(args, link, key, interrupted)
+
+
+def _check_tls(args) -> None:
+    """``swarm --tls DIR``: the directory has a certificate for every agent, the ground bridge,
+    the router and the launcher's recorder."""
+    from transport.pki import GROUND, RECORDER, ROUTER
+
+    if args.tls is None:
+        return
+    if args.inproc:
+        raise OptionError("--tls secures Zenoh links; --inproc has none: drop one of them")
+    for name in (ROUTER, RECORDER, GROUND):
+        _ident, manifest = tls_from_args(args, name)
+    if args.agents > manifest["agents"]:
+        raise OptionError(
+            f"--agents {args.agents}: the keys in --tls {args.tls} are for "
+            f"{manifest['agents']} agents (emberline keys init --agents N)"
+        )
 
 
 def _check_ground_flags(args) -> None:
@@ -213,7 +241,8 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
         opts = SwarmOptions(
             **mission_fields(args),
             link=link,
-            key_file=None if key is None else str(Path(args.key_file).resolve()),
+            key_file=_key_file_path(args),
+            tls_dir=None if args.tls is None else str(Path(args.tls).resolve()),
             ground_argv=tuple(output_argv(args)) if args.ground else None,
         )
         if args.ground and args.http:
@@ -240,6 +269,15 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
         args.out = str(launcher.out_dir)
     print_summary(summary, args.out)
     return 0
+
+
+def _key_file_path(args) -> str | None:
+    """The secret's file for the team: ``--key-file``, or the ``--tls`` directory's."""
+    if args.key_file is not None:
+        return str(Path(args.key_file).resolve())
+    if args.tls is not None:
+        return str((Path(args.tls) / "swarm.key").resolve())
+    return None
 
 
 def _run_inproc(args, link, key=None):
@@ -313,12 +351,21 @@ def _agent(args) -> int:
         link = link_text(args)
         check_scenario(args.scenario)
         key = key_from_args(args)
+        from transport.pki import agent_name
+
+        tls, manifest = tls_from_args(args, agent_name(args.id))
+        swarm = tls_swarm(args, manifest, "emberline")
+        if tls is not None and args.mode == "peer":
+            raise OptionError(
+                "--tls runs agents as clients of routers, which enforce the access rules "
+                "(a peer link would bypass them): drop --mode peer"
+            )
     except (OptionError, ScenarioError) as exc:
         return error("agent", str(exc))
     opts = AgentProcessOptions(
         agent_id=args.id,
         n_agents=args.agents,
-        swarm=args.swarm,
+        swarm=swarm,
         connect=tuple(args.connect),
         listen=tuple(args.listen),
         mode=args.mode,
@@ -329,6 +376,7 @@ def _agent(args) -> int:
         parent_pid=args.parent_pid,
         warm_perception=args.warm_perception,
         key=key,
+        tls=tls,
     )
     try:
         return run_agent(opts)

@@ -81,6 +81,8 @@ class SwarmOptions:
     warm_perception: str = "auto"
     #: File holding the swarm's authentication secret (``--key-file``), passed to every agent.
     key_file: str | None = None
+    #: Key directory (``--tls``): mutual TLS on every link, the router enforcing access rules.
+    tls_dir: str | None = None
     agent_args: tuple[str, ...] = ()
     #: ``emberline ground`` output arguments: a bridge starts beside the team (None: none)
     ground_argv: tuple[str, ...] | None = None
@@ -100,7 +102,16 @@ class SwarmLauncher:
         self.opts = options
         self.status = status
         self.swarm = options.swarm or f"swarm{os.getpid()}"
+        if options.tls_dir is not None:
+            from transport.pki import read_manifest
+
+            # the router's access rules are written for the key directory's swarm
+            self.swarm = read_manifest(options.tls_dir)["swarm"]
         self.endpoint = options.router_listen or free_tcp_endpoint()
+        if options.tls_dir is not None:
+            from transport.tls import tls_endpoint
+
+            self.endpoint = tls_endpoint(self.endpoint)
         self.out_dir = Path(options.out_dir or f"runs/swarm-{time.strftime('%Y%m%d-%H%M%S')}")
         self.router: Child | None = None
         self.ground: Child | None = None
@@ -132,11 +143,18 @@ class SwarmLauncher:
         # Open our own session only now: nothing is forked after a Zenoh session exists here.
         from transport.zenoh_bus import ZenohBus
 
+        tls = None
+        if self.opts.tls_dir is not None:
+            from transport.pki import RECORDER
+            from transport.tls import identity
+
+            tls = identity(self.opts.tls_dir, RECORDER)
         self.bus = ZenohBus(
             255,
             self.swarm,
             connect=[self.endpoint],
             mode="client",
+            tls=tls,
             # truth, and the radio as a ground station with a perfect link hears it (the
             # fire map's figures)
             subscriptions=("truth/**", "guidance", "state/*"),
@@ -235,7 +253,10 @@ class SwarmLauncher:
     def _spawn_router(self) -> Child:
         from transport.router import READY_PREFIX
 
-        child = self._popen("router", ["router", "--listen", self.endpoint])
+        argv = ["router", "--listen", self.endpoint]
+        if self.opts.tls_dir is not None:
+            argv += ["--tls", self.opts.tls_dir]
+        child = self._popen("router", argv)
         line = read_line(child, 20.0)
         if not line.startswith(READY_PREFIX):
             child.signal(signal.SIGKILL)

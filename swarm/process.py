@@ -65,6 +65,8 @@ class AgentProcessOptions:
     warm_perception: str = "leader"
     #: The swarm's authentication secret (``codec`` key; None: frames are not authenticated).
     key: bytes | None = None
+    #: Mutual TLS identity (``transport.tls.TlsIdentity``; None: plain TCP).
+    tls: object | None = None
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
     def agent_config(self):
@@ -164,6 +166,7 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
         mode=opts.mode,
         subscriptions=RADIO_SUBSCRIPTIONS,
         wake_on=URGENT_KEYS,
+        tls=opts.tls,
     )
     stop.wake = bus.interrupt
     try:

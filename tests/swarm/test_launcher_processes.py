@@ -1,7 +1,8 @@
-"""Real processes: a Zenoh router, 3 agents and the ground bridge on a free loopback port; the
-leader is killed with SIGKILL mid-run; every survivor must then receive a new leader's guidance;
-the bridge writes the fire map; nothing is left running afterwards. Every wait is a bounded poll
-on a condition."""
+"""Real processes: a Zenoh router, 3 agents and the ground bridge on a free loopback port, every
+link mutual TLS with the router enforcing the access rules and every frame signed (``--tls``,
+keys from ``transport.pki``); the leader is killed with SIGKILL mid-run; every survivor must
+then receive a new leader's guidance; the bridge writes the fire map; nothing is left running
+afterwards. Every wait is a bounded poll on a condition."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import psutil
 import pytest
 
 from swarm.launcher import SwarmLauncher, SwarmOptions
+from transport.pki import init_keys
 
 pytestmark = pytest.mark.slow
 
@@ -35,8 +37,8 @@ def _gone(pids) -> bool:
 @pytest.fixture(scope="module")
 def mission(tmp_path_factory):
     out = tmp_path_factory.mktemp("swarm")
-    key_file = out / "swarm.key"
-    key_file.write_text("00112233445566778899aabbccddeeff\n")
+    keys = out / "keys"
+    init_keys(keys, 3, swarm="secure1")
     launcher = SwarmLauncher(
         SwarmOptions(
             n_agents=3,
@@ -44,7 +46,8 @@ def mission(tmp_path_factory):
             duration_s=DURATION_S,
             kill_leader_at_s=KILL_AT_S,
             out_dir=str(out),
-            key_file=str(key_file),  # an authenticated swarm
+            key_file=str(keys / "swarm.key"),  # an authenticated swarm
+            tls_dir=str(keys),
             ground_argv=("--geojson", str(out / "fire.geojson"), "--quiet"),
         )
     )
