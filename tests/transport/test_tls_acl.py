@@ -34,9 +34,9 @@ def keys(tmp_path_factory):
 
 def _start_router(keys, *extra):
     endpoint = free_tcp_endpoint()
+    argv = ["router", "--listen", endpoint, "--tls", str(keys), *extra]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "emberline", "router", "--listen", endpoint, "--tls", str(keys)]
-        + list(extra),
+        [sys.executable, "-m", "emberline", *argv],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
