@@ -22,6 +22,7 @@ from typing import Any
 #: public name -> module that defines it
 _EXPORTS: dict[str, str] = {
     "MAX_VERTICES": "codec.bits",
+    "AuthError": "codec.errors",
     "CodecError": "codec.errors",
     "DecodeError": "codec.errors",
     "EncodeError": "codec.errors",

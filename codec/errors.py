@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CodecError", "DecodeError", "EncodeError"]
+__all__ = ["AuthError", "CodecError", "DecodeError", "EncodeError"]
 
 
 class CodecError(ValueError):
@@ -27,3 +27,18 @@ class EncodeError(CodecError):
 class DecodeError(CodecError):
     """A byte string is not a valid message: bad CRC, truncated, unknown version or type,
     trailing bytes, a field outside its range, or a bad or missing authentication tag."""
+
+
+class AuthError(DecodeError):
+    """A well-formed frame that fails authentication under the receiver's keys.
+
+    Attributes
+    ----------
+    reason : str
+        ``"unsigned"`` (no tag where one is required) or ``"bad_tag"`` (a tag that does not
+        verify, or a key id the receiver does not hold).
+    """
+
+    def __init__(self, reason: str, message: str) -> None:
+        self.reason = reason
+        super().__init__(message)

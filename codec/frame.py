@@ -18,7 +18,7 @@ from construct import ConstructError, TerminatedError
 
 from codec.adapters import quantize
 from codec.bits import polylines_bit_count
-from codec.errors import DecodeError, EncodeError
+from codec.errors import AuthError, DecodeError, EncodeError
 from codec.extension import build_extension, parse_extension
 from codec.grid import MAX_POLYLINES, anchor_cell, to_grid
 from codec.layout import (
@@ -324,12 +324,12 @@ def _decode(data: object, keys: dict[int, bytes] | None) -> Guidance | State:
             key_id = data[end]
             secret = keys.get(key_id)
             if secret is None:
-                raise DecodeError(f"signed with key id {key_id}, which is not ours")
+                raise AuthError("bad_tag", f"signed with key id {key_id}, which is not ours")
             tag = data[end + 1 : end + AUTH_BYTES]
             if not hmac.compare_digest(tag, _tag(secret, data[: end + 1])):
-                raise DecodeError("authentication tag mismatch")
+                raise AuthError("bad_tag", "authentication tag mismatch")
     elif keys is not None:
-        raise DecodeError("message is not signed")
+        raise AuthError("unsigned", "message is not signed")
     layout, convert, shortest = entry
     if end < shortest:
         raise DecodeError(f"body of {end} bytes is shorter than the {shortest}-byte minimum")

@@ -70,3 +70,24 @@ def test_bad_key_argument_is_a_type_error() -> None:
     for bad in (42, b"", codec.AuthKey(300, b"x")):
         with pytest.raises(TypeError):
             codec.encode(MSG, key=bad)  # type: ignore[arg-type]
+
+
+def test_authentication_failures_name_their_reason() -> None:
+    cases = {
+        "unsigned": codec.encode(MSG),
+        "bad_tag": codec.encode(MSG, key=codec.AuthKey(3, b"another secret")),
+    }
+    cases["unknown key id"] = codec.encode(MSG, key=codec.AuthKey(4, b"team secret"))
+    reasons = {}
+    for name, frame in cases.items():
+        with pytest.raises(codec.AuthError) as info:
+            codec.decode(frame, key=KEY)
+        reasons[name] = info.value.reason
+        assert isinstance(info.value, codec.DecodeError)  # the decode contract still holds
+    assert reasons == {"unsigned": "unsigned", "bad_tag": "bad_tag", "unknown key id": "bad_tag"}
+    # a frame that is not a frame is no authentication failure
+    bad_crc = bytearray(codec.encode(MSG, key=KEY))
+    bad_crc[-1] ^= 1
+    with pytest.raises(codec.DecodeError) as info:
+        codec.decode(bytes(bad_crc), key=KEY)
+    assert not isinstance(info.value, codec.AuthError)
