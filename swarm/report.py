@@ -69,6 +69,7 @@ from swarm.figures import (
     separation,
 )
 from swarm.perimeter_figures import boundary_jitter_m, perimeter_iou, perimeter_length_m
+from swarm.telemetry import REJECTED_REASONS
 from swarm.tracks import load_truth, percentile_of, percentiles_of, tracks_by_agent
 
 __all__ = ["summarize", "write_outputs"]
@@ -124,6 +125,7 @@ def summarize(
     latencies, ages, loops = [], [], []
     leader_sent = {}
     sent = recv = malformed = stale = dup = 0
+    rejected = dict.fromkeys(REJECTED_REASONS, 0)
     killed_ids = {e.get("agent") for e in events if e.get("kind") == "killed"}
     if kill is not None:
         killed_ids.add(kill.get("agent"))
@@ -149,6 +151,8 @@ def summarize(
         malformed += c.get("malformed", 0)
         stale += c.get("stale", 0)
         dup += c.get("duplicate", 0)
+        for reason in rejected:
+            rejected[reason] += c.get(f"rejected_{reason}", 0)
         agents.append(
             {
                 "id": i,
@@ -200,6 +204,7 @@ def summarize(
             "stale": stale,
             "duplicate": dup,
         },
+        "rejected": rejected,
         "guidance_bytes": {"max": max(sizes) if sizes else None, "p50": percentile_of(sizes, 50)},
         "perimeter_iou": iou,
         "perimeter_iou_samples": n_iou,

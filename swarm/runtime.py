@@ -29,7 +29,7 @@ from agents.nav import NavFilter, NavParams, YawFilter
 from agents.replay import ReplayVerdict, ReplayWindow
 from swarm.camera import Perception
 from swarm.config import AgentConfig, initial_layout
-from swarm.telemetry import advance, truth_record
+from swarm.telemetry import REJECTED_REASONS, advance, truth_record
 from swarm.telemetry import mode_name as _mode_name
 from swarm.telemetry import role_name as _role_name
 
@@ -100,6 +100,8 @@ class AgentRuntime:
         self.agent.frame_key = config.key  # budget fits size the signed frame
         self.replay = ReplayWindow()
         self.counters = {"sent": 0, "received": 0, "malformed": 0, "stale": 0, "duplicate": 0}
+        # why radio frames were turned away, as counters["rejected_<reason>"] (REJECTED_REASONS)
+        self.counters.update({f"rejected_{k}": 0 for k in REJECTED_REASONS})
         self.cmd_v = (0.0, 0.0, 0.0)
         self.t_s = float(epoch_s)
         self.pid = os.getpid()
@@ -283,16 +285,25 @@ class AgentRuntime:
         self._last_frame = {"t_s": now_s, "footprint_m": [list(p) for p in res.frame.footprint_m]}
         return actions
 
+    def _reject(self, reason: str) -> None:
+        self.counters[f"rejected_{reason}"] += 1
+
     def _decode(self, key: str, sender: int, payload: bytes):
         if key.startswith("truth/"):
             return None
         if key != "guidance" and not key.startswith("state/"):
             self.counters["malformed"] += 1
+            self._reject("malformed")
             return None
         try:
             msg = codec.decode(payload, key=self.config.key)
+        except codec.AuthError as exc:
+            self.counters["malformed"] += 1
+            self._reject(exc.reason)
+            return None
         except codec.DecodeError:
             self.counters["malformed"] += 1
+            self._reject("malformed")
             return None
         wrong = (
             msg.sender != sender
@@ -301,10 +312,12 @@ class AgentRuntime:
         )
         if wrong:
             self.counters["malformed"] += 1
+            self._reject("malformed")
             return None
         verdict = self.replay.check(sender, msg.seq, msg.ts_ms, stream=key.split("/")[0])
         if verdict != ReplayVerdict.ACCEPT:
             self.counters["duplicate" if verdict == ReplayVerdict.DUPLICATE else "stale"] += 1
+            self._reject("replay")
             return None
         self.counters["received"] += 1
         return msg
@@ -348,7 +361,9 @@ class AgentRuntime:
                         reason=a.reason,
                     )
                 )
-            elif isinstance(a, ev.Log) and a.kind != "guidance_ignored":
+            elif isinstance(a, ev.Log) and a.kind == "guidance_ignored":
+                self._reject("stale_term")
+            elif isinstance(a, ev.Log):
                 out.events.append(self._event(now_s, a.kind, **a.fields))
 
     def _note_loop_ms(self, encode_ms: float) -> None:

@@ -97,6 +97,13 @@ def _latency_cell(summary: Mapping, lat: Mapping) -> str:
     return f"{text} (simulated link delay)"
 
 
+def _rejected_cell(rejected: Mapping | None) -> str:
+    if not rejected:
+        return "-"
+    keys = ("bad_tag", "unsigned", "replay", "stale_term", "malformed")
+    return " / ".join(str(rejected.get(k, 0)) for k in keys)
+
+
 def format_summary_table(summary: Mapping) -> str:
     """A readable, fixed-width table of a mission summary (summary.json as a dict).
 
@@ -122,6 +129,7 @@ def format_summary_table(summary: Mapping) -> str:
             "messages sent/recv/malformed",
             f"{msgs.get('sent', '-')} / {msgs.get('received', '-')} / {msgs.get('malformed', '-')}",
         ),
+        ("rejected tag/unsigned/replay/term/other", _rejected_cell(summary.get("rejected"))),
         ("perimeter IoU", _fmt(summary.get("perimeter_iou"), "", 3)),
         ("path length / perimeter", _fmt(summary.get("path_length_norm"), "", 2)),
         ("leader loop p50/p95", " / ".join(_fmt(loop.get(k), " ms") for k in ("p50", "p95"))),

@@ -14,7 +14,14 @@ import math
 
 import numpy as np
 
-__all__ = ["advance", "mode_name", "role_name", "truth_record"]
+__all__ = ["REJECTED_REASONS", "advance", "mode_name", "role_name", "truth_record"]
+
+
+#: Why a radio frame is turned away: a tag that does not verify (or a key id not ours), no tag
+#: where the team signs, a replayed or duplicated seq (or one too old for the window), guidance
+#: the election does not follow (an old term, or a sender that is not the leader of its term),
+#: and anything else that is not a valid frame for its key and sender.
+REJECTED_REASONS: tuple[str, ...] = ("bad_tag", "unsigned", "replay", "stale_term", "malformed")
 
 
 def advance(t_next: float, period: float, now_s: float) -> float:
