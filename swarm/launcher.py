@@ -83,6 +83,8 @@ class SwarmOptions:
     key_file: str | None = None
     #: Key directory (``--tls``): mutual TLS on every link, the router enforcing access rules.
     tls_dir: str | None = None
+    #: Extra ``emberline router`` arguments (e.g. ``("--no-rate-limit",)``).
+    router_args: tuple[str, ...] = ()
     agent_args: tuple[str, ...] = ()
     #: ``emberline ground`` output arguments: a bridge starts beside the team (None: none)
     ground_argv: tuple[str, ...] | None = None
@@ -253,10 +255,10 @@ class SwarmLauncher:
     def _spawn_router(self) -> Child:
         from transport.router import READY_PREFIX
 
-        argv = ["router", "--listen", self.endpoint]
+        argv = ["router", "--listen", self.endpoint, "--agents", str(self.opts.n_agents)]
         if self.opts.tls_dir is not None:
             argv += ["--tls", self.opts.tls_dir]
-        child = self._popen("router", argv)
+        child = self._popen("router", [*argv, *self.opts.router_args])
         line = read_line(child, 20.0)
         if not line.startswith(READY_PREFIX):
             child.signal(signal.SIGKILL)

@@ -31,6 +31,20 @@ def register(subparsers) -> None:
     p.add_argument(
         "--scouting", action="store_true", help="enable multicast scouting (off by default)"
     )
+    p.add_argument(
+        "--agents",
+        type=int,
+        default=None,
+        help="team size N: caps each agent's beacons per link (default: from --tls DIR, "
+        "else guidance only is capped)",
+    )
+    p.add_argument(
+        "--no-rate-limit",
+        action="store_true",
+        help="forward whatever comes in (default: per-link caps of 40 guidance and 100 beacons "
+        "per agent per second, twice what a team sends, so one flooding link cannot drown "
+        "the others)",
+    )
     add_tls_option(p)
     p.add_argument(
         "--no-truth",
@@ -108,7 +122,7 @@ def _router(args) -> int:
     from transport.acl import access_control
     from transport.pki import ROUTER
     from transport.router import run_router
-    from transport.zenoh_config import ZenohBusError
+    from transport.zenoh_config import ZenohBusError, radio_rate_limits
 
     try:
         tls, manifest = tls_from_args(args, ROUTER)
@@ -117,6 +131,10 @@ def _router(args) -> int:
     acl = None
     if manifest is not None:
         acl = access_control(manifest["swarm"], manifest["agents"], truth=not args.no_truth)
+    n_agents = args.agents if args.agents is not None else (manifest or {}).get("agents")
+    if n_agents is not None and not 1 <= n_agents <= 255:
+        return error("router", f"--agents must be in 1..255, got {n_agents}")
+    caps = None if args.no_rate_limit else radio_rate_limits(n_agents)
     try:
         return run_router(
             args.listen,
@@ -125,6 +143,7 @@ def _router(args) -> int:
             parent_pid=args.parent_pid,
             tls=tls,
             access_control=acl,
+            downsampling=caps,
         )
     except ZenohBusError as exc:
         return error("router", str(exc))

@@ -33,6 +33,7 @@ def run_router(
     stop: threading.Event | None = None,
     tls=None,
     access_control: dict | None = None,
+    downsampling: list | None = None,
 ) -> int:
     """Open a Zenoh router session on ``listen`` and hold it until ``stop`` or a signal.
 
@@ -52,6 +53,8 @@ def run_router(
         Mutual TLS on every link (the router's certificate).
     access_control : dict, optional
         Rules the router enforces on every link (``transport.acl``).
+    downsampling : list, optional
+        Per-link rate caps (``transport.zenoh_config.radio_rate_limits``).
     """
     import zenoh
 
@@ -73,6 +76,7 @@ def run_router(
         scouting=scouting,
         tls=tls,
         access_control=access_control,
+        downsampling=downsampling,
     )
     if tls is not None:
         from transport.tls import tls_endpoint

@@ -24,6 +24,7 @@ __all__ = [
     "decode_attachment",
     "encode_attachment",
     "publisher_qos",
+    "radio_rate_limits",
     "seq_gap",
     "zenoh_config",
 ]
@@ -91,6 +92,7 @@ def zenoh_config(
     scouting: bool = False,
     tls: Any = None,
     access_control: dict | None = None,
+    downsampling: list | None = None,
 ) -> Any:
     """A ``zenoh.Config`` with explicit endpoints and multicast scouting on or off.
 
@@ -106,6 +108,8 @@ def zenoh_config(
         Mutual TLS on every link with this identity (``tcp/`` endpoints become ``tls/``).
     access_control : dict, optional
         A router's access-control rules (``transport.acl.access_control``).
+    downsampling : list, optional
+        A router's per-link rate limits (:func:`radio_rate_limits`).
     """
     import zenoh
 
@@ -130,10 +134,33 @@ def zenoh_config(
         obj["transport"] = {"link": {"tls": tls_link_settings(tls)}}
     if access_control is not None:
         obj["access_control"] = access_control
+    if downsampling:
+        obj["downsampling"] = downsampling
     try:
         return zenoh.Config.from_json5(json.dumps(obj))
     except Exception as exc:  # zenoh raises ZError for a bad endpoint string
         raise ZenohBusError(f"bad Zenoh configuration {obj}: {exc}") from exc
+
+
+#: Per-link caps a router puts on what comes in on the radio keys, frames/s: twice the largest
+#: rate the team sends (``swarm.limits``: guidance 20 Hz, beacons 50 Hz per agent).
+GUIDANCE_CAP_HZ = 40.0
+BEACON_CAP_HZ = 100.0
+
+
+def radio_rate_limits(n_agents: int | None = None) -> list[dict]:
+    """A router's ``downsampling``: ingress caps on the radio keys of every swarm, per link.
+
+    Zenoh keeps one budget per rule and per link: a flood on one link (an intruder's, or a
+    runaway process) is cut to the cap there, and the other links keep theirs. A rule's budget
+    is shared by every key it matches, so beacons get one rule per agent id (``n_agents``
+    known), or none (a router that does not know the team leaves beacons unlimited). The gate
+    keeps a minimum interval: of two frames closer than 1/cap on one link the second is dropped.
+    """
+    rules = [{"key_expr": f"{KEY_ROOT}/*/guidance", "freq": GUIDANCE_CAP_HZ}]
+    for k in range(int(n_agents or 0)):
+        rules.append({"key_expr": f"{KEY_ROOT}/*/state/{k}", "freq": BEACON_CAP_HZ})
+    return [{"id": "radio-caps", "flows": ["ingress"], "messages": ["put"], "rules": rules}]
 
 
 def publisher_qos(zenoh: Any, key: str, delivery: str) -> dict[str, Any]:
