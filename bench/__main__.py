@@ -11,6 +11,7 @@ BENCH_MODULES = (
     "bench.pipeline_bench",
     "bench.transport_bench",
     "bench.ground_bench",
+    "bench.attack_bench",
 )
 
 

@@ -1,0 +1,80 @@
+"""Attackers on the bus: a team of real processes signing its frames over plain TCP (the
+insecure mode: anyone can reach the router), and ``python -m swarm.attacker`` beside it,
+claiming the leader's id. Every forged, unsigned, replayed, bit-flipped and flooded frame must be
+rejected and counted, with no handover and the followers still on the real leader."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from swarm.launcher import SwarmLauncher, SwarmOptions
+
+pytestmark = pytest.mark.slow
+
+DURATION_S = 11.0
+
+
+@pytest.fixture(scope="module")
+def attacked(tmp_path_factory):
+    out = tmp_path_factory.mktemp("attacked")
+    key_file = out / "swarm.key"
+    key_file.write_text("8899aabbccddeeff0011223344556677\n")
+    launcher = SwarmLauncher(
+        SwarmOptions(
+            n_agents=3,
+            scenario="calm",
+            duration_s=DURATION_S,
+            out_dir=str(out),
+            key_file=str(key_file),
+        )
+    )
+    launcher.start()
+    argv = ["--connect", launcher.endpoint, "--swarm", launcher.swarm, "--as", "0"]
+    argv += ["--listen-s", "2.5", "--flood-s", "2"]
+    attacker = subprocess.Popen(
+        [sys.executable, "-m", "swarm.attacker", *argv], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        summary = launcher.run()
+        report_line, _ = attacker.communicate(timeout=30)
+    finally:
+        if attacker.poll() is None:
+            attacker.kill()
+    return launcher, summary, json.loads(report_line.strip().splitlines()[-1])
+
+
+def test_the_attacker_heard_the_team_and_sent_every_attack(attacked):
+    _launcher, _summary, report = attacked
+    assert report["heard"] > 0, report
+    assert all(report["sent"][k] > 0 for k in report["sent"]), report
+
+
+def test_every_attack_is_rejected_and_counted_by_reason(attacked):
+    _launcher, summary, _report = attacked
+    rejected = summary["rejected"]
+    assert rejected["bad_tag"] > 0  # forged with a made-up key, and flipped with the CRC fixed
+    assert rejected["unsigned"] > 0
+    assert rejected["replay"] > 0
+    assert rejected["malformed"] > 0  # flipped: the CRC fails
+
+
+def test_no_forgery_is_accepted_and_no_handover_happens(attacked):
+    launcher, summary, _report = attacked
+    assert summary["handovers"] == []
+    terms = {
+        g[3] for r in launcher.truth_records() if r["id"] != 0 for g in r.get("guidance_rx", [])
+    }
+    assert len(terms) == 1  # the real leader's term only: a forged one is 5 higher or more
+    for follower in (1, 2):
+        late = [
+            g
+            for r in launcher.truth_records()
+            if r["id"] == follower
+            for g in r.get("guidance_rx", [])
+            if g[0] > DURATION_S - 2.0
+        ]
+        assert late and all(g[2] == 0 for g in late), f"agent {follower} lost its leader"
