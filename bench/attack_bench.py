@@ -42,6 +42,7 @@ def _percentiles(values) -> dict:
 def run_once(args, *, caps: bool, out_dir: Path) -> dict:
     from swarm.launcher import SwarmLauncher, SwarmOptions
 
+    out_dir.mkdir(parents=True, exist_ok=True)
     key = out_dir / "swarm.key"
     key.write_text("8899aabbccddeeff0011223344556677\n")
     flood_from = args.attack_at + LISTEN_S + PRELUDE_S
