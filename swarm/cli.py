@@ -78,6 +78,21 @@ def register(subparsers) -> None:
         help="SIGKILL the current leader at this mission time, s",
     )
     p.add_argument(
+        "--stop-leader",
+        type=_time_window,
+        default=None,
+        metavar="A,B",
+        help="chaos: SIGSTOP the current leader at mission time A, SIGCONT it at B (s)",
+    )
+    p.add_argument(
+        "--router-outage",
+        type=_time_window,
+        default=None,
+        metavar="A,B",
+        help="chaos: SIGKILL the router at mission time A and start it again at B (s); the "
+        "agents reconnect by themselves",
+    )
+    p.add_argument(
         "--inproc",
         action="store_true",
         help="run every agent in this process on simulated time (MemoryNetwork)",
@@ -163,6 +178,14 @@ def _swarm(args) -> int:
             )
         if args.kill_leader_at is not None and args.agents < 2:
             raise OptionError("--kill-leader-at needs at least 2 agents")
+        for flag, window in (
+            ("--stop-leader", args.stop_leader),
+            ("--router-outage", args.router_outage),
+        ):
+            if window is not None and args.inproc:
+                raise OptionError(f"{flag} acts on processes: drop --inproc")
+            if window is not None and window[1] > args.duration:
+                raise OptionError(f"{flag} ends after --duration {args.duration}")
         link = link_text(args)
         check_scenario(args.scenario)
         key = key_from_args(args)
@@ -175,6 +198,19 @@ def _swarm(args) -> int:
     interrupted = Interrupts()
     with interrupted:
         return _swarm_run(args, link, key, interrupted)
+
+
+def _time_window(text: str) -> tuple[float, float]:
+    """An argparse type: ``A,B`` mission times with 0 <= A < B."""
+    import argparse
+
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"want A,B in seconds, got {text!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and 0 <= a < b):
+        raise argparse.ArgumentTypeError(f"want 0 <= A < B, got {text!r}")
+    return (a, b)
 
 
 def _check_tls(args) -> None:
@@ -243,6 +279,8 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
             link=link,
             key_file=_key_file_path(args),
             tls_dir=None if args.tls is None else str(Path(args.tls).resolve()),
+            stop_leader_s=args.stop_leader,
+            router_outage_s=args.router_outage,
             ground_argv=tuple(output_argv(args)) if args.ground else None,
         )
         if args.ground and args.http:

@@ -64,6 +64,14 @@ class SwarmOptions:
     seed: int = 0
     duration_s: float = 60.0
     kill_leader_at_s: float | None = None
+    #: Chaos: SIGSTOP the current leader at the first mission time, SIGCONT it at the second.
+    stop_leader_s: tuple[float, float] | None = None
+    #: Chaos: SIGKILL the router at the first mission time, start it again (same endpoint) at
+    #: the second.
+    router_outage_s: tuple[float, float] | None = None
+    #: Chaos: SIGKILL a follower (the highest id that does not lead) at the first mission
+    #: time, start it again at the second (it joins mid-mission at that mission time).
+    restart_follower_s: tuple[float, float] | None = None
     link: str | None = None
     beacon_hz: float = 5.0
     guidance_hz: float = 2.0
@@ -127,6 +135,9 @@ class SwarmLauncher:
         self.bus_reports: dict[int, dict] = {}
         self.transport_latency_ms: list[float] = []
         self.killed: dict | None = None
+        self.stopped_leader: dict | None = None  # chaos: the SIGSTOPped leader
+        self.router_down: dict | None = None  # chaos: the router's outage
+        self.restarted: dict | None = None  # chaos: the killed and restarted follower
         self.observer = None  # the fire map's figures, once the world is built (start)
         self.dead: set[int] = set()
         self._stopped = False
@@ -189,6 +200,9 @@ class SwarmLauncher:
         if self._stopped:
             return
         self._stopped = True
+        if self.stopped_leader is not None and self.stopped_leader["resumed_s"] is None:
+            # a stopped process cannot act on SIGTERM: let it run again first
+            self.agents[self.stopped_leader["agent"]].signal(signal.SIGCONT)
         live = [c for c in self.agents.values() if c.alive()]
         for child in live:
             child.signal(signal.SIGTERM)
@@ -252,13 +266,13 @@ class SwarmLauncher:
         )
         return Child(name, popen)
 
-    def _spawn_router(self) -> Child:
+    def _spawn_router(self, name: str = "router") -> Child:
         from transport.router import READY_PREFIX
 
         argv = ["router", "--listen", self.endpoint, "--agents", str(self.opts.n_agents)]
         if self.opts.tls_dir is not None:
             argv += ["--tls", self.opts.tls_dir]
-        child = self._popen("router", [*argv, *self.opts.router_args])
+        child = self._popen(name, [*argv, *self.opts.router_args])
         line = read_line(child, 20.0)
         if not line.startswith(READY_PREFIX):
             child.signal(signal.SIGKILL)
@@ -304,6 +318,7 @@ class SwarmLauncher:
                 break
             if o.kill_leader_at_s is not None and self.killed is None and now >= o.kill_leader_at_s:
                 self._kill_leader(now)
+            self._chaos(now)
             for i, child in self.agents.items():
                 if i not in self.dead and not child.alive():
                     self.dead.add(i)
@@ -333,6 +348,73 @@ class SwarmLauncher:
         if leaders:
             return -max(leaders)[1]
         return min(i for i in self.agents if i not in self.dead)
+
+    def _chaos(self, now_s: float) -> None:
+        """The scheduled faults: a frozen leader, a router outage (each logged as an event)."""
+        o = self.opts
+        if o.stop_leader_s is not None:
+            t_stop, t_cont = o.stop_leader_s
+            if self.stopped_leader is None and now_s >= t_stop:
+                victim = self.current_leader()
+                self.agents[victim].signal(signal.SIGSTOP)
+                self.stopped_leader = {"agent": victim, "t_s": now_s, "resumed_s": None}
+                self._event(now_s, "sigstop", agent=victim)
+            elif (
+                self.stopped_leader is not None
+                and self.stopped_leader["resumed_s"] is None
+                and now_s >= t_cont
+            ):
+                victim = self.stopped_leader["agent"]
+                self.agents[victim].signal(signal.SIGCONT)
+                self.stopped_leader["resumed_s"] = now_s
+                self._event(now_s, "sigcont", agent=victim)
+        if o.router_outage_s is not None and self.router is not None:
+            t_down, t_up = o.router_outage_s
+            if self.router_down is None and now_s >= t_down:
+                self.router.signal(signal.SIGKILL)
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    self.router.popen.wait(timeout=5.0)
+                self.router_down = {"t_s": now_s, "up_s": None}
+                self._event(now_s, "router_killed", pid=self.router.pid)
+            elif (
+                self.router_down is not None and self.router_down["up_s"] is None and now_s >= t_up
+            ):
+                self.router.close_pipes()
+                self.router = self._spawn_router(name="router-restarted")
+                self.router_down["up_s"] = self.mission_now_s()
+                self._event(self.router_down["up_s"], "router_restarted", pid=self.router.pid)
+
+        if o.restart_follower_s is not None:
+            self._chaos_follower(now_s, *o.restart_follower_s)
+
+    def _chaos_follower(self, now_s: float, t_kill: float, t_start: float) -> None:
+        if self.restarted is None and now_s >= t_kill:
+            leader = self.current_leader()
+            live = [i for i in self.agents if i not in self.dead and i != leader]
+            if not live:
+                return
+            victim = max(live)
+            self.agents[victim].signal(signal.SIGKILL)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.agents[victim].popen.wait(timeout=5.0)
+            self.dead.add(victim)
+            self.restarted = {"agent": victim, "killed_s": now_s, "started_s": None}
+            self._event(now_s, "follower_killed", agent=victim)
+        elif (
+            self.restarted is not None and self.restarted["started_s"] is None and now_s >= t_start
+        ):
+            victim = self.restarted["agent"]
+            self.agents[victim].close_pipes()
+            # the epoch on the command line: the agent starts at the current mission time
+            argv = agent_argv(self.opts, victim, self.swarm, self.endpoint)
+            argv[argv.index("--epoch") + 1] = repr(self.epoch_unix_s)
+            self.agents[victim] = self._popen(f"agent{victim}-restarted", argv)
+            self.dead.discard(victim)
+            self.restarted["started_s"] = now_s
+            self._event(now_s, "follower_restarted", agent=victim, pid=self.agents[victim].pid)
+
+    def _event(self, now_s: float, kind: str, **fields) -> None:
+        self.event_log.write({"t_s": round(now_s, 3), "kind": kind, **fields})
 
     def _kill_leader(self, now_s: float) -> None:
         victim = self.current_leader()
