@@ -23,7 +23,14 @@ from ground.cli import add_output_options, output_argv
 from sim.options import check_scenario
 from sim.scenarios import ScenarioError
 from swarm.console import Interrupts, StatusPrinter, print_summary
-from swarm.options import add_mission_options, check_out_dir, link_text, mission_fields
+from swarm.options import (
+    add_mission_options,
+    check_out_dir,
+    check_tls,
+    link_text,
+    mission_fields,
+    time_window,
+)
 from transport.options import (
     OptionError,
     add_key_file_option,
@@ -79,14 +86,14 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--stop-leader",
-        type=_time_window,
+        type=time_window,
         default=None,
         metavar="A,B",
         help="chaos: SIGSTOP the current leader at mission time A, SIGCONT it at B (s)",
     )
     p.add_argument(
         "--router-outage",
-        type=_time_window,
+        type=time_window,
         default=None,
         metavar="A,B",
         help="chaos: SIGKILL the router at mission time A and start it again at B (s); the "
@@ -189,7 +196,7 @@ def _swarm(args) -> int:
         link = link_text(args)
         check_scenario(args.scenario)
         key = key_from_args(args)
-        _check_tls(args)
+        check_tls(args)
         if args.out is not None:
             check_out_dir(args.out)
         _check_ground_flags(args)
@@ -198,37 +205,6 @@ def _swarm(args) -> int:
     interrupted = Interrupts()
     with interrupted:
         return _swarm_run(args, link, key, interrupted)
-
-
-def _time_window(text: str) -> tuple[float, float]:
-    """An argparse type: ``A,B`` mission times with 0 <= A < B."""
-    import argparse
-
-    try:
-        a, b = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"want A,B in seconds, got {text!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b) and 0 <= a < b):
-        raise argparse.ArgumentTypeError(f"want 0 <= A < B, got {text!r}")
-    return (a, b)
-
-
-def _check_tls(args) -> None:
-    """``swarm --tls DIR``: the directory has a certificate for every agent, the ground bridge,
-    the router and the launcher's recorder."""
-    from transport.pki import GROUND, RECORDER, ROUTER
-
-    if args.tls is None:
-        return
-    if args.inproc:
-        raise OptionError("--tls secures Zenoh links; --inproc has none: drop one of them")
-    for name in (ROUTER, RECORDER, GROUND):
-        _ident, manifest = tls_from_args(args, name)
-    if args.agents > manifest["agents"]:
-        raise OptionError(
-            f"--agents {args.agents}: the keys in --tls {args.tls} are for "
-            f"{manifest['agents']} agents (emberline keys init --agents N)"
-        )
 
 
 def _check_ground_flags(args) -> None:

@@ -17,15 +17,17 @@ from pathlib import Path
 
 from sim.options import add_scenario_option
 from swarm import limits
-from transport.options import OptionError
+from transport.options import OptionError, tls_from_args
 
 __all__ = [
     "add_mission_options",
     "check_out_dir",
+    "check_tls",
     "link_text",
     "mission_fields",
     "probability",
     "rate_hz",
+    "time_window",
 ]
 
 
@@ -150,3 +152,32 @@ def check_out_dir(path: str) -> None:
         raise OptionError(f"--out {path}: cannot create it ({exc.strerror or exc})") from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise OptionError(f"--out {path}: the directory is not writable")
+
+
+def time_window(text: str) -> tuple[float, float]:
+    """An argparse type: ``A,B`` mission times with 0 <= A < B."""
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"want A,B in seconds, got {text!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and 0 <= a < b):
+        raise argparse.ArgumentTypeError(f"want 0 <= A < B, got {text!r}")
+    return (a, b)
+
+
+def check_tls(args) -> None:
+    """``swarm --tls DIR``: the directory has a certificate for every agent, the ground bridge,
+    the router and the launcher's recorder."""
+    from transport.pki import GROUND, RECORDER, ROUTER
+
+    if args.tls is None:
+        return
+    if args.inproc:
+        raise OptionError("--tls secures Zenoh links; --inproc has none: drop one of them")
+    for name in (ROUTER, RECORDER, GROUND):
+        _ident, manifest = tls_from_args(args, name)
+    if args.agents > manifest["agents"]:
+        raise OptionError(
+            f"--agents {args.agents}: the keys in --tls {args.tls} are for "
+            f"{manifest['agents']} agents (emberline keys init --agents N)"
+        )
