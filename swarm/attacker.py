@@ -63,14 +63,18 @@ def run(args) -> dict:
         subscriptions=("guidance", "state/*"),
         liveliness=False,
     )
-    bus = ZenohBus(
-        args.as_id,
-        args.swarm,
-        connect=args.connect,
-        mode="client",
-        subscriptions=(),
-        liveliness=False,
-    )
+    try:
+        bus = ZenohBus(
+            args.as_id,
+            args.swarm,
+            connect=args.connect,
+            mode="client",
+            subscriptions=(),
+            liveliness=False,
+        )
+    except BaseException:
+        ear.close()
+        raise
     heard: dict[str, list[bytes]] = {}
     try:
         deadline = time.monotonic() + args.listen_s
@@ -137,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--flood-hz", type=float, default=5000.0, help="flood rate, frames/s (5000)")
     p.add_argument("--flood-s", type=float, default=2.0, help="flood length, s (2)")
     args = p.parse_args(argv)
+    if args.flood_hz <= 0 or args.count < 1 or args.gap_s < 0 or args.flood_s < 0:
+        p.error("--flood-hz and --count must be positive, --gap-s and --flood-s not negative")
     print(json.dumps(run(args)), flush=True)
     return 0
 

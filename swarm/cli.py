@@ -369,6 +369,11 @@ def _agent(args) -> int:
 
         tls, manifest = tls_from_args(args, agent_name(args.id))
         swarm = tls_swarm(args, manifest, "emberline")
+        if manifest is not None and args.agents > manifest["agents"]:
+            raise OptionError(
+                f"--agents {args.agents}: the keys in --tls {args.tls} are for "
+                f"{manifest['agents']} agents"
+            )
         if tls is not None and args.mode == "peer":
             raise OptionError(
                 "--tls runs agents as clients of routers, which enforce the access rules "

@@ -277,7 +277,7 @@ class SwarmLauncher:
         if not line.startswith(READY_PREFIX):
             child.signal(signal.SIGKILL)
             raise LaunchError(
-                f"the router on {self.endpoint} did not start (see {self.out_dir}/logs/router.log)"
+                f"the router on {self.endpoint} did not start (see {self.out_dir}/logs/{name}.log)"
             )
         return child
 

@@ -181,3 +181,7 @@ def check_tls(args) -> None:
             f"--agents {args.agents}: the keys in --tls {args.tls} are for "
             f"{manifest['agents']} agents (emberline keys init --agents N)"
         )
+    from transport.pki import agent_name
+
+    for k in range(args.agents):
+        tls_from_args(args, agent_name(k))

@@ -128,6 +128,14 @@ def _router(args) -> int:
         tls, manifest = tls_from_args(args, ROUTER)
     except OptionError as exc:
         return error("router", str(exc))
+    if args.no_truth and manifest is None:
+        return error("router", "--no-truth is an access rule: it needs --tls DIR")
+    if manifest is not None and args.agents not in (None, manifest["agents"]):
+        return error(
+            "router",
+            f"--agents {args.agents}: the keys in --tls {args.tls} are for "
+            f"{manifest['agents']} agents",
+        )
     acl = None
     if manifest is not None:
         acl = access_control(manifest["swarm"], manifest["agents"], truth=not args.no_truth)

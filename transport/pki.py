@@ -15,13 +15,15 @@ A key directory holds, every file mode ``0600`` in a ``0700`` directory:
 ``swarm.json``          what was issued: swarm name, team size, hosts
 =====================  ===================================================================
 
-Certificates serve both ends of a TLS link (server and client authentication), so a router's
-certificate also authenticates it to the routers it joins. The access-control rules key on the
-common name (``transport.acl``).
+Only the router certificate can serve a TLS link (server authentication, with the routers'
+names); it also authenticates a router to the routers it joins. The others authenticate
+clients only, so an agent's or the bridge's key cannot pose as a router. The access-control
+rules key on the common name (``transport.acl``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import ipaddress
 import json
@@ -57,10 +59,20 @@ def agent_name(agent_id: int) -> str:
 
 
 def _write_private(path: Path, data: bytes) -> None:
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "wb") as f:
-        f.write(data)
-    os.chmod(path, 0o600)
+    """Write ``data`` to ``path`` mode 0600 from the first byte: a fresh file beside it (never
+    through a symlink), then renamed over ``path``."""
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def _san(hosts: Sequence[str]):
@@ -101,7 +113,16 @@ def init_keys(
 
     if not 1 <= int(n_agents) <= 255:
         raise KeysError(f"--agents must be in 1..255, got {n_agents}")
+    if not 1 <= int(valid_days) <= 3650:
+        raise KeysError(f"--days must be in 1..3650, got {valid_days}")
+    for h in hosts:
+        if not h or not all(c.isascii() and (c.isalnum() or c in ".-:") for c in h):
+            raise KeysError(
+                f"--host {h!r}: want a host name (ASCII letters, digits, '.', '-') or an IP address"
+            )
     root = Path(directory)
+    if root.exists() and not root.is_dir():
+        raise KeysError(f"{root} is a file, not a key directory")
     names = [ROUTER, GROUND, RECORDER, *(agent_name(k) for k in range(n_agents))]
     planned = [root / f for f in ("ca.pem", "ca.key", HMAC_FILE, MANIFEST)]
     planned += [root / f"{n}.{ext}" for n in names for ext in ("pem", "key")]
@@ -111,8 +132,17 @@ def init_keys(
             f"{root} already holds keys ({existing[0].name} and {len(existing) - 1} more); "
             "pass --force to replace them"
         )
-    root.mkdir(parents=True, exist_ok=True)
-    os.chmod(root, 0o700)
+    try:
+        if root.is_dir():
+            if root.stat().st_mode & 0o077:
+                raise KeysError(
+                    f"{root} is open to other users (mode {root.stat().st_mode & 0o777:o}): "
+                    "chmod 700 it, or name a new directory"
+                )
+        else:
+            root.mkdir(mode=0o700, parents=True)
+    except OSError as exc:
+        raise KeysError(f"cannot create {root}: {exc.strerror}") from None
     now = dt.datetime.now(dt.UTC)
     start, end = now - dt.timedelta(minutes=5), now + dt.timedelta(days=valid_days)
 
@@ -170,7 +200,7 @@ def init_keys(
     san = _san(hosts)
     for cn in names:
         key = ec.generate_private_key(ec.SECP256R1())
-        cert = (
+        builder = (
             x509.CertificateBuilder()
             .subject_name(name(cn))
             .issuer_name(ca_name)
@@ -179,17 +209,19 @@ def init_keys(
             .not_valid_before(start)
             .not_valid_after(end)
             .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
-            .add_extension(san, critical=False)
-            .add_extension(
-                x509.ExtendedKeyUsage(
-                    [ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]
-                ),
-                critical=False,
-            )
             .add_extension(
                 x509.AuthorityKeyIdentifier.from_issuer_public_key(ca_key.public_key()), False
             )
-            .sign(ca_key, hashes.SHA256())
+        )
+        if cn == ROUTER:
+            # only a router serves: its names, and both usages (it also joins other routers)
+            usages = [ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]
+            builder = builder.add_extension(san, critical=False)
+        else:
+            # a client only: no name to serve under, so it cannot pose as a router
+            usages = [ExtendedKeyUsageOID.CLIENT_AUTH]
+        cert = builder.add_extension(x509.ExtendedKeyUsage(usages), critical=False).sign(
+            ca_key, hashes.SHA256()
         )
         out(root / f"{cn}.pem", cert.public_bytes(serialization.Encoding.PEM))
         out(root / f"{cn}.key", pem_key(key))

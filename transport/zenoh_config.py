@@ -153,14 +153,21 @@ def radio_rate_limits(n_agents: int | None = None) -> list[dict]:
 
     Zenoh keeps one budget per rule and per link: a flood on one link (an intruder's, or a
     runaway process) is cut to the cap there, and the other links keep theirs. A rule's budget
-    is shared by every key it matches, so beacons get one rule per agent id (``n_agents``
-    known), or none (a router that does not know the team leaves beacons unlimited). The gate
-    keeps a minimum interval: of two frames closer than 1/cap on one link the second is dropped.
+    is shared by every key it matches, so each agent id's beacons get their own rule
+    (``n_agents`` known), and one rule over every ``state/*`` key caps the whole at
+    ``n_agents`` (else 32) times the per-agent cap (beacons under ids outside the team). The
+    gate keeps a minimum interval: of two frames closer than 1/cap on one link the second is
+    dropped. Limits: a link between routers carries a whole site, so its guidance budget is
+    shared by everything that site lets through.
     """
+    team = int(n_agents or 0)
     rules = [{"key_expr": f"{KEY_ROOT}/*/guidance", "freq": GUIDANCE_CAP_HZ}]
-    for k in range(int(n_agents or 0)):
+    for k in range(team):
         rules.append({"key_expr": f"{KEY_ROOT}/*/state/{k}", "freq": BEACON_CAP_HZ})
-    return [{"id": "radio-caps", "flows": ["ingress"], "messages": ["put"], "rules": rules}]
+    rules.append({"key_expr": f"{KEY_ROOT}/*/state/*", "freq": BEACON_CAP_HZ * (team or 32)})
+    return [
+        {"id": "radio-caps", "flows": ["ingress"], "messages": ["put", "delete"], "rules": rules}
+    ]
 
 
 def publisher_qos(zenoh: Any, key: str, delivery: str) -> dict[str, Any]:

@@ -32,17 +32,19 @@ def attacked(tmp_path_factory):
             key_file=str(key_file),
         )
     )
-    launcher.start()
-    argv = ["--connect", launcher.endpoint, "--swarm", launcher.swarm, "--as", "0"]
-    argv += ["--listen-s", "2.5", "--flood-s", "2"]
-    attacker = subprocess.Popen(
-        [sys.executable, "-m", "swarm.attacker", *argv], stdout=subprocess.PIPE, text=True
-    )
+    attacker = None
     try:
+        launcher.start()
+        argv = ["--connect", launcher.endpoint, "--swarm", launcher.swarm, "--as", "0"]
+        argv += ["--listen-s", "2.5", "--flood-s", "2"]
+        attacker = subprocess.Popen(
+            [sys.executable, "-m", "swarm.attacker", *argv], stdout=subprocess.PIPE, text=True
+        )
         summary = launcher.run()
         report_line, _ = attacker.communicate(timeout=30)
     finally:
-        if attacker.poll() is None:
+        launcher.stop()
+        if attacker is not None and attacker.poll() is None:
             attacker.kill()
     return launcher, summary, json.loads(report_line.strip().splitlines()[-1])
 

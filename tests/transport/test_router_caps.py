@@ -19,15 +19,19 @@ zenoh = pytest.importorskip("zenoh")
 
 def test_the_caps_cover_guidance_and_each_agents_beacons():
     (entry,) = radio_rate_limits(3)
-    assert entry["flows"] == ["ingress"] and entry["messages"] == ["put"]
-    keys = [r["key_expr"] for r in entry["rules"]]
+    assert entry["flows"] == ["ingress"] and entry["messages"] == ["put", "delete"]
+    keys = [(r["key_expr"], r["freq"]) for r in entry["rules"]]
     assert keys == [
-        "emberline/*/guidance",
-        "emberline/*/state/0",
-        "emberline/*/state/1",
-        "emberline/*/state/2",
+        ("emberline/*/guidance", 40.0),
+        ("emberline/*/state/0", 100.0),
+        ("emberline/*/state/1", 100.0),
+        ("emberline/*/state/2", 100.0),
+        ("emberline/*/state/*", 300.0),
     ]
-    assert [r["key_expr"] for r in radio_rate_limits()[0]["rules"]] == ["emberline/*/guidance"]
+    assert [r["key_expr"] for r in radio_rate_limits()[0]["rules"]] == [
+        "emberline/*/guidance",
+        "emberline/*/state/*",
+    ]
 
 
 @pytest.fixture
@@ -69,13 +73,15 @@ def test_a_flooding_link_is_cut_to_the_cap_and_the_others_pass(router):
             got.update({b"bad": 0, b"good": 0})
         t0 = time.monotonic()
         sent_good = sent_bad = 0
+        next_good = t0
         while time.monotonic() - t0 < 2.0:
             bp.put(b"bad!")
             sent_bad += 1
-            if sent_bad % 40 == 0:  # ~10 Hz from the good link, under the cap
+            if time.monotonic() >= next_good:  # 10 Hz from the good link, under the cap
                 gp.put(b"good")
                 sent_good += 1
-            time.sleep(0.002)
+                next_good += 0.1
+            time.sleep(0.0005)
         span = time.monotonic() - t0
         time.sleep(0.5)
         sub.undeclare()

@@ -225,3 +225,44 @@ def test_two_sites_routers_joined_over_tls_carry_the_team_and_its_rules(keys, ro
             assert {payload for _k, payload in heard.samples} == {b"agent 1"}
     finally:
         _stop(proc)
+
+
+def test_only_the_router_certificate_can_serve(keys):
+    # an agent's key cannot pose as a router: its certificate names no host and is for
+    # client authentication only, so a teammate refuses the handshake
+    endpoint = free_tcp_endpoint()
+    fake = zenoh.open(zenoh_config(mode="router", listen=[endpoint], tls=identity(keys, "agent-1")))
+    try:
+        with pytest.raises(Exception, match=r"(?i)unable to connect|timeout"):
+            zenoh.open(_cfg(endpoint.replace("tcp/", "tls/"), identity(keys, "agent-2")))
+    finally:
+        fake.close()
+
+
+def test_router_refuses_options_the_keys_contradict(keys, capsys):
+    from emberline.cli import main
+
+    assert main(["router", "--listen", "tcp/127.0.0.1:1", "--tls", str(keys), "--agents", "5"]) == 2
+    assert "for 3 agents" in capsys.readouterr().err
+    assert main(["router", "--listen", "tcp/127.0.0.1:1", "--no-truth"]) == 2
+    assert "needs --tls" in capsys.readouterr().err
+
+
+def test_keys_init_refuses_bad_input_before_writing_anything(tmp_path):
+    for kwargs, match in (
+        ({"valid_days": 10**8}, "--days"),
+        ({"hosts": ["héllo"]}, "--host"),
+        ({"hosts": [""]}, "--host"),
+    ):
+        d = tmp_path / f"k{len(match)}{len(str(kwargs))}"
+        with pytest.raises(KeysError, match=match):
+            init_keys(d, 2, **kwargs)
+        assert not d.exists()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(KeysError, match="is a file"):
+        init_keys(tmp_path / "file", 2)
+    shared = tmp_path / "shared"
+    shared.mkdir(mode=0o755)
+    shared.chmod(0o755)
+    with pytest.raises(KeysError, match="open to other users"):
+        init_keys(shared, 2)
