@@ -152,9 +152,13 @@ def test_an_agent_publishes_only_its_own_beacon(keys, router):
         heard = _Heard(rec, P + "state/*", P + "truth/**")
 
         def speak():
+            # 10 ms apart: the router's rate cap over all state/* keys of a link (a minimum
+            # interval) would otherwise drop the second of two beacons
             a2.put(P + "state/1", b"forged beacon")  # another agent's key
             a2.put(P + "truth/1", b"forged truth")
+            time.sleep(0.01)
             a2.put(P + "state/2", b"own beacon")  # its own: the control
+            time.sleep(0.01)
 
         assert _until(lambda: P + "state/2" in heard.heard_keys(), each=speak)
         assert _until(
