@@ -12,6 +12,7 @@ BENCH_MODULES = (
     "bench.transport_bench",
     "bench.ground_bench",
     "bench.attack_bench",
+    "bench.chaos_bench",
 )
 
 

@@ -10,7 +10,7 @@ import signal
 import subprocess
 import time
 
-__all__ = ["Child", "agent_argv", "ground_argv", "read_line"]
+__all__ = ["Child", "agent_argv", "agent_clock_skew_s", "ground_argv", "read_line"]
 
 
 class Child:
@@ -55,6 +55,14 @@ def read_line(child: Child, timeout_s: float) -> str:
     return ""
 
 
+def agent_clock_skew_s(skew_s: float, agent_id: int) -> float:
+    """An agent's clock skew in a skewed mission: 0 for agent 0, +S for odd ids, -S for the
+    other even ids (neighbours then differ by S, two followers by up to 2 S)."""
+    if agent_id == 0 or not skew_s:
+        return 0.0
+    return skew_s if agent_id % 2 else -skew_s
+
+
 def agent_argv(o, agent_id: int, swarm: str, endpoint: str) -> list[str]:
     """The ``emberline agent`` arguments of one agent of a launcher's mission (``o`` is its
     ``SwarmOptions``); the agent reads the epoch from stdin."""
@@ -77,6 +85,9 @@ def agent_argv(o, agent_id: int, swarm: str, endpoint: str) -> list[str]:
         argv += ["--key-file", o.key_file]
     if o.tls_dir:
         argv += ["--tls", o.tls_dir]
+    skew = agent_clock_skew_s(o.clock_skew_s, agent_id)
+    if skew:
+        argv += ["--clock-skew-s", repr(skew)]
     warm = o.warm_perception
     if warm == "auto":
         warm = "all" if o.kill_leader_at_s is not None or o.n_agents <= 8 else "leader"

@@ -100,6 +100,14 @@ def register(subparsers) -> None:
         "agents reconnect by themselves",
     )
     p.add_argument(
+        "--clock-skew",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="chaos: odd agents' mission clocks run S seconds ahead of the leader's, even ones "
+        "(but agent 0) S seconds behind (default: 0)",
+    )
+    p.add_argument(
         "--inproc",
         action="store_true",
         help="run every agent in this process on simulated time (MemoryNetwork)",
@@ -168,6 +176,13 @@ def register(subparsers) -> None:
     )
     add_key_file_option(p)
     add_tls_option(p)
+    p.add_argument(
+        "--clock-skew-s",
+        type=float,
+        default=0.0,
+        help="chaos: run this agent's mission clock this many seconds ahead (negative: behind) "
+        "of the epoch; its truth records are stamped back on the true clock (default: 0)",
+    )
     p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
     p.set_defaults(func=_agent)
 
@@ -256,6 +271,7 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
             key_file=_key_file_path(args),
             tls_dir=None if args.tls is None else str(Path(args.tls).resolve()),
             stop_leader_s=args.stop_leader,
+            clock_skew_s=args.clock_skew,
             router_outage_s=args.router_outage,
             ground_argv=tuple(output_argv(args)) if args.ground else None,
         )
@@ -396,6 +412,7 @@ def _agent(args) -> int:
         warm_perception=args.warm_perception,
         key=key,
         tls=tls,
+        clock_skew_s=args.clock_skew_s,
     )
     try:
         return run_agent(opts)

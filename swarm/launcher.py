@@ -72,6 +72,8 @@ class SwarmOptions:
     #: Chaos: SIGKILL a follower (the highest id that does not lead) at the first mission
     #: time, start it again at the second (it joins mid-mission at that mission time).
     restart_follower_s: tuple[float, float] | None = None
+    #: Chaos: clock skew, s: agent 0 on the true clock, odd ids this far ahead, even ids behind.
+    clock_skew_s: float = 0.0
     link: str | None = None
     beacon_hz: float = 5.0
     guidance_hz: float = 2.0

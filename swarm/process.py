@@ -67,6 +67,10 @@ class AgentProcessOptions:
     key: bytes | None = None
     #: Mutual TLS identity (``transport.tls.TlsIdentity``; None: plain TCP).
     tls: object | None = None
+    #: Chaos: this agent's mission clock runs this far ahead of the true one, s (negative:
+    #: behind). Everything it decides and stamps uses it; its truth records' ``t_s`` and its
+    #: events are put back on the true clock, so the evaluation compares like with like.
+    clock_skew_s: float = 0.0
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
     def agent_config(self):
@@ -239,7 +243,8 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
             return 0 if stop.flag.is_set() else 1
     else:
         epoch = opts.epoch_unix_s
-        runtime = _runtime_for(opts, max(0.0, mission_now_s(epoch)))
+        runtime = _runtime_for(opts, max(0.0, mission_now_s(epoch) + opts.clock_skew_s))
+    epoch -= opts.clock_skew_s  # a clock ahead reads a later mission time
     # Wait for the mission to start (bounded by the epoch itself, interruptible).
     while not stop.flag.is_set() and mission_now_s(epoch) < 0:
         bus.wait(min(0.2, -mission_now_s(epoch)))
@@ -281,10 +286,24 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
 
 
 def _publish(bus, opts: AgentProcessOptions, out) -> None:
+    skew = opts.clock_skew_s
     for key, payload in out.publish:
+        if skew and key == f"truth/{opts.agent_id}":
+            payload = _on_true_clock(payload, skew)
         bus.publish(key, payload)
     if out.events:
-        bus.publish(f"truth/{opts.agent_id}/events", _json(out.events))
+        events = out.events
+        if skew:
+            events = [{**e, "t_s": round(e["t_s"] - skew, 3)} if "t_s" in e else e for e in events]
+        bus.publish(f"truth/{opts.agent_id}/events", _json(events))
+
+
+def _on_true_clock(record: bytes, skew_s: float) -> bytes:
+    """A truth record stamped on a skewed clock, stamped on the true one (its ``t_s`` only:
+    what the agent perceived, such as the guidance it received and when, stays as it was)."""
+    rec = json.loads(record)
+    rec["t_s"] = round(rec["t_s"] - skew_s, 4)
+    return _json(rec)
 
 
 def _bus_report(opts: AgentProcessOptions, bus, now_s: float) -> dict:
