@@ -24,12 +24,12 @@ from sim.options import check_scenario
 from sim.scenarios import ScenarioError
 from swarm.console import Interrupts, StatusPrinter, print_summary
 from swarm.options import (
+    add_chaos_options,
     add_mission_options,
     check_out_dir,
     check_tls,
     link_text,
     mission_fields,
-    time_window,
 )
 from transport.options import (
     OptionError,
@@ -84,29 +84,7 @@ def register(subparsers) -> None:
         default=None,
         help="SIGKILL the current leader at this mission time, s",
     )
-    p.add_argument(
-        "--stop-leader",
-        type=time_window,
-        default=None,
-        metavar="A,B",
-        help="chaos: SIGSTOP the current leader at mission time A, SIGCONT it at B (s)",
-    )
-    p.add_argument(
-        "--router-outage",
-        type=time_window,
-        default=None,
-        metavar="A,B",
-        help="chaos: SIGKILL the router at mission time A and start it again at B (s); the "
-        "agents reconnect by themselves",
-    )
-    p.add_argument(
-        "--clock-skew",
-        type=float,
-        default=0.0,
-        metavar="S",
-        help="chaos: odd agents' mission clocks run S seconds ahead of the leader's, even ones "
-        "(but agent 0) S seconds behind (default: 0)",
-    )
+    add_chaos_options(p)
     p.add_argument(
         "--inproc",
         action="store_true",

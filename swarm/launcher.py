@@ -32,6 +32,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from swarm import chaos
 from swarm.children import Child, agent_argv, ground_argv, read_line
 from swarm.firemap_figures import observer_for
 from swarm.records import (
@@ -320,7 +321,7 @@ class SwarmLauncher:
                 break
             if o.kill_leader_at_s is not None and self.killed is None and now >= o.kill_leader_at_s:
                 self._kill_leader(now)
-            self._chaos(now)
+            chaos.apply(self, now)
             for i, child in self.agents.items():
                 if i not in self.dead and not child.alive():
                     self.dead.add(i)
@@ -351,71 +352,8 @@ class SwarmLauncher:
             return -max(leaders)[1]
         return min(i for i in self.agents if i not in self.dead)
 
-    def _chaos(self, now_s: float) -> None:
-        """The scheduled faults: a frozen leader, a router outage (each logged as an event)."""
-        o = self.opts
-        if o.stop_leader_s is not None:
-            t_stop, t_cont = o.stop_leader_s
-            if self.stopped_leader is None and now_s >= t_stop:
-                victim = self.current_leader()
-                self.agents[victim].signal(signal.SIGSTOP)
-                self.stopped_leader = {"agent": victim, "t_s": now_s, "resumed_s": None}
-                self._event(now_s, "sigstop", agent=victim)
-            elif (
-                self.stopped_leader is not None
-                and self.stopped_leader["resumed_s"] is None
-                and now_s >= t_cont
-            ):
-                victim = self.stopped_leader["agent"]
-                self.agents[victim].signal(signal.SIGCONT)
-                self.stopped_leader["resumed_s"] = now_s
-                self._event(now_s, "sigcont", agent=victim)
-        if o.router_outage_s is not None and self.router is not None:
-            t_down, t_up = o.router_outage_s
-            if self.router_down is None and now_s >= t_down:
-                self.router.signal(signal.SIGKILL)
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    self.router.popen.wait(timeout=5.0)
-                self.router_down = {"t_s": now_s, "up_s": None}
-                self._event(now_s, "router_killed", pid=self.router.pid)
-            elif (
-                self.router_down is not None and self.router_down["up_s"] is None and now_s >= t_up
-            ):
-                self.router.close_pipes()
-                self.router = self._spawn_router(name="router-restarted")
-                self.router_down["up_s"] = self.mission_now_s()
-                self._event(self.router_down["up_s"], "router_restarted", pid=self.router.pid)
-
-        if o.restart_follower_s is not None:
-            self._chaos_follower(now_s, *o.restart_follower_s)
-
-    def _chaos_follower(self, now_s: float, t_kill: float, t_start: float) -> None:
-        if self.restarted is None and now_s >= t_kill:
-            leader = self.current_leader()
-            live = [i for i in self.agents if i not in self.dead and i != leader]
-            if not live:
-                return
-            victim = max(live)
-            self.agents[victim].signal(signal.SIGKILL)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                self.agents[victim].popen.wait(timeout=5.0)
-            self.dead.add(victim)
-            self.restarted = {"agent": victim, "killed_s": now_s, "started_s": None}
-            self._event(now_s, "follower_killed", agent=victim)
-        elif (
-            self.restarted is not None and self.restarted["started_s"] is None and now_s >= t_start
-        ):
-            victim = self.restarted["agent"]
-            self.agents[victim].close_pipes()
-            # the epoch on the command line: the agent starts at the current mission time
-            argv = agent_argv(self.opts, victim, self.swarm, self.endpoint)
-            argv[argv.index("--epoch") + 1] = repr(self.epoch_unix_s)
-            self.agents[victim] = self._popen(f"agent{victim}-restarted", argv)
-            self.dead.discard(victim)
-            self.restarted["started_s"] = now_s
-            self._event(now_s, "follower_restarted", agent=victim, pid=self.agents[victim].pid)
-
-    def _event(self, now_s: float, kind: str, **fields) -> None:
+    def log_event(self, now_s: float, kind: str, **fields) -> None:
+        """Write one event (``t_s``, ``kind``, fields) to events.jsonl."""
         self.event_log.write({"t_s": round(now_s, 3), "kind": kind, **fields})
 
     def _kill_leader(self, now_s: float) -> None:

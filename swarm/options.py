@@ -20,6 +20,7 @@ from swarm import limits
 from transport.options import OptionError, tls_from_args
 
 __all__ = [
+    "add_chaos_options",
     "add_mission_options",
     "check_out_dir",
     "check_tls",
@@ -185,3 +186,30 @@ def check_tls(args) -> None:
 
     for k in range(args.agents):
         tls_from_args(args, agent_name(k))
+
+
+def add_chaos_options(p: argparse.ArgumentParser) -> None:
+    """``emberline swarm``'s scheduled faults (``swarm.chaos``)."""
+    p.add_argument(
+        "--stop-leader",
+        type=time_window,
+        default=None,
+        metavar="A,B",
+        help="chaos: SIGSTOP the current leader at mission time A, SIGCONT it at B (s)",
+    )
+    p.add_argument(
+        "--router-outage",
+        type=time_window,
+        default=None,
+        metavar="A,B",
+        help="chaos: SIGKILL the router at mission time A and start it again at B (s); the "
+        "agents reconnect by themselves",
+    )
+    p.add_argument(
+        "--clock-skew",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="chaos: odd agents' mission clocks run S seconds ahead of the leader's, even ones "
+        "(but agent 0) S seconds behind (default: 0)",
+    )
