@@ -13,6 +13,7 @@ BENCH_MODULES = (
     "bench.ground_bench",
     "bench.attack_bench",
     "bench.chaos_bench",
+    "bench.hosts_bench",
 )
 
 

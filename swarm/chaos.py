@@ -60,6 +60,24 @@ def apply(launcher, now_s: float) -> None:
 
     if o.restart_follower_s is not None:
         _restart_follower(launcher, now_s, *o.restart_follower_s)
+    if o.partition_s is not None and launcher.netns is not None:
+        _partition(launcher, now_s, *o.partition_s)
+
+
+def _partition(launcher, now_s: float, t_cut: float, t_heal: float) -> None:
+    host = launcher.placement.n_hosts
+    if launcher.partitioned is None and now_s >= t_cut:
+        launcher.netns.set_link(host, up=False)
+        launcher.partitioned = {"host": host, "t_s": now_s, "healed_s": None}
+        launcher.log_event(now_s, "partition", host=host)
+    elif (
+        launcher.partitioned is not None
+        and launcher.partitioned["healed_s"] is None
+        and now_s >= t_heal
+    ):
+        launcher.netns.set_link(host, up=True)
+        launcher.partitioned["healed_s"] = now_s
+        launcher.log_event(now_s, "partition_healed", host=host)
 
 
 def _restart_follower(launcher, now_s: float, t_kill: float, t_start: float) -> None:
@@ -83,9 +101,10 @@ def _restart_follower(launcher, now_s: float, t_kill: float, t_start: float) -> 
         victim = launcher.restarted["agent"]
         launcher.agents[victim].close_pipes()
         # the epoch on the command line: the agent starts at the current mission time
-        argv = agent_argv(launcher.opts, victim, launcher.swarm, launcher.endpoint)
+        host = launcher.agent_host(victim)
+        argv = agent_argv(launcher.opts, victim, launcher.swarm, launcher._endpoint_of(host))
         argv[argv.index("--epoch") + 1] = repr(launcher.epoch_unix_s)
-        launcher.agents[victim] = launcher._popen(f"agent{victim}-restarted", argv)
+        launcher.agents[victim] = launcher._popen(f"agent{victim}-restarted", argv, host=host)
         launcher.dead.discard(victim)
         launcher.restarted["started_s"] = now_s
         launcher.log_event(

@@ -26,6 +26,7 @@ from swarm.console import Interrupts, StatusPrinter, print_summary
 from swarm.options import (
     add_chaos_options,
     add_mission_options,
+    check_hosts,
     check_out_dir,
     check_tls,
     link_text,
@@ -178,9 +179,11 @@ def _swarm(args) -> int:
             )
         if args.kill_leader_at is not None and args.agents < 2:
             raise OptionError("--kill-leader-at needs at least 2 agents")
+        check_hosts(args)
         for flag, window in (
             ("--stop-leader", args.stop_leader),
             ("--router-outage", args.router_outage),
+            ("--partition", args.partition),
         ):
             if window is not None and args.inproc:
                 raise OptionError(f"{flag} acts on processes: drop --inproc")
@@ -249,6 +252,8 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
             key_file=_key_file_path(args),
             tls_dir=None if args.tls is None else str(Path(args.tls).resolve()),
             stop_leader_s=args.stop_leader,
+            hosts=args.hosts,
+            partition_s=args.partition,
             clock_skew_s=args.clock_skew,
             router_outage_s=args.router_outage,
             ground_argv=tuple(output_argv(args)) if args.ground else None,

@@ -75,6 +75,12 @@ class SwarmOptions:
     restart_follower_s: tuple[float, float] | None = None
     #: Chaos: clock skew, s: agent 0 on the true clock, odd ids this far ahead, even ids behind.
     clock_skew_s: float = 0.0
+    #: Spread the team over this many network-namespace "hosts" (``swarm.hosts``; root), a
+    #: router per host, joined router to router (None: one host).
+    hosts: int | None = None
+    #: Chaos, with ``hosts``: cut the last host off the others at the first mission time and
+    #: join it again at the second.
+    partition_s: tuple[float, float] | None = None
     link: str | None = None
     beacon_hz: float = 5.0
     guidance_hz: float = 2.0
@@ -127,6 +133,17 @@ class SwarmLauncher:
             self.endpoint = tls_endpoint(self.endpoint)
         self.out_dir = Path(options.out_dir or f"runs/swarm-{time.strftime('%Y%m%d-%H%M%S')}")
         self.router: Child | None = None
+        self.site_routers: list[Child] = []  # with hosts: the routers of hosts 2..n
+        self.netns = None
+        self.placement = None
+        self.partitioned: dict | None = None  # chaos: the cut-off host
+        if options.hosts:
+            from swarm.hosts import NetnsHosts, plan
+
+            self.placement = plan(options.hosts, options.n_agents)
+            self.netns = NetnsHosts(options.hosts)
+            # this process (the recorder) sits in the root namespace, on the bridge
+            self.endpoint = self.placement.router_endpoint(1)
         self.ground: Child | None = None
         self.agents: dict[int, Child] = {}
         self.bus = None
@@ -151,9 +168,19 @@ class SwarmLauncher:
     def start(self) -> None:
         """Start the router and the agents; return once mission time is about to start."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.router = self._spawn_router()
+        if self.netns is not None:
+            self.netns.__enter__()
+            self.router = self._spawn_router(host=1)
+            self.site_routers = [
+                self._spawn_router(name=f"router{h}", host=h)
+                for h in range(2, self.placement.n_hosts + 1)
+            ]
+        else:
+            self.router = self._spawn_router()
         if self.opts.ground_argv is not None:
-            self.ground = self._popen("ground", ground_argv(self.opts, self.swarm, self.endpoint))
+            host = None if self.placement is None else self.placement.ground_host
+            argv = ground_argv(self.opts, self.swarm, self._endpoint_of(host))
+            self.ground = self._popen("ground", argv, host=host)
         for i in range(self.opts.n_agents):
             self.agents[i] = self._spawn_agent(i)
         # Open our own session only now: nothing is forked after a Zenoh session exists here.
@@ -225,7 +252,7 @@ class SwarmLauncher:
             self._drain(0.05)
         if self.bus is not None:
             self.bus.close()
-        others = [c for c in (self.ground, self.router) if c is not None]
+        others = [c for c in (self.ground, *self.site_routers, self.router) if c is not None]
         for child in others:  # the bridge, then the router everyone talks through
             child.terminate(5.0)
         for child in [*self.agents.values(), *others]:
@@ -234,6 +261,8 @@ class SwarmLauncher:
             f.close()
         self.truth_log.close()
         self.event_log.close()
+        if self.netns is not None:
+            self.netns.close()
 
     def pids(self) -> dict[str, int]:
         out = {f"agent{i}": c.pid for i, c in self.agents.items()}
@@ -252,8 +281,13 @@ class SwarmLauncher:
         self._logs.append(f)
         return f
 
-    def _popen(self, name: str, argv: list[str]) -> Child:
+    def _endpoint_of(self, host: int | None) -> str:
+        return self.endpoint if host is None else self.placement.router_endpoint(host)
+
+    def _popen(self, name: str, argv: list[str], host: int | None = None) -> Child:
         cmd = [sys.executable, "-m", "emberline", *argv, "--parent-pid", str(os.getpid())]
+        if host is not None:
+            cmd = [*self.netns.exec_prefix(host), *cmd]
         env = dict(os.environ)
         # N processes share a few cores: per-process BLAS thread pools only oversubscribe them.
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -269,24 +303,32 @@ class SwarmLauncher:
         )
         return Child(name, popen)
 
-    def _spawn_router(self, name: str = "router") -> Child:
+    def _spawn_router(self, name: str = "router", host: int | None = None) -> Child:
         from transport.router import READY_PREFIX
 
-        argv = ["router", "--listen", self.endpoint, "--agents", str(self.opts.n_agents)]
+        endpoint = self._endpoint_of(host)
+        argv = ["router", "--listen", endpoint, "--agents", str(self.opts.n_agents)]
+        if host is not None:
+            for other in self.placement.router_connects(host):
+                argv += ["--connect", other]
         if self.opts.tls_dir is not None:
             argv += ["--tls", self.opts.tls_dir]
-        child = self._popen(name, [*argv, *self.opts.router_args])
+        child = self._popen(name, [*argv, *self.opts.router_args], host=host)
         line = read_line(child, 20.0)
         if not line.startswith(READY_PREFIX):
             child.signal(signal.SIGKILL)
             raise LaunchError(
-                f"the router on {self.endpoint} did not start (see {self.out_dir}/logs/{name}.log)"
+                f"the router on {endpoint} did not start (see {self.out_dir}/logs/{name}.log)"
             )
         return child
 
+    def agent_host(self, agent_id: int) -> int | None:
+        return None if self.placement is None else self.placement.agent_host[agent_id]
+
     def _spawn_agent(self, agent_id: int) -> Child:
-        argv = agent_argv(self.opts, agent_id, self.swarm, self.endpoint)
-        return self._popen(f"agent{agent_id}", argv)
+        host = self.agent_host(agent_id)
+        argv = agent_argv(self.opts, agent_id, self.swarm, self._endpoint_of(host))
+        return self._popen(f"agent{agent_id}", argv, host=host)
 
     def _await_ready(self) -> None:
         timeout_s = _READY_TIMEOUT_S + _READY_PER_AGENT_S * self.opts.n_agents

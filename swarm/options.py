@@ -22,6 +22,7 @@ from transport.options import OptionError, tls_from_args
 __all__ = [
     "add_chaos_options",
     "add_mission_options",
+    "check_hosts",
     "check_out_dir",
     "check_tls",
     "link_text",
@@ -213,3 +214,35 @@ def add_chaos_options(p: argparse.ArgumentParser) -> None:
         help="chaos: odd agents' mission clocks run S seconds ahead of the leader's, even ones "
         "(but agent 0) S seconds behind (default: 0)",
     )
+    p.add_argument(
+        "--hosts",
+        type=int,
+        default=None,
+        metavar="N",
+        help="spread the team over N network-namespace hosts on this machine, one router each, "
+        "joined router to router; the leader on host 1, the bridge on host N (needs root)",
+    )
+    p.add_argument(
+        "--partition",
+        type=time_window,
+        default=None,
+        metavar="A,B",
+        help="chaos, with --hosts: cut host N off the others at mission time A, join it at B",
+    )
+
+
+def check_hosts(args) -> None:
+    """``--hosts N`` and ``--partition``: at least 2 hosts, processes, root."""
+    if args.partition is not None and args.hosts is None:
+        raise OptionError("--partition cuts a host off: it needs --hosts N")
+    if args.hosts is None:
+        return
+    if args.hosts < 2:
+        raise OptionError(f"--hosts must be at least 2, got {args.hosts}")
+    if args.inproc:
+        raise OptionError("--hosts runs processes in network namespaces: drop --inproc")
+    from swarm.hosts import available
+
+    why = available()
+    if why is not None:
+        raise OptionError(f"--hosts: {why}")

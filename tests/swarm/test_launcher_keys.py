@@ -72,7 +72,7 @@ def test_swarm_passes_the_key_file_path_to_every_agent_process(key_file, tmp_pat
     assert main([*argv, "--key-file", str(key_file)]) == 0
     launcher = swarm.launcher.SwarmLauncher(seen[0])
     spawned = []
-    monkeypatch.setattr(launcher, "_popen", lambda name, argv: spawned.append(argv))
+    monkeypatch.setattr(launcher, "_popen", lambda name, argv, **kw: spawned.append(argv))
     launcher._spawn_agent(1)
     i = spawned[0].index("--key-file")
     assert spawned[0][i + 1] == str(key_file.resolve())

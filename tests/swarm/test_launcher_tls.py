@@ -92,7 +92,7 @@ def test_swarm_passes_the_directory_to_the_router_every_agent_and_the_bridge(
     launcher = swarm.launcher.SwarmLauncher(seen[0])
     assert launcher.swarm == "field1" and launcher.endpoint.startswith("tls/")
     spawned = []
-    monkeypatch.setattr(launcher, "_popen", lambda name, argv: spawned.append(argv))
+    monkeypatch.setattr(launcher, "_popen", lambda name, argv, **kw: spawned.append(argv))
     launcher._spawn_agent(1)
     from swarm.children import ground_argv
 

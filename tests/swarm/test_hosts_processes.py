@@ -1,0 +1,102 @@
+"""A team over three "hosts": Linux network namespaces on one bridge (``swarm.hosts``), a Zenoh
+router per host joined router to router, the leader, the followers and the ground bridge on
+different hosts. One mission: the last host is cut off for 6 s and joins again (one leader and
+one term after the heal, nothing crashed), then the leader is killed (a new one within 2.5 s,
+heard on every host). ``python -m bench.hosts_bench`` compares the figures with one host.
+Needs root (CI runs as root); elsewhere it skips."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import pytest
+
+from swarm.hosts import available
+
+pytestmark = [pytest.mark.slow]
+
+_WHY_NOT = available()
+if _WHY_NOT is not None:
+    pytest.skip(f"no network namespaces here: {_WHY_NOT}", allow_module_level=True)
+
+from swarm.launcher import SwarmLauncher, SwarmOptions  # noqa: E402
+
+CUT_S = (3.0, 9.0)
+KILL_AT_S = 13.0
+DURATION_S = 16.0
+SETTLE_S = 2.5
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hosts")
+    launcher = SwarmLauncher(
+        SwarmOptions(
+            n_agents=4,
+            scenario="calm",
+            out_dir=str(out),
+            duration_s=DURATION_S,
+            hosts=3,
+            partition_s=CUT_S,
+            kill_leader_at_s=KILL_AT_S,
+            ground_argv=("--geojson", str(out / "fire.geojson"), "--quiet"),
+        )
+    )
+    summary = launcher.run()
+    events = [json.loads(x) for x in (out / "events.jsonl").read_text().splitlines()]
+    return launcher, summary, events, out
+
+
+def _leaders_at(launcher, t_s):
+    latest = {}
+    for r in launcher.truth_records():
+        if t_s - 1.0 <= r["t_s"] <= t_s and r["t_s"] >= latest.get(r["id"], {}).get("t_s", -1):
+            latest[r["id"]] = r
+    return {i: r.get("term") for i, r in latest.items() if r.get("role") == "leader"}
+
+
+def test_the_team_runs_on_three_hosts_and_leaves_nothing_behind(mission):
+    launcher, summary, _events, out = mission
+    assert launcher.placement.agent_host == (1, 2, 3, 1)
+    assert launcher.placement.ground_host == 3
+    assert summary["messages"]["received"] > 0 and summary["messages"]["malformed"] == 0
+    assert (out / "fire.geojson").exists()  # the bridge on host 3 heard the team
+    left = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    assert launcher.netns.tag not in left
+
+
+def test_a_healed_partition_leaves_one_leader_and_one_term(mission):
+    launcher, _summary, events, _out = mission
+    kinds = [e["kind"] for e in events]
+    assert "partition" in kinds and "partition_healed" in kinds
+    assert not any(e["kind"] == "exited" for e in events)  # nothing crashed
+    t = CUT_S[1] + SETTLE_S
+    while t < KILL_AT_S:
+        leaders = _leaders_at(launcher, t)
+        assert len(leaders) == 1, (t, leaders)
+        t += 0.25
+    terms = {
+        r["term"]
+        for r in launcher.truth_records()
+        if CUT_S[1] + SETTLE_S <= r["t_s"] < KILL_AT_S and "term" in r
+    }
+    assert len(terms) == 1, terms
+
+
+def test_a_killed_leader_is_replaced_within_2_5_s_and_heard_on_every_host(mission):
+    launcher, summary, _events, _out = mission
+    late = [h for h in summary["handovers"] if h["t_s"] >= KILL_AT_S - 0.1]
+    assert late and late[0]["gap_s"] <= 2.5, summary["handovers"]
+    new = late[0]["new"]
+    for i in range(4):
+        if i in (new, launcher.killed["agent"]):
+            continue
+        heard = [
+            g
+            for r in launcher.truth_records()
+            if r["id"] == i
+            for g in r.get("guidance_rx", [])
+            if g[0] > late[0]["t_s"] and g[2] == new
+        ]
+        assert heard, f"agent {i} on host {launcher.placement.agent_host[i]} never heard {new}"
