@@ -17,9 +17,9 @@ from swarm.launcher import SwarmLauncher, SwarmOptions
 pytestmark = pytest.mark.slow
 
 STOP_S = (3.0, 8.0)
-OUTAGE_S = (11.0, 13.0)
-RESTART_S = (17.0, 18.0)
-DURATION_S = 24.0
+OUTAGE_S = (10.0, 12.0)
+RESTART_S = (15.5, 16.5)
+DURATION_S = 20.0
 SETTLE_S = 2.5
 
 

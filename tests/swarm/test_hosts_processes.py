@@ -1,6 +1,6 @@
 """A team over three "hosts": Linux network namespaces on one bridge (``swarm.hosts``), a Zenoh
 router per host joined router to router, the leader, the followers and the ground bridge on
-different hosts. One mission: the last host is cut off for 6 s and joins again (one leader and
+different hosts. One mission: the last host is cut off for 5 s and joins again (one leader and
 one term after the heal, nothing crashed), then the leader is killed (a new one within 2.5 s,
 heard on every host). ``python -m bench.hosts_bench`` compares the figures with one host.
 Needs root (CI runs as root); elsewhere it skips."""
@@ -22,9 +22,9 @@ if _WHY_NOT is not None:
 
 from swarm.launcher import SwarmLauncher, SwarmOptions  # noqa: E402
 
-CUT_S = (3.0, 9.0)
-KILL_AT_S = 13.0
-DURATION_S = 16.0
+CUT_S = (3.0, 8.0)
+KILL_AT_S = 11.5
+DURATION_S = 14.0
 SETTLE_S = 2.5
 
 
