@@ -251,6 +251,7 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         bus.receive(0.0)  # nothing is due before t = 0; keep the queue short
     log(f"running (pid {os.getpid()})")
     held: list = []
+    outbox = _Outbox()  # events kept while no router carries them
     next_report_s = 0.0
     wake_s = 0.0
     while not stop.flag.is_set():
@@ -264,11 +265,12 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         held.extend(arrived)
         urgent = any(key in URGENT_KEYS for key, _, _ in arrived)
         if urgent or now >= wake_s:
-            _publish(bus, opts, runtime.step(now, held, bus.peer_events(), perceive=False))
+            out = runtime.step(now, held, bus.peer_events(), perceive=False)
+            _publish(bus, opts, out, outbox)
             held = []
             # The frame after the publish, at the time it actually starts.
             seen = runtime.perceive(mission_now_s(epoch))
-            _publish(bus, opts, seen)
+            _publish(bus, opts, seen, outbox)
             wake_s = seen.next_wake_s  # step's wake time predates the frame's scheduling
         if now >= next_report_s:
             next_report_s = now + _BUS_REPORT_PERIOD_S
@@ -277,6 +279,12 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         until = wake_s if due is None else min(wake_s, due)
         bus.wait(max(0.0, min(until - mission_now_s(epoch), 0.5)))
     now = mission_now_s(epoch)
+    if outbox.events:
+        routed = getattr(bus, "routed", None)
+        if routed is None or routed():
+            bus.publish(f"truth/{opts.agent_id}/events", _json(outbox.events))
+        else:
+            log(f"{len(outbox.events)} events never reached a router")
     final = _bus_report(opts, bus, now)
     final["counters"] = dict(getattr(runtime, "counters", {}))
     final["final"] = True
@@ -285,17 +293,49 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
     return 0
 
 
-def _publish(bus, opts: AgentProcessOptions, out) -> None:
+#: Events kept at most while no router carries them (the oldest go first beyond it).
+_UNSENT_EVENTS_MAX = 10000
+#: After a router comes back, wait this long before sending what was kept: the recorder's
+#: subscription has to reach us through the new router first, s.
+_REROUTE_GRACE_S = 1.0
+
+
+class _Outbox:
+    """The events not yet sent: the mission's record is kept while no router carries it."""
+
+    def __init__(self) -> None:
+        self.events: list = []
+        self.routed_since: float | None = 0.0  # monotonic time the route came (back)
+
+    def ready(self, bus) -> bool:
+        routed = getattr(bus, "routed", None)
+        if routed is None:
+            return True
+        if not routed():
+            self.routed_since = None
+            return False
+        if self.routed_since is None:
+            self.routed_since = time.monotonic()
+        return time.monotonic() - self.routed_since >= _REROUTE_GRACE_S or self.routed_since == 0.0
+
+
+def _publish(bus, opts: AgentProcessOptions, out, outbox: _Outbox) -> None:
     skew = opts.clock_skew_s
     for key, payload in out.publish:
         if skew and key == f"truth/{opts.agent_id}":
             payload = _on_true_clock(payload, skew)
         bus.publish(key, payload)
-    if out.events:
-        events = out.events
-        if skew:
-            events = [{**e, "t_s": round(e["t_s"] - skew, 3)} if "t_s" in e else e for e in events]
-        bus.publish(f"truth/{opts.agent_id}/events", _json(events))
+    events = out.events
+    if skew and events:
+        events = [{**e, "t_s": round(e["t_s"] - skew, 3)} if "t_s" in e else e for e in events]
+    if not events and not outbox.events:
+        return
+    outbox.events.extend(events)
+    if not outbox.ready(bus):
+        del outbox.events[:-_UNSENT_EVENTS_MAX]
+        return
+    bus.publish(f"truth/{opts.agent_id}/events", _json(outbox.events))
+    outbox.events.clear()
 
 
 def _on_true_clock(record: bytes, skew_s: float) -> bytes:

@@ -128,6 +128,7 @@ class ZenohBus(Bus):
         if delivery not in _DELIVERIES:
             raise ValueError(f"delivery must be one of {_DELIVERIES}, got {delivery!r}")
         self._delivery = delivery
+        self._mode = mode
         # publication counters of our keys, and the last counter seen per (sender, key)
         self._published_seq: dict[str, int] = {}
         self._last_seq: dict[tuple[int, str], int] = {}
@@ -294,6 +295,18 @@ class ZenohBus(Bus):
         """Earliest time a message held by an impaired link becomes due (None: nothing held)."""
         dues = [d for d in (link.next_due_s() for link in self._links.values()) if d is not None]
         return min(dues) if dues else None
+
+    def routed(self) -> bool:
+        """Whether what is published now can reach anyone: a client session has a router
+        (a peer session is taken as routed: it cannot tell)."""
+        if self._closed:
+            return False
+        if self._mode != "client":
+            return True
+        try:
+            return any(True for _ in self._session.info.routers_zid())
+        except Exception:  # a session closing under us
+            return False
 
     def peer_events(self) -> list[tuple[int, bool]]:
         """Liveliness changes since the last call: ``(peer_id, alive)``, own token excluded."""

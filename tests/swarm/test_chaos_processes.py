@@ -112,3 +112,16 @@ def test_a_restarted_follower_takes_its_slot_and_hears_the_leader(chaos):
     assert heard, "the restarted follower never heard the leader"
     assert after[-1]["slot"] == before[-1]["slot"]
     assert after[-1]["counters"].get("rejected_replay", 0) == 0
+
+
+def test_events_of_the_router_outage_reach_the_record_after_it(chaos):
+    # while the router is down each agent, alone, notices its peers gone and elects itself:
+    # those events are kept and sent once a router carries them again
+    _launcher, _summary, events = chaos
+    up_s = next(e["t_s"] for e in events if e["kind"] == "router_restarted")
+    during = [
+        e
+        for e in events
+        if e["kind"] in ("role", "peer_lost") and OUTAGE_S[0] < e["t_s"] < up_s and "agent" in e
+    ]
+    assert during, "no event of the outage reached events.jsonl"
