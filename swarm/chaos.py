@@ -19,69 +19,77 @@ from swarm.children import agent_argv
 __all__ = ["apply"]
 
 
+def _due(record: dict | None, window: tuple[float, float], now_s: float, end_key: str):
+    """Which end of a fault's window is due: "start" (not begun, its start passed), "end"
+    (begun, not ended, its end passed), or None."""
+    start_s, end_s = window
+    if record is None:
+        return "start" if now_s >= start_s else None
+    return "end" if record[end_key] is None and now_s >= end_s else None
+
+
 def apply(launcher, now_s: float) -> None:
     """Run the faults due by ``now_s`` on ``launcher`` (a ``SwarmLauncher``)."""
     o = launcher.opts
     if o.stop_leader_s is not None:
-        t_stop, t_cont = o.stop_leader_s
-        if launcher.stopped_leader is None and now_s >= t_stop:
-            victim = launcher.current_leader()
-            launcher.agents[victim].signal(signal.SIGSTOP)
-            launcher.stopped_leader = {"agent": victim, "t_s": now_s, "resumed_s": None}
-            launcher.log_event(now_s, "sigstop", agent=victim)
-        elif (
-            launcher.stopped_leader is not None
-            and launcher.stopped_leader["resumed_s"] is None
-            and now_s >= t_cont
-        ):
-            victim = launcher.stopped_leader["agent"]
-            launcher.agents[victim].signal(signal.SIGCONT)
-            launcher.stopped_leader["resumed_s"] = now_s
-            launcher.log_event(now_s, "sigcont", agent=victim)
+        _freeze_leader(
+            launcher, now_s, _due(launcher.stopped_leader, o.stop_leader_s, now_s, "resumed_s")
+        )
     if o.router_outage_s is not None and launcher.router is not None:
-        t_down, t_up = o.router_outage_s
-        if launcher.router_down is None and now_s >= t_down:
-            launcher.router.signal(signal.SIGKILL)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                launcher.router.popen.wait(timeout=5.0)
-            launcher.router_down = {"t_s": now_s, "up_s": None}
-            launcher.log_event(now_s, "router_killed", pid=launcher.router.pid)
-        elif (
-            launcher.router_down is not None
-            and launcher.router_down["up_s"] is None
-            and now_s >= t_up
-        ):
-            launcher.router.close_pipes()
-            launcher.router = launcher._spawn_router(name="router-restarted")
-            launcher.router_down["up_s"] = launcher.mission_now_s()
-            launcher.log_event(
-                launcher.router_down["up_s"], "router_restarted", pid=launcher.router.pid
-            )
-
+        _router_outage(
+            launcher, now_s, _due(launcher.router_down, o.router_outage_s, now_s, "up_s")
+        )
     if o.restart_follower_s is not None:
-        _restart_follower(launcher, now_s, *o.restart_follower_s)
+        _restart_follower(
+            launcher, now_s, _due(launcher.restarted, o.restart_follower_s, now_s, "started_s")
+        )
     if o.partition_s is not None and launcher.netns is not None:
-        _partition(launcher, now_s, *o.partition_s)
+        _partition(launcher, now_s, _due(launcher.partitioned, o.partition_s, now_s, "healed_s"))
 
 
-def _partition(launcher, now_s: float, t_cut: float, t_heal: float) -> None:
+def _freeze_leader(launcher, now_s: float, due) -> None:
+    if due == "start":
+        victim = launcher.current_leader()
+        launcher.agents[victim].signal(signal.SIGSTOP)
+        launcher.stopped_leader = {"agent": victim, "t_s": now_s, "resumed_s": None}
+        launcher.log_event(now_s, "sigstop", agent=victim)
+    elif due == "end":
+        victim = launcher.stopped_leader["agent"]
+        launcher.agents[victim].signal(signal.SIGCONT)
+        launcher.stopped_leader["resumed_s"] = now_s
+        launcher.log_event(now_s, "sigcont", agent=victim)
+
+
+def _router_outage(launcher, now_s: float, due) -> None:
+    if due == "start":
+        launcher.router.signal(signal.SIGKILL)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            launcher.router.popen.wait(timeout=5.0)
+        launcher.router_down = {"t_s": now_s, "up_s": None}
+        launcher.log_event(now_s, "router_killed", pid=launcher.router.pid)
+    elif due == "end":
+        launcher.router.close_pipes()
+        launcher.router = launcher._spawn_router(name="router-restarted")
+        launcher.router_down["up_s"] = launcher.mission_now_s()
+        launcher.log_event(
+            launcher.router_down["up_s"], "router_restarted", pid=launcher.router.pid
+        )
+
+
+def _partition(launcher, now_s: float, due) -> None:
     host = launcher.placement.n_hosts
-    if launcher.partitioned is None and now_s >= t_cut:
+    if due == "start":
         launcher.netns.set_link(host, up=False)
         launcher.partitioned = {"host": host, "t_s": now_s, "healed_s": None}
         launcher.log_event(now_s, "partition", host=host)
-    elif (
-        launcher.partitioned is not None
-        and launcher.partitioned["healed_s"] is None
-        and now_s >= t_heal
-    ):
+    elif due == "end":
         launcher.netns.set_link(host, up=True)
         launcher.partitioned["healed_s"] = now_s
         launcher.log_event(now_s, "partition_healed", host=host)
 
 
-def _restart_follower(launcher, now_s: float, t_kill: float, t_start: float) -> None:
-    if launcher.restarted is None and now_s >= t_kill:
+def _restart_follower(launcher, now_s: float, due) -> None:
+    if due == "start":
         leader = launcher.current_leader()
         live = [i for i in launcher.agents if i not in launcher.dead and i != leader]
         if not live:
@@ -93,11 +101,7 @@ def _restart_follower(launcher, now_s: float, t_kill: float, t_start: float) -> 
         launcher.dead.add(victim)
         launcher.restarted = {"agent": victim, "killed_s": now_s, "started_s": None}
         launcher.log_event(now_s, "follower_killed", agent=victim)
-    elif (
-        launcher.restarted is not None
-        and launcher.restarted["started_s"] is None
-        and now_s >= t_start
-    ):
+    elif due == "end":
         victim = launcher.restarted["agent"]
         launcher.agents[victim].close_pipes()
         # the epoch on the command line: the agent starts at the current mission time

@@ -305,18 +305,24 @@ class _Outbox:
 
     def __init__(self) -> None:
         self.events: list = []
-        self.routed_since: float | None = 0.0  # monotonic time the route came (back)
+        self.lost_route = False  # a router went away, and no new one has carried us yet
+        self.rerouted_at: float | None = None  # monotonic time a router came back
 
     def ready(self, bus) -> bool:
         routed = getattr(bus, "routed", None)
         if routed is None:
             return True
         if not routed():
-            self.routed_since = None
+            self.lost_route, self.rerouted_at = True, None
             return False
-        if self.routed_since is None:
-            self.routed_since = time.monotonic()
-        return time.monotonic() - self.routed_since >= _REROUTE_GRACE_S or self.routed_since == 0.0
+        if not self.lost_route:
+            return True
+        if self.rerouted_at is None:
+            self.rerouted_at = time.monotonic()
+        if time.monotonic() - self.rerouted_at < _REROUTE_GRACE_S:
+            return False
+        self.lost_route = False
+        return True
 
 
 def _publish(bus, opts: AgentProcessOptions, out, outbox: _Outbox) -> None:

@@ -13,6 +13,7 @@ import json
 import pytest
 
 from swarm.launcher import SwarmLauncher, SwarmOptions
+from tests.swarm._missions import leaders_at
 
 pytestmark = pytest.mark.slow
 
@@ -42,16 +43,6 @@ def chaos(tmp_path_factory):
     return launcher, summary, events
 
 
-def _leaders_at(launcher, t_s: float) -> set[int]:
-    """Agents whose latest truth record at or before ``t_s`` says leader (records of the last
-    second only: a frozen or cut-off agent says nothing)."""
-    latest: dict[int, dict] = {}
-    for r in launcher.truth_records():
-        if t_s - 1.0 <= r["t_s"] <= t_s and r["t_s"] >= latest.get(r["id"], {}).get("t_s", -1):
-            latest[r["id"]] = r
-    return {i for i, r in latest.items() if r.get("role") == "leader"}
-
-
 def test_the_faults_happened_and_were_logged(chaos):
     launcher, _summary, events = chaos
     kinds = [e["kind"] for e in events]
@@ -77,7 +68,7 @@ def test_the_old_leader_steps_down_and_one_leader_remains(chaos):
     launcher, _summary, _events = chaos
     t = STOP_S[1] + SETTLE_S
     while t < OUTAGE_S[0]:
-        leaders = _leaders_at(launcher, t)
+        leaders = leaders_at(launcher, t)
         assert len(leaders) == 1 and 0 not in leaders, (t, leaders)
         t += 0.25
 
@@ -88,7 +79,7 @@ def test_after_the_router_restart_one_leader_leads_and_is_heard(chaos):
     t = up_s + SETTLE_S
     assert t < DURATION_S - 2.0
     while t < DURATION_S - 0.5:
-        assert len(_leaders_at(launcher, t)) == 1, (t, _leaders_at(launcher, t))
+        assert len(leaders_at(launcher, t)) == 1, (t, leaders_at(launcher, t))
         t += 0.25
     heard = [
         g
@@ -107,7 +98,7 @@ def test_a_restarted_follower_takes_its_slot_and_hears_the_leader(chaos):
     before = [r for r in records if r["t_s"] < RESTART_S[0]]
     after = [r for r in records if r["t_s"] >= started_s]
     assert before and after
-    leader = next(iter(_leaders_at(launcher, started_s)))
+    leader = next(iter(leaders_at(launcher, started_s)))
     heard = [g for r in after for g in r.get("guidance_rx", []) if g[2] == leader]
     assert heard, "the restarted follower never heard the leader"
     assert after[-1]["slot"] == before[-1]["slot"]

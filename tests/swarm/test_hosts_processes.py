@@ -21,6 +21,7 @@ if _WHY_NOT is not None:
     pytest.skip(f"no network namespaces here: {_WHY_NOT}", allow_module_level=True)
 
 from swarm.launcher import SwarmLauncher, SwarmOptions  # noqa: E402
+from tests.swarm._missions import leaders_at  # noqa: E402
 
 CUT_S = (3.0, 8.0)
 KILL_AT_S = 11.5
@@ -48,14 +49,6 @@ def mission(tmp_path_factory):
     return launcher, summary, events, out
 
 
-def _leaders_at(launcher, t_s):
-    latest = {}
-    for r in launcher.truth_records():
-        if t_s - 1.0 <= r["t_s"] <= t_s and r["t_s"] >= latest.get(r["id"], {}).get("t_s", -1):
-            latest[r["id"]] = r
-    return {i: r.get("term") for i, r in latest.items() if r.get("role") == "leader"}
-
-
 def test_the_team_runs_on_three_hosts_and_leaves_nothing_behind(mission):
     launcher, summary, _events, out = mission
     assert launcher.placement.agent_host == (1, 2, 3, 1)
@@ -73,7 +66,7 @@ def test_a_healed_partition_leaves_one_leader_and_one_term(mission):
     assert not any(e["kind"] == "exited" for e in events)  # nothing crashed
     t = CUT_S[1] + SETTLE_S
     while t < KILL_AT_S:
-        leaders = _leaders_at(launcher, t)
+        leaders = leaders_at(launcher, t)
         assert len(leaders) == 1, (t, leaders)
         t += 0.25
     terms = {
