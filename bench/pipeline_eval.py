@@ -198,6 +198,7 @@ def run_mode(mode: str, seq: Sequence, config=None, *, warm: int = WARM_FRAMES) 
                 "offset_px": boundary_offset_px(per.polylines_px, sd),
                 "confidence": per.confidence,
                 "cpu_ms": cpu_ms,
+                "repeated": per.repeated,
                 "stage_ms": dict(per.stage_ms),
                 "vertices": per.vertex_count,
                 "diagnostics": dict(per.diagnostics),
@@ -208,7 +209,9 @@ def run_mode(mode: str, seq: Sequence, config=None, *, warm: int = WARM_FRAMES) 
 
 
 def summarise(rows: list[dict]) -> dict:
-    """Means (and the IoU's minimum, the CPU time's median and p95) over scored frames."""
+    """Means (and the IoU's minimum, the CPU time's median and p95) over scored frames. A frame
+    the camera repeated (FFC) is scored on the perimeter the pipeline held, but its near-zero
+    CPU time is left out of the latency figures."""
 
     def arr(key):
         return np.array([r[key] for r in rows], dtype=float)
@@ -217,13 +220,15 @@ def summarise(rows: list[dict]) -> dict:
         return {}
     iou = arr("iou")
     off = arr("offset_px")
-    cpu = arr("cpu_ms")
+    observed = [r for r in rows if not r.get("repeated")] or rows
+    cpu = np.array([r["cpu_ms"] for r in observed], dtype=float)
     stages: dict[str, list[float]] = {}
-    for r in rows:
+    for r in observed:
         for k, v in r["stage_ms"].items():
             stages.setdefault(k, []).append(v)
     return {
         "frames": len(rows),
+        "frames_repeated": len(rows) - len([r for r in rows if not r.get("repeated")]),
         "iou": float(iou.mean()),
         "iou_min": float(iou.min()),
         "f1_1gsd": float(arr("f1_1gsd").mean()),

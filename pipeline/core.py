@@ -28,7 +28,7 @@ import functools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -221,10 +221,12 @@ class Pipeline:
         self.mode = mode
         self.state = PipelineState()
         self._timer = timer
+        self._last: Perimeter | None = None  # the last observed frame's result
 
     def reset(self) -> None:
         """Forget the cross-frame state."""
         self.state.reset()
+        self._last = None
 
     def process(
         self,
@@ -267,6 +269,11 @@ class Pipeline:
         t_start = timer()
         needs_rgb = self.mode not in ("thermal-only", "otsu-fill")
         check_frame(thermal_counts, rgb if needs_rgb else None, thermal_to_rgb)
+        if self.state.is_repeat(thermal_counts) and self._last is not None:
+            # A frozen thermal image (FFC) is no new observation: the last observed frame's
+            # perimeter stands, with its own time; the state stays with that frame, and the
+            # next real one is moved there from that frame's pose.
+            return replace(self._last, repeated=True, stage_ms={"total": (timer() - t_start) * 1e3})
         cfg = self.config
         rp = _resolve(cfg, float(gsd_m))
         timings: dict[str, float] = {}
@@ -307,7 +314,7 @@ class Pipeline:
                 camera.pixel_to_world(thermal_intrinsics, pose, p) for p in polylines
             )
         timings["total"] = (timer() - t_start) * 1e3
-        return Perimeter(
+        self._last = Perimeter(
             polylines_px=tuple(polylines),
             closed=tuple(True for _ in polylines),
             polylines_m=polylines_m,
@@ -317,6 +324,7 @@ class Pipeline:
             stage_ms=timings,
             diagnostics=diagnostics,
         )
+        return self._last
 
     def _fusion_family(self, thermal_counts, rgb, h_rgb, cfg, rp, counts_to_kelvin, timings):
         timer = self._timer

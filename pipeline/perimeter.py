@@ -40,6 +40,13 @@ class Perimeter:
         thermal → RGB misregistration, thermal px and degrees), ``registration_residual_px``
         (spread of the RGB edges about that model) and ``thermal_rgb_offset_px`` (how far the
         RGB edge typically lies outside the thermal boundary). Empty for the baselines.
+    repeated : bool
+        True when the thermal frame is bit for bit the previous one: a flat-field correction
+        (FFC) holds the camera's last image for about a second, and sensor noise makes two real
+        frames never equal. A repeat is no new observation, and georeferencing it with the
+        current pose would move the old perimeter by the flight since the freeze began: a
+        repeat returns the last observed frame's perimeter (its polylines, confidence and
+        ``t_s``) with this flag set.
     """
 
     polylines_px: tuple[np.ndarray, ...]
@@ -50,6 +57,7 @@ class Perimeter:
     t_s: float
     stage_ms: dict[str, float] = field(default_factory=dict)
     diagnostics: dict[str, float] = field(default_factory=dict)
+    repeated: bool = False
 
     @property
     def vertex_count(self) -> int:

@@ -38,6 +38,21 @@ class PipelineState:
     polylines_px: list[np.ndarray] = field(default_factory=list)
     world_to_pixel: np.ndarray | None = None  # homography of the previous frame, when posed
     frames: int = 0
+    last_thermal: np.ndarray | None = None  # the previous thermal frame (a repeat is frozen)
+
+    def is_repeat(self, thermal_counts: np.ndarray) -> bool:
+        """True when ``thermal_counts`` equals the previous frame bit for bit (an FFC freeze);
+        otherwise it becomes the frame the next one is compared with."""
+        last = self.last_thermal
+        if (
+            last is not None
+            and last.shape == thermal_counts.shape
+            and last.dtype == thermal_counts.dtype
+            and np.array_equal(last, thermal_counts)
+        ):
+            return True
+        self.last_thermal = np.array(thermal_counts, copy=True)
+        return False
 
     def reset(self) -> None:
         """Forget everything (a new flight, or a jump the state cannot follow)."""
@@ -53,6 +68,7 @@ class PipelineState:
         self.polylines_px = []
         self.world_to_pixel = None
         self.frames = 0
+        self.last_thermal = None
 
     def move_to(self, world_to_pixel: np.ndarray | None, shape: tuple[int, int]) -> None:
         """Re-express the state in the pixels of a frame with ground homography ``world_to_pixel``.

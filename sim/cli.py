@@ -136,7 +136,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Print every scenario preset with its description and the knobs it overrides\n"
             "relative to the defaults, then every knob with its default value. Any knob can\n"
-            "be changed for one run with --set KNOB=VALUE on `sim snapshot` / `sim frames`.\n\n"
+            "be changed for one run with --set KNOB=VALUE on `sim snapshot`, `sim frames`,\n"
+            "`swarm`, `agent` and `trials`.\n\n"
             "example:\n"
             "  emberline sim scenarios"
         ),

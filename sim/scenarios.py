@@ -152,6 +152,7 @@ class Scenario:
     thermal_max_K: float = 1250.0  # radiometric range limit: hotter scene saturates
     ffc_interval_s: float = 45.0  # mean time between flat-field corrections (0 = never)
     ffc_duration_s: float = 1.0  # the frame freezes for this long at each correction
+    ffc_schedule: tuple[tuple[float, float], ...] = ()  # extra corrections: (start_s, end_s)
     # --- RGB camera ---------------------------------------------------------------------
     rgb_exposure: float = 1.0  # gain on the final RGB image (clips at 255)
     rgb_gamma: float = 1.0  # out = 255 * min(1, exposure * in / 255) ** gamma (> 1 darkens)
@@ -241,6 +242,12 @@ class Scenario:
                 raise ScenarioError(
                     f"scenario {self.name!r}: gnss_schedule[{i}]={item!r} must be "
                     "(start_s, end_s, 'degraded'|'lost') with start_s < end_s"
+                )
+        for i, item in enumerate(self.ffc_schedule):
+            if len(item) != 2 or not float(item[0]) < float(item[1]):
+                raise ScenarioError(
+                    f"scenario {self.name!r}: ffc_schedule[{i}]={item!r} must be "
+                    "(start_s, end_s) with start_s < end_s"
                 )
 
     def _float_tuple(self, name: str, n: int) -> tuple[float, ...]:

@@ -284,8 +284,12 @@ class SensorRig:
         return np.array(starts)
 
     def ffc_index(self, t_s: float) -> int | None:
-        """Index of the flat-field correction freezing the thermal frame at ``t_s``, if any."""
+        """Index of the flat-field correction freezing the thermal frame at ``t_s``, if any: one
+        of the camera's own (every ~``ffc_interval_s``) or of the scenario's ``ffc_schedule``."""
         starts = self._ffc_starts
+        for i, (start_s, end_s) in enumerate(self.world.scenario.ffc_schedule):
+            if float(start_s) <= t_s < float(end_s):
+                return len(starts) + i
         k = int(np.searchsorted(starts, t_s, side="right")) - 1
         if k >= 0 and t_s < starts[k] + self.world.scenario.ffc_duration_s:
             return k

@@ -71,8 +71,10 @@ class Perception:
         t_s: float,
         true_pose: tuple[float, float, float, float],
         est_pose: tuple[float, float, float, float],
-    ) -> PerceptionResult:
-        """Render at the true pose (x, y, alt, yaw), georeference at the estimated one."""
+    ) -> PerceptionResult | None:
+        """Render at the true pose (x, y, alt, yaw), georeference at the estimated one. None
+        for a thermal frame the camera repeated (an FFC freeze): no new observation, and the
+        agent keeps the perimeter of the last real frame."""
         from pipeline.camera import CameraPose, footprint_m
 
         if self._pipe is None:
@@ -96,6 +98,8 @@ class Perception:
             pose=pose_est,
         )
         t1 = time.perf_counter()
+        if per.repeated:
+            return None
         process_ms = (t1 - t0) * 1000.0
         fp = footprint_m(frame.thermal_intrinsics, pose_est)
         polys = per.polylines_m or ()

@@ -124,7 +124,7 @@ def summarize(
     min3d, minh, violations = separation(tracks, buffer_m, layer_m)
     latencies, ages, loops = [], [], []
     leader_sent = {}
-    sent = recv = malformed = stale = dup = 0
+    sent = recv = malformed = stale = dup = held = 0
     rejected = dict.fromkeys(REJECTED_REASONS, 0)
     killed_ids = {e.get("agent") for e in events if e.get("kind") == "killed"}
     if kill is not None:
@@ -151,6 +151,7 @@ def summarize(
         malformed += c.get("malformed", 0)
         stale += c.get("stale", 0)
         dup += c.get("duplicate", 0)
+        held += c.get("frames_repeated", 0)
         for reason in rejected:
             rejected[reason] += c.get(f"rejected_{reason}", 0)
         agents.append(
@@ -211,6 +212,8 @@ def summarize(
         "perimeter_length_m": perim_len,
         "path_length_norm": path_norm,
         "loop_ms": percentiles_of(loops, (50, 95)),
+        # leader frames the thermal camera repeated (FFC freeze): held, not georeferenced again
+        "thermal_frames_held": held,
         "mode_entries": dict(modes),
         **jitter(tracks),
         "boundary_jitter_m": boundary_jitter_m(tracks),

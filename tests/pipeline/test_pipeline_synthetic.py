@@ -21,11 +21,19 @@ from pipeline.camera import BOSON_640, CameraPose
 from .synthetic import make_frame
 
 
+def _fresh(counts, k):
+    """Frame k of a still scene: a real camera's noise makes no two frames equal (an equal one
+    is an FFC repeat, which the pipeline holds), so one pixel differs by k counts."""
+    out = counts.copy()
+    out[0, 0] += k
+    return out
+
+
 def _run(mode, frame, n=3, pipe=None, **kw):
     pipe = pipe or Pipeline(mode=mode)
     for k in range(n):
         out = pipe.process(
-            frame.thermal_counts,
+            _fresh(frame.thermal_counts, k),
             frame.rgb,
             gsd_m=frame.gsd_m,
             thermal_to_rgb=frame.thermal_to_rgb,
@@ -148,8 +156,9 @@ def test_moving_camera_state_is_carried_into_the_new_frame(calm_frame):
     # the camera moved 10 px worth; the scene (same images) moved with it: the EMA state is
     # warped, and the result stays consistent rather than smeared
     moved = CameraPose(5.0, 0.0, alt)
-    per = pipe.process(calm_frame.thermal_counts, calm_frame.rgb, t_s=0.1,
+    per = pipe.process(_fresh(calm_frame.thermal_counts, 1), calm_frame.rgb, t_s=0.1,
                        thermal_intrinsics=BOSON_640, pose=moved, **kw)  # fmt: skip
+    assert not per.repeated
     assert metrics.iou(_filled(per), calm_frame.truth_thermal) >= 0.93
 
 
@@ -208,11 +217,35 @@ def test_a_fire_that_goes_out_or_moves_is_followed_within_a_few_frames():
     none = make_frame(fire=False)
     kw = dict(gsd_m=0.5, thermal_to_rgb=here.thermal_to_rgb, counts_to_kelvin=(0.01, 0.0))
     for k in range(3):
-        pipe.process(here.thermal_counts, here.rgb, t_s=0.1 * k, **kw)
+        pipe.process(_fresh(here.thermal_counts, k), here.rgb, t_s=0.1 * k, **kw)
     for k in range(3):
-        per = pipe.process(there.thermal_counts, there.rgb, t_s=1 + 0.1 * k, **kw)
+        per = pipe.process(_fresh(there.thermal_counts, k), there.rgb, t_s=1 + 0.1 * k, **kw)
     assert len(per.polylines_px) == 1
     assert metrics.iou(_filled(per), there.truth_thermal) >= 0.95
     for k in range(3):
-        per = pipe.process(none.thermal_counts, none.rgb, t_s=2 + 0.1 * k, **kw)
+        per = pipe.process(_fresh(none.thermal_counts, k), none.rgb, t_s=2 + 0.1 * k, **kw)
     assert per.empty
+
+
+def test_a_frozen_thermal_frame_holds_the_last_observed_perimeter(calm_frame):
+    """An FFC freeze repeats the thermal image: no new observation. The last real frame's
+    perimeter stands, with its own time and flagged, and the camera's motion during the freeze
+    is not applied to the held state: the next real frame is moved from the last real pose."""
+    alt = calm_frame.gsd_m * 640 / (2 * math.tan(BOSON_640.hfov_rad / 2))
+    pipe = Pipeline()
+    kw = dict(gsd_m=0.5, thermal_to_rgb=calm_frame.thermal_to_rgb, counts_to_kelvin=(0.01, 0.0))
+    counts = calm_frame.thermal_counts
+    first = pipe.process(counts, calm_frame.rgb, t_s=0.0, thermal_intrinsics=BOSON_640,
+                         pose=CameraPose(0.0, 0.0, alt), **kw)  # fmt: skip
+    assert not first.repeated
+    held = pipe.process(counts.copy(), calm_frame.rgb, t_s=0.1, thermal_intrinsics=BOSON_640,
+                        pose=CameraPose(3.0, 0.0, alt), **kw)  # fmt: skip
+    assert held.repeated and held.t_s == 0.0 and held.confidence == first.confidence
+    for a, b in zip(held.polylines_m, first.polylines_m, strict=True):
+        assert np.array_equal(a, b)
+    assert pipe.state.frames == 1  # the repeat moved nothing
+    moved = CameraPose(5.0, 0.0, alt)
+    per = pipe.process(_fresh(counts, 1), calm_frame.rgb, t_s=0.2, thermal_intrinsics=BOSON_640,
+                       pose=moved, **kw)  # fmt: skip
+    assert not per.repeated and per.t_s == 0.2
+    assert metrics.iou(_filled(per), calm_frame.truth_thermal) >= 0.93

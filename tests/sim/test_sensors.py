@@ -212,3 +212,16 @@ def test_smoke_drifts_downwind_of_the_fire():
     downwind = at(head + 80.0 * u)
     upwind = at(back - 80.0 * u)
     assert downwind > 0.2 and upwind < 0.1 * downwind, (downwind, upwind)
+
+
+def test_a_scheduled_flat_field_correction_freezes_when_the_scenario_says():
+    scn = sim.scenario("calm", ffc_interval_s=0.0, ffc_schedule=((12.0, 14.5),))
+    world = sim.World(scn, seed=0)
+    rig = sim.SensorRig(world, seed=1)
+    pose = _edge_pose(scn)
+    before, a, b, after = (rig.render(pose, t) for t in (11.9, 12.0, 14.4, 14.5))
+    assert not before.thermal_frozen and a.thermal_frozen and b.thermal_frozen
+    assert np.array_equal(a.thermal_counts, b.thermal_counts)
+    assert not after.thermal_frozen and not np.array_equal(after.thermal_counts, b.thermal_counts)
+    with pytest.raises(sim.ScenarioError, match=r"ffc_schedule\[0\]"):
+        sim.scenario("calm", ffc_schedule=((5.0, 4.0),))
