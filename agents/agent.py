@@ -25,6 +25,7 @@ import numpy as np
 
 import codec
 from agents import events as ev
+from agents.clock import ClockOffsets
 from agents.election import Leadership
 from agents.follower import FollowerDuty
 from agents.formation import (
@@ -67,6 +68,8 @@ class Agent(LeaderDuty, FollowerDuty):
         self.nav: ev.NavSolution | None = None
         self.peers: dict[int, _Peer] = {}
         self.beacon_rx: dict[int, deque[float]] = {}
+        #: each peer's clock offset, from its stamps: its frames' times are put on our clock
+        self.clocks = ClockOffsets(params.clock_window_s)
         self.leader_est: LeaderEstimate | None = None
         self.track = LeaderTrack()
         self.cmd_v = np.zeros(3)
@@ -129,6 +132,7 @@ class Agent(LeaderDuty, FollowerDuty):
         elif isinstance(event, ev.PeerLost):
             self.lead.on_peer_lost(event.peer_id, now_s)
             self.peers.pop(event.peer_id, None)
+            self.clocks.forget(event.peer_id)
             actions.append(ev.Log("peer_lost", {"peer": event.peer_id}))
         elif isinstance(event, ev.PeerFound):
             actions.append(ev.Log("peer_found", {"peer": event.peer_id}))
@@ -187,7 +191,7 @@ class Agent(LeaderDuty, FollowerDuty):
         return (now_ms + ts_delta_ms(int(ts_ms), now_ms)) / 1000.0
 
     def _on_state(self, sender: int, msg, now_s: float) -> None:
-        t_msg = self._msg_time_s(msg.ts_ms, now_s)
+        t_msg = self.clocks.observe(sender, self._msg_time_s(msg.ts_ms, now_s), now_s)
         pose = msg.pose
         self.peers[sender] = _Peer(
             t_msg,
@@ -208,8 +212,10 @@ class Agent(LeaderDuty, FollowerDuty):
         if not accepted:
             actions.append(ev.Log("guidance_ignored", {"sender": sender, "term": int(msg.term)}))
             return
-        t_msg = self._msg_time_s(msg.ts_ms, now_s)
-        self.guidance_rx.append((now_s, t_msg, sender, int(msg.term), int(msg.seq)))
+        stamp_s = self._msg_time_s(msg.ts_ms, now_s)  # on the sender's clock
+        t_msg = self.clocks.observe(sender, stamp_s, now_s)  # on ours
+        # the record keeps the stamp as sent: receive - stamp is the link's latency figure
+        self.guidance_rx.append((now_s, stamp_s, sender, int(msg.term), int(msg.seq)))
         self.last_valid_guidance_s = now_s
         self.last_valid_guidance_ts_s = t_msg
         pose = msg.pose

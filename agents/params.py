@@ -36,6 +36,8 @@ class AgentParams:
     search_heading_rad: float = 0.0
     lease_periods: float = 3.0
     leader_heading_tau_s: float = 0.8
+    #: peers' clock offsets are estimated over this window, s (``agents.clock``; 0: none)
+    clock_window_s: float = 20.0
     #: followers fly the leader along the received perimeter over gaps longer than this
     propagate_on_perimeter_after_s: float = 0.45
     #: fault injection for tests and trials: (t_s, term) claim that term at that time

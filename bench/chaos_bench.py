@@ -6,8 +6,12 @@ far behind. Truth records are put back on the true clock by each agent, so forma
 compared at true instants; the guidance latency printed is what the followers perceive
 (receive time on their clock − the leader's stamp on its clock): it moves by the skew.
 
-Printed per skew: formation RMS and p95, handovers, the perceived guidance latency p50 and p99
-per follower, guidance age p95, rejected stale frames. Asserts nothing.
+Each skew is flown twice in the same session: with the agents' clock-offset estimation
+(``agents.clock``, the default) and, as the baseline, with peers' stamps taken as they are
+(``agent --clock-window 0``).
+
+Printed per skew and estimator: formation RMS and p95, handovers, the perceived guidance
+latency p50 and p99 per follower, guidance age p95, rejected stale frames. Asserts nothing.
 
 Run: ``python -m bench.chaos_bench [--skew 0,0.5] [--agents 4] [--duration 20] [--json]``.
 """
@@ -23,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 
-def run_once(skew_s: float, args, out_dir: Path) -> dict:
+def run_once(skew_s: float, args, out_dir: Path, *, estimate: bool = True) -> dict:
     from swarm.children import agent_clock_skew_s
     from swarm.launcher import SwarmLauncher, SwarmOptions
 
@@ -34,6 +38,7 @@ def run_once(skew_s: float, args, out_dir: Path) -> dict:
             duration_s=args.duration,
             out_dir=str(out_dir),
             clock_skew_s=skew_s,
+            agent_args=() if estimate else ("--clock-window", "0"),
         )
     )
     summary = launcher.run()
@@ -54,6 +59,7 @@ def run_once(skew_s: float, args, out_dir: Path) -> dict:
             }
     return {
         "skew_s": skew_s,
+        "clock_estimate": estimate,
         "formation_rms_m": summary.get("formation_rms_m"),
         "formation_p95_m": summary.get("formation_p95_m"),
         "handovers": len(summary.get("handovers", [])),
@@ -76,16 +82,19 @@ def main(argv=None) -> int:
     results = []
     with tempfile.TemporaryDirectory(prefix="emberline-chaos-") as tmp:
         for k, skew in enumerate(skews):
-            print(f"[chaos] clock skew {skew:+.3f} s ...", file=sys.stderr, flush=True)
-            results.append(run_once(skew, args, Path(tmp) / f"skew{k}"))
+            for estimate in (True, False):
+                what = "estimated offsets" if estimate else "stamps as they are"
+                print(f"[chaos] clock skew {skew:+.3f} s, {what} ...", file=sys.stderr, flush=True)
+                out = Path(tmp) / f"skew{k}-{int(estimate)}"
+                results.append(run_once(skew, args, out, estimate=estimate))
     if args.json:
         print(json.dumps(results, indent=2))
         return 0
     print(
-        "| skew | formation RMS / p95 | handovers | guidance age p95 | "
+        "| skew | peers' clocks | formation RMS / p95 | handovers | guidance age p95 | "
         "follower: skew, perceived latency p50 / p99 |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|")
     for r in results:
         f = "; ".join(
             f"{i}: {v['skew_s']:+.2f} s, {v['perceived_latency_p50_ms']:.0f} / "
@@ -93,7 +102,8 @@ def main(argv=None) -> int:
             for i, v in r["followers"].items()
         )
         print(
-            f"| {r['skew_s']:+.2f} s | {r['formation_rms_m']:.2f} / {r['formation_p95_m']:.2f} m | "
+            f"| {r['skew_s']:+.2f} s | {'estimated' if r['clock_estimate'] else 'as stamped'} | "
+            f"{r['formation_rms_m']:.2f} / {r['formation_p95_m']:.2f} m | "
             f"{r['handovers']} | {r['guidance_age_ms_p95']:.0f} ms | {f} |"
         )
     return 0

@@ -3,7 +3,9 @@
 ``apply(launcher, now_s)`` runs from the launcher's watch loop. The schedule is in its
 ``SwarmOptions``: ``stop_leader_s`` (SIGSTOP the current leader, then SIGCONT it),
 ``router_outage_s`` (SIGKILL the router, then start it again on the same endpoint),
-``restart_follower_s`` (SIGKILL a follower, then start it again at the current mission time).
+``restart_follower_s`` (SIGKILL a follower, then start it again at the current mission time,
+its airframe where the killed process last reported it: a multirotor holds position when its
+companion computer goes quiet).
 What happened is kept on the launcher (``stopped_leader``, ``router_down``, ``restarted``) and
 written to ``events.jsonl``.
 """
@@ -15,6 +17,7 @@ import signal
 import subprocess
 
 from swarm.children import agent_argv
+from swarm.options import start_pose_text
 
 __all__ = ["apply"]
 
@@ -108,6 +111,10 @@ def _restart_follower(launcher, now_s: float, due) -> None:
         host = launcher.agent_host(victim)
         argv = agent_argv(launcher.opts, victim, launcher.swarm, launcher._endpoint_of(host))
         argv[argv.index("--epoch") + 1] = repr(launcher.epoch_unix_s)
+        last = launcher.latest.get(victim)
+        if last is not None:  # its airframe held where the dead process left it
+            pose = (last["x"], last["y"], last["z"], last["yaw"])
+            argv.append(f"--start-pose={start_pose_text(pose)}")  # '=': X may be negative
         launcher.agents[victim] = launcher._popen(f"agent{victim}-restarted", argv, host=host)
         launcher.dead.discard(victim)
         launcher.restarted["started_s"] = now_s

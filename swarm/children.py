@@ -10,6 +10,8 @@ import signal
 import subprocess
 import time
 
+from swarm.options import override_argv
+
 __all__ = ["Child", "agent_argv", "agent_clock_skew_s", "ground_argv", "read_line"]
 
 
@@ -81,6 +83,7 @@ def agent_argv(o, agent_id: int, swarm: str, endpoint: str) -> list[str]:
     ]  # fmt: skip
     if o.link:
         argv += ["--link", o.link]
+    argv += override_argv(o.scenario_overrides)
     if o.key_file:
         argv += ["--key-file", o.key_file]
     if o.tls_dir:
@@ -102,6 +105,12 @@ def ground_argv(o, swarm: str, endpoint: str) -> list[str]:
     """The ``emberline ground`` arguments of the bridge beside a launcher's team (``o`` is its
     ``SwarmOptions``, whose ``ground_argv`` holds the output flags)."""
     argv = ["ground", "--connect", endpoint, "--swarm", swarm, "--scenario", o.scenario]
+    knobs = dict(o.scenario_overrides)
+    if {"origin_lat_deg", "origin_lon_deg", "origin_alt_m"} & knobs.keys():
+        from sim.scenarios import scenario
+
+        sc = scenario(o.scenario, **knobs)
+        argv += ["--origin", f"{sc.origin_lat_deg!r},{sc.origin_lon_deg!r},{sc.origin_alt_m!r}"]
     if o.key_file:
         argv += ["--key-file", o.key_file]
     if o.tls_dir:

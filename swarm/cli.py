@@ -31,6 +31,8 @@ from swarm.options import (
     check_tls,
     link_text,
     mission_fields,
+    scenario_overrides,
+    start_pose,
 )
 from transport.options import (
     OptionError,
@@ -162,6 +164,25 @@ def register(subparsers) -> None:
         help="chaos: run this agent's mission clock this many seconds ahead (negative: behind) "
         "of the epoch; its truth records are stamped back on the true clock (default: 0)",
     )
+    p.add_argument(
+        "--clock-window",
+        type=float,
+        default=20.0,
+        metavar="S",
+        help="estimate each peer's clock offset from its frames' stamps over this window, s, "
+        "and put its frames on this agent's clock; 0 takes the stamps as they are (default: "
+        "%(default)s)",
+    )
+    p.add_argument(
+        "--start-pose",
+        type=start_pose,
+        default=None,
+        metavar="X,Y,Z,HDG",
+        help="where the (simulated) airframe is when this process starts: east, north and up "
+        "in metres from the mission origin, heading in degrees from north; for a process "
+        "restarted mid-mission, whose airframe held its position meanwhile; write "
+        "--start-pose=X,Y,Z,HDG when X is negative (default: the team's start layout)",
+    )
     p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
     p.set_defaults(func=_agent)
 
@@ -191,6 +212,7 @@ def _swarm(args) -> int:
                 raise OptionError(f"{flag} ends after --duration {args.duration}")
         link = link_text(args)
         check_scenario(args.scenario)
+        scenario_overrides(args)  # each --set is checked before anything starts
         key = key_from_args(args)
         check_tls(args)
         if args.out is not None:
@@ -326,7 +348,7 @@ def _write_ground_files(args, result) -> None:
     from pipeline.geodesy import GeoOrigin
     from sim.scenarios import scenario
 
-    sc = scenario(args.scenario)
+    sc = scenario(args.scenario, **dict(scenario_overrides(args)))
     origin = GeoOrigin(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m)
     picture = result.observer.picture
     now = result.summary.get("duration_s") or 0.0
@@ -363,6 +385,7 @@ def _agent(args) -> int:
         check_endpoints("--listen", args.listen)
         link = link_text(args)
         check_scenario(args.scenario)
+        scenario_overrides(args)  # each --set is checked before anything starts
         key = key_from_args(args)
         from transport.pki import agent_name
 
@@ -396,6 +419,8 @@ def _agent(args) -> int:
         key=key,
         tls=tls,
         clock_skew_s=args.clock_skew_s,
+        start_pose=args.start_pose,
+        clock_window_s=args.clock_window,
     )
     try:
         return run_agent(opts)

@@ -67,6 +67,12 @@ class AgentConfig:
     battery_drop: tuple[float, float] | None = None
     #: fault injection: (t_s, term) this agent claims that term at that time (two claimants)
     force_claim: tuple[float, int] | None = None
+    #: Where the airframe is when this agent starts, (x_m, y_m, z_m, yaw_rad) in ENU: a process
+    #: restarted mid-mission takes over an airframe that held its position meanwhile (None:
+    #: the team's start layout). The agent's altitude layer stays its layout one.
+    start_pose: tuple[float, float, float, float] | None = None
+    #: peers' clock offsets are estimated over this window, s (0: stamps taken as they are)
+    clock_window_s: float = 20.0
 
     def __post_init__(self) -> None:
         checks = [
@@ -88,6 +94,13 @@ class AgentConfig:
             ("formation", self.formation in ("offset", "perimeter-slot"), "offset|perimeter-slot"),
             ("start_leader", 0 <= self.start_leader < self.n_agents, "an agent id"),
             ("tau_max_s", self.tau_max_s > 0, "> 0"),
+            ("clock_window_s", self.clock_window_s >= 0, ">= 0"),
+            (
+                "start_pose",
+                self.start_pose is None
+                or (len(self.start_pose) == 4 and all(map(math.isfinite, self.start_pose))),
+                "None or four finite numbers (x_m, y_m, z_m, yaw_rad)",
+            ),
         ]
         for name, ok, what in checks:
             if not ok:
@@ -112,6 +125,7 @@ class AgentConfig:
             control_hz=self.control_hz,
             search_heading_rad=search_heading_rad,
             lease_periods=self.lease_periods,
+            clock_window_s=self.clock_window_s,
             tangent=TangentParams(v0_mps=self.v0_mps, standoff_m=self.standoff_m),
             formation_params=FormationParams(
                 spacing_m=self.spacing_m, slot_spacing_m=self.spacing_m

@@ -109,11 +109,12 @@ def leader_path_m(summary: dict) -> float | None:
     return max((a["path_length_m"] for a in leaders), default=None)
 
 
-def observer_for(scenario: str, seed: int, key_file: str | None) -> FireMapObserver:
-    """An observer for a mission of ``scenario`` and ``seed`` (its world is built, or cached),
-    checking frames with the swarm secret in ``key_file`` (None: unauthenticated)."""
+def observer_for(scenario: str, seed: int, key_file: str | None, overrides=()) -> FireMapObserver:
+    """An observer for a mission of ``scenario`` and ``seed`` with the knobs ``overrides``
+    (its world is built, or cached), checking frames with the swarm secret in ``key_file``
+    (None: unauthenticated)."""
     import sim
     from codec.keys import read_key_file
 
-    world = sim.World(sim.scenario(scenario, seed=seed), seed)
+    world = sim.World(sim.scenario(scenario, seed=seed, **dict(overrides)), seed)
     return FireMapObserver(world, key=None if key_file is None else read_key_file(key_file))

@@ -81,6 +81,8 @@ class SwarmOptions:
     #: Chaos, with ``hosts``: cut the last host off the others at the first mission time and
     #: join it again at the second.
     partition_s: tuple[float, float] | None = None
+    #: Scenario knobs (``--set``) every agent's world is built with.
+    scenario_overrides: tuple[tuple[str, object], ...] = ()
     link: str | None = None
     beacon_hz: float = 5.0
     guidance_hz: float = 2.0
@@ -205,7 +207,9 @@ class SwarmLauncher:
             liveliness=False,
         )
         self._await_ready()
-        self.observer = observer_for(self.opts.scenario, self.opts.seed, self.opts.key_file)
+        self.observer = observer_for(
+            self.opts.scenario, self.opts.seed, self.opts.key_file, self.opts.scenario_overrides
+        )
         self.epoch_unix_s = time.time() + _EPOCH_MARGIN_S
         for child in self.agents.values():
             with contextlib.suppress(BrokenPipeError, OSError):
@@ -466,7 +470,7 @@ class SwarmLauncher:
         truth = self.truth_records()
         events = read_jsonl(self.event_log.path)
         apply_final_counters(truth, self.finals)
-        scenario = sim.scenario(o.scenario, seed=o.seed)
+        scenario = sim.scenario(o.scenario, seed=o.seed, **dict(o.scenario_overrides))
         world = sim.World(scenario, o.seed) if self.observer is None else self.observer.world
         transport, links = transport_figures(
             truth, {**self.bus_reports, **self.finals}, self.transport_latency_ms

@@ -27,8 +27,12 @@ __all__ = [
     "check_tls",
     "link_text",
     "mission_fields",
+    "override_argv",
     "probability",
     "rate_hz",
+    "scenario_overrides",
+    "start_pose",
+    "start_pose_text",
     "time_window",
 ]
 
@@ -89,6 +93,70 @@ def add_mission_options(p: argparse.ArgumentParser) -> None:
         help="netem spec applied to every radio link, e.g. 'ge:loss=0.1,burst=3'",
     )
     p.add_argument("--loss", type=probability, default=None, help="shorthand for --link loss=P")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KNOB=VALUE",
+        help="override a scenario knob for every agent, as 'emberline sim' does, e.g. --set "
+        "wind_mps=8 or --set 'gnss_schedule=[[20,30,\"lost\"]]' (repeatable; the knobs: "
+        "'emberline sim scenarios')",
+    )
+
+
+def start_pose(text: str) -> tuple[float, float, float, float]:
+    """argparse type of ``--start-pose X,Y,Z,HDG`` (metres ENU, heading in degrees from north)
+    → ``(x_m, y_m, z_m, yaw_rad)`` with yaw counter-clockwise from east."""
+    import math
+
+    parts = text.split(",")
+    try:
+        x, y, z, hdg = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"want X,Y,Z,HDG (metres east, north, up; heading in degrees from north), got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) for v in (x, y, z, hdg)) or z <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: finite numbers, Z above the ground")
+    return x, y, z, math.radians(90.0 - hdg)
+
+
+def start_pose_text(pose) -> str:
+    """``--start-pose`` text of ``(x_m, y_m, z_m, yaw_rad)`` (inverse of :func:`start_pose`)."""
+    import math
+
+    x, y, z, yaw = pose
+    return f"{x:.3f},{y:.3f},{z:.3f},{(90.0 - math.degrees(yaw)) % 360.0:.3f}"
+
+
+def scenario_overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
+    """The ``--set`` pairs, parsed and checked against the scenario (ScenarioError names the
+    bad one)."""
+    from sim.scenarios import parse_override, scenario
+
+    pairs = tuple(parse_override(text) for text in getattr(args, "overrides", []) or [])
+    if pairs:
+        scenario(args.scenario, **dict(pairs))  # a value the scenario refuses is refused now
+    return pairs
+
+
+def override_argv(pairs) -> list[str]:
+    """``--set`` arguments that :func:`scenario_overrides` reads back as ``pairs``."""
+    import json
+
+    out = []
+    for knob, value in pairs:
+        if value is None:
+            text = "none"
+        elif isinstance(value, str):
+            text = value
+        elif isinstance(value, bool):
+            text = "true" if value else "false"
+        else:
+            text = json.dumps(value)
+        out += ["--set", f"{knob}={text}"]
+    return out
 
 
 def mission_fields(args: argparse.Namespace, *, team: bool = True) -> dict:
@@ -101,6 +169,7 @@ def mission_fields(args: argparse.Namespace, *, team: bool = True) -> dict:
         "guidance_hz": args.guidance_hz,
         "beacon_hz": args.beacon_hz,
         "formation": args.formation,
+        "scenario_overrides": scenario_overrides(args),
     }
     if team:
         fields.update(

@@ -71,6 +71,12 @@ class AgentProcessOptions:
     #: behind). Everything it decides and stamps uses it; its truth records' ``t_s`` and its
     #: events are put back on the true clock, so the evaluation compares like with like.
     clock_skew_s: float = 0.0
+    #: Scenario knobs (``--set``) this agent's world is built with.
+    scenario_overrides: tuple[tuple[str, object], ...] = ()
+    #: Where the airframe is at start (``AgentConfig.start_pose``; None: the start layout).
+    start_pose: tuple[float, float, float, float] | None = None
+    #: Peers' clock offsets are estimated over this window, s (0: stamps taken as they are).
+    clock_window_s: float = 20.0
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
     def agent_config(self):
@@ -94,6 +100,9 @@ _AGENT_CONFIG_FIELDS = (
     "beacon_hz",
     "formation",
     "key",
+    "scenario_overrides",
+    "start_pose",
+    "clock_window_s",
 )
 
 

@@ -83,7 +83,8 @@ class AgentRuntime:
         poses, yaw0 = initial_layout(
             self.scenario, config.n_agents, config.start_leader, config.spacing_m, config.formation
         )
-        x, y, z, yaw = poses[self.id]
+        layer_z = poses[self.id][2]
+        x, y, z, yaw = poses[self.id] if config.start_pose is None else config.start_pose
         self.truth = sim.VehicleState(x, y, z, 0.0, 0.0, 0.0, yaw)
         self.limits = sim.VehicleLimits()
         self.gnss = sim.Gnss(self.scenario, _sub_seed(config.seed, self.id, 1))
@@ -96,10 +97,17 @@ class AgentRuntime:
             self.world, _sub_seed(config.seed, self.id, 3), config.pipeline_mode
         )
         # Each agent keeps its start altitude as its layer, whatever role it takes later.
-        self.agent = Agent(config.agent_params(self.scenario, yaw0, z), now_s=epoch_s)
+        self.agent = Agent(config.agent_params(self.scenario, yaw0, layer_z), now_s=epoch_s)
         self.agent.frame_key = config.key  # budget fits size the signed frame
         self.replay = ReplayWindow()
-        self.counters = {"sent": 0, "received": 0, "malformed": 0, "stale": 0, "duplicate": 0}
+        self.counters = {
+            "sent": 0,
+            "received": 0,
+            "malformed": 0,
+            "stale": 0,
+            "duplicate": 0,
+            "frames_repeated": 0,  # thermal frames held through an FFC freeze
+        }
         # why radio frames were turned away, as counters["rejected_<reason>"] (REJECTED_REASONS)
         self.counters.update({f"rejected_{k}": 0 for k in REJECTED_REASONS})
         self.cmd_v = (0.0, 0.0, 0.0)
@@ -275,6 +283,9 @@ class AgentRuntime:
                 out.events.append(
                     self._event(now_s, "perception_error", error=f"{type(exc).__name__}: {exc}")
                 )
+            return []
+        if res is None:  # the thermal camera repeated its frame (FFC): nothing new to say
+            self.counters["frames_repeated"] += 1
             return []
         t0 = time.perf_counter()
         actions = self.agent.handle(res.frame, now_s)

@@ -3,12 +3,19 @@ then the router is killed and started again, then a follower is killed and start
 new leader takes over within 2.5 s of the freeze; the old one comes back with a stale term and
 steps down (one leader at every instant after the settle); after the router's restart the
 agents reconnect by themselves and one leader leads again within 2.5 s; the restarted follower
-takes its old slot and hears the leader (no replay window turns fresh frames away). Every wait
-is the mission's own clock; nothing sleeps."""
+takes its old slot, where its airframe was, and hears the leader (no replay window turns fresh
+frames away).
+
+Faults stacked on the freeze: GNSS is lost for every agent from before the freeze until after
+it (the handover happens on dead reckoning), and the thermal camera freezes (a flat-field
+correction) just after the new leader has taken over: it holds its last observed perimeter
+instead of sending the frozen image georeferenced at a new pose. Every wait is the mission's
+own clock; nothing sleeps."""
 
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -22,6 +29,9 @@ OUTAGE_S = (10.0, 12.0)
 RESTART_S = (15.5, 16.5)
 DURATION_S = 20.0
 SETTLE_S = 2.5
+GNSS_LOST_S = (2.0, 9.0)  # stacked: the handover happens on dead reckoning
+FFC_S = (5.5, 7.0)  # stacked: the new leader's thermal camera freezes
+CAMERA_PERIOD_S = 1.0 / 9.0
 
 
 @pytest.fixture(scope="module")
@@ -36,6 +46,10 @@ def chaos(tmp_path_factory):
             stop_leader_s=STOP_S,
             router_outage_s=OUTAGE_S,
             restart_follower_s=RESTART_S,
+            scenario_overrides=(
+                ("gnss_schedule", ((*GNSS_LOST_S, "lost"),)),
+                ("ffc_schedule", (FFC_S,)),
+            ),
         )
     )
     summary = launcher.run()
@@ -103,6 +117,9 @@ def test_a_restarted_follower_takes_its_slot_and_hears_the_leader(chaos):
     assert heard, "the restarted follower never heard the leader"
     assert after[-1]["slot"] == before[-1]["slot"]
     assert after[-1]["counters"].get("rejected_replay", 0) == 0
+    # its airframe held where the killed process left it: the new process starts there
+    gap_m = math.hypot(after[0]["x"] - before[-1]["x"], after[0]["y"] - before[-1]["y"])
+    assert gap_m <= 2.0 + 15.0 * (after[0]["t_s"] - started_s), (gap_m, after[0]["t_s"])
 
 
 def test_events_of_the_router_outage_reach_the_record_after_it(chaos):
@@ -116,3 +133,31 @@ def test_events_of_the_router_outage_reach_the_record_after_it(chaos):
         if e["kind"] in ("role", "peer_lost") and OUTAGE_S[0] < e["t_s"] < up_s and "agent" in e
     ]
     assert during, "no event of the outage reached events.jsonl"
+
+
+def test_stacked_gnss_loss_the_handover_flies_on_dead_reckoning_and_recovers(chaos):
+    launcher, _summary, _events = chaos
+    records = launcher.truth_records()
+    lost = [r for r in records if GNSS_LOST_S[0] + 0.5 < r["t_s"] < GNSS_LOST_S[1] - 0.5]
+    assert lost and all(r["gnss"] != 0 for r in lost), {r["gnss"] for r in lost}
+    # 7 s on the IMU alone: the estimate drifts, but by metres, not tens of metres
+    assert max(r["nav_err_m"] for r in lost) < 5.0
+    back = [r for r in records if GNSS_LOST_S[1] + 0.6 < r["t_s"] < OUTAGE_S[0]]
+    assert back and all(r["gnss"] == 0 and r["nav_err_m"] < 5.0 for r in back)
+
+
+def test_stacked_camera_freeze_the_new_leader_holds_its_last_observed_perimeter(chaos):
+    launcher, summary, _events = chaos
+    new = next(h["new"] for h in summary["handovers"] if h["t_s"] >= STOP_S[0])
+    assert new != 0
+    records = [r for r in launcher.truth_records() if r["id"] == new]
+    held = max(r["counters"].get("frames_repeated", 0) for r in records)
+    assert held >= 5, held  # ~13 frames repeat in the 1.5 s freeze at 9 Hz
+    assert summary["thermal_frames_held"] >= held
+    sent = [s for r in records for s in r.get("sent_guidance", [])]
+    during = [s for s in sent if FFC_S[0] + 2 * CAMERA_PERIOD_S < s["t_s"] < FFC_S[1]]
+    later = [s for s in sent if FFC_S[1] + 0.6 < s["t_s"] < OUTAGE_S[0]]
+    assert during and later
+    # through the freeze the perimeter is the last real frame's, not a frozen one re-posed
+    assert all(s["src"]["frame_t_s"] <= FFC_S[0] + CAMERA_PERIOD_S + 0.05 for s in during)
+    assert all(s["src"]["frame_t_s"] >= FFC_S[1] for s in later)

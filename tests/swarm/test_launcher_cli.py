@@ -147,13 +147,42 @@ def test_swarm_and_swarm_inproc_build_the_same_mission_from_the_same_flags(tmp_p
     argv = ["swarm", "--agents", "3", "--scenario", "calm", "--seed", "7", "--duration", "12"]
     argv += ["--kill-leader-at", "5", "--beacon-hz", "4", "--guidance-hz", "3", "--quiet"]
     argv += ["--formation", "perimeter-slot", "--out", str(tmp_path)]
+    argv += ["--set", "wind_mps=8", "--set", 'gnss_schedule=[[2,4,"lost"]]']
     assert main(argv) == 0
     assert main([*argv, "--inproc"]) == 0
     names = ["n_agents", "scenario", "seed", "duration_s", "kill_leader_at_s", "beacon_hz"]
-    names += ["guidance_hz", "formation", "out_dir"]
-    expected = [3, "calm", 7, 12.0, 5.0, 4.0, 3.0, "perimeter-slot", str(tmp_path)]
+    names += ["guidance_hz", "formation", "out_dir", "scenario_overrides"]
+    knobs = (("wind_mps", 8.0), ("gnss_schedule", ((2, 4, "lost"),)))
+    expected = [3, "calm", 7, 12.0, 5.0, 4.0, 3.0, "perimeter-slot", str(tmp_path), knobs]
     for config in (seen["zenoh"], seen["inproc"]):
         assert [getattr(config, n) for n in names] == expected
+
+
+def test_the_launcher_hands_each_agent_the_knobs_and_a_restart_its_airframe_pose():
+    import math
+
+    from emberline.cli import build_parser
+    from swarm.children import agent_argv
+    from swarm.launcher import SwarmOptions
+    from swarm.options import scenario_overrides, start_pose, start_pose_text
+
+    knobs = (("wind_mps", 8.0), ("gnss_schedule", ((2.0, 4.0, "lost"),)), ("radiometric", False))
+    argv = agent_argv(SwarmOptions(scenario="calm", scenario_overrides=knobs), 1, "s", "tcp/x:1")
+    pose = (-30.5, 12.25, 41.0, math.radians(30.0))  # ENU yaw 30 deg: heading 60 deg
+    assert start_pose_text(pose).endswith(",60.000")
+    argv.append(f"--start-pose={start_pose_text(pose)}")
+    args = build_parser().parse_args(argv)
+    assert scenario_overrides(args) == knobs
+    assert args.start_pose == pytest.approx(pose)
+    with pytest.raises(Exception, match="X,Y,Z,HDG"):
+        start_pose("1,2,3")
+
+
+def test_a_bad_knob_is_one_line_before_anything_starts(capsys):
+    assert main(["swarm", "--inproc", "--set", "wind_mps=fast"]) == 2
+    assert "bad value 'fast' for knob 'wind_mps'" in capsys.readouterr().err
+    assert main(["swarm", "--set", "ffc_schedule=[[5,4]]"]) == 2
+    assert "ffc_schedule[0]" in capsys.readouterr().err
 
 
 def test_an_agent_process_builds_its_agent_config_from_its_options_and_overrides():

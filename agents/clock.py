@@ -1,0 +1,65 @@
+"""How far each sender's mission clock is from ours, from the stamps of its frames alone.
+
+Every frame carries its sender's ``ts_ms``. ``receive time - stamp`` is the sender's clock
+offset plus the frame's one-way delay; the delay is never negative, so the minimum of that
+difference over a sliding window is the offset plus the *smallest* delay seen (a few ms on the
+radio). A sender's stamp plus that minimum is then, on our clock, when it sent the frame, to
+within the spread between the smallest and this frame's delay.
+
+The estimate errs one way only: a delayed frame raises the difference, never lowers the
+minimum, so a frame never looks fresher than it is. A sender whose clock steps back (a
+restart) looks older until its larger offsets have filled the window (``window_s``); one whose
+clock steps forward is followed at once. Without clock skew the correction is the smallest
+delay, a few ms.
+
+Sans I/O: times in, offsets out.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+__all__ = ["ClockOffsets"]
+
+
+class ClockOffsets:
+    """Per sender, the minimum of ``now_s - stamp_s`` over the last ``window_s`` seconds, kept
+    as one minimum per ``bucket_s`` so that memory stays a few dozen numbers per sender.
+    ``window_s=0`` estimates nothing: stamps are taken as they are (the baseline)."""
+
+    def __init__(self, window_s: float = 20.0, bucket_s: float = 1.0) -> None:
+        self._buckets: dict[int, deque[list[float]]] = {}
+        self.window_s = float(window_s)
+        self.bucket_s = float(bucket_s)
+        if window_s == 0:
+            return
+        if not (window_s > 0 and 0 < bucket_s <= window_s):
+            raise ValueError(
+                f"ClockOffsets: want 0 < bucket_s <= window_s, got {bucket_s}, {window_s}"
+            )
+
+    def observe(self, sender: int, stamp_s: float, now_s: float) -> float:
+        """Take one frame of ``sender`` stamped ``stamp_s`` (its clock) received at ``now_s``
+        (ours); return the stamp on our clock."""
+        diff = now_s - stamp_s
+        if not self.window_s or not math.isfinite(diff):
+            return stamp_s
+        q = self._buckets.setdefault(sender, deque())
+        start = math.floor(now_s / self.bucket_s) * self.bucket_s
+        if q and q[-1][0] == start:
+            q[-1][1] = min(q[-1][1], diff)
+        else:
+            q.append([start, diff])
+        while q and q[0][0] <= now_s - self.window_s - self.bucket_s:
+            q.popleft()
+        return stamp_s + self.offset_s(sender)
+
+    def offset_s(self, sender: int) -> float:
+        """How far ``sender``'s stamps run behind our clock, smallest delay included (0.0 for a
+        sender not heard yet)."""
+        q = self._buckets.get(sender)
+        return min(b[1] for b in q) if q else 0.0
+
+    def forget(self, sender: int) -> None:
+        self._buckets.pop(sender, None)
