@@ -15,10 +15,11 @@ from pathlib import Path
 
 from sim.options import add_scenario_option, check_scenario
 from sim.scenarios import ScenarioError
+from swarm.options import override_argv, scenario_overrides
 from trials.grid import TrialGrid
 from trials.progress import ProgressBar, fmt_duration
 from trials.report import write_markdown, write_plots
-from trials.runner import run_grid, subprocess_runner
+from trials.runner import GridMismatch, check_out_dir, run_grid, subprocess_runner
 from trials.stats import aggregate, goal_checks
 
 __all__ = ["register"]
@@ -94,6 +95,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_scenario_option(p, "sim scenario of every run")
     p.set_defaults(scenario=d.scenario)
     p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KNOB=VALUE",
+        help="override a scenario knob in every run, as 'emberline swarm --set' does "
+        "(repeatable; the knobs: 'emberline sim scenarios')",
+    )
+    p.add_argument(
         "--agents",
         type=int,
         default=d.agents,
@@ -115,7 +125,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--resume",
         action="store_true",
-        help="reuse every run whose summary.json exists instead of redoing it",
+        help="reuse every finished run made with the same parameters (duration, agents, "
+        "scenario, knobs, link, rates, --inproc, version: DIR/runs/*/trial.json) instead of "
+        "redoing it; a run made otherwise is run again, and DIR's other finished runs of the "
+        "same kind stay in the table",
     )
     p.add_argument(
         "--jobs",
@@ -159,14 +172,21 @@ def _handle(args: argparse.Namespace) -> int:
         return _error(str(exc))
     try:
         check_scenario(args.scenario)
+        knobs = scenario_overrides(args)
     except ScenarioError as exc:
-        return _error(f"--scenario: {exc}")
+        return _error(f"--scenario: {exc}" if "knob" not in str(exc) else f"--set: {exc}")
     timeout_s = args.timeout if args.timeout is not None else 120.0 + 4.0 * grid.duration_s
     if timeout_s <= 0:
         return _error(f"--timeout {timeout_s:g}: must be > 0 seconds")
     if args.jobs < 1:
         return _error(f"--jobs {args.jobs}: must be >= 1")
-    run_fn = subprocess_runner(inproc=args.inproc, timeout_s=timeout_s)
+    run_fn = subprocess_runner(
+        inproc=args.inproc, timeout_s=timeout_s, extra_args=override_argv(knobs)
+    )
+    try:  # a directory of another grid is refused before anything runs or is rewritten
+        check_out_dir(trials, args.out, run_fn)
+    except GridMismatch as exc:
+        return _error(str(exc))
     progress = ProgressBar(sys.stderr, len(trials))
     started = time.monotonic()
     rows: list[dict] = []
@@ -198,12 +218,14 @@ def _write_reports(args: argparse.Namespace, grid: TrialGrid, rows: list[dict], 
         f"`emberline trials` — scenario {grid.scenario}, {grid.agents} agents, "
         f"{grid.duration_s:g} s runs, {grid.seeds} seed(s), "
         f"{'in-process' if args.inproc else 'Zenoh processes'}"
+        + "".join(f", {text}" for text in args.overrides)
     )
     command = (
         f"emberline trials --loss {_join(grid.losses)} --burst {_join(grid.bursts)} "
         f"--beacon-hz {_join(grid.beacon_hz)} --seeds {grid.seeds} --duration "
         f"{grid.duration_s:g} --scenario {grid.scenario} --agents {grid.agents}"
         f"{' --inproc' if args.inproc else ''} --jobs {args.jobs} --out {args.out}"
+        + "".join(f" --set '{text}'" for text in args.overrides)
     )
     write_markdown(args.out / "trials.md", stats, rows, title=title, wall_s=wall_s, command=command)
     plots = write_plots(args.out, stats)

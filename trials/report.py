@@ -106,8 +106,24 @@ _UNITS = (
 )
 
 
+#: The figures a person reads, in words with their units.
+FIGURE_WORDS: dict[str, str] = {
+    "formation_rms_m": "formation error, RMS (m)",
+    "min_separation_m": "closest approach between two UAVs (m)",
+    "min_horizontal_separation_m": "closest horizontal approach between two UAVs (m)",
+    "perimeter_iou": "perimeter IoU against the truth (0-1)",
+    "guidance_age_ms_p95": "guidance age, 95th percentile (ms)",
+    "path_length_norm": "path length per UAV / perimeter length",
+    "handovers": "leader handovers (count)",
+    "boundary_jitter_m": "boundary jitter (m)",
+}
+
+
 def axis_label(metric: str) -> str:
-    """A readable axis label with the unit the metric's name carries, e.g. ``formation rms (m)``."""
+    """A readable axis label with the unit the metric's name carries, e.g. ``formation error,
+    RMS (m)`` (the words of :data:`FIGURE_WORDS` where it has them)."""
+    if metric in FIGURE_WORDS:
+        return FIGURE_WORDS[metric]
     for suffix, unit in _UNITS:
         if metric.endswith(suffix):
             return f"{metric[: -len(suffix)].replace('_', ' ')} ({unit})"
@@ -159,7 +175,10 @@ def write_plots(out_dir: Path, stats: Sequence[SettingStats]) -> list[Path]:
         ax.set_xlabel("link loss (%)")
         ax.set_ylabel(axis_label(metric))
         ax.ticklabel_format(axis="y", useOffset=False)  # an offset axis hides the values
-        ax.set_title(f"{metric} against loss (mean ± 95 % CI)")
+        words = axis_label(metric)
+        ax.set_title(
+            f"{words[0].upper()}{words[1:]} against link loss\n(mean ± 95 % CI over seeds)"
+        )
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
         fig.tight_layout()

@@ -20,9 +20,18 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from trials.grid import Trial
+from trials.shape import GridMismatch, difference, family, run_shape
 from trials.table import flatten_summary, write_csv
 
-__all__ = ["RunFn", "RunResult", "SubprocessRunner", "run_grid", "subprocess_runner"]
+__all__ = [
+    "GridMismatch",
+    "RunFn",
+    "RunResult",
+    "SubprocessRunner",
+    "check_out_dir",
+    "run_grid",
+    "subprocess_runner",
+]
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,10 @@ class SubprocessRunner:
         self.extra_args = tuple(extra_args)
         self._live: set[subprocess.Popen] = set()
         self._lock = threading.Lock()
+
+    def shape(self) -> dict:
+        """How this runner makes a run, beside the trial's own parameters (``trials.shape``)."""
+        return {"inproc": self.inproc, "args": list(self.extra_args)}
 
     def command(self, trial: Trial, run_dir: Path) -> list[str]:
         """The swarm command line of one trial (the contract of ``emberline swarm``)."""
@@ -187,7 +200,10 @@ def run_grid(
     run_fn : callable (Trial, run_dir) -> RunResult
         With a ``stop_all()`` method, it is called when the grid is interrupted.
     resume : bool
-        Reuse every run whose ``summary.json`` exists (a finished run) instead of redoing it.
+        Reuse every run whose ``summary.json`` exists and whose recorded shape (``trial.json``,
+        :mod:`trials.shape`) is the trial's: a run made with another duration, team, scenario,
+        link, runner or version is run again. Finished runs of the same family that this grid
+        does not list (a smaller grid resumed in a bigger one's directory) stay in the table.
         Without it, a stale summary is removed first so that it cannot mask a crash.
     on_done : callable (done, total, trial, row), optional
         Called after each run, in completion order (the progress bar).
@@ -197,31 +213,42 @@ def run_grid(
     Returns
     -------
     list of dict
-        The rows in grid order, also written to ``out_dir/trials.csv`` after every run (so an
-        interrupted grid leaves its finished rows behind).
+        The rows in grid order (then the kept rows of earlier grids), also written to
+        ``out_dir/trials.csv`` after every run (so an interrupted grid leaves its finished
+        rows behind).
+
+    Raises
+    ------
+    GridMismatch
+        Before anything runs, when ``out_dir`` holds runs of another family (another
+        duration, team, scenario, runner or version): they are never mixed nor overwritten.
     """
+    shapes = _shapes(trials, run_fn)
+    earlier = _earlier_runs(out_dir, trials, shapes)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: dict[int, dict] = {}
+    kept = [_row(_trial_of(rec), _recorded_result(d, rec), reused=True) for d, rec in earlier]
+    kept = kept if resume else []
 
     def finish(index: int, row: dict) -> None:
         rows[index] = row
-        write_csv(out_dir / "trials.csv", [rows[i] for i in sorted(rows)])
+        write_csv(out_dir / "trials.csv", [*(rows[i] for i in sorted(rows)), *kept])
         if on_done is not None:
             on_done(len(rows), len(trials), trials[index], row)
 
     todo = []
     for index, trial in enumerate(trials):
-        reused = _reused_row(trial, out_dir) if resume else None
+        reused = _reused_row(trial, out_dir, shapes[index]) if resume else None
         if reused is None:
             todo.append(index)
         else:
             finish(index, reused)
     if jobs <= 1:
         for index in todo:
-            finish(index, _execute(trials[index], out_dir, run_fn))
+            finish(index, _execute(trials[index], out_dir, run_fn, shapes[index]))
     else:
         pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="trial")
-        futures = {pool.submit(_execute, trials[i], out_dir, run_fn): i for i in todo}
+        futures = {pool.submit(_execute, trials[i], out_dir, run_fn, shapes[i]): i for i in todo}
         try:
             for future in as_completed(futures):
                 finish(futures[future], future.result())
@@ -234,20 +261,64 @@ def run_grid(
             raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
-    return [rows[i] for i in range(len(trials))]
+    return [*(rows[i] for i in range(len(trials))), *kept]
 
 
-def _reused_row(trial: Trial, out_dir: Path) -> dict | None:
-    run_dir = out_dir / "runs" / trial.setting
+def _shapes(trials: Sequence[Trial], run_fn: RunFn) -> list[dict]:
+    runner_shape = getattr(run_fn, "shape", dict)()
+    return [run_shape(t, runner_shape) for t in trials]
+
+
+def check_out_dir(trials: Sequence[Trial], out_dir: Path, run_fn: RunFn) -> None:
+    """GridMismatch when ``out_dir`` holds runs of another family than ``trials`` made by
+    ``run_fn`` (what :func:`run_grid` refuses), so a command can say so before it starts."""
+    _earlier_runs(out_dir, trials, _shapes(trials, run_fn))
+
+
+def _earlier_runs(out_dir: Path, trials: Sequence[Trial], shapes: list[dict]):
+    """The finished runs in ``out_dir`` that this grid does not list, as (run_dir, record);
+    GridMismatch when any run there (listed or not) is of another family."""
+    if not trials or not (out_dir / "runs").is_dir():
+        return []
+    wanted = family(shapes[0])
+    listed = {t.setting for t in trials}
+    out = []
+    for run_dir in sorted(p for p in (out_dir / "runs").iterdir() if p.is_dir()):
+        record = _read_trial_record(run_dir)
+        if not record and not (run_dir / "summary.json").exists():
+            continue  # an empty directory: nothing recorded
+        why = difference(family(record.get("shape") or {}) if record else None, wanted)
+        if why:
+            raise GridMismatch(
+                f"{out_dir} holds runs of another grid ({run_dir.name}: {why}); give another "
+                "--out, or move that directory away: its runs are not mixed nor overwritten"
+            )
+        if run_dir.name not in listed and _read_summary(run_dir) is not None:
+            out.append((run_dir, record))
+    return out
+
+
+def _trial_of(record: dict) -> Trial:
+    shape = record["shape"]
+    return Trial(**{k: shape[k] for k in Trial.__dataclass_fields__})
+
+
+def _recorded_result(run_dir: Path, record: dict) -> RunResult:
     summary = _read_summary(run_dir)
-    if summary is None:
+    return RunResult("ok", summary, record.get("returncode"), record.get("wall_s", 0.0))
+
+
+def _reused_row(trial: Trial, out_dir: Path, shape: dict) -> dict | None:
+    run_dir = out_dir / "runs" / trial.setting
+    if _read_summary(run_dir) is None:
         return None
-    previous = _read_trial_record(run_dir)
-    result = RunResult("ok", summary, previous.get("returncode"), previous.get("wall_s", 0.0))
-    return _row(trial, result, reused=True)
+    record = _read_trial_record(run_dir)
+    if record.get("shape") != shape:
+        return None  # made another way: run it again
+    return _row(trial, _recorded_result(run_dir, record), reused=True)
 
 
-def _execute(trial: Trial, out_dir: Path, run_fn: RunFn) -> dict:
+def _execute(trial: Trial, out_dir: Path, run_fn: RunFn, shape: dict) -> dict:
     run_dir = out_dir / "runs" / trial.setting
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "summary.json").unlink(missing_ok=True)
@@ -255,8 +326,10 @@ def _execute(trial: Trial, out_dir: Path, run_fn: RunFn) -> dict:
         result = run_fn(trial, run_dir)
     except Exception as exc:  # a broken runner is a crashed row, not a lost grid
         result = RunResult("crashed", None, None, 0.0, f"{type(exc).__name__}: {exc}")
-    record = {**asdict(trial), "link": trial.link, "status": result.status}
+    record = {**asdict(trial), "link": trial.link, "status": result.status, "shape": shape}
     record |= {"returncode": result.returncode, "wall_s": result.wall_s, "message": result.message}
+    if hasattr(run_fn, "command"):
+        record["command"] = run_fn.command(trial, run_dir)
     (run_dir / "trial.json").write_text(json.dumps(record))
     return _row(trial, result, reused=False)
 

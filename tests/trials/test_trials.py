@@ -5,6 +5,7 @@ in-process grid end to end."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -152,6 +153,58 @@ def test_interrupted_grid_resumes_without_redoing_finished_runs(tmp_path):
     assert len(second.calls) == len(trials) - 4
     assert [r["reused"] for r in rows[:4]] == [1, 1, 1, 1]
     assert rows[0]["formation_rms_m"] == _fake_summary(trials[0])["formation_rms_m"]
+
+
+class _ShapedRunner(FakeRunner):
+    """A fake runner that says how it makes a run, as the subprocess runner does."""
+
+    def __init__(self, args=(), **kw):
+        super().__init__(**kw)
+        self.args = list(args)
+
+    def shape(self):
+        return {"inproc": True, "args": self.args}
+
+
+def test_resume_reuses_only_runs_made_with_the_same_parameters(tmp_path):
+    from trials.runner import GridMismatch
+
+    trials = SMALL.trials()[:3]
+    run_grid(trials, tmp_path, _ShapedRunner())
+    # another duration in the same directory: refused before anything runs, nothing rewritten
+    longer = [dataclasses.replace(t, duration_s=t.duration_s + 10) for t in trials]
+    before = (tmp_path / "trials.csv").read_text()
+    for resume in (True, False):
+        with pytest.raises(GridMismatch, match="duration_s"):
+            run_grid(longer, tmp_path, _ShapedRunner(), resume=resume)
+    with pytest.raises(GridMismatch, match="args"):  # other knobs are another grid too
+        run_grid(trials, tmp_path, _ShapedRunner(["--set", "wind_mps=8"]), resume=True)
+    assert (tmp_path / "trials.csv").read_text() == before
+    # one run's record says it was made otherwise (an older version): that one runs again
+    record_path = tmp_path / "runs" / trials[1].setting / "trial.json"
+    record = json.loads(record_path.read_text())
+    record["shape"]["runner"] = {"inproc": True, "args": ["--set", "wind_mps=8"]}
+    record_path.write_text(json.dumps(record))
+    again = _ShapedRunner()
+    with pytest.raises(GridMismatch):  # its family differs: the directory is mixed
+        run_grid(trials, tmp_path, again, resume=True)
+    record["shape"]["runner"] = {"inproc": True, "args": []}
+    record["shape"]["seed"] = 99  # same family, but not this trial's parameters
+    record_path.write_text(json.dumps(record))
+    rows = run_grid(trials, tmp_path, again, resume=True)
+    assert [t.seed for t in again.calls] == [trials[1].seed]
+    assert [r["reused"] for r in rows] == [1, 0, 1]
+
+
+def test_a_smaller_grid_resumed_keeps_the_bigger_ones_runs_in_its_table(tmp_path):
+    trials = SMALL.trials()[:3]
+    run_grid(trials, tmp_path, _ShapedRunner())
+    again = _ShapedRunner()
+    rows = run_grid(trials[:1], tmp_path, again, resume=True)
+    assert again.calls == []
+    table = read_csv(tmp_path / "trials.csv")
+    assert len(rows) == len(table) == 3  # the table covers every run of the directory
+    assert sorted(r["seed"] for r in table) == sorted(float(t.seed) for t in trials)
 
 
 def test_resume_retries_crashed_runs(tmp_path):
@@ -375,7 +428,7 @@ def test_cli_rejects_a_bad_list(capsys):
 def test_cli_runs_a_grid_through_the_subprocess_runner(tmp_path, monkeypatch, capsys):
     calls = []
 
-    def fake_runner(*, inproc, timeout_s):
+    def fake_runner(*, inproc, timeout_s, extra_args=()):
         def run(trial, run_dir):
             calls.append((trial, inproc))
             summary = _fake_summary(trial)
@@ -408,6 +461,11 @@ def test_cli_runs_a_grid_through_the_subprocess_runner(tmp_path, monkeypatch, ca
     assert (tmp_path / "trials.md").exists() and (tmp_path / "formation_rms_m.png").exists()
     assert cli.main([*argv, "--resume"]) == 0
     assert len(calls) == 4  # everything reused
+    capsys.readouterr()
+    assert cli.main([*argv, "--duration", "5", "--resume"]) == 2  # not mixed with 30 s runs
+    err = capsys.readouterr().err
+    assert "holds runs of another grid" in err and "duration_s 30.0 there, 5.0 here" in err
+    assert len(calls) == 4 and "30 s runs" in (tmp_path / "trials.md").read_text()
 
 
 # -- a real grid --------------------------------------------------
@@ -467,10 +525,11 @@ def test_the_package_exports_the_statistics_from_trials_stats():
 def test_plot_axes_carry_the_unit_from_the_metric_name() -> None:
     from trials.report import axis_label
 
-    assert axis_label("formation_rms_m") == "formation rms (m)"
-    assert axis_label("guidance_age_ms_p95") == "guidance age p95 (ms)"
-    assert axis_label("boundary_jitter_gsd") == "boundary jitter (GSD)"
-    assert axis_label("perimeter_iou") == "perimeter iou (0-1)"
+    assert axis_label("formation_rms_m") == "formation error, RMS (m)"
+    assert axis_label("guidance_age_ms_p95") == "guidance age, 95th percentile (ms)"
+    assert axis_label("boundary_jitter_gsd") == "boundary jitter (GSD)"  # from its name
+    assert axis_label("perimeter_iou") == "perimeter IoU against the truth (0-1)"
+    assert axis_label("messages_lost_frac") == "messages lost frac"
 
 
 def test_markdown_table_rows_match_the_header_when_every_run_failed(tmp_path):
