@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
 
@@ -17,7 +18,18 @@ BENCH_MODULES = (
 )
 
 
+def build_parser() -> argparse.ArgumentParser:
+    return argparse.ArgumentParser(
+        prog="python -m bench",
+        description="Run every benchmark module in turn (what make bench does), passing each the "
+        "same arguments.",
+        epilog="Modules, in order: " + ", ".join(BENCH_MODULES) + ". Each has its own --help "
+        "(python -m bench.codec_bench --help) and runs alone.",
+    )
+
+
 def main(argv: list[str]) -> int:
+    build_parser().parse_known_args(argv)  # --help is ours; everything else goes to the modules
     status = 0
     for name in BENCH_MODULES:
         try:

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench._cli import description
+
 LISTEN_S = 2.0
 #: forged (2 × count × gap), replays (count × gap), flips (2 × count × gap) at the defaults
 PRELUDE_S = 5 * 20 * 0.05
@@ -108,15 +110,20 @@ def _row(r: dict) -> str:
     )
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m bench.attack_bench", description=__doc__.split("\n")[0]
+        prog="python -m bench.attack_bench", description=description(__doc__)
     )
     p.add_argument("--agents", type=int, default=4, help="team size (default: 4)")
     p.add_argument("--attack-at", type=float, default=8.0, help="attacker start, s (default: 8)")
     p.add_argument("--flood-hz", type=float, default=5000.0, help="flood rate (default: 5000)")
     p.add_argument("--flood-s", type=float, default=6.0, help="flood length, s (default: 6)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
+    return p
+
+
+def main(argv=None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     results = []
     with tempfile.TemporaryDirectory(prefix="emberline-attack-") as tmp:

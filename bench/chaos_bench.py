@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench._cli import description
+
 
 def run_once(skew_s: float, args, out_dir: Path, *, estimate: bool = True) -> dict:
     from swarm.children import agent_clock_skew_s
@@ -69,14 +71,19 @@ def run_once(skew_s: float, args, out_dir: Path, *, estimate: bool = True) -> di
     }
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m bench.chaos_bench", description=__doc__.split("\n")[0]
+        prog="python -m bench.chaos_bench", description=description(__doc__)
     )
     p.add_argument("--skew", default="0,0.5", help="comma-separated skews, s (default: 0,0.5)")
     p.add_argument("--agents", type=int, default=4, help="team size (default: 4)")
     p.add_argument("--duration", type=float, default=20.0, help="mission length, s (default: 20)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
+    return p
+
+
+def main(argv=None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     skews = [float(v) for v in args.skew.split(",") if v.strip()]
     results = []

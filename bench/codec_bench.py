@@ -37,6 +37,7 @@ import numpy as np
 import polyline as gpolyline
 
 import codec
+from bench._cli import description
 from codec.demo import (
     MAVLINK_BYTES_PER_VERTEX,
     decimal_cells,
@@ -295,52 +296,99 @@ def run(seed: int, quick: bool) -> dict[str, object]:
     }
 
 
+#: The codec issue's goals: the worst payload / TWKB-decimal ratio, and our encode + decode
+#: time over the polyline package's at K = 64; each figure must not exceed its bound.
+GOAL_TWKB_DECIMAL_WORST = 0.75
+GOAL_RATIO_VS_POLYLINE_K64 = 0.5
+
+
+def format_table(rows: Sequence[Sequence[str]], gap: int = 2) -> list[str]:
+    """Rows of cells as aligned lines: the first column left, the others right-aligned.
+
+    Every column is as wide as its widest cell and columns are ``gap`` spaces apart, so a
+    wide figure (``918.8 / 1470.0``) never runs into its neighbour.
+    """
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    lines = []
+    for row in rows:
+        cells = [row[0].ljust(widths[0])]
+        cells += [cell.rjust(w) for cell, w in zip(row[1:], widths[1:], strict=True)]
+        lines.append((" " * gap).join(cells).rstrip())
+    return lines
+
+
+def goal_mark(value: float, bound: float) -> str:
+    """``goal <= bound: met`` or ``... NOT met``, judged on the unrounded value."""
+    return f"goal <= {bound:g}: {'met' if value <= bound else 'NOT met'}"
+
+
 def print_report(result: dict[str, object]) -> None:
     print(f"codec bench (seed {result['seed']}): bytes per perimeter")
-    print(
-        f"{'front':<22}{'K':>5}{'eps':>4}{'frame':>7}{'ours':>6}{'twkb':>6}{'twkbD':>7}"
-        f"{'google':>7}{'geojson':>8}{'mavlink':>8}{'b/v':>6}{'/twkb':>7}{'/twkbD':>7}"
-    )
+    names = "front K eps frame ours twkb twkbD google geojson mavlink b/v /twkb /twkbD"
+    rows = [names.split()]
     for r in result["sizes"]:
-        print(
-            f"{r['front']:<22}{r['K']:>5}{r['eps_gsd']:>4g}{r['frame_bytes']:>7}"
-            f"{r['payload_bytes']:>6}{r['twkb_bytes']:>6}{r['twkb_decimal_bytes']:>7}"
-            f"{r['google_bytes']:>7}{r['geojson_bytes']:>8}{r['mavlink_bytes']:>8}"
-            f"{r['bits_per_vertex']:>6.1f}{r['payload_vs_twkb']:>7.2f}"
-            f"{r['payload_vs_twkb_decimal']:>7.2f}"
+        rows.append(
+            [
+                r["front"],
+                str(r["K"]),
+                f"{r['eps_gsd']:g}",
+                str(r["frame_bytes"]),
+                str(r["payload_bytes"]),
+                str(r["twkb_bytes"]),
+                str(r["twkb_decimal_bytes"]),
+                str(r["google_bytes"]),
+                str(r["geojson_bytes"]),
+                str(r["mavlink_bytes"]),
+                f"{r['bits_per_vertex']:.1f}",
+                f"{r['payload_vs_twkb']:.3f}",
+                f"{r['payload_vs_twkb_decimal']:.3f}",
+            ]
         )
+    for line in format_table(rows):
+        print(line)
     print(
         "ours = polyline payload (count byte + bit stream); frame = whole Guidance incl. CRC;\n"
         "twkb = TWKB on the same GSD cells; twkbD = TWKB at the coarsest decimal precision with\n"
         "the same error bound (10^-p <= GSD); google = encoded polyline on the same cells."
     )
+    worst_dec = result["payload_vs_twkb_decimal_worst"]
     print(
-        f"payload / TWKB same cells: {result['payload_vs_twkb_total']:.3f} overall, worst "
-        f"{result['payload_vs_twkb_worst']:.3f}; / TWKB decimal: "
-        f"{result['payload_vs_twkb_decimal_total']:.3f} overall, worst "
-        f"{result['payload_vs_twkb_decimal_worst']:.3f} (goal <= 0.75); / Google: "
-        f"{result['payload_vs_google_total']:.3f}; "
-        f"{result['bits_per_vertex_total']:.1f} bits/vertex"
+        f"payload / TWKB on the same cells: {result['payload_vs_twkb_total']:.3f} overall, "
+        f"worst front {result['payload_vs_twkb_worst']:.3f}\n"
+        f"payload / TWKB at decimal precision: {result['payload_vs_twkb_decimal_total']:.3f} "
+        f"overall, worst front {worst_dec:.3f} "
+        f"({goal_mark(worst_dec, GOAL_TWKB_DECIMAL_WORST)})\n"
+        f"payload / Google polyline: {result['payload_vs_google_total']:.3f} overall; "
+        f"{result['bits_per_vertex_total']:.1f} bits/vertex overall"
     )
     print(f"\ntiming, CPU µs per call, median / p95 of {result['samples']} interleaved samples")
-    print(
-        f"{'K':>5}{'encode':>15}{'decode':>15}{'enc+dec':>15}{'encoded_size':>15}"
-        f"{'polyline e+d':>15}{'ratio':>7}"
-    )
+    rows = [["K", "encode", "decode", "enc+dec", "encoded_size", "polyline e+d", "ratio"]]
     for k, t in result["timing"].items():
 
         def mp(name: str, t=t) -> str:
             return f"{t[name]['median_us']:.1f} / {t[name]['p95_us']:.1f}"
 
-        print(
-            f"{k:>5}{mp('encode'):>15}{mp('decode'):>15}{mp('encode+decode'):>15}"
-            f"{mp('encoded_size'):>15}{mp('polyline_encode+decode'):>15}"
-            f"{t['ratio_vs_polyline_median']:>7.2f}"
+        rows.append(
+            [
+                k,
+                mp("encode"),
+                mp("decode"),
+                mp("encode+decode"),
+                mp("encoded_size"),
+                mp("polyline_encode+decode"),
+                f"{t['ratio_vs_polyline_median']:.2f}",
+            ]
         )
+    for line in format_table(rows):
+        print(line)
     print(
         "ratio = median over samples of our (encode + decode of a whole Guidance frame) / the\n"
-        "polyline package's (encode + decode of the same points); goal at K = 64: <= 0.5"
+        "polyline package's (encode + decode of the same points)"
     )
+    k64 = result["timing"].get("64")
+    if k64 is not None:
+        ratio = k64["ratio_vs_polyline_median"]
+        print(f"ratio at K = 64: {ratio:.2f} ({goal_mark(ratio, GOAL_RATIO_VS_POLYLINE_K64)})")
     b = result["budget"]
     print(
         f"\none front in a {b['budget_bytes']}-byte Guidance at GSD {b['gsd_m']} m: "
@@ -348,9 +396,9 @@ def print_report(result: dict[str, object]) -> None:
     )
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m bench.codec_bench", description=__doc__.split("\n")[0]
+        prog="python -m bench.codec_bench", description=description(__doc__)
     )
     parser.add_argument(
         "--json", action="store_true", help="print one JSON document instead of tables"
@@ -361,7 +409,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--seed", type=int, default=7, help="seed of the synthetic fronts (default 7)"
     )
-    args, _ = parser.parse_known_args(list(argv) if argv is not None else None)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args, _ = build_parser().parse_known_args(list(argv) if argv is not None else None)
     result = run(args.seed, args.quick)
     if args.json:
         print(json.dumps(result, indent=2))

@@ -100,7 +100,7 @@ def _stats(values) -> dict:
     return {"n": len(v), "median": float(np.median(v)), "p5": float(np.percentile(v, 5))}
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m bench.ffc_bench",
         description="World-metre perimeter IoU through a thermal camera's FFC freeze: the "
@@ -110,6 +110,11 @@ def main(argv=None) -> int:
     p.add_argument("--speed", type=float, default=10.0, help="ground speed, m/s (default: 10)")
     p.add_argument("--freeze", type=float, default=1.5, help="freeze length, s (default: 1.5)")
     p.add_argument("--out", default="runs/bench/ffc", help="output directory")
+    return p
+
+
+def main(argv=None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     n_frames = round((FREEZE_START_S + args.freeze + 0.6) * FRAME_HZ)
     res = {"hold": {"frozen": [], "live": []}, "re-posed": {"frozen": [], "live": []}}

@@ -272,7 +272,7 @@ def _pcts(values) -> dict:
     return {"n": len(values), "p50": round(p50, 2), "p95": round(p95, 2), "p99": round(p99, 2)}
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="python -m bench.ground_bench",
         description="Measure the ground bridge: CPU at N UAVs, beacon/guidance to MAVLink and "
@@ -284,6 +284,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=20.0, help="traffic per run, s (default: 20)")
     ap.add_argument("--repeats", type=int, default=7, help="fence downloads each (default: 7)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
     args = ap.parse_args(argv)
     core = bench_core(args.uavs, args.beacon_hz, args.duration)
     proc = bench_process(args.uavs, args.beacon_hz, args.duration, args.repeats)

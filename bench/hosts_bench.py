@@ -16,6 +16,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from bench._cli import description
+
 
 def _run(out: Path, **kw) -> dict:
     from swarm.launcher import SwarmLauncher, SwarmOptions
@@ -24,17 +26,22 @@ def _run(out: Path, **kw) -> dict:
     return summary
 
 
-def main(argv=None) -> int:
-    from swarm.hosts import available
-
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m bench.hosts_bench", description=__doc__.split("\n")[0]
+        prog="python -m bench.hosts_bench", description=description(__doc__)
     )
     p.add_argument("--hosts", type=int, default=3, help="namespaced hosts (default: 3)")
     p.add_argument("--agents", type=int, default=4, help="team size (default: 4)")
     p.add_argument("--duration", type=float, default=20.0, help="mission length, s (default: 20)")
     p.add_argument("--kill-at", type=float, default=8.0, help="leader kill, s (default: 8)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
+    return p
+
+
+def main(argv=None) -> int:
+    from swarm.hosts import available
+
+    p = build_parser()
     args = p.parse_args(argv)
     why = available()
     if why is not None:

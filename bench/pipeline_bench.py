@@ -39,6 +39,7 @@ import sys
 import time
 
 from bench import pipeline_eval as pe
+from bench._cli import description
 
 PRESETS = ("calm", "wind-driven", "smoke", "saturation", "texture", "spot-fires", "gps-outage")
 #: Modes of the randomised and robustness sections (the baselines beside fusion).
@@ -293,7 +294,10 @@ def markdown(res, args) -> str:
                 lines.append(f"| {_fmt_level(cell['level'])} | " + " | ".join(vals) + " |")
             lines.append("")
     lines += ["## Goals", ""]
-    lines += [f"- [{'x' if ok else ' '}] {name}: {value}" for name, ok, value in res["goals"]]
+    lines += [
+        f"- [{'x' if ok else ' '}] {name}: {value} ({'met' if ok else 'NOT met'})"
+        for name, ok, value in res["goals"]
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -394,8 +398,10 @@ def _public(obj):
     return obj
 
 
-def parse_args(argv):
-    parser = argparse.ArgumentParser(prog="pipeline_bench", description=__doc__.split("\n")[0])
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.pipeline_bench", description=description(__doc__)
+    )
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument(
         "--quick", action="store_true", help="a few frames and seeds of each section (minutes)"
@@ -422,6 +428,11 @@ def parse_args(argv):
     parser.add_argument(
         "--out", default=os.path.join("runs", "bench", "pipeline"), help="output directory"
     )
+    return parser
+
+
+def parse_args(argv):
+    parser = build_parser()
     args, _unknown = parser.parse_known_args(argv)
     if args.quick:
         args.frames = min(args.frames, 10)

@@ -19,11 +19,15 @@ left out), the confidence, and process CPU time.
 
 from __future__ import annotations
 
+import argparse
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from bench._cli import description
 
 __all__ = [
     "FRAME_HZ",
@@ -266,3 +270,23 @@ def spearman(a, b) -> float:
     ry -= ry.mean()
     denom = math.sqrt(float(np.dot(rx, rx)) * float(np.dot(ry, ry)))
     return float(np.dot(rx, ry) / denom) if denom > 0 else float("nan")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    return argparse.ArgumentParser(
+        prog="python -m bench.pipeline_eval",
+        description=description(__doc__),
+        epilog="A library: it runs nothing by itself. Run bench.pipeline_bench (the figures, on "
+        "the report seeds) or bench.pipeline_tune (parameter choice, on the tuning seeds).",
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    parser.parse_args(argv)
+    parser.print_help()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

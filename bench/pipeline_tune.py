@@ -21,6 +21,7 @@ import sys
 import time
 
 from bench import pipeline_eval as pe
+from bench._cli import description
 
 
 def _parse_set(text: str, fields: dict) -> tuple[str, list]:
@@ -62,10 +63,10 @@ def sequences(args):
     return seqs
 
 
-def main(argv: list[str] | None = None) -> int:
-    from pipeline import PipelineConfig
-
-    parser = argparse.ArgumentParser(prog="pipeline_tune", description=__doc__.split("\n")[0])
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.pipeline_tune", description=description(__doc__)
+    )
     parser.add_argument(
         "--set", action="append", default=[], metavar="KNOB=V1,V2",
         help="a PipelineConfig knob and the values to try (repeatable; every combination runs)",
@@ -83,6 +84,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--mode", default="fusion", help="pipeline mode (default fusion)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from pipeline import PipelineConfig
+
+    parser = build_parser()
     args = parser.parse_args(argv)
     args.axes = [a for a in args.axes.split(",") if a]
     import sim

@@ -29,7 +29,9 @@ import sys
 import tempfile
 import time
 
-__all__ = ["main"]
+from bench._cli import description
+
+__all__ = ["build_parser", "main"]
 
 
 def _stats_ms(samples: list[float]) -> dict[str, float]:
@@ -133,9 +135,9 @@ def _bench_scenario(name: str, n_frames: int) -> dict:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m bench.sim_bench", description=__doc__.split("\n")[0]
+        prog="python -m bench.sim_bench", description=description(__doc__)
     )
     parser.add_argument(
         "--json", action="store_true", help="print one JSON object instead of a table"
@@ -149,6 +151,22 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="scenario to measure (repeatable; default: calm, smoke, spot-fires)",
     )
+    return parser
+
+
+#: The table's columns: (result key, header). Wall time unless the header says CPU.
+COLUMNS = (
+    ("world_step", "world step"),
+    ("frame_pair", "pair wall"),
+    ("frame_pair_cpu", "pair CPU"),
+    ("thermal_only", "thermal"),
+    ("rgb_only", "RGB"),
+    ("baseline_bare_rgb_warp", "bare warp"),
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args, _unknown = parser.parse_known_args(argv)
     import cv2
 
@@ -158,25 +176,22 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({"bench": "sim", "opencv_threads": 1, "results": results}, indent=1))
         return 0
-    print("sim bench (one OpenCV thread; median/p95 ms; baseline = bare RGB warp, same run)")
-    cols = (
-        "world_step",
-        "frame_pair",
-        "frame_pair_cpu",
-        "thermal_only",
-        "rgb_only",
-        "baseline_bare_rgb_warp",
+    print(
+        "sim bench (one OpenCV thread; median / p95 ms, wall time except 'pair CPU' (process\n"
+        "CPU time of the frame pair); 'bare warp' = the baseline, one bare RGB warp, same run)"
     )
     print(
         f"{'scenario':12s} {'build s':>8s} {'cached s':>8s} "
-        + " ".join(f"{c[:12]:>13s}" for c in cols)
-        + "     MB"
+        + " ".join(f"{label:>15s}" for _key, label in COLUMNS)
+        + "      MB"
     )
     for r in results:
-        cells = " ".join(f"{r[c]['median_ms']:6.2f}/{r[c]['p95_ms']:6.2f}" for c in cols)
+        cells = " ".join(
+            f"{r[key]['median_ms']:7.2f}/{r[key]['p95_ms']:7.2f}" for key, _label in COLUMNS
+        )
         print(
             f"{r['scenario']:12s} {r['world_build_s']:8.2f} {r['world_build_cached_s']:8.3f} "
-            f"{cells} {r['world_and_rig_mb']:6.0f}"
+            f"{cells} {r['world_and_rig_mb']:7.0f}"
         )
     return 0
 

@@ -32,6 +32,8 @@ import time
 
 import numpy as np
 
+from bench._cli import description
+
 KEY = "emberline/bench/guidance"
 
 
@@ -283,9 +285,9 @@ def _swarm_line(r: dict) -> str:
     )
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m bench.transport_bench", description=__doc__.split("\n")[0]
+        prog="python -m bench.transport_bench", description=description(__doc__)
     )
     parser.add_argument("--json", action="store_true", help="print one JSON document")
     parser.add_argument(
@@ -304,6 +306,11 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--raw-sub", nargs=2, metavar=("ENDPOINT", "COUNT"), help=argparse.SUPPRESS)
     parser.add_argument("--bus-sub", nargs=2, metavar=("ENDPOINT", "ID"), help=argparse.SUPPRESS)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
     args, _unknown = parser.parse_known_args(argv)
     if args.raw_sub:
         return _raw_subscriber(args.raw_sub[0], int(args.raw_sub[1]))
