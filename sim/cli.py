@@ -1,8 +1,8 @@
 """``emberline sim``: look at the proving ground (snapshot), record frame sequences (frames).
 
 ``emberline sim snapshot --scenario NAME [--seed S] [--t SECONDS] --out DIR`` writes
-``thermal.png`` (false colour), ``rgb.png``, ``truth.png`` (truth outline over RGB) and
-``world.png`` (top view: fire state, camera footprint, vehicle).
+``thermal.png`` (false colour with a kelvin colour bar), ``rgb.png``, ``truth.png`` (truth
+outline over RGB) and ``world.png`` (top view: fire state, camera footprint, vehicle, legend).
 
 ``emberline sim frames --scenario NAME --out DIR --count N`` writes the frame-directory format
 that ``emberline perceive`` reads: ``thermal_NNNN.png`` (16-bit counts), ``rgb_NNNN.png``,
@@ -80,10 +80,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description=(
             "Render one instant of a scenario from one camera pose and write to OUT:\n"
-            "  thermal.png  the thermal frame in false colour\n"
+            "  thermal.png  the thermal frame in false colour, with a kelvin colour bar\n"
             "  rgb.png      the RGB frame\n"
             "  truth.png    the true fire perimeter drawn over the RGB frame\n"
-            "  world.png    top view of the world: fire state, camera footprint, vehicle\n"
+            "  world.png    top view of the world, north up: fire state, camera footprint,\n"
+            "               vehicle and its heading, with a legend\n"
             "The camera defaults to the team start at the scenario's leader altitude, looking\n"
             "down (nadir), yawed along the wind; it must stay over the world.\n\n"
             "example:\n"
@@ -216,7 +217,12 @@ def _check_over_world(scn, rig, poses, args: argparse.Namespace) -> None:
 def _snapshot(args: argparse.Namespace) -> int:
     import sim
 
-    from .views import draw_world_view, false_colour_thermal, truth_overlay
+    from .views import (
+        draw_world_view,
+        heading_deg_from_north,
+        thermal_with_colour_bar,
+        truth_overlay,
+    )
 
     try:
         scn, world, rig, pose = _setup(args)
@@ -228,13 +234,15 @@ def _snapshot(args: argparse.Namespace) -> int:
 
     frame = rig.render(pose, args.t)
     out = args.out
-    cv2.imwrite(os.path.join(out, "thermal.png"), false_colour_thermal(frame))
+    cv2.imwrite(os.path.join(out, "thermal.png"), thermal_with_colour_bar(frame))
     cv2.imwrite(os.path.join(out, "rgb.png"), frame.rgb)
     cv2.imwrite(os.path.join(out, "truth.png"), truth_overlay(frame))
     cv2.imwrite(os.path.join(out, "world.png"), draw_world_view(world, [pose], args.t, rig.thermal))
     print(
         f"wrote thermal.png rgb.png truth.png world.png to {out} "
-        f"(t={args.t:g} s, gsd={frame.gsd_m:.3f} m, burned {world.burned_area_m2(args.t):.0f} m^2)"
+        f"(t={args.t:g} s, gsd={frame.gsd_m:.3f} m, camera heading "
+        f"{heading_deg_from_north(pose.yaw_rad):03.0f} deg from north, "
+        f"burned {world.burned_area_m2(args.t):.0f} m^2)"
     )
     return 0
 
