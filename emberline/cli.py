@@ -5,6 +5,11 @@ One entry point; each package contributes its subcommands through a module that 
 inside the handler a subcommand sets with ``parser.set_defaults(func=...)``, so that
 ``emberline --help`` answers at once. A handler takes the parsed ``argparse.Namespace`` and
 returns a process exit code.
+
+Every parser of the tree is an :class:`OneLineErrorParser` (``add_subparsers`` makes its
+subparsers of its parser's class), so an argument argparse refuses is one stderr line,
+``emberline <cmd>: error: <msg> (see emberline <cmd> --help)``, exit status 2, like the errors
+the handlers find (``transport.options.error``).
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-__all__ = ["build_parser", "main"]
+__all__ = ["OneLineErrorParser", "build_parser", "main"]
 
 #: Modules that contribute subcommands, in the order they appear in ``--help``.
 SUBCOMMAND_MODULES: tuple[str, ...] = (
@@ -28,8 +33,16 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
 )
 
 
+class OneLineErrorParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line with a pointer to ``--help`` instead
+    of the usage block."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineErrorParser(
         prog="emberline",
         description=(
             "Emberline: Thermal-RGB fusion perimeter tracking for micro-UAV teams over "
@@ -44,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # said by the subcommand's parser, which names it and its --help
+        _command_parser(parser, args.command).error(f"unrecognized arguments: {' '.join(unknown)}")
     func = getattr(args, "func", None)
     if func is None:
         parser.print_help()
@@ -54,6 +69,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"emberline {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _command_parser(parser: argparse.ArgumentParser, command: str | None):
+    """The parser of subcommand ``command`` (the top-level parser without one)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            return action.choices[command]
+    return parser
 
 
 if __name__ == "__main__":

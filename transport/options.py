@@ -2,7 +2,9 @@
 ``ground``, ``trials``): endpoints, the key file, durations, files to write.
 
 Each helper checks its value before anything starts and raises :class:`OptionError` with a
-message that names the option; a command prints it as one line and exits 2 (:func:`error`).
+message that names the option; a command prints it as one line and exits 2 (:func:`error`),
+as it does for what argparse refuses (``emberline.cli``). A Zenoh failure is one short line
+too, with Zenoh's full text under ``--verbose`` (:func:`zenoh_failure`).
 Registration stays cheap: nothing here imports Zenoh.
 """
 
@@ -19,12 +21,14 @@ __all__ = [
     "OptionError",
     "add_key_file_option",
     "add_tls_option",
+    "add_verbose_option",
     "check_endpoints",
     "check_out_file",
     "error",
     "key_from_args",
     "positive",
     "tls_from_args",
+    "zenoh_failure",
 ]
 
 
@@ -32,10 +36,33 @@ class OptionError(ValueError):
     """A command-line value that cannot be used (the message names the option)."""
 
 
-def error(command: str, message: str) -> int:
-    """Print ``emberline COMMAND: error: MESSAGE`` on stderr; the exit status of bad input."""
-    print(f"emberline {command}: error: {message}", file=sys.stderr)
+def error(command: str, message: str, *, see_help: bool = True) -> int:
+    """Print ``emberline COMMAND: error: MESSAGE (see emberline COMMAND --help)`` on stderr as
+    one line (without the pointer when ``see_help`` is false: a failure, not bad input); the
+    exit status of an error, 2."""
+    pointer = f" (see emberline {command} --help)" if see_help else ""
+    print(f"emberline {command}: error: {message}{pointer}", file=sys.stderr)
     return 2
+
+
+def add_verbose_option(p: argparse.ArgumentParser) -> None:
+    """``--verbose``: a Zenoh failure prints Zenoh's full text under its one-line summary."""
+    p.add_argument(
+        "--verbose",
+        action="store_true",
+        help="on a Zenoh failure, print Zenoh's full error text (with its source locations) "
+        "under the one-line summary",
+    )
+
+
+def zenoh_failure(command: str, exc: Exception, args: argparse.Namespace) -> int:
+    """Print a ``ZenohBusError`` as one error line, and with ``--verbose`` Zenoh's own text on
+    the next; the exit status, 2."""
+    code = error(command, str(exc), see_help=False)
+    detail = getattr(exc, "detail", None)
+    if getattr(args, "verbose", False) and detail:
+        print(f"emberline {command}: zenoh said: {detail}", file=sys.stderr)
+    return code
 
 
 def positive(text: str) -> float:
@@ -49,14 +76,25 @@ def positive(text: str) -> float:
     return value
 
 
+#: Protocols whose address is HOST:PORT (a client's Zenoh only says it cannot connect).
+_IP_PROTOCOLS = ("tcp", "udp", "tls", "quic")
+
+
 def check_endpoints(option: str, endpoints: Iterable[str]) -> None:
-    """Zenoh endpoints are ``<protocol>/<address>``; refuse anything else before Zenoh does."""
+    """Zenoh endpoints are ``<protocol>/<address>``, ``HOST:PORT`` for IP protocols; refuse
+    anything else before Zenoh does (a client session would only say it cannot connect)."""
     for endpoint in endpoints:
         proto, _, address = endpoint.partition("/")
         if not proto or not address:
             raise OptionError(
                 f"{option} {endpoint!r}: not a Zenoh endpoint "
                 "(want <protocol>/<address>, e.g. tcp/127.0.0.1:7447)"
+            )
+        port = address.split("#", 1)[0].rpartition(":")[2]
+        if proto in _IP_PROTOCOLS and not (port.isdigit() and int(port) <= 65535):
+            raise OptionError(
+                f"{option} {endpoint!r}: the port must be a number 0..65535 "
+                f"(want {proto}/HOST:PORT, e.g. {proto}/127.0.0.1:7447)"
             )
 
 
