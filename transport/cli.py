@@ -5,7 +5,15 @@ from __future__ import annotations
 
 import argparse
 
-from transport.options import OptionError, add_tls_option, error, tls_from_args
+from transport.console import STOP_HELP
+from transport.options import (
+    OptionError,
+    add_tls_option,
+    add_verbose_option,
+    error,
+    tls_from_args,
+    zenoh_failure,
+)
 
 __all__ = ["register"]
 
@@ -16,7 +24,7 @@ def register(subparsers) -> None:
         "router",
         help="run a Zenoh router for agents to connect to",
         description="Run a Zenoh router that agent processes and the ground bridge connect to "
-        "(what 'emberline swarm' starts for you); it runs until SIGTERM or Ctrl-C. "
+        f"(what 'emberline swarm' starts for you); it runs until SIGTERM or Ctrl-C. {STOP_HELP} "
         "Example: emberline router --listen tcp/0.0.0.0:7447",
     )
     p.add_argument(
@@ -52,6 +60,7 @@ def register(subparsers) -> None:
         help="with --tls: agents may not publish the simulator's truth record (a real "
         "deployment has none)",
     )
+    add_verbose_option(p)
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=_router)
 
@@ -154,8 +163,4 @@ def _router(args) -> int:
             downsampling=caps,
         )
     except ZenohBusError as exc:
-        return error("router", str(exc))
-    except Exception as exc:  # zenoh.ZError: endpoint in use or malformed
-        if type(exc).__name__ == "ZError":
-            return error("router", f"cannot listen on {args.listen}: {exc}")
-        raise
+        return zenoh_failure("router", exc, args)

@@ -35,7 +35,8 @@ def run_router(
     access_control: dict | None = None,
     downsampling: list | None = None,
 ) -> int:
-    """Open a Zenoh router session on ``listen`` and hold it until ``stop`` or a signal.
+    """Open a Zenoh router session on ``listen`` and hold it until ``stop`` or a signal; the
+    exit status (``transport.console.signal_exit_code``).
 
     Parameters
     ----------
@@ -55,10 +56,16 @@ def run_router(
         Rules the router enforces on every link (``transport.acl``).
     downsampling : list, optional
         Per-link rate caps (``transport.zenoh_config.radio_rate_limits``).
+
+    Raises
+    ------
+    transport.zenoh_config.ZenohBusError
+        The session cannot be opened (a port in use, a bad endpoint, a TLS file).
     """
     import zenoh
 
-    from transport.zenoh_config import zenoh_config
+    from transport.console import signal_exit_code
+    from transport.zenoh_config import ZenohBusError, zenoh_config
 
     if parent_pid is not None and sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
@@ -66,9 +73,15 @@ def run_router(
         if os.getppid() != parent_pid:
             return 1
     stop = stop or threading.Event()
+    signalled: list[int] = []
     if threading.current_thread() is threading.main_thread():
+
+        def on_signal(signum, _frame) -> None:
+            signalled.append(signum)
+            stop.set()
+
         for signum in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(signum, lambda *_: stop.set())
+            signal.signal(signum, on_signal)
     cfg = zenoh_config(
         mode="router",
         listen=listen,
@@ -82,12 +95,16 @@ def run_router(
         from transport.tls import tls_endpoint
 
         listen = [tls_endpoint(e) for e in listen]
-    with zenoh.open(cfg):
+    try:
+        session = zenoh.open(cfg)
+    except Exception as exc:  # zenoh.ZError: an endpoint in use, malformed, a TLS file
+        raise ZenohBusError.from_zenoh(exc, listen) from exc
+    with session:
         print(READY_PREFIX + " ".join(listen), flush=True)
         while not stop.wait(0.5):
             if parent_pid is not None and os.getppid() != parent_pid:
                 break
-    return 0
+    return signal_exit_code(signalled[0] if signalled else None, launched=parent_pid is not None)
 
 
 def free_tcp_endpoint(host: str = "127.0.0.1") -> str:

@@ -164,10 +164,7 @@ class ZenohBus(Bus):
         try:
             self._session = zenoh.open(cfg)
         except Exception as exc:
-            raise ZenohBusError(
-                f"cannot open a Zenoh {mode} session (connect={list(connect)}, "
-                f"listen={list(listen)}): {exc}"
-            ) from exc
+            raise ZenohBusError.from_zenoh(exc, [*connect, *listen]) from exc
         self._publishers: dict[str, Any] = {}
         self._subscribers: list[Any] = []
         self._alive_sub: Any = None

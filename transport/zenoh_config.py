@@ -45,7 +45,24 @@ _MODES = ("peer", "client", "router")
 
 
 class ZenohBusError(RuntimeError):
-    """The Zenoh session could not be opened or configured (the message names the endpoints)."""
+    """The Zenoh session could not be opened or configured.
+
+    ``str(exc)`` is one short line (``transport.zenoh_errors``); ``detail`` is Zenoh's full
+    text (None when the error is ours), ``kind`` one of ``zenoh_errors.KINDS``.
+    """
+
+    def __init__(self, message: str, *, detail: str | None = None, kind: str = "other") -> None:
+        super().__init__(message)
+        self.detail = detail
+        self.kind = kind
+
+    @classmethod
+    def from_zenoh(cls, exc: BaseException, endpoints: Sequence[str] = ()) -> ZenohBusError:
+        """The short line for a Zenoh exception, keeping its full text as ``detail``."""
+        from transport.zenoh_errors import friendly_zenoh_error, zenoh_error_kind
+
+        text = str(exc)
+        return cls(friendly_zenoh_error(text, endpoints), detail=text, kind=zenoh_error_kind(text))
 
 
 class Attachment(NamedTuple):
@@ -139,7 +156,7 @@ def zenoh_config(
     try:
         return zenoh.Config.from_json5(json.dumps(obj))
     except Exception as exc:  # zenoh raises ZError for a bad endpoint string
-        raise ZenohBusError(f"bad Zenoh configuration {obj}: {exc}") from exc
+        raise ZenohBusError.from_zenoh(exc, [*connect, *listen]) from exc
 
 
 #: Per-link caps a router puts on what comes in on the radio keys, frames/s: twice the largest
