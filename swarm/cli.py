@@ -14,6 +14,7 @@ TLS with the directory's certificates, has the router enforce who may publish wh
 
 from __future__ import annotations
 
+import argparse
 import math
 import socket
 import sys
@@ -22,7 +23,7 @@ from pathlib import Path
 from ground.cli import add_output_options, output_argv
 from sim.options import check_scenario
 from sim.scenarios import ScenarioError
-from swarm.console import Interrupts, StatusPrinter, print_summary
+from swarm.console import Interrupts, print_summary
 from swarm.options import (
     add_chaos_options,
     add_mission_options,
@@ -34,10 +35,13 @@ from swarm.options import (
     scenario_overrides,
     start_pose,
 )
+from swarm.status import LEGEND
+from transport.console import STOP_HELP, StatusPrinter
 from transport.options import (
     OptionError,
     add_key_file_option,
     add_tls_option,
+    add_verbose_option,
     check_endpoints,
     check_out_file,
     error,
@@ -45,6 +49,7 @@ from transport.options import (
     positive,
     tls_from_args,
     tls_swarm,
+    zenoh_failure,
 )
 
 __all__ = ["EPOCH_WINDOW_S", "check_epoch", "register"]
@@ -72,7 +77,10 @@ def register(subparsers) -> None:
         "DIR/tracks.png, DIR/truth.jsonl and DIR/logs/. With --inproc no router or process is "
         "started: every agent runs in this process on an in-memory radio network on simulated "
         "time, faster than real time, and writes the same summary.json, events.jsonl and "
-        "tracks.png. Example: emberline swarm --agents 4 --scenario calm --duration 30 --inproc",
+        f"tracks.png. {STOP_HELP} "
+        "Example: emberline swarm --agents 4 --scenario calm --duration 30 --inproc",
+        epilog=f"The live status line:\n{LEGEND}",
+        formatter_class=_EpilogAsWritten,
     )
     p.add_argument(
         "--agents", type=int, default=4, help="number of agents, the leader included (default: 4)"
@@ -112,7 +120,9 @@ def register(subparsers) -> None:
         description="Run one UAV agent (its own sim world, vehicle, sensors and agent logic) "
         "that talks to the rest of the team over Zenoh, for a team spread over several hosts or "
         "started by hand; every agent of a team must be given the same --agents, --scenario, "
-        "--seed and --epoch. Example: emberline agent --id 1 --agents 3 --connect "
+        "--seed and --epoch. It shows a status line (its role/mode, heading, guidance age, "
+        "formation error and the peers it sees; codes as in 'emberline swarm --help') and a "
+        f"closing line. {STOP_HELP} Example: emberline agent --id 1 --agents 3 --connect "
         "tcp/127.0.0.1:7447 --epoch $(($(date +%s) + 10))",
     )
     p.add_argument(
@@ -183,8 +193,19 @@ def register(subparsers) -> None:
         "restarted mid-mission, whose airframe held its position meanwhile; write "
         "--start-pose=X,Y,Z,HDG when X is negative (default: the team's start layout)",
     )
+    p.add_argument("--quiet", action="store_true", help="no status line")
+    add_verbose_option(p)
     p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
     p.set_defaults(func=_agent)
+
+
+class _EpilogAsWritten(argparse.HelpFormatter):
+    """Wraps the description as usual; keeps a text with line breaks (the epilog's table)."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return text
+        return super()._fill_text(text, width, indent)
 
 
 # -- handlers -----------------------------------------------------------------------------
@@ -287,7 +308,7 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
         try:
             summary = launcher.run()
         except LaunchError as exc:
-            return error("swarm", str(exc))
+            return error("swarm", str(exc), see_help=False)
         except KeyboardInterrupt as exc:
             code = interrupts.interrupted(exc)
             launcher.stop()
@@ -421,8 +442,9 @@ def _agent(args) -> int:
         clock_skew_s=args.clock_skew_s,
         start_pose=args.start_pose,
         clock_window_s=args.clock_window,
+        quiet=args.quiet,
     )
     try:
         return run_agent(opts)
     except ZenohBusError as exc:
-        return error("agent", str(exc))
+        return zenoh_failure("agent", exc, args)

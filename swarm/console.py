@@ -1,10 +1,13 @@
-"""What ``emberline swarm`` shows a person: the live status line, the summary table and the
-files written, and how Ctrl-C and SIGTERM stop a mission (exit 130 and 143)."""
+"""What ``emberline swarm`` shows a person: the live status line (``transport.console``'s
+:class:`StatusPrinter`, the one every long-running command uses), the summary table and the
+files written, and how Ctrl-C and SIGTERM stop a mission (exit 130 and 143,
+``transport.console.signal_exit_code``)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
+
+from transport.console import StatusPrinter
 
 __all__ = ["Interrupts", "StatusPrinter", "Terminated", "output_paths", "print_summary"]
 
@@ -46,25 +49,6 @@ class Interrupts:
 
         if self._previous is not None:
             signal.signal(signal.SIGTERM, self._previous)
-
-
-class StatusPrinter:
-    """Rewrites one stderr line on a terminal; prints a line every few seconds otherwise."""
-
-    def __init__(self) -> None:
-        self.tty = sys.stderr.isatty()
-        self.count = 0
-
-    def __call__(self, line: str) -> None:
-        self.count += 1
-        if self.tty:
-            print("\r" + line + "\x1b[K", end="", file=sys.stderr, flush=True)
-        elif self.count % 10 == 1:
-            print(line, file=sys.stderr, flush=True)
-
-    def end(self) -> None:
-        if self.tty and self.count:
-            print(file=sys.stderr)
 
 
 def print_summary(summary: dict, out_dir) -> None:

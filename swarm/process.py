@@ -15,6 +15,11 @@ Besides the runtime's own ``truth/<id>`` records, the process publishes on the t
 events, as they happen), ``truth/<id>/bus`` (about 1 Hz: transport counters and the
 publish→arrival latencies of the guidance it received) and, on a clean exit (SIGTERM or
 SIGINT), ``truth/<id>/final`` with its final counters.
+
+A person sees a status line (role/mode, heading, guidance age, formation error, peers:
+``swarm.status.format_agent_status``) through ``transport.console.StatusPrinter``, and a
+closing line. The exit status follows ``transport.console.signal_exit_code``: 130 on Ctrl-C,
+143 on SIGTERM, 0 at ``duration_s`` or when the launcher (``parent_pid``) stops it.
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ __all__ = ["AgentProcessOptions", "mission_now_s", "run_agent"]
 #: Keys whose arrival wakes the loop at once (everything else waits for the next step).
 URGENT_KEYS = ("guidance",)
 _BUS_REPORT_PERIOD_S = 1.0
+#: How often the status line is offered to the printer, s (off a terminal it prints fewer).
+_STATUS_PERIOD_S = 0.5
 _PR_SET_PDEATHSIG = 1
 
 
@@ -77,6 +84,8 @@ class AgentProcessOptions:
     start_pose: tuple[float, float, float, float] | None = None
     #: Peers' clock offsets are estimated over this window, s (0: stamps taken as they are).
     clock_window_s: float = 20.0
+    #: No status line (``--quiet``); the start and closing lines are printed still.
+    quiet: bool = False
     agent_overrides: tuple[tuple[str, object], ...] = field(default_factory=tuple)
 
     def agent_config(self):
@@ -134,13 +143,16 @@ def _die_with_parent(parent_pid: int | None) -> None:
 
 
 class _Stop:
-    """Set by SIGTERM/SIGINT; wakes the loop through the bus."""
+    """Set by SIGTERM/SIGINT (``signum`` keeps the first); wakes the loop through the bus."""
 
     def __init__(self) -> None:
         self.flag = threading.Event()
         self.wake = None
+        self.signum: int | None = None
 
     def __call__(self, signum, frame) -> None:
+        if self.signum is None:
+            self.signum = signum
         self.flag.set()
         if self.wake is not None:
             self.wake()
@@ -152,10 +164,58 @@ def _runtime_for(opts: AgentProcessOptions, start_s: float):
     return AgentRuntime(opts.agent_config(), start_s)
 
 
-def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
-    """Run one agent until SIGTERM/SIGINT, ``duration_s``, or the parent's death.
+class _Console:
+    """What the agent process shows a person: its status line, offered to ``status`` (a
+    ``transport.console.StatusPrinter``, or None) every ``_STATUS_PERIOD_S``, and its closing
+    line; it follows the agent's own truth record and the peers' liveliness."""
 
-    Returns the process exit code (0 on a clean stop).
+    def __init__(self, opts: AgentProcessOptions, status) -> None:
+        self.opts, self.status = opts, status
+        self.peers: set[int] = set()
+        self._truth: bytes | None = None
+        self._next_s = 0.0
+
+    def peer_events(self, events: list[tuple[int, bool]]) -> list[tuple[int, bool]]:
+        for peer, alive in events:
+            (self.peers.add if alive else self.peers.discard)(peer)
+        return events
+
+    def seen(self, out) -> None:
+        own = f"truth/{self.opts.agent_id}"
+        for key, payload in out.publish:
+            if key == own:
+                self._truth = payload
+
+    def tick(self, now_s: float) -> None:
+        if self.status is None or now_s < self._next_s:
+            return
+        from swarm.status import format_agent_status
+
+        self._next_s = now_s + _STATUS_PERIOD_S
+        o, peers = self.opts, sorted(self.peers)
+        rec = self._record()
+        self.status(format_agent_status(now_s, o.duration_s, o.agent_id, rec, peers, o.n_agents))
+
+    def summary(self, now_s: float, counters: dict) -> str:
+        from swarm.status import format_agent_summary
+
+        if self.status is not None:
+            self.status.end()
+        rec = self._record()
+        if rec is not None:
+            rec["counters"] = counters
+        o = self.opts
+        return format_agent_summary(now_s, o.agent_id, rec, sorted(self.peers), o.n_agents)
+
+    def _record(self) -> dict | None:
+        return None if self._truth is None else json.loads(self._truth)
+
+
+def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
+    """Run one agent until SIGTERM/SIGINT, ``duration_s``, or the parent's death, with a
+    status line on stderr unless ``opts.quiet``.
+
+    Returns the process exit code (``transport.console.signal_exit_code``).
     """
     from transport.zenoh_bus import ZenohBus
     from transport.zenoh_config import RADIO_SUBSCRIPTIONS
@@ -195,6 +255,12 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
         return 1
     finally:
         bus.close()
+
+
+def _status_printer(opts: AgentProcessOptions):
+    from transport.console import StatusPrinter
+
+    return None if opts.quiet else StatusPrinter(prefix=f"agent {opts.agent_id}: ")
 
 
 def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
@@ -244,12 +310,16 @@ def _read_epoch(stop: _Stop) -> float | None:
 
 
 def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
+    from transport.console import signal_exit_code
+
+    launched = opts.parent_pid is not None
+    console = _Console(opts, _status_printer(opts))
     if opts.epoch_unix_s is None:
         runtime = _runtime_for(opts, 0.0)
         _warm_up(runtime, opts, log)
         epoch = _read_epoch(stop)
         if epoch is None:
-            return 0 if stop.flag.is_set() else 1
+            return signal_exit_code(stop.signum, launched=launched) if stop.flag.is_set() else 1
     else:
         epoch = opts.epoch_unix_s
         runtime = _runtime_for(opts, max(0.0, mission_now_s(epoch) + opts.clock_skew_s))
@@ -258,7 +328,11 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
     while not stop.flag.is_set() and mission_now_s(epoch) < 0:
         bus.wait(min(0.2, -mission_now_s(epoch)))
         bus.receive(0.0)  # nothing is due before t = 0; keep the queue short
-    log(f"running (pid {os.getpid()})")
+    links = ", ".join([*opts.connect, *opts.listen])
+    log(
+        f"running (pid {os.getpid()}): agent {opts.agent_id} of {opts.n_agents} in swarm "
+        f"{opts.swarm!r}, Zenoh {opts.mode} on {links}"
+    )
     held: list = []
     outbox = _Outbox()  # events kept while no router carries them
     next_report_s = 0.0
@@ -274,13 +348,16 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         held.extend(arrived)
         urgent = any(key in URGENT_KEYS for key, _, _ in arrived)
         if urgent or now >= wake_s:
-            out = runtime.step(now, held, bus.peer_events(), perceive=False)
+            out = runtime.step(now, held, console.peer_events(bus.peer_events()), perceive=False)
+            console.seen(out)
             _publish(bus, opts, out, outbox)
             held = []
             # The frame after the publish, at the time it actually starts.
             seen = runtime.perceive(mission_now_s(epoch))
+            console.seen(seen)
             _publish(bus, opts, seen, outbox)
             wake_s = seen.next_wake_s  # step's wake time predates the frame's scheduling
+        console.tick(now)
         if now >= next_report_s:
             next_report_s = now + _BUS_REPORT_PERIOD_S
             bus.publish(f"truth/{opts.agent_id}/bus", _json(_bus_report(opts, bus, now)))
@@ -288,6 +365,7 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         until = wake_s if due is None else min(wake_s, due)
         bus.wait(max(0.0, min(until - mission_now_s(epoch), 0.5)))
     now = mission_now_s(epoch)
+    counters = dict(getattr(runtime, "counters", {}))
     if outbox.events:
         routed = getattr(bus, "routed", None)
         if routed is None or routed():
@@ -295,11 +373,11 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         else:
             log(f"{len(outbox.events)} events never reached a router")
     final = _bus_report(opts, bus, now)
-    final["counters"] = dict(getattr(runtime, "counters", {}))
+    final["counters"] = counters
     final["final"] = True
     bus.publish(f"truth/{opts.agent_id}/final", _json(final))
-    log(f"stopped at t={now:.2f}s")
-    return 0
+    log(console.summary(now, counters))
+    return signal_exit_code(stop.signum, launched=launched)
 
 
 #: Events kept at most while no router carries them (the oldest go first beyond it).

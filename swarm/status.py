@@ -1,9 +1,27 @@
-"""The launcher's live status line, closing table and transport figures: pure functions of
-truth records.
+"""The launcher's live status line, closing table and transport figures, and ``emberline
+agent``'s status and closing lines: pure functions of truth records.
 
 Inputs are the latest ``truth/<id>`` record per agent (dicts as the runtime publishes them:
-``role``, ``mode``, ``guidance_age_s``, ``x``, ``y``, ``target``...), so the same functions
-serve the process launcher and anything replaying a run.
+``role``, ``mode``, ``guidance_age_s``, ``x``, ``y``, ``yaw``, ``target``...), so the same
+functions serve the process launcher, the agent process and anything replaying a run.
+Headings a person reads are degrees clockwise from north (:func:`heading_deg`); the records
+keep ENU radians.
+
+The status line's codes (``emberline swarm --help`` prints the same table, :data:`LEGEND`)::
+
+    t=  12.3s/60s   mission time / planned duration
+    0:L/NOM         agent 0 is the leader, in mode NOMINAL
+      role          L leader, F follower, C candidate (claiming the lead), ? not known
+      mode          NOM nominal, DEG degraded (GNSS poor: dead reckoning), HND handover
+                    (leader weak or silent: reselection), AVD avoiding a peer inside the
+                    collision buffers, SAF safe hold (dead reckoning too long: climb and hold)
+    2:?             agent 2 not heard from yet
+    3:x             agent 3 gone (its process exited or was killed)
+    age 0.25s       the worst follower's guidance age: time since its last valid guidance
+    form 5.0m       the worst follower's distance from its formation slot
+    hdg 274         (agent) heading, degrees clockwise from north
+    peers 0,2 (2/2) (agent) the peers whose liveliness it sees, of the team's others
+    -               nothing to show yet
 """
 
 from __future__ import annotations
@@ -13,12 +31,20 @@ from collections import defaultdict
 from collections.abc import Mapping, Sequence
 
 __all__ = [
+    "LEGEND",
+    "format_agent_status",
+    "format_agent_summary",
     "format_status",
     "format_summary_table",
     "formation_error_m",
     "guidance_loss",
+    "heading_deg",
     "percentiles",
 ]
+
+#: The status line's codes, as ``emberline swarm --help`` prints them: the module doc's table
+#: (empty under ``python -OO``, which drops docstrings).
+LEGEND = (__doc__ or "::").split("::", 1)[1].strip("\n").rstrip()
 
 _ROLE = {"leader": "L", "follower": "F", "candidate": "C"}
 _MODE = {"NOMINAL": "NOM", "DEGRADED": "DEG", "HANDOVER": "HND", "AVOID": "AVD", "SAFE_HOLD": "SAF"}
@@ -37,6 +63,35 @@ def formation_error_m(record: Mapping) -> float | None:
         return None
 
 
+def heading_deg(yaw_rad: float) -> float:
+    """An ENU yaw (radians, counter-clockwise from east) as a heading in degrees clockwise
+    from north, in [0, 360)."""
+    return (90.0 - math.degrees(yaw_rad)) % 360.0
+
+
+def _cell(agent_id: int, rec: Mapping) -> str:
+    role = _ROLE.get(str(rec.get("role")), "?")
+    mode = _MODE.get(str(rec.get("mode")), str(rec.get("mode", "?"))[:3])
+    return f"{agent_id}:{role}/{mode}"
+
+
+def _clock(t_s: float, duration_s: float | None) -> str:
+    return f"t={t_s:6.1f}s" + (f"/{duration_s:.0f}s" if duration_s else "")
+
+
+def _age(ages: Sequence[float]) -> str:
+    return f"age {max(ages):5.2f}s" if ages else "age   -  "
+
+
+def _form(errors: Sequence[float]) -> str:
+    return f"form {max(errors):5.1f}m" if errors else "form   -  "
+
+
+def _guidance_age_s(rec: Mapping) -> float | None:
+    age = rec.get("guidance_age_s")
+    return float(age) if rec.get("role") == "follower" and age is not None else None
+
+
 def format_status(
     t_s: float,
     duration_s: float | None,
@@ -44,7 +99,8 @@ def format_status(
     n_agents: int,
     dead: Sequence[int] = (),
 ) -> str:
-    """One line: mission time, each agent's role/mode, worst guidance age and formation error.
+    """One line: mission time, each agent's role/mode, worst guidance age and formation error
+    (the codes: :data:`LEGEND`).
 
     Parameters
     ----------
@@ -56,7 +112,6 @@ def format_status(
     n_agents : int
     dead : ids of agents known to be gone (shown as ``x``).
     """
-    clock = f"t={t_s:6.1f}s" + (f"/{duration_s:.0f}s" if duration_s else "")
     cells = []
     ages, errors = [], []
     for i in range(n_agents):
@@ -67,17 +122,64 @@ def format_status(
         if rec is None:
             cells.append(f"{i}:?")
             continue
-        role = _ROLE.get(str(rec.get("role")), "?")
-        mode = _MODE.get(str(rec.get("mode")), str(rec.get("mode", "?"))[:3])
-        cells.append(f"{i}:{role}/{mode}")
-        if rec.get("role") == "follower" and rec.get("guidance_age_s") is not None:
-            ages.append(float(rec["guidance_age_s"]))
+        cells.append(_cell(i, rec))
+        age = _guidance_age_s(rec)
+        if age is not None:
+            ages.append(age)
         err = formation_error_m(rec)
         if err is not None:
             errors.append(err)
-    age = f"age {max(ages):5.2f}s" if ages else "age   -  "
-    form = f"form {max(errors):5.1f}m" if errors else "form   -  "
-    return f"{clock}  {' '.join(cells)}  {age}  {form}"
+    return f"{_clock(t_s, duration_s)}  {' '.join(cells)}  {_age(ages)}  {_form(errors)}"
+
+
+def _peers(peers: Sequence[int], n_agents: int) -> str:
+    others = max(0, n_agents - 1)
+    return f"peers {','.join(map(str, sorted(peers))) or '-'} ({len(peers)}/{others})"
+
+
+def format_agent_status(
+    t_s: float,
+    duration_s: float | None,
+    agent_id: int,
+    record: Mapping | None,
+    peers: Sequence[int],
+    n_agents: int,
+) -> str:
+    """``emberline agent``'s line: mission time, its own role/mode, heading (degrees from
+    north), guidance age and formation error, and the peers it sees (the codes: :data:`LEGEND`).
+
+    ``record`` is its latest truth record (None before the first step); ``peers`` the ids
+    whose liveliness it sees.
+    """
+    if record is None:
+        return f"{_clock(t_s, duration_s)}  {agent_id}:?  {_peers(peers, n_agents)}"
+    age = _guidance_age_s(record)
+    err = formation_error_m(record)
+    hdg = "hdg   -" if record.get("yaw") is None else f"hdg {heading_deg(record['yaw']):3.0f}"
+    return (
+        f"{_clock(t_s, duration_s)}  {_cell(agent_id, record)}  {hdg}  "
+        f"{_age([] if age is None else [age])}  {_form([] if err is None else [err])}  "
+        f"{_peers(peers, n_agents)}"
+    )
+
+
+def format_agent_summary(
+    t_s: float, agent_id: int, record: Mapping | None, peers: Sequence[int], n_agents: int
+) -> str:
+    """``emberline agent``'s closing line: when it stopped, as what, with whom, and its
+    message counters (``record["counters"]``: sent, received, malformed)."""
+    if record is None:
+        return f"stopped at t={t_s:.2f}s before its first step; {_peers(peers, n_agents)}"
+    c = record.get("counters") or {}
+    role = str(record.get("role", "?"))
+    mode = str(record.get("mode", "?"))
+    leader = record.get("leader")
+    led = "" if role == "leader" or leader is None else f" (leader {leader})"
+    return (
+        f"stopped at t={t_s:.2f}s as {role} in {mode}{led}, term {record.get('term', '-')}; "
+        f"{_peers(peers, n_agents)}; messages sent {c.get('sent', 0)}, received "
+        f"{c.get('received', 0)}, malformed {c.get('malformed', 0)}"
+    )
 
 
 def _fmt(value, unit: str = "", digits: int = 2) -> str:

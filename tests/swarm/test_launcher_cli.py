@@ -206,3 +206,69 @@ def test_an_agent_process_builds_its_agent_config_from_its_options_and_overrides
     assert got == (2, 3, "s1", "calm", 9)
     assert (config.guidance_hz, config.beacon_hz, config.formation) == (3.0, 4.0, "perimeter-slot")
     assert (config.key, config.byte_budget) == (b"k", 200)
+
+
+def test_headings_a_person_reads_are_degrees_clockwise_from_north():
+    import math
+
+    from swarm.status import heading_deg
+
+    assert heading_deg(0.0) == 90.0  # ENU yaw 0 points east
+    assert heading_deg(math.pi / 2) == 0.0  # north
+    assert heading_deg(math.pi) == 270.0  # west
+    assert heading_deg(-math.pi / 2) == 180.0  # south
+
+
+def test_the_agent_status_line_shows_its_cell_heading_age_formation_and_peers():
+    from swarm.status import format_agent_status, format_agent_summary
+
+    rec = {
+        "role": "follower", "mode": "DEGRADED", "guidance_age_s": 0.25, "x": 3, "y": 4,
+        "target": [0, 0], "yaw": 0.0, "leader": 0, "term": 2,
+        "counters": {"sent": 5, "received": 9, "malformed": 1},
+    }  # fmt: skip
+    line = format_agent_status(12.3, 30, 1, rec, [0, 2], 3)
+    assert line.startswith("t=  12.3s/30s  1:F/DEG  hdg  90")
+    assert "age  0.25s" in line and "form   5.0m" in line and "peers 0,2 (2/2)" in line
+    assert format_agent_status(1.0, None, 1, None, [], 3) == "t=   1.0s  1:?  peers - (0/2)"
+    summary = format_agent_summary(30.0, 1, rec, [0], 3)
+    assert summary.startswith("stopped at t=30.00s as follower in DEGRADED (leader 0), term 2")
+    assert "sent 5, received 9, malformed 1" in summary
+
+
+def test_swarm_help_explains_every_status_code_the_line_prints(capsys):
+    from swarm.status import LEGEND
+
+    with pytest.raises(SystemExit):
+        main(["swarm", "--help"])
+    out = capsys.readouterr().out
+    assert LEGEND and LEGEND in out  # the table, as written
+    for code in ("L ", "F ", "C ", "NOM", "DEG", "HND", "AVD", "SAF", "2:?", "3:x", "age", "form"):
+        assert code in LEGEND
+
+
+@pytest.mark.parametrize("command", ["swarm", "agent", "ground", "router"])
+def test_every_long_running_command_says_how_a_signal_ends_it(command, capsys):
+    from transport.console import STOP_HELP
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    assert " ".join(STOP_HELP.split()) in " ".join(capsys.readouterr().out.split())
+
+
+def test_swarm_agent_and_ground_share_one_set_of_key_flags():
+    from emberline.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+
+    def shown(name):
+        return {
+            flag
+            for action in sub.choices[name]._actions
+            if action.help != "==SUPPRESS=="
+            for flag in action.option_strings
+            if flag.startswith(("--key", "--tls"))
+        }
+
+    assert shown("swarm") == shown("agent") == shown("ground") == {"--key-file", "--tls"}

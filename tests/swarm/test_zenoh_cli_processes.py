@@ -1,6 +1,7 @@
 """``emberline router`` and ``emberline agent`` started by hand, as on separate hosts: agents
-given an explicit epoch run, exchange guidance, and stop by themselves with a final report;
-SIGTERM stops the router. Bounded polls only."""
+given an explicit epoch run, exchange guidance, show a status line and stop by themselves
+with a final report and a closing line; SIGTERM stops the router (143), Ctrl-C an agent
+(130). Bounded polls only."""
 
 from __future__ import annotations
 
@@ -66,10 +67,13 @@ def test_hand_started_router_and_agents_with_an_explicit_epoch():
                     rx += json.loads(payload).get("guidance_rx", [])
         assert sorted(finals) == [0, 1]
         assert any(g[2] == 0 for g in rx), "agent 1 heard no guidance from agent 0"
-        for proc in agents:
+        for i, proc in enumerate(agents):
             assert proc.wait(timeout=20) == 0, proc.stderr.read().decode()
+            err = proc.stderr.read().decode()
+            assert f"agent {i}: t=" in err and "peers" in err  # the status line, off a tty
+            assert f"agent {i}: stopped at t=" in err and "malformed" in err
         router.send_signal(signal.SIGTERM)
-        assert router.wait(timeout=20) == 0
+        assert router.wait(timeout=20) == 128 + signal.SIGTERM
     finally:
         if observer is not None:
             observer.close()
@@ -79,3 +83,30 @@ def test_hand_started_router_and_agents_with_an_explicit_epoch():
                 proc.wait(10)
     for proc in [*agents, router]:
         assert not psutil.pid_exists(proc.pid)
+
+
+def test_an_agent_stopped_by_ctrl_c_exits_130_with_its_closing_line():
+    argv = ["agent", "--id", "0", "--agents", "2", "--scenario", "calm", "--mode", "peer"]
+    argv += ["--listen", free_tcp_endpoint(), "--epoch", repr(time.time())]
+    proc = subprocess.Popen([*CLI, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        line, deadline = "", time.monotonic() + 60
+        while "running" not in line and time.monotonic() < deadline and proc.poll() is None:
+            line = _readline_err(proc, deadline - time.monotonic())
+        assert "running" in line
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 130
+        err = proc.stderr.read().decode()
+        assert "agent 0: stopped at t=" in err and "Traceback" not in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+
+
+def _readline_err(proc, timeout_s: float) -> str:
+    import select
+
+    if select.select([proc.stderr], [], [], max(0.0, timeout_s))[0]:
+        return proc.stderr.readline().decode()
+    return ""
