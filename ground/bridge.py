@@ -13,8 +13,12 @@ drives any combination of outputs from it:
 
 Each output is isolated: an error in one is counted (``counts[<output>]["errors"]``) and the
 others go on; TCP outputs reconnect with backoff. A router that is not there yet is retried
-with backoff (said once). The bridge stops at ``duration_s``, when ``stop`` is set, when its
-parent process dies, or on SIGTERM/SIGINT (exit status 128 + the signal, as ``swarm``).
+with backoff (said once); any other Zenoh failure (a bad endpoint, a TLS file) is raised at
+once. While it runs it offers ``status`` a line every ``STATUS_PERIOD_S`` (on a terminal the
+line is rewritten, off one printed every few seconds: ``transport.console.StatusPrinter``)
+and it ends with one closing line. It stops at ``duration_s``, when ``stop`` is set, when its
+parent process dies, or on SIGTERM/SIGINT (``transport.console.signal_exit_code``: 130 and
+143, as ``swarm``; 0 when the launcher that started it stops it).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from ground.mavlink import MavlinkGateway
 from ground.picture import TeamPicture
 from ground.web import WebMap
 from pipeline.geodesy import GeoOrigin
+from transport.console import signal_exit_code
 
 __all__ = ["GROUND_ID", "BridgeOptions", "run_bridge"]
 
@@ -43,6 +48,8 @@ __all__ = ["GROUND_ID", "BridgeOptions", "run_bridge"]
 GROUND_ID = 254
 #: The loop's period, s: MAVLink telemetry and answers go out at this granularity.
 TICK_S = 0.05
+#: How often the status line is offered to ``BridgeOptions.status``, s.
+STATUS_PERIOD_S = 0.5
 
 
 @dataclass
@@ -65,7 +72,8 @@ class BridgeOptions:
     duration_s: float | None = None
     parent_pid: int | None = None
     map_cell_m: float = 1.0
-    #: receives a one-line status every few seconds (None: quiet)
+    #: receives the status line every ``STATUS_PERIOD_S`` (a ``transport.console``
+    #: ``StatusPrinter``, whose ``end()`` is called before the closing line; None: quiet)
     status: Callable[[str], None] | None = None
     counts: dict = field(default_factory=dict)
 
@@ -233,7 +241,9 @@ def _open_bus(opts: BridgeOptions, stop: threading.Event, t0: float, say):
                 GROUND_ID, opts.swarm, connect=opts.connect, mode="client",
                 subscriptions=("guidance", "state/*"), liveliness=False, tls=opts.tls,
             )  # fmt: skip
-        except ZenohBusError:
+        except ZenohBusError as exc:
+            if exc.kind != "unreachable":
+                raise
             if not told:
                 say(f"no router at {', '.join(opts.connect)} yet; retrying (Ctrl-C to stop)")
                 told = True
@@ -251,14 +261,16 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
     ------
     ground.links.LinkError
         An output cannot be set up (a port in use, a bad spec): nothing started.
+    transport.zenoh_config.ZenohBusError
+        The bus cannot be opened for another reason than a router not there yet.
     """
     stop = stop or threading.Event()
-    signalled = {"code": 0}
+    signalled: list[int] = []
     previous = {}
     if threading.current_thread() is threading.main_thread():
 
         def on_signal(signum, _frame):
-            signalled["code"] = 128 + signum
+            signalled.append(signum)
             stop.set()
 
         for signum in (signal.SIGTERM, signal.SIGINT):
@@ -275,9 +287,11 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
         say(f"live map at {outputs.web.url}")
     t0 = time.monotonic()
     bus = None
-    next_status = time.monotonic() + 2.0
+    next_status = time.monotonic()
     try:
         bus = _open_bus(opts, stop, t0, say)
+        if bus is not None:
+            say(f"connected to {', '.join(opts.connect)}; listening to swarm {opts.swarm!r}")
         while bus is not None and not stop.is_set():
             mono = time.monotonic()
             if opts.duration_s is not None and mono - t0 >= opts.duration_s:
@@ -291,9 +305,12 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
                     outputs.guarded("picture", picture.offer, key, sender, payload, wall)
                 outputs.step(wall, time.monotonic())
                 if opts.status is not None and mono >= next_status:
-                    next_status = mono + 2.0
+                    next_status = mono + STATUS_PERIOD_S
                     opts.status(_status_line(picture, wall))
     finally:
+        end = getattr(opts.status, "end", None)
+        if end is not None:
+            end()
         if bus is not None:
             bus.close()
         outputs.close()
@@ -301,7 +318,8 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
             signal.signal(signum, handler)
     opts.counts.update(picture=dict(picture.counts), outputs=outputs.counts())
     say(_summary_line(picture, outputs, opts))
-    return signalled["code"]
+    signum = signalled[0] if signalled else None
+    return signal_exit_code(signum, launched=opts.parent_pid is not None)
 
 
 def _status_line(picture: TeamPicture, wall_s: float) -> str:
@@ -309,8 +327,9 @@ def _status_line(picture: TeamPicture, wall_s: float) -> str:
     c = picture.counts
     age = None if now is None else picture.guidance_age_s(now)
     leader = "-" if picture.leader is None else picture.leader
+    clock = "t=     -" if now is None else f"t={now:6.1f}s"
     return (
-        f"{len(picture.uavs)} UAVs, leader {leader}, "
+        f"{clock}  {len(picture.uavs)} UAVs, leader {leader}, "
         f"guidance age {'-' if age is None else f'{age:.1f} s'}, {c['guidance']} guidance / "
         f"{c['state']} beacons / {c['malformed'] + c['unauthenticated']} dropped, "
         f"map {picture.firemap.burned_area_m2() / 1e4:.2f} ha from {picture.firemap.views} views"

@@ -5,15 +5,16 @@ from __future__ import annotations
 import argparse
 import hashlib
 import string
-import sys
 from pathlib import Path
 
 from sim.options import add_scenario_option, check_scenario
 from sim.scenarios import ScenarioError
+from transport.console import STOP_HELP, StatusPrinter
 from transport.options import (
     OptionError,
     add_key_file_option,
     add_tls_option,
+    add_verbose_option,
     check_endpoints,
     check_out_file,
     error,
@@ -21,6 +22,7 @@ from transport.options import (
     positive,
     tls_from_args,
     tls_swarm,
+    zenoh_failure,
 )
 
 __all__ = ["add_output_options", "output_argv", "read_mavlink_key", "register"]
@@ -112,6 +114,8 @@ def register(subparsers) -> None:
         "unsupported), to TAK as Cursor on Target, as GeoJSON and KML files, and as a live map "
         "in any browser. The ENU origin comes from --scenario unless --origin is given. Any "
         "combination of outputs runs in one process; one that fails never stops the others. "
+        "It shows a status line (on a terminal rewritten in place, else a line every few "
+        f"seconds) and a closing line with what it received and wrote. {STOP_HELP} "
         "Example: emberline ground --connect tcp/127.0.0.1:7447 --scenario calm --http "
         "127.0.0.1:8080 --geojson perimeter.geojson --mavlink udpout:127.0.0.1:14550",
     )
@@ -146,12 +150,11 @@ def register(subparsers) -> None:
     )
     add_key_file_option(p)
     add_tls_option(p)
-    p.add_argument(
-        "--key",
-        default=None,
-        help="the secret itself, as in a key file (prefer --key-file: argv is visible to ps)",
-    )
+    # the secret itself, as --key-file's file holds it: the same key by another road, hidden
+    # (argv is visible to ps) and still accepted, so that scripts that pass it keep working
+    p.add_argument("--key", default=None, help=argparse.SUPPRESS)
     p.add_argument("--quiet", action="store_true", help="no status line")
+    add_verbose_option(p)
     p.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=_ground)
 
@@ -228,23 +231,14 @@ def _options(args):
         duration_s=args.duration,
         parent_pid=args.parent_pid,
         map_cell_m=args.map_cell_m,
-        status=None if args.quiet else _status_printer(),
+        status=None if args.quiet else StatusPrinter(prefix="emberline ground: "),
     )
-
-
-def _status_printer():
-    def status(line: str) -> None:
-        if sys.stderr.isatty():
-            print("\r" + line + "\x1b[K", end="", file=sys.stderr, flush=True)
-        else:
-            print(f"emberline ground: {line}", file=sys.stderr, flush=True)
-
-    return status
 
 
 def _ground(args) -> int:
     from ground.bridge import run_bridge
     from ground.links import LinkError
+    from transport.zenoh_config import ZenohBusError
 
     try:
         opts = _options(args)
@@ -253,4 +247,6 @@ def _ground(args) -> int:
     try:
         return run_bridge(opts)
     except LinkError as exc:  # e.g. the --http port is in use
-        return error("ground", str(exc))
+        return error("ground", str(exc), see_help=False)
+    except ZenohBusError as exc:  # not a router missing (that is retried): a bad endpoint, TLS
+        return zenoh_failure("ground", exc, args)
