@@ -5,11 +5,13 @@
 ``transport.memory``       ``MemoryNetwork``: every endpoint in one process, on simulated time
 ``transport.zenoh_bus``    ``ZenohBus``: one endpoint on a real Zenoh session
 ``transport.zenoh_config`` Zenoh configuration, the attachment, key rules
+``transport.zenoh_errors`` Zenoh's error text said in one short line (``--verbose``: in full)
 ``transport.router``       the router process (``emberline router``)
 ``transport.pki``          the team's key directory: CA, certificates, HMAC secret
 ``transport.tls``          mutual TLS on every link (``--tls DIR``)
 ``transport.acl``          the routers' access rules, generated from the team size
 ``transport.options``      the command-line options of every networked command
+``transport.console``      the live status line and the exit status after a signal
 ``transport.cli``          registers ``emberline router`` and ``emberline keys``
 =========================  ====================================================================
 
