@@ -79,9 +79,14 @@ def initial_leader(tracks) -> int | None:
 
 
 def separation(tracks, buffer_m, layer_m, dt=0.1):
+    """(closest 3-D distance, closest horizontal distance, violations, closest horizontal
+    distance while within ``layer_m`` vertically), m, over ``dt``-spaced samples of the true
+    positions of every pair alive at once. A violation is one sample of one pair closer than
+    ``buffer_m`` horizontally *and* ``layer_m`` vertically: UAVs on different altitude layers
+    may cross."""
     ids = sorted(tracks)
     if len(ids) < 2:
-        return None, None, 0
+        return None, None, 0, None
     t0 = min(tr["t"][0] for tr in tracks.values())
     t1 = max(tr["t"][-1] for tr in tracks.values())
     grid = np.arange(t0, t1 + 1e-9, dt)
@@ -90,7 +95,7 @@ def separation(tracks, buffer_m, layer_m, dt=0.1):
         tr = tracks[i]
         pos[i] = np.column_stack([np.interp(grid, tr["t"], tr["xyz"][:, k]) for k in range(3)])
         alive[i] = (grid >= tr["t"][0]) & (grid <= tr["t"][-1])
-    min3d, minh, violations = math.inf, math.inf, 0
+    min3d, minh, violations, min_level = math.inf, math.inf, 0, math.inf
     for a_idx, a in enumerate(ids):
         for b in ids[a_idx + 1 :]:
             both = alive[a] & alive[b]
@@ -101,8 +106,11 @@ def separation(tracks, buffer_m, layer_m, dt=0.1):
             d3 = np.sqrt(dh**2 + d[:, 2] ** 2)
             min3d = min(min3d, float(d3.min()))
             minh = min(minh, float(dh.min()))
-            violations += int(((dh < buffer_m) & (np.abs(d[:, 2]) < layer_m)).sum())
-    return min3d, minh, violations
+            level = np.abs(d[:, 2]) < layer_m
+            violations += int(((dh < buffer_m) & level).sum())
+            if level.any():
+                min_level = min(min_level, float(dh[level].min()))
+    return min3d, minh, violations, (min_level if math.isfinite(min_level) else None)
 
 
 def formation_error(tracks, handover_times, formation, spacing_m, settle_s=SETTLE_S):

@@ -227,9 +227,13 @@ def run_mission(
             "link": _link_text(config.link_spec),
             "beacon_hz": config.beacon_hz,
             "guidance_hz": config.guidance_hz,
+            **_transport_figures(truth),
             **({} if interrupted_at_s is None else {"interrupted_at_s": interrupted_at_s}),
         },
     )
+    # On simulated time a frame is handled at the step it falls due in: receive − stamp is
+    # the step, not a latency. The figure is not measured here (the link's delay is its spec).
+    summary["guidance_latency_ms"] = None
     if observer is not None:
         summary["fire_map"] = observer.figures(t, leader_path_m(summary))
     if config.out_dir is not None and world is not None:
@@ -237,6 +241,23 @@ def run_mission(
     if return_result:
         return MissionResult(summary, truth, events, dict(runtimes), observer)
     return summary
+
+
+def _transport_figures(truth: list[dict]) -> dict:
+    """The process mode's transport figures, as far as they exist on one simulated bus: each
+    follower's guidance loss; no Zenoh, so no Zenoh latency, bus counters or processes."""
+    from swarm.status import guidance_loss
+
+    losses = guidance_loss(truth)
+    return {
+        "transport_latency_ms": None,
+        "guidance_loss": {str(k): round(v, 5) for k, v in sorted(losses.items())},
+        "guidance_loss_max": max(losses.values()) if losses else None,
+        "bus": {},
+        "transport_lost": 0,
+        "pids": {},
+        "clean_exit": {},
+    }
 
 
 def _emit(out, bus, t: float, truth: list[dict], events: list[dict]) -> bool:

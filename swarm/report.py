@@ -121,7 +121,7 @@ def summarize(
     formation_rms, n_form, formation_p95 = formation_error(
         tracks, [h["t_s"] for h in handovers], formation, spacing_m
     )
-    min3d, minh, violations = separation(tracks, buffer_m, layer_m)
+    min3d, minh, violations, min_level = separation(tracks, buffer_m, layer_m)
     latencies, ages, loops = [], [], []
     leader_sent = {}
     sent = recv = malformed = stale = dup = held = 0
@@ -194,7 +194,16 @@ def summarize(
         "min_separation_m": None if min3d is None or not math.isfinite(min3d) else min3d,
         "min_horizontal_separation_m": None if minh is None or not math.isfinite(minh) else minh,
         "collision_buffer_m": buffer_m,
+        "collision_layer_m": float(layer_m),
+        # a loss of separation as a safety reviewer counts it: both minima infringed at once
+        "collision_definition": (
+            f"10 Hz samples of true positions where two UAVs are closer than {buffer_m:g} m "
+            f"horizontally while less than {float(layer_m):g} m apart vertically"
+        ),
         "collision_violations": violations,
+        "min_horizontal_separation_same_layer_m": min_level,
+        # the agents' own alarms (on their navigation estimates, horizontal only): AVOID entries
+        "buffer_breach_events": sum(1 for e in events if e.get("kind") == "buffer_breach"),
         "guidance_latency_ms": percentiles_of(latencies),
         "guidance_age_ms_p95": percentile_of(ages, 95),
         "handovers": handovers,
@@ -224,7 +233,28 @@ def summarize(
         summary["kill"] = kill_figures(kill, tracks, handovers)
     if extra:
         summary.update(extra)
-    return summary
+    return round_figures(summary)
+
+
+#: A figure's resolution, by the end of its name (the first that matches).
+_RESOLUTION = (("_m2", 1), ("_deg", 3), ("_ms", 3), ("_mps", 3), ("_s", 3), ("_m", 3))
+
+
+def round_figures(obj, key: str = ""):
+    """``obj`` with every float rounded to its figure's resolution (mm, ms, 0.001 s, 0.001°
+    by the name's unit, else 6 decimals), so that 8.9e-13 reads 0.0 and 16.999999999999996
+    reads 17.0. Dicts and lists are rounded through; their keys name the unit."""
+    if isinstance(obj, dict):
+        return {k: round_figures(v, str(k) if isinstance(k, str) else key) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [round_figures(v, key) for v in obj]
+    if isinstance(obj, float | np.floating) and not isinstance(obj, bool):
+        value = float(obj)
+        if not math.isfinite(value):
+            return value
+        digits = next((d for suffix, d in _RESOLUTION if key.endswith(suffix)), 6)
+        return round(value, digits) + 0.0  # + 0.0: no -0.0
+    return obj
 
 
 def _final_role(i, track, last: dict, killed_ids, exited_ids, t_end: float):

@@ -132,6 +132,7 @@ class AgentRuntime:
         # Loop-time bookkeeping (diagnostics): the newest frame's (t_s, ms) and the last tick's ms.
         self._frame_ms: tuple[float, float] | None = None
         self._tick_ms: float | None = None
+        self._started = False  # the first step records the agent's initial state
 
     # ---- the one entry point ----------------------------------------------------------------
 
@@ -157,6 +158,9 @@ class AgentRuntime:
         """
         out = StepOutput()
         now_s = max(float(now_s), self.t_s)
+        if not self._started:  # the record starts with where and what each agent is
+            self._started = True
+            out.events.append(self._start_event(now_s))
         self._advance_physics(now_s)
         agent = self.agent
         actions: list = []
@@ -358,6 +362,18 @@ class AgentRuntime:
                         trigger=a.trigger,
                     )
                 )
+            elif isinstance(a, ev.ChangeRole) and a.new_role == a.old_role:
+                # the role stays; the leader or term it follows changed
+                out.events.append(
+                    self._event(
+                        now_s,
+                        "leader_adopted",
+                        role=_role_name(a.new_role),
+                        term=a.term,
+                        leader=a.leader,
+                        reason=a.reason,
+                    )
+                )
             elif isinstance(a, ev.ChangeRole):
                 if a.new_role == 1 and a.old_role != 1:
                     self.perception.start()
@@ -387,6 +403,23 @@ class AgentRuntime:
             return
         self._pending_loop_ms.append(frame_ms + self._tick_ms + encode_ms)
         self._frame_ms = None
+
+    def _start_event(self, now_s: float) -> dict:
+        """The agent's initial state: role, mode, term, leader, where it is (ENU m) and its
+        heading in degrees from north, for the record's first line of each agent."""
+        a, tr = self.agent, self.truth
+        return self._event(
+            now_s,
+            "start",
+            role=_role_name(a.role),
+            mode=_mode_name(int(a.mode)),
+            term=a.lead.term,
+            leader=a.lead.leader,
+            x_m=round(tr.x_m, 2),
+            y_m=round(tr.y_m, 2),
+            z_m=round(tr.z_m, 2),
+            heading_deg=round((90.0 - math.degrees(tr.yaw_rad)) % 360.0, 1),
+        )
 
     def _event(self, now_s: float, kind: str, **fields) -> dict:
         return {"t_s": round(now_s, 3), "agent": self.id, "kind": kind, **fields}

@@ -78,13 +78,10 @@ class MemoryNetwork:
             self._links_to.setdefault(receiver, []).append((sender, link))
         return link
 
-    def link_stats(self) -> dict[str, int]:
-        """Sum of every link's counters."""
-        total: dict[str, int] = {}
-        for link in self._links.values():
-            for k, v in link.stats.as_dict().items():
-                total[k] = total.get(k, 0) + v
-        return total
+    def link_stats(self) -> dict[str, dict[str, int]]:
+        """Every link's counters, keyed ``"sender->receiver"`` (as the process launcher's
+        summary keys them)."""
+        return {f"{s}->{r}": link.stats.as_dict() for (s, r), link in sorted(self._links.items())}
 
     def next_due_s(self) -> float | None:
         """The earliest pending delivery time over all links, or None."""

@@ -161,3 +161,11 @@ def test_stacked_camera_freeze_the_new_leader_holds_its_last_observed_perimeter(
     # through the freeze the perimeter is the last real frame's, not a frozen one re-posed
     assert all(s["src"]["frame_t_s"] <= FFC_S[0] + CAMERA_PERIOD_S + 0.05 for s in during)
     assert all(s["src"]["frame_t_s"] >= FFC_S[1] for s in later)
+
+
+def test_the_chaos_summary_follows_the_one_schema(chaos):
+    from tests.swarm._schema import check_summary_file
+
+    launcher, summary, _events = chaos
+    written = check_summary_file(launcher.out_dir / "summary.json")
+    assert written["thermal_frames_held"] == summary["thermal_frames_held"]

@@ -163,3 +163,12 @@ def test_ctrl_c_on_the_command_stops_everything_and_writes_outputs(tmp_path):
     assert b"formation RMS" in out
     assert _gone(children)
     assert (tmp_path / "summary.json").exists()
+
+
+def test_the_process_summary_follows_the_one_schema(mission):
+    from tests.swarm._schema import check_summary_file
+
+    _launcher, _summary, out = mission
+    written = check_summary_file(out / "summary.json")
+    assert written["transport"] == "zenoh" and written["transport_latency_ms"]["p50"] is not None
+    assert written["guidance_loss"] and written["guidance_loss_max"] is not None

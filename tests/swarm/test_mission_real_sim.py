@@ -48,8 +48,14 @@ def test_real_mission_reports_loop_time_and_guidance_timing(nominal):
     s = nominal.summary
     assert s["loop_ms"]["p95"] is not None and s["loop_ms"]["p95"] > 0
     assert s["loop_ms"]["p50"] <= s["loop_ms"]["p95"]
-    # In-process simulated time: publish-to-receive is the (perfect) link's, not the camera's.
-    assert abs(s["guidance_latency_ms"]["p95"]) < 1.0
+    # On simulated time receive - stamp is the step, not a latency: the summary says n/a. On
+    # a perfect link each guidance is handled at the step it is published in: its stamp is
+    # taken when published, not after the camera frame.
+    assert s["guidance_latency_ms"] is None
+    rx_minus_stamp_ms = [
+        (g[0] - g[1]) * 1000.0 for r in nominal.truth for g in r.get("guidance_rx", [])
+    ]
+    assert rx_minus_stamp_ms and max(abs(v) for v in rx_minus_stamp_ms) < 1.0
     assert s["guidance_age_ms_p95"] <= 600
     assert s["guidance_bytes"]["max"] <= 250
 

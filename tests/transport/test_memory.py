@@ -35,7 +35,7 @@ def test_truth_is_never_impaired_even_on_a_dead_link():
     a.publish("guidance", b"lost", now_s=0.0)
     a.publish("truth/0", b"{}", now_s=0.0)
     assert b.receive(1.0) == [("truth/0", 0, b"{}")]
-    assert net.link_stats()["dropped"] == 1
+    assert net.link_stats()["0->1"]["dropped"] == 1
 
 
 def test_loss_is_independent_per_receiver():
