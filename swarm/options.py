@@ -103,6 +103,13 @@ def add_mission_options(p: argparse.ArgumentParser) -> None:
         "wind_mps=8 or --set 'gnss_schedule=[[20,30,\"lost\"]]' (repeatable; the knobs: "
         "'emberline sim scenarios')",
     )
+    p.add_argument(
+        "--origin",
+        default=None,
+        metavar="LAT,LON[,ALT]",
+        help="WGS84 position of the mission's ENU origin, degrees and metres (the ground "
+        "bridge georeferences with it; default: the scenario's)",
+    )
 
 
 def start_pose(text: str) -> tuple[float, float, float, float]:
@@ -131,11 +138,23 @@ def start_pose_text(pose) -> str:
 
 
 def scenario_overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
-    """The ``--set`` pairs, parsed and checked against the scenario (ScenarioError names the
-    bad one)."""
-    from sim.scenarios import parse_override, scenario
+    """The ``--set`` pairs and ``--origin``, parsed and checked against the scenario
+    (ScenarioError names the bad one)."""
+    from sim.scenarios import ScenarioError, parse_override, scenario
 
     pairs = tuple(parse_override(text) for text in getattr(args, "overrides", []) or [])
+    if getattr(args, "origin", None):
+        from pipeline.geodesy import parse_origin
+
+        try:
+            o = parse_origin(args.origin)
+        except ValueError as exc:
+            raise ScenarioError(f"--origin: {exc}") from None
+        pairs += (
+            ("origin_lat_deg", o.lat_deg),
+            ("origin_lon_deg", o.lon_deg),
+            ("origin_alt_m", o.alt_m),
+        )
     if pairs:
         scenario(args.scenario, **dict(pairs))  # a value the scenario refuses is refused now
     return pairs

@@ -16,6 +16,7 @@ from pathlib import Path
 from sim.options import add_scenario_option, check_scenario
 from sim.scenarios import ScenarioError
 from swarm.options import override_argv, scenario_overrides
+from transport.options import error
 from trials.grid import TrialGrid
 from trials.progress import ProgressBar, fmt_duration
 from trials.report import write_markdown, write_plots
@@ -104,6 +105,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(repeatable; the knobs: 'emberline sim scenarios')",
     )
     p.add_argument(
+        "--origin",
+        default=None,
+        metavar="LAT,LON[,ALT]",
+        help="WGS84 position of every run's ENU origin, degrees and metres (default: the "
+        "scenario's)",
+    )
+    p.add_argument(
         "--agents",
         type=int,
         default=d.agents,
@@ -147,9 +155,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_handle)
 
 
-def _error(message: str) -> int:
-    print(f"emberline trials: error: {message}", file=sys.stderr)
-    return 2
+def _error(message: str, *, see_help: bool = True) -> int:
+    return error("trials", message, see_help=see_help)
 
 
 def _handle(args: argparse.Namespace) -> int:
@@ -172,9 +179,12 @@ def _handle(args: argparse.Namespace) -> int:
         return _error(str(exc))
     try:
         check_scenario(args.scenario)
+    except ScenarioError as exc:
+        return _error(f"--scenario: {exc}")
+    try:
         knobs = scenario_overrides(args)
     except ScenarioError as exc:
-        return _error(f"--scenario: {exc}" if "knob" not in str(exc) else f"--set: {exc}")
+        return _error(str(exc) if str(exc).startswith("--") else f"--set: {exc}")
     timeout_s = args.timeout if args.timeout is not None else 120.0 + 4.0 * grid.duration_s
     if timeout_s <= 0:
         return _error(f"--timeout {timeout_s:g}: must be > 0 seconds")
@@ -186,7 +196,7 @@ def _handle(args: argparse.Namespace) -> int:
     try:  # a directory of another grid is refused before anything runs or is rewritten
         check_out_dir(trials, args.out, run_fn)
     except GridMismatch as exc:
-        return _error(str(exc))
+        return _error(str(exc), see_help=False)
     progress = ProgressBar(sys.stderr, len(trials))
     started = time.monotonic()
     rows: list[dict] = []

@@ -69,3 +69,36 @@ def test_the_schema_turns_away_a_summary_of_another_shape(inproc_summary, change
     change(bad)
     with pytest.raises(jsonschema.ValidationError, match=field):
         jsonschema.validate(bad, SCHEMA)
+
+
+def test_events_start_with_each_agents_initial_state_and_record_changes_only(tmp_path):
+    import json
+
+    cfg = MissionConfig(
+        n_agents=3, scenario="calm", duration_s=8.0, camera_hz=2.0, kill_leader_at_s=3.0,
+        out_dir=str(tmp_path),
+    )  # fmt: skip
+    run_mission(cfg)
+    events = [json.loads(x) for x in (tmp_path / "events.jsonl").read_text().splitlines()]
+    starts = {e["agent"]: e for e in events if e["kind"] == "start"}
+    assert set(starts) == {0, 1, 2}
+    assert starts[0]["role"] == "leader" and starts[1]["role"] == "follower"
+    assert all(0.0 <= e["heading_deg"] < 360.0 and "x_m" in e for e in starts.values())
+    for agent in range(3):  # the first line of each agent is its start
+        assert next(e for e in events if e.get("agent") == agent)["kind"] == "start"
+    roles = [e for e in events if e["kind"] == "role"]
+    assert roles and all(e["old"] != e["new"] for e in roles)
+    assert any(e["kind"] == "leader_adopted" for e in events)  # followers took the new leader
+
+
+def test_origin_moves_the_missions_wgs84_frame(tmp_path):
+    from emberline.cli import build_parser
+    from swarm.options import scenario_overrides
+
+    args = build_parser().parse_args(["swarm", "--origin", "45.5,6.1,300", "--set", "wind_mps=2"])
+    knobs = dict(scenario_overrides(args))
+    assert knobs == {
+        "wind_mps": 2.0, "origin_lat_deg": 45.5, "origin_lon_deg": 6.1, "origin_alt_m": 300.0,
+    }  # fmt: skip
+    args = build_parser().parse_args(["trials", "--origin", "45.5,6.1"])
+    assert dict(scenario_overrides(args))["origin_alt_m"] == 0.0
