@@ -20,6 +20,7 @@ from codec.adapters import quantize
 from codec.bits import polylines_bit_count
 from codec.errors import AuthError, DecodeError, EncodeError
 from codec.extension import build_extension, parse_extension
+from codec.fast import decode_body_fast, encode_body_fast
 from codec.grid import MAX_POLYLINES, anchor_cell, to_grid
 from codec.layout import (
     FLAG_AUTH,
@@ -43,7 +44,9 @@ __all__ = [
     "Key",
     "crc16",
     "decode",
+    "decode_construct",
     "encode",
+    "encode_construct",
     "encoded_size",
     "key_id_of",
 ]
@@ -165,6 +168,10 @@ def _fields(msg: object):
 def encode(msg: Guidance | State, *, key: Key | None = None) -> bytes:
     """The frame for ``msg``, signed when ``key`` is given.
 
+    The body comes from the fast path (`codec.fast`) when it certifies the message, else from
+    the construct layout (`codec.layout`, the reference); both give the same bytes and raise
+    the same errors (`encode_construct` is the construct path alone).
+
     Raises
     ------
     EncodeError
@@ -174,12 +181,27 @@ def encode(msg: Guidance | State, *, key: Key | None = None) -> bytes:
         ``key`` is not a key.
     """
     auth = None if key is None else _as_key(key)
+    body = encode_body_fast(msg, auth is not None)
+    return _close(_construct_body(msg, auth) if body is None else body, auth)
+
+
+def encode_construct(msg: Guidance | State, *, key: Key | None = None) -> bytes:
+    """`encode` through the construct layout only: the reference the fast path mirrors."""
+    auth = None if key is None else _as_key(key)
+    return _close(_construct_body(msg, auth), auth)
+
+
+def _construct_body(msg: object, auth: AuthKey | None) -> bytes:
     layout, fields = _fields(msg)
     fields["flags"] = (FLAG_AUTH if auth else 0) | (FLAG_EXTENSION if fields["extension"] else 0)
     try:
-        body = layout.build(fields)
+        return layout.build(fields)
     except ConstructError as exc:  # not expected: the adapters check every field first
         raise EncodeError("message", str(exc)) from exc
+
+
+def _close(body: bytes, auth: AuthKey | None) -> bytes:
+    """The frame from its body: key id and tag when signed, the size cap, then the CRC."""
     if auth is not None:
         body += bytes((auth.key_id,))
         body += _tag(auth.secret, body)
@@ -275,6 +297,10 @@ def decode(data: bytes, *, key: Key | Iterable[Key] | None = None) -> Guidance |
     With ``key`` (one key or several, for rotation) the frame must carry a valid tag from one
     of them. Without ``key`` a signed frame is accepted unverified.
 
+    The frame checks (length, CRC, version, type, flags, tag) are shared; the body is parsed
+    by the fast path (`codec.fast`) when it certifies it, else by the construct layout, which
+    gives the same message or raises the same error (`decode_construct`: construct only).
+
     Raises
     ------
     DecodeError
@@ -282,9 +308,24 @@ def decode(data: bytes, *, key: Key | Iterable[Key] | None = None) -> Guidance |
     TypeError
         ``key`` is not a key (a programming error, checked before ``data`` is looked at).
     """
+    return _decode_with(data, key, fast=True)
+
+
+def decode_construct(data: bytes, *, key: Key | Iterable[Key] | None = None) -> Guidance | State:
+    """`decode` through the construct layout only: the reference the fast path mirrors."""
+    return _decode_with(data, key, fast=False)
+
+
+def _decode_with(data: object, key: object, fast: bool) -> Guidance | State:
     keys = None if key is None else _key_table(key)
     try:
-        return _decode(data, keys)
+        body, message_type = _checked_body(data, keys)
+        if fast:
+            msg = decode_body_fast(body, message_type)
+            if msg is not None:
+                return msg
+        layout, convert, _ = _LAYOUTS[message_type]
+        return convert(layout.parse(body))
     except DecodeError:
         raise
     except TerminatedError:
@@ -295,7 +336,8 @@ def decode(data: bytes, *, key: Key | Iterable[Key] | None = None) -> Guidance |
         raise DecodeError(f"malformed frame ({type(exc).__name__}: {exc})") from None
 
 
-def _decode(data: object, keys: dict[int, bytes] | None) -> Guidance | State:
+def _checked_body(data: object, keys: dict[int, bytes] | None) -> tuple[bytes, int]:
+    """The body of a frame that passes the raw-byte checks, and its message type."""
     if not isinstance(data, bytes | bytearray | memoryview):
         raise DecodeError(f"expected bytes, got {type(data).__name__}")
     data = bytes(data)
@@ -330,7 +372,7 @@ def _decode(data: object, keys: dict[int, bytes] | None) -> Guidance | State:
                 raise AuthError("bad_tag", "authentication tag mismatch")
     elif keys is not None:
         raise AuthError("unsigned", "message is not signed")
-    layout, convert, shortest = entry
+    shortest = entry[2]
     if end < shortest:
         raise DecodeError(f"body of {end} bytes is shorter than the {shortest}-byte minimum")
-    return convert(layout.parse(data[:end]))
+    return data[:end], message_type

@@ -1,0 +1,305 @@
+"""Fast path of the frame body: Guidance and State laid out without construct.
+
+Mirrors `codec.layout` (the construct declaration, which stays the spec and the reference)
+field for field: the same wire integers from the same expressions (``round(value *
+per_unit)``, the same anchor cells and grid), packed with precompiled ``struct.Struct``s and
+one integer for the 24-bit pose, and the polylines through `codec.fast_bits`.
+
+Each function certifies only the common case: exact built-in types (``int``, ``float``, the
+codec's dataclasses and enums) within range. Anything else returns ``None`` and `codec.frame`
+runs the construct path, which encodes, decodes or raises exactly as the reference, so both
+paths give the same bytes, the same messages and the same errors
+(``tests/codec/test_fast_path.py`` checks it).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from operator import mul
+
+from codec.adapters import _STEPS_PER_RAD
+from codec.errors import CodecError
+from codec.extension import build_extension, parse_extension
+from codec.fast_bits import pack_polylines_fast, unpack_polylines_fast
+from codec.grid import MAX_POLYLINES, anchor_cell, max_cell
+from codec.layout import FLAG_AUTH, FLAG_EXTENSION, TYPE_GUIDANCE, TYPE_STATE, VERSION
+from codec.messages import GnssStatus, Guidance, Mode, Polyline, Pose, Role, State
+
+__all__ = ["decode_body_fast", "encode_body_fast"]
+
+#: kind flags sender seq ts_ms term: the 11 header bytes.
+_HEADER = struct.Struct(">BBBHIH")
+#: gsd_mm eps_mm after the header (Guidance).
+_GSD_EPS = struct.Struct(">HH")
+#: v_cmps polyline_count after the pose (Guidance).
+_V_COUNT = struct.Struct(">hB")
+#: leader status (State, after the header).
+_LEADER_STATUS = struct.Struct(">BB")
+#: vx vy vz health battery pos_sigma (State, after the pose).
+_STATE_TAIL = struct.Struct(">hhhBBH")
+_KIND_GUIDANCE = VERSION << 4 | TYPE_GUIDANCE
+_KIND_STATE = VERSION << 4 | TYPE_STATE
+_M24 = (1 << 24) - 1
+_I24_MIN, _I24_MAX = -(1 << 23), (1 << 23) - 1
+_YAW_RAD_PER_STEP = math.pi / 32768
+_NUMBER = (float, int)
+_ROLES = {r.value: r for r in Role}
+_MODES = {m.value: m for m in Mode}
+_GNSS = {g.value: g for g in GnssStatus}
+
+
+def _header_ok(msg) -> bool:
+    sender, seq, ts_ms, term = msg.sender, msg.seq, msg.ts_ms, msg.term
+    return (
+        type(sender) is int
+        and 0 <= sender <= 254
+        and type(seq) is int
+        and 0 <= seq <= 0xFFFF
+        and type(ts_ms) is int
+        and 0 <= ts_ms <= 0xFFFFFFFF
+        and type(term) is int
+        and 0 <= term <= 0xFFFF
+    )
+
+
+def _pose_bytes(pose: object) -> bytes | None:
+    """The 11 pose bytes (``Fixed(Int24sb, ..., 100)`` x3, ``Angle(Int16sb)``), or None."""
+    if type(pose) is not Pose:
+        return None
+    x_m, y_m, z_m, yaw = pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad
+    if not (
+        type(x_m) in _NUMBER
+        and type(y_m) in _NUMBER
+        and type(z_m) in _NUMBER
+        and type(yaw) in _NUMBER
+    ):
+        return None
+    x, y, z = round(x_m * 100), round(y_m * 100), round(z_m * 100)
+    if not (_I24_MIN <= x <= _I24_MAX and _I24_MIN <= y <= _I24_MAX and _I24_MIN <= z <= _I24_MAX):
+        return None
+    yaw_raw = ((round(yaw * _STEPS_PER_RAD) + 32768) & 0xFFFF) - 32768
+    packed = (x & _M24) << 64 | (y & _M24) << 40 | (z & _M24) << 16 | (yaw_raw & 0xFFFF)
+    return packed.to_bytes(11, "big")
+
+
+def _cells(values, gsd_m: float, lim: int) -> list[int] | None:
+    cells = [math.floor(v / gsd_m + 0.5) for v in values]
+    return cells if -lim <= min(cells) and max(cells) <= lim else None
+
+
+def _grid(polylines, gsd_m: float) -> list | None:
+    """`codec.grid.to_grid` for plain tuples/lists of float pairs; None for anything else."""
+    out = []
+    lim = max_cell(gsd_m)
+    for poly in polylines:
+        if type(poly) is not Polyline:
+            return None
+        points = poly.points
+        if type(points) not in (tuple, list) or not 1 <= len(points) <= 1024:
+            return None
+        xs, ys = zip(*points, strict=True)
+        cx = _cells(xs, gsd_m, lim)
+        cy = _cells(ys, gsd_m, lim)
+        if cx is None or cy is None:
+            return None
+        out.append((bool(poly.closed), cx, cy))
+    return out
+
+
+def _guidance_body(msg: Guidance, signed: bool) -> bytes | None:
+    polylines, pose = msg.polylines, msg.pose
+    if type(polylines) not in (tuple, list) or len(polylines) > MAX_POLYLINES:
+        return None
+    gsd_m, eps_m, v_mps = msg.gsd_m, msg.eps_m, msg.v_mps
+    if not (_header_ok(msg) and type(gsd_m) in _NUMBER and type(eps_m) in _NUMBER):
+        return None
+    if type(v_mps) not in _NUMBER:
+        return None
+    pose_bytes = _pose_bytes(pose)
+    gsd_mm, eps_mm, v_cmps = round(gsd_m * 1000), round(eps_m * 1000), round(v_mps * 100)
+    if pose_bytes is None or not (
+        1 <= gsd_mm <= 0xFFFF and 0 <= eps_mm <= 0xFFFF and -32768 <= v_cmps <= 32767
+    ):
+        return None
+    x_cm, y_cm = round(pose.x_m * 100), round(pose.y_m * 100)
+    extension = build_extension(msg.footprint, polylines, x_cm, y_cm, msg.confidence)
+    if extension is not None and len(extension) > 255:
+        return None
+    grid_m = gsd_mm / 1000  # DeltaPolylines._grid: gsd_m as it travels
+    cells = _grid(polylines, grid_m)
+    if cells is None:
+        return None
+    stream = pack_polylines_fast(
+        cells, anchor_cell(pose.x_m, grid_m), anchor_cell(pose.y_m, grid_m)
+    )
+    flags = (FLAG_AUTH if signed else 0) | (FLAG_EXTENSION if extension else 0)
+    body = b"".join(
+        (
+            _HEADER.pack(_KIND_GUIDANCE, flags, msg.sender, msg.seq, msg.ts_ms, msg.term),
+            _GSD_EPS.pack(gsd_mm, eps_mm),
+            pose_bytes,
+            _V_COUNT.pack(v_cmps, len(polylines)),
+            stream,
+        )
+    )
+    if extension:
+        body += bytes((len(extension),)) + extension
+    return body
+
+
+def _state_body(msg: State, signed: bool) -> bytes | None:
+    leader, role, mode, gnss = msg.leader, msg.role, msg.mode, msg.gnss
+    if not (_header_ok(msg) and type(leader) is int and 0 <= leader <= 255):
+        return None
+    if not (type(role) is Role and type(mode) is Mode and type(gnss) is GnssStatus):
+        return None
+    values = (msg.vx_mps, msg.vy_mps, msg.vz_mps, msg.health, msg.battery_frac, msg.pos_sigma_m)
+    if any(type(v) not in _NUMBER for v in values):
+        return None
+    pose_bytes = _pose_bytes(msg.pose)
+    vx, vy, vz = (round(v * 100) for v in values[:3])
+    health, battery = round(values[3] * 255), round(values[4] * 255)
+    sigma = round(values[5] * 100)
+    if pose_bytes is None or not (
+        -32768 <= vx <= 32767
+        and -32768 <= vy <= 32767
+        and -32768 <= vz <= 32767
+        and 0 <= health <= 255
+        and 0 <= battery <= 255
+        and 0 <= sigma <= 0xFFFF
+    ):
+        return None
+    status = (role.value << 6) | (mode.value << 3) | (gnss.value << 1)
+    flags = FLAG_AUTH if signed else 0
+    return b"".join(
+        (
+            _HEADER.pack(_KIND_STATE, flags, msg.sender, msg.seq, msg.ts_ms, msg.term),
+            _LEADER_STATUS.pack(leader, status),
+            pose_bytes,
+            _STATE_TAIL.pack(vx, vy, vz, health, battery, sigma),
+        )
+    )
+
+
+def encode_body_fast(msg: object, signed: bool) -> bytes | None:
+    """The frame body (before key id, tag and CRC) that ``GUIDANCE_V2`` / ``STATE_V2.build``
+    would produce, or None where the construct path must decide (including every error).
+    """
+    try:
+        if type(msg) is Guidance:
+            return _guidance_body(msg, signed)
+        if type(msg) is State:
+            return _state_body(msg, signed)
+    except (CodecError, TypeError, ValueError, OverflowError):
+        return None
+    return None
+
+
+def _pose_at(body: bytes, at: int) -> Pose:
+    return Pose(
+        int.from_bytes(body[at : at + 3], "big", signed=True) / 100,
+        int.from_bytes(body[at + 3 : at + 6], "big", signed=True) / 100,
+        int.from_bytes(body[at + 6 : at + 9], "big", signed=True) / 100,
+        int.from_bytes(body[at + 9 : at + 11], "big", signed=True) * _YAW_RAD_PER_STEP,
+    )
+
+
+def _guidance(body: bytes) -> Guidance | None:
+    _, flags, sender, seq, ts_ms, term = _HEADER.unpack_from(body)
+    gsd_mm, eps_mm = _GSD_EPS.unpack_from(body, 11)
+    if sender > 254 or gsd_mm < 1:
+        return None
+    pose = _pose_at(body, 15)
+    v_cmps, count = _V_COUNT.unpack_from(body, 26)
+    gsd_m = gsd_mm / 1000
+    grid_m = round(gsd_m * 1000) / 1000
+    got = unpack_polylines_fast(
+        body[29:], count, anchor_cell(pose.x_m, grid_m), anchor_cell(pose.y_m, grid_m)
+    )
+    if got is None:
+        return None
+    cells, nbytes = got
+    at = 29 + nbytes
+    lim = max_cell(grid_m)
+    polylines = []
+    for closed, cx, cy in cells:
+        if min(cx) < -lim or max(cx) > lim or min(cy) < -lim or max(cy) > lim:
+            return None
+        xs = map(mul, cx, [grid_m] * len(cx))
+        ys = map(mul, cy, [grid_m] * len(cy))
+        polylines.append(Polyline(tuple(zip(xs, ys, strict=True)), closed))
+    polylines = tuple(polylines)
+    footprint, confidence = (), None
+    if flags & FLAG_EXTENSION:
+        if at >= len(body):
+            return None
+        block = body[at + 1 : at + 1 + body[at]]
+        at += 1 + body[at]
+        if at > len(body):
+            return None
+        if block:
+            x_cm, y_cm = round(pose.x_m * 100), round(pose.y_m * 100)
+            footprint, polylines, confidence = parse_extension(block, polylines, x_cm, y_cm)
+    if at != len(body):
+        return None
+    gsd_out = gsd_m
+    return Guidance(
+        sender,
+        seq,
+        ts_ms,
+        term,
+        gsd_out,
+        eps_mm / 1000,
+        pose,
+        v_cmps / 100,
+        polylines,
+        footprint,
+        confidence,
+    )
+
+
+def _state(body: bytes) -> State | None:
+    _, flags, sender, seq, ts_ms, term = _HEADER.unpack_from(body)
+    leader, status = _LEADER_STATUS.unpack_from(body, 11)
+    if sender > 254 or status & 1 or len(body) != 34 or flags & FLAG_EXTENSION:
+        return None
+    role, mode, gnss = (
+        _ROLES.get(status >> 6),
+        _MODES.get((status >> 3) & 7),
+        _GNSS.get((status >> 1) & 3),
+    )
+    if role is None or mode is None or gnss is None:
+        return None
+    vx, vy, vz, health, battery, sigma = _STATE_TAIL.unpack_from(body, 24)
+    return State(
+        sender,
+        seq,
+        ts_ms,
+        term,
+        leader,
+        role,
+        mode,
+        _pose_at(body, 13),
+        vx / 100,
+        vy / 100,
+        vz / 100,
+        health / 255,
+        gnss,
+        battery / 255,
+        sigma / 100,
+    )
+
+
+def decode_body_fast(body: bytes, message_type: int) -> Guidance | State | None:
+    """The message ``GUIDANCE_V2`` / ``STATE_V2.parse(body)`` gives (after `codec.frame`'s
+    checks of length, CRC, version, type, flags and tag), or None where the construct path
+    must decide (including every error)."""
+    try:
+        if message_type == TYPE_GUIDANCE:
+            return _guidance(body)
+        if message_type == TYPE_STATE:
+            return _state(body)
+    except (CodecError, ValueError, IndexError, struct.error):
+        return None
+    return None
