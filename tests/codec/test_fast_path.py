@@ -1,0 +1,149 @@
+"""The fast path (`codec.fast`) against the construct path (`codec.reference`): the same
+bytes, the same messages, and the same error (class and text) for every input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import codec
+from codec import reference
+from codec.golden import GOLDEN_KEY, GOLDEN_VECTORS
+from tests.codec import test_encode_errors as errors
+from tests.codec.strategies import ROBUST, messages
+
+GOLDEN_FRAMES = [bytes.fromhex(v.hex) for v in GOLDEN_VECTORS]
+
+
+def _outcome(fn, *args, **kwargs) -> tuple[str, object]:
+    """What a call gives: its value, or its exception's class, text and field."""
+    try:
+        return "ok", fn(*args, **kwargs)
+    except Exception as exc:  # the outcome is what is compared
+        return "raised", (type(exc), str(exc), getattr(exc, "field", None))
+
+
+def _same_encode(msg, key=None) -> bytes | None:
+    fast = _outcome(codec.encode, msg, key=key)
+    slow = _outcome(reference.encode, msg, key=key)
+    assert fast == slow
+    return fast[1] if fast[0] == "ok" else None
+
+
+def _same_decode(data, key=None) -> None:
+    assert _outcome(codec.decode, data, key=key) == _outcome(reference.decode, data, key=key)
+
+
+@settings(max_examples=150, **ROBUST)
+@given(messages, st.booleans())
+def test_random_messages_encode_and_decode_alike(msg, signed: bool) -> None:
+    key = GOLDEN_KEY if signed else None
+    frame = _same_encode(msg, key)
+    if frame is not None:
+        _same_decode(frame, key)
+        _same_decode(frame)
+
+
+@settings(max_examples=150, **ROBUST)
+@given(messages, st.data())
+def test_mutated_and_truncated_frames_decode_alike(msg, data) -> None:
+    frame = _same_encode(msg)
+    if frame is None:
+        return
+    cut = data.draw(st.integers(0, len(frame)))
+    _same_decode(frame[:cut])
+    # A changed body with a valid CRC: reaches the body parsers, not just the CRC check.
+    body = bytearray(frame[:-2])
+    for at in data.draw(st.lists(st.integers(0, len(body) - 1), min_size=1, max_size=3)):
+        body[at] ^= data.draw(st.integers(1, 255))
+    extra = data.draw(st.binary(max_size=3))
+    for mutated in (bytes(body), bytes(body) + extra, bytes(body[: max(cut - 2, 0)])):
+        _same_decode(mutated + codec.crc16(mutated).to_bytes(2, "big"))
+
+
+@settings(max_examples=150, **ROBUST)
+@given(st.sampled_from(GOLDEN_FRAMES), st.binary(min_size=1, max_size=40), st.integers(0, 60))
+def test_spliced_frames_with_a_valid_crc_decode_alike(frame, junk, at) -> None:
+    body = frame[:-2]
+    at = min(at, len(body))
+    body = body[:at] + junk + body[at + len(junk) :]
+    _same_decode(body + codec.crc16(body).to_bytes(2, "big"))
+    _same_decode(body + codec.crc16(body).to_bytes(2, "big"), key=GOLDEN_KEY)
+
+
+@settings(max_examples=150, **ROBUST)
+@given(st.binary(max_size=200))
+def test_random_bytes_decode_alike(data: bytes) -> None:
+    _same_decode(data)
+    _same_decode(data + codec.crc16(data).to_bytes(2, "big"))
+
+
+@pytest.mark.parametrize("vector", GOLDEN_VECTORS, ids=lambda v: v.name)
+def test_golden_vectors_on_both_paths(vector) -> None:
+    key = GOLDEN_KEY if vector.signed else None
+    frame = bytes.fromhex(vector.hex)
+    assert codec.encode(vector.message, key=key) == reference.encode(vector.message, key=key)
+    assert codec.encode(vector.message, key=key) == frame
+    assert codec.decode(frame, key=key) == reference.decode(frame, key=key) == vector.message
+
+
+def _error_cases():
+    for field, value, _ in errors.GUIDANCE_CASES:
+        yield dataclasses.replace(errors.GUIDANCE, **{field: value})
+    for field, value, _ in errors.STATE_CASES:
+        yield dataclasses.replace(errors.STATE, **{field: value})
+    for field, value, _ in errors.POSE_CASES:
+        pose = dataclasses.replace(errors.POSE, **{field: value})
+        yield dataclasses.replace(errors.GUIDANCE, pose=pose)
+        yield dataclasses.replace(errors.STATE, pose=pose)
+    bad_polylines = [
+        None,
+        (errors.FRONT,) * 256,
+        (errors.FRONT, "front"),
+        (codec.Polyline((), True),),
+        (codec.Polyline(((0.0, 0.0),) * 1025, False),),
+        (codec.Polyline(((0.0, 0.0), (float("nan"), 1.0)), False),),
+        (codec.Polyline(((0.0, 0.0), (9e4, 0.0)), False),),
+        (codec.Polyline(((1.0, 2.0, 3.0),), False),),
+        (codec.Polyline(((1.0, "2"),), False),),
+        (codec.Polyline(5, False),),
+        (codec.Polyline(((0.0, 0.0), (1.0, 1.0)), False, ((0, 5),)),),
+    ]
+    for polylines in bad_polylines:
+        yield dataclasses.replace(errors.GUIDANCE, polylines=polylines)
+    yield dataclasses.replace(errors.GUIDANCE, pose=(1.0, 2.0, 3.0, 0.0))
+    yield dataclasses.replace(errors.GUIDANCE, footprint=((0.0, 0.0),))
+    yield dataclasses.replace(errors.GUIDANCE, confidence=2.0)
+    yield dataclasses.replace(errors.GUIDANCE, sender=True)  # accepted: an int subclass
+    points = tuple((float(i % 2) * 80000.0, float(i) * 70.0) for i in range(400))
+    yield dataclasses.replace(
+        errors.GUIDANCE, gsd_m=0.001, polylines=(codec.Polyline(points, False),)
+    )
+    yield from (None, "guidance", errors.POSE, errors.FRONT)
+
+
+@pytest.mark.parametrize("msg", list(_error_cases()))
+def test_every_encode_error_case_is_the_same_on_both_paths(msg) -> None:
+    _same_encode(msg)
+    _same_encode(msg, key=GOLDEN_KEY)
+
+
+def test_construct_path_is_callable_and_bad_keys_fail_alike() -> None:
+    msg = GOLDEN_VECTORS[0].message
+    assert _outcome(codec.encode, msg, key=42) == _outcome(reference.encode, msg, key=42)
+    frame = GOLDEN_FRAMES[0]
+    assert _outcome(codec.decode, frame, key=3.5) == _outcome(reference.decode, frame, key=3.5)
+    _same_decode("not bytes")
+
+
+@pytest.mark.parametrize("vector", GOLDEN_VECTORS, ids=lambda v: v.name)
+def test_the_fast_path_takes_the_golden_vectors(vector) -> None:
+    from codec.fast import decode_body_fast, encode_body_fast
+
+    frame = bytes.fromhex(vector.hex)
+    body = frame[: -2 - (7 if vector.signed else 0)]
+    assert encode_body_fast(vector.message, vector.signed) == body
+    assert decode_body_fast(body, frame[0] & 0x0F) == vector.message
