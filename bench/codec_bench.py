@@ -37,6 +37,7 @@ import numpy as np
 import polyline as gpolyline
 
 import codec
+import codec.reference as codec_reference
 from bench._cli import description
 from codec.demo import (
     MAVLINK_BYTES_PER_VERTEX,
@@ -226,6 +227,8 @@ def timings(front: Front, samples: int, loops: int) -> dict[str, object]:
     cases: dict[str, Callable[[], object]] = {
         "encode": lambda: codec.encode(msg),
         "decode": lambda: codec.decode(frame),
+        "construct_encode": lambda: codec_reference.encode(msg),
+        "construct_decode": lambda: codec_reference.decode(frame),
         "encoded_size": lambda: codec.encoded_size(msg),
         "polyline_encode": lambda: gpolyline.encode(gpts, 5),
         "polyline_decode": lambda: gpolyline.decode(gtext, 5),
@@ -233,6 +236,7 @@ def timings(front: Front, samples: int, loops: int) -> dict[str, object]:
     out: dict[str, list[float]] = {name: [] for name in cases}
     out["encode+decode"] = []
     out["polyline_encode+decode"] = []
+    out["construct_encode+decode"] = []
     for fn in cases.values():
         fn()  # warm up
     for _ in range(samples):  # interleaved, so both sides see the same machine load
@@ -241,11 +245,16 @@ def timings(front: Front, samples: int, loops: int) -> dict[str, object]:
             out[name].append(value)
         out["encode+decode"].append(got["encode"] + got["decode"])
         out["polyline_encode+decode"].append(got["polyline_encode"] + got["polyline_decode"])
+        out["construct_encode+decode"].append(got["construct_encode"] + got["construct_decode"])
     result: dict[str, object] = {name: _stats(v) for name, v in out.items()}
     ratios = [
         a / b for a, b in zip(out["encode+decode"], out["polyline_encode+decode"], strict=True)
     ]
     result["ratio_vs_polyline_median"] = statistics.median(ratios)
+    result["construct_ratio_vs_polyline_median"] = statistics.median(
+        a / b
+        for a, b in zip(out["construct_encode+decode"], out["polyline_encode+decode"], strict=True)
+    )
     result["K"] = len(front.points_m)
     return result
 
@@ -297,9 +306,10 @@ def run(seed: int, quick: bool) -> dict[str, object]:
 
 
 #: The codec issue's goals: the worst payload / TWKB-decimal ratio, and our encode + decode
-#: time over the polyline package's at K = 64; each figure must not exceed its bound.
+#: time over the polyline package's at K = 64 and K = 256; each figure must not exceed its
+#: bound.
 GOAL_TWKB_DECIMAL_WORST = 0.75
-GOAL_RATIO_VS_POLYLINE_K64 = 0.5
+GOAL_RATIO_VS_POLYLINE = {"64": 0.5, "256": 0.5}
 
 
 def format_table(rows: Sequence[Sequence[str]], gap: int = 2) -> list[str]:
@@ -362,7 +372,19 @@ def print_report(result: dict[str, object]) -> None:
         f"{result['bits_per_vertex_total']:.1f} bits/vertex overall"
     )
     print(f"\ntiming, CPU µs per call, median / p95 of {result['samples']} interleaved samples")
-    rows = [["K", "encode", "decode", "enc+dec", "encoded_size", "polyline e+d", "ratio"]]
+    rows = [
+        [
+            "K",
+            "encode",
+            "decode",
+            "enc+dec",
+            "encoded_size",
+            "polyline e+d",
+            "ratio",
+            "construct e+d",
+            "ratio",
+        ]
+    ]
     for k, t in result["timing"].items():
 
         def mp(name: str, t=t) -> str:
@@ -377,18 +399,25 @@ def print_report(result: dict[str, object]) -> None:
                 mp("encoded_size"),
                 mp("polyline_encode+decode"),
                 f"{t['ratio_vs_polyline_median']:.2f}",
+                mp("construct_encode+decode"),
+                f"{t['construct_ratio_vs_polyline_median']:.2f}",
             ]
         )
     for line in format_table(rows):
         print(line)
     print(
         "ratio = median over samples of our (encode + decode of a whole Guidance frame) / the\n"
-        "polyline package's (encode + decode of the same points)"
+        "polyline package's (encode + decode of the same points), in the same run; enc+dec is\n"
+        "codec.encode/decode (fast path), construct e+d is codec.reference (construct only)"
     )
-    k64 = result["timing"].get("64")
-    if k64 is not None:
-        ratio = k64["ratio_vs_polyline_median"]
-        print(f"ratio at K = 64: {ratio:.2f} ({goal_mark(ratio, GOAL_RATIO_VS_POLYLINE_K64)})")
+    for k, bound in GOAL_RATIO_VS_POLYLINE.items():
+        t = result["timing"].get(k)
+        if t is not None:
+            ratio = t["ratio_vs_polyline_median"]
+            print(
+                f"ratio at K = {k}: {ratio:.2f} ({goal_mark(ratio, bound)}); "
+                f"construct path {t['construct_ratio_vs_polyline_median']:.2f}"
+            )
     b = result["budget"]
     print(
         f"\none front in a {b['budget_bytes']}-byte Guidance at GSD {b['gsd_m']} m: "
