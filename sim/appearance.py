@@ -25,6 +25,7 @@ from pipeline.camera import CameraIntrinsics
 
 __all__ = [
     "ash_cover_tile",
+    "blend_towards_grey",
     "boresight_error_homography",
     "ground_heat_counts",
     "lean_direction_px",
@@ -196,3 +197,29 @@ def scaled_intrinsics(intr: CameraIntrinsics, scale: float) -> CameraIntrinsics:
         height_px=max(1, round(intr.height_px * scale)),
         hfov_rad=intr.hfov_rad,
     )
+
+
+def blend_towards_grey(roi: np.ndarray, alpha_u8: np.ndarray, grey: float) -> None:
+    """``roi = roi * (255 - a) / 255 + grey * a / 255`` in place, per channel, in uint8.
+
+    Parameters
+    ----------
+    roi : ndarray (H, W, 3) uint8
+        A view into an image, blended in place.
+    alpha_u8 : ndarray (H, W) uint8
+        Opacity of the grey, 255 = opaque.
+    grey : float
+        Grey level (0-255) blended towards.
+
+    Notes
+    -----
+    The per-opacity terms (``255 - a`` and the grey's share ``round(grey * a / 255)``) are
+    taken on one channel and then replicated: bit-identical to taking them on three (both
+    element-wise operations round alike in their vector body and scalar tail), at a third of
+    the cost. The product stays a ``cv2.multiply`` of the same shapes: its rounding differs
+    between its vector body and its scalar tail, so no table can replace it bit for bit.
+    """
+    inv3 = cv2.merge([cv2.bitwise_not(alpha_u8)] * 3)
+    share3 = cv2.merge([cv2.convertScaleAbs(alpha_u8, alpha=grey / 255.0)] * 3)
+    cv2.multiply(roi, inv3, dst=roi, scale=1 / 255)
+    cv2.add(roi, share3, dst=roi)

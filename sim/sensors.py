@@ -44,6 +44,7 @@ from pipeline.camera import (
 from .appearance import (
     ASH_CELL_M,
     ash_cover_tile,
+    blend_towards_grey,
     boresight_error_homography,
     ground_heat_counts,
     lean_direction_px,
@@ -454,11 +455,7 @@ class SensorRig:
         src, m, wrap = periodic_tile_view(self._ash, shift @ h_rgb @ self._ash_to_world, (cw, ch))
         cover = warp_to_camera(src, m, (cw, ch), wrap=wrap)
         a8 = cv2.bitwise_and(cover, out_mask[y : y + ch, x : x + cw])
-        a3 = cv2.merge([a8] * 3)
-        sub = roi[y : y + ch, x : x + cw]
-        keep = cv2.multiply(sub, cv2.bitwise_not(a3), scale=1 / 255)
-        ash = self.world.scenario.ash_level / 255.0
-        cv2.add(keep, cv2.convertScaleAbs(a3, alpha=ash), dst=sub)
+        blend_towards_grey(roi[y : y + ch, x : x + cw], a8, self.world.scenario.ash_level)
 
     def _add_glare(self, img: np.ndarray, pose: CameraPose) -> None:
         assert self._glare is not None

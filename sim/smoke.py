@@ -20,6 +20,7 @@ import math
 import cv2
 import numpy as np
 
+from .appearance import blend_towards_grey
 from .landscape import Grid, smooth_noise
 from .scenarios import Scenario
 
@@ -120,7 +121,4 @@ def composite_smoke(
     x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 3, cv2.CMP_GE))
     if bw == 0 or bh == 0:
         return
-    a3 = cv2.merge([a8[y : y + bh, x : x + bw]] * 3)
-    roi = img[y : y + bh, x : x + bw]
-    keep = cv2.multiply(roi, cv2.bitwise_not(a3), scale=1 / 255)
-    cv2.add(keep, cv2.convertScaleAbs(a3, alpha=SMOKE_GREY / 255.0), dst=roi)
+    blend_towards_grey(img[y : y + bh, x : x + bw], a8[y : y + bh, x : x + bw], SMOKE_GREY)

@@ -10,7 +10,7 @@ import pytest
 
 import sim
 from pipeline.camera import BOSON_640, RGB_1280, CameraPose, gsd_m, pixel_to_world
-from sim.appearance import boresight_error_homography, tone_lut
+from sim.appearance import blend_towards_grey, boresight_error_homography, tone_lut
 
 
 def _rig(**knobs):
@@ -333,3 +333,22 @@ def test_a_periodic_tile_warps_the_same_as_border_wrap_only_faster():
         want = warp_to_camera(tile, m, (300, 200), wrap=True)
         got = warp_to_camera(src, m2, (300, 200), wrap=wrap)
         assert np.abs(got.astype(int) - want.astype(int)).max() <= 1
+
+
+@pytest.mark.parametrize("grey", [198.0, 175.0, 40.0])
+def test_blend_towards_grey_matches_the_three_channel_formula(grey):
+    """Bit-identical to the blend taken on three channels, in any view (odd widths too)."""
+    rng = np.random.default_rng(5)
+    img = rng.integers(0, 256, (37, 101, 3), dtype=np.uint8)
+    alpha = rng.integers(0, 256, (37, 101), dtype=np.uint8)
+    for ys, xs in ((slice(None), slice(None)), (slice(3, 30), slice(7, 88))):
+        roi, a8 = img[ys, xs].copy(), alpha[ys, xs]
+        a3 = cv2.merge([np.ascontiguousarray(a8)] * 3)
+        keep = cv2.multiply(roi, cv2.bitwise_not(a3), scale=1 / 255)
+        want = cv2.add(keep, cv2.convertScaleAbs(a3, alpha=grey / 255.0))
+        out = img.copy()
+        blend_towards_grey(out[ys, xs], a8, grey)
+        assert np.array_equal(out[ys, xs], want)
+        untouched = np.ones(img.shape[:2], bool)
+        untouched[ys, xs] = False
+        assert np.array_equal(out[untouched], img[untouched])
