@@ -24,9 +24,12 @@ Rules (sans-I/O; time is an argument):
 * A leader whose health is below ``weak_health`` resigns on purpose when a healthier peer is
   alive: it stops leading and advertises HANDOVER, which followers treat like a lost leader.
 * Reselection ranks the alive candidates (heard within ``alive_s``, health at least
-  ``weak_health`` unless none is) by highest health, then lowest id. The best claims at once
-  with term + 1; the k-th waits ``k * claim_backoff_s`` so that, if the better ones are dead
-  too, someone still claims.
+  ``weak_health`` unless none is) by highest health *class* (``clash_score_step``), then
+  lowest id. Healths within a class differ by drift (a battery a little lower), not by
+  fitness to lead, and among followers the lowest id holds the slot nearest the leader
+  (slots go by id), so the formation moves least. The best claims at once with term + 1;
+  the k-th waits ``k * claim_backoff_s`` so that, if the better ones are dead too, someone
+  still claims.
 """
 
 from __future__ import annotations
@@ -110,12 +113,18 @@ def clash_winner(
 
 
 def rank_candidates(
-    candidates: dict[int, float], weak_health: float, exclude: frozenset[int] = frozenset()
+    candidates: dict[int, float],
+    weak_health: float,
+    exclude: frozenset[int] = frozenset(),
+    step: float = 0.0,
 ) -> list[int]:
-    """Order candidate ids by highest health then lowest id; weak ones last."""
+    """Order candidate ids by highest health (its class of width ``step`` when ``step`` > 0)
+    then lowest id; weak ones only when nobody else is strong."""
     ids = [i for i in candidates if i not in exclude]
     strong = [i for i in ids if candidates[i] >= weak_health]
     pool = strong if strong else ids
+    if step > 0:
+        return sorted(pool, key=lambda i: (-score_class(candidates[i], step), i))
     return sorted(pool, key=lambda i: (-candidates[i], i))
 
 
@@ -270,7 +279,9 @@ class Leadership:
         exclude = {self.lost_leader} if self.lost_leader is not None else set()
         if self.resigned_at_s is not None:
             exclude.add(self.my_id)
-        ranking = rank_candidates(candidates, cfg.weak_health, frozenset(exclude))
+        ranking = rank_candidates(
+            candidates, cfg.weak_health, frozenset(exclude), cfg.clash_score_step
+        )
         if self.my_id not in ranking:
             return
         rank = ranking.index(self.my_id)

@@ -73,6 +73,11 @@ class LeaderDuty:
                     w_max = max_turn_rate_radps(
                         self.p.n_agents, self.p.formation_params, self.p.slot_turn_speed_mps
                     )
+                    # Slowed down (waiting for the followers), we turn as we would along the
+                    # same path at full speed: the outer slots swing no faster than we fly.
+                    v0 = self.p.tangent.v0_mps
+                    slow = 1.0 if self._leader_speed is None else self._leader_speed / v0
+                    w_max *= min(1.0, max(0.3, slow))
                     turn = max(-w_max * self._tick_dt, min(w_max * self._tick_dt, turn))
                 heading = prev + turn
             self._leader_heading = heading
@@ -107,7 +112,9 @@ class LeaderDuty:
         )
 
     def _worst_slot_error_m(self, me: np.ndarray, heading: float) -> float:
-        """Largest distance of a following peer from its slot, from the latest beacons."""
+        """Largest distance of a following peer behind or beside its slot, from the latest
+        beacons. A follower *ahead* of its slot (a new leader's slots lie behind where the
+        followers flew) counts only sideways: it drops back the faster the less we slow."""
         others = [i for i in range(self.p.n_agents) if i != self.id]
         worst = 0.0
         for j, pr in self.peers.items():
@@ -116,7 +123,8 @@ class LeaderDuty:
             o = slot_offset(others.index(j) + 1, self.p.formation_params)
             target = me[:2] + rotate(heading, o)
             q = pr.xyz[:2] + pr.v[:2] * (self._last_tick_s - pr.t_s)
-            worst = max(worst, float(np.hypot(*(q - target))))
+            along, across = rotate(-heading, q - target)
+            worst = max(worst, float(np.hypot(min(along, 0.0), across)))
         return worst
 
     def _guidance_msg(self, now_s: float) -> codec.Guidance:

@@ -16,6 +16,7 @@ __all__ = [
     "SETTLE_S",
     "find_handovers",
     "formation_error",
+    "formation_error_series",
     "initial_leader",
     "jitter",
     "kill_figures",
@@ -113,16 +114,17 @@ def separation(tracks, buffer_m, layer_m, dt=0.1):
     return min3d, minh, violations, (min_level if math.isfinite(min_level) else None)
 
 
-def formation_error(tracks, handover_times, formation, spacing_m, settle_s=SETTLE_S):
+def formation_error_series(tracks, formation, spacing_m):
+    """(t_s, error_m, agent) arrays over every follower record with a valid leader: the
+    horizontal distance from the follower's true position to its slot behind its leader's
+    true track."""
     fp = FormationParams(spacing_m=spacing_m)
-    errs = []
+    ts, errs, ids = [], [], []
     for i, tr in tracks.items():
         for r in tr["records"]:
             if r.get("role") != "follower" or not r.get("valid_leader"):
                 continue
             t = r["t_s"]
-            if t < tr["t"][0] + settle_s or any(0 <= t - th < settle_s for th in handover_times):
-                continue
             lt = tracks.get(int(r["leader"]))
             if lt is None or int(r["leader"]) == i:
                 continue
@@ -138,11 +140,24 @@ def formation_error(tracks, handover_times, formation, spacing_m, settle_s=SETTL
                     continue
                 p_l, yaw = lp
                 target = p_l + rotate(yaw, slot_offset(slot, fp))
+            ts.append(t)
+            ids.append(i)
             errs.append(float(np.hypot(r["x"] - target[0], r["y"] - target[1])))
-    if not errs:
+    return np.asarray(ts, dtype=float), np.asarray(errs, dtype=float), np.asarray(ids, int)
+
+
+def formation_error(tracks, handover_times, formation, spacing_m, settle_s=SETTLE_S):
+    """(RMS, samples, p95) of :func:`formation_error_series`, leaving out each agent's first
+    ``settle_s`` and the ``settle_s`` after each handover."""
+    t, e, ids = formation_error_series(tracks, formation, spacing_m)
+    first = np.array([tracks[i]["t"][0] for i in ids], dtype=float)
+    keep = t >= first + settle_s
+    for th in handover_times:
+        keep &= ~((t - th >= 0) & (t - th < settle_s))
+    e = e[keep]
+    if not len(e):
         return None, 0, None
-    e = np.asarray(errs)
-    return float(np.sqrt(np.mean(e**2))), len(errs), float(np.percentile(e, 95))
+    return float(np.sqrt(np.mean(e**2))), len(e), float(np.percentile(e, 95))
 
 
 def jitter(tracks) -> dict:

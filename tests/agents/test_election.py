@@ -26,6 +26,9 @@ def state(term, role=0, leader=0, health=0.9, mode=0):
 
 def test_rank_by_highest_health_then_lowest_id():
     assert rank_candidates({3: 0.9, 1: 0.9, 2: 0.95}, 0.35) == [2, 1, 3]
+    # by class: a little more battery does not beat the follower nearest the leader
+    assert rank_candidates({3: 0.64, 1: 0.62, 2: 0.63}, 0.35, step=0.1) == [1, 2, 3]
+    assert rank_candidates({3: 0.9, 1: 0.62, 2: 0.63}, 0.35, step=0.1) == [3, 1, 2]
     assert rank_candidates({1: 0.2, 2: 0.9}, 0.35) == [2]  # weak ones only if nobody else
     assert rank_candidates({1: 0.2, 2: 0.1}, 0.35) == [1, 2]
 
