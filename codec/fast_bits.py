@@ -53,9 +53,17 @@ _zigzag = _ZIGZAG.__getitem__
 _K_MAX = (1 << RICE_BITS) - 1
 
 
+#: A step inside the tables: |step| < this keeps every residual |s - floor(3 s'/4)| < 7/8 of
+#: _TABLE_HALF. (A list index at or beyond _TABLE_HALF would land in the negative half of a
+#: table and give a wrong value silently, not an IndexError: the bound is checked, not hoped.)
+_STEP_LIMIT = _TABLE_HALF // 2
+
+
 def _codes_of_axis(cells: list[int]) -> list[int]:
     """zigzag of the residuals of one axis (IndexError beyond the tables)."""
     steps = list(map(sub, cells[1:], cells))
+    if max(steps) >= _STEP_LIMIT or min(steps) <= -_STEP_LIMIT:
+        raise IndexError("a step beyond the tables")
     return [_zigzag(steps[0]), *map(_zigzag, map(sub, steps[1:], map(_predict, steps)))]
 
 

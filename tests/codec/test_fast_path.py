@@ -147,3 +147,23 @@ def test_the_fast_path_takes_the_golden_vectors(vector) -> None:
     body = frame[: -2 - (7 if vector.signed else 0)]
     assert encode_body_fast(vector.message, vector.signed) == body
     assert decode_body_fast(body, frame[0] & 0x0F) == vector.message
+
+
+@pytest.mark.parametrize("gsd_m", [0.001, 0.01])
+@pytest.mark.parametrize("step_cells", [16383, 16384, 32767, 32768, 40000, 65535, 65536, 120000])
+@pytest.mark.parametrize("sign", [1, -1])
+def test_large_steps_take_the_same_path_as_the_reference(gsd_m, step_cells, sign) -> None:
+    # a step past the predictor's tables (a 40 m jump at 1 mm cells) once indexed the
+    # tables' negative half: wrong bytes, decoded 65 m away; such steps go to the reference
+    jump_m = sign * step_cells * gsd_m
+    points = ((0.0, 0.0), (0.0, 0.0), (jump_m, 0.0), (0.0, jump_m / 2))
+    msg = codec.Guidance(
+        sender=0, seq=0, ts_ms=0, term=0, gsd_m=gsd_m, eps_m=0.0,
+        pose=codec.Pose(0.0, 0.0, 0.0, 0.0), v_mps=0.0,
+        polylines=(codec.Polyline(points, False, ()),), footprint=(), confidence=None,
+    )  # fmt: skip
+    frame = _same_encode(msg)
+    if frame is not None:
+        _same_decode(frame)
+        back = codec.decode(frame).polylines[0].points
+        assert abs(back[2][0] - jump_m) <= gsd_m / 2 + 1e-9
