@@ -225,6 +225,7 @@ def _swarm(args) -> int:
         for flag, window in (
             ("--stop-leader", args.stop_leader),
             ("--router-outage", args.router_outage),
+            ("--restart-follower", args.restart_follower),
             ("--partition", args.partition),
         ):
             if window is not None and args.inproc:
@@ -299,6 +300,7 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
             partition_s=args.partition,
             clock_skew_s=args.clock_skew,
             router_outage_s=args.router_outage,
+            restart_follower_s=args.restart_follower,
             ground_argv=tuple(output_argv(args)) if args.ground else None,
         )
         if args.ground and args.http:

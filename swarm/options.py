@@ -295,6 +295,14 @@ def add_chaos_options(p: argparse.ArgumentParser) -> None:
         "agents reconnect by themselves",
     )
     p.add_argument(
+        "--restart-follower",
+        type=time_window,
+        default=None,
+        metavar="A,B",
+        help="chaos: SIGKILL a follower (the highest id that does not lead) at mission time A "
+        "and start it again at B (s), its airframe where the killed process left it",
+    )
+    p.add_argument(
         "--clock-skew",
         type=float,
         default=0.0,

@@ -199,6 +199,19 @@ def _latency_cell(summary: Mapping, lat: Mapping) -> str:
     return f"{text} (simulated link delay)"
 
 
+def _collision_cell(summary: Mapping) -> str:
+    """Violations with their definition beside them, and the agents' own alarms."""
+    n = _fmt(summary.get("collision_violations"))
+    if summary.get("collision_buffer_m") is None or summary.get("collision_layer_m") is None:
+        return n
+    text = (
+        f"{n} (samples closer than {summary['collision_buffer_m']:g} m horizontally and "
+        f"{summary['collision_layer_m']:g} m vertically)"
+    )
+    alarms = summary.get("buffer_breach_events")
+    return text + (f"; {alarms} buffer alarm(s) -> AVOID" if alarms else "")
+
+
 def _rejected_cell(rejected: Mapping | None) -> str:
     if not rejected:
         return "-"
@@ -224,7 +237,7 @@ def format_summary_table(summary: Mapping) -> str:
         ("duration", _fmt(summary.get("duration_s"), " s", 1)),
         ("formation RMS", _fmt(summary.get("formation_rms_m"), " m")),
         ("min separation", _fmt(summary.get("min_separation_m"), " m")),
-        ("collision violations", _fmt(summary.get("collision_violations"))),
+        ("collision violations", _collision_cell(summary)),
         ("guidance latency p50/p95/p99", _latency_cell(summary, lat)),
         ("guidance age p95", _fmt(summary.get("guidance_age_ms_p95"), " ms", 0)),
         (

@@ -67,3 +67,17 @@ def test_output_paths_list_truth_and_logs_of_a_process_mission(tmp_path):
         *(str(out / n) for n in ("summary.json", "events.jsonl", "tracks.png", "truth.jsonl")),
         f"{out / 'logs'}/",
     ]
+
+
+def test_the_collision_figure_says_its_definition_and_the_agents_alarms():
+    table = format_summary_table(
+        _summary(
+            collision_violations=0,
+            collision_buffer_m=8.0,
+            collision_layer_m=6.0,
+            buffer_breach_events=2,
+        )
+    )
+    line = next(x for x in table.splitlines() if x.startswith("collision violations"))
+    assert "0 (samples closer than 8 m horizontally and 6 m vertically)" in line
+    assert "2 buffer alarm(s) -> AVOID" in line
