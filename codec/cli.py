@@ -22,7 +22,10 @@ def _handler(args: argparse.Namespace) -> int:
     try:
         return demo.run_demo(args)
     except (demo.DemoError, CodecError) as exc:
-        print(f"emberline codec-demo: error: {exc}", file=sys.stderr)
+        print(
+            f"emberline codec-demo: error: {exc} (see emberline codec-demo --help)",
+            file=sys.stderr,
+        )
         return 2
 
 

@@ -55,7 +55,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _error(message: str) -> int:
-    print(f"emberline {_COMMAND}: error: {message}", file=sys.stderr)
+    print(
+        f"emberline {_COMMAND}: error: {message} (see emberline {_COMMAND} --help)",
+        file=sys.stderr,
+    )
     return 2
 
 

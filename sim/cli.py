@@ -147,7 +147,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _fail(msg: str) -> int:
-    print(f"emberline sim: error: {msg}", file=sys.stderr)
+    print(f"emberline sim: error: {msg} (see emberline sim --help)", file=sys.stderr)
     return 2
 
 
