@@ -1,15 +1,40 @@
 """Navigation: a small Kalman filter fusing GNSS fixes with IMU dead reckoning.
 
-Horizontal state ``[x, y, vx, vy, bx, by]`` (ENU metres, m/s, body-frame accelerometer bias
-m/s^2). Prediction integrates the measured specific force rotated to the world frame by the
-yaw estimate, minus the bias::
+Horizontal filter (``NavFilter``), state and units::
 
-    a_w = R(psi) (f_b - b),   v' = v + a_w dt,   p' = p + v dt + a_w dt^2 / 2
+    x = [px, py, vx, vy, bx, by]     ENU m, ENU m/s, body-frame accelerometer bias m/s^2
 
-so the bias is observable while GNSS is healthy (it shows up as a velocity drift against the
-fixes) and the filter coasts well through an outage. Yaw integrates the gyro, whose bias is
-estimated while GNSS is nominal from the course over ground (``YawFilter``). Altitude has its own
-``[z, vz, bz]`` filter with the same structure.
+The accelerometer bias lives in the body frame (x forward, y left) because it is fixed in the
+sensor while the vehicle turns. Prediction, one IMU sample of ``dt`` s with specific force
+``f`` (body, gravity removed) rotated by the yaw ``psi`` at the start of the sample (the frame
+the strapdown IMU measured it in)::
+
+    a_w = R(psi) (f - b),   p' = p + v dt + a_w dt^2/2,   v' = v + a_w dt,   b' = b + w_b
+
+    F = [[I, I dt, -R dt^2/2],        Q = diag(q_a dt^3/3 I, q_a dt I, q_b dt I)
+         [0, I,    -R dt    ],        q_a = accel_noise_mps2_per_sqrt_hz^2     (m/s^2)^2/Hz
+         [0, 0,     I       ]]        q_b = accel_bias_walk_mps2_per_sqrt_s^2  (m/s^2)^2/s
+
+Initial covariance: position 1 m^2 (surveyed launch point), velocity
+``initial_speed_sigma_mps^2``, bias ``accel_bias_sigma_mps2^2`` per axis (the IMU's turn-on
+residue). Measurements::
+
+    GNSS position   z = [px, py]                   H = [I 0 0]   R = sigma_fix^2 I        (m^2)
+    GNSS velocity   z = [vx, vy]                   H = [0 I 0]   R = sigma_v^2 I      (m^2/s^2)
+    heading constraint  z = 0 = -sin(psi) vx + cos(psi) vy       R = nhc_sigma_mps^2  (m^2/s^2)
+
+The last one is a pseudo-measurement: the airframe's heading follows its direction of travel
+(``YawFilter`` relies on the same fact), so the velocity across the body is zero while the
+vehicle moves faster than ``nhc_min_speed_mps`` and turns slower than ``nhc_max_yaw_rate_radps``.
+While GNSS gives position and velocity the bias shows up as a velocity drift against the fixes
+(along-track) and against the heading constraint (across-track), so it is calibrated within
+seconds and dead reckoning starts from a calibrated IMU; through an outage the constraint keeps
+the lateral velocity, and only the along-track bias residue and the heading error remain.
+``NavParams(estimate_accel_bias=False)`` freezes the bias at zero (the baseline).
+
+Yaw (``YawFilter``) integrates the gyro, whose bias is estimated while GNSS is nominal from the
+course over ground: state ``[psi rad, b_g rad/s]``, see its docstring. Altitude has its own
+``[z, vz, bz]`` filter with the same structure, corrected by nominal GNSS heights only.
 
 The GNSS monitor debounces the fix quality with hysteresis: ``bad_to_degrade`` consecutive
 bad instants (no fix, a degraded/lost status, or a fix rejected by the innovation gate) make
@@ -33,10 +58,36 @@ __all__ = ["GnssMonitor", "NavFilter", "NavParams", "NavState", "YawFilter"]
 
 @dataclass(frozen=True)
 class NavParams:
-    """Noise and debounce parameters (consumer MEMS IMU, single-frequency GNSS)."""
+    """Noise, calibration and debounce parameters (consumer MEMS IMU, single-frequency GNSS).
 
-    accel_noise_mps2: float = 0.05  # white specific-force noise per sample (1 sigma)
-    accel_bias_walk_mps2_per_sqrt_s: float = 2e-4
+    Attributes
+    ----------
+    accel_noise_mps2_per_sqrt_hz : float
+        White specific-force noise density of the model, m/s^2/sqrt(Hz): the IMU's (about
+        2e-3) plus room for the discretisation and the yaw error.
+    accel_bias_walk_mps2_per_sqrt_s : float
+        Accelerometer bias random walk, m/s^2/sqrt(s).
+    accel_bias_sigma_mps2 : float
+        Initial 1-sigma of the accelerometer bias per axis (turn-on residue), m/s^2.
+    estimate_accel_bias : bool
+        False freezes the bias states at zero (no calibration: the baseline).
+    initial_speed_sigma_mps : float
+        Initial 1-sigma of each velocity axis, m/s.
+    nhc_sigma_mps : float
+        1-sigma of the heading constraint (no velocity across the body), m/s; 0 disables it.
+    nhc_min_speed_mps, nhc_max_yaw_rate_radps : float
+        The constraint applies above this speed and below this turn rate (the heading lags
+        the course in hard turns and means nothing when hovering).
+    """
+
+    accel_noise_mps2_per_sqrt_hz: float = 5e-3
+    accel_bias_walk_mps2_per_sqrt_s: float = 3e-4
+    accel_bias_sigma_mps2: float = 0.03
+    estimate_accel_bias: bool = True
+    initial_speed_sigma_mps: float = 0.3
+    nhc_sigma_mps: float = 0.05
+    nhc_min_speed_mps: float = 3.0
+    nhc_max_yaw_rate_radps: float = 0.5
     gnss_sigma_m: float = 1.5  # fallback horizontal 1-sigma when a fix carries none
     gnss_sigma_z_m: float = 3.0
     degraded_sigma_factor: float = 1.0  # the sim's receivers report their multipath in sigma
@@ -81,36 +132,69 @@ class YawFilter:
 
     The airframe's heading follows its direction of travel, so while GNSS is nominal and the
     vehicle moves faster than ``min_speed_mps`` the course from the GNSS velocity is a yaw
-    measurement (1-sigma ``sigma_v / speed``). A two-state Kalman filter ``[yaw, bias]``
-    learns the gyro bias from it, so the heading holds through an outage.
+    measurement. A two-state Kalman filter learns the gyro bias from it, so the heading holds
+    through an outage (a residual bias of 1e-3 rad/s is 0.02 rad after 20 s, which turns a
+    10 m/s velocity change into 0.2 m/s of error)::
+
+        x = [psi, b_g]                      rad, rad/s
+        psi' = psi + (w_m - b_g) dt         F = [[1, -dt], [0, 1]]
+        Q = diag(q_w dt, q_b dt)            q_w = gyro_noise^2 (rad/s)^2/Hz, q_b = bias_walk^2
+        z = atan2(vy, vx)                   H = [1, 0], R = max((sigma_v / speed)^2, 0.01^2) rad^2
+
+    Parameters
+    ----------
+    yaw_rad : float
+        Launch heading (surveyed: 1-sigma ``yaw_sigma_rad``).
+    gyro_noise_radps_per_sqrt_hz : float
+        Gyro white-noise density of the model, rad/s/sqrt(Hz).
+    bias_walk_radps_per_sqrt_s : float
+        Gyro bias random walk, rad/s/sqrt(s).
+    min_speed_mps : float
+        Slowest ground speed whose course is taken as the heading.
+    yaw_sigma_rad, gyro_bias_sigma_radps : float
+        Initial 1-sigma of the heading and of the gyro bias (turn-on residue).
+    estimate_bias : bool
+        False freezes the gyro bias at zero (no calibration: the baseline).
     """
 
     def __init__(
         self,
         yaw_rad: float,
-        gyro_noise_radps: float = 2e-3,
-        bias_walk: float = 2e-5,
+        gyro_noise_radps_per_sqrt_hz: float = 3e-4,
+        bias_walk_radps_per_sqrt_s: float = 2e-5,
         min_speed_mps: float = 3.0,
+        yaw_sigma_rad: float = 0.005,
+        gyro_bias_sigma_radps: float = 2e-3,
+        estimate_bias: bool = True,
     ) -> None:
         self.x = np.array([float(yaw_rad), 0.0])
-        self.P = np.diag([0.01, (2e-3) ** 2])
-        self.q_gyro = gyro_noise_radps**2
-        self.q_bias = bias_walk**2
+        bias_var = gyro_bias_sigma_radps**2 if estimate_bias else 0.0
+        self.P = np.diag([yaw_sigma_rad**2, bias_var])
+        self.q_gyro = gyro_noise_radps_per_sqrt_hz**2
+        self.q_bias = bias_walk_radps_per_sqrt_s**2 if estimate_bias else 0.0
         self.min_speed_mps = min_speed_mps
         self.max_turn_radps = 1.2
         self._rate = 0.0
 
     @property
     def yaw_rad(self) -> float:
+        """Heading estimate, rad (CCW from east)."""
         return float(self.x[0])
 
+    @property
+    def gyro_bias_radps(self) -> float:
+        """Gyro (z) bias estimate, rad/s."""
+        return float(self.x[1])
+
     def predict(self, gyro_z_radps: float, dt_s: float) -> None:
+        """Integrate one gyro sample (rad/s) over ``dt_s``."""
         self._rate = gyro_z_radps
         self.x[0] = _wrap(self.x[0] + (gyro_z_radps - self.x[1]) * dt_s)
         F = np.array([[1.0, -dt_s], [0.0, 1.0]])
         self.P = F @ self.P @ F.T + np.diag([self.q_gyro * dt_s, self.q_bias * dt_s])
 
     def update_course(self, vx_mps: float, vy_mps: float, sigma_v_mps: float) -> None:
+        """Fuse the course of a nominal GNSS velocity (m/s, 1-sigma ``sigma_v_mps``)."""
         speed = math.hypot(vx_mps, vy_mps)
         if speed < self.min_speed_mps or abs(self._rate) > self.max_turn_radps:
             return  # slow, or turning hard: the heading may lag the course
@@ -152,10 +236,12 @@ class NavFilter:
     ) -> None:
         self.params = params
         self.t_s = t_s
+        v_var = params.initial_speed_sigma_mps**2
+        b_var = params.accel_bias_sigma_mps2**2 if params.estimate_accel_bias else 0.0
         self.x = np.array([x_m, y_m, 0.0, 0.0, 0.0, 0.0])
-        self.P = np.diag([1.0, 1.0, 0.1, 0.1, 0.05**2, 0.05**2])
+        self.P = np.diag([1.0, 1.0, v_var, v_var, b_var, b_var])
         self.z = np.array([z_m, 0.0, 0.0])
-        self.Pz = np.diag([1.0, 0.1, 0.05**2])
+        self.Pz = np.diag([1.0, v_var, b_var])
         self.yaw_rad = yaw_rad
         self.monitor = GnssMonitor(params)
         self.last_fix_s = t_s  # last usable fix (passed the gate)
@@ -164,6 +250,11 @@ class NavFilter:
         self._missing_mark_s = t_s
         self._rejected = 0
         self.resets = 0
+
+    @property
+    def accel_bias_body_mps2(self) -> np.ndarray:
+        """Estimated accelerometer bias ``(bx, by, bz)``, body frame, m/s^2."""
+        return np.array([self.x[4], self.x[5], self.z[2]])
 
     # ---- prediction -----------------------------------------------------------------------
 
@@ -175,17 +266,31 @@ class NavFilter:
         accel_body_mps2 : (3,) float64
             Specific force minus gravity in the body frame (x fwd, y left, z up), m/s^2.
         yaw_rad : float
-            Yaw estimate for this sample (integrated gyro).
+            Yaw estimate at the end of this sample (the integrated gyro, rad). The sample is
+            rotated with the previous call's yaw: the strapdown IMU measured it in the body
+            frame of the sample's start.
         dt_s : float
+            Sample period, s.
         """
         if dt_s <= 0:
             return
+        f = np.asarray(accel_body_mps2, dtype=np.float64)
+        yaw_start_rad = self.yaw_rad
+        self._predict_horizontal(f[:2], yaw_start_rad, dt_s)
+        self._predict_vertical(float(f[2]), dt_s)
         self.yaw_rad = yaw_rad
+        self.t_s += dt_s
+        yaw_rate_radps = _wrap(yaw_rad - yaw_start_rad) / dt_s
+        self._heading_constraint(yaw_rad, yaw_rate_radps)
+
+    def _q_bias(self, dt_s: float) -> float:
         p = self.params
+        return (p.accel_bias_walk_mps2_per_sqrt_s**2) * dt_s if p.estimate_accel_bias else 0.0
+
+    def _predict_horizontal(self, f_body_mps2: np.ndarray, yaw_rad: float, dt_s: float) -> None:
         c, s = math.cos(yaw_rad), math.sin(yaw_rad)
         R = np.array([[c, -s], [s, c]])
-        f = np.asarray(accel_body_mps2, dtype=np.float64)
-        a_w = R @ (f[:2] - self.x[4:6])
+        a_w = R @ (f_body_mps2 - self.x[4:6])
         dt2 = 0.5 * dt_s * dt_s
         self.x[0:2] += self.x[2:4] * dt_s + a_w * dt2
         self.x[2:4] += a_w * dt_s
@@ -193,17 +298,40 @@ class NavFilter:
         F[0:2, 2:4] = np.eye(2) * dt_s
         F[0:2, 4:6] = -R * dt2
         F[2:4, 4:6] = -R * dt_s
-        q_a = (p.accel_noise_mps2**2) * dt_s  # velocity random walk per step
-        q_b = (p.accel_bias_walk_mps2_per_sqrt_s**2) * dt_s
+        q_a = (self.params.accel_noise_mps2_per_sqrt_hz**2) * dt_s  # velocity random walk
+        q_b = self._q_bias(dt_s)
         Q = np.diag([q_a * dt_s * dt_s / 3, q_a * dt_s * dt_s / 3, q_a, q_a, q_b, q_b])
         self.P = F @ self.P @ F.T + Q
-        # Vertical channel.
-        az = f[2] - self.z[2]
+
+    def _predict_vertical(self, f_up_mps2: float, dt_s: float) -> None:
+        dt2 = 0.5 * dt_s * dt_s
+        az = f_up_mps2 - self.z[2]
         self.z[0] += self.z[1] * dt_s + az * dt2
         self.z[1] += az * dt_s
         Fz = np.array([[1.0, dt_s, -dt2], [0.0, 1.0, -dt_s], [0.0, 0.0, 1.0]])
-        self.Pz = Fz @ self.Pz @ Fz.T + np.diag([q_a * dt_s * dt_s / 3, q_a, q_b])
-        self.t_s += dt_s
+        q_a = (self.params.accel_noise_mps2_per_sqrt_hz**2) * dt_s
+        Qz = np.diag([q_a * dt_s * dt_s / 3, q_a, self._q_bias(dt_s)])
+        self.Pz = Fz @ self.Pz @ Fz.T + Qz
+
+    def _heading_constraint(self, yaw_rad: float, yaw_rate_radps: float) -> None:
+        """Fuse ``0 = -sin(psi) vx + cos(psi) vy`` (no velocity across the body)."""
+        p = self.params
+        speed_mps = math.hypot(self.x[2], self.x[3])
+        if p.nhc_sigma_mps <= 0 or speed_mps < p.nhc_min_speed_mps:
+            return
+        if abs(yaw_rate_radps) > p.nhc_max_yaw_rate_radps:
+            return  # turning hard: the heading lags the course
+        H = np.zeros(6)
+        H[2], H[3] = -math.sin(yaw_rad), math.cos(yaw_rad)
+        r = -float(H @ self.x)
+        PHt = self.P @ H
+        S = float(H @ PHt) + p.nhc_sigma_mps**2
+        if r * r > (p.gate_sigma**2) * S:
+            return
+        K = PHt / S
+        self.x = self.x + K * r
+        self.P = self.P - np.outer(K, PHt)
+        self.P = 0.5 * (self.P + self.P.T)
 
     # ---- GNSS -----------------------------------------------------------------------------
 
