@@ -118,13 +118,9 @@ def test_a_20_s_gnss_outage_inside_tau_max_stays_degraded_and_recovers(outage_20
     assert not any(m == "SAFE_HOLD" for _a, m in modes)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="goal not met in formation flight: the nav filter ends this 20 s outage 5.4 m and "
-    "6.3 m off (residual accelerometer bias ~0.01 m/s^2 after 5 s of GNSS); "
-    "test_nav_filter checks the goal on a single curving track",
-)
 def test_a_20_s_gnss_outage_in_formation_flight_ends_within_5_m(outage_20s):
+    # One mission here; tests/agents/test_nav_filter.py checks the filter over 10 seeds of
+    # formation-like flight with the sim's IMU and GNSS (bias estimation, agents/nav.py).
     res = outage_20s
     for i in (0, 1):
         end = [r for r in res.truth if r["id"] == i and 24.0 <= r["t_s"] <= 25.0]
