@@ -15,6 +15,8 @@ BENCH_MODULES = (
     "bench.attack_bench",
     "bench.chaos_bench",
     "bench.hosts_bench",
+    "bench.nav_bench",
+    "bench.reform_bench",
 )
 
 

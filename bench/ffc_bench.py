@@ -114,8 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    p = build_parser()
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
     n_frames = round((FREEZE_START_S + args.freeze + 0.6) * FRAME_HZ)
     res = {"hold": {"frozen": [], "live": []}, "re-posed": {"frozen": [], "live": []}}
     seeds = REPORT_SEEDS[: args.seeds]

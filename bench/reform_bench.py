@@ -96,7 +96,7 @@ def _stat(values) -> str:
     return text + (f" ({missing} never)" if missing else "")
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m bench.reform_bench",
         description="How fast the team re-forms behind a new leader after a silent kill (the "
@@ -110,7 +110,11 @@ def main(argv=None) -> int:
         "--after", type=float, default=15.0, help="mission seconds after the kill (default: 15)"
     )
     p.add_argument("--out", default="runs/bench/reform", help="output directory")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     rows = []
     for k, seed in enumerate(range(args.seeds)):
         for silent in (True, False):

@@ -83,8 +83,9 @@ def step_vehicle(
 
     vx, vy = state.vx_mps, state.vy_mps
     cur = math.hypot(vx, vy)
-    # Turn-rate limit on the direction of travel while moving.
-    if cur > 0.5 and sp > 0.5:
+    # Turn-rate limit on the direction of travel while moving, whatever speed is asked for
+    # (a slow command at 90 degrees must not swing the course faster than the airframe can).
+    if cur > 0.5 and sp > 1e-9:
         hd_cur = math.atan2(vy, vx)
         turn = _wrap(math.atan2(cvy, cvx) - hd_cur)
         max_turn = limits.yaw_rate_max_radps * dt_s

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import sim
@@ -22,6 +22,7 @@ def test_speed_never_exceeds_the_limit_under_a_huge_command():
 
 
 @settings(max_examples=60, deadline=None)
+@example(vx=0.0, vy=1.0, cx=0.5, cy=0.0, cz=0.0, dt=0.125)  # a command of exactly 0.5 m/s
 @given(
     vx=st.floats(-15, 15),
     vy=st.floats(-15, 15),
