@@ -37,6 +37,12 @@ class FollowerDuty:
         beacon period (a loss burst) it is flown along the received perimeter with the
         leader's own law (``tangent_follow`` and its heading low-pass): the leader follows
         that perimeter, so this predicts its turns better than a constant turn rate does.
+
+        The flight is carried on from one call to the next (one 0.1 s step per control tick,
+        not the whole gap again), so it holds through any burst for at most
+        ``propagate_max_s`` (then the estimate stops where it got): a Gilbert-Elliott burst
+        of 20 % loss with mean length 3 is geometric, and at 2 Hz guidance one in ten of
+        them silences the leader for more than 3 s.
         """
         est = self.leader_est
         if est is None:
@@ -44,13 +50,20 @@ class FollowerDuty:
         gap = now_s - est.t_s
         if gap <= self.p.propagate_on_perimeter_after_s or not self.perimeter:
             return est
-        step = 0.1
-        n = min(int(gap / step) + 1, 30)
-        dt = min(gap, 3.0) / n
-        p = np.array([est.x_m, est.y_m])
+        prop = getattr(self, "_propagated", None)
+        if prop is None or prop[0] is not est or prop[1].t_s > now_s:
+            prop = (est, est)
+        start = prop[1]
+        t_end = min(now_s, est.t_s + self.p.propagate_max_s)
+        if t_end <= start.t_s:
+            return start
+        n = int((t_end - start.t_s) / 0.1) + 1
+        dt = (t_end - start.t_s) / n
+        p = np.array([start.x_m, start.y_m])
         speed = float(np.hypot(est.vx_mps, est.vy_mps))
-        h = math.atan2(est.vy_mps, est.vx_mps)
+        h = math.atan2(start.vy_mps, start.vx_mps)
         alpha = min(1.0, dt / self.p.leader_heading_tau_s)
+        h_prev = h
         for _ in range(n):
             res = tangent_follow(
                 (p[0], p[1]),
@@ -59,15 +72,16 @@ class FollowerDuty:
                 self.p.tangent,
                 self.perimeter_border,
             )
-            if res is None:
-                return est
             h_prev = h
-            h = h + alpha * ((res.heading_rad - h + math.pi) % (2 * math.pi) - math.pi)
+            if res is not None:  # past the known perimeter's end: on along the last course
+                h = h + alpha * ((res.heading_rad - h + math.pi) % (2 * math.pi) - math.pi)
             p = p + speed * dt * np.array([math.cos(h), math.sin(h)])
         rate = (h - h_prev) / dt
-        return LeaderEstimate(
-            now_s, p[0], p[1], est.z_m, h, speed * math.cos(h), speed * math.sin(h), rate
+        out = LeaderEstimate(
+            t_end, p[0], p[1], est.z_m, h, speed * math.cos(h), speed * math.sin(h), rate
         )
+        self._propagated = (est, out)
+        return out
 
     def _follower_command(self, me: np.ndarray, now_s: float, peers: dict) -> np.ndarray:
         est = self._leader_now(now_s)

@@ -40,6 +40,8 @@ class AgentParams:
     clock_window_s: float = 20.0
     #: followers fly the leader along the received perimeter over gaps longer than this
     propagate_on_perimeter_after_s: float = 0.45
+    #: ... and at most this long after the last message (then the estimate holds)
+    propagate_max_s: float = 8.0
     #: fault injection for tests and trials: (t_s, term) claim that term at that time
     force_claim: tuple[float, int] | None = None
     leader_accel_mps2: float = 1.0
