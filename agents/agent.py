@@ -42,6 +42,9 @@ from agents.replay import SEQ_MOD, TS_MOD, ts_delta_ms
 from agents.statemachine import MissionStateMachine, Mode, Trigger
 from agents.tangent import border_runs
 
+#: The window over which a peer's beacons make the link quality, s.
+LINK_WINDOW_S = 2.0
+
 __all__ = ["Agent"]
 
 
@@ -67,7 +70,10 @@ class Agent(LeaderDuty, FollowerDuty):
         )
         self.nav: ev.NavSolution | None = None
         self.peers: dict[int, _Peer] = {}
+        #: per peer, receive times of its beacons within the link-quality window
         self.beacon_rx: dict[int, deque[float]] = {}
+        self._first_beacon_s: dict[int, float] = {}  # per peer, when its first beacon came
+        self._health_cache: tuple[float, float] | None = None  # (now_s, health) of this tick
         #: each peer's clock offset, from its stamps: its frames' times are put on our clock
         self.clocks = ClockOffsets(params.clock_window_s)
         self.leader_est: LeaderEstimate | None = None
@@ -201,8 +207,11 @@ class Agent(LeaderDuty, FollowerDuty):
             int(msg.mode),
             int(msg.leader),
         )
-        rx = self.beacon_rx.setdefault(sender, deque(maxlen=64))
+        rx = self.beacon_rx.setdefault(sender, deque())
+        self._first_beacon_s.setdefault(sender, now_s)
         rx.append(now_s)
+        while now_s - rx[0] > LINK_WINDOW_S:
+            rx.popleft()
         self.lead.on_state(sender, msg, now_s)
         if sender == self.lead.leader and int(msg.role) == 1 and int(msg.term) == self.lead.term:
             self._update_leader_estimate(t_msg, pose, msg.vx_mps, msg.vy_mps)
@@ -288,19 +297,30 @@ class Agent(LeaderDuty, FollowerDuty):
     # ---- periodic duties ------------------------------------------------------------------
 
     def health(self, now_s: float) -> float:
+        """The health score at ``now_s`` (computed once per instant: the tick and the beacon
+        it sends ask for the same one)."""
+        cached = self._health_cache
+        if cached is not None and cached[0] == now_s:
+            return cached[1]
         gnss = self.nav.gnss_status if self.nav is not None else 0
-        return health_score(self.battery_frac, gnss, self.link_quality(now_s), self.confidence)
+        h = health_score(self.battery_frac, gnss, self.link_quality(now_s), self.confidence)
+        self._health_cache = (now_s, h)
+        return h
 
-    def link_quality(self, now_s: float, window_s: float = 2.0) -> float:
-        q = []
+    def link_quality(self, now_s: float) -> float:
+        """Mean over the peers we know of the share of their expected beacons heard in the
+        last ``LINK_WINDOW_S`` (beacons are expected only since a peer was first heard)."""
+        total, n = 0.0, 0
         for peer, rx in self.beacon_rx.items():
-            if peer not in self.peers or not rx:
+            if peer not in self.peers:
                 continue
-            # Expect beacons only since we first heard this peer (no penalty at start-up).
-            span = min(window_s, now_s - rx[0] + 1.0 / self.p.beacon_hz)
+            while rx and now_s - rx[0] > LINK_WINDOW_S:
+                rx.popleft()
+            span = min(LINK_WINDOW_S, now_s - self._first_beacon_s[peer] + 1.0 / self.p.beacon_hz)
             expected = max(1.0, self.p.beacon_hz * span)
-            q.append(min(1.0, sum(1 for t in rx if now_s - t <= window_s) / expected))
-        return float(np.mean(q)) if q else 1.0
+            total += min(1.0, len(rx) / expected)
+            n += 1
+        return total / n if n else 1.0
 
     def _on_tick(self, tick: ev.Tick, now_s: float, actions: list[ev.Action]) -> None:
         dt = max(1e-3, now_s - self._last_tick_s)
