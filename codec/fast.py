@@ -44,6 +44,9 @@ _M24 = (1 << 24) - 1
 _I24_MIN, _I24_MAX = -(1 << 23), (1 << 23) - 1
 _YAW_RAD_PER_STEP = math.pi / 32768
 _NUMBER = (float, int)
+#: Containers the fast path reads: re-iterable, so when it declines after reading them the
+#: construct path reads the same values again (a generator would reach it exhausted).
+_PLAIN = frozenset((tuple, list))
 _ROLES = {r.value: r for r in Role}
 _MODES = {m.value: m for m in Mode}
 _GNSS = {g.value: g for g in GnssStatus}
@@ -83,6 +86,11 @@ def _pose_bytes(pose: object) -> bytes | None:
     return packed.to_bytes(11, "big")
 
 
+def _plain_pairs(items) -> bool:
+    """``items`` and every item of it are plain tuples or lists (see `_PLAIN`)."""
+    return type(items) in _PLAIN and _PLAIN.issuperset(map(type, items))
+
+
 def _cells(values, gsd_m: float, lim: int) -> list[int] | None:
     cells = [math.floor(v / gsd_m + 0.5) for v in values]
     return cells if -lim <= min(cells) and max(cells) <= lim else None
@@ -93,10 +101,10 @@ def _grid(polylines, gsd_m: float) -> list | None:
     out = []
     lim = max_cell(gsd_m)
     for poly in polylines:
-        if type(poly) is not Polyline:
-            return None
         points = poly.points
-        if type(points) not in (tuple, list) or not 1 <= len(points) <= 1024:
+        if type(points) not in _PLAIN or not 1 <= len(points) <= 1024:
+            return None
+        if not _PLAIN.issuperset(map(type, points)):
             return None
         xs, ys = zip(*points, strict=True)
         cx = _cells(xs, gsd_m, lim)
@@ -122,8 +130,18 @@ def _guidance_body(msg: Guidance, signed: bool) -> bytes | None:
         1 <= gsd_mm <= 0xFFFF and 0 <= eps_mm <= 0xFFFF and -32768 <= v_cmps <= 32767
     ):
         return None
+    # build_extension and _grid iterate the footprint, the border runs and the points: only
+    # plain tuples and lists, checked before anything is read, so that a decline after that
+    # hands the construct path the same values (a generator, read here and then again there,
+    # would reach it exhausted: border runs dropped silently, or another error).
+    footprint = msg.footprint
+    if footprint and not _plain_pairs(footprint):
+        return None
+    for poly in polylines:
+        if type(poly) is not Polyline or (poly.border and not _plain_pairs(poly.border)):
+            return None
     x_cm, y_cm = round(pose.x_m * 100), round(pose.y_m * 100)
-    extension = build_extension(msg.footprint, polylines, x_cm, y_cm, msg.confidence)
+    extension = build_extension(footprint, polylines, x_cm, y_cm, msg.confidence)
     if extension is not None and len(extension) > 255:
         return None
     grid_m = gsd_mm / 1000  # DeltaPolylines._grid: gsd_m as it travels

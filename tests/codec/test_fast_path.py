@@ -167,3 +167,70 @@ def test_large_steps_take_the_same_path_as_the_reference(gsd_m, step_cells, sign
         _same_decode(frame)
         back = codec.decode(frame).polylines[0].points
         assert abs(back[2][0] - jump_m) <= gsd_m / 2 + 1e-9
+
+
+class _SubPolyline(codec.Polyline):
+    __slots__ = ()
+
+
+_FRONT = ((12.0, 25.0), (40.0, 31.5), (55.2, 10.1))
+_CORNERS = ((0.0, 0.0), (40.0, 0.0), (40.0, 40.0), (0.0, 40.0))
+
+
+def _front(points=_FRONT, border=()):
+    return codec.Polyline(points, False, border)
+
+
+def _as_array():  # a documented points type the fast path declines (goes to construct)
+    import numpy as np
+
+    return _front(np.array(_FRONT))
+
+
+# Single-pass inputs the construct path accepts. The fast path used to read them (footprint,
+# border runs, points) before declining on something later, so the construct path got them
+# exhausted: border runs dropped from the bytes silently, or a different error or outcome.
+_SINGLE_PASS = {
+    "border generator, then array points": lambda: (
+        (_front(border=(r for r in ((0, 1),))), _as_array()),
+        (),
+    ),
+    "border run iterator, then array points": lambda: (
+        (_front(border=(iter((1, 1)),)), _as_array()),
+        (),
+    ),
+    "border generator over 255 bytes": lambda: (
+        (_front(tuple((float(i), 0.0) for i in range(200)), (r for r in _RUNS)),),
+        (),
+    ),
+    "footprint generator, then array points": lambda: ((_as_array(),), (c for c in _CORNERS)),
+    "footprint corner iterators, then array points": lambda: (
+        (_as_array(),),
+        tuple(iter(c) for c in _CORNERS),
+    ),
+    "point iterators, then array points": lambda: (
+        (_front(tuple(iter(p) for p in _FRONT)), _as_array()),
+        (),
+    ),
+    "point iterators, then a vertex out of range": lambda: (
+        (_front(tuple(iter(p) for p in _FRONT)), _front(((9e4, 0.0),))),
+        (),
+    ),
+    "border generator on a Polyline subclass": lambda: (
+        (_SubPolyline(_FRONT, False, (r for r in ((0, 2),))),),
+        (),
+    ),
+}
+_RUNS = tuple((2 * i, 1) for i in range(64))  # 2 + 4 * 64 bytes of border TLV
+
+
+@pytest.mark.parametrize("make", _SINGLE_PASS.values(), ids=_SINGLE_PASS.keys())
+def test_single_pass_inputs_reach_the_construct_path_unread(make) -> None:
+    def message():
+        polylines, footprint = make()
+        return dataclasses.replace(errors.GUIDANCE, polylines=polylines, footprint=footprint)
+
+    fast = _outcome(codec.encode, message())
+    assert fast == _outcome(reference.encode, message())
+    if fast[0] == "ok":
+        _same_decode(fast[1])
