@@ -184,12 +184,19 @@ def _pair_pattern(kx: int, ky: int) -> re.Pattern[str]:
 
 
 def _escaped_residuals(values: list[int | None], codes: tuple[str, ...], k: int) -> bool:
-    """Fill in the escaped residuals (None) from their codes; False if one is not canonical."""
+    """Fill in the escaped residuals (None) from their codes; False if one is not a whole,
+    canonical escape. A code the regex matched as a long unary run (the stream ended before
+    an escape's length field could be satisfied) is not an escape: False, and the caller's
+    bit-by-bit decoder says the stream is truncated."""
+    head = ESCAPE_ONES + LENGTH_BITS
     for i, v in enumerate(values):
         if v is None:
             code = codes[i]
-            z = int("1" + code[ESCAPE_ONES + LENGTH_BITS :], 2) - 1
-            if not code.startswith("1" * ESCAPE_ONES) or z >> k < ESCAPE_ONES:
+            b = int(code[ESCAPE_ONES:head], 2) if len(code) >= head else 0
+            if not code.startswith("1" * ESCAPE_ONES) or b == 0 or len(code) != head + b - 1:
+                return False
+            z = int("1" + code[head:], 2) - 1
+            if z >> k < ESCAPE_ONES:
                 return False
             values[i] = (z >> 1) ^ -(z & 1)
     return True

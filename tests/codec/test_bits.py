@@ -130,3 +130,15 @@ def test_long_fronts_round_trip_with_one_escape_and_with_wide_rice_parameters() 
     ys = [-7000 * i for i in range(40)]
     assert _plan((False, xs, ys), 0, 0)[5] > 10
     _round_trip([(False, xs, ys)], 5, -5)
+
+
+def test_a_long_unary_run_at_the_end_of_the_stream_is_truncation_not_an_escape():
+    # 24 ones then a zero (k = 0) once passed for an escape of residual -15: the 5-bit
+    # length field read 31, and the 30 bits it promised were not there
+    from codec import bits as codec_bits
+
+    stream = "0" + format(1, "010b") + "00001" * 2 + "0000" * 2 + "1" * 24 + "0" + "0"
+    stream += "0" * (-len(stream) % 8)
+    data = int(stream, 2).to_bytes(len(stream) // 8, "big")
+    with pytest.raises(DecodeError, match="truncated"):
+        codec_bits.unpack_polylines(data, 1)
