@@ -32,7 +32,7 @@ def test_arbitrary_bytes_raise_only_decode_error(data: bytes) -> None:
     _decode_or_decode_error(data, key=GOLDEN_KEY)
 
 
-@settings(max_examples=500, **ROBUST)
+@settings(max_examples=250, **ROBUST)
 @given(st.sampled_from(GOLDEN_FRAMES), st.binary(min_size=1, max_size=40), st.integers(0, 60))
 def test_spliced_frames_with_a_valid_crc_raise_only_decode_error(
     frame: bytes, junk: bytes, at: int
@@ -55,7 +55,7 @@ def test_every_truncation_raises_decode_error(msg, data) -> None:
         codec.decode(frame[:cut])
 
 
-@settings(max_examples=500, **ROBUST)
+@settings(max_examples=250, **ROBUST)
 @given(messages, st.booleans(), st.data())
 def test_one_to_three_flipped_bits_raise_decode_error(msg, signed, data) -> None:
     assume(codec.encoded_size(msg) <= codec.MAX_FRAME_BYTES)

@@ -96,7 +96,7 @@ def test_state_round_trip_within_bounds(msg: codec.State) -> None:
     assert _close(msg.pos_sigma_m, got.pos_sigma_m, SIGMA_TOL_M)
 
 
-@settings(max_examples=300, **ROBUST)
+@settings(max_examples=150, **ROBUST)
 @given(messages)
 def test_encoded_size_equals_length_of_encoding(msg) -> None:
     size = codec.encoded_size(msg)

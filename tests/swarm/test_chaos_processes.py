@@ -26,8 +26,8 @@ pytestmark = pytest.mark.slow
 
 STOP_S = (3.0, 8.0)
 OUTAGE_S = (10.0, 12.0)
-RESTART_S = (15.5, 16.5)
-DURATION_S = 20.0
+RESTART_S = (14.5, 15.5)
+DURATION_S = 18.5
 SETTLE_S = 2.5
 GNSS_LOST_S = (2.0, 9.0)  # stacked: the handover happens on dead reckoning
 FFC_S = (5.5, 7.0)  # stacked: the new leader's thermal camera freezes

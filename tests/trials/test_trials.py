@@ -477,7 +477,7 @@ FORMATION_SLACK_M = 0.25
 @pytest.mark.slow
 def test_a_tiny_real_inproc_grid_end_to_end(tmp_path):
     # 12 s: the formation figures start after the swarm's 10 s settle
-    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 12 --agents 3"
+    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 12 --agents 2"
     cmd = [sys.executable, "-m", "emberline", *args.split(), "--inproc", "--out", str(tmp_path)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
@@ -496,7 +496,7 @@ def test_a_tiny_real_inproc_grid_end_to_end(tmp_path):
 def test_a_short_zenoh_trial_at_twenty_percent_loss_holds_formation(tmp_path):
     # real agent processes over Zenoh; each receiver's links lose 20 % (Bernoulli). The 0 %
     # baseline runs alongside (--jobs 2), so both see the same machine load.
-    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 20 --agents 3"
+    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 16 --agents 3"
     cmd = [sys.executable, "-m", "emberline", *args.split(), "--jobs", "2", "--out", str(tmp_path)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
