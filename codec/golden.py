@@ -1,15 +1,33 @@
-"""Golden test vectors: one table that the tests drive both ways and that ``SPEC.md`` quotes.
+"""Golden test vectors: the one table that the tests drive and that ``SPEC.md`` quotes.
 
-Every value here is exactly representable on the wire, so ``decode(bytes.fromhex(hex))``
-equals the message and ``encode(message)`` equals the bytes. ``python -m codec.golden``
-prints the SPEC.md section (the tests check that SPEC.md carries the same hex).
+Three kinds, all here and nowhere else:
+
+* `GOLDEN_VECTORS` and `EDGE_VECTORS` (`GoldenVector`): every value is exactly representable
+  on the wire, so ``encode(message, key=vector.key) == bytes.fromhex(hex)`` and
+  ``decode(bytes.fromhex(hex), key=vector.key) == message``, both ways. `GOLDEN_VECTORS` are
+  unsigned or signed with `GOLDEN_KEY` (other test modules take them as their seeds);
+  `EDGE_VECTORS` pin the cases those do not reach (Rice escapes, a one-vertex polyline, an
+  inexact anchor division, the cell limit, the int24 extremes, a key id derived from a secret).
+* `ACCEPT_VECTORS` (`AcceptVector`): frames the encoder never writes that ``decode`` accepts
+  anyway; ``decode(hex) == message``, and ``encode(message)`` gives other bytes.
+* `REJECT_VECTORS` (`RejectVector`): frames ``decode`` must refuse, with the error class and a
+  fragment of its message (and the key the receiver holds, where that matters).
+
+`spec_section` renders the SPEC.md section between its two markers (`BEGIN`, `END`);
+``tests/codec/test_golden.py`` checks that SPEC.md holds exactly that text.
+``python -m codec.golden`` prints it; ``python -m codec.golden --write`` rewrites it in SPEC.md.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
+from codec.bits import _plan
+from codec.errors import AuthError, DecodeError
+from codec.grid import to_grid
 from codec.messages import (
     AuthKey,
     GnssStatus,
@@ -21,18 +39,70 @@ from codec.messages import (
     State,
 )
 
-__all__ = ["GOLDEN_KEY", "GOLDEN_VECTORS", "GoldenVector", "spec_section"]
+__all__ = [
+    "ACCEPT_VECTORS",
+    "ALL_VECTORS",
+    "BEGIN",
+    "DERIVED_SECRET",
+    "EDGE_VECTORS",
+    "END",
+    "GOLDEN_KEY",
+    "GOLDEN_VECTORS",
+    "REJECT_VECTORS",
+    "AcceptVector",
+    "GoldenVector",
+    "RejectVector",
+    "spec_section",
+]
 
 #: The key of the signed vectors.
 GOLDEN_KEY = AuthKey(key_id=7, secret=b"emberline golden key")
+#: The same secret given alone (``key=DERIVED_SECRET``): its key id is derived, 68 (0x44).
+DERIVED_SECRET = GOLDEN_KEY.secret
 
 
 @dataclass(frozen=True)
 class GoldenVector:
+    """A message and its frame, both ways. ``signed`` without ``secret``: `GOLDEN_KEY`."""
+
     name: str
     message: Guidance | State
     signed: bool
     hex: str
+    covers: str = ""
+    #: The bare secret the frame is signed with (its key id derived), instead of GOLDEN_KEY.
+    secret: bytes | None = None
+
+    @property
+    def key(self) -> AuthKey | bytes | None:
+        """What ``encode`` and ``decode`` take as ``key=`` for this vector."""
+        if self.secret is not None:
+            return self.secret
+        return GOLDEN_KEY if self.signed else None
+
+
+@dataclass(frozen=True)
+class AcceptVector:
+    """A frame the encoder never writes that ``decode`` (without a key) accepts as ``message``."""
+
+    name: str
+    hex: str
+    message: Guidance | State
+    why: str
+
+
+@dataclass(frozen=True)
+class RejectVector:
+    """A frame ``decode(frame, key=key)`` refuses with ``error`` (``reason`` for AuthError),
+    its message containing ``fragment``."""
+
+    name: str
+    hex: str
+    error: type[DecodeError]
+    fragment: str
+    why: str
+    key: AuthKey | None = None
+    reason: str | None = None
 
 
 _FRONT = Polyline(
@@ -77,6 +147,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
         ),
         False,
         "2100000001000003e8000100fa02ee002710001388001f40000004e200760e",
+        "the fixed part alone, no polylines",
     ),
     GoldenVector(
         "guidance-two-fronts",
@@ -93,6 +164,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
         ),
         False,
         "210002ffffffffffff000300fa02ee002710001388001f404000ff6a028086494152e4406e9355ba4039d047065184041010c181fd57f47dbfce0418f9e8",
+        "a closed and an open front; seq and ts_ms at their maxima; long Rice codes (no escape)",
     ),
     GoldenVector(
         "guidance-signed",
@@ -109,6 +181,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
         ),
         True,
         "210101002a0001e2400002007d01f4ff9e2601e221002567e00003e80180485271191c7ff1781500078bc8f0d6eeab2079",
+        "the auth trailer (explicit key id 7); a negative anchor of exact division",
     ),
     GoldenVector(
         "guidance-footprint",
@@ -127,6 +200,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
         ),
         False,
         "210200000700004e20000100fa02ee002710001388001f40000003e8018088427419b40a2de6add889c0801e011104fe70fed40190fed40190012cfe70012c02060001000100010301ccada3",
+        "the extension block: FOOTPRINT, BORDER, CONFIDENCE",
     ),
     GoldenVector(
         "state-follower",
@@ -149,6 +223,7 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
         ),
         False,
         "22000300070000ea600002010afff7fe000cfd0017708000015effe70000cc9900fa6526",
+        "a State: yaw -pi, mode and gnss DEGRADED",
     ),
     GoldenVector(
         "state-leader-signed",
@@ -171,17 +246,554 @@ GOLDEN_VECTORS: tuple[GoldenVector, ...] = (
         ),
         True,
         "22010003e80036ee800009ff40000000000000002710000004b00000ffceff330032073d331cc16a2ba77c",
+        "a signed State; leader 255 (none)",
     ),
 )
 
 
+# An open line whose last step jumps 150 m east and 101 m south: one code per axis beyond the
+# Rice parameter the other steps call for (k_x 0, k_y 1), so each is an escape.
+_JUMP = Polyline(
+    points=((100.0, 50.0), (100.25, 50.5), (100.75, 50.75), (101.0, 51.25), (251.0, -49.75)),
+    closed=False,
+)
+# The top cell of the 4 mm grid, 20971518 = (2 * 83886070 + 4) // (2 * 4), decodes 2 mm beyond
+# the 83886.07 m limit.
+_TOP_CELL_M = 20971518 * 0.004
+
+EDGE_VECTORS: tuple[GoldenVector, ...] = (
+    GoldenVector(
+        "guidance-escapes",
+        Guidance(0, 2, 1200, 1, 0.25, 0.75, Pose(100.0, 50.0, 80.0, 0.0), 12.5, (_JUMP,)),
+        False,
+        "2100000002000004b0000100fa02ee002710001388001f40000004e2010081080ecf0cffff5963fffea950cd2a",
+        "a Rice escape on each axis (x: z 1200, k 0; y: z 809, k 1)",
+    ),
+    GoldenVector(
+        "guidance-one-vertex",
+        Guidance(
+            0,
+            3,
+            1400,
+            1,
+            0.25,
+            0.75,
+            Pose(100.0, 50.0, 80.0, 0.0),
+            12.5,
+            (
+                Polyline(((97.5, 52.25),), False),
+                Polyline(((110.0, 40.0), (112.5, 41.0)), False),
+            ),
+        ),
+        False,
+        "210000000300000578000100fa02ee002710001388001f40000004e20200054298013a2740cb4c00b2ef",
+        "a one-vertex polyline (no Rice parameters), then a two-vertex one (k from its only code)",
+    ),
+    GoldenVector(
+        "guidance-negative-anchor",
+        Guidance(
+            4,
+            300,
+            61000,
+            5,
+            0.15,
+            0.45,
+            Pose(-100.07, -33.33, 45.5, 0.0),
+            -3.0,
+            (
+                Polyline(
+                    (
+                        (-100.05, -33.15),
+                        (-99.0, -34.5),
+                        (-98.25, -34.199999999999996),
+                        (-100.2, -33.449999999999996),
+                    ),
+                    True,
+                ),
+            ),
+        ),
+        False,
+        "210004012c0000ee480005009601c2ffd8e9fff2fb0011c60000fed40180628d33b621977800ffa6",
+        "gsd 0.15 m (not exact in binary): vertex = c * 0.15, not c * 150 / 1000; "
+        "anchors of inexact division, floored: -100070 // 150 = -668, -33330 // 150 = -223",
+    ),
+    GoldenVector(
+        "guidance-cell-limit",
+        Guidance(
+            0,
+            4,
+            1600,
+            1,
+            0.004,
+            0.004,
+            Pose(0.0, 0.0, 80.0, 0.0),
+            12.5,
+            (Polyline(((_TOP_CELL_M, -_TOP_CELL_M), (-_TOP_CELL_M, _TOP_CELL_M)), False),),
+        ),
+        False,
+        "210000000400000640000100040004000000000000001f40000004e201003a3ffffee8fffff9ffffffb3ffffe3ffff67ffffc83857",
+        "gsd 4 mm: the extreme cells +-20971518 decode to +-83886.072 m; escapes with k = 15",
+    ),
+    GoldenVector(
+        "state-extremes",
+        State(
+            sender=254,
+            seq=0,
+            ts_ms=0,
+            term=65535,
+            leader=255,
+            role=Role.CANDIDATE,
+            mode=Mode.SAFE_HOLD,
+            pose=Pose(-83886.08, 83886.07, -0.01, -math.pi),
+            vx_mps=-327.68,
+            vy_mps=327.67,
+            vz_mps=0.01,
+            health=1 / 255,
+            gnss=GnssStatus.LOST,
+            battery_frac=254 / 255,
+            pos_sigma_m=655.35,
+        ),
+        False,
+        "2200fe000000000000ffffffa48000007fffffffffff800080007fff000101feffff1efa",
+        "int24 and int16 extremes (x -83886.08 m), the largest enum values",
+    ),
+    GoldenVector(
+        "state-derived-key",
+        State(
+            sender=3,
+            seq=8,
+            ts_ms=60200,
+            term=2,
+            leader=1,
+            role=Role.FOLLOWER,
+            mode=Mode.DEGRADED,
+            pose=Pose(-20.5, 33.25, 60.0, -math.pi),
+            vx_mps=3.5,
+            vy_mps=-0.25,
+            vz_mps=0.0,
+            health=0.8,
+            gnss=GnssStatus.DEGRADED,
+            battery_frac=0.6,
+            pos_sigma_m=2.5,
+        ),
+        True,
+        "22010300080000eb280002010afff7fe000cfd0017708000015effe70000cc9900fa44f51016cf98e863ed",
+        "signed with the bare secret: key id SHA-256(b'emberline key id' + secret)[0] = 0x44 = 68",
+        secret=DERIVED_SECRET,
+    ),
+)
+
+#: Every vector that holds both ways.
+ALL_VECTORS: tuple[GoldenVector, ...] = GOLDEN_VECTORS + EDGE_VECTORS
+
+_EMPTY = GOLDEN_VECTORS[0].message
+_FOLLOWER = GOLDEN_VECTORS[4].message
+
+ACCEPT_VECTORS: tuple[AcceptVector, ...] = (
+    AcceptVector(
+        "accept-noncanonical-rice-k",
+        "2100000001000003e8000100fa02ee002710001388001f40000004e2010021098100c03b",
+        Guidance(
+            0,
+            1,
+            1000,
+            1,
+            0.25,
+            0.75,
+            Pose(100.0, 50.0, 80.0, 0.0),
+            12.5,
+            (Polyline(((100.0, 50.0), (100.25, 50.0)), False),),
+        ),
+        "k_x 3 where the encoder takes 0: the decoder reads any k in 0..15",
+    ),
+    AcceptVector(
+        "accept-empty-extension",
+        "2102000001000003e8000100fa02ee002710001388001f40000004e20000e1bc",
+        _EMPTY,
+        "flag bit 1 with L = 0: an empty block is no block",
+    ),
+    AcceptVector(
+        "accept-unknown-tlvs",
+        "2102000001000003e8000100fa02ee002710001388001f40000004e2000809000902abcd02001dcf",
+        _EMPTY,
+        "unknown type 9 twice (length 0, then 2) is skipped; BORDER of length 0 lists no runs",
+    ),
+    AcceptVector(
+        "accept-state-extension",
+        "22020300070000ea600002010afff7fe000cfd0017708000015effe70000cc9900fa030100ff9b5a",
+        _FOLLOWER,
+        "a State's block is skipped whole, its TLVs unread (01 00 would be a bad FOOTPRINT)",
+    ),
+    AcceptVector(
+        "accept-signed-unverified",
+        "210101002a0001e2400002007d01f4ff9e2601e221002567e00003e80180485271191c7ff1781500078bc8f0d6eeaa3058",
+        GOLDEN_VECTORS[2].message,
+        "guidance-signed with its tag's last bit flipped (CRC redone): without a key, unchecked",
+    ),
+)
+
+_E = "2100000001000003e8000100fa02ee002710001388001f40000004e2"  # guidance-empty up to v_mps
+
+REJECT_VECTORS: tuple[RejectVector, ...] = (
+    RejectVector(
+        "reject-bad-crc",
+        _E + "00760f",
+        DecodeError,
+        "CRC mismatch",
+        "guidance-empty with the CRC's last bit flipped",
+    ),
+    RejectVector(
+        "reject-short-frame",
+        "2100000001000003e800329a",
+        DecodeError,
+        "shorter than the 13-byte minimum",
+        "12 bytes (CRC valid): less than a header and a CRC",
+    ),
+    RejectVector(
+        "reject-truncated-body",
+        "2100000001000003e8000100fa02ee0027100013af5b",
+        DecodeError,
+        "body of 20 bytes is shorter than the 29-byte minimum",
+        "a Guidance cut after 20 bytes, CRC redone",
+    ),
+    RejectVector(
+        "reject-truncated-polyline-header",
+        _E + "01662f",
+        DecodeError,
+        "polyline 0: header truncated",
+        "one polyline announced, no stream",
+    ),
+    RejectVector(
+        "reject-truncated-rice-code",
+        _E + "01002108079c04",
+        DecodeError,
+        "polyline 0: 2 vertices do not fit in the data",
+        "the stream ends inside a unary run shorter than 16 (3 ones, no zero)",
+    ),
+    RejectVector(
+        "reject-unary-run-at-end",
+        _E + "0100210807fffff86317",
+        DecodeError,
+        "polyline data truncated",
+        "24 ones and a zero at the end (k 0): an escape whose length field (11111 = 31) "
+        "promises 30 more bits than there are",
+    ),
+    RejectVector(
+        "reject-version-1",
+        "1100000001000003e8000100fa02ee002710001388001f40000004e20066be",
+        DecodeError,
+        "unknown version 1",
+        "kind 0x11: version 1",
+    ),
+    RejectVector(
+        "reject-unknown-type",
+        "2300000001000003e8000100fa02ee002710001388001f40000004e20087e3",
+        DecodeError,
+        "unknown message type 3",
+        "kind 0x23: type 3",
+    ),
+    RejectVector(
+        "reject-reserved-flag",
+        "2104000001000003e8000100fa02ee002710001388001f40000004e200e45e",
+        DecodeError,
+        "reserved flag bits set: 0x04",
+        "flags bit 2",
+    ),
+    RejectVector(
+        "reject-sender-255",
+        "2100ff0001000003e8000100fa02ee002710001388001f40000004e20066a0",
+        DecodeError,
+        "sender: 255 outside [0, 254]",
+        "sender 255 (none)",
+    ),
+    RejectVector(
+        "reject-gsd-zero",
+        "2100000001000003e80001000002ee002710001388001f40000004e2007ad5",
+        DecodeError,
+        "gsd_m: 0 outside [1, 65535]",
+        "gsd_mm 0",
+    ),
+    RejectVector(
+        "reject-status-reserved-bit",
+        "22000300070000ea600002010bfff7fe000cfd0017708000015effe70000cc9900fa08fe",
+        DecodeError,
+        "reserved bit set",
+        "state-follower with status bit 0 set",
+    ),
+    RejectVector(
+        "reject-non-zero-padding",
+        _E + "0100010ccdae",
+        DecodeError,
+        "non-zero padding after the polylines",
+        "a one-vertex polyline (21 bits), then padding 100",
+    ),
+    RejectVector(
+        "reject-non-canonical-escape",
+        _E + "0100210807fff880051f",
+        DecodeError,
+        "escaped value fits the Rice code",
+        "16 ones, then varlen(1) with k 0: z >> k = 1 < 16",
+    ),
+    RejectVector(
+        "reject-varlen-length-0",
+        _E + "01000008be1b",
+        DecodeError,
+        "polyline varlen with zero length",
+        "start_x with B = 00000",
+    ),
+    RejectVector(
+        "reject-vertex-outside",
+        "2100000001000003e80001000102ee000000000000001f40000004e201001c3ffffde12a8c",
+        DecodeError,
+        "vertex outside",
+        "gsd 1 mm, pose (0, 0): cell 83886071, one beyond the limit 83886070",
+    ),
+    RejectVector(
+        "reject-trailing-byte",
+        _E + "00001051",
+        DecodeError,
+        "trailing bytes after the body",
+        "guidance-empty and one more byte",
+    ),
+    RejectVector(
+        "reject-extension-overrun",
+        "2102000001000003e8000100fa02ee002710001388001f40000004e2000501bedb",
+        DecodeError,
+        "extension block: 5 bytes announced, 1 present",
+        "L = 5 with one byte after it",
+    ),
+    RejectVector(
+        "reject-tlv-overrun",
+        "2102000001000003e8000100fa02ee002710001388001f40000004e20006030105090301c9bf",
+        DecodeError,
+        "TLV 9 announces 3 bytes",
+        "the TLVs do not fill L exactly: the last one runs past it",
+    ),
+    RejectVector(
+        "reject-duplicate-tlv",
+        "2102000001000003e8000100fa02ee002710001388001f40000004e200060301050301052898",
+        DecodeError,
+        "TLV 3 appears twice",
+        "CONFIDENCE twice",
+    ),
+    RejectVector(
+        "reject-bad-tag",
+        "210101002a0001e2400002007d01f4ff9e2601e221002567e00003e80180485271191c7ff1781500078bc8f0d6eeaa3058",
+        AuthError,
+        "authentication tag mismatch",
+        "accept-signed-unverified, with the key held",
+        key=GOLDEN_KEY,
+        reason="bad_tag",
+    ),
+    RejectVector(
+        "reject-unknown-key-id",
+        "22010003e80036ee800009ff40000000000000002710000004b00000ffceff330032073d331cc16a2ba77c",
+        AuthError,
+        "key id 7, which is not ours",
+        "state-leader-signed at a receiver holding only key id 8 (same secret)",
+        key=AuthKey(8, GOLDEN_KEY.secret),
+        reason="bad_tag",
+    ),
+    RejectVector(
+        "reject-unsigned",
+        _E + "00760e",
+        AuthError,
+        "message is not signed",
+        "guidance-empty at a receiver holding a key",
+        key=GOLDEN_KEY,
+        reason="unsigned",
+    ),
+)
+
+# ----------------------------------------------------------------------------------------------
+# SPEC.md's section
+# ----------------------------------------------------------------------------------------------
+
+BEGIN = "<!-- BEGIN golden vectors: rendered by `python -m codec.golden`, do not edit -->"
+END = "<!-- END golden vectors -->"
+SPEC = Path(__file__).with_name("SPEC.md")
+
+
+def _int(frame: bytes, at: int, n: int, signed: bool = False) -> int:
+    return int.from_bytes(frame[at : at + n], "big", signed=signed)
+
+
+def _num(value: float) -> str:
+    return repr(value)
+
+
+def _pose_lines(frame: bytes, at: int, pose: Pose) -> str:
+    x, y, z = (_int(frame, at + 3 * i, 3, True) for i in range(3))
+    yaw = _int(frame, at + 9, 2, True)
+    return (
+        f"pose x_m {_num(pose.x_m)} ({x}), y_m {_num(pose.y_m)} ({y}), "
+        f"z_m {_num(pose.z_m)} ({z}), yaw_rad {_num(pose.yaw_rad)} ({yaw})"
+    )
+
+
+def _header_line(frame: bytes, msg: Guidance | State) -> str:
+    return (
+        f"kind 0x{frame[0]:02x}, flags 0x{frame[1]:02x}, sender {msg.sender}, seq {msg.seq}, "
+        f"ts_ms {msg.ts_ms}, term {msg.term}"
+    )
+
+
+def _polyline_lines(frame: bytes, msg: Guidance, detail: bool) -> list[str]:
+    gsd_mm = _int(frame, 11, 2)
+    x_cm, y_cm = _int(frame, 15, 3, True), _int(frame, 18, 3, True)
+    ax, ay = x_cm * 10 // gsd_mm, y_cm * 10 // gsd_mm
+    out = [
+        f"- anchor cell ({ax}, {ay}) = ({x_cm}·10 div {gsd_mm}, {y_cm}·10 div {gsd_mm}), "
+        f"{len(msg.polylines)} polyline(s)"
+    ]
+    total = 0
+    cells_of = to_grid(msg.polylines, gsd_mm / 1000)
+    for i, (poly, cells) in enumerate(zip(msg.polylines, cells_of, strict=True)):
+        _, cx, cy = cells
+        points = " ".join(f"({_num(x)}, {_num(y)})" for x, y in poly.points)
+        kind = "closed" if poly.closed else "open"
+        count = f"{len(cx)} vertices" if len(cx) > 1 else "1 vertex"
+        out.append(f"- polyline {i}: {kind}, {count} {points}")
+        out.append(f"  - cells x {' '.join(map(str, cx))}; y {' '.join(map(str, cy))}")
+        if not detail:
+            continue
+        sx, sy, bits, zx, zy, kx, ky = _plan(cells, ax, ay)
+        head = 11 + 4 + (sx + 1).bit_length() + 4 + (sy + 1).bit_length() + (8 if zx else 0)
+        total += bits
+        line = f"  - start zigzag ({sx}, {sy}); header {head} bits"
+        if zx:
+            esc_x = [z for z in zx if z >> kx >= 16]
+            esc_y = [z for z in zy if z >> ky >= 16]
+            line += (
+                f"; k_x {kx}, k_y {ky}; codes x {' '.join(map(str, zx))} "
+                f"(escaped: {' '.join(map(str, esc_x)) or 'none'}), "
+                f"y {' '.join(map(str, zy))} (escaped: {' '.join(map(str, esc_y)) or 'none'}); "
+                f"{bits - head} code bits"
+            )
+        out.append(line)
+    if detail:
+        pad = -total % 8
+        nbytes = (total + pad) // 8
+        out.append(f"- stream {total} bits + {pad} zero bits of padding = {nbytes} bytes")
+        if frame[1] & 2:
+            out.append(_extension_line(frame, 29 + nbytes))
+    return out
+
+
+def _extension_line(frame: bytes, at: int) -> str:
+    """The extension block at ``at``: its length and its TLVs, as they travel."""
+    block = frame[at + 1 : at + 1 + frame[at]]
+    tlvs, i = [], 0
+    while i < len(block):
+        n = block[i + 1]
+        tlvs.append(f"type {block[i]} length {n} `{block[i + 2 : i + 2 + n].hex()}`")
+        i += 2 + n
+    return f"- extension block L = {len(block)}: " + "; ".join(tlvs)
+
+
+def _message_lines(frame: bytes, msg: Guidance | State, detail: bool) -> list[str]:
+    """The decoded values (wire integers, read from the frame, in parentheses)."""
+    out = [f"- {_header_line(frame, msg)}"]
+    if isinstance(msg, Guidance):
+        v = _int(frame, 26, 2, True)
+        out.append(
+            f"- gsd_m {_num(msg.gsd_m)} ({_int(frame, 11, 2)}), "
+            f"eps_m {_num(msg.eps_m)} ({_int(frame, 13, 2)}), {_pose_lines(frame, 15, msg.pose)}, "
+            f"v_mps {_num(msg.v_mps)} ({v})"
+        )
+        out += _polyline_lines(frame, msg, detail)
+        if msg.footprint:
+            corners = " ".join(f"({_num(x)}, {_num(y)})" for x, y in msg.footprint)
+            out.append(f"- footprint {corners}")
+        if msg.confidence is not None:
+            out.append(f"- confidence {_num(msg.confidence)}")
+        borders = [(i, p.border) for i, p in enumerate(msg.polylines) if p.border]
+        for i, runs in borders:
+            out.append(f"- border runs of polyline {i}: {' '.join(map(str, runs))}")
+    else:
+        s = frame[12]
+        out.append(
+            f"- leader {msg.leader}, status 0x{s:02x} (role {msg.role.name}, mode {msg.mode.name}, "
+            f"gnss {msg.gnss.name}), {_pose_lines(frame, 13, msg.pose)}"
+        )
+        out.append(
+            f"- vx_mps {_num(msg.vx_mps)} ({_int(frame, 24, 2, True)}), "
+            f"vy_mps {_num(msg.vy_mps)} ({_int(frame, 26, 2, True)}), "
+            f"vz_mps {_num(msg.vz_mps)} ({_int(frame, 28, 2, True)}), "
+            f"health {_num(msg.health)} ({frame[30]}), "
+            f"battery_frac {_num(msg.battery_frac)} ({frame[31]}), "
+            f"pos_sigma_m {_num(msg.pos_sigma_m)} ({_int(frame, 32, 2)})"
+        )
+    if frame[1] & 1:
+        out.append(f"- key id {frame[-9]}, tag {frame[-8:-2].hex()}")
+    out.append(f"- crc {frame[-2:].hex()}")
+    return out
+
+
+def _vector_table(vectors) -> list[str]:
+    lines = ["| name | key | bytes | frame (hex) |", "|---|---|---|---|"]
+    for v in vectors:
+        if v.secret is not None:
+            key = f"secret `{v.secret.decode()}` alone"
+        else:
+            key = f"key id {GOLDEN_KEY.key_id}" if v.signed else "none"
+        lines.append(f"| `{v.name}` | {key} | {len(v.hex) // 2} | `{v.hex}` |")
+    return lines
+
+
 def spec_section() -> str:
-    """The golden-vector table of SPEC.md, in Markdown."""
-    lines = ["| name | signed | frame (hex) |", "|---|---|---|"]
-    for v in GOLDEN_VECTORS:
-        lines.append(f"| `{v.name}` | {'yes' if v.signed else 'no'} | `{v.hex}` |")
+    """The golden-vector section of SPEC.md (between `BEGIN` and `END`), in Markdown."""
+    lines = [BEGIN, "", "### Vectors that hold both ways", ""]
+    lines += _vector_table(ALL_VECTORS)
+    lines += ["", "Decoded values, wire integers in parentheses:", ""]
+    for v in ALL_VECTORS:
+        frame = bytes.fromhex(v.hex)
+        lines.append(f"`{v.name}`: {v.covers}.")
+        lines.append("")
+        lines += _message_lines(frame, v.message, detail=True)
+        lines.append("")
+    lines += [
+        "### Frames the encoder never writes that `decode` accepts",
+        "",
+        "Each decodes (without a key) to the message listed, which re-encodes to other bytes.",
+        "",
+        "| name | frame (hex) | why |",
+        "|---|---|---|",
+    ]
+    lines += [f"| `{a.name}` | `{a.hex}` | {a.why} |" for a in ACCEPT_VECTORS]
+    lines.append("")
+    for a in ACCEPT_VECTORS:
+        lines.append(f"`{a.name}` decodes to:")
+        lines.append("")
+        lines += _message_lines(bytes.fromhex(a.hex), a.message, detail=False)
+        lines.append("")
+    lines += [
+        "### Frames that `decode` rejects",
+        "",
+        "Every one has a valid CRC but `reject-bad-crc`, so each reaches the check it names. The "
+        'error is the class `decode` raises and a fragment of its message; "key held" is the '
+        "`key=` given to `decode`.",
+        "",
+        "| name | key held | frame (hex) | error | why |",
+        "|---|---|---|---|---|",
+    ]
+    for r in REJECT_VECTORS:
+        key = "none" if r.key is None else f"key id {r.key.key_id}"
+        error = r.error.__name__ + (f" (`reason` `{r.reason}`)" if r.reason else "")
+        lines.append(f'| `{r.name}` | {key} | `{r.hex}` | {error}: "{r.fragment}" | {r.why} |')
+    lines += ["", END]
     return "\n".join(lines)
 
 
+def _write_spec() -> None:
+    text = SPEC.read_text(encoding="utf-8")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    SPEC.write_text(head + spec_section() + tail, encoding="utf-8")
+
+
 if __name__ == "__main__":
-    print(spec_section())
+    if sys.argv[1:] == ["--write"]:
+        _write_spec()
+    else:
+        print(spec_section())
