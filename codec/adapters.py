@@ -47,7 +47,8 @@ def quantize(value: object, field: str, per_unit: int, lo: int, hi: int, unit: s
     if raw is None or not lo <= raw <= hi:
         raise EncodeError(
             field,
-            f"{value!r} is not a finite number in [{lo / per_unit:g}, {hi / per_unit:g}] {unit}",
+            f"{value!r} is not a finite number in "
+            f"[{lo / per_unit:.10g}, {hi / per_unit:.10g}] {unit}",
         )
     return raw
 

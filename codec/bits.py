@@ -17,7 +17,7 @@ previous one: with d_i = x_i - x_{i-1} (i = 1..K-1), r_1 = d_1 and
 r_i = d_i - floor(3 * d_{i-1} / 4). ``rice(z, k)``: q = z >> k; when q < 16, q one bits, a
 zero bit, then the k low bits of z; otherwise (an outlier step) 16 one bits, then varlen(z).
 ``varlen(z)`` is B = bit_length(z + 1) in 5 bits followed by the B - 1 bits of z + 1 below
-its leading one: 4 + B bits for any z < 2**31.
+its leading one: 4 + B bits, for 0 <= z <= 2**31 - 2 (B at most 31).
 
 The Rice parameters are chosen per polyline and per axis to minimise the bit count (among the
 candidates of `_best_rice`). Consecutive segments of a simplified fire front tend to be alike

@@ -87,7 +87,7 @@ POSE = Struct(
 _EXTENSION = (
     "extension"
     / If(this.flags & FLAG_EXTENSION, ExtensionBlock())
-    * "length byte + TLVs (type, length, value) a decoder skips; current encoders send none"
+    * "length byte + TLVs (type, length, value): footprint, border, confidence; unknown skipped"
 )
 
 

@@ -41,7 +41,11 @@ def _run(cmd, **kw) -> subprocess.CompletedProcess:
 def test_the_wheel_installs_alone_and_passes_the_codec_tests(tmp_path):
     wheels = tmp_path / "wheels"
     pip = [sys.executable, "-m", "pip"]
-    done = _run([*pip, "wheel", str(ROOT / "codec"), "--no-deps", "--no-build-isolation",
+    # built from a copy: an in-tree build would leave build/ inside the package directory
+    source = tmp_path / "src"
+    skip = shutil.ignore_patterns("__pycache__", "build", "*.egg-info")
+    shutil.copytree(ROOT / "codec", source, ignore=skip)
+    done = _run([*pip, "wheel", str(source), "--no-deps", "--no-build-isolation",
                  "-q", "-w", str(wheels)])  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     (wheel,) = wheels.glob("emberline_codec-*.whl")

@@ -65,7 +65,7 @@ STATE_CASES = [
     ("pos_sigma_m", INF, "finite"),
 ]
 POSE_CASES = [
-    ("x_m", 83886.08, "[-83886.1, 83886.1] m"),
+    ("x_m", 83886.08, "[-83886.08, 83886.07] m"),  # the exact int24 range, not rounded
     ("x_m", -90000.0, "m"),
     ("y_m", NAN, "finite"),
     ("z_m", 1e9, "finite"),
