@@ -10,14 +10,11 @@ from codec import reference
 from codec.golden import (
     ACCEPT_VECTORS,
     ALL_VECTORS,
-    BEGIN,
     DERIVED_SECRET,
-    END,
     GOLDEN_KEY,
     REJECT_VECTORS,
-    SPEC,
-    spec_section,
 )
+from codec.spec_vectors import BEGIN, END, SPEC, spec_section
 
 
 @pytest.mark.parametrize("vector", ALL_VECTORS, ids=lambda v: v.name)
