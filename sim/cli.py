@@ -21,6 +21,8 @@ import math
 import os
 import sys
 
+from sim.options import add_knob_options
+
 __all__ = ["register"]
 
 
@@ -34,14 +36,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
         default=0,
         help="world and sensor seed; also draws the knobs of 'randomised' (default 0)",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KNOB=VALUE",
-        help="override a scenario knob, e.g. --set wind_mps=8 (repeatable)",
-    )
+    add_knob_options(p, "the world", origin=False)
     p.add_argument("--out", required=True, help="output directory (created if missing)")
     p.add_argument(
         "--alt",

@@ -10,7 +10,7 @@ import signal
 import subprocess
 import time
 
-from swarm.options import override_argv
+from sim.options import override_argv
 
 __all__ = ["Child", "agent_argv", "agent_clock_skew_s", "ground_argv", "read_line"]
 

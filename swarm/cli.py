@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from ground.cli import add_output_options, output_argv
-from sim.options import check_scenario
+from sim.options import check_scenario, scenario_overrides
 from sim.scenarios import ScenarioError
 from swarm.console import Interrupts, print_summary
 from swarm.options import (
@@ -32,7 +32,6 @@ from swarm.options import (
     check_tls,
     link_text,
     mission_fields,
-    scenario_overrides,
     start_pose,
 )
 from swarm.status import LEGEND

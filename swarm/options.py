@@ -15,7 +15,7 @@ import math
 import os
 from pathlib import Path
 
-from sim.options import add_scenario_option
+from sim.options import add_knob_options, add_scenario_option, scenario_overrides
 from swarm import limits
 from transport.options import OptionError, tls_from_args
 
@@ -27,10 +27,8 @@ __all__ = [
     "check_tls",
     "link_text",
     "mission_fields",
-    "override_argv",
     "probability",
     "rate_hz",
-    "scenario_overrides",
     "start_pose",
     "start_pose_text",
     "time_window",
@@ -93,23 +91,7 @@ def add_mission_options(p: argparse.ArgumentParser) -> None:
         help="netem spec applied to every radio link, e.g. 'ge:loss=0.1,burst=3'",
     )
     p.add_argument("--loss", type=probability, default=None, help="shorthand for --link loss=P")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KNOB=VALUE",
-        help="override a scenario knob for every agent, as 'emberline sim' does, e.g. --set "
-        "wind_mps=8 or --set 'gnss_schedule=[[20,30,\"lost\"]]' (repeatable; the knobs: "
-        "'emberline sim scenarios')",
-    )
-    p.add_argument(
-        "--origin",
-        default=None,
-        metavar="LAT,LON[,ALT]",
-        help="WGS84 position of the mission's ENU origin, degrees and metres (the ground "
-        "bridge georeferences with it; default: the scenario's)",
-    )
+    add_knob_options(p, "every agent's world")
 
 
 def start_pose(text: str) -> tuple[float, float, float, float]:
@@ -135,47 +117,6 @@ def start_pose_text(pose) -> str:
 
     x, y, z, yaw = pose
     return f"{x:.3f},{y:.3f},{z:.3f},{(90.0 - math.degrees(yaw)) % 360.0:.3f}"
-
-
-def scenario_overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
-    """The ``--set`` pairs and ``--origin``, parsed and checked against the scenario
-    (ScenarioError names the bad one)."""
-    from sim.scenarios import ScenarioError, parse_override, scenario
-
-    pairs = tuple(parse_override(text) for text in getattr(args, "overrides", []) or [])
-    if getattr(args, "origin", None):
-        from pipeline.geodesy import parse_origin
-
-        try:
-            o = parse_origin(args.origin)
-        except ValueError as exc:
-            raise ScenarioError(f"--origin: {exc}") from None
-        pairs += (
-            ("origin_lat_deg", o.lat_deg),
-            ("origin_lon_deg", o.lon_deg),
-            ("origin_alt_m", o.alt_m),
-        )
-    if pairs:
-        scenario(args.scenario, **dict(pairs))  # a value the scenario refuses is refused now
-    return pairs
-
-
-def override_argv(pairs) -> list[str]:
-    """``--set`` arguments that :func:`scenario_overrides` reads back as ``pairs``."""
-    import json
-
-    out = []
-    for knob, value in pairs:
-        if value is None:
-            text = "none"
-        elif isinstance(value, str):
-            text = value
-        elif isinstance(value, bool):
-            text = "true" if value else "false"
-        else:
-            text = json.dumps(value)
-        out += ["--set", f"{knob}={text}"]
-    return out
 
 
 def mission_fields(args: argparse.Namespace, *, team: bool = True) -> dict:

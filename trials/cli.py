@@ -13,9 +13,14 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from sim.options import add_scenario_option, check_scenario
+from sim.options import (
+    add_knob_options,
+    add_scenario_option,
+    check_scenario,
+    override_argv,
+    scenario_overrides,
+)
 from sim.scenarios import ScenarioError
-from swarm.options import override_argv, scenario_overrides
 from transport.options import error
 from trials.grid import TrialGrid
 from trials.progress import ProgressBar, fmt_duration
@@ -95,22 +100,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_scenario_option(p, "sim scenario of every run")
     p.set_defaults(scenario=d.scenario)
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KNOB=VALUE",
-        help="override a scenario knob in every run, as 'emberline swarm --set' does "
-        "(repeatable; the knobs: 'emberline sim scenarios')",
-    )
-    p.add_argument(
-        "--origin",
-        default=None,
-        metavar="LAT,LON[,ALT]",
-        help="WGS84 position of every run's ENU origin, degrees and metres (default: the "
-        "scenario's)",
-    )
+    add_knob_options(p, "every run")
     p.add_argument(
         "--agents",
         type=int,

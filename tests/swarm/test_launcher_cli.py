@@ -162,9 +162,10 @@ def test_the_launcher_hands_each_agent_the_knobs_and_a_restart_its_airframe_pose
     import math
 
     from emberline.cli import build_parser
+    from sim.options import scenario_overrides
     from swarm.children import agent_argv
     from swarm.launcher import SwarmOptions
-    from swarm.options import scenario_overrides, start_pose, start_pose_text
+    from swarm.options import start_pose, start_pose_text
 
     knobs = (("wind_mps", 8.0), ("gnss_schedule", ((2.0, 4.0, "lost"),)), ("radiometric", False))
     argv = agent_argv(SwarmOptions(scenario="calm", scenario_overrides=knobs), 1, "s", "tcp/x:1")

@@ -93,7 +93,7 @@ def test_events_start_with_each_agents_initial_state_and_record_changes_only(tmp
 
 def test_origin_moves_the_missions_wgs84_frame(tmp_path):
     from emberline.cli import build_parser
-    from swarm.options import scenario_overrides
+    from sim.options import scenario_overrides
 
     args = build_parser().parse_args(["swarm", "--origin", "45.5,6.1,300", "--set", "wind_mps=2"])
     knobs = dict(scenario_overrides(args))
