@@ -77,6 +77,8 @@ class Agent(LeaderDuty, FollowerDuty):
         #: each peer's clock offset, from its stamps: its frames' times are put on our clock
         self.clocks = ClockOffsets(params.clock_window_s)
         self.leader_est: LeaderEstimate | None = None
+        #: (the estimate it started from, how far the follower has flown it along the perimeter)
+        self._propagated: tuple[LeaderEstimate, LeaderEstimate] | None = None
         self.track = LeaderTrack()
         self.cmd_v = np.zeros(3)
         self.target_xy: np.ndarray | None = None

@@ -29,15 +29,13 @@ class ClockOffsets:
     ``window_s=0`` estimates nothing: stamps are taken as they are (the baseline)."""
 
     def __init__(self, window_s: float = 20.0, bucket_s: float = 1.0) -> None:
-        self._buckets: dict[int, deque[list[float]]] = {}
-        self.window_s = float(window_s)
-        self.bucket_s = float(bucket_s)
-        if window_s == 0:
-            return
-        if not (window_s > 0 and 0 < bucket_s <= window_s):
+        if window_s != 0 and not (window_s > 0 and 0 < bucket_s <= window_s):
             raise ValueError(
                 f"ClockOffsets: want 0 < bucket_s <= window_s, got {bucket_s}, {window_s}"
             )
+        self.window_s = float(window_s)
+        self.bucket_s = float(bucket_s)
+        self._buckets: dict[int, deque[list[float]]] = {}
 
     def observe(self, sender: int, stamp_s: float, now_s: float) -> float:
         """Take one frame of ``sender`` stamped ``stamp_s`` (its clock) received at ``now_s``

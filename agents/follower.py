@@ -50,7 +50,7 @@ class FollowerDuty:
         gap = now_s - est.t_s
         if gap <= self.p.propagate_on_perimeter_after_s or not self.perimeter:
             return est
-        prop = getattr(self, "_propagated", None)
+        prop = self._propagated
         if prop is None or prop[0] is not est or prop[1].t_s > now_s:
             prop = (est, est)
         start = prop[1]

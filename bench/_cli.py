@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-__all__ = ["description"]
+import json
+from pathlib import Path
+
+__all__ = ["description", "write_report"]
 
 
 def description(doc: str | None) -> str:
@@ -13,3 +16,14 @@ def description(doc: str | None) -> str:
     """
     paragraph = (doc or "").strip().split("\n\n")[0]
     return " ".join(line.strip() for line in paragraph.splitlines())
+
+
+def write_report(out_dir: str | Path, stem: str, markdown: str, payload: dict) -> Path:
+    """Print ``markdown`` and write it as ``out_dir/stem.md`` beside ``out_dir/stem.json``
+    (``payload``), the directory made; returns the directory."""
+    print(markdown)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{stem}.md").write_text(markdown + "\n")
+    (out / f"{stem}.json").write_text(json.dumps(payload, indent=2))
+    return out

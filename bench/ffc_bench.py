@@ -23,13 +23,12 @@ median and p5 during the freeze for both, and outside it for reference; written:
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
+from bench._cli import write_report
 from bench.pipeline_eval import FRAME_HZ, REPORT_SEEDS, _view_poses
 
 FREEZE_START_S = 1.0
@@ -139,12 +138,7 @@ def main(argv=None) -> int:
             f"| {name} | {fz['n']} | {fz.get('median', float('nan')):.3f} | "
             f"{fz.get('p5', float('nan')):.3f} | {lv.get('median', float('nan')):.3f} |"
         )
-    text = "\n".join(lines)
-    print(text)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "ffc_bench.md").write_text(text + "\n")
-    (out / "ffc_bench.json").write_text(json.dumps({"args": vars(args), "table": table}, indent=2))
+    write_report(args.out, "ffc_bench", "\n".join(lines), {"args": vars(args), "table": table})
     return 0
 
 

@@ -23,14 +23,12 @@ Prints a markdown table (median and worst over seeds), writes JSON; asserts noth
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from bench._cli import description
+from bench._cli import description, write_report
 
 ONE_MG_MPS2 = 0.00981
 LAUNCH_YAW_RAD = 3.665  # the in-process missions' launch heading
@@ -203,11 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         print("nav_bench: --seeds must be >= 1, --rate-hz and --gnss-before > 0", file=sys.stderr)
         return 2
     result = run(args)
-    print(markdown(result))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "nav_bench.json").write_text(json.dumps(result, indent=2))
-    print(f"wrote {out / 'nav_bench.json'}", file=sys.stderr)
+    out = write_report(args.out, "nav_bench", markdown(result), result)
+    print(f"wrote {out / 'nav_bench.md'} and {out / 'nav_bench.json'}", file=sys.stderr)
     return 0
 
 

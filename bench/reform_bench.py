@@ -15,11 +15,11 @@ slot behind the new leader's true track, ``swarm.figures.formation_error_series`
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
+
+from bench._cli import write_report
 
 GOAL_RMS_M = 2.0
 GOAL_WITHIN_S = 5.0
@@ -144,12 +144,7 @@ def main(argv=None) -> int:
             f"{_stat(worst)} | {_stat([r.get('reform_s') for r in rs])} | "
             f"{'met' if met else 'NOT met'} |"
         )
-    text = "\n".join(lines)
-    print(text)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "reform_bench.md").write_text(text + "\n")
-    (out / "reform_bench.json").write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2))
+    write_report(args.out, "reform_bench", "\n".join(lines), {"args": vars(args), "rows": rows})
     return 0
 
 

@@ -227,7 +227,7 @@ def run_grid(
     earlier = _earlier_runs(out_dir, trials, shapes)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: dict[int, dict] = {}
-    kept = [_row(_trial_of(rec), _recorded_result(d, rec), reused=True) for d, rec in earlier]
+    kept = [_row(_trial_of(rec), _recorded_result(summ, rec), reused=True) for rec, summ in earlier]
     kept = kept if resume else []
 
     def finish(index: int, row: dict) -> None:
@@ -276,7 +276,7 @@ def check_out_dir(trials: Sequence[Trial], out_dir: Path, run_fn: RunFn) -> None
 
 
 def _earlier_runs(out_dir: Path, trials: Sequence[Trial], shapes: list[dict]):
-    """The finished runs in ``out_dir`` that this grid does not list, as (run_dir, record);
+    """The finished runs in ``out_dir`` that this grid does not list, as (record, summary);
     GridMismatch when any run there (listed or not) is of another family."""
     if not trials or not (out_dir / "runs").is_dir():
         return []
@@ -293,8 +293,9 @@ def _earlier_runs(out_dir: Path, trials: Sequence[Trial], shapes: list[dict]):
                 f"{out_dir} holds runs of another grid ({run_dir.name}: {why}); give another "
                 "--out, or move that directory away: its runs are not mixed nor overwritten"
             )
-        if run_dir.name not in listed and _read_summary(run_dir) is not None:
-            out.append((run_dir, record))
+        summary = None if run_dir.name in listed else _read_summary(run_dir)
+        if summary is not None:
+            out.append((record, summary))
     return out
 
 
@@ -303,19 +304,19 @@ def _trial_of(record: dict) -> Trial:
     return Trial(**{k: shape[k] for k in Trial.__dataclass_fields__})
 
 
-def _recorded_result(run_dir: Path, record: dict) -> RunResult:
-    summary = _read_summary(run_dir)
+def _recorded_result(summary: dict, record: dict) -> RunResult:
     return RunResult("ok", summary, record.get("returncode"), record.get("wall_s", 0.0))
 
 
 def _reused_row(trial: Trial, out_dir: Path, shape: dict) -> dict | None:
     run_dir = out_dir / "runs" / trial.setting
-    if _read_summary(run_dir) is None:
+    summary = _read_summary(run_dir)
+    if summary is None:
         return None
     record = _read_trial_record(run_dir)
     if record.get("shape") != shape:
         return None  # made another way: run it again
-    return _row(trial, _recorded_result(run_dir, record), reused=True)
+    return _row(trial, _recorded_result(summary, record), reused=True)
 
 
 def _execute(trial: Trial, out_dir: Path, run_fn: RunFn, shape: dict) -> dict:
