@@ -22,8 +22,12 @@ demo: $(STAMP)
 	$(BIN)/emberline swarm --agents 4 --scenario wind-driven --duration 60 --loss 0.1 --out runs/demo \
 		--ground --http $(DEMO_HTTP) --geojson runs/demo/perimeter.geojson --kml runs/demo/perimeter.kml
 
+# Two pytest workers: the tests marked slow (processes, whole missions) share one xdist group,
+# so they run one at a time on one worker while the other takes the rest.
+PYTEST_WORKERS ?= 2
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup
 
 bench: $(STAMP)
 	$(BIN)/python -m bench

@@ -1,8 +1,13 @@
-"""Suite-wide settings: the time limit of tests marked ``slow``.
+"""Suite-wide settings: the time limit and the xdist group of tests marked ``slow``.
 
 Every test has a time limit (``timeout`` in ``pyproject.toml``), so that a stuck one fails with
 its stack instead of holding the suite. Tests marked ``slow`` start processes or fly whole
 missions: they get :data:`SLOW_TIMEOUT_S` unless they set their own ``@pytest.mark.timeout``.
+
+``make test`` runs the suite on two pytest-xdist workers with ``--dist loadgroup``. The ``slow``
+tests share one group, so they run one after another on one worker, never two missions at
+once, while the other worker takes the short tests beside them. A plain ``pytest`` runs
+everything in turn, as before.
 """
 
 from __future__ import annotations
@@ -17,3 +22,5 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if item.get_closest_marker("slow") and not item.get_closest_marker("timeout"):
             item.add_marker(pytest.mark.timeout(SLOW_TIMEOUT_S))
+        if item.get_closest_marker("slow"):
+            item.add_marker(pytest.mark.xdist_group("processes"))
