@@ -32,6 +32,9 @@ from typing import Any
 
 import numpy as np
 
+from .calibration import CalibrationError, number, parse_calibration
+from .image_decode import ImageDecodeError, check_sizes, thermal_plane
+
 __all__ = ["FrameDir", "FrameDirError", "FrameEntry", "load_frame_dir", "read_frame"]
 
 
@@ -72,21 +75,10 @@ class FrameDir:
 
 
 def _number(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise FrameDirError(f"{what} must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _homography(value: Any, what: str) -> np.ndarray:
     try:
-        h = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise FrameDirError(f"{what} is not a 3x3 matrix of numbers") from exc
-    if h.shape != (3, 3) or not np.isfinite(h).all():
-        raise FrameDirError(f"{what} must be a finite 3x3 matrix, got shape {h.shape}")
-    if abs(np.linalg.det(h)) < 1e-12:
-        raise FrameDirError(f"{what} is singular (determinant 0): a bad homography")
-    return h
+        return number(value, what)
+    except CalibrationError as exc:
+        raise FrameDirError(str(exc)) from None
 
 
 def load_frame_dir(root: str) -> FrameDir:
@@ -103,29 +95,12 @@ def load_frame_dir(root: str) -> FrameDir:
         raise FrameDirError(f"frames.json: not valid JSON ({exc})") from exc
     if not isinstance(meta, dict):
         raise FrameDirError("frames.json: the top level must be an object")
-    for key in ("gsd_m", "thermal_to_rgb", "frames"):
-        if key not in meta:
-            raise FrameDirError(f"frames.json: missing key {key!r}")
-    gsd = _number(meta["gsd_m"], "frames.json: gsd_m")
-    if gsd <= 0:
-        raise FrameDirError(f"frames.json: gsd_m must be > 0, got {gsd}")
-    h = _homography(meta["thermal_to_rgb"], "frames.json: thermal_to_rgb")
-    ck = meta.get("counts_to_kelvin")
-    if ck is not None:
-        if not isinstance(ck, list | tuple) or len(ck) != 2:
-            raise FrameDirError("frames.json: counts_to_kelvin must be [gain, offset]")
-        ck = (
-            _number(ck[0], "frames.json: counts_to_kelvin gain"),
-            _number(ck[1], "frames.json: counts_to_kelvin offset"),
-        )
-    intr = meta.get("thermal_intrinsics")
-    if intr is not None:
-        if not isinstance(intr, dict) or not {"width_px", "height_px", "hfov_rad"} <= set(intr):
-            raise FrameDirError(
-                "frames.json: thermal_intrinsics needs width_px, height_px and hfov_rad"
-            )
-        intr = {k: _number(intr[k], f"frames.json: thermal_intrinsics.{k}") for k in intr}
-    origin = _origin(meta.get("origin"))
+    if "frames" not in meta:
+        raise FrameDirError("frames.json: missing key 'frames'")
+    try:
+        cal = parse_calibration(meta, "frames.json")
+    except CalibrationError as exc:
+        raise FrameDirError(str(exc)) from exc
     frames = meta["frames"]
     if not isinstance(frames, list):
         raise FrameDirError("frames.json: 'frames' must be a list")
@@ -145,7 +120,15 @@ def load_frame_dir(root: str) -> FrameDir:
         entries.append(
             FrameEntry(i, t_s, paths["thermal"], paths["rgb"], pose, fr["thermal"], fr["rgb"])
         )
-    return FrameDir(root, gsd, h, ck, intr, tuple(entries), origin)
+    return FrameDir(
+        root,
+        cal.gsd_m,
+        cal.thermal_to_rgb,
+        cal.counts_to_kelvin,
+        cal.thermal_intrinsics,
+        tuple(entries),
+        cal.origin,
+    )
 
 
 def _inside(root: str, rel: Any, what: str) -> str:
@@ -157,24 +140,6 @@ def _inside(root: str, rel: Any, what: str) -> str:
     if os.path.isabs(rel) or os.path.commonpath([base, path]) != base:
         raise FrameDirError(f"{what} file {rel!r} is outside the frame directory")
     return path
-
-
-def _origin(value: Any) -> dict[str, float] | None:
-    if value is None:
-        return None
-    keys = ("lat_deg", "lon_deg", "alt_m")
-    if not isinstance(value, dict) or not {"lat_deg", "lon_deg"} <= set(value):
-        raise FrameDirError("frames.json: origin needs lat_deg, lon_deg (and optionally alt_m)")
-    out = {k: _number(value.get(k, 0.0), f"frames.json: origin.{k}") for k in keys}
-    if not -90.0 <= out["lat_deg"] <= 90.0:
-        raise FrameDirError(
-            f"frames.json: origin.lat_deg must be in [-90, 90], got {out['lat_deg']}"
-        )
-    if not -180.0 <= out["lon_deg"] <= 180.0:
-        raise FrameDirError(
-            f"frames.json: origin.lon_deg must be in [-180, 180], got {out['lon_deg']}"
-        )
-    return out
 
 
 def _pose(pose: Any, name: str) -> dict[str, float]:
@@ -211,14 +176,10 @@ def _read_image(path: str, what: str, name: str, *, thermal: bool, rel: str = ""
     if img is None or img.size == 0:
         raise FrameDirError(f"{name}: {what} file {shown!r} is empty or not a readable image")
     if thermal:
-        if img.ndim == 3 and img.shape[2] >= 3 and np.array_equal(img[..., 0], img[..., 1]):
-            img = img[..., 0]  # grey stored as colour
-        if img.ndim != 2:
-            raise FrameDirError(f"{name}: thermal file {shown!r} must be single-channel")
-        if img.dtype not in (np.uint8, np.uint16):
-            raise FrameDirError(
-                f"{name}: thermal file {shown!r} must be 8- or 16-bit, got {img.dtype}"
-            )
+        try:
+            img = thermal_plane(img, f"thermal file {shown!r}")
+        except ImageDecodeError as exc:
+            raise FrameDirError(f"{name}: {exc}") from None
     return np.ascontiguousarray(img)
 
 
@@ -228,14 +189,8 @@ def read_frame(
     """Read one frame's images; sizes must match the first frame's (when given)."""
     t = _read_image(entry.thermal_path, "thermal", entry.name, thermal=True, rel=entry.thermal_file)
     rgb = _read_image(entry.rgb_path, "RGB", entry.name, thermal=False, rel=entry.rgb_file)
-    if expect_thermal is not None and t.shape[:2] != expect_thermal:
-        raise FrameDirError(
-            f"{entry.name}: thermal size {t.shape[1]}x{t.shape[0]} differs from the first "
-            f"frame's {expect_thermal[1]}x{expect_thermal[0]}"
-        )
-    if expect_rgb is not None and rgb.shape[:2] != expect_rgb:
-        raise FrameDirError(
-            f"{entry.name}: RGB size {rgb.shape[1]}x{rgb.shape[0]} differs from the first "
-            f"frame's {expect_rgb[1]}x{expect_rgb[0]}"
-        )
+    try:
+        check_sizes(t, rgb, expect_thermal, expect_rgb)
+    except ImageDecodeError as exc:
+        raise FrameDirError(f"{entry.name}: {exc}") from None
     return t, rgb
