@@ -27,6 +27,7 @@ from agents.formation import (
     rotate,
     slot_offset,
 )
+from agents.naive_edge import naive_follow_edge
 from agents.replay import TS_MOD
 from agents.tangent import border_runs, tangent_follow
 
@@ -48,6 +49,8 @@ class LeaderDuty:
     frame_key = None
 
     def _leader_command(self, me: np.ndarray) -> np.ndarray:
+        if self.p.leader_strategy == "naive-edge":
+            return self._naive_command(me)
         res = None
         if self.perimeter:
             res = tangent_follow(
@@ -104,6 +107,29 @@ class LeaderDuty:
             self.last_tangent = ev.SetVelocity(v * math.cos(heading), v * math.sin(heading), 0.0)
             self.target_xy = np.array(res.nearest_xy)
             return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
+        if self.last_tangent is not None:
+            return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
+        v = 0.5 * self.p.tangent.v0_mps
+        return v * np.array(
+            [math.cos(self.p.search_heading_rad), math.sin(self.p.search_heading_rad)]
+        )
+
+    def _naive_command(self, me: np.ndarray) -> np.ndarray:
+        """The naive follow-edge baseline (``agents.naive_edge``): straight at the next raw
+        vertex at full speed; without a perimeter, on along the last command."""
+        res = None
+        if self.perimeter:
+            res = naive_follow_edge(
+                (me[0], me[1]),
+                self.perimeter,
+                self.perimeter_closed,
+                self.p.tangent,
+                self.perimeter_border,
+            )
+        if res is not None:
+            self._leader_heading = res.heading_rad
+            self.last_tangent = ev.SetVelocity(res.vx_mps, res.vy_mps, 0.0)
+            self.target_xy = np.array(res.nearest_xy)
         if self.last_tangent is not None:
             return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
         v = 0.5 * self.p.tangent.v0_mps

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 from agents.election import ElectionConfig
 from agents.formation import AvoidParams, FormationParams
+from agents.naive_edge import LEADER_STRATEGIES
 from agents.tangent import TangentParams
 
 __all__ = ["FORMATIONS", "AgentParams"]
@@ -48,6 +49,8 @@ class AgentParams:
     #: the leader turns no faster than this speed over its farthest slot's distance
     slot_turn_speed_mps: float = 8.0
     slot_error_scale_m: float = 10.0
+    #: how the leader steers: "tangent" (the paper's) or "naive-edge" (the baseline)
+    leader_strategy: str = "tangent"
     tangent: TangentParams = field(default_factory=TangentParams)
     formation_params: FormationParams = field(default_factory=FormationParams)
     avoid: AvoidParams = field(default_factory=AvoidParams)
@@ -63,6 +66,11 @@ class AgentParams:
         if self.formation not in FORMATIONS:
             raise ValueError(
                 f"AgentParams.formation must be one of {FORMATIONS}, got {self.formation!r}"
+            )
+        if self.leader_strategy not in LEADER_STRATEGIES:
+            raise ValueError(
+                f"AgentParams.leader_strategy must be one of {LEADER_STRATEGIES}, "
+                f"got {self.leader_strategy!r}"
             )
         if self.guidance_hz <= 0 or self.beacon_hz <= 0:
             raise ValueError("AgentParams.guidance_hz and beacon_hz must be > 0")

@@ -60,6 +60,8 @@ class AgentConfig:
     spacing_m: float = 15.0
     buffer_m: float = 8.0
     pipeline_mode: str = "fusion"
+    #: how the leader steers: "tangent" (the paper's) or "naive-edge" (the baseline)
+    leader_strategy: str = "tangent"
     battery0_frac: float = 1.0
     endurance_s: float = 1500.0
     scenario_overrides: tuple[tuple[str, object], ...] = ()
@@ -126,6 +128,7 @@ class AgentConfig:
             search_heading_rad=search_heading_rad,
             lease_periods=self.lease_periods,
             clock_window_s=self.clock_window_s,
+            leader_strategy=self.leader_strategy,
             tangent=TangentParams(v0_mps=self.v0_mps, standoff_m=self.standoff_m),
             formation_params=FormationParams(
                 spacing_m=self.spacing_m, slot_spacing_m=self.spacing_m
