@@ -17,8 +17,10 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 from ground.bridge import GROUND_ID
+from ground.recording import mission_s, s_to_ns
 from swarm.config import AgentConfig
 from swarm.firemap_figures import FireMapObserver, leader_path_m
 from swarm.report import summarize, write_outputs
@@ -59,6 +61,10 @@ class MissionConfig:
     agent_overrides: tuple[tuple[str, object], ...] = ()
     per_agent: tuple[tuple[int, tuple[tuple[str, object], ...]], ...] = ()
     progress_every_s: float = 1.0
+    #: write ``out_dir/mission.mcap`` (``swarm.recorder``) when there is an ``out_dir``
+    record: bool = True
+    #: the leader's thermal and RGB frames in the recording, Hz (0: none)
+    record_frames_hz: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_agents <= 254:
@@ -148,6 +154,9 @@ def run_mission(
         ground_bus = net.attach(GROUND_ID, receive_truth=False)
     for b in buses.values():
         b.peer_events()  # everyone was there from the start: no "found" events at t = 0
+    recorder = None
+    if config.record and config.out_dir is not None and observer is not None:
+        recorder = open_inproc_recorder(config, world)
     truth: list[dict] = []
     events: list[dict] = []
     dt = 1.0 / config.physics_hz
@@ -174,6 +183,8 @@ def run_mission(
                     victim = leaders[0]
                     killed = {"t_s": t, "agent": victim}
                     events.append({"t_s": round(t, 3), "agent": victim, "kind": "killed"})
+                    if recorder is not None:
+                        recorder.event(events[-1])
                     rt = runtimes.pop(victim)
                     bus = buses.pop(victim)
                     if config.liveliness:
@@ -193,13 +204,19 @@ def run_mission(
                     # Publish the step's messages before the camera frame runs (as the agent
                     # process does), then perceive at the same simulated instant.
                     out = rt.step(t, deliveries, pe, perceive=False)
-                    published |= _emit(out, bus, t, truth, events)
-                    published |= _emit(rt.perceive(t), bus, t, truth, events)
+                    published |= _emit(out, bus, t, truth, events, recorder, i)
+                    published |= _emit(rt.perceive(t), bus, t, truth, events, recorder, i)
                 if not published:
                     break
             if observer is not None:
+                # the time as the recording holds it (to the ns), so a report rebuilds it
+                t_heard = mission_s(s_to_ns(t), 0)
                 for key, sender, payload in ground_bus.receive(t):
-                    observer.offer(key, sender, payload, t)
+                    observer.offer(key, sender, payload, t_heard)
+                    if recorder is not None:
+                        recorder.radio(key, sender, payload, t_heard, heard=True)
+            if recorder is not None:
+                recorder.tick(t)
             if progress is not None and t >= next_progress:
                 next_progress += config.progress_every_s
                 for rec in truth[n_seen:]:
@@ -208,25 +225,80 @@ def run_mission(
                 progress(_status(t, config, runtimes, killed, latest_truth))
     except KeyboardInterrupt:
         interrupted_at_s = round(t, 3)
+    except BaseException:
+        if recorder is not None:  # what was recorded stays readable
+            recorder.finish({"error": True})
+        raise
+    if recorder is not None:
+        recorder.finish(
+            {
+                "t_end_s": t,
+                "kill": killed,
+                "interrupted_at_s": interrupted_at_s,
+                "link_stats": net.link_stats() if config.link_spec is not None else None,
+            }
+        )
     world = None
     scenario = None
     any_rt = next(iter(runtimes.values()), None)
     if any_rt is not None:
         world, scenario = any_rt.world, any_rt.scenario
-    summary = summarize(
+    summary = summarize_inproc(
         truth,
         events,
         scenario if scenario is not None else config.scenario,
         config.seed,
         world=world if sim_api is None or hasattr(world, "truth_mask_world") else None,
         formation=config.formation,
+        link=_link_text(config.link_spec),
+        beacon_hz=config.beacon_hz,
+        guidance_hz=config.guidance_hz,
         link_stats=net.link_stats() if config.link_spec is not None else None,
         kill=killed,
+        interrupted_at_s=interrupted_at_s,
+        observer=observer,
+        t_end_s=t,
+    )
+    if config.out_dir is not None and world is not None:
+        write_outputs(config.out_dir, summary, events, truth, world)
+    if return_result:
+        return MissionResult(summary, truth, events, dict(runtimes), observer)
+    return summary
+
+
+def summarize_inproc(
+    truth: list[dict],
+    events: list[dict],
+    scenario,
+    seed: int,
+    *,
+    world,
+    formation: str,
+    link: str,
+    beacon_hz: float,
+    guidance_hz: float,
+    link_stats: dict | None,
+    kill: dict | None,
+    interrupted_at_s: float | None,
+    observer: FireMapObserver | None,
+    t_end_s: float,
+) -> dict:
+    """An in-process mission's summary.json (``run_mission`` and ``emberline report`` both
+    call it, the second with what the recording holds)."""
+    summary = summarize(
+        truth,
+        events,
+        scenario,
+        seed,
+        world=world,
+        formation=formation,
+        link_stats=link_stats,
+        kill=kill,
         extra={
             "transport": "inproc",
-            "link": _link_text(config.link_spec),
-            "beacon_hz": config.beacon_hz,
-            "guidance_hz": config.guidance_hz,
+            "link": link,
+            "beacon_hz": beacon_hz,
+            "guidance_hz": guidance_hz,
             **_transport_figures(truth),
             **({} if interrupted_at_s is None else {"interrupted_at_s": interrupted_at_s}),
         },
@@ -235,11 +307,7 @@ def run_mission(
     # the step, not a latency. The figure is not measured here (the link's delay is its spec).
     summary["guidance_latency_ms"] = None
     if observer is not None:
-        summary["fire_map"] = observer.figures(t, leader_path_m(summary))
-    if config.out_dir is not None and world is not None:
-        write_outputs(config.out_dir, summary, events, truth, world)
-    if return_result:
-        return MissionResult(summary, truth, events, dict(runtimes), observer)
+        summary["fire_map"] = observer.figures(t_end_s, leader_path_m(summary))
     return summary
 
 
@@ -260,18 +328,54 @@ def _transport_figures(truth: list[dict]) -> dict:
     }
 
 
-def _emit(out, bus, t: float, truth: list[dict], events: list[dict]) -> bool:
-    """Publish one StepOutput's messages at ``t``, collect its truth and events; True when
-    anything went on the bus."""
+def _emit(out, bus, t: float, truth: list[dict], events: list[dict], recorder, sender) -> bool:
+    """Publish one StepOutput's messages at ``t``, collect its truth and events (and record
+    them); True when anything went on the bus."""
     published = False
     for key, payload in out.publish:
         if key.startswith("truth/"):
             truth.append(json.loads(payload))
+            if recorder is not None:
+                recorder.truth(payload, truth[-1])
         else:
             bus.publish(key, payload, t)
             published = True
+            if recorder is not None:
+                recorder.radio(key, sender, payload, t)
     events.extend(out.events)
+    if recorder is not None:
+        for e in out.events:
+            recorder.event(e)
     return published
+
+
+def open_inproc_recorder(config: MissionConfig, world):
+    """The recorder of an in-process mission: ``out_dir/mission.mcap``, on simulated time."""
+    from ground.recording import FILE_NAME
+    from swarm.recorder import MissionRecorder, RecorderOptions, mission_origin
+
+    mission = {
+        "mode": "inproc",
+        "scenario": config.scenario,
+        "seed": config.seed,
+        "scenario_overrides": [list(kv) for kv in config.scenario_overrides],
+        "n_agents": config.n_agents,
+        "duration_s": config.duration_s,
+        "formation": config.formation,
+        "link": _link_text(config.link_spec),
+        "beacon_hz": config.beacon_hz,
+        "guidance_hz": config.guidance_hz,
+        "kill_leader_at_s": config.kill_leader_at_s,
+        "signed": config.key is not None,
+    }
+    return MissionRecorder(
+        Path(config.out_dir) / FILE_NAME,
+        mission,
+        mission_origin(world.scenario),
+        world=world,
+        seed=config.seed,
+        options=RecorderOptions(frames_hz=config.record_frames_hz),
+    )
 
 
 def _link_text(spec) -> str:

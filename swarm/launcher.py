@@ -32,11 +32,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ground.recording import mission_s, s_to_ns
 from swarm import chaos
 from swarm.children import Child, agent_argv, ground_argv, read_line
 from swarm.firemap_figures import observer_for
 from swarm.records import (
     JsonlSink,
+    TeeSink,
     apply_final_counters,
     read_jsonl,
     rewrite_jsonl,
@@ -44,7 +46,7 @@ from swarm.records import (
 )
 from transport.router import free_tcp_endpoint
 
-__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions"]
+__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "summarize_processes"]
 
 _READY_TIMEOUT_S = 30.0
 _READY_PER_AGENT_S = 4.0
@@ -107,6 +109,10 @@ class SwarmOptions:
     agent_args: tuple[str, ...] = ()
     #: ``emberline ground`` output arguments: a bridge starts beside the team (None: none)
     ground_argv: tuple[str, ...] | None = None
+    #: write ``out_dir/mission.mcap`` (``swarm.recorder``)
+    record: bool = True
+    #: the leader's thermal and RGB frames in the recording, Hz (0: none)
+    record_frames_hz: float = 0.0
 
 
 class SwarmLauncher:
@@ -151,7 +157,8 @@ class SwarmLauncher:
         self.bus = None
         self.epoch_unix_s: float | None = None
         self.truth_log = JsonlSink(self.out_dir / "truth.jsonl")
-        self.event_log = JsonlSink(self.out_dir / "events.jsonl")
+        self.event_log = TeeSink(JsonlSink(self.out_dir / "events.jsonl"))
+        self.recorder = None  # the flight recorder, from mission t = 0 (start)
         self.latest: dict[int, dict] = {}
         self.finals: dict[int, dict] = {}
         self.bus_reports: dict[int, dict] = {}
@@ -211,10 +218,53 @@ class SwarmLauncher:
             self.opts.scenario, self.opts.seed, self.opts.key_file, self.opts.scenario_overrides
         )
         self.epoch_unix_s = time.time() + _EPOCH_MARGIN_S
+        if self.opts.record:
+            self._open_recorder()
         for child in self.agents.values():
             with contextlib.suppress(BrokenPipeError, OSError):
                 child.popen.stdin.write(f"{self.epoch_unix_s!r}\n".encode())
                 child.popen.stdin.flush()
+
+    def _open_recorder(self) -> None:
+        from ground.recording import FILE_NAME
+        from swarm.recorder import MissionRecorder, RecorderOptions, mission_origin
+
+        o = self.opts
+        mission = {
+            "mode": "processes",
+            "scenario": o.scenario,
+            "seed": o.seed,
+            "scenario_overrides": [list(kv) for kv in o.scenario_overrides],
+            "n_agents": o.n_agents,
+            "duration_s": o.duration_s,
+            "formation": o.formation,
+            "link": o.link,
+            "beacon_hz": o.beacon_hz,
+            "guidance_hz": o.guidance_hz,
+            "kill_leader_at_s": o.kill_leader_at_s,
+            "signed": o.key_file is not None or o.tls_dir is not None,
+            "swarm": self.swarm,
+            "epoch_unix_s": self.epoch_unix_s,
+        }
+        world = self.observer.world
+        self.recorder = MissionRecorder(
+            self.out_dir / FILE_NAME,
+            mission,
+            mission_origin(world.scenario),
+            base_ns=round(self.epoch_unix_s * 1e9),
+            world=world,
+            seed=o.seed,
+            options=RecorderOptions(frames_hz=o.record_frames_hz),
+        )
+        self.event_log.also = self.recorder.event
+
+    def _finish_recording(self) -> None:
+        """The recording's outcome and footer (after the children have exited)."""
+        if self.recorder is None or self.recorder.closed:
+            return
+        self.event_log.also = None
+        outcome = {"kill": self.killed, "pids": self.pids(), "clean_exit": self.clean_exit()}
+        self.recorder.finish(outcome)
 
     def run(self) -> dict:
         """Start (if needed), run the mission to its end, stop, write outputs; the summary."""
@@ -265,8 +315,12 @@ class SwarmLauncher:
             f.close()
         self.truth_log.close()
         self.event_log.close()
+        self._finish_recording()
         if self.netns is not None:
             self.netns.close()
+
+    def clean_exit(self) -> dict[str, int | None]:
+        return {str(i): self.agents[i].popen.returncode for i in sorted(self.agents)}
 
     def pids(self) -> dict[str, int]:
         out = {f"agent{i}": c.pid for i, c in self.agents.items()}
@@ -422,10 +476,15 @@ class SwarmLauncher:
         if wait_s > 0:
             self.bus.wait(wait_s)
         now = self.mission_now_s()
+        # the time as the recording holds it (to the ns), so that a report rebuilds the map
+        t_heard = mission_s(s_to_ns(now), 0)
+        rec = self.recorder
         for key, sender, payload in self.bus.receive(now):
             if not key.startswith("truth/"):
                 if self.observer is not None and self.epoch_unix_s is not None:
-                    self.observer.offer(key, sender, payload, now)
+                    self.observer.offer(key, sender, payload, t_heard)
+                    if rec is not None:
+                        rec.radio(key, sender, payload, t_heard)
                 continue
             try:
                 obj = json.loads(payload)
@@ -435,19 +494,27 @@ class SwarmLauncher:
             if len(parts) == 2:
                 self.truth_log.write(obj)
                 self.latest[sender] = obj
+                if rec is not None:
+                    rec.truth(payload, obj)
             elif parts[2] == "events":
                 for event in obj if isinstance(obj, list) else [obj]:
                     self.event_log.write(event)
             elif parts[2] == "bus":
                 self.bus_reports[sender] = obj
                 self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
+                if rec is not None:
+                    rec.report(sender, "bus", obj, now)
             elif parts[2] == "final":
                 self.finals[sender] = obj
+                if rec is not None:
+                    rec.report(sender, "final", obj, now)
                 if obj.get("error"):
                     t_s = round(self.mission_now_s(), 3)
                     crash = {"t_s": t_s, "agent": sender, "kind": "crashed", "error": obj["error"]}
                     self.event_log.write(crash)
                 self.transport_latency_ms.extend(obj.get("guidance_latency_ms", []))
+        if rec is not None:
+            rec.tick(now)
 
     # -- outputs --------------------------------------------------------------------------
 
@@ -462,7 +529,7 @@ class SwarmLauncher:
         record; until then it holds the records exactly as they arrived.
         """
         import sim
-        from swarm.report import summarize, write_outputs
+        from swarm.report import write_outputs
 
         o = self.opts
         self.truth_log.close()
@@ -472,34 +539,75 @@ class SwarmLauncher:
         apply_final_counters(truth, self.finals)
         scenario = sim.scenario(o.scenario, seed=o.seed, **dict(o.scenario_overrides))
         world = sim.World(scenario, o.seed) if self.observer is None else self.observer.world
-        transport, links = transport_figures(
-            truth, {**self.bus_reports, **self.finals}, self.transport_latency_ms
-        )
-        extra = {
-            "transport": "zenoh",
-            "link": o.link or "none",
-            "beacon_hz": o.beacon_hz,
-            "guidance_hz": o.guidance_hz,
-            "pids": self.pids(),
-            **transport,
-            "clean_exit": {str(i): self.agents[i].popen.returncode for i in sorted(self.agents)},
-        }
-        summary = summarize(
+        summary = summarize_processes(
             truth,
             events,
+            {**self.bus_reports, **self.finals},
+            self.transport_latency_ms,
             scenario,
             o.seed,
             world=world,
             formation=o.formation,
-            link_stats=links or None,
+            link=o.link,
+            beacon_hz=o.beacon_hz,
+            guidance_hz=o.guidance_hz,
+            pids=self.pids(),
+            clean_exit=self.clean_exit(),
             kill=self.killed,
-            extra=extra,
+            observer=self.observer,
         )
-        if self.observer is not None:
-            from swarm.firemap_figures import leader_path_m
-
-            t_end = max((r.get("t_s", 0.0) for r in truth), default=0.0)
-            summary["fire_map"] = self.observer.figures(t_end, leader_path_m(summary))
         write_outputs(self.out_dir, summary, events, truth, world)
         rewrite_jsonl(self.truth_log.path, truth)
         return summary
+
+
+def summarize_processes(
+    truth: list[dict],
+    events: list[dict],
+    reports: dict[int, dict],
+    latency_ms: list[float],
+    scenario,
+    seed: int,
+    *,
+    world,
+    formation: str,
+    link: str | None,
+    beacon_hz: float,
+    guidance_hz: float,
+    pids: dict,
+    clean_exit: dict,
+    kill: dict | None,
+    observer,
+) -> dict:
+    """A process mission's summary.json from its truth records (final counters applied), events
+    and the agents' latest transport reports (``SwarmLauncher.finish`` and ``emberline report``
+    both call it, the second with what the recording holds)."""
+    from swarm.report import summarize
+
+    transport, links = transport_figures(truth, reports, latency_ms)
+    extra = {
+        "transport": "zenoh",
+        "link": link or "none",
+        "beacon_hz": beacon_hz,
+        "guidance_hz": guidance_hz,
+        "pids": pids,
+        **transport,
+        "clean_exit": clean_exit,
+    }
+    summary = summarize(
+        truth,
+        events,
+        scenario,
+        seed,
+        world=world,
+        formation=formation,
+        link_stats=links or None,
+        kill=kill,
+        extra=extra,
+    )
+    if observer is not None:
+        from swarm.firemap_figures import leader_path_m
+
+        t_end = max((r.get("t_s", 0.0) for r in truth), default=0.0)
+        summary["fire_map"] = observer.figures(t_end, leader_path_m(summary))
+    return summary

@@ -11,6 +11,7 @@ from pathlib import Path
 
 __all__ = [
     "JsonlSink",
+    "TeeSink",
     "apply_final_counters",
     "read_jsonl",
     "rewrite_jsonl",
@@ -53,6 +54,30 @@ class JsonlSink:
         if self._file is not None:
             self._file.close()
             self._file = None
+
+
+class TeeSink:
+    """A :class:`JsonlSink` that also hands each object to ``also`` (the flight recorder's
+    ``event``, once it exists)."""
+
+    def __init__(self, sink: JsonlSink, also=None) -> None:
+        self.sink, self.also = sink, also
+
+    @property
+    def path(self) -> Path:
+        return self.sink.path
+
+    @property
+    def count(self) -> int:
+        return self.sink.count
+
+    def write(self, obj) -> None:
+        self.sink.write(obj)
+        if self.also is not None:
+            self.also(obj)
+
+    def close(self) -> None:
+        self.sink.close()
 
 
 def apply_final_counters(truth: list[dict], finals: dict[int, dict]) -> None:

@@ -1,0 +1,187 @@
+"""The recording's Foxglove messages, built from what a mission already has (sans-I/O).
+
+Pure functions: a truth record, a decoded guidance or a ring of ENU points in, protobuf
+messages of Foxglove's well-known schemas (``foxglove_schemas_protobuf``) out. Nothing here
+writes a file or reads a clock; ``swarm.recorder`` writes what these return.
+
+Frames: agents fly in the local ENU frame ``enu`` (x east, y north, z up, metres, yaw
+counter-clockwise from east); each agent's body frame is ``agent<i>``. WGS84 comes from the
+mission origin through the project's one geodesy library (``pipeline.geodesy``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.GeoJSON_pb2 import GeoJSON
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.LocationFix_pb2 import LocationFix
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.Point3_pb2 import Point3
+from foxglove_schemas_protobuf.Pose_pb2 import Pose
+from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
+from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from google.protobuf.timestamp_pb2 import Timestamp
+
+from ground.recording import ENU_FRAME
+from pipeline.geodesy import GeoOrigin, enu_to_wgs84
+
+__all__ = [
+    "agent_frame",
+    "agent_messages",
+    "event_log",
+    "figures_json",
+    "perimeter_geojson",
+    "perimeter_scene",
+]
+
+#: Events logged as warnings (faults, on purpose or not); the rest are INFO.
+_WARNING_KINDS = frozenset(
+    {"killed", "exited", "crashed", "sigstop", "router_killed", "follower_killed", "partition"}
+)
+_SIGMA_TO_VAR = 1.0  # LocationFix covariance: the nav solution's 1-sigma squared, per axis
+
+
+def agent_frame(agent_id: int) -> str:
+    return f"agent{int(agent_id)}"
+
+
+def _stamp(ns: int) -> Timestamp:
+    ts = Timestamp()
+    ts.FromNanoseconds(ns)
+    return ts
+
+
+def _yaw_quaternion(yaw_rad: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw_rad / 2.0), w=math.cos(yaw_rad / 2.0))
+
+
+def agent_messages(rec: dict, origin: GeoOrigin, ns: int):
+    """``(LocationFix, PoseInFrame, FrameTransform)`` of one truth record (its true pose)."""
+    x, y, z, yaw = float(rec["x"]), float(rec["y"]), float(rec["z"]), float(rec.get("yaw", 0.0))
+    lon, lat, h = enu_to_wgs84(origin, np.array([[x, y, z]]))[0]
+    frame = agent_frame(rec["id"])
+    stamp = _stamp(ns)
+    sigma = rec.get("pos_sigma_m")
+    var = (float(sigma) ** 2 * _SIGMA_TO_VAR) if sigma is not None else 0.0
+    fix = LocationFix(
+        timestamp=stamp,
+        frame_id=frame,
+        latitude=float(lat),
+        longitude=float(lon),
+        altitude=float(h),
+        position_covariance=[var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var],
+        # DIAGONAL_KNOWN (2) when the nav filter gave a sigma, else UNKNOWN (0)
+        position_covariance_type=2 if sigma is not None else 0,
+    )
+    q = _yaw_quaternion(yaw)
+    pose = PoseInFrame(
+        timestamp=stamp,
+        frame_id=ENU_FRAME,
+        pose=Pose(position=Vector3(x=x, y=y, z=z), orientation=q),
+    )
+    tf = FrameTransform(
+        timestamp=stamp,
+        parent_frame_id=ENU_FRAME,
+        child_frame_id=frame,
+        translation=Vector3(x=x, y=y, z=z),
+        rotation=q,
+    )
+    return fix, pose, tf
+
+
+def transforms(items: list[FrameTransform]) -> FrameTransforms:
+    return FrameTransforms(transforms=items)
+
+
+def figures_json(rec: dict) -> bytes:
+    """The plottable figures of one truth record: formation error (to its formation target),
+    guidance age, the leader's loop time (worst of the record's frames), nav error."""
+    target = rec.get("target")
+    form = None
+    if target is not None and rec.get("role") == "follower":
+        form = round(math.hypot(rec["x"] - target[0], rec["y"] - target[1]), 3)
+    loops = rec.get("loop_ms") or []
+    age = rec.get("guidance_age_s")
+    out = {
+        "t_s": rec.get("t_s"),
+        "formation_error_m": form,
+        "guidance_age_s": None if age is None else round(age, 3),
+        "loop_ms": round(max(loops), 3) if loops else None,
+        "nav_err_m": round(float(rec.get("nav_err_m", 0.0)), 3),
+        "health": rec.get("health"),
+        "battery": rec.get("battery"),
+        "role": rec.get("role"),
+        "mode": rec.get("mode"),
+    }
+    return json.dumps(out, separators=(",", ":")).encode()
+
+
+def perimeter_geojson(
+    rings_m: list, closed: list[bool], origin: GeoOrigin, properties: dict
+) -> GeoJSON:
+    """A FeatureCollection in WGS84 (RFC 7946 lon, lat): one LineString or Polygon a ring."""
+    features = []
+    for ring, is_closed in zip(rings_m, closed, strict=True):
+        pts = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
+        if len(pts) < 2:
+            continue
+        ll = enu_to_wgs84(origin, pts)[:, :2].round(7).tolist()
+        if is_closed and len(ll) >= 3:
+            geom = {"type": "Polygon", "coordinates": [[*ll, ll[0]]]}
+        else:
+            geom = {"type": "LineString", "coordinates": ll}
+        features.append({"type": "Feature", "geometry": geom, "properties": properties})
+    fc = {"type": "FeatureCollection", "features": features}
+    return GeoJSON(geojson=json.dumps(fc, separators=(",", ":")))
+
+
+def perimeter_scene(
+    rings_m: list, closed: list[bool], ns: int, entity_id: str, rgba: tuple, z_m: float = 0.0
+) -> SceneUpdate:
+    """One SceneEntity in ``enu`` whose line strips are the rings (closed ones looped)."""
+    lines = []
+    for ring, is_closed in zip(rings_m, closed, strict=True):
+        pts = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
+        if len(pts) < 2:
+            continue
+        lines.append(
+            LinePrimitive(
+                type=LinePrimitive.LINE_LOOP if is_closed else LinePrimitive.LINE_STRIP,
+                pose=Pose(position=Vector3(), orientation=Quaternion(w=1.0)),
+                thickness=2.0,
+                scale_invariant=True,
+                points=[Point3(x=float(px), y=float(py), z=z_m) for px, py in pts],
+                color=Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]),
+            )
+        )
+    entity = SceneEntity(
+        timestamp=_stamp(ns), frame_id=ENU_FRAME, id=entity_id, frame_locked=False, lines=lines
+    )
+    return SceneUpdate(entities=[entity])
+
+
+def event_log(event: dict, ns: int) -> Log:
+    """A mission event as a Foxglove log line: ``agent 2: mode NOMINAL -> AVOID``."""
+    kind = str(event.get("kind", "event"))
+    who = event.get("agent")
+    rest = {k: v for k, v in event.items() if k not in ("t_s", "agent", "kind")}
+    detail = ""
+    if "old" in rest and "new" in rest:
+        detail = f"{rest.pop('old')} -> {rest.pop('new')}"
+    extra = " ".join(f"{k}={v}" for k, v in rest.items())
+    text = " ".join(p for p in (kind, detail, extra) if p)
+    return Log(
+        timestamp=_stamp(ns),
+        level=Log.WARNING if kind in _WARNING_KINDS else Log.INFO,
+        message=text if who is None else f"agent {who}: {text}",
+        name="emberline" if who is None else agent_frame(who),
+    )
