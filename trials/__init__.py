@@ -2,6 +2,8 @@
 
 =========================  ====================================================================
 ``trials.grid``            ``TrialGrid`` and its ``Trial`` runs, the link spec of a grid point
+``trials.executor``        the executor seam: ``run_cells`` runs ``Cell`` tasks on Dask
+``trials.cluster``         a local cluster or a running scheduler, the workers' version check
 ``trials.runner``          ``run_grid`` (resume, jobs, a crash is a row) and the swarm runner
 ``trials.table``           ``trials.csv`` written and read back
 ``trials.stats``           mean ± Student-t CI over seeds, per setting, and the goal checks
@@ -25,5 +27,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(
         "stats": ["SettingStats", "aggregate", "goal_checks", "mean_ci", "t_quantile"],
         "report": ["write_markdown", "write_plots"],
         "progress": ["ProgressBar"],
+        "executor": ["Cell", "CellOutcome", "pending", "run_cells"],
+        "cluster": ["ClusterError", "WorkerVersionMismatch"],
     },
 )

@@ -1,0 +1,315 @@
+"""The executor seam: every cell of a grid is one Dask task.
+
+A :class:`Cell` is a module-level function and its JSON-able keyword arguments under a stable
+key; :func:`run_cells` runs them on a local cluster or a running scheduler (``trials.cluster``)
+and hands each :class:`CellOutcome` to the caller as it completes (the caller persists it
+there). A cell that raises is an ``"error"`` outcome, a cell whose worker died more often than
+the retries allow is ``"lost"``; neither stops the grid. Which cells still need running (resume)
+is the caller's to say, since it knows its output folder: :func:`pending` keeps that one line.
+
+Attempts are counted from the workers themselves: each start of a cell logs an event to the
+scheduler, and the client counts them, so a row says when its cell was run again after a
+worker died.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import threading
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from trials.cluster import (
+    installed_versions,
+    open_client,
+    version_mismatch,
+    worker_threads,
+)
+
+__all__ = ["STATUSES", "Cell", "CellOutcome", "pending", "run_cells"]
+
+#: What became of a cell.
+STATUSES: tuple[str, ...] = ("ok", "error", "lost")
+
+#: The scheduler event topic each start of a cell is logged under (with a token per run).
+_START_TOPIC = "emberline-cell-start"
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One task: ``fn(**kwargs)`` returns a JSON-able dict."""
+
+    key: str  # unique, stable id of the cell (resume and the Dask key use it)
+    fn: Callable[..., dict]  # a module-level (picklable) function returning a JSON-able dict
+    kwargs: Mapping[str, Any] = field(default_factory=dict)  # its keyword arguments (JSON-able)
+
+
+@dataclass(frozen=True)
+class CellOutcome:
+    """What became of one cell."""
+
+    key: str
+    status: str  # "ok" | "error" (raised; `error` is "<Type>: <message>") | "lost" (worker died)
+    value: dict | None
+    error: str
+    attempts: int  # 1 when it ran once; >1 when Dask retried it after a worker died
+    worker: str  # address of the worker it ran on (last one, for a lost cell)
+    wall_s: float
+    traceback: str = ""  # the worker's traceback of an "error"
+
+
+def pending(cells: Sequence[Cell], finished: Collection[str]) -> list[Cell]:
+    """The cells whose key is not in ``finished``, in order (what a resumed grid runs)."""
+    done = set(finished)
+    return [cell for cell in cells if cell.key not in done]
+
+
+def _run_on_worker(
+    fn: Callable[..., dict], kwargs: dict, key: str, versions: dict[str, str], topic: str
+) -> dict:
+    """The task itself: log the start under ``topic``, check the worker's versions, run the
+    cell; it never raises (an exception is the record's error)."""
+    from distributed import get_worker
+
+    worker = get_worker()
+    worker.log_event(topic, {"key": key, "worker": worker.address})
+    started = time.perf_counter()
+    record = {"status": "ok", "value": None, "error": "", "traceback": ""}
+    try:
+        why = version_mismatch(versions, {worker.address: installed_versions()})
+        if why:  # a worker that joined after the connect-time check
+            raise RuntimeError(why)
+        value = fn(**kwargs)
+        if not isinstance(value, dict):
+            raise TypeError(f"a cell returns a dict, {fn.__name__} returned {type(value).__name__}")
+        record["value"] = json.loads(json.dumps(value))  # JSON-able, and as a reader sees it
+    except Exception as exc:
+        record.update(
+            status="error",
+            error=f"{type(exc).__name__}: {exc}",
+            traceback=traceback.format_exc(limit=20),
+        )
+    record["worker"], record["wall_s"] = worker.address, time.perf_counter() - started
+    return record
+
+
+class _Starts:
+    """Starts of each cell, counted from the workers' events (on the client's event loop)."""
+
+    def __init__(self, limit: int, cancel: Callable[[str], None]) -> None:
+        self.counts: dict[str, int] = {}
+        self.workers: dict[str, str] = {}
+        self._limit, self._cancel, self._lock = limit, cancel, threading.Lock()
+
+    def __call__(self, event) -> None:
+        _, msg = event
+        if not isinstance(msg, dict) or "key" not in msg:
+            return
+        with self._lock:
+            key = msg["key"]
+            self.counts[key] = self.counts.get(key, 0) + 1
+            self.workers[key] = str(msg.get("worker", ""))
+            over = self.counts[key] > self._limit
+        if over:  # the scheduler allows more restarts than we do: cut it off here
+            self._cancel(key)
+
+    def count(self, key: str) -> int:
+        with self._lock:
+            return self.counts.get(key, 0)
+
+    def worker(self, key: str) -> str:
+        with self._lock:
+            return self.workers.get(key, "")
+
+
+def _default_progress(total: int) -> Callable[[int, int, CellOutcome], None]:
+    from trials.progress import ProgressBar
+
+    bar = ProgressBar(sys.stderr, total)
+
+    def show(done: int, total: int, outcome: CellOutcome) -> None:
+        bar.step(done, total, outcome.key, failed=outcome.status != "ok")
+
+    show.close = bar.close  # type: ignore[attr-defined]
+    return show
+
+
+def run_cells(
+    cells: Sequence[Cell],
+    *,
+    jobs: int | None = None,
+    cluster: str | None = None,
+    retries: int = 2,
+    on_outcome: Callable[[CellOutcome], None] | None = None,
+    progress: bool | Callable = True,
+    log_path: os.PathLike | None = None,
+) -> list[CellOutcome]:
+    """Run every cell as one Dask task: `jobs` workers (one thread each) on an in-process
+    LocalCluster, or a running scheduler at `cluster` ("tcp://HOST:8786"); default: a local cluster
+    sized to the machine. Calls on_outcome as each completes (the caller persists rows there);
+    a progress bar with ETA on stderr driven by completed futures. Ctrl-C cancels the futures,
+    closes the cluster (no worker process left behind) and re-raises KeyboardInterrupt. Checks at
+    connect that the workers run the same emberline (and emberline-codec) version, raising a named
+    error that says which worker has which version.
+
+    Parameters
+    ----------
+    retries : int
+        Re-runs of a cell whose worker died while running it; past them the cell is ``"lost"``.
+        A cell that raises is not re-run: it is an ``"error"`` outcome.
+    progress : bool or callable (done, total, outcome)
+        True: the default bar on stderr; a callable is called after each outcome instead.
+    log_path : path, optional
+        Dask's own log (INFO and up, client and local scheduler) goes there; the console only
+        ever shows its warnings.
+
+    Returns
+    -------
+    list of CellOutcome
+        In the order of ``cells``.
+
+    Raises
+    ------
+    ValueError
+        Two cells share a key, or ``jobs``/``retries`` is out of range.
+    trials.cluster.ClusterError
+        The scheduler cannot be reached or has no worker; WorkerVersionMismatch (a subclass)
+        when a worker runs other versions.
+    """
+    keys = [cell.key for cell in cells]
+    if len(set(keys)) != len(keys):
+        twice = next(k for k in keys if keys.count(k) > 1)
+        raise ValueError(f"cell key {twice!r} is given twice: keys must be unique")
+    if retries < 0:
+        raise ValueError(f"retries {retries}: must be >= 0")
+    if not cells:
+        return []
+    outcomes: dict[str, CellOutcome] = {}
+    with open_client(jobs=jobs, cluster=cluster, log_path=log_path) as client:
+        # the bar's clock starts once the workers are up: its ETA is the cells' own
+        show = _default_progress(len(cells)) if progress is True else (progress or None)
+        try:
+            _submit_and_collect(client, cells, retries, outcomes, on_outcome, show)
+        finally:
+            close = getattr(show, "close", None)
+            if close is not None:
+                close()
+    return [outcomes[cell.key] for cell in cells]
+
+
+def _submit_and_collect(client, cells, retries, outcomes, on_outcome, show) -> None:
+    """Keep as many cells in flight as the workers have threads, submitting the next as one
+    completes (cells start in grid order, and a worker holds little besides the cell it runs).
+
+    Retries are counted here, not by the scheduler: a local scheduler fails a task at its
+    worker's first death (``allowed-failures`` 0) and this loop submits it again while the cell
+    has started at most ``retries`` times; a cell that had not started yet (it was only queued
+    on the dead worker) is submitted again without counting an attempt. A running scheduler
+    with its own ``allowed-failures`` restarts tasks itself; the start events still count
+    every attempt, and a cell is cancelled once it starts more than ``retries + 1`` times.
+    """
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]  # this run's tasks, apart from any other client's
+    futures: dict[str, Any] = {}  # cell key -> its future, while in flight
+    submissions: dict[str, int] = {}
+    limit = retries + 1
+
+    def cancel(cell_key: str) -> None:
+        future = futures.get(cell_key)
+        if future is not None:
+            future.cancel(reason=f"cell {cell_key} started more than {limit} times")
+
+    starts = _Starts(limit, cancel)
+    topic = f"{_START_TOPIC}-{token}"
+    client.subscribe_topic(topic, starts)
+    versions = installed_versions()
+    queue = list(cells)[::-1]  # popped from the end: grid order
+    by_key = {cell.key: cell for cell in cells}
+    by_future: dict[str, str] = {}  # dask key -> cell key
+    running = as_completed()
+
+    def submit(cell: Cell) -> None:
+        n = submissions[cell.key] = submissions.get(cell.key, 0) + 1
+        future = client.submit(
+            _run_on_worker,
+            cell.fn,
+            dict(cell.kwargs),
+            cell.key,
+            versions,
+            topic,
+            # one key prefix: the cells are one task group (one bar on a dashboard)
+            key=f"emberline-cell-{token}-{cell.key}" + (f"-retry{n - 1}" if n > 1 else ""),
+            pure=False,
+        )
+        futures[cell.key], by_future[future.key] = future, cell.key
+        running.add(future)
+
+    def submit_more() -> None:
+        while queue and len(futures) < worker_threads(client):
+            submit(queue.pop())
+
+    try:
+        submit_more()
+        for future in running:
+            cell_key = by_future.pop(future.key)
+            del futures[cell_key]
+            cell, started = by_key[cell_key], starts.count(cell_key)
+            retry = started < limit and submissions[cell_key] <= limit + _UNSTARTED_RESUBMITS
+            if retry and _worker_died(future):
+                future.release()
+                submit(cell)  # its worker died: run it again
+                continue
+            outcome = _outcome(cell, future, starts)
+            future.release()
+            outcomes[cell_key] = outcome
+            if on_outcome is not None:
+                on_outcome(outcome)
+            if show is not None:
+                show(len(outcomes), len(cells), outcome)
+            submit_more()
+    except BaseException:
+        client.cancel(list(futures.values()), force=True)
+        raise
+    finally:
+        client.unsubscribe_topic(topic)
+
+
+#: Times beyond its retries a cell is submitted again after dying unstarted in a worker's queue.
+_UNSTARTED_RESUBMITS = 3
+
+
+def _worker_died(future) -> bool:
+    if future.status != "error":
+        return False
+    from distributed import KilledWorker
+
+    return isinstance(future.exception(), KilledWorker)
+
+
+def _outcome(cell: Cell, future, starts: _Starts) -> CellOutcome:
+    attempts = max(1, starts.count(cell.key))
+    if future.status == "finished":
+        record = future.result()
+        return CellOutcome(
+            cell.key,
+            record["status"],
+            record["value"],
+            record["error"],
+            attempts,
+            record["worker"],
+            record["wall_s"],
+            record["traceback"],
+        )
+    if future.status == "cancelled" or _worker_died(future):
+        why = f"its worker died each of the {attempts} times it ran"
+        return CellOutcome(cell.key, "lost", None, why, attempts, starts.worker(cell.key), 0.0)
+    exc = future.exception()  # the task failed outside the cell (unpicklable, say)
+    why = f"{type(exc).__name__}: {exc}"
+    return CellOutcome(cell.key, "error", None, why, attempts, starts.worker(cell.key), 0.0)
