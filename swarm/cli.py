@@ -34,6 +34,8 @@ from swarm.options import (
     mission_fields,
     start_pose,
 )
+from swarm.report_cli import add_record_options, check_record_options
+from swarm.report_cli import register as register_report
 from swarm.status import LEGEND
 from transport.console import STOP_HELP, StatusPrinter
 from transport.options import (
@@ -73,10 +75,11 @@ def register(subparsers) -> None:
         help="run a mission: a Zenoh router and N agent processes (or --inproc on simulated time)",
         description="Start a Zenoh router and N agent processes (agent 0 leads) on wall-clock "
         "time, show a live status line, stop cleanly, write DIR/summary.json, DIR/events.jsonl, "
-        "DIR/tracks.png, DIR/truth.jsonl and DIR/logs/. With --inproc no router or process is "
-        "started: every agent runs in this process on an in-memory radio network on simulated "
-        "time, faster than real time, and writes the same summary.json, events.jsonl and "
-        f"tracks.png. {STOP_HELP} "
+        "DIR/tracks.png, DIR/truth.jsonl, DIR/logs/ and the flight recording DIR/mission.mcap "
+        "(open it in Foxglove; 'emberline report' rebuilds the summary from it). With --inproc "
+        "no router or process is started: every agent runs in this process on an in-memory "
+        "radio network on simulated time, faster than real time, and writes the same "
+        f"summary.json, events.jsonl, tracks.png and mission.mcap. {STOP_HELP} "
         "Example: emberline swarm --agents 4 --scenario calm --duration 30 --inproc",
         epilog=f"The live status line:\n{LEGEND}",
         formatter_class=_EpilogAsWritten,
@@ -111,6 +114,7 @@ def register(subparsers) -> None:
         "output flags below; with --inproc only --geojson and --kml apply, written at the end",
     )
     add_output_options(p)
+    add_record_options(p)
     p.set_defaults(func=_swarm)
 
     p = subparsers.add_parser(
@@ -196,6 +200,7 @@ def register(subparsers) -> None:
     add_verbose_option(p)
     p.add_argument("--parent-pid", type=int, default=None, help="exit when this process dies")
     p.set_defaults(func=_agent)
+    register_report(subparsers)
 
 
 class _EpilogAsWritten(argparse.HelpFormatter):
@@ -239,6 +244,7 @@ def _swarm(args) -> int:
         if args.out is not None:
             check_out_dir(args.out)
         _check_ground_flags(args)
+        check_record_options(args)
     except (OptionError, ScenarioError) as exc:
         return error("swarm", str(exc))
     interrupted = Interrupts()
@@ -301,6 +307,8 @@ def _swarm_run(args, link, key, interrupts: Interrupts) -> int:
             router_outage_s=args.router_outage,
             restart_follower_s=args.restart_follower,
             ground_argv=tuple(output_argv(args)) if args.ground else None,
+            record=args.record,
+            record_frames_hz=args.record_frames,
         )
         if args.ground and args.http:
             print(f"emberline swarm: live map at http://{args.http}/", file=sys.stderr, flush=True)
@@ -344,7 +352,13 @@ def _run_inproc(args, link, key=None):
 
     if args.out is None:
         args.out = f"runs/swarm-inproc-{time.strftime('%Y%m%d-%H%M%S')}"
-    config = MissionConfig(**mission_fields(args), link_spec=link, key=key)
+    config = MissionConfig(
+        **mission_fields(args),
+        link_spec=link,
+        key=key,
+        record=args.record,
+        record_frames_hz=args.record_frames,
+    )
     status = None if args.quiet else StatusPrinter()
 
     def progress(st: dict) -> None:

@@ -60,10 +60,19 @@ def print_summary(summary: dict, out_dir) -> None:
 
 def output_paths(out_dir) -> list[str]:
     """Full paths of the files a mission wrote in ``out_dir`` (directories end in ``/``), in
-    the order summary.json, events.jsonl, tracks.png, truth.jsonl, logs/."""
+    the order summary.json, events.jsonl, tracks.png, coverage.png, truth.jsonl, mission.mcap,
+    logs/."""
     out = Path(out_dir).resolve()
     paths = []
-    names = ("summary.json", "events.jsonl", "tracks.png", "coverage.png", "truth.jsonl", "logs")
+    names = (
+        "summary.json",
+        "events.jsonl",
+        "tracks.png",
+        "coverage.png",
+        "truth.jsonl",
+        "mission.mcap",
+        "logs",
+    )
     for name in names:
         path = out / name
         if path.is_dir():
