@@ -116,14 +116,30 @@ def register(subparsers) -> None:
         "combination of outputs runs in one process; one that fails never stops the others. "
         "It shows a status line (on a terminal rewritten in place, else a line every few "
         f"seconds) and a closing line with what it received and wrote. {STOP_HELP} "
+        "With --replay mission.mcap [--speed 4] it feeds the same outputs from a flight "
+        "recording's radio frames instead, as if live (a crew reviews a sortie on its tools). "
         "Example: emberline ground --connect tcp/127.0.0.1:7447 --scenario calm --http "
         "127.0.0.1:8080 --geojson perimeter.geojson --mavlink udpout:127.0.0.1:14550",
     )
     p.add_argument(
         "--connect",
         action="append",
-        required=True,
-        help="Zenoh endpoint to connect to (repeatable)",
+        default=[],
+        help="Zenoh endpoint to connect to (repeatable; or --replay)",
+    )
+    p.add_argument(
+        "--replay",
+        default=None,
+        metavar="MISSION.MCAP",
+        help="instead of listening to a team, feed the outputs from a flight recording "
+        "(emberline swarm's mission.mcap) as if live; the origin comes from the recording",
+    )
+    p.add_argument(
+        "--speed",
+        type=positive,
+        default=1.0,
+        help="with --replay: replay this many times faster than the sortie flew "
+        "(default: %(default)s)",
     )
     p.add_argument("--swarm", default="emberline", help="swarm name (default: %(default)s)")
     add_scenario_option(p, "the mission's scenario, whose ENU origin is used")
@@ -172,8 +188,8 @@ def read_mavlink_key(path: str) -> bytes:
     return hashlib.sha256(text).digest()
 
 
-def _ground_origin(args):
-    """``--origin`` when given, else the ``--scenario``'s origin."""
+def _ground_origin(args, recording=None):
+    """``--origin`` when given, else the recording's (``--replay``), else the ``--scenario``'s."""
     from pipeline.geodesy import GeoOrigin, parse_origin
 
     if args.origin is not None:
@@ -181,6 +197,9 @@ def _ground_origin(args):
             return parse_origin(args.origin)
         except ValueError as exc:
             raise OptionError(f"--origin: {exc}") from None
+    if recording is not None and recording.mission.get("origin"):
+        o = recording.mission["origin"]
+        return GeoOrigin(o["lat_deg"], o["lon_deg"], o["alt_m"])
     check_scenario(args.scenario)
     from sim.scenarios import scenario
 
@@ -188,17 +207,45 @@ def _ground_origin(args):
     return GeoOrigin(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m)
 
 
-def _options(args):
+def _load_replay(args):
+    """The ``--replay`` recording (None without it); OptionError for bad combinations."""
+    if args.replay is None:
+        if not args.connect:
+            raise OptionError("give --connect ENDPOINT (a router) or --replay MISSION.MCAP")
+        if args.speed != 1.0:
+            raise OptionError("--speed applies to --replay")
+        return None
+    if args.connect:
+        raise OptionError("--replay reads a recording, not the radio: drop --connect")
+    if args.tls is not None:
+        raise OptionError("--replay opens no Zenoh session: drop --tls")
+    from ground.recording import RecordingError
+    from ground.replay import load
+
+    if not Path(args.replay).is_file():
+        raise OptionError(f"--replay {args.replay}: no such file")
+    try:
+        recording = load(args.replay)
+    except RecordingError as exc:
+        raise OptionError(f"--replay {exc}") from None
+    if not recording.mission:
+        raise OptionError(f"--replay {args.replay}: not a mission recording (no metadata)")
+    return recording
+
+
+def _options(args, recording=None):
     from ground.bridge import BridgeOptions
     from ground.links import LinkError, parse_mavlink_spec, parse_tak_spec
 
     geojson = args.geojson or args.geojson_out
-    origin = _ground_origin(args)
+    origin = _ground_origin(args, recording)
     key = key_from_args(args)
     from transport.pki import GROUND
 
-    tls, manifest = tls_from_args(args, GROUND)
+    tls, manifest = (None, None) if recording is not None else tls_from_args(args, GROUND)
     swarm = tls_swarm(args, manifest, "emberline")
+    if recording is not None and args.swarm == "emberline":
+        swarm = recording.mission.get("swarm", swarm)
     check_endpoints("--connect", args.connect)
     for flag, path in (("--geojson", geojson), ("--kml", args.kml)):
         if path is not None:
@@ -241,10 +288,15 @@ def _ground(args) -> int:
     from transport.zenoh_config import ZenohBusError
 
     try:
-        opts = _options(args)
+        recording = _load_replay(args)
+        opts = _options(args, recording)
     except (OptionError, ScenarioError) as exc:
         return error("ground", str(exc))
     try:
+        if recording is not None:
+            from ground.replay import run_replay
+
+            return run_replay(opts, recording, args.speed)
         return run_bridge(opts)
     except LinkError as exc:  # e.g. the --http port is in use
         return error("ground", str(exc), see_help=False)
