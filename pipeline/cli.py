@@ -1,25 +1,29 @@
-"""``emberline perceive DIR [--mode NAME] --out OUT``: perimeters of a recorded frame directory.
+"""``emberline perceive SOURCE [--mode NAME] --out OUT``: perimeters of a recorded flight.
 
-DIR holds ``frames.json`` and its images (format in :mod:`pipeline.frames`). OUT receives
-``perimeters.json`` (thermal-pixel polylines of every frame) and, when the frames carry camera
-poses, the world perimeters: ``perimeters.geojson`` (RFC 7946: WGS84 longitude, latitude) when
-``frames.json`` has an ``origin``, else ``perimeters_enu.json`` (local ENU metres, x east,
-y north; not GeoJSON, since GeoJSON coordinates are WGS84 by definition).
+SOURCE is a frame directory (``frames.json`` and its images, format in :mod:`pipeline.frames`)
+or a ROS 2 bag in MCAP, a ``.mcap`` file or a rosbag2 directory (:mod:`pipeline.bag`), read
+with ``--thermal-topic``, ``--rgb-topic``, optionally ``--pose-topic``, and a calibration file
+(:mod:`pipeline.calibration`). Both give the same output: OUT receives ``perimeters.json``
+(thermal-pixel polylines of every frame) and, when the frames carry camera poses, the world
+perimeters: ``perimeters.geojson`` (RFC 7946: WGS84 longitude, latitude) when the calibration
+has an ``origin``, else ``perimeters_enu.json`` (local ENU metres, x east, y north; not GeoJSON,
+since GeoJSON coordinates are WGS84 by definition). When a frame or the bag fails part-way,
+what was perceived before it is written, with ``"incomplete"`` saying why.
 
-Registration is cheap (no numpy/OpenCV import); the handler imports the pipeline.
+Registration is cheap (no numpy/OpenCV/mcap import); the handler imports the pipeline.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
 
-__all__ = ["register"]
+__all__ = ["perceive_bag", "perceive_dir", "register"]
 
 _COMMAND = "perceive"
+_BAG_OPTIONS = ("thermal_topic", "rgb_topic", "pose_topic", "calibration")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,22 +32,47 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser(
         _COMMAND,
-        help="run the perception pipeline over a recorded frame directory",
+        help="run the perception pipeline over a recorded frame directory or a ROS 2 bag",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description=(
-            "Read DIR/frames.json and its thermal/RGB images, run the perception pipeline on "
-            "every frame and write OUT/perimeters.json (thermal-pixel polylines). When the "
-            "frames carry camera poses, the world perimeters are written too: "
-            "OUT/perimeters.geojson (WGS84 lon/lat, RFC 7946) if frames.json has an "
-            '"origin": {"lat_deg", "lon_deg", "alt_m"} (the local ENU frame\'s origin, written '
-            "by `emberline sim frames`), otherwise OUT/perimeters_enu.json (local ENU metres, "
-            "x east, y north). "
-            "frames.json: {gsd_m, thermal_to_rgb (3x3), counts_to_kelvin?, "
-            "thermal_intrinsics?, origin?, frames: [{t_s, thermal, rgb, pose?: {x_m, y_m, "
-            "alt_m, yaw_rad, pitch_rad}}]}; image paths are relative to DIR and must stay "
-            "inside it."
+            "Run the perception pipeline on every frame of a recorded flight and write\n"
+            "OUT/perimeters.json (thermal-pixel polylines). With camera poses the world\n"
+            "perimeters too: OUT/perimeters.geojson (WGS84 lon/lat, RFC 7946) when an origin\n"
+            "{lat_deg, lon_deg, alt_m} is given, else OUT/perimeters_enu.json (local ENU m).\n"
+            "\n"
+            "SOURCE is either\n"
+            "  a frame directory: frames.json {gsd_m, thermal_to_rgb (3x3), counts_to_kelvin?,\n"
+            "    thermal_intrinsics?, origin?, frames: [{t_s, thermal, rgb, pose?: {x_m, y_m,\n"
+            "    alt_m, yaw_rad, pitch_rad}}]} and its images (paths inside DIR), as\n"
+            "    `emberline sim frames` writes it; or\n"
+            "  a ROS 2 bag in MCAP (a .mcap file or a rosbag2 directory with metadata.yaml):\n"
+            "    --thermal-topic and --rgb-topic carry sensor_msgs/Image (thermal mono16,\n"
+            "    16UC1, mono8; RGB rgb8, bgr8, rgba8, bgra8, mono8) or CompressedImage (PNG,\n"
+            "    JPEG), paired by header stamp within --pair-tolerance-ms; --pose-topic is\n"
+            "    optional (PoseStamped, PoseWithCovarianceStamped, Odometry or NavSatFix);\n"
+            "    --calibration FILE (YAML or JSON) gives gsd_m or thermal_intrinsics,\n"
+            "    thermal_to_rgb, counts_to_kelvin, origin and the pose convention (a commented\n"
+            "    sample: pipeline/calibration.example.yaml).\n"
+            "\n"
+            "A frame's t_s is frames.json's, or a bag's thermal header stamp in seconds.\n"
+            "On a fault (missing topic, unknown encoding, unpaired frame, truncated bag,\n"
+            "unreadable image) the error is one line naming the frame, topic or time, and\n"
+            "what was perceived before it is written.\n"
+            "\n"
+            "examples:\n"
+            "  emberline perceive /tmp/wd --out /tmp/wd-out\n"
+            "  emberline perceive flight.mcap --thermal-topic /boson/image_raw \\\n"
+            "      --rgb-topic /camera/image_raw/compressed \\\n"
+            "      --pose-topic /mavros/local_position/pose --pose-tolerance-ms 50 \\\n"
+            "      --calibration calib.yaml --out /tmp/flight-out"
         ),
     )
-    p.add_argument("dir", metavar="DIR", help="frame directory holding frames.json and images")
+    p.add_argument(
+        "source",
+        metavar="SOURCE",
+        help="a frame directory (frames.json and images) or a ROS 2 bag (.mcap file or rosbag2 "
+        "directory)",
+    )
     p.add_argument(
         "--mode",
         default="fusion",
@@ -51,6 +80,55 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="pipeline variant: the fusion method, an ablation or a baseline (default: fusion)",
     )
     p.add_argument("--out", required=True, metavar="OUT", help="output directory (created)")
+    bag = p.add_argument_group("ROS 2 bag input (only with a bag)")
+    bag.add_argument(
+        "--thermal-topic",
+        metavar="TOPIC",
+        help="topic of the thermal images (sensor_msgs/Image mono16/16UC1/mono8 or "
+        "CompressedImage PNG); required with a bag",
+    )
+    bag.add_argument(
+        "--rgb-topic",
+        metavar="TOPIC",
+        help="topic of the RGB images (sensor_msgs/Image rgb8/bgr8/rgba8/bgra8/mono8 or "
+        "CompressedImage JPEG/PNG); required with a bag",
+    )
+    bag.add_argument(
+        "--pose-topic",
+        metavar="TOPIC",
+        help="optional camera pose topic: geometry_msgs/PoseStamped (the thermal camera's "
+        "optical frame in local ENU, or the vehicle body with pose.convention: body_flu in the "
+        "calibration), PoseWithCovarianceStamped, nav_msgs/Odometry, or sensor_msgs/NavSatFix "
+        "(needs the calibration's origin); interpolated to each thermal stamp",
+    )
+    bag.add_argument(
+        "--calibration",
+        metavar="FILE",
+        help="calibration file, YAML (.yaml/.yml) or JSON: gsd_m or thermal_intrinsics, "
+        "thermal_to_rgb, counts_to_kelvin, origin, pose; required with a bag",
+    )
+    bag.add_argument(
+        "--pair-tolerance-ms",
+        type=float,
+        default=20.0,
+        metavar="MS",
+        help="largest stamp difference between a thermal frame and its RGB frame, ms (default "
+        "20: the nearest frame of an unsynchronised 30 Hz RGB camera is within 17 ms)",
+    )
+    bag.add_argument(
+        "--pose-tolerance-ms",
+        type=float,
+        default=100.0,
+        metavar="MS",
+        help="poses are interpolated across gaps up to twice this, else the nearest pose within "
+        "it is used, ms (default 100)",
+    )
+    bag.add_argument(
+        "--skip-unpaired",
+        action="store_true",
+        help="leave out (and count) thermal frames with no RGB frame or pose in tolerance, "
+        "instead of stopping at the first with an error",
+    )
     p.set_defaults(func=_handler)
 
 
@@ -63,33 +141,51 @@ def _error(message: str) -> int:
 
 
 def _handler(args: argparse.Namespace) -> int:
+    from .bag import BagError, is_bag
+    from .calibration import CalibrationError
     from .config import ConfigError
     from .frames import FrameDirError
+    from .perceive import PerceiveError
     from .perimeter import PipelineInputError
 
+    skipped: list[str] = []
     try:
-        summary = perceive_dir(args.dir, args.out, mode=args.mode)
-    except (FrameDirError, PipelineInputError, ConfigError) as exc:
+        if is_bag(args.source):
+            summary = perceive_bag(
+                args.source,
+                args.out,
+                mode=args.mode,
+                thermal_topic=args.thermal_topic,
+                rgb_topic=args.rgb_topic,
+                pose_topic=args.pose_topic,
+                calibration=args.calibration,
+                pair_tolerance_ms=args.pair_tolerance_ms,
+                pose_tolerance_ms=args.pose_tolerance_ms,
+                skip_unpaired=args.skip_unpaired,
+                on_skip=skipped.append,
+            )
+        else:
+            given = [f"--{o.replace('_', '-')}" for o in _BAG_OPTIONS if getattr(args, o)]
+            if given:
+                return _error(
+                    f"{given[0]} is for a ROS 2 bag; {args.source} is a frame directory "
+                    "(it carries its calibration in frames.json)"
+                )
+            summary = perceive_dir(args.source, args.out, mode=args.mode)
+    except PerceiveError as exc:
+        n = exc.summary["frames"]
+        done = f"{n} frame{'' if n == 1 else 's'} perceived before it written to {args.out}"
+        return _error(f"{exc} [{done}]")
+    except (FrameDirError, BagError, CalibrationError, PipelineInputError, ConfigError) as exc:
         return _error(str(exc))
     except OSError as exc:
         return _error(f"cannot write output: {exc}")
+    skip = f", {len(skipped)} unpaired skipped (first: {skipped[0]})" if skipped else ""
     print(
         f"{summary['frames']} frames, {summary['with_fire']} with fire, "
-        f"median {summary['median_ms']:.1f} ms/frame -> {summary['written']}"
+        f"median {summary['median_ms']:.1f} ms/frame{skip} -> {summary['written']}"
     )
     return 0
-
-
-def _intrinsics(fd, pose: dict[str, float], shape: tuple[int, int]):
-    from .camera import CameraIntrinsics
-
-    h, w = shape
-    if fd.thermal_intrinsics is not None:
-        i = fd.thermal_intrinsics
-        return CameraIntrinsics(int(i["width_px"]), int(i["height_px"]), float(i["hfov_rad"]))
-    # no lens given: the one consistent with the recorded GSD at this altitude (nadir)
-    hfov = 2.0 * math.atan(fd.gsd_m * w / (2.0 * pose["alt_m"]))
-    return CameraIntrinsics(w, h, hfov)
 
 
 def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
@@ -97,139 +193,82 @@ def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
 
     Raises
     ------
-    FrameDirError, PipelineInputError
-        Malformed directory or an unusable frame (the message names the frame).
+    FrameDirError
+        Malformed ``frames.json`` (nothing is written).
+    PerceiveError
+        A frame failed; the frames before it are written.
     """
-    import numpy as np
-
-    from .camera import CameraPose
-    from .core import Pipeline
-    from .frames import FrameDirError, load_frame_dir, read_frame
-    from .geodesy import GeoOrigin
-    from .perimeter import PipelineInputError
+    from .calibration import Calibration
+    from .frames import load_frame_dir, read_frame
+    from .perceive import SourceFrame, perceive_frames
 
     fd = load_frame_dir(root)
-    origin = None
-    if fd.origin is not None:
-        origin = GeoOrigin(fd.origin["lat_deg"], fd.origin["lon_deg"], fd.origin["alt_m"])
-    pipe = Pipeline(mode=mode)
-    records, features, times = [], [], []
-    shape_t = shape_rgb = None
-    for entry in fd.frames:
-        thermal, rgb = read_frame(entry, expect_thermal=shape_t, expect_rgb=shape_rgb)
-        shape_t, shape_rgb = thermal.shape[:2], rgb.shape[:2]
-        intr = pose = None
-        if entry.pose is not None:
-            intr = _intrinsics(fd, entry.pose, shape_t)
-            if (intr.height_px, intr.width_px) != shape_t:
-                raise FrameDirError(
-                    f"{entry.name}: thermal size {shape_t[1]}x{shape_t[0]} differs from "
-                    f"thermal_intrinsics {intr.width_px}x{intr.height_px}"
-                )
-            pose = CameraPose(**entry.pose)
-        try:
-            per = pipe.process(
-                thermal,
-                rgb,
-                gsd_m=fd.gsd_m,
-                thermal_to_rgb=fd.thermal_to_rgb,
-                t_s=entry.t_s,
-                counts_to_kelvin=fd.counts_to_kelvin,
-                thermal_intrinsics=intr,
-                pose=pose,
-            )
-        except PipelineInputError as exc:
-            raise PipelineInputError(f"{entry.name}: {exc}") from exc
-        ms = float(per.stage_ms.get("total", 0.0))
-        times.append(ms)
-        records.append(
-            {
-                "t_s": entry.t_s,
-                "polylines": [
-                    {"points": np.round(p, 3).tolist(), "closed": bool(c)}
-                    for p, c in zip(per.polylines_px, per.closed, strict=True)
-                ],
-                "confidence": round(per.confidence, 4),
-                "ms": round(ms, 3),
-            }
-        )
-        if per.polylines_m is not None:
-            features.append(
-                {
-                    "type": "Feature",
-                    "geometry": _world_geometry(per.polylines_m, per.closed, origin),
-                    "properties": {"t_s": entry.t_s, "confidence": round(per.confidence, 4)},
-                }
-            )
-    os.makedirs(out, exist_ok=True)
-    written = [os.path.join(out, "perimeters.json")]
-    with open(written[0], "w", encoding="utf-8") as fh:
-        json.dump({"mode": mode, "frames": records}, fh)
-    if features and origin is not None:
-        written.append(os.path.join(out, "perimeters.geojson"))
-        with open(written[1], "w", encoding="utf-8") as fh:
-            json.dump({"type": "FeatureCollection", "features": features}, fh)
-    elif features:
-        # no WGS84 origin: local metres, in a file that does not claim to be GeoJSON
-        written.append(os.path.join(out, "perimeters_enu.json"))
-        with open(written[1], "w", encoding="utf-8") as fh:
-            json.dump(
-                {
-                    "coordinates": "local ENU metres (x east, y north); no WGS84 origin given",
-                    "mode": mode,
-                    "frames": features,
-                },
-                fh,
-            )
-    return {
-        "frames": len(records),
-        "with_fire": sum(1 for r in records if r["polylines"]),
-        "median_ms": float(np.median(times)) if times else 0.0,
-        "written": ", ".join(written),
-    }
+    cal = Calibration(
+        fd.gsd_m, fd.thermal_to_rgb, fd.counts_to_kelvin, fd.thermal_intrinsics, fd.origin
+    )
+
+    def frames():
+        shapes = (None, None)
+        for entry in fd.frames:
+            thermal, rgb = read_frame(entry, expect_thermal=shapes[0], expect_rgb=shapes[1])
+            shapes = (thermal.shape[:2], rgb.shape[:2])
+            yield SourceFrame(entry.t_s, entry.name, thermal, rgb, entry.pose)
+
+    return perceive_frames(frames(), cal, out, mode=mode)
 
 
-def _world_geometry(polylines_m, closed, origin) -> dict:
-    """GeoJSON-shaped geometry of one frame's world perimeters.
+def _ms_to_ns(value: float, option: str) -> int:
+    from .bag import BagError
 
-    With ``origin`` the coordinates are WGS84 ``[lon_deg, lat_deg]`` (8 decimals, ~1 mm) and
-    polygon rings run counter-clockwise (RFC 7946 right-hand rule); without it they are local
-    ENU ``[x_m, y_m]`` (3 decimals). Closed polylines become polygons (rings closed, at least
-    four positions), open ones line strings.
+    if not (math.isfinite(value) and value >= 0):
+        raise BagError(f"{option} must be a finite number of ms >= 0, got {value:g}")
+    return round(value * 1e6)
+
+
+def perceive_bag(
+    path: str,
+    out: str,
+    *,
+    thermal_topic: str | None,
+    rgb_topic: str | None,
+    calibration: str | None,
+    pose_topic: str | None = None,
+    mode: str = "fusion",
+    pair_tolerance_ms: float = 20.0,
+    pose_tolerance_ms: float = 100.0,
+    skip_unpaired: bool = False,
+    on_skip=None,
+) -> dict:
+    """Run the pipeline over a ROS 2 bag and write the results (same files as a directory).
+
+    Raises
+    ------
+    BagError, CalibrationError
+        Bad options, calibration, or a bag that cannot be read at all (nothing is written).
+    PerceiveError
+        The bag or a frame failed part-way; the frames before it are written.
     """
-    import numpy as np
+    from .bag import BagError, BagTopics, read_bag_frames, topic_listing
+    from .calibration import load_calibration
+    from .perceive import perceive_frames
 
-    from .geodesy import enu_to_wgs84
-
-    polygons, lines = [], []
-    for p, is_closed in zip(polylines_m, closed, strict=True):
-        pts = np.asarray(p, dtype=np.float64)[:, :2]
-        if is_closed and len(pts) >= 2 and np.array_equal(pts[0], pts[-1]):
-            pts = pts[:-1]
-        if is_closed:
-            if len(pts) < 3:
-                continue
-            x, y = pts[:, 0], pts[:, 1]
-            if float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) < 0:
-                pts = pts[::-1]  # clockwise in ENU is clockwise in lon/lat too
-            pts = np.vstack([pts, pts[:1]])
-        elif len(pts) < 2:
-            continue
-        if origin is not None:
-            coords = np.round(enu_to_wgs84(origin, pts)[:, :2], 8).tolist()
-        else:
-            coords = np.round(pts, 3).tolist()
-        if is_closed:
-            coords[-1] = coords[0]  # exactly closed after rounding
-            polygons.append([coords])
-        else:
-            lines.append(coords)
-    if not lines:
-        return {"type": "MultiPolygon", "coordinates": polygons}
-    return {
-        "type": "GeometryCollection",
-        "geometries": [
-            {"type": "MultiPolygon", "coordinates": polygons},
-            {"type": "MultiLineString", "coordinates": lines},
-        ],
-    }
+    name = os.path.basename(os.path.normpath(path))
+    if not thermal_topic or not rgb_topic:
+        missing = "--thermal-topic" if not thermal_topic else "--rgb-topic"
+        raise BagError(f"{name}: a bag needs {missing}; {topic_listing(path)}")
+    if not calibration:
+        raise BagError(
+            f"{name}: a bag needs --calibration FILE (gsd_m or thermal_intrinsics, "
+            "thermal_to_rgb, ...; a sample: pipeline/calibration.example.yaml)"
+        )
+    topics = BagTopics(
+        thermal_topic,
+        rgb_topic,
+        pose_topic or None,
+        _ms_to_ns(pair_tolerance_ms, "--pair-tolerance-ms"),
+        _ms_to_ns(pose_tolerance_ms, "--pose-tolerance-ms"),
+    )
+    cal = load_calibration(calibration)
+    # the topic checks happen here: a bag that cannot be read at all writes nothing
+    frames = read_bag_frames(path, topics, cal, skip_unpaired=skip_unpaired, on_skip=on_skip)
+    return perceive_frames(frames, cal, out, mode=mode)

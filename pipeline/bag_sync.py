@@ -1,0 +1,165 @@
+"""Pairing a bag's thermal frames with RGB frames and poses by timestamp (sans-I/O).
+
+Messages are fed as they come out of the bag (``add``), each with its header stamp in
+nanoseconds and an opaque payload; :class:`FrameSync` hands back, in thermal-stamp order, one
+:class:`Synced` frame per thermal frame, or an :class:`Unpaired` naming what was missing.
+
+* RGB: the RGB frame whose stamp is nearest the thermal frame's, within ``tolerance_ns``
+  (ties go to the earlier). An RGB frame may pair with more than one thermal frame (a slower
+  RGB camera); RGB frames that pair with none are dropped (a faster one).
+* Pose (when asked for): interpolated between the poses on either side of the thermal stamp
+  when they are at most ``2 * pose_tolerance_ns`` apart, else the nearest pose within
+  ``pose_tolerance_ns``.
+
+A thermal frame is decided once the RGB (and pose) streams have passed its stamp by the
+tolerance, once the thermal stream has moved ``horizon_ns`` past it (which bounds what is held
+when a stream stops), or at :meth:`FrameSync.finish`. Streams are assumed to be roughly in
+stamp order, as a recorder writes them.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+from .ros_pose import interpolate_pose
+
+__all__ = ["FrameSync", "Synced", "Unpaired"]
+
+
+@dataclass(frozen=True)
+class Synced:
+    """A thermal frame with its RGB frame and (when asked for) its pose."""
+
+    stamp_ns: int
+    thermal: Any
+    rgb: Any
+    rgb_stamp_ns: int
+    pose: dict | None
+
+
+@dataclass(frozen=True)
+class Unpaired:
+    """A thermal frame with no RGB frame (``missing="rgb"``) or pose (``"pose"``) in tolerance."""
+
+    stamp_ns: int
+    missing: str
+    #: the nearest candidate's stamp, or None when the stream had nothing at all
+    nearest_ns: int | None
+
+
+class FrameSync:
+    """Pairs thermal frames with RGB frames and poses; see the module docstring."""
+
+    def __init__(
+        self,
+        tolerance_ns: int,
+        *,
+        pose_tolerance_ns: int | None = None,
+        horizon_ns: int = 2_000_000_000,
+    ) -> None:
+        if tolerance_ns < 0 or (pose_tolerance_ns is not None and pose_tolerance_ns < 0):
+            raise ValueError("tolerances must be >= 0")
+        self._tol = int(tolerance_ns)
+        self._pose_tol = None if pose_tolerance_ns is None else int(pose_tolerance_ns)
+        self._horizon = int(horizon_ns)
+        self._thermal: deque[tuple[int, Any]] = deque()
+        self._rgb: list[tuple[int, Any]] = []
+        self._poses: list[tuple[int, dict]] = []
+        self._rgb_max: int | None = None
+        self._pose_max: int | None = None
+        self._thermal_max: int | None = None
+
+    @property
+    def pending(self) -> int:
+        """Thermal frames held, waiting for their RGB frame or pose."""
+        return len(self._thermal)
+
+    def add(self, kind: str, stamp_ns: int, item: Any) -> list[Synced | Unpaired]:
+        """Feed one message (``kind`` "thermal", "rgb" or "pose"); returns what is decided."""
+        stamp_ns = int(stamp_ns)
+        if kind == "thermal":
+            if self._thermal and stamp_ns < self._thermal[-1][0]:
+                items = list(self._thermal)
+                bisect.insort(items, (stamp_ns, item), key=lambda e: e[0])
+                self._thermal = deque(items)
+            else:
+                self._thermal.append((stamp_ns, item))
+            self._thermal_max = max(stamp_ns, self._thermal_max or stamp_ns)
+        elif kind == "rgb":
+            bisect.insort(self._rgb, (stamp_ns, item), key=lambda e: e[0])
+            self._rgb_max = max(stamp_ns, self._rgb_max if self._rgb_max is not None else stamp_ns)
+        elif kind == "pose":
+            if self._pose_tol is None:
+                return []
+            bisect.insort(self._poses, (stamp_ns, item), key=lambda e: e[0])
+            self._pose_max = max(
+                stamp_ns, self._pose_max if self._pose_max is not None else stamp_ns
+            )
+        else:
+            raise ValueError(f"unknown kind {kind!r} (thermal, rgb or pose)")
+        return self._drain(final=False)
+
+    def finish(self) -> list[Synced | Unpaired]:
+        """The end of the bag: decide every frame still held."""
+        return self._drain(final=True)
+
+    def _decidable(self, t: int) -> bool:
+        if self._thermal_max is not None and self._thermal_max - t > self._horizon:
+            return True
+        if self._rgb_max is None or self._rgb_max <= t + self._tol:
+            return False
+        return self._pose_tol is None or (self._pose_max is not None and self._pose_max >= t)
+
+    def _drain(self, *, final: bool) -> list[Synced | Unpaired]:
+        out: list[Synced | Unpaired] = []
+        while self._thermal and (final or self._decidable(self._thermal[0][0])):
+            t, thermal = self._thermal.popleft()
+            out.append(self._decide(t, thermal))
+            floor = (self._thermal[0][0] if self._thermal else t) - self._tol
+            keep = bisect.bisect_left(self._rgb, floor, key=lambda e: e[0])
+            del self._rgb[:keep]
+            keep = bisect.bisect_right(self._poses, floor, key=lambda e: e[0]) - 1
+            if keep > 0:
+                del self._poses[:keep]
+        return out
+
+    def _decide(self, t: int, thermal: Any) -> Synced | Unpaired:
+        rgb = _nearest(self._rgb, t)
+        if rgb is None or abs(rgb[0] - t) > self._tol:
+            return Unpaired(t, "rgb", None if rgb is None else rgb[0])
+        pose = None
+        if self._pose_tol is not None:
+            pose = self._pose_at(t)
+            if not isinstance(pose, dict):
+                return Unpaired(t, "pose", pose)
+        return Synced(t, thermal, rgb[1], rgb[0], pose)
+
+    def _pose_at(self, t: int) -> dict | int | None:
+        """The pose at ``t``, or the nearest pose's stamp (None: no pose at all) when none fits."""
+        poses, tol = self._poses, self._pose_tol
+        assert tol is not None
+        i = bisect.bisect_left(poses, t, key=lambda e: e[0])
+        before = poses[i - 1] if i > 0 else None
+        after = poses[i] if i < len(poses) else None
+        if after is not None and after[0] == t:
+            return dict(after[1])
+        if before is not None and after is not None and after[0] - before[0] <= 2 * tol:
+            return interpolate_pose(before[1], before[0], after[1], after[0], t)
+        near = _nearest(poses, t)
+        if near is None:
+            return None
+        if abs(near[0] - t) <= tol:
+            return dict(near[1])
+        return near[0]
+
+
+def _nearest(items: list[tuple[int, Any]], t: int) -> tuple[int, Any] | None:
+    """The entry of a stamp-sorted list nearest ``t`` (the earlier on a tie), or None."""
+    if not items:
+        return None
+    i = bisect.bisect_left(items, t, key=lambda e: e[0])
+    cands = [items[j] for j in (i - 1, i) if 0 <= j < len(items)]
+    return min(cands, key=lambda e: (abs(e[0] - t), e[0]))
