@@ -1,0 +1,156 @@
+"""The flight recorder on one short in-process mission: mission.mcap opens with the mcap
+library, carries Foxglove's schemas and the raw radio bytes, and rebuilds the mission's own
+summary (``emberline report``); a torn file is read up to its last whole chunk."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import cv2
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+import codec
+from emberline.cli import main
+from ground.recording import TOPICS, mission_s, parse_radio_topic, read_recording
+from pipeline.geodesy import GeoOrigin, enu_to_wgs84
+from swarm.inproc import MissionConfig, run_mission
+from swarm.rebuild import rebuild
+
+
+def _plain(obj):
+    return json.loads(json.dumps(obj, default=str))
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory):
+    out = tmp_path_factory.mktemp("recorded")
+    config = MissionConfig(
+        n_agents=3,
+        scenario="calm",
+        duration_s=7.0,
+        kill_leader_at_s=3.0,
+        link_spec="loss=0.2",
+        out_dir=str(out),
+        record_frames_hz=0.5,
+    )
+    result = run_mission(config, return_result=True)
+    return out, result
+
+
+def _messages(path):
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        schemas = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
+        encodings = {ch.topic: ch.message_encoding for ch in summary.channels.values()}
+        f.seek(0)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        decoded = {}
+        for _, channel, message, proto in reader.iter_decoded_messages(
+            topics=["/agent/1/fix", "/leader/thermal", "/leader/rgb", TOPICS["log"]]
+        ):
+            decoded.setdefault(channel.topic, []).append((message, proto))
+    return schemas, encodings, decoded
+
+
+def test_the_rebuilt_summary_equals_the_missions_own(mission):
+    out, result = mission
+    rebuilt = rebuild(out / "mission.mcap")
+    assert rebuilt.complete
+    assert rebuilt.summary["fire_map"]["fire_map_views"] > 0  # the map was rebuilt, not empty
+    assert _plain(rebuilt.summary) == _plain(result.summary)
+
+
+def test_emberline_report_writes_the_same_summary_json(mission, tmp_path, capsys):
+    out, _ = mission
+    assert main(["report", str(out / "mission.mcap"), "--out", str(tmp_path)]) == 0
+    assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(
+        (out / "summary.json").read_text()
+    )
+    assert (tmp_path / "tracks.png").stat().st_size > 0
+    assert "formation RMS" in capsys.readouterr().out
+
+
+def test_foxglove_schemas_and_positions_in_wgs84(mission):
+    out, result = mission
+    schemas, encodings, decoded = _messages(out / "mission.mcap")
+    assert schemas["/agent/0/fix"] == "foxglove.LocationFix"
+    assert schemas["/agent/0/pose"] == "foxglove.PoseInFrame"
+    assert schemas[TOPICS["tf"]] == "foxglove.FrameTransforms"
+    assert schemas[TOPICS["leader_geojson"]] == "foxglove.GeoJSON"
+    assert schemas[TOPICS["leader_scene"]] == "foxglove.SceneUpdate"
+    assert schemas[TOPICS["truth_geojson"]] == "foxglove.GeoJSON"
+    assert schemas[TOPICS["log"]] == "foxglove.Log"
+    assert schemas[TOPICS["thermal"]] == "foxglove.CompressedImage"
+    assert encodings["/agent/2/figures"] == "json"
+    assert encodings["/radio/0/guidance"] == "emberline-wire"
+    assert "version 2" in schemas["/radio/0/guidance"]
+    # agent 1's fixes are its true positions, through the mission origin
+    sc = result.runtimes[1].scenario
+    origin = GeoOrigin(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m)
+    truth = {r["t_s"]: r for r in result.truth if r["id"] == 1}
+    fixes = decoded["/agent/1/fix"]
+    assert len(fixes) == len(truth)
+    for message, fix in fixes[::7]:
+        rec = truth[round(mission_s(message.log_time, 0), 4)]
+        lon, lat, h = enu_to_wgs84(origin, np.array([[rec["x"], rec["y"], rec["z"]]]))[0]
+        assert (fix.longitude, fix.latitude, fix.altitude) == pytest.approx((lon, lat, h))
+    # the kill and the handover are log lines
+    texts = [log.message for _, log in decoded[TOPICS["log"]]]
+    assert any("killed" in t for t in texts)
+    assert len(texts) == len(result.events)
+
+
+def test_raw_radio_frames_are_the_bytes_sent_and_decode_again(mission):
+    out, result = mission
+    rec = read_recording(out / "mission.mcap", topics=lambda t: t.startswith("/radio/"))
+    sent = {}  # (sender, term, seq) -> size, from the leaders' own truth records
+    for r in result.truth:
+        for s in r.get("sent_guidance", []):
+            sent[(r["id"], s["term"], s["seq"])] = s["size_bytes"]
+    seen = {}
+    senders = set()
+    for topic, _, data in rec.messages:
+        key, sender = parse_radio_topic(topic)
+        msg = codec.decode(data)
+        assert msg.sender == sender
+        senders.add(sender)
+        if key == "guidance":
+            assert isinstance(msg, codec.Guidance)
+            seen[(sender, msg.term, msg.seq)] = len(data)
+        else:
+            assert isinstance(msg, codec.State)
+    assert senders == {0, 1, 2}
+    assert seen == sent  # every guidance the leaders sent, byte count for byte count
+    assert {s for s, _, _ in seen} == {0, result.summary["handovers"][0]["new"]}
+
+
+def test_figures_and_frames_channels(mission):
+    out, _ = mission
+    rec = read_recording(out / "mission.mcap", topics={"/agent/1/figures"})
+    figures = [json.loads(d) for _, _, d in rec.messages]
+    errors = [f["formation_error_m"] for f in figures if f["formation_error_m"] is not None]
+    assert errors and all(math.isfinite(e) and e >= 0 for e in errors)
+    _, _, decoded = _messages(out / "mission.mcap")
+    for topic, shape in ((TOPICS["thermal"], (512, 640, 3)), (TOPICS["rgb"], (720, 1280, 3))):
+        images = decoded[topic]
+        assert len(images) >= 2  # 0.5 Hz over 7 s
+        img = cv2.imdecode(np.frombuffer(images[0][1].data, np.uint8), cv2.IMREAD_COLOR)
+        assert img.shape == shape
+
+
+def test_a_torn_file_is_read_up_to_its_last_whole_chunk(mission, tmp_path):
+    out, result = mission
+    data = (out / "mission.mcap").read_bytes()
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(data[: len(data) // 2])
+    rec = read_recording(torn)
+    assert not rec.complete and rec.stopped
+    truth = [json.loads(d) for t, _, d in rec.messages if t == TOPICS["truth"]]
+    assert 0 < len(truth) < len(result.truth)
+    assert truth == result.truth[: len(truth)]  # a prefix, exactly as recorded
+    assert rebuild(torn).summary["n_agents"] == 3
