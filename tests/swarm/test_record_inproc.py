@@ -14,11 +14,12 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 import codec
-from emberline.cli import main
+from emberline.cli import OneLineErrorParser
 from ground.recording import TOPICS, mission_s, parse_radio_topic, read_recording
 from pipeline.geodesy import GeoOrigin, enu_to_wgs84
 from swarm.inproc import MissionConfig, run_mission
 from swarm.rebuild import rebuild
+from swarm.report_cli import register
 
 
 def _plain(obj):
@@ -65,9 +66,17 @@ def test_the_rebuilt_summary_equals_the_missions_own(mission):
     assert _plain(rebuilt.summary) == _plain(result.summary)
 
 
+def _report(argv) -> int:
+    """``emberline report ARGV`` with only this command registered."""
+    parser = OneLineErrorParser(prog="emberline")
+    register(parser.add_subparsers())
+    args = parser.parse_args(["report", *argv])
+    return args.func(args)
+
+
 def test_emberline_report_writes_the_same_summary_json(mission, tmp_path, capsys):
     out, _ = mission
-    assert main(["report", str(out / "mission.mcap"), "--out", str(tmp_path)]) == 0
+    assert _report([str(out / "mission.mcap"), "--out", str(tmp_path)]) == 0
     assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(
         (out / "summary.json").read_text()
     )
