@@ -360,7 +360,7 @@ def _unpaired(d, topics: BagTopics) -> str:
         if d.missing == "rgb"
         else (topics.pose, topics.pose_tolerance_ns)
     )
-    what = "an RGB frame" if d.missing == "rgb" else "a pose"
+    what = "RGB frame" if d.missing == "rgb" else "pose"
     near = "it has none" if d.nearest_ns is None else f"nearest at {_t(d.nearest_ns)}"
     return (
         f"unpaired frame: {topics.thermal} at {_t(d.stamp_ns)} has no {what} on {topic} "

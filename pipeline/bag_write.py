@@ -51,11 +51,12 @@ MSGDEFS = {
 
 @dataclass(frozen=True)
 class BagFrame:
-    """One frame pair to write: thermal counts (2-D), RGB as BGR, optional camera pose dict."""
+    """One frame pair to write: thermal counts (2-D), RGB as BGR (None: no RGB message, an
+    unpaired frame), optional camera pose dict."""
 
     t_s: float
     thermal: np.ndarray
-    rgb_bgr: np.ndarray
+    rgb_bgr: np.ndarray | None
     pose: dict | None = None
 
 
@@ -137,11 +138,19 @@ def write_bag(
             if compressed:
                 mono = "mono16" if fr.thermal.dtype == np.uint16 else "mono8"
                 t_msg = _png(fr.thermal, f"{mono}; png compressed ", t_ns, "thermal_optical")
-                c_msg = _png(fr.rgb_bgr, "bgr8; png compressed bgr8", rgb_ns, "rgb_optical")
+                c_msg = (
+                    None
+                    if fr.rgb_bgr is None
+                    else _png(fr.rgb_bgr, "bgr8; png compressed bgr8", rgb_ns, "rgb_optical")
+                )
             else:
                 enc = thermal_encoding or ("mono16" if fr.thermal.dtype == np.uint16 else "mono8")
                 t_msg = _raw(fr.thermal, enc, t_ns, "thermal_optical")
-                c_msg = _raw(fr.rgb_bgr, rgb_encoding, rgb_ns, "rgb_optical")
+                c_msg = (
+                    None
+                    if fr.rgb_bgr is None
+                    else _raw(fr.rgb_bgr, rgb_encoding, rgb_ns, "rgb_optical")
+                )
             writer.write_message(thermal_topic, image_schema, t_msg, log_time=t_ns, sequence=count)
             if pose_topic and fr.pose is not None:
                 writer.write_message(
@@ -150,7 +159,8 @@ def write_bag(
                     _pose_msg(fr.pose, t_ns, pose_type, origin),
                     log_time=t_ns,
                 )
-            writer.write_message(rgb_topic, image_schema, c_msg, log_time=max(t_ns, rgb_ns))
+            if c_msg is not None:
+                writer.write_message(rgb_topic, image_schema, c_msg, log_time=max(t_ns, rgb_ns))
             count += 1
         writer.finish()
     return count

@@ -148,10 +148,11 @@ def _mount(value: Any, where: str) -> PoseMount:
             f"got {convention!r}"
         )
     pitch = number(value.get("mount_pitch_rad", -math.pi / 2), f"{where}: pose.mount_pitch_rad")
-    if not -math.pi / 2 <= pitch < 0.0:
+    if not -math.pi / 2 - 1e-3 <= pitch < 0.0:  # -1.5708 (rounded -pi/2) is nadir too
         raise CalibrationError(
             f"{where}: pose.mount_pitch_rad must be in [-pi/2, 0) (looking down), got {pitch:g}"
         )
+    pitch = max(pitch, -math.pi / 2)
     yaw = number(value.get("mount_yaw_rad", 0.0), f"{where}: pose.mount_yaw_rad")
     return PoseMount(convention, pitch, yaw)
 

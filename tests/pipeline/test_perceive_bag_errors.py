@@ -1,0 +1,161 @@
+"""``emberline perceive`` on a bad bag: one line naming the topic or time, and what was perceived
+before the fault still written.
+
+Small synthetic frames (the ``tests.pipeline.synthetic`` ellipse, 3 frames) keep these fast; the
+equality with a folder is ``test_perceive_bag.py``'s.
+"""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import pytest
+
+from emberline.cli import main
+
+from .synthetic import make_frame
+
+THERMAL, RGB = "/thermal/image_raw", "/rgb/image_raw"
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bagerr")
+    frame = make_frame()
+    cal = {
+        "gsd_m": 0.5,
+        "thermal_to_rgb": frame.thermal_to_rgb.tolist(),
+        "counts_to_kelvin": [0.01, 0.0],
+    }
+    (root / "cal.json").write_text(json.dumps(cal))
+    return root, frame
+
+
+def _write(path, frame, n=3, *, drop_rgb=(), **options):
+    from pipeline.bag_write import BagFrame, write_bag
+
+    frames = [
+        BagFrame(0.1 * k, frame.thermal_counts, None if k in drop_rgb else frame.rgb)
+        for k in range(n)
+    ]
+    write_bag(str(path), frames, thermal_topic=THERMAL, rgb_topic=RGB, **options)
+    return path
+
+
+def _run(bag, out, cal, *extra, thermal=THERMAL, rgb=RGB):
+    argv = ["perceive", str(bag), "--out", str(out), "--calibration", str(cal)]
+    argv += ["--thermal-topic", thermal] if thermal else []
+    argv += ["--rgb-topic", rgb] if rgb else []
+    return main([*argv, *extra])
+
+
+def _one_line_error(capsys, *patterns):
+    err = capsys.readouterr().err
+    assert err.startswith("emberline perceive: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for p in patterns:
+        assert p in err, err
+    return err
+
+
+def test_missing_topic_lists_the_topics_there(base, tmp_path, capsys):
+    root, frame = base
+    bag = _write(tmp_path / "b.mcap", frame, n=1)
+    assert _run(bag, tmp_path / "out", root / "cal.json", thermal="/flir/image") == 2
+    _one_line_error(
+        capsys, "no thermal topic '/flir/image'", f"{RGB} (sensor_msgs/msg/Image, 1)", THERMAL
+    )
+    assert not (tmp_path / "out").exists()  # nothing perceived, nothing written
+    assert _run(bag, tmp_path / "out", root / "cal.json", rgb=None) == 2
+    _one_line_error(capsys, "needs --rgb-topic", THERMAL)
+
+
+def test_unknown_encoding_names_the_topic_and_time(base, tmp_path, capsys):
+    root, frame = base
+    bag = _write(tmp_path / "b.mcap", frame, n=2, thermal_encoding="yuv422")
+    assert _run(bag, tmp_path / "out", root / "cal.json") == 2
+    _one_line_error(capsys, f"{THERMAL} at t=0.000 s", "unknown encoding 'yuv422'", "mono16")
+
+
+def test_unpaired_frame_stops_after_writing_the_frames_before_it(base, tmp_path, capsys):
+    root, frame = base
+    bag = _write(tmp_path / "b.mcap", frame, drop_rgb={1})
+    out = tmp_path / "out"
+    assert _run(bag, out, root / "cal.json") == 2
+    _one_line_error(
+        capsys,
+        f"unpaired frame: {THERMAL} at t=0.100 s has no RGB frame on {RGB} within 20 ms",
+        "(nearest at t=",
+        "1 frame perceived before it",
+    )
+    doc = json.loads((out / "perimeters.json").read_text())
+    assert [f["t_s"] for f in doc["frames"]] == [0.0]
+    assert doc["frames"][0]["polylines"]
+    assert "unpaired frame" in doc["incomplete"]
+    # skipped on request: the others are perceived and the skip is said
+    assert _run(bag, out, root / "cal.json", "--skip-unpaired") == 0
+    assert "1 unpaired skipped" in capsys.readouterr().out
+    doc = json.loads((out / "perimeters.json").read_text())
+    assert [f["t_s"] for f in doc["frames"]] == [0.0, 0.2] and "incomplete" not in doc
+    # a wider tolerance pairs frame 1 with a neighbour's RGB frame (100 ms away)
+    assert _run(bag, out, root / "cal.json", "--pair-tolerance-ms", "100") == 0
+    capsys.readouterr()
+    assert _run(bag, out, root / "cal.json", "--pair-tolerance-ms", "-1") == 2
+    _one_line_error(capsys, "--pair-tolerance-ms must be")
+
+
+def test_truncated_bag_keeps_the_frames_before_the_cut(base, tmp_path, capsys):
+    root, frame = base
+    whole = _write(tmp_path / "whole.mcap", frame, n=3, chunk_compression="none")
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.75)])  # a recorder killed during frame 2
+    out = tmp_path / "out"
+    assert _run(cut, out, root / "cal.json") == 2
+    err = _one_line_error(capsys, "cut.mcap: truncated or damaged after", "log t=")
+    doc = json.loads((out / "perimeters.json").read_text())
+    assert len(doc["frames"]) >= 1 and all(f["polylines"] for f in doc["frames"])
+    assert f"{len(doc['frames'])} frame" in err
+    assert "truncated" in doc["incomplete"]
+
+
+def test_bad_inputs_are_named(base, tmp_path, capsys):
+    root, frame = base
+    bag = _write(tmp_path / "b.mcap", frame, n=1)
+    out = tmp_path / "out"
+    # a NavSatFix pose topic needs the calibration's origin
+    fix = _write(tmp_path / "fix.mcap", frame, n=1)
+    from pipeline.bag_write import BagFrame, write_bag
+
+    pose = {"x_m": 0.0, "y_m": 0.0, "alt_m": 100.0, "yaw_rad": 0.0}
+    write_bag(
+        str(fix),
+        [BagFrame(0.0, frame.thermal_counts, frame.rgb, pose)],
+        thermal_topic=THERMAL,
+        rgb_topic=RGB,
+        pose_topic="/fix",
+        pose_type="fix",
+        origin={"lat_deg": 38.0, "lon_deg": 27.0, "alt_m": 0.0},
+    )
+    assert _run(fix, out, root / "cal.json", "--pose-topic", "/fix") == 2
+    _one_line_error(capsys, "pose topic /fix is NavSatFix", "needs an origin")
+    # a calibration error names the file and the field
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("gsd_m: 0.5\nthermal_to_rgb: [[0, 0, 0], [0, 0, 0], [0, 0, 0]]\n")
+    assert _run(bag, out, bad) == 2
+    _one_line_error(capsys, "bad.yaml: thermal_to_rgb is singular")
+    bad.write_text("thermal_to_rgb: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n")
+    assert _run(bag, out, bad) == 2
+    _one_line_error(capsys, "bad.yaml: needs gsd_m")
+    bad.write_text("gsd_m: [0.5\n")
+    assert _run(bag, out, bad) == 2
+    _one_line_error(capsys, "bad.yaml: not valid YAML at line")
+    assert _run(bag, out, tmp_path / "nope.yaml") == 2
+    _one_line_error(capsys, "nope.yaml: calibration file not found")
+    # bag options with a frame directory
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "t.png"), frame.thermal_counts)
+    assert main(["perceive", str(folder), "--out", str(out), "--thermal-topic", "/t"]) == 2
+    _one_line_error(capsys, "--thermal-topic is for a ROS 2 bag")
