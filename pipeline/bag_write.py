@@ -198,16 +198,11 @@ def _pose_msg(pose: dict, stamp_ns: int, pose_type: str, origin: dict | None) ->
 
 def frame_dir_to_bag(root: str, path: str, **options) -> int:
     """Write a frame directory's frames (and poses, when ``pose_topic`` is given) as a bag."""
-    from .frames import load_frame_dir, read_frame
+    from .frames import iter_frames, load_frame_dir
 
     fd = load_frame_dir(root)
     if options.get("pose_type") == "fix" and options.get("origin") is None:
         options["origin"] = fd.origin
-
-    def frames():
-        for entry in fd.frames:
-            thermal, rgb = read_frame(entry, expect_thermal=None, expect_rgb=None)
-            yield BagFrame(entry.t_s, thermal, rgb, entry.pose)
-
+    frames = (BagFrame(f.t_s, f.thermal, f.rgb, f.pose) for f in iter_frames(fd))
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    return write_bag(path, frames(), **options)
+    return write_bag(path, frames, **options)

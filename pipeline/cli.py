@@ -198,23 +198,11 @@ def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
     PerceiveError
         A frame failed; the frames before it are written.
     """
-    from .calibration import Calibration
-    from .frames import load_frame_dir, read_frame
-    from .perceive import SourceFrame, perceive_frames
+    from .frames import dir_calibration, iter_frames, load_frame_dir
+    from .perceive import perceive_frames
 
     fd = load_frame_dir(root)
-    cal = Calibration(
-        fd.gsd_m, fd.thermal_to_rgb, fd.counts_to_kelvin, fd.thermal_intrinsics, fd.origin
-    )
-
-    def frames():
-        shapes = (None, None)
-        for entry in fd.frames:
-            thermal, rgb = read_frame(entry, expect_thermal=shapes[0], expect_rgb=shapes[1])
-            shapes = (thermal.shape[:2], rgb.shape[:2])
-            yield SourceFrame(entry.t_s, entry.name, thermal, rgb, entry.pose)
-
-    return perceive_frames(frames(), cal, out, mode=mode)
+    return perceive_frames(iter_frames(fd), dir_calibration(fd), out, mode=mode)
 
 
 def _ms_to_ns(value: float, option: str) -> int:

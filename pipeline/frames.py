@@ -35,7 +35,15 @@ import numpy as np
 from .calibration import CalibrationError, number, parse_calibration
 from .image_decode import ImageDecodeError, check_sizes, thermal_plane
 
-__all__ = ["FrameDir", "FrameDirError", "FrameEntry", "load_frame_dir", "read_frame"]
+__all__ = [
+    "FrameDir",
+    "FrameDirError",
+    "FrameEntry",
+    "dir_calibration",
+    "iter_frames",
+    "load_frame_dir",
+    "read_frame",
+]
 
 
 class FrameDirError(ValueError):
@@ -194,3 +202,23 @@ def read_frame(
     except ImageDecodeError as exc:
         raise FrameDirError(f"{entry.name}: {exc}") from None
     return t, rgb
+
+
+def dir_calibration(fd: FrameDir):
+    """The directory's calibration as a :class:`pipeline.calibration.Calibration`."""
+    from .calibration import Calibration
+
+    return Calibration(
+        fd.gsd_m, fd.thermal_to_rgb, fd.counts_to_kelvin, fd.thermal_intrinsics, fd.origin
+    )
+
+
+def iter_frames(fd: FrameDir):
+    """The directory's frames, read in turn, as :class:`pipeline.perceive.SourceFrame`."""
+    from .perceive import SourceFrame
+
+    shapes: tuple = (None, None)
+    for entry in fd.frames:
+        thermal, rgb = read_frame(entry, expect_thermal=shapes[0], expect_rgb=shapes[1])
+        shapes = (thermal.shape[:2], rgb.shape[:2])
+        yield SourceFrame(entry.t_s, entry.name, thermal, rgb, entry.pose)
