@@ -1,0 +1,220 @@
+"""The abstract's claims, one by one, with a verdict computed from the tables.
+
+Two means are told apart only when their 95 % intervals do not overlap ("lower", "higher");
+otherwise they are "indistinguishable" at the seeds run. With one seed there is no interval:
+the means are compared as they are and the verdict says so. Every threshold is a constant
+here and is printed in the claims table; no verdict is typed by hand.
+"""
+
+from __future__ import annotations
+
+from trials.evaluate import embedded
+from trials.evaluate.tables import Table, fmt
+
+__all__ = ["CLAIMS", "build_claims", "compare"]
+
+PROPOSED = "proposed (fusion + tangent)"
+NAIVE = "naive follow-edge"
+#: Feasibility at speed: endurance at least this long, min.
+MIN_ENDURANCE_MIN = 20.0
+#: ... compute at most this share of the battery power.
+MAX_COMPUTE_SHARE = 0.10
+#: ... formation RMS at most this multiple of its value at the slowest speed,
+MAX_RMS_RATIO = 1.5
+#: ... and the followers' perimeter IoU at least this.
+MIN_IOU = 0.9
+
+CLAIMS: tuple[tuple[str, str], ...] = (
+    (
+        "path_jitter",
+        "shorter average path length and less boundary jitter than a pure edge-tracking baseline",
+    ),
+    ("coverage", "coverage kept (intersection-merge)"),
+    ("loop_latency", "a loop under the paper's target on an embedded SoC"),
+    (
+        "speed",
+        "the paper's forward speeds feasible on standard micro platforms, from battery "
+        "and compute use",
+    ),
+)
+
+
+def compare(a: float | None, a_ci: float | None, b: float | None, b_ci: float | None) -> str:
+    """ "lower" / "higher" when a's interval lies wholly below / above b's, else
+    "indistinguishable"; "n/a" when a mean is missing."""
+    if a is None or b is None:
+        return "n/a"
+    lo_a, hi_a = a - (a_ci or 0.0), a + (a_ci or 0.0)
+    lo_b, hi_b = b - (b_ci or 0.0), b + (b_ci or 0.0)
+    if hi_a < lo_b:
+        return "lower"
+    if lo_a > hi_b:
+        return "higher"
+    return "indistinguishable"
+
+
+def _row(table: Table, column: str, value) -> dict | None:
+    return next((s for s in table.stats if s.get(column) == value), None)
+
+
+def _pm(s: dict, m: str) -> str:
+    ci = s.get(f"{m}_ci")
+    return fmt(s.get(m)) if ci is None else f"{fmt(s.get(m))} ± {fmt(ci)}"
+
+
+def _one_seed(*rows) -> bool:
+    return any(r.get("n", 0) < 2 for r in rows)
+
+
+def _path_jitter(t: dict[str, Table]) -> tuple[str, str, str]:
+    ours, naive = (
+        _row(t["baselines"], "baseline", PROPOSED),
+        _row(t["baselines"], "baseline", NAIVE),
+    )
+    crit = "proposed lower than naive follow-edge on path per UAV and on heading jitter"
+    if ours is None or naive is None:
+        return "not measured", "the baselines table lacks a row", crit
+    ms = ("path_per_uav_m", "heading_jitter_deg", "sd_std_m")
+    res = {m: compare(ours[m], ours[f"{m}_ci"], naive[m], naive[f"{m}_ci"]) for m in ms}
+    ev = "; ".join(f"{m}: {_pm(ours, m)} vs {_pm(naive, m)} ({res[m]})" for m in ms)
+    path, jit = res["path_per_uav_m"], res["heading_jitter_deg"]
+    if path == "lower" and jit == "lower":
+        verdict = "holds"
+    elif path == "higher" and jit == "higher":
+        verdict = "does not hold: longer paths and more jitter than the baseline"
+    elif "lower" in (path, jit):
+        good = "jitter" if jit == "lower" else "path length"
+        verdict = f"holds only for {good}"
+    elif "higher" in (path, jit):
+        verdict = f"does not hold: {'path length' if path == 'higher' else 'jitter'} is higher"
+    else:
+        verdict = "not shown: the intervals overlap"
+    if _one_seed(ours, naive):
+        verdict += " (one seed: no interval)"
+    return verdict, ev, crit
+
+
+def _coverage(t: dict[str, Table]) -> tuple[str, str, str]:
+    ours, naive = (
+        _row(t["baselines"], "baseline", PROPOSED),
+        _row(t["baselines"], "baseline", NAIVE),
+    )
+    crit = "proposed coverage IoU and perimeter IoU not lower than the naive baseline's"
+    if ours is None or naive is None:
+        return "not measured", "the baselines table lacks a row", crit
+    ms = ("coverage_iou", "perimeter_iou")
+    res = {m: compare(ours[m], ours[f"{m}_ci"], naive[m], naive[f"{m}_ci"]) for m in ms}
+    ev = "; ".join(f"{m}: {_pm(ours, m)} vs {_pm(naive, m)} ({res[m]})" for m in ms)
+    lost = [m for m in ms if res[m] == "lower"]
+    verdict = "holds" if not lost else f"does not hold: {', '.join(lost)} lower"
+    if "n/a" in res.values():
+        verdict = "not measured"
+    if _one_seed(ours, naive):
+        verdict += " (one seed: no interval)"
+    return verdict, ev, crit
+
+
+def _latency(t: dict[str, Table]) -> tuple[str, str, str]:
+    rows = t["budget"].stats
+    target = embedded.PAPER_LOOP_MS
+    crit = f"per-frame p95 scaled to the SoC below {fmt(target)} ms"
+    if len(rows) < 3 or rows[1]["frame_ms_p95"] is None:
+        return "not measured", "no per-frame timing", crit
+    host, central, high = rows
+    ev = (
+        f"frame p50/p95 {fmt(host['frame_ms_p50'])}/{fmt(host['frame_ms_p95'])} ms here; "
+        f"x{fmt(central['factor'])}: {fmt(central['frame_ms_p50'])}/"
+        f"{fmt(central['frame_ms_p95'])} ms; x{fmt(high['factor'])}: "
+        f"{fmt(high['frame_ms_p95'])} ms p95"
+    )
+    if high["frame_ms_p95"] < target:
+        verdict = "holds"
+    elif central["frame_ms_p95"] < target:
+        verdict = "holds only if the central scaling factor is right"
+    elif central["frame_ms_p50"] < target:
+        verdict = "holds only at the median"
+    else:
+        verdict = "does not hold"
+    return verdict, ev, crit
+
+
+def _speed(t: dict[str, Table]) -> tuple[str, str, str]:
+    crit = (
+        f"at each speed: endurance >= {fmt(MIN_ENDURANCE_MIN)} min, compute <= "
+        f"{fmt(100 * MAX_COMPUTE_SHARE)} % of battery power, formation RMS <= "
+        f"{fmt(MAX_RMS_RATIO)}x its slowest-speed value, perimeter IoU >= {fmt(MIN_IOU)}"
+    )
+    ingress = sorted(t["ingress"].stats, key=lambda s: s["speed_mps"])
+    pw = {s["speed_mps"]: s for s in t["power"].stats}
+    if not ingress:
+        return "not measured", "no ingress missions", crit
+    base = ingress[0].get("formation_rms_m")
+    ok, parts = [], []
+    for s in ingress:
+        v, p = s["speed_mps"], pw.get(s["speed_mps"], {})
+        rms, iou = s.get("formation_rms_m"), s.get("perimeter_iou")
+        share = (p.get("compute_W") or 0.0) / p["total_W"] if p.get("total_W") else None
+        good = (
+            p.get("endurance_min") is not None
+            and p["endurance_min"] >= MIN_ENDURANCE_MIN
+            and share is not None
+            and share <= MAX_COMPUTE_SHARE
+            and rms is not None
+            and base
+            and rms <= MAX_RMS_RATIO * base
+            and iou is not None
+            and iou >= MIN_IOU
+        )
+        ok.append((v, bool(good)))
+        parts.append(
+            f"{fmt(v)} m/s: {fmt(p.get('endurance_min'))} min, compute "
+            f"{fmt(None if share is None else 100 * share)} %, RMS {fmt(rms)} m, IoU {fmt(iou)}"
+        )
+    if any(s.get("formation_rms_m") is None or s.get("perimeter_iou") is None for s in ingress):
+        return "not measured: a speed lacks formation RMS or IoU", "; ".join(parts), crit
+    passing = [v for v, g in ok if g]
+    if len(passing) == len(ok):
+        verdict = "holds"
+    elif passing and all(g for _v, g in ok[: len(passing)]):
+        verdict = f"holds only up to {fmt(passing[-1])} m/s"
+    elif passing:
+        verdict = f"holds only at {', '.join(fmt(v) for v in passing)} m/s"
+    else:
+        verdict = "does not hold"
+    return verdict, "; ".join(parts), crit
+
+
+_CHECKS = {
+    "path_jitter": _path_jitter,
+    "coverage": _coverage,
+    "loop_latency": _latency,
+    "speed": _speed,
+}
+_EVIDENCE = {
+    "path_jitter": ("baselines", "baselines"),
+    "coverage": ("baselines", "baselines"),
+    "loop_latency": ("budget", "budget"),
+    "speed": ("ingress, power", "power"),
+}
+
+
+def build_claims(tables: dict[str, Table]) -> Table:
+    table = Table(
+        "claims",
+        "The abstract's claims",
+        ["claim", "verdict", "criterion", "evidence", "tables", "figure"],
+    )
+    for name, text in CLAIMS:
+        verdict, evidence, criterion = _CHECKS[name](tables)
+        tabs, fig = _EVIDENCE[name]
+        table.add(
+            {
+                "claim": text,
+                "verdict": verdict,
+                "criterion": criterion,
+                "evidence": evidence,
+                "tables": tabs,
+                "figure": f"{fig}.png",
+            }
+        )
+    return table
