@@ -30,6 +30,7 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
     "trials.cli",
     "sim.cli",
     "pipeline.cli",
+    "trials.evaluate.cli",
 )
 
 
