@@ -82,8 +82,28 @@ def bag_files(path: str) -> list[str]:
     if missing:
         raise BagError(f"{path}: metadata.yaml lists {os.path.basename(missing[0])}, not found")
     if not files:
-        raise BagError(f"{path}: a rosbag2 directory with no .mcap file (only MCAP is read)")
+        raise BagError(
+            f"{path}: a rosbag2 directory with no .mcap file (only MCAP is read; "
+            "`ros2 bag convert` turns a .db3 bag into MCAP)"
+        )
     return files
+
+
+_MAGIC = b"\x89MCAP0\r\n"
+
+
+def _check_magic(path: str, name: str) -> None:
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(len(_MAGIC))
+    except OSError as exc:
+        raise BagError(f"{name}: cannot read {path} ({exc.strerror})") from exc
+    if head != _MAGIC:
+        what = "a SQLite (.db3) rosbag2 file" if head.startswith(b"SQLite f") else "not MCAP"
+        raise BagError(
+            f"{name}: {os.path.basename(path)} is {what}; perceive reads ROS 2 bags in MCAP "
+            "(`ros2 bag convert` turns a .db3 bag into MCAP) or a frame directory"
+        )
 
 
 def _stamp_ns(msg, log_time_ns: int) -> int:
@@ -104,6 +124,8 @@ class _Bag:
         self.name = os.path.basename(os.path.normpath(path))
         self.topics = topics
         self.files = bag_files(path)
+        for f in self.files:
+            _check_magic(f, self.name)
         self.seen: dict[str, tuple[str, int]] = {}  # topic -> (type, messages), as far as known
         self.complete = True
 
@@ -188,10 +210,11 @@ class _Bag:
                         last = (channel.topic, message.log_time)
                         decode = factory.decoder_for(channel.message_encoding, schema)
                         if decode is None:
+                            enc = schema.encoding if schema else "no"
                             raise BagError(
                                 f"{self.name}: topic {channel.topic} at {_t(message.log_time)}: "
-                                f"cannot decode {channel.message_encoding!r} messages "
-                                f"(ROS 2 CDR only)"
+                                f"cannot decode {channel.message_encoding!r} messages with "
+                                f"{enc!r} schema (ROS 2 CDR with ros2msg schemas only)"
                             )
                         yield channel.topic, kind, message.log_time, decode(message.data)
                 except (McapError, EOFError, ValueError) as exc:

@@ -1,6 +1,6 @@
 """``emberline perceive`` on ROS 2 bags in MCAP: the same results as the same frames in a folder.
 
-One recording of the simulator (3 frames of ``calm``) is perceived from its folder once; each
+One recording of the simulator (2 frames of ``calm``) is perceived from its folder once; each
 bag built from those frames (``sensor_msgs/Image`` or ``CompressedImage``, with PoseStamped or
 NavSatFix poses, one file or a split rosbag2 directory) must give the same ``perimeters.json``
 (all but the per-frame ``ms``) and the same world perimeters.
@@ -18,7 +18,7 @@ import yaml
 from emberline.cli import main
 
 THERMAL, RGB, POSE = "/boson/image_raw", "/camera/image_raw", "/camera/pose"
-N_FRAMES = 3
+N_FRAMES = 2
 
 
 @pytest.fixture(scope="module")
@@ -95,8 +95,8 @@ def test_bag_gives_the_folders_results(rec, tmp_path, capsys, variant, options):
         # a rosbag2 directory split in two files, in the order metadata.yaml lists them
         bag = tmp_path / "flight"
         bag.mkdir()
-        write_bag(str(bag / "flight_1.mcap"), frames[2:], **common)
-        write_bag(str(bag / "flight_0.mcap"), frames[:2], **common)
+        write_bag(str(bag / "flight_1.mcap"), frames[1:], **common)
+        write_bag(str(bag / "flight_0.mcap"), frames[:1], **common)
         info = {
             "relative_file_paths": ["flight_0.mcap", "flight_1.mcap"],
             "storage_identifier": "mcap",

@@ -153,6 +153,11 @@ def test_bad_inputs_are_named(base, tmp_path, capsys):
     _one_line_error(capsys, "bad.yaml: not valid YAML at line")
     assert _run(bag, out, tmp_path / "nope.yaml") == 2
     _one_line_error(capsys, "nope.yaml: calibration file not found")
+    # not MCAP: a rosbag2 SQLite file
+    db3 = tmp_path / "flight.db3"
+    db3.write_bytes(b"SQLite format 3\x00" + bytes(100))
+    assert _run(db3, out, root / "cal.json") == 2
+    _one_line_error(capsys, "flight.db3 is a SQLite (.db3) rosbag2 file", "ros2 bag convert")
     # bag options with a frame directory
     folder = tmp_path / "dir"
     folder.mkdir()
