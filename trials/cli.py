@@ -1,7 +1,9 @@
 """``emberline trials``: the loss × burst × beacon-rate grid of swarm runs, its tables and plots.
 
-The grid lives in ``trials.grid`` and runs through ``trials.runner``; this module is the command
-line: it checks the options, runs the grid with a progress bar and writes the reports.
+The grid lives in ``trials.grid`` and runs through ``trials.runner``, one Dask task per run
+(``trials.executor``); this module is the command line: it checks the options, runs the grid
+with a progress bar and writes the reports. Dask is imported only once a grid runs, so that
+``emberline --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -25,8 +27,8 @@ from transport.options import error
 from trials.grid import TrialGrid
 from trials.progress import ProgressBar, fmt_duration
 from trials.report import write_markdown, write_plots
-from trials.runner import GridMismatch, check_out_dir, run_grid, subprocess_runner
-from trials.stats import aggregate, goal_checks
+from trials.runner import GridMismatch, MissionRunner, check_out_dir, run_grid
+from trials.stats import aggregate, goal_checks, status_counts
 
 __all__ = ["register"]
 
@@ -51,8 +53,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "rates, several seeds each, and write DIR/trials.csv (one row per run), "
             "DIR/trials.md (mean ± 95 % CI per setting, and the loss goals) and PNG plots "
             "against loss. A burst of 1 is Bernoulli loss, > 1 a Gilbert-Elliott model with "
-            "that mean burst. Exit code 0 when every run succeeded, 1 when some crashed or "
-            "timed out, 2 for bad options."
+            "that mean burst. Each run is one task on Dask distributed: a local cluster of "
+            "--jobs worker processes, or the running scheduler of --cluster. Exit code 0 when "
+            "every run succeeded, 1 when some crashed, timed out or were lost, 2 for bad "
+            "options or a cluster that cannot be used, 130 when interrupted."
         ),
     )
     d = TrialGrid()
@@ -131,9 +135,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--jobs",
         type=int,
-        default=1,
+        default=None,
         metavar="N",
-        help="runs at once (default 1; each --inproc run keeps one core busy)",
+        help="worker processes of the local Dask cluster, one run at a time each (default: "
+        "one per core; each --inproc run keeps one core busy)",
+    )
+    p.add_argument(
+        "--cluster",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="run on the Dask scheduler at this address instead of a local cluster (start it "
+        "with `dask scheduler`, and workers with `dask worker tcp://HOST:PORT --nthreads 1`; "
+        "each worker needs the same emberline and emberline-codec, checked at connect)",
+    )
+    p.add_argument(
+        "--retries",
+        type=int,
+        default=2,
+        metavar="N",
+        help="times a run is started again after its worker died under it (default 2); past "
+        "them its row says lost. A run that fails by itself is not retried",
     )
     p.add_argument(
         "--timeout",
@@ -178,15 +199,28 @@ def _handle(args: argparse.Namespace) -> int:
     timeout_s = args.timeout if args.timeout is not None else 120.0 + 4.0 * grid.duration_s
     if timeout_s <= 0:
         return _error(f"--timeout {timeout_s:g}: must be > 0 seconds")
-    if args.jobs < 1:
+    if args.jobs is not None and args.jobs < 1:
         return _error(f"--jobs {args.jobs}: must be >= 1")
-    run_fn = subprocess_runner(
-        inproc=args.inproc, timeout_s=timeout_s, extra_args=override_argv(knobs)
+    if args.jobs is not None and args.cluster is not None:
+        return _error("--jobs sizes a local cluster: drop it with --cluster")
+    if args.cluster is not None and not _looks_like_address(args.cluster):
+        return _error(f"--cluster {args.cluster!r}: want a scheduler address, tcp://HOST:PORT")
+    if args.retries < 0:
+        return _error(f"--retries {args.retries}: must be >= 0")
+    runner = MissionRunner(
+        inproc=args.inproc,
+        timeout_s=timeout_s,
+        extra_args=tuple(override_argv(knobs)),
+        knobs=tuple(knobs),
     )
     try:  # a directory of another grid is refused before anything runs or is rewritten
-        check_out_dir(trials, args.out, run_fn)
+        check_out_dir(trials, args.out, runner)
     except GridMismatch as exc:
         return _error(str(exc), see_help=False)
+    except OSError as exc:
+        return _error(f"--out {args.out}: {exc.strerror or exc}", see_help=False)
+    from trials.cluster import ClusterError
+
     progress = ProgressBar(sys.stderr, len(trials))
     started = time.monotonic()
     rows: list[dict] = []
@@ -194,11 +228,16 @@ def _handle(args: argparse.Namespace) -> int:
         rows = run_grid(
             trials,
             args.out,
-            run_fn,
+            runner,
             resume=args.resume,
             on_done=progress.update,
             jobs=args.jobs,
+            cluster=args.cluster,
+            retries=args.retries,
         )
+    except ClusterError as exc:
+        where = f"--cluster {args.cluster}" if args.cluster else "the local cluster"
+        return _error(f"{where}: {exc}", see_help=False)
     finally:
         progress.close()
         if not rows:  # interrupted: tabulate whatever the CSV holds
@@ -224,16 +263,12 @@ def _write_reports(args: argparse.Namespace, grid: TrialGrid, rows: list[dict], 
         f"emberline trials --loss {_join(grid.losses)} --burst {_join(grid.bursts)} "
         f"--beacon-hz {_join(grid.beacon_hz)} --seeds {grid.seeds} --duration "
         f"{grid.duration_s:g} --scenario {grid.scenario} --agents {grid.agents}"
-        f"{' --inproc' if args.inproc else ''} --jobs {args.jobs} --out {args.out}"
+        f"{' --inproc' if args.inproc else ''}{_where(args)} --out {args.out}"
         + "".join(f" --set '{text}'" for text in args.overrides)
     )
     write_markdown(args.out / "trials.md", stats, rows, title=title, wall_s=wall_s, command=command)
     plots = write_plots(args.out, stats)
-    counts = {s: sum(1 for r in rows if r["status"] == s) for s in ("ok", "crashed", "timeout")}
-    print(
-        f"{len(rows)} runs ({counts['ok']} ok, {counts['crashed']} crashed, "
-        f"{counts['timeout']} timed out) in {fmt_duration(wall_s)}"
-    )
+    print(f"{len(rows)} runs ({status_counts(rows)}) in {fmt_duration(wall_s)}")
     for check in goal_checks(stats):
         mark = "PASS" if check["pass"] else "FAIL"
         print(
@@ -241,6 +276,18 @@ def _write_reports(args: argparse.Namespace, grid: TrialGrid, rows: list[dict], 
             f" (goal {check['target']})"
         )
     print(f"wrote {args.out / 'trials.csv'}, {args.out / 'trials.md'} and {len(plots)} plots")
+
+
+def _where(args: argparse.Namespace) -> str:
+    if args.cluster is not None:
+        return f" --cluster {args.cluster}"
+    return "" if args.jobs is None else f" --jobs {args.jobs}"
+
+
+def _looks_like_address(text: str) -> bool:
+    scheme, sep, rest = text.partition("://")
+    host, colon, port = rest.rpartition(":")
+    return bool(sep and host and colon) and scheme in ("tcp", "tls") and port.isdigit()
 
 
 def _join(values: Sequence[float]) -> str:

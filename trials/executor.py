@@ -14,6 +14,7 @@ worker died.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
@@ -26,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from trials.cluster import (
+    check_worker_versions,
     installed_versions,
     open_client,
     version_mismatch,
@@ -149,6 +151,7 @@ def run_cells(
     on_outcome: Callable[[CellOutcome], None] | None = None,
     progress: bool | Callable = True,
     log_path: os.PathLike | None = None,
+    client=None,
 ) -> list[CellOutcome]:
     """Run every cell as one Dask task: `jobs` workers (one thread each) on an in-process
     LocalCluster, or a running scheduler at `cluster` ("tcp://HOST:8786"); default: a local cluster
@@ -166,8 +169,11 @@ def run_cells(
     progress : bool or callable (done, total, outcome)
         True: the default bar on stderr; a callable is called after each outcome instead.
     log_path : path, optional
-        Dask's own log (INFO and up, client and local scheduler) goes there; the console only
-        ever shows its warnings.
+        Dask's own log (INFO and up, client and local scheduler) goes there; the console then
+        shows only what is critical (without it, Dask's warnings).
+    client : distributed.Client, optional
+        Run on this connected client instead (``jobs``, ``cluster`` and ``log_path`` unused);
+        its workers' versions are checked all the same, and it stays open.
 
     Returns
     -------
@@ -191,7 +197,11 @@ def run_cells(
     if not cells:
         return []
     outcomes: dict[str, CellOutcome] = {}
-    with open_client(jobs=jobs, cluster=cluster, log_path=log_path) as client:
+    with contextlib.ExitStack() as stack:
+        if client is None:
+            client = stack.enter_context(open_client(jobs=jobs, cluster=cluster, log_path=log_path))
+        else:
+            check_worker_versions(client)
         # the bar's clock starts once the workers are up: its ETA is the cells' own
         show = _default_progress(len(cells)) if progress is True else (progress or None)
         try:

@@ -1,7 +1,8 @@
 """The loss-trial grid: loss × burst × beacon rate × seed, one swarm run per point.
 
 ``TrialGrid`` holds the axes and the run parameters shared by every trial and lists the
-``Trial`` runs; ``trials.runner`` runs them (a crash or timeout is a row, never an abort),
+``Trial`` runs; ``trials.runner`` runs them, one Dask task each (a crash, timeout or lost
+run is a row, never an abort),
 ``trials.table`` writes and reads ``trials.csv``, ``trials.stats`` aggregates over seeds,
 ``trials.report`` writes ``trials.md`` and the plots, ``trials.cli`` is ``emberline trials``.
 
@@ -9,7 +10,9 @@ Layout of an output directory::
 
     DIR/runs/<setting>/summary.json   one run (written by ``emberline swarm``)
     DIR/runs/<setting>/trial.json     how the grid saw that run (status, exit code, wall time)
-    DIR/runs/<setting>/run.log        the run's stdout and stderr
+    DIR/runs/<setting>/run.log        the swarm's stdout and stderr (process missions)
+    DIR/runs/<setting>/...            the mission's own files (tracks.png, mission.mcap, ...)
+    DIR/dask.log                      Dask's log (client and local scheduler)
     DIR/trials.csv                    one row per run
     DIR/trials.md                     mean ± 95 % CI per setting (Student t), and the goals
 """
@@ -31,7 +34,9 @@ KEY_METRICS: tuple[str, ...] = (
     "path_length_norm",
     "handovers",
 )
-STATUSES: tuple[str, ...] = ("ok", "crashed", "timeout")
+#: What became of a run: a summary; none (the mission or its cell failed); no result in time;
+#: its worker died more often than the retries allow.
+STATUSES: tuple[str, ...] = ("ok", "crashed", "timeout", "lost")
 
 
 def link_spec_for(loss: float, burst: float) -> str:

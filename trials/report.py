@@ -8,7 +8,7 @@ from pathlib import Path
 
 from trials.grid import KEY_METRICS
 from trials.progress import fmt_duration
-from trials.stats import SettingStats, goal_checks
+from trials.stats import SettingStats, goal_checks, status_counts
 
 __all__ = ["PLOT_METRICS", "axis_label", "write_markdown", "write_plots"]
 
@@ -46,14 +46,11 @@ def write_markdown(
 ) -> None:
     """``trials.md``: mean ± 95 % CI (Student t over seeds) per setting, then the goal checks."""
     metrics = _table_metrics(stats)
-    statuses = {
-        s: sum(1 for r in rows if r.get("status") == s) for s in ("ok", "crashed", "timeout")
-    }
     lines = [
         f"# Trials: {title}",
         "",
-        f"{len(rows)} runs: {statuses['ok']} ok, {statuses['crashed']} crashed, "
-        f"{statuses['timeout']} timed out; this invocation took {fmt_duration(wall_s)}, the runs "
+        f"{len(rows)} runs: {status_counts(rows)}; this invocation took {fmt_duration(wall_s)}, "
+        "the runs "
         f"themselves {fmt_duration(sum(float(r.get('wall_s') or 0.0) for r in rows))} "
         "(summed, reused runs included). "
         "Cells are mean ± 95 % confidence half-width (Student t over the seeds; no ± with one "

@@ -1,36 +1,33 @@
-"""Running a grid: one run function per trial, results as rows, resume, jobs, interruption.
+"""Running a grid: one Dask task per trial (``trials.executor``), results as rows, resume.
 
-Sans-CLI: :func:`run_grid` takes the function that performs one run (:func:`subprocess_runner`
-starts ``python -m emberline swarm ...``; tests inject a fake), so the grid, resume, crash
-handling and aggregation are testable without processes.
+:class:`MissionRunner` says how a trial's mission is flown (in the worker's process on simulated
+time, or ``emberline swarm`` with its router and agent processes, ``trials.cells``) and makes
+its :class:`~trials.executor.Cell`; :func:`run_grid` resumes, submits the cells that are left
+and writes each row as its outcome arrives. ``execute`` (default ``trials.executor.run_cells``)
+is injectable, so the grid, resume, crash handling and aggregation are testable without
+processes.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
 import sys
-import threading
-import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from trials import cells as mission_cells
+from trials.executor import Cell, CellOutcome
 from trials.grid import Trial
 from trials.shape import GridMismatch, difference, family, run_shape
 from trials.table import flatten_summary, write_csv
 
 __all__ = [
     "GridMismatch",
-    "RunFn",
+    "MissionRunner",
     "RunResult",
-    "SubprocessRunner",
     "check_out_dir",
     "run_grid",
-    "subprocess_runner",
 ]
 
 
@@ -43,9 +40,51 @@ class RunResult:
     returncode: int | None = None
     wall_s: float = 0.0
     message: str = ""
+    attempts: int = 1
+    worker: str = ""
 
 
-RunFn = Callable[[Trial, Path], RunResult]
+@dataclass(frozen=True)
+class MissionRunner:
+    """How each trial's mission is flown: ``inproc`` (on simulated time, in the worker's own
+    process) or real agent processes over Zenoh; extra ``swarm`` arguments (``--set``), and
+    the wall-clock limit of one mission."""
+
+    inproc: bool
+    timeout_s: float
+    extra_args: tuple[str, ...] = ()
+    knobs: tuple[tuple[str, object], ...] = ()
+
+    def shape(self) -> dict:
+        """How this runner makes a run, beside the trial's own parameters (``trials.shape``)."""
+        return {"inproc": self.inproc, "args": list(self.extra_args)}
+
+    def command(self, trial: Trial, run_dir: Path) -> list[str]:
+        """The ``emberline swarm`` command line that flies the same mission by hand."""
+        argv = mission_cells.swarm_argv(
+            **_mission_kwargs(trial), extra_args=self.extra_args, inproc=self.inproc
+        )
+        return [sys.executable, "-m", "emberline", *argv, "--out", str(run_dir)]
+
+    def cell(self, trial: Trial, run_dir: Path) -> Cell:
+        """The task of one trial, keyed by its setting (the run directory's name)."""
+        kwargs = {**_mission_kwargs(trial), "run_dir": str(run_dir), "timeout_s": self.timeout_s}
+        if self.inproc:
+            kwargs["overrides"] = [list(pair) for pair in self.knobs]
+            return Cell(trial.setting, mission_cells.fly_inproc, kwargs)
+        kwargs["extra_args"] = list(self.extra_args)
+        return Cell(trial.setting, mission_cells.fly_processes, kwargs)
+
+
+def _mission_kwargs(trial: Trial) -> dict:
+    return {
+        "scenario": trial.scenario,
+        "seed": trial.seed,
+        "agents": trial.agents,
+        "duration_s": trial.duration_s,
+        "link": trial.link,
+        "beacon_hz": trial.beacon_hz,
+    }
 
 
 def _read_summary(run_dir: Path) -> dict | None:
@@ -56,106 +95,15 @@ def _read_summary(run_dir: Path) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-class SubprocessRunner:
-    """A run function that starts ``python -m emberline swarm ...`` for each trial.
-
-    Each run gets its own process group so that a timed-out launcher is stopped together with
-    the router and agent processes it started; :meth:`stop_all` stops every run still going
-    (the grid calls it when interrupted).
-    """
-
-    def __init__(
-        self,
-        *,
-        inproc: bool,
-        timeout_s: float,
-        python: str = sys.executable,
-        extra_args: Sequence[str] = (),
-    ) -> None:
-        self.inproc, self.timeout_s, self.python = inproc, timeout_s, python
-        self.extra_args = tuple(extra_args)
-        self._live: set[subprocess.Popen] = set()
-        self._lock = threading.Lock()
-
-    def shape(self) -> dict:
-        """How this runner makes a run, beside the trial's own parameters (``trials.shape``)."""
-        return {"inproc": self.inproc, "args": list(self.extra_args)}
-
-    def command(self, trial: Trial, run_dir: Path) -> list[str]:
-        """The swarm command line of one trial (the contract of ``emberline swarm``)."""
-        cmd = [self.python, "-m", "emberline", "swarm", "--agents", str(trial.agents)]
-        cmd += ["--scenario", trial.scenario, "--seed", str(trial.seed)]
-        cmd += ["--duration", f"{trial.duration_s:g}", "--link", trial.link]
-        cmd += ["--beacon-hz", f"{trial.beacon_hz:g}", *self.extra_args]
-        return [*cmd, *(["--inproc"] if self.inproc else []), "--out", str(run_dir)]
-
-    def __call__(self, trial: Trial, run_dir: Path) -> RunResult:
-        start = time.monotonic()
-        with open(run_dir / "run.log", "wb") as log:
-            proc = subprocess.Popen(
-                self.command(trial, run_dir),
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-            with self._lock:
-                self._live.add(proc)
-            try:
-                returncode = proc.wait(timeout=self.timeout_s)
-            except subprocess.TimeoutExpired:
-                _stop_group(proc)
-                wall_s = time.monotonic() - start
-                message = f"no result after {self.timeout_s:g} s"
-                return RunResult("timeout", None, None, wall_s, message)
-            except BaseException:
-                _stop_group(proc)  # Ctrl-C: leave no run behind
-                raise
-            finally:
-                with self._lock:
-                    self._live.discard(proc)
-        wall_s = time.monotonic() - start
-        summary = _read_summary(run_dir)
-        if summary is None:
-            return RunResult("crashed", None, returncode, wall_s, _log_tail(run_dir / "run.log"))
-        return RunResult("ok", summary, returncode, wall_s)
-
-    def stop_all(self) -> None:
-        """Stop every run still going (SIGINT to its group, then SIGKILL)."""
-        with self._lock:
-            live = list(self._live)
-        for proc in live:
-            _stop_group(proc)
-
-
-def subprocess_runner(
-    *, inproc: bool, timeout_s: float, python: str = sys.executable, extra_args: Sequence[str] = ()
-) -> SubprocessRunner:
-    """The default run function: a :class:`SubprocessRunner`."""
-    return SubprocessRunner(
-        inproc=inproc, timeout_s=timeout_s, python=python, extra_args=extra_args
-    )
-
-
-def _stop_group(proc: subprocess.Popen) -> None:
-    for sig, wait_s in ((signal.SIGINT, 5.0), (signal.SIGKILL, 5.0)):
-        if proc.poll() is not None:
-            return
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=wait_s)
-        except subprocess.TimeoutExpired:
-            continue
-
-
-def _log_tail(path: Path, lines: int = 3) -> str:
-    try:
-        text = path.read_text(errors="replace").strip().splitlines()
-    except OSError:
-        return ""
-    return " | ".join(text[-lines:])[:300]
+def _result_of(outcome: CellOutcome) -> RunResult:
+    """A cell's outcome as a run's result: a cell that raised is a crashed run, one whose
+    worker kept dying a lost one."""
+    common = {"wall_s": outcome.wall_s, "attempts": outcome.attempts, "worker": outcome.worker}
+    if outcome.status == "ok" and outcome.value is not None:
+        v = outcome.value
+        return RunResult(v["status"], v["summary"], v["returncode"], message=v["message"], **common)
+    status = "lost" if outcome.status == "lost" else "crashed"
+    return RunResult(status, None, None, message=outcome.error, **common)
 
 
 def _row(trial: Trial, result: RunResult, reused: bool) -> dict:
@@ -172,6 +120,8 @@ def _row(trial: Trial, result: RunResult, reused: bool) -> dict:
         "returncode": "" if result.returncode is None else result.returncode,
         "wall_s": round(result.wall_s, 3),
         "reused": int(reused),
+        "attempts": result.attempts,
+        "worker": result.worker,
     }
     if result.summary is not None:
         for key, value in flatten_summary(result.summary).items():
@@ -184,21 +134,27 @@ def _row(trial: Trial, result: RunResult, reused: bool) -> dict:
 def run_grid(
     trials: Sequence[Trial],
     out_dir: Path,
-    run_fn: RunFn,
+    runner: MissionRunner,
     *,
     resume: bool = False,
     on_done: Callable[[int, int, Trial, dict], None] | None = None,
-    jobs: int = 1,
+    jobs: int | None = None,
+    cluster: str | None = None,
+    retries: int = 2,
+    execute: Callable | None = None,
 ) -> list[dict]:
-    """Run every trial, one row each; a crash or timeout is a row, never an abort.
+    """Run every trial as one Dask task, one row each; a crash, timeout or lost run is a row,
+    never an abort.
 
     Parameters
     ----------
     trials : sequence of Trial
     out_dir : Path
-        Output directory; each run writes under ``out_dir/runs/<setting>``.
-    run_fn : callable (Trial, run_dir) -> RunResult
-        With a ``stop_all()`` method, it is called when the grid is interrupted.
+        Output directory; each run writes under ``out_dir/runs/<setting>`` (on the machine of
+        the worker that flies it; its ``summary.json`` and ``trial.json`` are written here by
+        this process whatever the worker), Dask's log goes to ``out_dir/dask.log``.
+    runner : MissionRunner
+        How each mission is flown (it makes the cells).
     resume : bool
         Reuse every run whose ``summary.json`` exists and whose recorded shape (``trial.json``,
         :mod:`trials.shape`) is the trial's: a run made with another duration, team, scenario,
@@ -207,14 +163,17 @@ def run_grid(
         Without it, a stale summary is removed first so that it cannot mask a crash.
     on_done : callable (done, total, trial, row), optional
         Called after each run, in completion order (the progress bar).
-    jobs : int
-        Runs at once (threads waiting on run_fn); 1 runs them one after the other, in order.
+    jobs, cluster, retries :
+        Where the cells run and how often one is re-run after its worker died
+        (:func:`trials.executor.run_cells`).
+    execute : callable, optional
+        Stands in for :func:`trials.executor.run_cells` (tests).
 
     Returns
     -------
     list of dict
         The rows in grid order (then the kept rows of earlier grids), also written to
-        ``out_dir/trials.csv`` after every run (so an interrupted grid leaves its finished
+        ``out_dir/trials.csv`` as each run arrives (so an interrupted grid leaves its finished
         rows behind).
 
     Raises
@@ -223,7 +182,10 @@ def run_grid(
         Before anything runs, when ``out_dir`` holds runs of another family (another
         duration, team, scenario, runner or version): they are never mixed nor overwritten.
     """
-    shapes = _shapes(trials, run_fn)
+    if execute is None:
+        from trials.executor import run_cells as execute
+    out_dir = Path(out_dir).resolve()  # a worker elsewhere gets a path that means the same
+    shapes = _shapes(trials, runner)
     earlier = _earlier_runs(out_dir, trials, shapes)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: dict[int, dict] = {}
@@ -236,43 +198,42 @@ def run_grid(
         if on_done is not None:
             on_done(len(rows), len(trials), trials[index], row)
 
-    todo = []
+    cells, index_of = [], {}
     for index, trial in enumerate(trials):
         reused = _reused_row(trial, out_dir, shapes[index]) if resume else None
-        if reused is None:
-            todo.append(index)
-        else:
+        if reused is not None:
             finish(index, reused)
-    if jobs <= 1:
-        for index in todo:
-            finish(index, _execute(trials[index], out_dir, run_fn, shapes[index]))
-    else:
-        pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="trial")
-        futures = {pool.submit(_execute, trials[i], out_dir, run_fn, shapes[i]): i for i in todo}
-        try:
-            for future in as_completed(futures):
-                finish(futures[future], future.result())
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            stop_all = getattr(run_fn, "stop_all", None)
-            if stop_all is not None:
-                stop_all()
-            raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            continue
+        run_dir = out_dir / "runs" / trial.setting
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "summary.json").unlink(missing_ok=True)
+        cells.append(runner.cell(trial, run_dir))
+        index_of[trial.setting] = index
+
+    def arrived(outcome: CellOutcome) -> None:
+        index = index_of[outcome.key]
+        finish(index, _record(trials[index], out_dir, runner, shapes[index], outcome))
+
+    execute(
+        cells,
+        jobs=jobs,
+        cluster=cluster,
+        retries=retries,
+        on_outcome=arrived,
+        progress=False,
+        log_path=out_dir / "dask.log",
+    )
     return [*(rows[i] for i in range(len(trials))), *kept]
 
 
-def _shapes(trials: Sequence[Trial], run_fn: RunFn) -> list[dict]:
-    runner_shape = getattr(run_fn, "shape", dict)()
-    return [run_shape(t, runner_shape) for t in trials]
+def _shapes(trials: Sequence[Trial], runner: MissionRunner) -> list[dict]:
+    return [run_shape(t, runner.shape()) for t in trials]
 
 
-def check_out_dir(trials: Sequence[Trial], out_dir: Path, run_fn: RunFn) -> None:
+def check_out_dir(trials: Sequence[Trial], out_dir: Path, runner: MissionRunner) -> None:
     """GridMismatch when ``out_dir`` holds runs of another family than ``trials`` made by
-    ``run_fn`` (what :func:`run_grid` refuses), so a command can say so before it starts."""
-    _earlier_runs(out_dir, trials, _shapes(trials, run_fn))
+    ``runner`` (what :func:`run_grid` refuses), so a command can say so before it starts."""
+    _earlier_runs(out_dir, trials, _shapes(trials, runner))
 
 
 def _earlier_runs(out_dir: Path, trials: Sequence[Trial], shapes: list[dict]):
@@ -305,7 +266,14 @@ def _trial_of(record: dict) -> Trial:
 
 
 def _recorded_result(summary: dict, record: dict) -> RunResult:
-    return RunResult("ok", summary, record.get("returncode"), record.get("wall_s", 0.0))
+    return RunResult(
+        "ok",
+        summary,
+        record.get("returncode"),
+        record.get("wall_s", 0.0),
+        attempts=record.get("attempts", 1),
+        worker=record.get("worker", ""),
+    )
 
 
 def _reused_row(trial: Trial, out_dir: Path, shape: dict) -> dict | None:
@@ -319,18 +287,20 @@ def _reused_row(trial: Trial, out_dir: Path, shape: dict) -> dict | None:
     return _row(trial, _recorded_result(summary, record), reused=True)
 
 
-def _execute(trial: Trial, out_dir: Path, run_fn: RunFn, shape: dict) -> dict:
+def _record(
+    trial: Trial, out_dir: Path, runner: MissionRunner, shape: dict, outcome: CellOutcome
+) -> dict:
+    """Keep one arrived run here: its summary (when the worker's files are elsewhere) and
+    ``trial.json``; its row."""
     run_dir = out_dir / "runs" / trial.setting
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "summary.json").unlink(missing_ok=True)
-    try:
-        result = run_fn(trial, run_dir)
-    except Exception as exc:  # a broken runner is a crashed row, not a lost grid
-        result = RunResult("crashed", None, None, 0.0, f"{type(exc).__name__}: {exc}")
+    result = _result_of(outcome)
+    if result.summary is not None and not (run_dir / "summary.json").exists():
+        (run_dir / "summary.json").write_text(json.dumps(result.summary, indent=2))
     record = {**asdict(trial), "link": trial.link, "status": result.status, "shape": shape}
     record |= {"returncode": result.returncode, "wall_s": result.wall_s, "message": result.message}
-    if hasattr(run_fn, "command"):
-        record["command"] = run_fn.command(trial, run_dir)
+    record |= {"attempts": result.attempts, "worker": result.worker}
+    record["command"] = runner.command(trial, run_dir)
     (run_dir / "trial.json").write_text(json.dumps(record))
     return _row(trial, result, reused=False)
 

@@ -13,17 +13,46 @@ from dataclasses import dataclass, field
 __all__ = [
     "RUN_COLUMNS",
     "SETTING_COLUMNS",
+    "WHERE_AND_WHEN_COLUMNS",
     "SettingStats",
     "aggregate",
     "goal_checks",
     "mean_ci",
+    "status_counts",
     "t_quantile",
+    "where_and_when",
 ]
 
 #: Row columns naming the setting of a run (not figures).
 SETTING_COLUMNS: tuple[str, ...] = ("loss", "burst", "beacon_hz", "seed", "scenario", "status")
 #: Row columns describing how a run went (not figures).
-RUN_COLUMNS: tuple[str, ...] = ("agents", "duration_s", "link", "returncode", "wall_s", "reused")
+RUN_COLUMNS: tuple[str, ...] = (
+    "agents",
+    "duration_s",
+    "link",
+    "returncode",
+    "wall_s",
+    "reused",
+    "attempts",
+    "worker",
+)
+#: Columns that say where and when a run went, not what it gave: they differ between two runs
+#: of one cell (wall time, the worker, its tries; the mission's own wall-clock loop timing).
+WHERE_AND_WHEN_COLUMNS: tuple[str, ...] = ("wall_s", "worker", "attempts", "reused")
+WHERE_AND_WHEN_PREFIXES: tuple[str, ...] = ("loop_ms",)
+
+
+def where_and_when(column: str) -> bool:
+    """Whether a ``trials.csv`` column depends on where or when the run went (see
+    :data:`WHERE_AND_WHEN_COLUMNS`); every other column is a function of the cell alone."""
+    return column in WHERE_AND_WHEN_COLUMNS or column.startswith(WHERE_AND_WHEN_PREFIXES)
+
+
+def status_counts(rows: Sequence[dict]) -> str:
+    """``"5 ok, 1 crashed, 0 timed out, 0 lost"`` for rows of ``trials.csv``."""
+    words = {"ok": "ok", "crashed": "crashed", "timeout": "timed out", "lost": "lost"}
+    counts = {s: sum(1 for r in rows if r.get("status") == s) for s in words}
+    return ", ".join(f"{n} {words[s]}" for s, n in counts.items())
 
 
 def _betacf(a: float, b: float, x: float) -> float:

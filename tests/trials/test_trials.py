@@ -1,6 +1,7 @@
-"""The trial grid without processes (an injected run function), its statistics and outputs, the
-subprocess runner against a stand-in executable, the command line, and a tiny real
-in-process grid end to end."""
+"""The trial grid without processes (an in-process stand-in for the Dask executor and a fake
+mission), its statistics and outputs, the process-mission cell against a stand-in executable,
+the command line, and a short Zenoh trial of real agent processes through Dask. The grid on
+real Dask clusters is in test_trials_dask.py."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import pytest
 import netem
 from emberline import cli
 from trials import (
-    RunResult,
+    MissionRunner,
     Trial,
     TrialGrid,
     aggregate,
@@ -29,9 +30,10 @@ from trials import (
     mean_ci,
     read_csv,
     run_grid,
-    subprocess_runner,
     t_quantile,
 )
+from trials.cells import fly_processes
+from trials.executor import Cell, CellOutcome
 from trials.progress import ProgressBar
 from trials.report import write_markdown, write_plots
 
@@ -53,25 +55,67 @@ def _fake_summary(trial: Trial) -> dict:
     }
 
 
-class FakeRunner:
-    """Writes a summary.json like the swarm does; crashes or raises on chosen trials."""
+def fake_mission(*, run_dir, scenario, seed, agents, duration_s, link, beacon_hz, **kw) -> dict:
+    """Stands in for a mission cell: writes a summary.json like the swarm does; crashes or
+    raises when told to."""
+    if kw.get("raise_"):
+        raise RuntimeError("launcher exploded")
+    if kw.get("crash"):
+        return {"status": "crashed", "summary": None, "returncode": 1, "message": "Traceback: boom"}
+    loss = float(link.split("loss=")[1].split(",")[0]) if "loss=" in link else 0.0
+    summary = _fake_summary(Trial(loss, 1.0, beacon_hz, seed, scenario, agents, duration_s))
+    (Path(run_dir) / "summary.json").write_text(json.dumps(summary))
+    return {"status": "ok", "summary": summary, "returncode": 0, "message": ""}
 
-    def __init__(self, crash=(), raise_on=(), interrupt_at=None):
-        self.calls: list[Trial] = []
-        self.crash, self.raise_on, self.interrupt_at = set(crash), set(raise_on), interrupt_at
 
-    def __call__(self, trial: Trial, run_dir: Path) -> RunResult:
-        self.calls.append(trial)
-        if self.interrupt_at is not None and len(self.calls) == self.interrupt_at:
-            raise KeyboardInterrupt
-        key = (trial.loss, trial.burst, trial.beacon_hz, trial.seed)
-        if key in self.raise_on:
-            raise RuntimeError("launcher exploded")
-        if key in self.crash:
-            return RunResult("crashed", None, 1, 0.5, "Traceback: boom")
-        summary = _fake_summary(trial)
-        (run_dir / "summary.json").write_text(json.dumps(summary))
-        return RunResult("ok", summary, 0, 1.0)
+@dataclasses.dataclass(frozen=True)
+class FakeRunner(MissionRunner):
+    """A mission runner whose cells are :func:`fake_mission`; crashes or raises on chosen
+    (loss, burst, beacon, seed) points."""
+
+    inproc: bool = True
+    timeout_s: float = 10.0
+    crash: frozenset = frozenset()
+    raise_on: frozenset = frozenset()
+
+    def cell(self, trial, run_dir):
+        point = (trial.loss, trial.burst, trial.beacon_hz, trial.seed)
+        kwargs = dict(super().cell(trial, run_dir).kwargs)
+        kwargs.update(crash=point in self.crash, raise_=point in self.raise_on)
+        return Cell(trial.setting, fake_mission, kwargs)
+
+
+class Inline:
+    """Stands in for ``trials.executor.run_cells``: runs each cell here, in order (or in
+    reverse), an exception an "error" outcome; raises KeyboardInterrupt at the Nth cell."""
+
+    def __init__(self, interrupt_at=None, reverse=False):
+        self.ran: list[dict] = []
+        self.interrupt_at, self.reverse = interrupt_at, reverse
+
+    def __call__(self, cells, *, on_outcome, **_options):
+        outcomes = []
+        for cell in reversed(cells) if self.reverse else cells:
+            if self.interrupt_at is not None and len(self.ran) + 1 == self.interrupt_at:
+                raise KeyboardInterrupt
+            self.ran.append(dict(cell.kwargs))
+            try:
+                outcome = CellOutcome(cell.key, "ok", cell.fn(**cell.kwargs), "", 1, "here", 0.5)
+            except Exception as exc:
+                outcome = CellOutcome(
+                    cell.key, "error", None, f"{type(exc).__name__}: {exc}", 1, "here", 0.5
+                )
+            on_outcome(outcome)
+            outcomes.append(outcome)
+        return outcomes
+
+    @property
+    def seeds(self):
+        return [kw["seed"] for kw in self.ran]
+
+
+def _points(*points):
+    return frozenset(points)
 
 
 # -- the grid -------------------------------------------------------------------------------------
@@ -111,9 +155,13 @@ def test_grid_rejects_bad_axes_naming_the_option(kwargs, named):
 # -- running it -----------------------------------------------------------------------------------
 
 
+def _grid(trials, out_dir, runner=None, execute=None, **kw):
+    return run_grid(trials, out_dir, runner or FakeRunner(), execute=execute or Inline(), **kw)
+
+
 def test_grid_writes_one_csv_row_per_run_with_the_summary_figures(tmp_path):
     trials = SMALL.trials()
-    rows = run_grid(trials, tmp_path, FakeRunner())
+    rows = _grid(trials, tmp_path)
     assert len(rows) == len(trials) == 2 * 3 + 2 * 2 * 3
     with open(tmp_path / "trials.csv", newline="") as fh:
         reader = csv.DictReader(fh)
@@ -123,85 +171,102 @@ def test_grid_writes_one_csv_row_per_run_with_the_summary_figures(tmp_path):
     for name in ("formation_rms_m", "perimeter_iou", "guidance_age_ms_p95", "jitter_gsd"):
         assert name in header
     assert "guidance_latency_ms_p95" in header and "messages_received" in header
+    assert header[-3:] == ["reused", "attempts", "worker"]  # where and how it ran, last
     assert len(table) == len(trials)
     assert {r["status"] for r in table} == {"ok"}
     assert {r["handovers"] for r in table} == {"0"}  # a list is reported by its length
-    assert all((tmp_path / "runs" / t.setting / "trial.json").exists() for t in trials)
+    assert {(r["attempts"], r["worker"]) for r in table} == {("1", "here")}
+    for t in trials:
+        record = json.loads((tmp_path / "runs" / t.setting / "trial.json").read_text())
+        assert record["attempts"] == 1 and record["command"][2:4] == ["emberline", "swarm"]
 
 
 def test_a_crashed_or_raising_run_is_a_row_and_the_grid_goes_on(tmp_path):
-    runner = FakeRunner(crash={(0.2, 3.0, 5.0, 1)}, raise_on={(0.0, 1.0, 2.0, 0)})
+    runner = FakeRunner(crash=_points((0.2, 3.0, 5.0, 1)), raise_on=_points((0.0, 1.0, 2.0, 0)))
     trials = SMALL.trials()
-    rows = run_grid(trials, tmp_path, runner)
-    assert len(runner.calls) == len(trials)
+    execute = Inline()
+    rows = _grid(trials, tmp_path, runner, execute)
+    assert len(execute.ran) == len(trials)
     crashed = [r for r in rows if r["status"] == "crashed"]
     assert len(crashed) == 2
-    assert any("launcher exploded" in r["message"] for r in crashed)
+    assert any(r["message"] == "RuntimeError: launcher exploded" for r in crashed)
     table = read_csv(tmp_path / "trials.csv")
     assert sum(r["status"] == "crashed" for r in table) == 2
     assert all("formation_rms_m" not in r for r in table if r["status"] == "crashed")
 
 
+def test_a_lost_run_is_a_row_that_says_how_often_it_was_tried(tmp_path):
+    trials = SMALL.trials()[:2]
+
+    def lose_the_second(cells, *, on_outcome, **_options):
+        first = CellOutcome(cells[0].key, "ok", fake_mission(**cells[0].kwargs), "", 1, "w1", 1.0)
+        why = "its worker died each of the 3 times it ran"
+        for outcome in (first, CellOutcome(cells[1].key, "lost", None, why, 3, "w2", 0.0)):
+            on_outcome(outcome)
+
+    rows = _grid(trials, tmp_path, execute=lose_the_second)
+    assert [(r["status"], r["attempts"], r["worker"]) for r in rows] == [
+        ("ok", 1, "w1"),
+        ("lost", 3, "w2"),
+    ]
+    assert "3 times" in rows[1]["message"]
+    again = Inline()
+    assert [r["status"] for r in _grid(trials, tmp_path, execute=again, resume=True)] == [
+        "ok",
+        "ok",
+    ]
+    assert again.seeds == [trials[1].seed]  # only the lost one runs again
+
+
 def test_interrupted_grid_resumes_without_redoing_finished_runs(tmp_path):
     trials = SMALL.trials()
     with pytest.raises(KeyboardInterrupt):
-        run_grid(trials, tmp_path, FakeRunner(interrupt_at=5))
+        _grid(trials, tmp_path, execute=Inline(interrupt_at=5))
     assert len(read_csv(tmp_path / "trials.csv")) == 4  # finished rows survive the interrupt
 
-    second = FakeRunner()
-    rows = run_grid(trials, tmp_path, second, resume=True)
-    assert len(second.calls) == len(trials) - 4
+    second = Inline()
+    rows = _grid(trials, tmp_path, execute=second, resume=True)
+    assert len(second.ran) == len(trials) - 4
     assert [r["reused"] for r in rows[:4]] == [1, 1, 1, 1]
     assert rows[0]["formation_rms_m"] == _fake_summary(trials[0])["formation_rms_m"]
-
-
-class _ShapedRunner(FakeRunner):
-    """A fake runner that says how it makes a run, as the subprocess runner does."""
-
-    def __init__(self, args=(), **kw):
-        super().__init__(**kw)
-        self.args = list(args)
-
-    def shape(self):
-        return {"inproc": True, "args": self.args}
 
 
 def test_resume_reuses_only_runs_made_with_the_same_parameters(tmp_path):
     from trials.runner import GridMismatch
 
     trials = SMALL.trials()[:3]
-    run_grid(trials, tmp_path, _ShapedRunner())
+    _grid(trials, tmp_path)
     # another duration in the same directory: refused before anything runs, nothing rewritten
     longer = [dataclasses.replace(t, duration_s=t.duration_s + 10) for t in trials]
     before = (tmp_path / "trials.csv").read_text()
     for resume in (True, False):
         with pytest.raises(GridMismatch, match="duration_s"):
-            run_grid(longer, tmp_path, _ShapedRunner(), resume=resume)
+            _grid(longer, tmp_path, resume=resume)
     with pytest.raises(GridMismatch, match="args"):  # other knobs are another grid too
-        run_grid(trials, tmp_path, _ShapedRunner(["--set", "wind_mps=8"]), resume=True)
+        _grid(trials, tmp_path, FakeRunner(extra_args=("--set", "wind_mps=8")), resume=True)
     assert (tmp_path / "trials.csv").read_text() == before
     # one run's record says it was made otherwise (an older version): that one runs again
     record_path = tmp_path / "runs" / trials[1].setting / "trial.json"
     record = json.loads(record_path.read_text())
     record["shape"]["runner"] = {"inproc": True, "args": ["--set", "wind_mps=8"]}
     record_path.write_text(json.dumps(record))
-    again = _ShapedRunner()
+    again = Inline()
     with pytest.raises(GridMismatch):  # its family differs: the directory is mixed
-        run_grid(trials, tmp_path, again, resume=True)
+        _grid(trials, tmp_path, execute=again, resume=True)
     record["shape"]["runner"] = {"inproc": True, "args": []}
     record["shape"]["seed"] = 99  # same family, but not this trial's parameters
     record_path.write_text(json.dumps(record))
-    rows = run_grid(trials, tmp_path, again, resume=True)
-    assert [t.seed for t in again.calls] == [trials[1].seed]
+    rows = _grid(trials, tmp_path, execute=again, resume=True)
+    assert again.seeds == [trials[1].seed]
     assert [r["reused"] for r in rows] == [1, 0, 1]
 
 
 def test_a_smaller_grid_resumed_keeps_the_bigger_ones_runs_in_its_table(tmp_path):
     trials = SMALL.trials()[:3]
-    run_grid(trials, tmp_path, _ShapedRunner())
-    again = _ShapedRunner()
-    rows = run_grid(trials[:1], tmp_path, again, resume=True)
-    assert again.calls == []
+    _grid(trials, tmp_path)
+    again = Inline()
+    rows = _grid(trials[:1], tmp_path, execute=again, resume=True)
+    assert again.ran == []
     table = read_csv(tmp_path / "trials.csv")
     assert len(rows) == len(table) == 3  # the table covers every run of the directory
     assert sorted(r["seed"] for r in table) == sorted(float(t.seed) for t in trials)
@@ -209,39 +274,46 @@ def test_a_smaller_grid_resumed_keeps_the_bigger_ones_runs_in_its_table(tmp_path
 
 def test_resume_retries_crashed_runs(tmp_path):
     trials = SMALL.trials()[:3]
-    run_grid(trials, tmp_path, FakeRunner(crash={(0.0, 1.0, 2.0, 1)}))
-    again = FakeRunner()
-    rows = run_grid(trials, tmp_path, again, resume=True)
-    assert [t.seed for t in again.calls] == [1]
+    _grid(trials, tmp_path, FakeRunner(crash=_points((0.0, 1.0, 2.0, 1))))
+    again = Inline()
+    rows = _grid(trials, tmp_path, execute=again, resume=True)
+    assert again.seeds == [1]
     assert {r["status"] for r in rows} == {"ok"}
 
 
 def test_without_resume_a_stale_summary_cannot_mask_a_crash(tmp_path):
     trials = SMALL.trials()[:1]
-    run_grid(trials, tmp_path, FakeRunner())
-    rows = run_grid(trials, tmp_path, FakeRunner(crash={(0.0, 1.0, 2.0, 0)}))
+    _grid(trials, tmp_path)
+    rows = _grid(trials, tmp_path, FakeRunner(crash=_points((0.0, 1.0, 2.0, 0))))
     assert rows[0]["status"] == "crashed"
     assert not (tmp_path / "runs" / trials[0].setting / "summary.json").exists()
 
 
-def test_parallel_jobs_give_the_same_rows_in_grid_order(tmp_path):
+def test_runs_arriving_out_of_order_give_the_rows_in_grid_order(tmp_path):
     trials = SMALL.trials()
-    serial = run_grid(trials, tmp_path / "serial", FakeRunner())
-    parallel = run_grid(trials, tmp_path / "parallel", FakeRunner(), jobs=3)
-    assert parallel == serial
+    in_order = _grid(trials, tmp_path / "in-order")
+    reversed_ = _grid(trials, tmp_path / "reversed", execute=Inline(reverse=True))
+    assert reversed_ == in_order
+    assert (tmp_path / "reversed" / "trials.csv").read_text() == (
+        tmp_path / "in-order" / "trials.csv"
+    ).read_text()
 
 
-def test_an_interrupted_parallel_grid_stops_the_runs_still_going(tmp_path):
-    class StoppableRunner(FakeRunner):
-        stopped = False
+def test_a_summary_that_only_came_back_in_the_outcome_is_kept_here(tmp_path):
+    # a worker on another machine writes its files there: the client keeps the summary
+    trials = SMALL.trials()[:1]
 
-        def stop_all(self):
-            self.stopped = True
+    def elsewhere(cells, *, on_outcome, **_options):
+        value = fake_mission(**{**cells[0].kwargs, "run_dir": str(tmp_path / "worker-side")})
+        on_outcome(CellOutcome(cells[0].key, "ok", value, "", 1, "tcp://elsewhere:1", 1.0))
 
-    runner = StoppableRunner(interrupt_at=3)
-    with pytest.raises(KeyboardInterrupt):
-        run_grid(SMALL.trials(), tmp_path, runner, jobs=2)
-    assert runner.stopped
+    (tmp_path / "worker-side").mkdir()
+    _grid(trials, tmp_path / "grid", execute=elsewhere)
+    kept = json.loads((tmp_path / "grid" / "runs" / trials[0].setting / "summary.json").read_text())
+    assert kept == _fake_summary(trials[0])
+    again = Inline()
+    rows = _grid(trials, tmp_path / "grid", execute=again, resume=True)
+    assert again.ran == [] and rows[0]["reused"] == 1 and rows[0]["worker"] == "tcp://elsewhere:1"
 
 
 def test_flatten_summary_keeps_scalars_flattens_dicts_and_counts_lists():
@@ -282,7 +354,7 @@ def test_mean_ci_is_the_student_t_interval():
 
 
 def test_aggregate_groups_by_setting_and_ignores_failed_runs(tmp_path):
-    rows = run_grid(SMALL.trials(), tmp_path, FakeRunner(crash={(0.2, 3.0, 5.0, 1)}))
+    rows = _grid(SMALL.trials(), tmp_path, FakeRunner(crash=_points((0.2, 3.0, 5.0, 1))))
     stats = aggregate(rows)
     assert len(stats) == 2 + 2 * 2
     cell = next(s for s in stats if (s.loss, s.burst, s.beacon_hz) == (0.2, 3.0, 5.0))
@@ -294,7 +366,7 @@ def test_aggregate_groups_by_setting_and_ignores_failed_runs(tmp_path):
 
 
 def test_goal_checks_compare_twenty_percent_with_zero(tmp_path):
-    stats = aggregate(run_grid(SMALL.trials(), tmp_path, FakeRunner()))
+    stats = aggregate(_grid(SMALL.trials(), tmp_path))
     checks = goal_checks(stats)
     ratios = [c for c in checks if c["check"].startswith("formation_rms_m")]
     assert len(ratios) == 4  # 2 bursts x 2 beacon rates
@@ -306,7 +378,7 @@ def test_goal_checks_compare_twenty_percent_with_zero(tmp_path):
 
 
 def test_markdown_and_plots_are_written(tmp_path):
-    rows = run_grid(SMALL.trials(), tmp_path, FakeRunner(crash={(0.2, 1.0, 2.0, 0)}))
+    rows = _grid(SMALL.trials(), tmp_path, FakeRunner(crash=_points((0.2, 1.0, 2.0, 0))))
     stats = aggregate(rows)
     write_markdown(tmp_path / "trials.md", stats, rows, title="test", wall_s=12.0)
     text = (tmp_path / "trials.md").read_text()
@@ -332,10 +404,10 @@ def test_progress_bar_shows_count_and_eta():
     assert "2/4" in second and "ETA 0m20s" in second and "failed 1" in second
 
 
-# -- the subprocess runner, against a stand-in for python ----------------------------------------
+# -- the process-mission cell, against a stand-in for python -----------------------------------
 
 FAKE_PYTHON = """#!/bin/sh
-# stands in for `python -m emberline swarm ... --out DIR`: the last argument is DIR
+# stands in for `python -c PROLOGUE swarm ... --out DIR`: the last argument is DIR
 for last; do :; done
 case "$FAKE_MODE" in
   ok) echo '{"formation_rms_m": 1.0}' > "$last/summary.json" ;;
@@ -353,53 +425,57 @@ def fake_python(tmp_path):
     return str(path)
 
 
+def _process_cell_kwargs(run_dir, trial, **kw):
+    runner = MissionRunner(inproc=False, timeout_s=1.0)
+    cell = runner.cell(trial, run_dir)
+    assert cell.fn is fly_processes
+    return {**cell.kwargs, **kw}
+
+
 @pytest.mark.parametrize(
     ("mode", "status"), [("ok", "ok"), ("crash", "crashed"), ("hang", "timeout")]
 )
-def test_subprocess_runner_reports_ok_crash_and_timeout(
+def test_the_process_mission_cell_reports_ok_crash_and_timeout(
     tmp_path, fake_python, monkeypatch, mode, status
 ):
     monkeypatch.setenv("FAKE_MODE", mode)
-    run = subprocess_runner(inproc=True, timeout_s=1.0, python=fake_python)
     run_dir = tmp_path / "run"
-    run_dir.mkdir()
-    result = run(SMALL.trials()[0], run_dir)
-    assert result.status == status
+    result = fly_processes(**_process_cell_kwargs(run_dir, SMALL.trials()[0], python=fake_python))
+    json.dumps(result)  # what a cell returns travels as JSON
+    assert result["status"] == status
     if mode == "crash":
-        assert result.returncode == 3 and "swarm died" in result.message
+        assert result["returncode"] == 3 and "swarm died" in result["message"]
     if mode == "ok":
-        assert result.summary == {"formation_rms_m": 1.0}
+        assert result["summary"] == {"formation_rms_m": 1.0}
 
 
-def test_subprocess_runner_passes_the_swarm_contract_arguments(tmp_path):
+def test_the_process_mission_cell_passes_the_swarm_contract_arguments(tmp_path):
     recorder = tmp_path / "record-python"
-    recorder.write_text('#!/bin/sh\nfor last; do :; done\necho "$@" > "$last/argv.txt"\n')
+    recorder.write_text('#!/bin/sh\nfor last; do :; done\nshift 2\necho "$@" > "$last/argv.txt"\n')
     recorder.chmod(0o755)
     run_dir = tmp_path / "run"
-    run_dir.mkdir()
     trial = Trial(0.2, 3.0, 5.0, 2, "calm", 4, 30.0)
-    subprocess_runner(inproc=True, timeout_s=5.0, python=str(recorder))(trial, run_dir)
+    fly_processes(**_process_cell_kwargs(run_dir, trial, python=str(recorder)))
     argv = (run_dir / "argv.txt").read_text().split()
-    assert argv == [
-        "-m",
-        "emberline",
-        "swarm",
-        "--agents",
-        "4",
-        "--scenario",
-        "calm",
-        "--seed",
-        "2",
-        "--duration",
-        "30",
-        "--link",
-        "ge:loss=0.2,burst=3",
-        "--beacon-hz",
-        "5",
-        "--inproc",
-        "--out",
-        str(run_dir),
-    ]
+    expected = ["swarm", "--agents", "4", "--scenario", "calm", "--seed", "2", "--duration"]
+    expected += ["30", "--link", "ge:loss=0.2,burst=3", "--beacon-hz", "5"]
+    assert argv == [*expected, "--out", str(run_dir)]
+    by_hand = MissionRunner(inproc=True, timeout_s=1.0).command(trial, run_dir)
+    assert by_hand[1:] == ["-m", "emberline", *expected, "--inproc", "--out", str(run_dir)]
+
+
+def test_the_process_mission_prologue_becomes_emberline_with_its_arguments():
+    from trials.cells import _DIE_WITH_PARENT
+
+    probe = _DIE_WITH_PARENT.replace("'-m', 'emberline', ", "'-c', 'import sys; print(sys.argv)', ")
+    done = subprocess.run(
+        [sys.executable, "-c", probe, "swarm", "--agents", "3"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "['-c', 'swarm', '--agents', '3']"
 
 
 # -- the command line ------------------------------------------------------------------------------
@@ -418,6 +494,38 @@ def test_cli_rejects_an_unknown_scenario_and_bad_jobs(capsys, tmp_path):
     assert "--jobs 0" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["--cluster", "localhost:8786"], "--cluster 'localhost:8786': want a scheduler address"),
+        (["--cluster", "tcp://h:port"], "--cluster 'tcp://h:port'"),
+        (["--cluster", "tcp://127.0.0.1:8786", "--jobs", "2"], "--jobs sizes a local cluster"),
+        (["--retries", "-1"], "--retries -1: must be >= 0"),
+    ],
+)
+def test_cli_rejects_bad_cluster_options_naming_them(capsys, tmp_path, argv, named):
+    assert cli.main(["trials", *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("emberline trials: error:") and named in err and err.count("\n") == 1
+    assert not (tmp_path / "trials.csv").exists()
+
+
+def test_cli_says_when_no_scheduler_answers(capsys, tmp_path, monkeypatch):
+    import socket
+
+    import trials.cluster
+
+    monkeypatch.setattr(trials.cluster, "CONNECT_TIMEOUT_S", 1.0)
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    argv = ["trials", "--loss", "0", "--beacon-hz", "5", "--seeds", "1", "--inproc"]
+    assert cli.main([*argv, "--cluster", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith(f"emberline trials: error: --cluster tcp://127.0.0.1:{port}: no ")
+    assert "scheduler answered" in err
+
+
 def test_cli_rejects_a_bad_list(capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(["trials", "--loss", "0.1,abc"])
@@ -425,21 +533,20 @@ def test_cli_rejects_a_bad_list(capsys):
     assert "comma-separated" in capsys.readouterr().err
 
 
-def test_cli_runs_a_grid_through_the_subprocess_runner(tmp_path, monkeypatch, capsys):
-    calls = []
+def test_cli_runs_a_grid_through_the_executor(tmp_path, monkeypatch, capsys):
+    import trials.executor
 
-    def fake_runner(*, inproc, timeout_s, extra_args=()):
-        def run(trial, run_dir):
-            calls.append((trial, inproc))
-            summary = _fake_summary(trial)
-            (run_dir / "summary.json").write_text(json.dumps(summary))
-            return RunResult("ok", summary, 0, 0.1)
+    seen = []
 
-        return run
+    class FakeMissions(Inline):
+        def __call__(self, cells, **options):
+            seen.append((options["jobs"], options["cluster"], options["retries"]))
+            assert all(c.fn.__name__ == "fly_inproc" for c in cells)
+            fakes = [Cell(c.key, fake_mission, c.kwargs) for c in cells]
+            return super().__call__(fakes, **options)
 
-    import trials.cli
-
-    monkeypatch.setattr(trials.cli, "subprocess_runner", fake_runner)
+    execute = FakeMissions()
+    monkeypatch.setattr(trials.executor, "run_cells", execute)
     argv = [
         "trials",
         "--loss",
@@ -454,42 +561,24 @@ def test_cli_runs_a_grid_through_the_subprocess_runner(tmp_path, monkeypatch, ca
         "--out",
         str(tmp_path),
     ]
-    assert cli.main(argv) == 0
-    assert len(calls) == 4 and all(inproc for _, inproc in calls)
+    assert cli.main([*argv, "--retries", "1"]) == 0
+    assert len(execute.ran) == 4 and seen == [(None, None, 1)]
     out = capsys.readouterr()
-    assert "4 runs (4 ok" in out.out and "4/4" in out.err
+    assert "4 runs (4 ok, 0 crashed, 0 timed out, 0 lost)" in out.out and "4/4" in out.err
     assert (tmp_path / "trials.md").exists() and (tmp_path / "formation_rms_m.png").exists()
-    assert cli.main([*argv, "--resume"]) == 0
-    assert len(calls) == 4  # everything reused
+    assert cli.main([*argv, "--resume", "--jobs", "3"]) == 0
+    assert len(execute.ran) == 4  # everything reused
     capsys.readouterr()
     assert cli.main([*argv, "--duration", "5", "--resume"]) == 2  # not mixed with 30 s runs
     err = capsys.readouterr().err
     assert "holds runs of another grid" in err and "duration_s 30.0 there, 5.0 here" in err
-    assert len(calls) == 4 and "30 s runs" in (tmp_path / "trials.md").read_text()
+    assert len(execute.ran) == 4 and "30 s runs" in (tmp_path / "trials.md").read_text()
 
 
 # -- a real grid --------------------------------------------------
 
 #: absolute slack (m) on the single-seed "within 1.5x of the 0 % run" check
 FORMATION_SLACK_M = 0.25
-
-
-@pytest.mark.slow
-def test_a_tiny_real_inproc_grid_end_to_end(tmp_path):
-    # 12 s: the formation figures start after the swarm's 10 s settle
-    args = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 12 --agents 2"
-    cmd = [sys.executable, "-m", "emberline", *args.split(), "--inproc", "--out", str(tmp_path)]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
-    rows = read_csv(tmp_path / "trials.csv")
-    assert [(r["loss"], r["status"]) for r in rows] == [(0.0, "ok"), (0.2, "ok")]
-    for name in ("formation_rms_m", "min_separation_m", "perimeter_iou", "guidance_age_ms_p95"):
-        assert all(name in r for r in rows), name
-    assert "## Goals" in (tmp_path / "trials.md").read_text()
-    assert (tmp_path / "formation_rms_m.png").exists()
-    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=600)
-    assert again.returncode == 0
-    assert [r["reused"] for r in read_csv(tmp_path / "trials.csv")] == [1.0, 1.0]
 
 
 @pytest.mark.slow
@@ -534,9 +623,8 @@ def test_plot_axes_carry_the_unit_from_the_metric_name() -> None:
 
 def test_markdown_table_rows_match_the_header_when_every_run_failed(tmp_path):
     trials = SMALL.trials()
-    rows = run_grid(
-        trials, tmp_path, FakeRunner(crash={(t.loss, t.burst, t.beacon_hz, t.seed) for t in trials})
-    )
+    everything = frozenset((t.loss, t.burst, t.beacon_hz, t.seed) for t in trials)
+    rows = _grid(trials, tmp_path, FakeRunner(crash=everything))
     stats = aggregate(rows)
     write_markdown(tmp_path / "trials.md", stats, rows, title="test", wall_s=1.0)
     table = [ln for ln in (tmp_path / "trials.md").read_text().splitlines() if ln.startswith("|")]
