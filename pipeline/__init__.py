@@ -22,7 +22,14 @@ Stages (paper, Method A–E and Appendix A), each a pure function over numpy arr
 ``pipeline.camera``       pinhole ground-plane camera model
 ``pipeline.core``         ``Pipeline``: the modes, stage C–E orchestration, world output
 ``pipeline.frames``       recorded frame directories (I/O, outside the stages)
-``pipeline.cli``          ``emberline perceive DIR [--mode NAME] --out OUT``
+``pipeline.calibration``  the calibration of a camera pair (frames.json, YAML/JSON files)
+``pipeline.image_decode`` image planes from files' and ROS 2 Image/CompressedImage bytes
+``pipeline.bag``          ROS 2 bags in MCAP as frames (I/O, outside the stages)
+``pipeline.bag_sync``     pairing thermal, RGB and poses by stamp (sans-I/O)
+``pipeline.ros_pose``     camera poses from PoseStamped/Odometry/NavSatFix, and back
+``pipeline.bag_write``    frames as a ROS 2 MCAP bag (tests, benchmarks)
+``pipeline.perceive``     one perceive run over a source, writing what was perceived
+``pipeline.cli``          ``emberline perceive SOURCE [--mode NAME] --out OUT``
 ========================  ==========================================================
 
 ``Pipeline(config, mode).process(...) -> Perimeter`` runs one frame pair. Attributes are

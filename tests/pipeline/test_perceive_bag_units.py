@@ -220,3 +220,35 @@ def test_calibration_lens_by_focal_length_and_named_errors():
             "c.yaml",
             require_gsd=False,
         )
+
+
+def test_pose_messages_of_each_type_become_camera_poses():
+    from types import SimpleNamespace as NS
+
+    from pipeline.bag import _pose
+    from pipeline.calibration import Calibration
+
+    half = 0.35
+    inner = NS(
+        position=NS(x=3.0, y=4.0, z=60.0),
+        orientation=NS(x=0.0, y=0.0, z=math.sin(half), w=math.cos(half)),
+    )
+    h = np.eye(3)
+    body = Calibration(1.0, h, None, None, None, PoseMount("body_flu", -1.5, 0.0))
+    for kind, msg in (
+        ("nav_msgs/msg/Odometry", NS(pose=NS(pose=inner))),
+        ("geometry_msgs/msg/PoseWithCovarianceStamped", NS(pose=NS(pose=inner))),
+        ("geometry_msgs/msg/PoseStamped", NS(pose=inner)),
+    ):
+        got = _pose("/p", kind, msg, 0, body)
+        assert got == pytest.approx(
+            {"x_m": 3.0, "y_m": 4.0, "alt_m": 60.0, "yaw_rad": 0.7, "pitch_rad": -1.5}
+        )
+    origin = {"lat_deg": 38.7, "lon_deg": 27.9, "alt_m": 200.0}
+    fix_cal = Calibration(1.0, h, None, None, origin, PoseMount(mount_yaw_rad=0.3))
+    fix = NS(status=NS(status=0), latitude=38.7, longitude=27.9, altitude=320.0)
+    got = _pose("/fix", "sensor_msgs/msg/NavSatFix", fix, 0, fix_cal)
+    assert got["alt_m"] == pytest.approx(120.0) and abs(got["x_m"]) < 1e-6
+    assert got["yaw_rad"] == 0.3 and got["pitch_rad"] == pytest.approx(-math.pi / 2)
+    no_fix = NS(status=NS(status=-1), latitude=0.0, longitude=0.0, altitude=0.0)
+    assert _pose("/fix", "sensor_msgs/msg/NavSatFix", no_fix, 0, fix_cal) is None
