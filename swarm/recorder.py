@@ -41,8 +41,13 @@ from swarm import recorder_messages as fm
 __all__ = ["MissionRecorder", "RecorderOptions", "mission_origin"]
 
 _JSON_SCHEMA = b'{"type":"object"}'
-#: The truth perimeter's period, mission s (it changes slowly; a render costs a few ms).
-TRUTH_PERIMETER_S = 1.0
+#: The truth perimeter's period, mission s (the fire moves a few metres in it; one costs ~7 ms).
+TRUTH_PERIMETER_S = 5.0
+#: The leader's sent perimeter is drawn at most this often, mission s (each guidance's bytes
+#: are on its raw channel anyway; decoding and converting one costs ~2 ms).
+LEADER_PERIMETER_S = 1.0
+#: FrameTransforms of this span of mission time go out as one message, s.
+TF_BATCH_S = 0.1
 _LEADER_RGBA = (1.0, 0.55, 0.0, 1.0)
 _TRUTH_RGBA = (0.85, 0.0, 0.0, 0.8)
 
@@ -96,10 +101,14 @@ class MissionRecorder:
         self._last_flush = time.monotonic()
         self._next_truth_perimeter_s = 0.0
         self._next_frame_s = 0.0
+        self._pending_fixes: list[tuple] = []
+        self._pending_tf: list = []  # FrameTransforms not yet written, from _tf_ns on
+        self._tf_ns = 0
+        self._next_leader_perimeter_s = 0.0
         self._leader: dict | None = None  # the latest truth record of the highest-term leader
         self._rig = None
         self.count = 0
-        self.cpu_s = 0.0  # this thread's CPU time spent recording (the overhead figure)
+        self.busy_s = 0.0  # time inside the recorder (perf_counter: its CPU plus any preemption)
         self.closed = False
         meta = {**mission, "base_ns": self.base_ns, "origin": vars(origin)}
         self._writer.add_metadata("emberline.mission", _json_values(meta))
@@ -158,15 +167,19 @@ class MissionRecorder:
         """One truth record: the raw JSON, and the agent on the map, in ENU and plotted."""
         if self.closed:
             return
-        c0 = time.thread_time()
+        c0 = time.perf_counter()
         ns = self.ns(float(rec.get("t_s", 0.0)))
         self._put(self._json_channel(TOPICS["truth"], "emberline.TruthRecord"), ns, payload)
         if all(k in rec for k in ("id", "x", "y", "z")):
             i = int(rec["id"])
-            fix, pose, tf = fm.agent_messages(rec, self.origin, ns)
-            self._proto(f"/agent/{i}/fix", fix, ns)
+            self._pending_fixes.append(fm.fix_row(rec, ns))  # to WGS84 in batches (flush)
+            pose, tf = fm.agent_messages(rec, ns)
             self._proto(f"/agent/{i}/pose", pose, ns)
-            self._proto(TOPICS["tf"], fm.transforms([tf]), ns)
+            if self._pending_tf and abs(ns - self._tf_ns) > s_to_ns(TF_BATCH_S):
+                self._write_tf()
+            if not self._pending_tf:
+                self._tf_ns = ns
+            self._pending_tf.append(tf)
             fig = self._json_channel(f"/agent/{i}/figures", "emberline.Figures")
             self._put(fig, ns, fm.figures_json(rec))
             if rec.get("role") == "leader" and rec.get("term", 0) >= (self._leader or {}).get(
@@ -181,11 +194,12 @@ class MissionRecorder:
         air also draws the leader's perimeter (GeoJSON in WGS84, line strips in ENU)."""
         if self.closed:
             return
-        c0 = time.thread_time()
+        c0 = time.perf_counter()
         ns = self.ns(t_s)
         topic = heard_topic(key, sender) if heard else radio_topic(key, sender)
         self._put(self._radio_channel(topic, key, sender), ns, bytes(payload))
-        if key == "guidance" and not heard:
+        if key == "guidance" and not heard and t_s >= self._next_leader_perimeter_s:
+            self._next_leader_perimeter_s = t_s + LEADER_PERIMETER_S
             self._leader_perimeter(payload, ns)
         self._after_write(c0)
 
@@ -210,7 +224,7 @@ class MissionRecorder:
         """One mission event: the JSON object and a Foxglove log line."""
         if self.closed:
             return
-        c0 = time.thread_time()
+        c0 = time.perf_counter()
         ns = self.ns(float(event.get("t_s", 0.0)))
         data = json.dumps(event, separators=(",", ":"), default=str).encode()
         self._put(self._json_channel(TOPICS["events"], "emberline.Event"), ns, data)
@@ -221,7 +235,7 @@ class MissionRecorder:
         """An agent's transport report (``bus`` while flying, ``final`` at its exit)."""
         if self.closed:
             return
-        c0 = time.thread_time()
+        c0 = time.perf_counter()
         data = json.dumps({"agent": sender, "kind": kind, "report": obj}, default=str).encode()
         ns = self.ns(t_s)
         self._put(self._json_channel(TOPICS["reports"], "emberline.AgentReport"), ns, data)
@@ -232,7 +246,7 @@ class MissionRecorder:
         (``frames_hz``) when due."""
         if self.closed or self.world is None:
             return
-        c0 = time.thread_time()
+        c0 = time.perf_counter()
         if t_s >= self._next_truth_perimeter_s:
             self._next_truth_perimeter_s = t_s + TRUTH_PERIMETER_S
             self._truth_perimeter(t_s)
@@ -287,10 +301,24 @@ class MissionRecorder:
     def _after_write(self, c0: float) -> None:
         if time.monotonic() - self._last_flush >= self.options.flush_s:
             self._flush()
-        self.cpu_s += time.thread_time() - c0
+        self.busy_s += time.perf_counter() - c0
+
+    def _write_tf(self) -> None:
+        items, self._pending_tf = self._pending_tf, []
+        if items:
+            self._proto(TOPICS["tf"], fm.transforms(items), self._tf_ns)
+
+    def _write_fixes(self) -> None:
+        """The pending LocationFixes, converted to WGS84 in one call (pymap3d's per-call cost is
+        most of a single fix's)."""
+        rows, self._pending_fixes = self._pending_fixes, []
+        for ns, fix in fm.location_fixes(self.origin, rows):
+            self._proto(f"/agent/{int(fix.frame_id[5:])}/fix", fix, ns)
 
     def _flush(self) -> None:
         """Close the chunk in progress and push it to the file (what a SIGKILL keeps)."""
+        self._write_fixes()
+        self._write_tf()
         self._writer.flush()
         self._last_flush = time.monotonic()
 
@@ -301,6 +329,8 @@ class MissionRecorder:
             return
         self.closed = True
         try:
+            self._write_fixes()
+            self._write_tf()
             if outcome:
                 self._writer.add_metadata("emberline.outcome", _json_values(outcome))
             self._writer.finish()

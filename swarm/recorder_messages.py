@@ -39,6 +39,8 @@ __all__ = [
     "agent_messages",
     "event_log",
     "figures_json",
+    "fix_row",
+    "location_fixes",
     "perimeter_geojson",
     "perimeter_scene",
 ]
@@ -47,7 +49,6 @@ __all__ = [
 _WARNING_KINDS = frozenset(
     {"killed", "exited", "crashed", "sigstop", "router_killed", "follower_killed", "partition"}
 )
-_SIGMA_TO_VAR = 1.0  # LocationFix covariance: the nav solution's 1-sigma squared, per axis
 
 
 def agent_frame(agent_id: int) -> str:
@@ -64,24 +65,40 @@ def _yaw_quaternion(yaw_rad: float) -> Quaternion:
     return Quaternion(x=0.0, y=0.0, z=math.sin(yaw_rad / 2.0), w=math.cos(yaw_rad / 2.0))
 
 
-def agent_messages(rec: dict, origin: GeoOrigin, ns: int):
-    """``(LocationFix, PoseInFrame, FrameTransform)`` of one truth record (its true pose)."""
+def location_fixes(origin: GeoOrigin, rows: list[tuple]) -> list[tuple[int, LocationFix]]:
+    """``(ns, LocationFix)`` for ``rows`` of ``(ns, agent id, x, y, z, sigma_m or None)``, the
+    true positions converted to WGS84 in one vectorised call (the recorder batches them)."""
+    if not rows:
+        return []
+    enu = np.array([r[2:5] for r in rows], dtype=np.float64)
+    llh = enu_to_wgs84(origin, enu)
+    out = []
+    for (ns, agent, _, _, _, sigma), (lon, lat, h) in zip(rows, llh.tolist(), strict=True):
+        var = float(sigma) ** 2 if sigma is not None else 0.0
+        fix = LocationFix(
+            timestamp=_stamp(ns),
+            frame_id=agent_frame(agent),
+            latitude=lat,
+            longitude=lon,
+            altitude=h,
+            position_covariance=[var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var],
+            # DIAGONAL_KNOWN (2) when the nav filter gave a sigma, else UNKNOWN (0)
+            position_covariance_type=2 if sigma is not None else 0,
+        )
+        out.append((ns, fix))
+    return out
+
+
+def fix_row(rec: dict, ns: int) -> tuple:
+    """What :func:`location_fixes` needs of one truth record."""
+    return (ns, int(rec["id"]), float(rec["x"]), float(rec["y"]), float(rec["z"]),
+            rec.get("pos_sigma_m"))  # fmt: skip
+
+
+def agent_messages(rec: dict, ns: int) -> tuple[PoseInFrame, FrameTransform]:
+    """``(PoseInFrame, FrameTransform)`` of one truth record (its true pose, in ENU)."""
     x, y, z, yaw = float(rec["x"]), float(rec["y"]), float(rec["z"]), float(rec.get("yaw", 0.0))
-    lon, lat, h = enu_to_wgs84(origin, np.array([[x, y, z]]))[0]
-    frame = agent_frame(rec["id"])
     stamp = _stamp(ns)
-    sigma = rec.get("pos_sigma_m")
-    var = (float(sigma) ** 2 * _SIGMA_TO_VAR) if sigma is not None else 0.0
-    fix = LocationFix(
-        timestamp=stamp,
-        frame_id=frame,
-        latitude=float(lat),
-        longitude=float(lon),
-        altitude=float(h),
-        position_covariance=[var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var],
-        # DIAGONAL_KNOWN (2) when the nav filter gave a sigma, else UNKNOWN (0)
-        position_covariance_type=2 if sigma is not None else 0,
-    )
     q = _yaw_quaternion(yaw)
     pose = PoseInFrame(
         timestamp=stamp,
@@ -91,11 +108,11 @@ def agent_messages(rec: dict, origin: GeoOrigin, ns: int):
     tf = FrameTransform(
         timestamp=stamp,
         parent_frame_id=ENU_FRAME,
-        child_frame_id=frame,
+        child_frame_id=agent_frame(rec["id"]),
         translation=Vector3(x=x, y=y, z=z),
         rotation=q,
     )
-    return fix, pose, tf
+    return pose, tf
 
 
 def transforms(items: list[FrameTransform]) -> FrameTransforms:
