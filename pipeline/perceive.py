@@ -5,7 +5,8 @@ A source is an iterator of :class:`SourceFrame` (images already decoded, pose as
 :func:`perceive_frames` runs the pipeline on each and writes OUT (formats in
 :mod:`pipeline.cli`). When the source or a frame fails part-way, what was perceived before the
 fault is still written (``perimeters.json`` then carries ``"incomplete": <the error>``) and a
-:class:`PerceiveError` carries the error's message and the summary of what was written.
+:class:`PerceiveError` carries the error's message and the summary of what was written; on
+Ctrl-C the same is written before the interrupt goes on.
 """
 
 from __future__ import annotations
@@ -137,6 +138,9 @@ def perceive_frames(
             t_read = now
     except (FrameDirError, BagError, PipelineInputError, CameraError) as exc:
         fault = exc  # a named input error: what came before it is still written
+    except KeyboardInterrupt:
+        _write(out, mode, records, features, origin, "interrupted (Ctrl-C)")
+        raise
     written = _write(out, mode, records, features, origin, None if fault is None else str(fault))
     summary = {
         "frames": len(records),

@@ -164,3 +164,20 @@ def test_bad_inputs_are_named(base, tmp_path, capsys):
     cv2.imwrite(str(folder / "t.png"), frame.thermal_counts)
     assert main(["perceive", str(folder), "--out", str(out), "--thermal-topic", "/t"]) == 2
     _one_line_error(capsys, "--thermal-topic is for a ROS 2 bag")
+
+
+def test_ctrl_c_keeps_what_was_perceived(base, tmp_path):
+    from pipeline.calibration import load_calibration
+    from pipeline.perceive import SourceFrame, perceive_frames
+
+    root, frame = base
+
+    def frames():
+        yield SourceFrame(0.0, "frame 0", frame.thermal_counts, frame.rgb)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        perceive_frames(frames(), load_calibration(str(root / "cal.json")), str(tmp_path))
+    doc = json.loads((tmp_path / "perimeters.json").read_text())
+    assert len(doc["frames"]) == 1 and doc["frames"][0]["polylines"]
+    assert doc["incomplete"] == "interrupted (Ctrl-C)"
