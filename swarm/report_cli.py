@@ -60,6 +60,12 @@ def register(subparsers) -> None:
         metavar="DIR",
         help="where to write the rebuilt files (default: report/ beside the recording)",
     )
+    p.add_argument(
+        "--radio-hex",
+        action="store_true",
+        help="instead, print every raw radio frame on the air as one hex line (after a '# t_s "
+        "topic' comment line), for 'python -m codec stream -'",
+    )
     add_key_file_option(p)
     p.set_defaults(func=_report)
 
@@ -78,6 +84,8 @@ def _report(args) -> int:
         key = key_from_args(args)
     except OptionError as exc:
         return error("report", str(exc))
+    if args.radio_hex:
+        return _radio_hex(args.recording)
     try:
         mission, out = write_report(args.recording, args.out, key=key)
     except RecordingError as exc:
@@ -93,4 +101,16 @@ def _report(args) -> int:
             file=sys.stderr,
         )
     print_summary(mission.summary, out)
+    return 0
+
+
+def _radio_hex(path) -> int:
+    from ground.recording import RecordingError, mission_s, read_recording
+
+    try:
+        rec = read_recording(path, topics=lambda t: t.startswith("/radio/"))
+    except RecordingError as exc:
+        return error("report", str(exc), see_help=False)
+    for topic, ns, data in rec.messages:
+        print(f"# {mission_s(ns, rec.base_ns):.3f} {topic}\n{data.hex()}")
     return 0

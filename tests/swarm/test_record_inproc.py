@@ -163,3 +163,14 @@ def test_a_torn_file_is_read_up_to_its_last_whole_chunk(mission, tmp_path):
     assert 0 < len(truth) < len(result.truth)
     assert truth == result.truth[: len(truth)]  # a prefix, exactly as recorded
     assert rebuild(torn).summary["n_agents"] == 3
+
+
+def test_radio_hex_lines_decode_with_codec(mission, capsys):
+    out, result = mission
+    assert _report([str(out / "mission.mcap"), "--radio-hex"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    frames = [bytes.fromhex(line) for line in lines if not line.startswith("#")]
+    assert len(frames) == len(lines) // 2 > 0
+    decoded = [codec.decode(f) for f in frames]
+    n_guidance = sum(isinstance(m, codec.Guidance) for m in decoded)
+    assert n_guidance == sum(len(r.get("sent_guidance", [])) for r in result.truth)
