@@ -200,14 +200,16 @@ class _Bag:
                     reader.get_summary()
                     it = reader.iter_messages(topics=wanted, log_time_order=True)
                 except (McapError, ValueError, EOFError):
-                    fh.seek(0)
-                    it = NonSeekingReader(fh).iter_messages(topics=wanted, log_time_order=False)
+                    fh.seek(0)  # no summary: every record in file order, every topic seen
+                    it = NonSeekingReader(fh).iter_messages(log_time_order=False)
                 try:
                     for schema, channel, message in it:
                         kind = _kind(schema.name if schema else "")
                         old = self.seen.get(channel.topic, (kind, 0))[1]
                         self.seen[channel.topic] = (kind, old + 1)
                         last = (channel.topic, message.log_time)
+                        if channel.topic not in wanted:
+                            continue
                         decode = factory.decoder_for(channel.message_encoding, schema)
                         if decode is None:
                             enc = schema.encoding if schema else "no"
@@ -361,8 +363,12 @@ def _frames(bag: _Bag, topics: BagTopics, cal: Calibration, skip_unpaired, on_sk
                     raise BagError(f"{bag.name}: {role} topic {topic} is {kind}, not an image")
                 decided = sync.add(role, stamp, (kind, msg))
             yield from emit(decided, cut=False)
-    except _Truncated:
+    except _Truncated as cut:
         yield from emit(sync.finish(), cut=True)
+        try:
+            bag.check_topics()  # a cut bag with no summary: a wrong topic is the first news
+        except BagError as missing:
+            raise BagError(f"{missing} (and the bag is cut short: {cut})") from cut
         raise
     if not bag.complete:
         bag.check_topics()  # a bag without a summary: the topics are known only now

@@ -118,6 +118,11 @@ def test_truncated_bag_keeps_the_frames_before_the_cut(base, tmp_path, capsys):
     assert len(doc["frames"]) >= 1 and all(f["polylines"] for f in doc["frames"])
     assert f"{len(doc['frames'])} frame" in err
     assert "truncated" in doc["incomplete"]
+    # a cut bag has no summary: a wrong topic is found by reading it, and named with the rest
+    assert _run(cut, tmp_path / "out2", root / "cal.json", thermal="/flir") == 2
+    _one_line_error(
+        capsys, "no thermal topic '/flir'", f"{THERMAL} (sensor_msgs/msg/Image", "cut short"
+    )
 
 
 def test_bad_inputs_are_named(base, tmp_path, capsys):
