@@ -149,6 +149,7 @@ def _handler(args: argparse.Namespace) -> int:
     from .perimeter import PipelineInputError
 
     skipped: list[str] = []
+    progress = _progress(sys.stderr)
     try:
         if is_bag(args.source):
             summary = perceive_bag(
@@ -163,6 +164,7 @@ def _handler(args: argparse.Namespace) -> int:
                 pose_tolerance_ms=args.pose_tolerance_ms,
                 skip_unpaired=args.skip_unpaired,
                 on_skip=skipped.append,
+                on_frame=progress,
             )
         else:
             given = [f"--{o.replace('_', '-')}" for o in _BAG_OPTIONS if getattr(args, o)]
@@ -171,8 +173,9 @@ def _handler(args: argparse.Namespace) -> int:
                     f"{given[0]} is for a ROS 2 bag; {args.source} is a frame directory "
                     "(it carries its calibration in frames.json)"
                 )
-            summary = perceive_dir(args.source, args.out, mode=args.mode)
+            summary = perceive_dir(args.source, args.out, mode=args.mode, on_frame=progress)
     except PerceiveError as exc:
+        progress(-1, 0.0)
         n = exc.summary["frames"]
         done = f"{n} frame{'' if n == 1 else 's'} perceived before it written to {args.out}"
         return _error(f"{exc} [{done}]")
@@ -180,6 +183,7 @@ def _handler(args: argparse.Namespace) -> int:
         return _error(str(exc))
     except OSError as exc:
         return _error(f"cannot write output: {exc}")
+    progress(-1, 0.0)
     skip = f", {len(skipped)} unpaired skipped (first: {skipped[0]})" if skipped else ""
     print(
         f"{summary['frames']} frames, {summary['with_fire']} with fire, "
@@ -188,7 +192,29 @@ def _handler(args: argparse.Namespace) -> int:
     return 0
 
 
-def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
+def _progress(stream, every_s: float = 0.5):
+    """A progress line on a terminal (rewritten in place, at most every ``every_s``); nothing
+    off a terminal, where the closing summary line is all. ``(-1, _)`` clears the line."""
+    import time
+
+    if not stream.isatty():
+        return lambda _count, _t_s: None
+    last = [0.0]
+
+    def show(count: int, t_s: float) -> None:
+        if count < 0:
+            if last[0]:
+                print("\r\033[K", end="", file=stream, flush=True)
+            return
+        now = time.monotonic()
+        if now - last[0] >= every_s:
+            last[0] = now
+            print(f"\rperceive: {count} frames, t={t_s:.3f} s", end="", file=stream, flush=True)
+
+    return show
+
+
+def perceive_dir(root: str, out: str, *, mode: str = "fusion", on_frame=None) -> dict:
     """Run the pipeline over a frame directory and write the results (see module docstring).
 
     Raises
@@ -202,7 +228,7 @@ def perceive_dir(root: str, out: str, *, mode: str = "fusion") -> dict:
     from .perceive import perceive_frames
 
     fd = load_frame_dir(root)
-    return perceive_frames(iter_frames(fd), dir_calibration(fd), out, mode=mode)
+    return perceive_frames(iter_frames(fd), dir_calibration(fd), out, mode=mode, on_frame=on_frame)
 
 
 def _ms_to_ns(value: float, option: str) -> int:
@@ -226,6 +252,7 @@ def perceive_bag(
     pose_tolerance_ms: float = 100.0,
     skip_unpaired: bool = False,
     on_skip=None,
+    on_frame=None,
 ) -> dict:
     """Run the pipeline over a ROS 2 bag and write the results (same files as a directory).
 
@@ -259,4 +286,4 @@ def perceive_bag(
     cal = load_calibration(calibration)
     # the topic checks happen here: a bag that cannot be read at all writes nothing
     frames = read_bag_frames(path, topics, cal, skip_unpaired=skip_unpaired, on_skip=on_skip)
-    return perceive_frames(frames, cal, out, mode=mode)
+    return perceive_frames(frames, cal, out, mode=mode, on_frame=on_frame)

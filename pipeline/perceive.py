@@ -15,7 +15,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,9 +74,16 @@ def _frame_gsd_m(cal: Calibration, frame: SourceFrame) -> float:
 
 
 def perceive_frames(
-    frames: Iterator[SourceFrame], cal: Calibration, out: str, *, mode: str = "fusion"
+    frames: Iterator[SourceFrame],
+    cal: Calibration,
+    out: str,
+    *,
+    mode: str = "fusion",
+    on_frame: Callable[[int, float], None] | None = None,
 ) -> dict:
     """Run the pipeline over ``frames`` and write OUT; returns the run's summary.
+
+    ``on_frame(count, t_s)`` is called after each frame (a progress line).
 
     The summary: ``frames``, ``with_fire``, ``median_ms`` (pipeline), ``frame_ms`` (per frame,
     reading and decoding from the source plus the pipeline, wall ms), ``written``.
@@ -136,6 +143,8 @@ def perceive_frames(
             now = time.perf_counter()
             frame_ms.append((now - t_read) * 1e3)
             t_read = now
+            if on_frame is not None:
+                on_frame(len(records), frame.t_s)
     except (FrameDirError, BagError, PipelineInputError, CameraError) as exc:
         fault = exc  # a named input error: what came before it is still written
     except KeyboardInterrupt:
