@@ -56,9 +56,8 @@ def agent_frame(agent_id: int) -> str:
 
 
 def _stamp(ns: int) -> Timestamp:
-    ts = Timestamp()
-    ts.FromNanoseconds(ns)
-    return ts
+    seconds, nanos = divmod(int(ns), 1_000_000_000)
+    return Timestamp(seconds=seconds, nanos=nanos)
 
 
 def _yaw_quaternion(yaw_rad: float) -> Quaternion:
