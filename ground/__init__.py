@@ -12,6 +12,8 @@
 ``ground.links``           UDP and TCP outputs with error counts and backoff
 ``ground.web``             the live web map: the page, ``/api/state``, Server-Sent Events
 ``ground.bridge``          ``run_bridge``: the Zenoh subscription loop driving every output
+``ground.recording``       mission.mcap's layout (topics, raw frames, clock) and its reader
+``ground.replay``          ``run_replay``: a recording's radio frames into the outputs
 ``ground.cli``             registers ``emberline ground``
 =========================  ====================================================================
 

@@ -10,6 +10,10 @@
 ``swarm.inproc``           ``run_mission``: every runtime on a ``MemoryNetwork``, simulated time
 ``swarm.launcher``         ``emberline swarm``: router + N agent processes, watched and stopped
 ``swarm.records``          truth.jsonl / events.jsonl streamed as they arrive
+``swarm.recorder``         ``MissionRecorder``: mission.mcap, the flight recording, as it flies
+``swarm.recorder_messages`` the recording's Foxglove messages (sans-I/O)
+``swarm.rebuild``          summary.json rebuilt from a recording (``emberline report``)
+``swarm.report_cli``       registers ``emberline report``; ``--no-record``, ``--record-frames``
 ``swarm.report``           ``summarize``: summary.json from truth records
 ``swarm.figures``          the report's figures: formation, separation, handovers, jitter
 ``swarm.tracks``           truth records as per-agent tracks
