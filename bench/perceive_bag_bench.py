@@ -117,6 +117,14 @@ def _stats(per_ms: list[float], walls_s: list[float], n: int) -> dict:
     }
 
 
+def _folder_bytes(folder: str) -> int:
+    """frames.json and the thermal and RGB images it names (not the truth masks)."""
+    with open(os.path.join(folder, "frames.json"), encoding="utf-8") as fh:
+        meta = json.load(fh)
+    names = ["frames.json"] + [f[k] for f in meta["frames"] for k in ("thermal", "rgb")]
+    return sum(os.path.getsize(os.path.join(folder, n)) for n in names)
+
+
 def _without_ms(path: str) -> dict:
     with open(path, encoding="utf-8") as fh:
         doc = json.load(fh)
@@ -150,11 +158,7 @@ def main(argv=None) -> int:
     base = _without_ms(outs[next(iter(SOURCES))])
     table = {}
     for name in SOURCES:
-        size = (
-            os.path.getsize(bags[name])
-            if name in bags
-            else sum(os.path.getsize(os.path.join(folder, f)) for f in os.listdir(folder))
-        )
+        size = os.path.getsize(bags[name]) if name in bags else _folder_bytes(folder)
         table[name] = {
             "MB": size / 1e6,
             "read": _stats(*res[name]["read"], args.frames),
