@@ -69,6 +69,11 @@ def pose_from_optical(
     right, axis = r[:, 0], r[:, 2]
     yaw = math.atan2(right[0], -right[1])
     pitch = math.atan2(axis[2], math.hypot(axis[0], axis[1]))
+    if pitch >= 0.0:
+        raise ValueError(
+            f"the optical axis points {math.degrees(pitch):+.0f} deg above the horizon: a vehicle "
+            "body pose? (set pose.convention: body_flu in the calibration)"
+        )
     return _pose(position[0], position[1], position[2], yaw, pitch)
 
 

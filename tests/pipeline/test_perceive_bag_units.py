@@ -169,8 +169,10 @@ def test_optical_quaternion_round_trips_and_body_poses_use_the_mount():
     q = (0.02, 0.0, math.sin(half), math.cos(half))
     body = pose_from_body_flu((0.0, 0.0, 50.0), q, PoseMount("body_flu", -1.4, 0.1))
     assert body["yaw_rad"] == pytest.approx(heading + 0.1, abs=1e-3) and body["pitch_rad"] == -1.4
+    with pytest.raises(ValueError, match="above the horizon: a vehicle body pose"):
+        pose_from_optical((0.0, 0.0, 50.0), (0.0, 0.0, 0.0, 1.0))  # level body: axis up
     with pytest.raises(ValueError, match="above the ground plane"):
-        pose_from_optical((0.0, 0.0, -5.0), (0.0, 0.0, 0.0, 1.0))
+        pose_from_optical((0.0, 0.0, -5.0), optical_quaternion(0.0, -1.0))
     mid = interpolate_pose(
         {"x_m": 0, "y_m": 0, "alt_m": 10, "yaw_rad": 0, "pitch_rad": -1}, 0,
         {"x_m": 4, "y_m": 2, "alt_m": 20, "yaw_rad": 1, "pitch_rad": -1}, 4, 1,
