@@ -11,7 +11,9 @@ thermal header stamp in seconds.
 
 Every problem is a :class:`BagError` naming the bag, the topic and the time: a missing topic
 (the message lists the topics that are there), a topic of the wrong type, an unknown encoding,
-an unpaired frame (unless skipped), a truncated or damaged file. A truncated file (a recorder
+an unpaired frame inside the streams' spans (unless skipped; thermal frames before the RGB or
+pose stream starts or after it ends are always left out, and counted), a truncated or damaged
+file. A truncated file (a recorder
 killed before writing its summary) is read up to the cut: the frames complete before it are
 yielded first, then the error says where the bag ends.
 """
@@ -333,7 +335,9 @@ def _frames(bag: _Bag, topics: BagTopics, cal: Calibration, skip_unpaired, on_sk
                 if cut:  # its partner was beyond the cut: the truncation is the error
                     continue
                 message = _unpaired(d, topics)
-                if not skip_unpaired:
+                if d.outside:  # a camera started late or stopped early: its span, not a gap
+                    message += ", outside that stream's span"
+                elif not skip_unpaired:
                     raise BagError(message)
                 if on_skip is not None:
                     on_skip(message)

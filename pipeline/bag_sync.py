@@ -11,6 +11,10 @@ nanoseconds and an opaque payload; :class:`FrameSync` hands back, in thermal-sta
   when they are at most ``2 * pose_tolerance_ns`` apart, else the nearest pose within
   ``pose_tolerance_ns``.
 
+An :class:`Unpaired` frame before the missing stream's first message, or after its last (a
+camera started late or stopped early), says so (``outside``): the streams' spans differ, which
+a reader may take more lightly than a gap inside them.
+
 A thermal frame is decided once the RGB (and pose) streams have passed its stamp by the
 tolerance, once the thermal stream has moved ``horizon_ns`` past it (which bounds what is held
 when a stream stops), or at :meth:`FrameSync.finish`. Streams are assumed to be roughly in
@@ -48,6 +52,9 @@ class Unpaired:
     missing: str
     #: the nearest candidate's stamp, or None when the stream had nothing at all
     nearest_ns: int | None
+    #: before the missing stream's first message or (at the end) after its last one by more
+    #: than the tolerance: the streams' spans differ (a camera started late), not a gap in one
+    outside: bool = False
 
 
 class FrameSync:
@@ -71,6 +78,9 @@ class FrameSync:
         self._rgb_max: int | None = None
         self._pose_max: int | None = None
         self._thermal_max: int | None = None
+        self._rgb_min: int | None = None
+        self._pose_min: int | None = None
+        self._final = False
 
     @property
     def pending(self) -> int:
@@ -91,6 +101,7 @@ class FrameSync:
         elif kind == "rgb":
             bisect.insort(self._rgb, (stamp_ns, item), key=lambda e: e[0])
             self._rgb_max = max(stamp_ns, self._rgb_max if self._rgb_max is not None else stamp_ns)
+            self._rgb_min = min(stamp_ns, self._rgb_min if self._rgb_min is not None else stamp_ns)
         elif kind == "pose":
             if self._pose_tol is None:
                 return []
@@ -98,12 +109,16 @@ class FrameSync:
             self._pose_max = max(
                 stamp_ns, self._pose_max if self._pose_max is not None else stamp_ns
             )
+            self._pose_min = min(
+                stamp_ns, self._pose_min if self._pose_min is not None else stamp_ns
+            )
         else:
             raise ValueError(f"unknown kind {kind!r} (thermal, rgb or pose)")
         return self._drain(final=False)
 
     def finish(self) -> list[Synced | Unpaired]:
         """The end of the bag: decide every frame still held."""
+        self._final = True
         return self._drain(final=True)
 
     def _decidable(self, t: int) -> bool:
@@ -129,13 +144,20 @@ class FrameSync:
     def _decide(self, t: int, thermal: Any) -> Synced | Unpaired:
         rgb = _nearest(self._rgb, t)
         if rgb is None or abs(rgb[0] - t) > self._tol:
-            return Unpaired(t, "rgb", None if rgb is None else rgb[0])
+            out = self._outside(t, self._rgb_min, self._rgb_max, self._tol)
+            return Unpaired(t, "rgb", None if rgb is None else rgb[0], out)
         pose = None
         if self._pose_tol is not None:
             pose = self._pose_at(t)
             if not isinstance(pose, dict):
-                return Unpaired(t, "pose", pose)
+                out = self._outside(t, self._pose_min, self._pose_max, self._pose_tol)
+                return Unpaired(t, "pose", pose, out)
         return Synced(t, thermal, rgb[1], rgb[0], pose)
+
+    def _outside(self, t: int, first: int | None, last: int | None, tol: int) -> bool:
+        if first is not None and t < first - tol:
+            return True
+        return self._final and last is not None and t > last + tol
 
     def _pose_at(self, t: int) -> dict | int | None:
         """The pose at ``t``, or the nearest pose's stamp (None: no pose at all) when none fits."""

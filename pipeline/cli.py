@@ -127,7 +127,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--skip-unpaired",
         action="store_true",
         help="leave out (and count) thermal frames with no RGB frame or pose in tolerance, "
-        "instead of stopping at the first with an error",
+        "instead of stopping at the first with an error (frames before the RGB or pose stream "
+        "starts, or after it ends, are always left out and counted)",
     )
     p.set_defaults(func=_handler)
 
@@ -184,7 +185,7 @@ def _handler(args: argparse.Namespace) -> int:
     except OSError as exc:
         return _error(f"cannot write output: {exc}")
     progress(-1, 0.0)
-    skip = f", {len(skipped)} unpaired skipped (first: {skipped[0]})" if skipped else ""
+    skip = f", {len(skipped)} unpaired left out (first: {skipped[0]})" if skipped else ""
     print(
         f"{summary['frames']} frames, {summary['with_fire']} with fire, "
         f"median {summary['median_ms']:.1f} ms/frame{skip} -> {summary['written']}"

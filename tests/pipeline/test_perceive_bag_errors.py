@@ -95,7 +95,7 @@ def test_unpaired_frame_stops_after_writing_the_frames_before_it(base, tmp_path,
     assert "unpaired frame" in doc["incomplete"]
     # skipped on request: the others are perceived and the skip is said
     assert _run(bag, out, root / "cal.json", "--skip-unpaired") == 0
-    assert "1 unpaired skipped" in capsys.readouterr().out
+    assert "1 unpaired left out" in capsys.readouterr().out
     doc = json.loads((out / "perimeters.json").read_text())
     assert [f["t_s"] for f in doc["frames"]] == [0.0, 0.2] and "incomplete" not in doc
     # a wider tolerance pairs frame 1 with a neighbour's RGB frame (100 ms away)
@@ -103,6 +103,17 @@ def test_unpaired_frame_stops_after_writing_the_frames_before_it(base, tmp_path,
     capsys.readouterr()
     assert _run(bag, out, root / "cal.json", "--pair-tolerance-ms", "-1") == 2
     _one_line_error(capsys, "--pair-tolerance-ms must be")
+
+
+def test_frames_before_the_rgb_camera_starts_are_left_out_not_an_error(base, tmp_path, capsys):
+    root, frame = base
+    bag = _write(tmp_path / "b.mcap", frame, drop_rgb={0})  # the RGB camera starts late
+    out = tmp_path / "out"
+    assert _run(bag, out, root / "cal.json") == 0
+    said = capsys.readouterr().out
+    assert "2 frames" in said and "1 unpaired left out" in said and "outside that stream" in said
+    doc = json.loads((out / "perimeters.json").read_text())
+    assert [f["t_s"] for f in doc["frames"]] == [0.1, 0.2]
 
 
 def test_truncated_bag_keeps_the_frames_before_the_cut(base, tmp_path, capsys):

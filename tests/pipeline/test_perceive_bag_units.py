@@ -114,6 +114,7 @@ def test_thermal_frames_pair_with_the_nearest_rgb_frame_within_tolerance():
     assert [g.stamp_ns for g in got] == [t * MS for t, _, _ in thermal]
     first = got[0]  # t = 0: the first RGB frame is 64 ms later
     assert isinstance(first, Unpaired) and first.missing == "rgb" and first.nearest_ns == 64 * MS
+    assert first.outside  # before the RGB camera's first frame
     for g, (t, _, _) in zip(got[1:], thermal[1:], strict=True):
         assert isinstance(g, Synced)
         best = min(stamps.values(), key=lambda s: (abs(s - t), s))
@@ -141,7 +142,7 @@ def test_poses_are_interpolated_or_taken_nearest_and_frames_wait_for_them():
     got = sync.add("pose", 500 * MS, pose(50.0, 0.0)) + sync.finish()
     assert isinstance(got[0], Synced) and got[0].pose["x_m"] == 10.0
     assert isinstance(got[1], Unpaired) and got[1].missing == "pose"
-    assert got[1].nearest_ns == 500 * MS
+    assert got[1].nearest_ns == 500 * MS and not got[1].outside  # a gap inside the pose stream
 
 
 def test_a_stopped_rgb_stream_does_not_hold_frames_past_the_horizon():
