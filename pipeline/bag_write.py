@@ -111,12 +111,14 @@ def write_bag(
     rgb_encoding: str = "bgr8",
     rgb_offset_ns: int = 0,
     chunk_compression: str = "zstd",
+    chunk_size: int = 1024 * 1024,
 ) -> int:
     """Write ``frames`` to ``path`` as a ROS 2 MCAP bag; returns the number of frame pairs.
 
     ``pose_type`` "pose" writes PoseStamped (optical frame), "fix" NavSatFix about ``origin``.
     ``thermal_encoding`` defaults to mono16 for 16-bit frames and mono8 for 8-bit ones.
-    ``chunk_compression``: "zstd", "lz4" or "none".
+    ``chunk_compression``: "zstd", "lz4" or "none"; ``chunk_size`` in bytes (a chunk closes
+    once it holds this much).
     """
     from mcap.writer import CompressionType
     from mcap_ros2.writer import Writer
@@ -124,7 +126,9 @@ def write_bag(
     kind = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
     count = 0
     with open(path, "wb") as fh:
-        writer = Writer(fh, compression=CompressionType[chunk_compression.upper()])
+        writer = Writer(
+            fh, chunk_size=chunk_size, compression=CompressionType[chunk_compression.upper()]
+        )
         image_schema = writer.register_msgdef(kind, MSGDEFS[kind])
         pose_kind = (
             "geometry_msgs/msg/PoseStamped"

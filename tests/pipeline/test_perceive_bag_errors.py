@@ -1,15 +1,18 @@
 """``emberline perceive`` on a bad bag: one line naming the topic or time, and what was perceived
 before the fault still written.
 
-Small synthetic frames (the ``tests.pipeline.synthetic`` ellipse, 3 frames) keep these fast; the
-equality with a folder is ``test_perceive_bag.py``'s.
+Small synthetic frames (the ``tests.pipeline.synthetic`` ellipse at a quarter of its size:
+160x128 thermal, 320x180 RGB; 3 frames) keep these fast; the equality with a folder is
+``test_perceive_bag.py``'s.
 """
 
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import cv2
+import numpy as np
 import pytest
 
 from emberline.cli import main
@@ -22,9 +25,18 @@ THERMAL, RGB = "/thermal/image_raw", "/rgb/image_raw"
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
     root = tmp_path_factory.mktemp("bagerr")
-    frame = make_frame()
+    full = make_frame()
+
+    def scale(s):  # pixel-centre scaling by s
+        return np.array([[s, 0, (s - 1) / 2], [0, s, (s - 1) / 2], [0, 0, 1.0]])
+
+    frame = SimpleNamespace(
+        thermal_counts=cv2.resize(full.thermal_counts, (160, 128), interpolation=cv2.INTER_AREA),
+        rgb=cv2.resize(full.rgb, (320, 180), interpolation=cv2.INTER_AREA),
+        thermal_to_rgb=scale(0.25) @ full.thermal_to_rgb @ np.linalg.inv(scale(0.25)),
+    )
     cal = {
-        "gsd_m": 0.5,
+        "gsd_m": 2.0,
         "thermal_to_rgb": frame.thermal_to_rgb.tolist(),
         "counts_to_kelvin": [0.01, 0.0],
     }
@@ -118,7 +130,8 @@ def test_frames_before_the_rgb_camera_starts_are_left_out_not_an_error(base, tmp
 
 def test_truncated_bag_keeps_the_frames_before_the_cut(base, tmp_path, capsys):
     root, frame = base
-    whole = _write(tmp_path / "whole.mcap", frame, n=3, chunk_compression="none")
+    # small chunks, as frames of a real camera each fill one or more
+    whole = _write(tmp_path / "whole.mcap", frame, n=3, chunk_compression="none", chunk_size=50_000)
     data = whole.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.75)])  # a recorder killed during frame 2
