@@ -356,14 +356,15 @@ def _frames(bag: _Bag, topics: BagTopics, cal: Calibration, skip_unpaired, on_sk
         for topic, kind, log_ns, msg in bag.messages():
             stamp = _stamp_ns(msg, log_ns)
             if topic == topics.pose:
+                if kind not in POSE_TYPES:
+                    raise BagError(f"{bag.name}: pose topic {topic} is {kind}, not a pose")
                 if kind == "sensor_msgs/msg/NavSatFix":
                     _need_origin(topic, cal)
                 pose = _pose(topic, kind, msg, stamp, cal)
                 decided = [] if pose is None else sync.add("pose", stamp, pose)
             else:
                 role = "thermal" if topic == topics.thermal else "rgb"
-                allowed = IMAGE_TYPES
-                if kind not in allowed:
+                if kind not in IMAGE_TYPES:
                     raise BagError(f"{bag.name}: {role} topic {topic} is {kind}, not an image")
                 decided = sync.add(role, stamp, (kind, msg))
             yield from emit(decided, cut=False)
