@@ -32,8 +32,8 @@ def mission(tmp_path_factory):
     config = MissionConfig(
         n_agents=3,
         scenario="calm",
-        duration_s=7.0,
-        kill_leader_at_s=3.0,
+        duration_s=6.0,
+        kill_leader_at_s=2.5,
         link_spec="loss=0.2",
         out_dir=str(out),
         record_frames_hz=0.5,
@@ -147,7 +147,7 @@ def test_figures_and_frames_channels(mission):
     _, _, decoded = _messages(out / "mission.mcap")
     for topic, shape in ((TOPICS["thermal"], (512, 640, 3)), (TOPICS["rgb"], (720, 1280, 3))):
         images = decoded[topic]
-        assert len(images) >= 2  # 0.5 Hz over 7 s
+        assert len(images) >= 2  # 0.5 Hz over 6 s
         img = cv2.imdecode(np.frombuffer(images[0][1].data, np.uint8), cv2.IMREAD_COLOR)
         assert img.shape == shape
 

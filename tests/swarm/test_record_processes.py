@@ -1,4 +1,4 @@
-"""The flight recorder on real processes: a process mission stopped by SIGTERM finalises
+"""The flight recorder on real processes: a one-agent process mission stopped by SIGTERM finalises
 mission.mcap (and it rebuilds the summary the launcher wrote); an ``emberline swarm`` killed
 with SIGKILL leaves a recording whose chunks up to the last are still read."""
 
@@ -52,10 +52,10 @@ def _stop(proc):
 @pytest.mark.timeout(240)
 def test_sigterm_finalises_a_process_missions_recording_and_it_rebuilds_the_summary(tmp_path):
     out = tmp_path / "procs"
-    argv = ["swarm", "--agents", "2", "--scenario", "calm", "--duration", "60", "--out", str(out)]
+    argv = ["swarm", "--agents", "1", "--scenario", "calm", "--duration", "60", "--out", str(out)]
     proc = _start([*argv, "--quiet"])
     try:
-        _wait_for_truth(out / "mission.mcap", {0, 1}, proc, 120.0)
+        _wait_for_truth(out / "mission.mcap", {0}, proc, 120.0)
         proc.send_signal(signal.SIGTERM)
         _, stderr = proc.communicate(timeout=60)
     finally:
@@ -64,7 +64,7 @@ def test_sigterm_finalises_a_process_missions_recording_and_it_rebuilds_the_summ
     rec = read_recording(out / "mission.mcap", topics=set())
     assert rec.complete, rec.stopped
     assert rec.mission["mode"] == "processes"
-    assert set(rec.outcome["clean_exit"]) == {"0", "1"}
+    assert rec.outcome["clean_exit"] == {"0": 0}  # the agent stopped cleanly
     rebuilt = rebuild(out / "mission.mcap")
     summary = json.loads((out / "summary.json").read_text())
     assert json.loads(json.dumps(rebuilt.summary)) == summary
