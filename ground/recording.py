@@ -13,8 +13,9 @@ station heard over its own (impaired) link under ``/ground/heard/<sender>/<key>`
 map's figures are computed from those).
 
 Time: every message's ``log_time`` is ``base_ns + round(t_s * 1e9)`` for mission time ``t_s``;
-``base_ns`` (the Unix time of mission t = 0 in ns, 0 on simulated time) is in the
-``emberline.mission`` metadata. :func:`mission_s` inverts it.
+``base_ns`` (the Unix time of mission t = 0 in ns; on simulated time, the wall-clock time the
+mission started, so that a viewer shows a real date) is in the ``emberline.mission`` metadata.
+:func:`mission_s` inverts it.
 
 Reading (:func:`read_recording`) goes record by record through the file with the ``mcap``
 library's stream reader, so a file whose writer was killed (no summary, a torn last chunk)

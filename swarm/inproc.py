@@ -15,6 +15,7 @@ as Zenoh would report it.
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -372,6 +373,8 @@ def open_inproc_recorder(config: MissionConfig, world):
         Path(config.out_dir) / FILE_NAME,
         mission,
         mission_origin(world.scenario),
+        # simulated t = 0 stamped at the run's wall-clock start: a viewer shows a real date
+        base_ns=time.time_ns(),
         world=world,
         seed=config.seed,
         options=RecorderOptions(frames_hz=config.record_frames_hz),

@@ -70,7 +70,7 @@ class MissionRecorder:
     mission : the mission's settings (scenario, seed, knobs, team, rates, mode: what the report
         needs to rebuild the summary), stored as the ``emberline.mission`` metadata.
     origin : the mission's ENU origin in WGS84.
-    base_ns : Unix time of mission t = 0 in ns (0 on simulated time).
+    base_ns : Unix time of mission t = 0 in ns (on simulated time, when the run started).
     world : the sim world (``truth_polygons_m``) for the truth perimeter and frames, or None.
     """
 

@@ -104,8 +104,10 @@ def test_foxglove_schemas_and_positions_in_wgs84(mission):
     truth = {r["t_s"]: r for r in result.truth if r["id"] == 1}
     fixes = decoded["/agent/1/fix"]
     assert len(fixes) == len(truth)
+    base_ns = read_recording(out / "mission.mcap", topics=set()).base_ns
+    assert base_ns > 1_600_000_000 * 10**9  # simulated t = 0 at the run's wall-clock start
     for message, fix in fixes[::7]:
-        rec = truth[round(mission_s(message.log_time, 0), 4)]
+        rec = truth[round(mission_s(message.log_time, base_ns), 4)]
         lon, lat, h = enu_to_wgs84(origin, np.array([[rec["x"], rec["y"], rec["z"]]]))[0]
         assert (fix.longitude, fix.latitude, fix.altitude) == pytest.approx((lon, lat, h))
     # the kill and the handover are log lines
