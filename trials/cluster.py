@@ -97,24 +97,33 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _quiet_dask(log_path: os.PathLike | None) -> logging.Handler | None:
-    """Dask's console handlers at WARNING; with ``log_path``, INFO and up go to that file
-    instead and the console shows only what is critical."""
-    level = logging.WARNING if log_path is None else logging.CRITICAL
+def _quiet_console(level: int) -> None:
+    """Dask's console handlers (stream handlers that are not files) at ``level``."""
     for name in _DASK_LOGGERS:
         for handler in logging.getLogger(name).handlers:
-            if isinstance(handler, logging.StreamHandler) and not isinstance(
-                handler, logging.FileHandler
-            ):
+            if type(handler) is logging.StreamHandler:
                 handler.setLevel(level)
+
+
+@contextlib.contextmanager
+def _log_file(log_path: os.PathLike | None) -> Iterator[None]:
+    """Dask's log, INFO and up, to ``log_path`` for the duration (nothing without one).
+    Added after the local cluster started: its ``silence_logs`` sets every stream handler's
+    level, a file's included."""
     if log_path is None:
-        return None
+        yield
+        return
     handler = logging.FileHandler(log_path)
     handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
     handler.setLevel(logging.INFO)
     for name in _DASK_LOGGERS[:2]:
         logging.getLogger(name).addHandler(handler)
-    return handler
+    try:
+        yield
+    finally:
+        for name in _DASK_LOGGERS[:2]:
+            logging.getLogger(name).removeHandler(handler)
+        handler.close()
 
 
 @contextlib.contextmanager
@@ -140,7 +149,9 @@ def open_client(
 
     if jobs is not None and jobs < 1:
         raise ValueError(f"jobs {jobs}: need at least one worker")
-    handler = _quiet_dask(log_path)
+    # with a log file Dask's console shows only what is critical, else its warnings
+    console_level = logging.WARNING if log_path is None else logging.CRITICAL
+    _quiet_console(console_level)
     settings = {
         "distributed.scheduler.allowed-failures": 0,
         # a one-thread worker holds only the task it runs: nothing queued dies with it
@@ -148,31 +159,36 @@ def open_client(
         "distributed.admin.tick.limit": "60s",  # a long cell is not "an unresponsive loop"
         "distributed.worker.daemon": False,  # a cell may start processes of its own
     }
-    try:
-        with dask.config.set(settings), contextlib.ExitStack() as stack:
-            if cluster is None:
-                local = stack.enter_context(
-                    LocalCluster(
-                        n_workers=jobs or default_jobs(),
-                        threads_per_worker=1,
-                        processes=True,
-                        host="127.0.0.1",
-                        scheduler_port=0,
-                        dashboard_address=None,
-                        worker_dashboard_address=None,
-                        silence_logs=logging.WARNING,
-                    )
+    with dask.config.set(settings), contextlib.ExitStack() as stack:
+        if cluster is None:
+            local = stack.enter_context(
+                LocalCluster(
+                    n_workers=jobs or default_jobs(),
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    scheduler_port=0,
+                    dashboard_address=None,
+                    worker_dashboard_address=None,
+                    # its health/metrics HTTP server on a free port, not 8787 (taken by any
+                    # other cluster on the machine: a warning on the console)
+                    scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
+                    silence_logs=console_level,
                 )
-                client = stack.enter_context(Client(local))
-            else:
-                client = stack.enter_context(_connect(cluster))
-            check_worker_versions(client)
+            )
+            stack.enter_context(_log_file(log_path))
+            client = stack.enter_context(Client(local))
+        else:
+            stack.enter_context(_log_file(log_path))
+            client = stack.enter_context(_connect(cluster))
+        check_worker_versions(client)
+        try:
             yield client
-    finally:
-        if handler is not None:
-            for name in _DASK_LOGGERS[:2]:
-                logging.getLogger(name).removeHandler(handler)
-            handler.close()
+        except BaseException:
+            # stopping on purpose (Ctrl-C) or on a failure already raised: the scheduler's
+            # complaints about comms closing under it are not news
+            _quiet_console(logging.CRITICAL + 1)
+            raise
 
 
 def _connect(address: str):

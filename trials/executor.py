@@ -8,8 +8,8 @@ the retries allow is ``"lost"``; neither stops the grid. Which cells still need 
 is the caller's to say, since it knows its output folder: :func:`pending` keeps that one line.
 
 Attempts are counted from the workers themselves: each start of a cell logs an event to the
-scheduler, and the client counts them, so a row says when its cell was run again after a
-worker died.
+scheduler under the cell's own topic before the cell runs, so an outcome says how often its
+cell was run again after a worker died, whoever restarted it.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import contextlib
 import json
 import os
 import sys
-import threading
 import time
 import traceback
 import uuid
@@ -38,9 +37,6 @@ __all__ = ["STATUSES", "Cell", "CellOutcome", "pending", "run_cells"]
 
 #: What became of a cell.
 STATUSES: tuple[str, ...] = ("ok", "error", "lost")
-
-#: The scheduler event topic each start of a cell is logged under (with a token per run).
-_START_TOPIC = "emberline-cell-start"
 
 
 @dataclass(frozen=True)
@@ -73,16 +69,26 @@ def pending(cells: Sequence[Cell], finished: Collection[str]) -> list[Cell]:
 
 
 def _run_on_worker(
-    fn: Callable[..., dict], kwargs: dict, key: str, versions: dict[str, str], topic: str
+    fn: Callable[..., dict], kwargs: dict, versions: dict[str, str], topic: str, limit: int
 ) -> dict:
-    """The task itself: log the start under ``topic``, check the worker's versions, run the
-    cell; it never raises (an exception is the record's error)."""
-    from distributed import get_worker
+    """The task itself: note this start under the cell's ``topic`` on the scheduler, check the
+    worker's versions, run the cell; it never raises (an exception is the record's error).
 
-    worker = get_worker()
-    worker.log_event(topic, {"key": key, "worker": worker.address})
+    The start is logged through a synchronous call before the cell runs, so that a worker
+    killed a moment later has still told the scheduler; the number of starts so far is this
+    attempt's. Past ``limit`` (the scheduler restarted it after more deaths than the retries
+    allow), the cell is not run again: the record says it was lost.
+    """
+    from distributed import get_client, get_worker
+
+    worker, client = get_worker(), get_client()
+    client.log_event(topic, worker.address)
+    attempt = len(client.get_events(topic))
+    record = {"status": "ok", "value": None, "error": "", "traceback": "", "attempts": attempt}
+    record["worker"] = worker.address
+    if attempt > limit:
+        return {**record, "status": "lost", "error": _lost(limit), "attempts": limit, "wall_s": 0.0}
     started = time.perf_counter()
-    record = {"status": "ok", "value": None, "error": "", "traceback": ""}
     try:
         why = version_mismatch(versions, {worker.address: installed_versions()})
         if why:  # a worker that joined after the connect-time check
@@ -97,37 +103,12 @@ def _run_on_worker(
             error=f"{type(exc).__name__}: {exc}",
             traceback=traceback.format_exc(limit=20),
         )
-    record["worker"], record["wall_s"] = worker.address, time.perf_counter() - started
+    record["wall_s"] = time.perf_counter() - started
     return record
 
 
-class _Starts:
-    """Starts of each cell, counted from the workers' events (on the client's event loop)."""
-
-    def __init__(self, limit: int, cancel: Callable[[str], None]) -> None:
-        self.counts: dict[str, int] = {}
-        self.workers: dict[str, str] = {}
-        self._limit, self._cancel, self._lock = limit, cancel, threading.Lock()
-
-    def __call__(self, event) -> None:
-        _, msg = event
-        if not isinstance(msg, dict) or "key" not in msg:
-            return
-        with self._lock:
-            key = msg["key"]
-            self.counts[key] = self.counts.get(key, 0) + 1
-            self.workers[key] = str(msg.get("worker", ""))
-            over = self.counts[key] > self._limit
-        if over:  # the scheduler allows more restarts than we do: cut it off here
-            self._cancel(key)
-
-    def count(self, key: str) -> int:
-        with self._lock:
-            return self.counts.get(key, 0)
-
-    def worker(self, key: str) -> str:
-        with self._lock:
-            return self.workers.get(key, "")
+def _lost(attempts: int) -> str:
+    return f"its worker died each of the {attempts} times it ran"
 
 
 def _default_progress(total: int) -> Callable[[int, int, CellOutcome], None]:
@@ -217,33 +198,27 @@ def _submit_and_collect(client, cells, retries, outcomes, on_outcome, show) -> N
     """Keep as many cells in flight as the workers have threads, submitting the next as one
     completes (cells start in grid order, and a worker holds little besides the cell it runs).
 
-    Retries are counted here, not by the scheduler: a local scheduler fails a task at its
-    worker's first death (``allowed-failures`` 0) and this loop submits it again while the cell
-    has started at most ``retries`` times; a cell that had not started yet (it was only queued
-    on the dead worker) is submitted again without counting an attempt. A running scheduler
-    with its own ``allowed-failures`` restarts tasks itself; the start events still count
-    every attempt, and a cell is cancelled once it starts more than ``retries + 1`` times.
+    Retries are counted here and by the task, not by the scheduler: a local scheduler fails a
+    task at its worker's first death (``allowed-failures`` 0) and this loop submits it again
+    while the cell has started at most ``retries`` times; a cell that had not started (it was
+    only queued on the dead worker) is submitted again without counting an attempt. A running
+    scheduler restarts tasks by itself (its own ``allowed-failures``); the task counts its
+    starts all the same and declines to run past ``retries + 1`` (:func:`_run_on_worker`).
     """
     from distributed import as_completed
 
-    token = uuid.uuid4().hex[:8]  # this run's tasks, apart from any other client's
+    token = uuid.uuid4().hex[:8]  # this run's tasks and events, apart from any other client's
+    limit = retries + 1
     futures: dict[str, Any] = {}  # cell key -> its future, while in flight
     submissions: dict[str, int] = {}
-    limit = retries + 1
-
-    def cancel(cell_key: str) -> None:
-        future = futures.get(cell_key)
-        if future is not None:
-            future.cancel(reason=f"cell {cell_key} started more than {limit} times")
-
-    starts = _Starts(limit, cancel)
-    topic = f"{_START_TOPIC}-{token}"
-    client.subscribe_topic(topic, starts)
     versions = installed_versions()
     queue = list(cells)[::-1]  # popped from the end: grid order
     by_key = {cell.key: cell for cell in cells}
     by_future: dict[str, str] = {}  # dask key -> cell key
     running = as_completed()
+
+    def topic(cell_key: str) -> str:
+        return f"emberline-cell-{token}-{cell_key}"
 
     def submit(cell: Cell) -> None:
         n = submissions[cell.key] = submissions.get(cell.key, 0) + 1
@@ -251,11 +226,11 @@ def _submit_and_collect(client, cells, retries, outcomes, on_outcome, show) -> N
             _run_on_worker,
             cell.fn,
             dict(cell.kwargs),
-            cell.key,
             versions,
-            topic,
+            topic(cell.key),
+            limit,
             # one key prefix: the cells are one task group (one bar on a dashboard)
-            key=f"emberline-cell-{token}-{cell.key}" + (f"-retry{n - 1}" if n > 1 else ""),
+            key=topic(cell.key) + (f"-retry{n - 1}" if n > 1 else ""),
             pure=False,
         )
         futures[cell.key], by_future[future.key] = future, cell.key
@@ -270,13 +245,20 @@ def _submit_and_collect(client, cells, retries, outcomes, on_outcome, show) -> N
         for future in running:
             cell_key = by_future.pop(future.key)
             del futures[cell_key]
-            cell, started = by_key[cell_key], starts.count(cell_key)
-            retry = started < limit and submissions[cell_key] <= limit + _UNSTARTED_RESUBMITS
-            if retry and _worker_died(future):
-                future.release()
-                submit(cell)  # its worker died: run it again
-                continue
-            outcome = _outcome(cell, future, starts)
+            cell = by_key[cell_key]
+            if _worker_died(future):
+                started = client.get_events(topic(cell_key))
+                unstarted_ok = submissions[cell_key] <= limit + _UNSTARTED_RESUBMITS
+                if len(started) < limit and unstarted_ok:
+                    future.release()
+                    submit(cell)  # its worker died: run it again
+                    continue
+                worker = str(started[-1][1]) if started else ""
+                outcome = CellOutcome(
+                    cell_key, "lost", None, _lost(len(started)), len(started), worker, 0.0
+                )
+            else:
+                outcome = _outcome(cell, future)
             future.release()
             outcomes[cell_key] = outcome
             if on_outcome is not None:
@@ -287,8 +269,6 @@ def _submit_and_collect(client, cells, retries, outcomes, on_outcome, show) -> N
     except BaseException:
         client.cancel(list(futures.values()), force=True)
         raise
-    finally:
-        client.unsubscribe_topic(topic)
 
 
 #: Times beyond its retries a cell is submitted again after dying unstarted in a worker's queue.
@@ -303,23 +283,18 @@ def _worker_died(future) -> bool:
     return isinstance(future.exception(), KilledWorker)
 
 
-def _outcome(cell: Cell, future, starts: _Starts) -> CellOutcome:
-    attempts = max(1, starts.count(cell.key))
+def _outcome(cell: Cell, future) -> CellOutcome:
     if future.status == "finished":
-        record = future.result()
+        r = future.result()
         return CellOutcome(
             cell.key,
-            record["status"],
-            record["value"],
-            record["error"],
-            attempts,
-            record["worker"],
-            record["wall_s"],
-            record["traceback"],
+            r["status"],
+            r["value"],
+            r["error"],
+            r["attempts"],
+            r["worker"],
+            r["wall_s"],
+            r["traceback"],
         )
-    if future.status == "cancelled" or _worker_died(future):
-        why = f"its worker died each of the {attempts} times it ran"
-        return CellOutcome(cell.key, "lost", None, why, attempts, starts.worker(cell.key), 0.0)
-    exc = future.exception()  # the task failed outside the cell (unpicklable, say)
-    why = f"{type(exc).__name__}: {exc}"
-    return CellOutcome(cell.key, "error", None, why, attempts, starts.worker(cell.key), 0.0)
+    exc = future.exception()  # the task failed outside the cell (its arguments unpicklable, say)
+    return CellOutcome(cell.key, "error", None, f"{type(exc).__name__}: {exc}", 1, "", 0.0)
