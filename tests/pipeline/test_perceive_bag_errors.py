@@ -210,3 +210,19 @@ def test_ctrl_c_keeps_what_was_perceived(base, tmp_path):
     doc = json.loads((tmp_path / "perimeters.json").read_text())
     assert len(doc["frames"]) == 1 and doc["frames"][0]["polylines"]
     assert doc["incomplete"] == "interrupted (Ctrl-C)"
+
+
+def test_a_folder_keeps_the_frames_before_a_bad_one_too(base, tmp_path, capsys):
+    root, frame = base
+    entries = []
+    for k in range(2):
+        cv2.imwrite(str(tmp_path / f"t{k}.png"), frame.thermal_counts)
+        entries.append({"t_s": 0.1 * k, "thermal": f"t{k}.png", "rgb": f"c{k}.png"})
+    cv2.imwrite(str(tmp_path / "c0.png"), frame.rgb)  # c1.png is missing
+    cal = json.loads((root / "cal.json").read_text())
+    (tmp_path / "frames.json").write_text(json.dumps({**cal, "frames": entries}))
+    out = tmp_path / "out"
+    assert main(["perceive", str(tmp_path), "--out", str(out)]) == 2
+    _one_line_error(capsys, "frame 1 (t_s=0.1): RGB file 'c1.png' not found", "1 frame perceived")
+    doc = json.loads((out / "perimeters.json").read_text())
+    assert [f["t_s"] for f in doc["frames"]] == [0.0] and "not found" in doc["incomplete"]
