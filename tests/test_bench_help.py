@@ -34,6 +34,7 @@ CUT = re.compile(r"(,|\band|\bor|\bfor|\bthe|\bof|\bto|\bwith)\s*$")
 def test_every_benchmark_is_found():
     assert {"bench.codec_bench", "bench.sim_bench", "bench.transport_bench"} <= set(MODULES)
     assert "bench.record_bench" in MODULES
+    assert "bench.grid_bench" in MODULES
     assert len(MODULES) >= 12
 
 

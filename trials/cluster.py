@@ -158,6 +158,14 @@ def open_client(
         "distributed.scheduler.worker-saturation": 1.0,
         "distributed.admin.tick.limit": "60s",  # a long cell is not "an unresponsive loop"
         "distributed.worker.daemon": False,  # a cell may start processes of its own
+        # Dask's default also sets MALLOC_TRIM_THRESHOLD_, which turns off glibc's adaptive
+        # mmap threshold: every frame-sized array is then mmapped and unmapped, and a mission
+        # costs about 1.7x the CPU. One thread per BLAS/OpenMP pool stays (one cell per core).
+        "distributed.nanny.pre-spawn-environ": {
+            "OMP_NUM_THREADS": 1,
+            "MKL_NUM_THREADS": 1,
+            "OPENBLAS_NUM_THREADS": 1,
+        },
     }
     with dask.config.set(settings), contextlib.ExitStack() as stack:
         if cluster is None:
