@@ -64,7 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "  emberline perceive flight.mcap --thermal-topic /boson/image_raw \\\n"
             "      --rgb-topic /camera/image_raw/compressed \\\n"
             "      --pose-topic /mavros/local_position/pose --pose-tolerance-ms 50 \\\n"
-            "      --calibration calib.yaml --out /tmp/flight-out"
+            "      --calibration calib.yaml --out /tmp/flight-out\n"
+            "  (MAVROS's pose is the vehicle body's: calib.yaml has pose: {convention: body_flu})"
         ),
     )
     p.add_argument(
