@@ -17,6 +17,9 @@ BENCH_MODULES = (
     "bench.hosts_bench",
     "bench.nav_bench",
     "bench.reform_bench",
+    "bench.ffc_bench",
+    "bench.record_bench",
+    "bench.perceive_bag_bench",
 )
 
 
