@@ -74,6 +74,7 @@ def mission_cell(
         "coverage_iou": _finite(fire_map.get("fire_map_iou")),
         "path_per_uav_m": _finite(sum(paths) / len(paths)) if paths else None,
         "path_length_norm": _finite(s.get("path_length_norm")),
+        "leader_speed_mps": _finite(mm.leader_speed_mps(tracks)),
         "perimeter_length_m": _finite(s.get("perimeter_length_m")),
         "boundary_jitter_m": _finite(s.get("boundary_jitter_m")),
         "heading_jitter_deg": _finite(mm.heading_jitter_deg(tracks)),

@@ -21,8 +21,10 @@ MIN_ENDURANCE_MIN = 20.0
 MAX_COMPUTE_SHARE = 0.10
 #: ... formation RMS at most this multiple of its value at the slowest speed,
 MAX_RMS_RATIO = 1.5
-#: ... and the followers' perimeter IoU at least this.
+#: ... and the followers' perimeter IoU at least this,
 MIN_IOU = 0.9
+#: ... and the leader really flies at least this share of the commanded speed.
+MIN_SPEED_SHARE = 0.9
 
 CLAIMS: tuple[tuple[str, str], ...] = (
     (
@@ -138,49 +140,62 @@ def _latency(t: dict[str, Table]) -> tuple[str, str, str]:
     return verdict, ev, crit
 
 
+def _speed_failures(v, p, s, base) -> list[str]:
+    """Which of the feasibility criteria speed ``v`` misses (empty: it meets them all)."""
+    rms, iou, flown = s.get("formation_rms_m"), s.get("perimeter_iou"), s.get("leader_speed_mps")
+    share = (p.get("compute_W") or 0.0) / p["total_W"] if p.get("total_W") else None
+    checks = (
+        (
+            "endurance",
+            p.get("endurance_min") is not None and p["endurance_min"] >= MIN_ENDURANCE_MIN,
+        ),
+        ("compute share", share is not None and share <= MAX_COMPUTE_SHARE),
+        ("formation RMS", rms is not None and bool(base) and rms <= MAX_RMS_RATIO * base),
+        ("perimeter IoU", iou is not None and iou >= MIN_IOU),
+        ("flown speed", flown is not None and flown >= MIN_SPEED_SHARE * v),
+    )
+    return [name for name, good in checks if not good]
+
+
 def _speed(t: dict[str, Table]) -> tuple[str, str, str]:
     crit = (
         f"at each speed: endurance >= {fmt(MIN_ENDURANCE_MIN)} min, compute <= "
         f"{fmt(100 * MAX_COMPUTE_SHARE)} % of battery power, formation RMS <= "
-        f"{fmt(MAX_RMS_RATIO)}x its slowest-speed value, perimeter IoU >= {fmt(MIN_IOU)}"
+        f"{fmt(MAX_RMS_RATIO)}x its slowest-speed value, perimeter IoU >= {fmt(MIN_IOU)}, "
+        f"leader's median speed >= {fmt(MIN_SPEED_SHARE)}x the commanded one"
     )
     ingress = sorted(t["ingress"].stats, key=lambda s: s["speed_mps"])
     pw = {s["speed_mps"]: s for s in t["power"].stats}
     if not ingress:
         return "not measured", "no ingress missions", crit
     base = ingress[0].get("formation_rms_m")
-    ok, parts = [], []
+    missed, parts = [], []
     for s in ingress:
         v, p = s["speed_mps"], pw.get(s["speed_mps"], {})
-        rms, iou = s.get("formation_rms_m"), s.get("perimeter_iou")
         share = (p.get("compute_W") or 0.0) / p["total_W"] if p.get("total_W") else None
-        good = (
-            p.get("endurance_min") is not None
-            and p["endurance_min"] >= MIN_ENDURANCE_MIN
-            and share is not None
-            and share <= MAX_COMPUTE_SHARE
-            and rms is not None
-            and base
-            and rms <= MAX_RMS_RATIO * base
-            and iou is not None
-            and iou >= MIN_IOU
-        )
-        ok.append((v, bool(good)))
+        missed.append((v, _speed_failures(v, p, s, base)))
         parts.append(
-            f"{fmt(v)} m/s: {fmt(p.get('endurance_min'))} min, compute "
-            f"{fmt(None if share is None else 100 * share)} %, RMS {fmt(rms)} m, IoU {fmt(iou)}"
+            f"{fmt(v)} m/s: flown {fmt(s.get('leader_speed_mps'))} m/s, "
+            f"{fmt(p.get('endurance_min'))} min, compute "
+            f"{fmt(None if share is None else 100 * share)} %, RMS "
+            f"{fmt(s.get('formation_rms_m'))} m, IoU {fmt(s.get('perimeter_iou'))}"
         )
-    if any(s.get("formation_rms_m") is None or s.get("perimeter_iou") is None for s in ingress):
-        return "not measured: a speed lacks formation RMS or IoU", "; ".join(parts), crit
-    passing = [v for v, g in ok if g]
-    if len(passing) == len(ok):
+    needed = ("formation_rms_m", "perimeter_iou", "leader_speed_mps")
+    if any(s.get(m) is None for s in ingress for m in needed):
+        verdict = "not measured: a speed lacks formation RMS, IoU or flown speed"
+        return verdict, "; ".join(parts), crit
+    passing = [v for v, m in missed if not m]
+    first_bad = next(((v, m) for v, m in missed if m), None)
+    if first_bad is None:
         verdict = "holds"
-    elif passing and all(g for _v, g in ok[: len(passing)]):
-        verdict = f"holds only up to {fmt(passing[-1])} m/s"
-    elif passing:
-        verdict = f"holds only at {', '.join(fmt(v) for v in passing)} m/s"
     else:
-        verdict = "does not hold"
+        why = f"at {fmt(first_bad[0])} m/s: {', '.join(first_bad[1])} short"
+        if passing and all(not m for _v, m in missed[: len(passing)]):
+            verdict = f"holds only up to {fmt(passing[-1])} m/s ({why})"
+        elif passing:
+            verdict = f"holds only at {', '.join(fmt(v) for v in passing)} m/s ({why})"
+        else:
+            verdict = f"does not hold ({why})"
     return verdict, "; ".join(parts), crit
 
 

@@ -127,6 +127,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run)
 
 
+def _canonical_argv(args: argparse.Namespace, out: Path) -> list[str]:
+    """The options of this invocation, spelled out (what the run table records)."""
+    argv = ["--size", args.size]
+    argv += [] if args.seeds is None else ["--seeds", str(args.seeds)]
+    argv += [] if args.jobs is None else ["--jobs", str(args.jobs)]
+    argv += [] if args.cluster is None else ["--cluster", args.cluster]
+    argv += ["--out", str(out), *(["--resume"] if args.resume else [])]
+    argv += [arg for pattern in args.only for arg in ("--only", pattern)]
+    return argv + (["--report-only"] if args.report_only else [])
+
+
 def _run(args: argparse.Namespace) -> int:
     from trials.cluster import ClusterError
     from trials.evaluate.plan import SIZES, build_plan
@@ -134,7 +145,7 @@ def _run(args: argparse.Namespace) -> int:
 
     size = SIZES[args.size]
     out = args.out or Path("runs") / f"evaluate-{size.name}"
-    argv = sys.argv[2:] if len(sys.argv) > 2 and sys.argv[1] == "evaluate" else []
+    argv = _canonical_argv(args, out)
     if args.jobs is not None and args.cluster is not None:
         return error("evaluate", "--jobs and --cluster: give one (a cluster has its workers)")
     try:

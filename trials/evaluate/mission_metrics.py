@@ -18,6 +18,9 @@ sd_mean_m, sd_std_m, sd_abs_p95_m
     its mean (bias), standard deviation (spread) and 95th percentile of its magnitude.
     Vertices within ``BORDER_TOL_M`` of the frame's footprint edge are left out (the
     pipeline closes a cut region along the image border; that is not fire edge).
+leader_speed_mps
+    What the team really flew: the leader's median true ground speed over the mission's last
+    two thirds.
 """
 
 from __future__ import annotations
@@ -29,7 +32,26 @@ import numpy as np
 #: A received vertex this close to its frame's footprint edge is a border cut, not fire edge, m.
 BORDER_TOL_M = 2.0
 
-__all__ = ["heading_jitter_deg", "iou_series", "leader_sent", "signed_distance_stats"]
+__all__ = [
+    "heading_jitter_deg",
+    "iou_series",
+    "leader_sent",
+    "leader_speed_mps",
+    "signed_distance_stats",
+]
+
+
+def leader_speed_mps(tracks: dict, *, skip_frac: float = 1.0 / 3.0) -> float | None:
+    """Median true ground speed of whoever leads, over the mission's last two thirds (the
+    first third is the climb-out, acceleration and the search for the fire)."""
+    t_end = max((float(tr["t"][-1]) for tr in tracks.values()), default=0.0)
+    speeds = [
+        math.hypot(*tr["v"][k])
+        for tr in tracks.values()
+        for k, r in enumerate(tr["records"])
+        if r.get("role") == "leader" and r["t_s"] >= skip_frac * t_end
+    ]
+    return float(np.median(speeds)) if speeds else None
 
 
 def leader_sent(tracks: dict) -> dict:

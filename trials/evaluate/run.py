@@ -197,6 +197,10 @@ def _run_table(size, seeds, specs, records, wall_s, argv) -> Table:
         ("cells ok", ok),
         ("cells not ok", len(specs) - ok),
         ("wall time of this invocation (s)", wall_s),
+        (
+            "cell time, all cells summed (s)",
+            sum((r.get("wall_s") or 0.0) for r in records.values()),
+        ),
         ("cpu model", host["cpu_model"]),
         ("cpu clock reported (MHz)", host["cpu_mhz"]),
         ("python", platform.python_version()),

@@ -25,6 +25,7 @@ MISSION_METRICS: tuple[tuple[str, str], ...] = (
     ("sd_abs_p95_m", "signed distance of received vertices to the true edge: |d| p95"),
     ("path_per_uav_m", "mean path length flown per UAV"),
     ("path_length_norm", "path per UAV over the true perimeter length at the end"),
+    ("leader_speed_mps", "leader's median ground speed over the mission's last two thirds"),
     ("loop_ms_p50", "leader frame-to-publish time, median"),
     ("loop_ms_p95", "leader frame-to-publish time, p95"),
     ("cpu_pct_per_agent", "CPU time per agent per flown second, in % of one core"),
@@ -252,7 +253,15 @@ def build_tables(records: dict) -> dict[str, Table]:
         _section(records, "ingress"),
         ["speed_mps"],
         lambda r: (r["kwargs"]["v0_mps"],),
-        ["formation_rms_m", "perimeter_iou", "coverage_iou", "heading_jitter_deg", "loop_ms_p95"],
+        [
+            "leader_speed_mps",
+            "formation_rms_m",
+            "perimeter_iou",
+            "coverage_iou",
+            "heading_jitter_deg",
+            "loop_ms_p95",
+        ],
+        note="speed_mps is the commanded cruise speed; leader_speed_mps what the leader flew",
     )
     t["power_params"], t["power"], t["power_check"] = power_tables(records)
     t["ablations"] = _grouped(

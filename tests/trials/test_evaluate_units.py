@@ -1,0 +1,142 @@
+"""The evaluation's pure parts without missions: the power model, the knee, corners, the
+comparison and claim verdicts, and the naive follow-edge leader."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.naive_edge import naive_follow_edge
+from agents.tangent import TangentParams
+from trials.evaluate import power
+from trials.evaluate.claims import build_claims, compare
+from trials.evaluate.corners import corner_hausdorff_px, knee_index, true_corners_px
+from trials.evaluate.tables import Table, aggregate, fmt
+
+
+def test_hover_power_is_momentum_theory_plus_profile():
+    af = power.Airframe()
+    p = power.rotor_power_w(af, 0.0)
+    rho, a, w = af.air_density_kgpm3, af.disc_area_m2, af.weight_n
+    ideal = w**1.5 / math.sqrt(2 * rho * a)
+    assert p["induced_W"] == pytest.approx((1 + af.induced_correction_k) * ideal)
+    assert p["parasitic_W"] == 0.0
+    assert p["profile_W"] > 0
+
+
+def test_power_curve_is_a_bucket_and_compute_costs_endurance():
+    af = power.Airframe()
+    speeds = np.linspace(0, 25, 51)
+    total = [power.rotor_power_w(af, float(v))["rotor_W"] for v in speeds]
+    best = int(np.argmin(total))
+    assert 0 < best < len(speeds) - 1  # cheaper than hover at some speed, dearer at the top
+    idle = power.endurance(af, 12.0, 0.0)
+    busy = power.endurance(af, 12.0, 2.0)
+    assert busy["endurance_min"] < idle["endurance_min"]
+    assert busy["range_km"] == pytest.approx(12.0 * 3.6 * busy["endurance_min"] / 60.0)
+
+
+def test_every_power_parameter_has_a_source():
+    for p in power.PARAMETERS:
+        assert p.source and p.unit, p.name
+
+
+def test_knee_of_an_l_shaped_curve():
+    k = [1, 2, 3, 4, 5, 6, 7, 8]
+    b = [400, 200, 120, 100, 95, 92, 90, 89]
+    assert knee_index(k, b) == 2
+    assert knee_index([1, 2], [3, 4]) is None
+    assert knee_index([1, 2, 3], [5, 5, 5]) is None
+
+
+def test_corners_of_a_square_and_their_hausdorff_distance():
+    mask = np.zeros((80, 80), bool)
+    mask[20:60, 20:60] = True
+    corners = true_corners_px(mask)
+    assert len(corners) == 4
+    square = np.array([[20, 20], [59, 20], [59, 59], [20, 59]], float)
+    assert corner_hausdorff_px(corners, [square], [True]) < 1.0
+    cut = np.array([[30, 20], [59, 20], [59, 59], [20, 59], [20, 30]], float)  # a corner cut
+    assert corner_hausdorff_px(corners, [cut], [True]) > 5.0
+
+
+def test_compare_needs_disjoint_intervals():
+    assert compare(1.0, 0.1, 2.0, 0.1) == "lower"
+    assert compare(2.0, 0.1, 1.0, 0.1) == "higher"
+    assert compare(1.0, 0.6, 2.0, 0.6) == "indistinguishable"
+    assert compare(None, None, 1.0, 0.0) == "n/a"
+
+
+def _baselines(ours: dict, naive: dict) -> Table:
+    t = Table("baselines", "", ["baseline"])
+    for label, s in (("proposed (fusion + tangent)", ours), ("naive follow-edge", naive)):
+        t.stats.append({"baseline": label, "n": 3, **s})
+    return t
+
+
+def _tables(ours, naive):
+    empty = Table("x", "", [])
+    return {"baselines": _baselines(ours, naive), "budget": empty, "ingress": empty, "power": empty}
+
+
+def _fig(path, jit, sd=1.0, cov=0.5, iou=0.9, ci=0.1):
+    return {
+        "path_per_uav_m": path,
+        "path_per_uav_m_ci": ci,
+        "heading_jitter_deg": jit,
+        "heading_jitter_deg_ci": ci,
+        "sd_std_m": sd,
+        "sd_std_m_ci": ci,
+        "coverage_iou": cov,
+        "coverage_iou_ci": 0.01,
+        "perimeter_iou": iou,
+        "perimeter_iou_ci": 0.01,
+    }
+
+
+@pytest.mark.parametrize(
+    ("ours", "naive", "verdict"),
+    [
+        (_fig(10, 2), _fig(20, 5), "holds"),
+        (_fig(30, 8), _fig(20, 5), "does not hold"),
+        (_fig(30, 2), _fig(20, 5), "holds only for jitter"),
+        (_fig(20, 5), _fig(20.05, 5.05), "not shown"),
+    ],
+)
+def test_path_and_jitter_verdict_follows_the_numbers(ours, naive, verdict):
+    claims = build_claims(_tables(ours, naive))
+    assert claims.stats[0]["verdict"].startswith(verdict)
+
+
+def test_coverage_verdict_says_which_figure_fell():
+    claims = build_claims(_tables(_fig(10, 2, cov=0.3), _fig(20, 5, cov=0.5)))
+    assert claims.stats[1]["verdict"] == "does not hold: coverage_iou lower"
+    claims = build_claims(_tables(_fig(10, 2, cov=0.5), _fig(20, 5, cov=0.5)))
+    assert claims.stats[1]["verdict"] == "holds"
+
+
+def test_aggregate_takes_only_ok_cells_and_counts_the_rest():
+    recs = [
+        {"status": "ok", "value": {"m": 1.0}, "g": "a"},
+        {"status": "ok", "value": {"m": 3.0}, "g": "a"},
+        {"status": "error", "value": None, "g": "a"},
+    ]
+    ((key, s),) = aggregate(recs, lambda r: (r["g"],), ["m"])
+    assert key == ("a",) and s["n"] == 2 and s["runs"] == 3 and s["m"] == 2.0
+    assert s["m_ci"] == pytest.approx(12.706 * math.sqrt(2) / math.sqrt(2), rel=1e-3)
+    assert fmt(None) == "n/a" and fmt(1234.6) == "1235" and fmt(0.123456) == "0.1235"
+
+
+def test_naive_leader_heads_for_the_vertex_after_the_nearest_one():
+    # a square fire, counter-clockwise (fire on the left); the leader just outside its south side
+    square = np.array([[0, 0], [100, 0], [100, 100], [0, 100]], float)
+    params = TangentParams(v0_mps=12.0, standoff_m=10.0)
+    res = naive_follow_edge((-5.0, -12.0), [square], [True], params)
+    assert res is not None
+    assert math.hypot(res.vx_mps, res.vy_mps) == pytest.approx(12.0)
+    assert res.nearest_xy == (0.0, 0.0)
+    # heading east, for (100, -10): the next vertex pushed out on the unburned side
+    assert res.heading_rad == pytest.approx(math.atan2(2.0, 105.0), abs=1e-6)
+    assert naive_follow_edge((0.0, 0.0), [], [], params) is None
