@@ -35,6 +35,11 @@ def _err(s: dict, k: str) -> float:
     return 0.0 if x is None else float(x)
 
 
+def _legend(ax, **kw) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kw)
+
+
 def _fig(n: int = 1):
     import matplotlib
 
@@ -55,7 +60,7 @@ def _iou_time(t, ax):
         ax[0].plot(x, y, marker=".", label=name)
         ax[0].fill_between(x, y - e, y + e, alpha=0.15)
     ax[0].set(xlabel="mission time (s)", ylabel="perimeter IoU")
-    ax[0].legend(fontsize=7)
+    _legend(ax[0], fontsize=7)
 
 
 def _ingress(t, ax):
@@ -79,7 +84,7 @@ def _power(t, ax):
     ax[0].plot(v, [x["total_W"] for x in e], label="total")
     ax[0].plot(v, [x["rotor_W"] / af.eta_motor for x in e], label="rotors")
     ax[0].set(xlabel="speed (m/s)", ylabel="battery power (W)")
-    ax[0].legend(fontsize=7)
+    _legend(ax[0], fontsize=7)
     ax[1].plot(v, [x["endurance_min"] for x in e])
     ax[1].scatter(
         [s["speed_mps"] for s in rows],
@@ -89,7 +94,7 @@ def _power(t, ax):
         label="evaluated speeds",
     )
     ax[1].set(xlabel="speed (m/s)", ylabel="endurance (min)")
-    ax[1].legend(fontsize=7)
+    _legend(ax[1], fontsize=7)
 
 
 def _bars(ax, rows, label_key, metric, ylabel):
@@ -121,7 +126,7 @@ def _baselines(t, ax):
             label=s["baseline"],
         )
     ax[0].set(xlabel="heading jitter (deg)", ylabel="path per UAV (m)")
-    ax[0].legend(fontsize=7)
+    _legend(ax[0], fontsize=7)
 
 
 def _beacon_loss(t, ax):
@@ -140,7 +145,7 @@ def _beacon_loss(t, ax):
     for a, label in ((ax[0], "heading jitter (deg)"), (ax[1], "perimeter IoU")):
         a.set_xticks(range(len(links)), links, rotation=20, ha="right", fontsize=7)
         a.set(ylabel=label)
-        a.legend(fontsize=7)
+        _legend(a, fontsize=7)
 
 
 def _eps_gsd(t, ax):
@@ -168,7 +173,7 @@ def _eps_gsd(t, ax):
         ylabel="Guidance bytes per message",
         title="circled: the knee",
     )
-    ax[0].legend(fontsize=7, title="altitude")
+    _legend(ax[0], fontsize=7, title="altitude")
 
 
 def _smoke(t, ax):
@@ -188,7 +193,7 @@ def _smoke(t, ax):
             )
     ax[0].set(xlabel="smoke density", ylabel="boundary samples from RGB")
     ax[1].set(xlabel="smoke density", ylabel="IoU")
-    ax[0].legend(fontsize=7)
+    _legend(ax[0], fontsize=7)
 
 
 def _budget(t, ax):
@@ -199,7 +204,7 @@ def _budget(t, ax):
     ax[0].axhline(embedded.PAPER_LOOP_MS, color="C3", linestyle="--", label="paper's target")
     ax[0].set_xticks(x, [s["platform"] for s in rows], rotation=15, ha="right", fontsize=7)
     ax[0].set(ylabel="ms per frame")
-    ax[0].legend(fontsize=7)
+    _legend(ax[0], fontsize=7)
 
 
 _DRAW = {
