@@ -228,8 +228,12 @@ def _load_replay(args):
         recording = load(args.replay)
     except RecordingError as exc:
         raise OptionError(f"--replay {exc}") from None
-    if not recording.mission:
-        raise OptionError(f"--replay {args.replay}: not a mission recording (no metadata)")
+    try:
+        recording.require_mission()
+    except RecordingError as exc:
+        raise OptionError(f"--replay {exc}") from None
+    if not any(t.startswith("/radio/") for t, _, _ in recording.messages):
+        raise OptionError(f"--replay {args.replay}: no radio frames recorded (nothing to replay)")
     return recording
 
 

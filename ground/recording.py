@@ -72,6 +72,10 @@ TOPICS = {
 ENU_FRAME = "enu"
 
 
+#: Every MCAP file's first (and last) 8 bytes.
+_MAGIC = b"\x89MCAP0\r\n"
+
+
 class RecordingError(ValueError):
     """A file is not a readable mission recording (the message names the file and why)."""
 
@@ -132,6 +136,18 @@ class Recording:
         """The ``emberline.mission`` metadata, its values decoded from JSON."""
         return self.metadata.get("emberline.mission", {})
 
+    def require_mission(self) -> dict:
+        """The ``emberline.mission`` metadata; RecordingError naming the file when there is
+        none (cut short before it, or not a mission recording)."""
+        if not self.mission:
+            why = (
+                f"cut short before its emberline.mission metadata ({self.stopped})"
+                if self.stopped
+                else "no emberline.mission metadata (not a mission recording)"
+            )
+            raise RecordingError(f"{self.path}: {why}")
+        return self.mission
+
     @property
     def outcome(self) -> dict:
         """The ``emberline.outcome`` metadata (written when the file was finalised)."""
@@ -150,7 +166,8 @@ def read_recording(path, topics=None) -> Recording:
     """Read ``path`` record by record (tolerating a torn tail); keep the messages of
     ``topics`` (a set of names, or a callable on the topic; None: all).
 
-    Raises RecordingError when the file is missing or not MCAP at all.
+    Raises RecordingError (one line naming the file) when it is missing, empty, not MCAP,
+    or cut short before its first record.
     """
     from mcap.records import Channel, Footer, Message, Metadata
     from mcap.stream_reader import StreamReader
@@ -164,6 +181,11 @@ def read_recording(path, topics=None) -> Recording:
         raise RecordingError(f"{path}: cannot read it ({exc.strerror})") from None
     channels: dict[int, str] = {}
     with f:
+        head = f.read(len(_MAGIC))
+        if head != _MAGIC:
+            what = "an empty file" if not head else "no MCAP magic at its start"
+            raise RecordingError(f"{path}: not an MCAP file ({what})")
+        f.seek(0)
         records: Iterator = StreamReader(f, skip_magic=False).records
         n = 0
         while True:
@@ -173,9 +195,15 @@ def read_recording(path, topics=None) -> Recording:
                 break
             # a torn tail fails in the reader, the decompressor or struct, whichever it hits
             except Exception as exc:
+                if rec.complete:
+                    break  # the footer was read: only the closing magic is missing
+                size = path.stat().st_size
+                why = f"{type(exc).__name__}{f': {exc}' if str(exc) else ''}"
                 if n == 0:
-                    raise RecordingError(f"{path}: not an MCAP file ({exc})") from None
-                rec.stopped = f"{type(exc).__name__}: {exc}"
+                    raise RecordingError(
+                        f"{path}: cut short before its first record ({size} bytes)"
+                    ) from None
+                rec.stopped = f"torn after {n} whole records of its {size} bytes: {why}"
                 break
             n += 1
             if isinstance(record, Channel):

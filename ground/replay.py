@@ -18,7 +18,14 @@ import sys
 import threading
 import time
 
-from ground.bridge import TICK_S, BridgeOptions, _Outputs, _status_line, _summary_line
+from ground.bridge import (
+    STATUS_PERIOD_S,
+    TICK_S,
+    BridgeOptions,
+    _Outputs,
+    _status_line,
+    _summary_line,
+)
 from ground.picture import TeamPicture
 from ground.recording import Recording, mission_s, parse_radio_topic, read_recording
 from transport.console import signal_exit_code
@@ -78,8 +85,11 @@ def run_replay(
         f"replaying {len(frames)} radio frames ({span:.1f} s of mission) from "
         f"{recording.path} at {speed:g}x"
     )
+    if not recording.complete:
+        say(f"{recording.path} was not finalised: replaying up to its last whole chunk")
     t0 = frames[0][0] if frames else 0.0
     start_wall, start_mono = time.time(), time.monotonic()
+    virtual_wall = start_wall  # the sortie's instant replayed so far, as a wall time
     next_status = start_mono
     k = 0
     try:
@@ -97,15 +107,18 @@ def run_replay(
                     k += 1
                 outputs.step(virtual_wall, mono)
                 if opts.status is not None and mono >= next_status:
-                    next_status = mono + 0.5
+                    next_status = mono + STATUS_PERIOD_S
                     opts.status(_status_line(picture, virtual_wall))
             if k >= len(frames):
                 break
             wait = (frames[k][0] - t_now) / speed
             stop.wait(min(TICK_S, max(0.0, wait)))
-        # the last state goes out once more, whatever the output's own rate limit
+        # the last state goes out once more, whatever the output's own rate limit, at the
+        # instant replayed (the last frame's at the recording's end; earlier when stopped)
+        if k >= len(frames) and frames:
+            virtual_wall = start_wall + (frames[-1][0] - t0)
         with lock:
-            outputs.step(start_wall + (frames[-1][0] - t0 if frames else 0.0), time.monotonic() + 2)
+            outputs.step(virtual_wall, time.monotonic() + 2)
     finally:
         end = getattr(opts.status, "end", None)
         if end is not None:

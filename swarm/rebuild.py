@@ -19,13 +19,12 @@ from pathlib import Path
 
 from ground.recording import (
     TOPICS,
-    RecordingError,
     mission_s,
     parse_radio_topic,
     read_recording,
 )
 
-__all__ = ["RebuiltMission", "rebuild"]
+__all__ = ["RebuiltMission", "rebuild", "write_report"]
 
 
 @dataclass
@@ -52,9 +51,7 @@ def rebuild(path, *, key=None) -> RebuiltMission:
     from swarm.records import apply_final_counters
 
     rec = read_recording(path)
-    m = rec.mission
-    if not m:
-        raise RecordingError(f"{path}: no emberline.mission metadata (not a mission recording)")
+    m = rec.require_mission()
     inproc = m.get("mode") == "inproc"
     truth = [json.loads(d) for t, _, d in rec.messages if t == TOPICS["truth"]]
     events = rec.json_messages(TOPICS["events"])

@@ -96,8 +96,8 @@ def _report(args) -> int:
         )
     if not mission.complete:
         print(
-            f"emberline report: {args.recording} was not finalised (its writer was killed?); "
-            f"read up to its last whole chunk ({mission.counts['truth']} truth records)",
+            f"emberline report: {_not_finalised(args.recording)} "
+            f"({mission.counts['truth']} truth records)",
             file=sys.stderr,
         )
     print_summary(mission.summary, out)
@@ -109,8 +109,15 @@ def _radio_hex(path) -> int:
 
     try:
         rec = read_recording(path, topics=lambda t: t.startswith("/radio/"))
+        rec.require_mission()
     except RecordingError as exc:
         return error("report", str(exc), see_help=False)
+    if not rec.complete:
+        print(f"emberline report: {_not_finalised(path)}", file=sys.stderr)
     for topic, ns, data in rec.messages:
         print(f"# {mission_s(ns, rec.base_ns):.3f} {topic}\n{data.hex()}")
     return 0
+
+
+def _not_finalised(path) -> str:
+    return f"{path} was not finalised (its writer was killed?); read up to its last whole chunk"

@@ -99,6 +99,18 @@ def test_replay_writes_the_geojson_and_sends_mavlink_as_live(recording, tmp_path
     assert {m.get_srcSystem() for m in msgs if m.get_type() == "GLOBAL_POSITION_INT"} == {1, 2}
 
 
+def test_a_replay_stopped_early_writes_the_instant_it_reached(recording, tmp_path):
+    """Stopped at 0.5 s of a 2 s sortie, the last GeoJSON is of t = 0.5 s, not of the end."""
+    out = tmp_path / "early.geojson"
+    opts = BridgeOptions(connect=(), origin=ORIGIN, geojson=str(out), duration_s=0.5)
+    assert run_replay(opts, load(recording), speed=1.0) == 0
+    assert 0 < opts.counts["replayed"] < 25
+    fc = json.loads(out.read_text())
+    ages = [f["properties"]["beacon_age_s"] for f in fc["features"]
+            if f["properties"]["kind"] == "uav"]  # fmt: skip
+    assert ages and max(ages) < 0.5, ages  # beacons at 5 Hz, offered as the sortie flew
+
+
 def _ground(argv) -> int:
     """``emberline ground ARGV`` with only this command registered."""
     parser = OneLineErrorParser(prog="emberline")
@@ -110,10 +122,19 @@ def _ground(argv) -> int:
 def test_bad_replay_input_is_one_named_line(recording, tmp_path, capsys):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not a recording")
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(recording.read_bytes()[:30])  # the magic and part of the header
+    silent = tmp_path / "silent.mcap"
+    MissionRecorder(silent, {"mode": "processes"}, ORIGIN).finish({})
     cases = [
         (["--replay", str(recording), "--connect", "tcp/127.0.0.1:7447"], "drop --connect"),
         (["--replay", str(tmp_path / "missing.mcap")], "missing.mcap: no such file"),
-        (["--replay", str(junk)], "not an MCAP file"),
+        (["--replay", str(junk)], "junk.mcap: not an MCAP file (no MCAP magic"),
+        (["--replay", str(empty)], "empty.mcap: not an MCAP file (an empty file)"),
+        (["--replay", str(cut)], "cut.mcap: cut short before its first record (30 bytes)"),
+        (["--replay", str(silent)], "silent.mcap: no radio frames recorded"),
         (["--connect", "tcp/127.0.0.1:7447", "--speed", "4"], "--speed applies to --replay"),
         ([], "--connect ENDPOINT (a router) or --replay"),
     ]

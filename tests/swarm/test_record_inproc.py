@@ -116,6 +116,53 @@ def test_foxglove_schemas_and_positions_in_wgs84(mission):
     assert len(texts) == len(result.events)
 
 
+def test_foxglove_frames_and_stamps_agree(mission):
+    """What Foxglove joins: every stamp is its message's log time; poses, transforms and line
+    strips are in ``enu``; each fix, image and transform child names an ``agent<i>`` frame; the
+    GeoJSON perimeters are closed lon/lat rings at the mission's origin."""
+    out, result = mission
+    sc = result.runtimes[1].scenario  # agent 0 was killed
+    topics = ["/agent/0/pose", "/agent/0/fix", TOPICS["tf"], TOPICS["leader_scene"],
+              TOPICS["truth_scene"], TOPICS["leader_geojson"], TOPICS["truth_geojson"],
+              TOPICS["thermal"], TOPICS["log"]]  # fmt: skip
+    seen: dict[str, int] = {}
+    children, stamps_off = set(), []
+    with open(out / "mission.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, message, m in reader.iter_decoded_messages(topics=topics):
+            topic = channel.topic
+            seen[topic] = seen.get(topic, 0) + 1
+            stamps = [t.timestamp for t in m.transforms] if topic == TOPICS["tf"] else []
+            stamps += [e.timestamp for e in m.entities] if topic.endswith("/scene") else []
+            stamps += [m.timestamp] if hasattr(m, "timestamp") else []
+            ns = [s.seconds * 10**9 + s.nanos for s in stamps]
+            if topic == TOPICS["tf"]:  # a batch of 0.1 s, logged at its first
+                stamps_off += [n - message.log_time for n in ns if not 0 <= n - message.log_time
+                               <= 10**8]  # fmt: skip
+                assert {t.parent_frame_id for t in m.transforms} == {"enu"}
+                children |= {t.child_frame_id for t in m.transforms}
+            else:
+                stamps_off += [n - message.log_time for n in ns if n != message.log_time]
+            if topic == "/agent/0/pose":
+                assert m.frame_id == "enu"
+            elif topic in ("/agent/0/fix", TOPICS["thermal"]):
+                assert m.frame_id.startswith("agent")
+                children.add(m.frame_id)
+            elif topic.endswith("/scene"):
+                assert [e.frame_id for e in m.entities] == ["enu"]
+                assert all(len(line.points) >= 3 for e in m.entities for line in e.lines)
+            elif topic.endswith("/geojson"):
+                for feature in json.loads(m.geojson)["features"]:
+                    ring = feature["geometry"]["coordinates"][0]
+                    assert feature["geometry"]["type"] == "Polygon" and ring[0] == ring[-1]
+                    for lon, lat in ring:  # within a few hundred metres of the origin
+                        assert abs(lon - sc.origin_lon_deg) < 0.01, (lon, lat)
+                        assert abs(lat - sc.origin_lat_deg) < 0.01, (lon, lat)
+    assert set(seen) == set(topics), set(topics) - set(seen)
+    assert not stamps_off, stamps_off[:5]
+    assert children == {"agent0", "agent1", "agent2"}  # the frames /tf defines, and only them
+
+
 def test_raw_radio_frames_are_the_bytes_sent_and_decode_again(mission):
     out, result = mission
     rec = read_recording(out / "mission.mcap", topics=lambda t: t.startswith("/radio/"))
@@ -165,6 +212,32 @@ def test_a_torn_file_is_read_up_to_its_last_whole_chunk(mission, tmp_path):
     assert 0 < len(truth) < len(result.truth)
     assert truth == result.truth[: len(truth)]  # a prefix, exactly as recorded
     assert rebuild(torn).summary["n_agents"] == 3
+
+
+def test_a_bad_recording_is_one_named_line(mission, tmp_path, capsys):
+    out, _ = mission
+    data = (out / "mission.mcap").read_bytes()
+    files = {
+        "missing.mcap": None,
+        "empty.mcap": b"",
+        "junk.mcap": b"a text file, not a recording",
+        "header.mcap": data[:30],  # the magic and part of the header
+        "nometa.mcap": data[:60],  # the header, the metadata torn
+    }
+    wanted = {
+        "missing.mcap": "missing.mcap: no such file",
+        "empty.mcap": "empty.mcap: not an MCAP file (an empty file)",
+        "junk.mcap": "junk.mcap: not an MCAP file (no MCAP magic at its start)",
+        "header.mcap": "header.mcap: cut short before its first record (30 bytes)",
+        "nometa.mcap": "nometa.mcap: cut short before its emberline.mission metadata",
+    }
+    for name, content in files.items():
+        if content is not None:
+            (tmp_path / name).write_bytes(content)
+        for extra in ([], ["--radio-hex"]):
+            assert _report([str(tmp_path / name), "--out", str(tmp_path / "r"), *extra]) == 2
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and wanted[name] in err[0], (extra, err)
 
 
 def test_radio_hex_lines_decode_with_codec(mission, capsys):
