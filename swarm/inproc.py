@@ -18,7 +18,6 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 from ground.bridge import GROUND_ID
 from ground.recording import mission_s, s_to_ns
@@ -352,32 +351,19 @@ def _emit(out, bus, t: float, truth: list[dict], events: list[dict], recorder, s
 
 def open_inproc_recorder(config: MissionConfig, world):
     """The recorder of an in-process mission: ``out_dir/mission.mcap``, on simulated time."""
-    from ground.recording import FILE_NAME
-    from swarm.recorder import MissionRecorder, RecorderOptions, mission_origin
+    from swarm.recorder import open_mission_recorder
 
-    mission = {
-        "mode": "inproc",
-        "scenario": config.scenario,
-        "seed": config.seed,
-        "scenario_overrides": [list(kv) for kv in config.scenario_overrides],
-        "n_agents": config.n_agents,
-        "duration_s": config.duration_s,
-        "formation": config.formation,
-        "link": _link_text(config.link_spec),
-        "beacon_hz": config.beacon_hz,
-        "guidance_hz": config.guidance_hz,
-        "kill_leader_at_s": config.kill_leader_at_s,
-        "signed": config.key is not None,
-    }
-    return MissionRecorder(
-        Path(config.out_dir) / FILE_NAME,
-        mission,
-        mission_origin(world.scenario),
+    return open_mission_recorder(
+        config.out_dir,
+        "inproc",
+        config,
+        world,
         # simulated t = 0 stamped at the run's wall-clock start: a viewer shows a real date
         base_ns=time.time_ns(),
-        world=world,
-        seed=config.seed,
-        options=RecorderOptions(frames_hz=config.record_frames_hz),
+        frames_hz=config.record_frames_hz,
+        link=_link_text(config.link_spec),
+        swarm=config.swarm,
+        signed=config.key is not None,
     )
 
 

@@ -226,35 +226,20 @@ class SwarmLauncher:
                 child.popen.stdin.flush()
 
     def _open_recorder(self) -> None:
-        from ground.recording import FILE_NAME
-        from swarm.recorder import MissionRecorder, RecorderOptions, mission_origin
+        from swarm.recorder import open_mission_recorder
 
         o = self.opts
-        mission = {
-            "mode": "processes",
-            "scenario": o.scenario,
-            "seed": o.seed,
-            "scenario_overrides": [list(kv) for kv in o.scenario_overrides],
-            "n_agents": o.n_agents,
-            "duration_s": o.duration_s,
-            "formation": o.formation,
-            "link": o.link,
-            "beacon_hz": o.beacon_hz,
-            "guidance_hz": o.guidance_hz,
-            "kill_leader_at_s": o.kill_leader_at_s,
-            "signed": o.key_file is not None or o.tls_dir is not None,
-            "swarm": self.swarm,
-            "epoch_unix_s": self.epoch_unix_s,
-        }
-        world = self.observer.world
-        self.recorder = MissionRecorder(
-            self.out_dir / FILE_NAME,
-            mission,
-            mission_origin(world.scenario),
+        self.recorder = open_mission_recorder(
+            self.out_dir,
+            "processes",
+            o,
+            self.observer.world,
             base_ns=round(self.epoch_unix_s * 1e9),
-            world=world,
-            seed=o.seed,
-            options=RecorderOptions(frames_hz=o.record_frames_hz),
+            frames_hz=o.record_frames_hz,
+            link=o.link,
+            swarm=self.swarm,
+            signed=o.key_file is not None or o.tls_dir is not None,
+            epoch_unix_s=self.epoch_unix_s,
         )
         self.event_log.also = self.recorder.event
 
@@ -284,38 +269,40 @@ class SwarmLauncher:
         if self._stopped:
             return
         self._stopped = True
-        if self.stopped_leader is not None and self.stopped_leader["resumed_s"] is None:
-            # a stopped process cannot act on SIGTERM: let it run again first
-            self.agents[self.stopped_leader["agent"]].signal(signal.SIGCONT)
-        live = [c for c in self.agents.values() if c.alive()]
-        for child in live:
-            child.signal(signal.SIGTERM)
-        deadline = time.monotonic() + _STOP_TIMEOUT_S
-        while any(c.alive() for c in live) and time.monotonic() < deadline:
-            self._drain(0.05)
-        self._drain(0.0)
-        for child in live:
-            if child.alive():
-                child.signal(signal.SIGKILL)
-        for child in self.agents.values():
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                child.popen.wait(timeout=5.0)
-        # A final report may still be in flight from the last agent to exit.
-        end = time.monotonic() + 0.5
-        while len(self.finals) < len(self.agents) - len(self.dead) and time.monotonic() < end:
-            self._drain(0.05)
-        if self.bus is not None:
-            self.bus.close()
-        others = [c for c in (self.ground, *self.site_routers, self.router) if c is not None]
-        for child in others:  # the bridge, then the router everyone talks through
-            child.terminate(5.0)
-        for child in [*self.agents.values(), *others]:
-            child.close_pipes()
-        for f in self._logs:
-            f.close()
-        self.truth_log.close()
-        self.event_log.close()
-        self._finish_recording()
+        try:
+            if self.stopped_leader is not None and self.stopped_leader["resumed_s"] is None:
+                # a stopped process cannot act on SIGTERM: let it run again first
+                self.agents[self.stopped_leader["agent"]].signal(signal.SIGCONT)
+            live = [c for c in self.agents.values() if c.alive()]
+            for child in live:
+                child.signal(signal.SIGTERM)
+            deadline = time.monotonic() + _STOP_TIMEOUT_S
+            while any(c.alive() for c in live) and time.monotonic() < deadline:
+                self._drain(0.05)
+            self._drain(0.0)
+            for child in live:
+                if child.alive():
+                    child.signal(signal.SIGKILL)
+            for child in self.agents.values():
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    child.popen.wait(timeout=5.0)
+            # A final report may still be in flight from the last agent to exit.
+            end = time.monotonic() + 0.5
+            while len(self.finals) < len(self.agents) - len(self.dead) and time.monotonic() < end:
+                self._drain(0.05)
+            if self.bus is not None:
+                self.bus.close()
+            others = [c for c in (self.ground, *self.site_routers, self.router) if c is not None]
+            for child in others:  # the bridge, then the router everyone talks through
+                child.terminate(5.0)
+            for child in [*self.agents.values(), *others]:
+                child.close_pipes()
+            for f in self._logs:
+                f.close()
+            self.truth_log.close()
+            self.event_log.close()
+        finally:  # a second Ctrl-C during the teardown still leaves a finalised recording
+            self._finish_recording()
         if self.netns is not None:
             self.netns.close()
 

@@ -38,7 +38,7 @@ from ground.recording import (
 from pipeline.geodesy import GeoOrigin
 from swarm import recorder_messages as fm
 
-__all__ = ["MissionRecorder", "RecorderOptions", "mission_origin"]
+__all__ = ["MissionRecorder", "RecorderOptions", "mission_origin", "open_mission_recorder"]
 
 _JSON_SCHEMA = b'{"type":"object"}'
 #: The truth perimeter's period, mission s (the fire moves a few metres in it; one costs ~7 ms).
@@ -276,23 +276,21 @@ class MissionRecorder:
 
         import sim
         from pipeline.camera import CameraPose
+        from sim.views import false_colour_thermal
 
         if self._rig is None:
             self._rig = sim.SensorRig(self.world, self.seed)
         t_s = float(rec["t_s"])
         pose = CameraPose(rec["x"], rec["y"], rec["z"], rec.get("yaw", 0.0), -math.pi / 2)
         pair = self._rig.render(pose, t_s)
-        counts = pair.thermal_counts
-        lo, hi = float(counts.min()), float(counts.max())
-        gray = ((counts - lo) * (255.0 / max(hi - lo, 1.0))).astype("uint8")
-        thermal = cv2.applyColorMap(gray, cv2.COLORMAP_INFERNO)
+        thermal = false_colour_thermal(pair)  # the snapshots' log-stretched inferno
         ns = self.ns(t_s)
         frame = fm.agent_frame(rec["id"])
         for topic, image in ((TOPICS["thermal"], thermal), (TOPICS["rgb"], pair.rgb)):
             ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 80])
             if ok:
                 msg = CompressedImage(
-                    timestamp=fm._stamp(ns), frame_id=frame, data=jpeg.tobytes(), format="jpeg"
+                    timestamp=fm.stamp(ns), frame_id=frame, data=jpeg.tobytes(), format="jpeg"
                 )
                 self._proto(topic, msg, ns)
 
@@ -336,6 +334,38 @@ class MissionRecorder:
             self._writer.finish()
         finally:
             self._file.close()
+
+
+#: The settings both mission kinds (``MissionConfig``, ``SwarmOptions``) put in the metadata.
+_MISSION_FIELDS = (
+    "scenario", "seed", "n_agents", "duration_s", "formation", "beacon_hz", "guidance_hz",
+    "kill_leader_at_s",
+)  # fmt: skip
+
+
+def open_mission_recorder(
+    out_dir, mode: str, config, world, *, base_ns: int, frames_hz: float, **extra
+) -> MissionRecorder:
+    """The recorder of a mission: ``out_dir/mission.mcap``, its ``emberline.mission`` metadata
+    the settings ``emberline report`` needs from ``config`` (an in-process ``MissionConfig`` or
+    the launcher's ``SwarmOptions``), ``mode`` (``inproc``, ``processes``) and ``extra``."""
+    from ground.recording import FILE_NAME
+
+    mission = {
+        "mode": mode,
+        **{k: getattr(config, k) for k in _MISSION_FIELDS},
+        "scenario_overrides": [list(kv) for kv in config.scenario_overrides],
+        **extra,
+    }
+    return MissionRecorder(
+        Path(out_dir) / FILE_NAME,
+        mission,
+        mission_origin(world.scenario),
+        base_ns=base_ns,
+        world=world,
+        seed=config.seed,
+        options=RecorderOptions(frames_hz=frames_hz),
+    )
 
 
 def mission_origin(scenario) -> GeoOrigin:

@@ -33,6 +33,7 @@ from google.protobuf.timestamp_pb2 import Timestamp
 
 from ground.recording import ENU_FRAME
 from pipeline.geodesy import GeoOrigin, enu_to_wgs84
+from swarm.status import formation_error_m
 
 __all__ = [
     "agent_frame",
@@ -43,6 +44,8 @@ __all__ = [
     "location_fixes",
     "perimeter_geojson",
     "perimeter_scene",
+    "stamp",
+    "transforms",
 ]
 
 #: Events logged as warnings (faults, on purpose or not); the rest are INFO.
@@ -55,7 +58,7 @@ def agent_frame(agent_id: int) -> str:
     return f"agent{int(agent_id)}"
 
 
-def _stamp(ns: int) -> Timestamp:
+def stamp(ns: int) -> Timestamp:
     seconds, nanos = divmod(int(ns), 1_000_000_000)
     return Timestamp(seconds=seconds, nanos=nanos)
 
@@ -75,7 +78,7 @@ def location_fixes(origin: GeoOrigin, rows: list[tuple]) -> list[tuple[int, Loca
     for (ns, agent, _, _, _, sigma), (lon, lat, h) in zip(rows, llh.tolist(), strict=True):
         var = float(sigma) ** 2 if sigma is not None else 0.0
         fix = LocationFix(
-            timestamp=_stamp(ns),
+            timestamp=stamp(ns),
             frame_id=agent_frame(agent),
             latitude=lat,
             longitude=lon,
@@ -97,15 +100,15 @@ def fix_row(rec: dict, ns: int) -> tuple:
 def agent_messages(rec: dict, ns: int) -> tuple[PoseInFrame, FrameTransform]:
     """``(PoseInFrame, FrameTransform)`` of one truth record (its true pose, in ENU)."""
     x, y, z, yaw = float(rec["x"]), float(rec["y"]), float(rec["z"]), float(rec.get("yaw", 0.0))
-    stamp = _stamp(ns)
+    ts = stamp(ns)
     q = _yaw_quaternion(yaw)
     pose = PoseInFrame(
-        timestamp=stamp,
+        timestamp=ts,
         frame_id=ENU_FRAME,
         pose=Pose(position=Vector3(x=x, y=y, z=z), orientation=q),
     )
     tf = FrameTransform(
-        timestamp=stamp,
+        timestamp=ts,
         parent_frame_id=ENU_FRAME,
         child_frame_id=agent_frame(rec["id"]),
         translation=Vector3(x=x, y=y, z=z),
@@ -121,15 +124,12 @@ def transforms(items: list[FrameTransform]) -> FrameTransforms:
 def figures_json(rec: dict) -> bytes:
     """The plottable figures of one truth record: formation error (to its formation target),
     guidance age, the leader's loop time (worst of the record's frames), nav error."""
-    target = rec.get("target")
-    form = None
-    if target is not None and rec.get("role") == "follower":
-        form = round(math.hypot(rec["x"] - target[0], rec["y"] - target[1]), 3)
+    form = formation_error_m(rec)  # the status line's figure, the one implementation
     loops = rec.get("loop_ms") or []
     age = rec.get("guidance_age_s")
     out = {
         "t_s": rec.get("t_s"),
-        "formation_error_m": form,
+        "formation_error_m": None if form is None else round(form, 3),
         "guidance_age_s": None if age is None else round(age, 3),
         "loop_ms": round(max(loops), 3) if loops else None,
         "nav_err_m": round(float(rec.get("nav_err_m", 0.0)), 3),
@@ -180,7 +180,7 @@ def perimeter_scene(
             )
         )
     entity = SceneEntity(
-        timestamp=_stamp(ns), frame_id=ENU_FRAME, id=entity_id, frame_locked=False, lines=lines
+        timestamp=stamp(ns), frame_id=ENU_FRAME, id=entity_id, frame_locked=False, lines=lines
     )
     return SceneUpdate(entities=[entity])
 
@@ -196,7 +196,7 @@ def event_log(event: dict, ns: int) -> Log:
     extra = " ".join(f"{k}={v}" for k, v in rest.items())
     text = " ".join(p for p in (kind, detail, extra) if p)
     return Log(
-        timestamp=_stamp(ns),
+        timestamp=stamp(ns),
         level=Log.WARNING if kind in _WARNING_KINDS else Log.INFO,
         message=text if who is None else f"agent {who}: {text}",
         name="emberline" if who is None else agent_frame(who),
