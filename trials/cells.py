@@ -15,6 +15,7 @@ arguments alone: the same cell gives the same summary on any worker.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import json
 import os
 import signal
@@ -29,6 +30,14 @@ __all__ = ["fly_inproc", "fly_processes", "swarm_argv"]
 #: The Linux prctl option that sends a signal to a child when its parent thread ends.
 _PR_SET_PDEATHSIG = 1
 
+#: What a Dask nanny sets in its workers by default; it turns off glibc's adaptive mmap
+#: threshold, and a mission then costs about 1.7x the CPU (frame-sized arrays mmapped and
+#: unmapped each time).
+_TRIM_VAR = "MALLOC_TRIM_THRESHOLD_"
+#: glibc mallopt parameters, and the values that keep frame-sized arrays on the heap
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_B, _TRIM_THRESHOLD_B = 64 << 20, 128 << 20
+
 
 class _WallClockLimit(Exception):
     """Raised from the mission's progress callback when the cell ran out of wall time."""
@@ -40,6 +49,18 @@ def _read_summary(run_dir: Path) -> dict | None:
     except (OSError, ValueError):
         return None
     return data if isinstance(data, dict) else None
+
+
+def _heap_for_frames() -> None:
+    """In a worker started with Dask's default ``MALLOC_TRIM_THRESHOLD_`` (a ``dask worker``
+    of someone else's cluster), raise glibc's mmap and trim thresholds so that frame-sized
+    arrays come from the heap again; nothing elsewhere."""
+    if _TRIM_VAR not in os.environ or not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None)
+        libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_B)
+        libc.mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD_B)
 
 
 def fly_inproc(
@@ -57,6 +78,7 @@ def fly_inproc(
     """One in-process mission on simulated time, in this worker's process."""
     from swarm.inproc import MissionConfig, run_mission
 
+    _heap_for_frames()
     out = Path(run_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
@@ -135,7 +157,10 @@ def fly_processes(
     )
     cmd = [python or sys.executable, "-c", _DIE_WITH_PARENT, *argv, "--out", str(out)]
     with open(out / "run.log", "wb") as log:
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        env = {k: v for k, v in os.environ.items() if k != _TRIM_VAR}  # see _TRIM_VAR
+        proc = subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, env=env
+        )
         try:
             returncode = proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:

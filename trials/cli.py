@@ -115,7 +115,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--inproc",
         action="store_true",
-        help="run each swarm in one process on simulated time (much faster)",
+        help="fly each mission inside its worker's process on simulated time (much faster); "
+        "without it each is `emberline swarm` with its router and agent processes, started "
+        "by the worker",
     )
     p.add_argument(
         "--out",
@@ -219,30 +221,41 @@ def _handle(args: argparse.Namespace) -> int:
         return _error(str(exc), see_help=False)
     except OSError as exc:
         return _error(f"--out {args.out}: {exc.strerror or exc}", see_help=False)
+    from swarm.console import Interrupts
     from trials.cluster import ClusterError
+    from trials.table import read_csv
 
     progress = ProgressBar(sys.stderr, len(trials))
     started = time.monotonic()
     rows: list[dict] = []
+    interrupts = Interrupts()  # SIGTERM stops the grid as Ctrl-C does
     try:
-        rows = run_grid(
-            trials,
-            args.out,
-            runner,
-            resume=args.resume,
-            on_done=progress.update,
-            jobs=args.jobs,
-            cluster=args.cluster,
-            retries=args.retries,
-        )
+        with interrupts:
+            rows = run_grid(
+                trials,
+                args.out,
+                runner,
+                resume=args.resume,
+                on_done=progress.update,
+                jobs=args.jobs,
+                cluster=args.cluster,
+                retries=args.retries,
+            )
     except ClusterError as exc:
         where = f"--cluster {args.cluster}" if args.cluster else "the local cluster"
         return _error(f"{where}: {exc}", see_help=False)
+    except KeyboardInterrupt as exc:
+        code = interrupts.interrupted(exc)
+        csv_path = args.out / "trials.csv"
+        kept = len(read_csv(csv_path)) if csv_path.exists() else 0
+        print(
+            f"emberline trials: interrupted; {kept} finished run(s) kept in {csv_path}",
+            file=sys.stderr,
+        )
+        return code
     finally:
         progress.close()
         if not rows:  # interrupted: tabulate whatever the CSV holds
-            from trials.table import read_csv
-
             csv_path = args.out / "trials.csv"
             rows = read_csv(csv_path) if csv_path.exists() else []
         if rows:

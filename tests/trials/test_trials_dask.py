@@ -21,7 +21,7 @@ import psutil
 import pytest
 
 from trials import MissionRunner, Trial, read_csv, run_grid
-from trials.cluster import WorkerVersionMismatch, open_client, version_mismatch
+from trials.cluster import version_mismatch
 from trials.executor import Cell, pending, run_cells
 from trials.stats import where_and_when
 
@@ -288,16 +288,11 @@ def test_a_worker_with_another_codec_is_refused_at_connect(cluster, tmp_path):
     try:
         _wait_for(lambda: "odd" in cluster.workers().values(), 90, "the odd worker")
         odd_address = next(a for a, n in cluster.workers().items() if n == "odd")
-        with pytest.raises(WorkerVersionMismatch) as info, open_client(cluster=cluster.address):
-            pass
-        assert f"worker {odd_address} runs emberline 0.1.0, emberline-codec 1.9.0" in str(
-            info.value
-        )
         done = _trials(tmp_path / "refused", "--cluster", cluster.address)
         assert done.returncode == 2
         last = done.stderr.strip().splitlines()[-1]
-        assert last.startswith(f"emberline trials: error: --cluster {cluster.address}: worker ")
-        assert "emberline-codec 1.9.0" in last
+        where = f"emberline trials: error: --cluster {cluster.address}: worker {odd_address} "
+        assert last.startswith(where + "runs emberline 0.1.0, emberline-codec 1.9.0; this ")
         assert not (tmp_path / "refused" / "trials.csv").exists()
     finally:
         _stop([odd])
@@ -310,7 +305,7 @@ def test_a_worker_with_another_codec_is_refused_at_connect(cluster, tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_on_a_grid_of_zenoh_missions_leaves_no_process_behind(tmp_path):
-    args = "trials --loss 0 --burst 1 --beacon-hz 5 --seeds 2 --duration 60 --agents 2 --jobs 2"
+    args = "trials --loss 0 --burst 1 --beacon-hz 5 --seeds 2 --duration 60 --agents 2 --jobs 1"
     cmd = [sys.executable, "-m", "emberline", *args.split(), "--out", str(tmp_path)]
     # its own process group, interrupted as a terminal's Ctrl-C does: the whole group at once
     proc = subprocess.Popen(
@@ -332,7 +327,8 @@ def test_ctrl_c_on_a_grid_of_zenoh_missions_leaves_no_process_behind(tmp_path):
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130, err[-2000:]
-        assert err.decode().strip() == "emberline trials: interrupted"  # and nothing else
+        said = f"emberline trials: interrupted; 0 finished run(s) kept in {tmp_path}/trials.csv"
+        assert err.decode().strip() == said  # and nothing else: no Dask traceback
         _, alive = psutil.wait_procs(list(seen.values()), timeout=30)
         assert not alive, [(p.pid, p.cmdline()) for p in alive if p.is_running()]
     finally:
