@@ -154,7 +154,7 @@ def _run(args: argparse.Namespace) -> int:
                 return error("evaluate", f"--report-only: {out} holds no cells/ folder to report")
             seeds = size.seeds if args.seeds is None else args.seeds
             specs = select(build_plan(size, seeds), args.only)
-            write_report(out, specs, size, seeds, argv=argv)
+            write_report(out, specs, size, seeds)
             print(f"emberline evaluate: report redrawn in {out}/report.md and report.html")
             return 0
         result = evaluate(

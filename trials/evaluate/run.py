@@ -124,17 +124,15 @@ def evaluate(
     todo = [s for s in specs if s.key not in done]
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.time()
-    write_json(
-        out_dir / "plan.json",
-        {
-            "size": size.name,
-            "seeds": n_seeds,
-            "only": list(only),
-            "argv": list(argv),
-            "cells": [s.key for s in specs],
-            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
-        },
-    )
+    plan = {
+        "size": size.name,
+        "seeds": n_seeds,
+        "only": list(only),
+        "argv": list(argv),
+        "cells": [s.key for s in specs],
+        "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
+    }
+    write_json(out_dir / "plan.json", plan)
     by_key = {s.key: s for s in todo}
     failed = 0
 
@@ -155,6 +153,7 @@ def evaluate(
             log_path=out_dir / "dask.log",
         )
     finally:
+        write_json(out_dir / "plan.json", {**plan, "wall_s": time.time() - started})
         write_report(out_dir, specs, size, n_seeds, wall_s=time.time() - started, argv=argv)
     return Outcome(len(specs), len(done), len(todo), failed, time.time() - started, out_dir)
 
@@ -225,10 +224,18 @@ def _scaling_table() -> Table:
 
 
 def write_report(
-    out_dir: Path, specs: Sequence[CellSpec], size: Size, seeds: int, *, wall_s=0.0, argv=()
+    out_dir: Path, specs: Sequence[CellSpec], size: Size, seeds: int, *, wall_s=None, argv=None
 ) -> None:
-    """Every CSV, plot and the report from the records in ``out_dir`` for ``specs``."""
+    """Every CSV, plot and the report from the records in ``out_dir`` for ``specs``; without
+    ``wall_s`` and ``argv`` (a redraw), the run table shows the last run's from plan.json."""
     out_dir = Path(out_dir)
+    if wall_s is None or argv is None:
+        try:
+            last = json.loads((out_dir / "plan.json").read_text())
+        except (OSError, ValueError):
+            last = {}
+        wall_s = last.get("wall_s") if wall_s is None else wall_s
+        argv = last.get("argv", []) if argv is None else argv
     records = {k: r for k, r in load_records(out_dir).items() if k in {s.key for s in specs}}
     tables = build_tables(records)
     tables["claims"] = build_claims(tables)
