@@ -127,12 +127,12 @@ class MissionRecorder:
             cid = self._channels[topic] = self._writer.register_channel(topic, "protobuf", sid)
         return cid
 
-    def _json_channel(self, topic: str, schema_name: str) -> int:
+    def _json_channel(self, topic: str, schema_name: str, schema: bytes = _JSON_SCHEMA) -> int:
         cid = self._channels.get(topic)
         if cid is None:
             sid = self._schemas.get(schema_name)
             if sid is None:
-                sid = self._writer.register_schema(schema_name, "jsonschema", _JSON_SCHEMA)
+                sid = self._writer.register_schema(schema_name, "jsonschema", schema)
                 self._schemas[schema_name] = sid
             cid = self._channels[topic] = self._writer.register_channel(topic, "json", sid)
         return cid
@@ -180,7 +180,7 @@ class MissionRecorder:
             if not self._pending_tf:
                 self._tf_ns = ns
             self._pending_tf.append(tf)
-            fig = self._json_channel(f"/agent/{i}/figures", "emberline.Figures")
+            fig = self._json_channel(f"/agent/{i}/figures", "emberline.Figures", fm.FIGURES_SCHEMA)
             self._put(fig, ns, fm.figures_json(rec))
             if rec.get("role") == "leader" and rec.get("term", 0) >= (self._leader or {}).get(
                 "term", -1
@@ -242,8 +242,8 @@ class MissionRecorder:
         self._after_write(c0)
 
     def tick(self, t_s: float) -> None:
-        """Mission time passed ``t_s``: the truth perimeter (1 Hz) and the leader's frames
-        (``frames_hz``) when due."""
+        """Mission time passed ``t_s``: the truth perimeter (every ``TRUTH_PERIMETER_S``) and
+        the leader's frames (``frames_hz``) when due."""
         if self.closed or self.world is None:
             return
         c0 = time.perf_counter()

@@ -36,6 +36,7 @@ from pipeline.geodesy import GeoOrigin, enu_to_wgs84
 from swarm.status import formation_error_m
 
 __all__ = [
+    "FIGURES_SCHEMA",
     "agent_frame",
     "agent_messages",
     "event_log",
@@ -119,6 +120,23 @@ def agent_messages(rec: dict, ns: int) -> tuple[PoseInFrame, FrameTransform]:
 
 def transforms(items: list[FrameTransform]) -> FrameTransforms:
     return FrameTransforms(transforms=items)
+
+
+_NUMBER = {"type": ["number", "null"]}
+_TEXT = {"type": ["string", "null"]}
+#: The figures' JSON Schema: Foxglove's Plot panel offers its numeric fields by name.
+FIGURES_SCHEMA = json.dumps(
+    {
+        "type": "object",
+        "properties": {
+            **{k: _NUMBER for k in ("t_s", "formation_error_m", "guidance_age_s", "loop_ms")},
+            **{k: _NUMBER for k in ("nav_err_m", "health", "battery")},
+            "role": _TEXT,
+            "mode": _TEXT,
+        },
+    },
+    separators=(",", ":"),
+).encode()
 
 
 def figures_json(rec: dict) -> bytes:

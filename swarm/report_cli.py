@@ -11,7 +11,8 @@ from transport.options import OptionError, add_key_file_option, error, key_from_
 
 __all__ = ["add_record_options", "check_record_options", "register"]
 
-#: The most frames a second the recorder renders (each pair costs ~20-40 ms of CPU).
+#: The most frames a second the recorder renders (each pair costs ~60 ms of CPU: render,
+#: false colour, two JPEGs).
 RECORD_FRAMES_HZ_MAX = 10.0
 
 

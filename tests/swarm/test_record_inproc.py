@@ -8,6 +8,7 @@ import json
 import math
 
 import cv2
+import jsonschema
 import numpy as np
 import pytest
 from mcap.reader import make_reader
@@ -193,6 +194,15 @@ def test_figures_and_frames_channels(mission):
     figures = [json.loads(d) for _, _, d in rec.messages]
     errors = [f["formation_error_m"] for f in figures if f["formation_error_m"] is not None]
     assert errors and all(math.isfinite(e) and e >= 0 for e in errors)
+    with open(out / "mission.mcap", "rb") as f:  # a schema Foxglove's Plot panel reads fields of
+        summary = make_reader(f).get_summary()
+    (schema,) = [summary.schemas[c.schema_id] for c in summary.channels.values()
+                 if c.topic == "/agent/1/figures"]  # fmt: skip
+    assert schema.encoding == "jsonschema"
+    schema = json.loads(schema.data)
+    assert {"formation_error_m", "guidance_age_s", "loop_ms"} <= set(schema["properties"])
+    for fig in figures:
+        jsonschema.validate(fig, schema)
     _, _, decoded = _messages(out / "mission.mcap")
     for topic, shape in ((TOPICS["thermal"], (512, 640, 3)), (TOPICS["rgb"], (720, 1280, 3))):
         images = decoded[topic]
