@@ -26,8 +26,8 @@ MISSION_METRICS: tuple[tuple[str, str], ...] = (
     ("path_per_uav_m", "mean path length flown per UAV"),
     ("path_length_norm", "path per UAV over the true perimeter length at the end"),
     ("leader_speed_mps", "leader's median ground speed over the mission's last two thirds"),
-    ("loop_ms_p50", "leader frame-to-publish time, median"),
-    ("loop_ms_p95", "leader frame-to-publish time, p95"),
+    ("loop_ms_p50", "leader frame-to-publish wall time, median (load on the host inflates it)"),
+    ("loop_ms_p95", "leader frame-to-publish wall time, p95 (load on the host inflates it)"),
     ("cpu_pct_per_agent", "CPU time per agent per flown second, in % of one core"),
     ("rss_peak_mb", "peak resident memory of the process flying the whole team"),
     ("formation_rms_m", "follower offset from its slot, RMS"),
@@ -40,11 +40,16 @@ def _section(records: dict, name: str) -> list[dict]:
     return [r for r in records.values() if name in r.get("sections", ())]
 
 
-def _grouped(name, title, records, key_cols, group, metrics, note="") -> Table:
+def _sort_key(key: tuple) -> tuple:
+    """Settings in natural order: numbers by value, names alphabetically."""
+    return tuple((0, float(k), "") if isinstance(k, int | float) else (1, 0.0, str(k)) for k in key)
+
+
+def _grouped(name, title, records, key_cols, group, metrics, note="", order=_sort_key) -> Table:
     cols, pairs = metric_columns(metrics)
     table = Table(name, title, [*key_cols, "n", "runs", *cols], note=note)
     table.display = [*key_cols, "n", *pairs]
-    for key, stats in aggregate(records, group, metrics):
+    for key, stats in sorted(aggregate(records, group, metrics), key=lambda g: order(g[0])):
         table.add({**dict(zip(key_cols, key, strict=True)), **stats})
     return table
 
@@ -155,6 +160,9 @@ def baselines_table(records: dict, per_frame: Table) -> Table:
         ),
         metrics,
         note="per-frame cost: the pipeline mode's CPU time per frame (per_frame table)",
+        order=lambda key: (
+            [b[0] for b in BASELINES].index(key[0]) if key[0] in labels.values() else 99
+        ),
     )
     table.columns += ["frame_cpu_ms_p50"]
     table.display += ["frame_cpu_ms_p50"]
@@ -202,13 +210,11 @@ def budget_table(records: dict) -> Table:
     frames = list(_section(records, "budget"))
     frames += [r for r in _section(records, "per_frame") if r["kwargs"]["mode"] == "fusion"]
     stats = aggregate(frames, lambda r: (), ["cpu_ms_p50", "cpu_ms_p95"])
-    loop = aggregate(_reference(records), lambda r: (), ["loop_ms_p95"])
     s = stats[0][1] if stats else {}
-    lp = loop[0][1].get("loop_ms_p95") if loop else None
     table = Table(
         "budget",
         "The embedded budget: per-frame latency on one core, scaled to a Cortex-A76 SoC",
-        ["platform", "factor", "frame_ms_p50", "frame_ms_p95", "loop_ms_p95", "target_ms", "n"],
+        ["platform", "factor", "frame_ms_p50", "frame_ms_p95", "target_ms", "n"],
         note=f"scaling factor source: {embedded.SCALE_SOURCE}",
     )
     for name, f in (
@@ -226,7 +232,6 @@ def budget_table(records: dict) -> Table:
                 "factor": f,
                 "frame_ms_p50": sc(s.get("cpu_ms_p50")),
                 "frame_ms_p95": sc(s.get("cpu_ms_p95")),
-                "loop_ms_p95": sc(lp),
                 "target_ms": embedded.PAPER_LOOP_MS,
                 "n": s.get("n", 0),
             }
