@@ -25,6 +25,7 @@ Stages (paper, Method A–E and Appendix A), each a pure function over numpy arr
 ``pipeline.calibration``  the calibration of a camera pair (frames.json, YAML/JSON files)
 ``pipeline.image_decode`` image planes from files' and ROS 2 Image/CompressedImage bytes
 ``pipeline.bag``          ROS 2 bags in MCAP as frames (I/O, outside the stages)
+``pipeline.bag_frames``   a bag's messages as frames: stamps, pairing, images, pose
 ``pipeline.bag_sync``     pairing thermal, RGB and poses by stamp (sans-I/O)
 ``pipeline.ros_pose``     camera poses from PoseStamped/Odometry/NavSatFix, and back
 ``pipeline.bag_write``    frames as a ROS 2 MCAP bag (tests, benchmarks)

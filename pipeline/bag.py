@@ -1,21 +1,24 @@
 """Reading a ROS 2 bag in MCAP as perceive's frames (``mcap`` + ``mcap-ros2-support``; no ROS).
 
 A bag is one ``.mcap`` file or a rosbag2 directory (``metadata.yaml`` beside ``*_0.mcap``,
-``*_1.mcap``…, read in the order ``metadata.yaml`` lists them). The thermal and RGB topics
-carry ``sensor_msgs/msg/Image`` or ``sensor_msgs/msg/CompressedImage`` (encodings in
+``*_1.mcap``…, read in the order ``metadata.yaml`` lists them). rosbag2's compression is read
+too: zstd chunks (``--storage-preset-profile zstd_fast``), zstd per message
+(``--compression-mode message``) and zstd per file (``--compression-mode file``:
+``*_0.mcap.zstd``, read as a stream, so its topics are checked as it is read). The thermal and
+RGB topics carry ``sensor_msgs/msg/Image`` or ``sensor_msgs/msg/CompressedImage`` (encodings in
 :mod:`pipeline.image_decode`); the optional pose topic ``geometry_msgs/msg/PoseStamped``,
 ``PoseWithCovarianceStamped``, ``nav_msgs/msg/Odometry`` or ``sensor_msgs/msg/NavSatFix``
 (read as :mod:`pipeline.ros_pose` says). Frames are paired by header stamp
-(:mod:`pipeline.bag_sync`); a zero stamp falls back to the log time. A frame's ``t_s`` is its
-thermal header stamp in seconds.
+(:mod:`pipeline.bag_frames`, :mod:`pipeline.bag_sync`); a topic whose stamps are unset (zero)
+is paired by log time, while a clock that starts at zero (simulation time) keeps its zero. A
+frame's ``t_s`` is its thermal stamp in seconds.
 
 Every problem is a :class:`BagError` naming the bag, the topic and the time: a missing topic
 (the message lists the topics that are there), a topic of the wrong type, an unknown encoding,
 an unpaired frame inside the streams' spans (unless skipped; thermal frames before the RGB or
 pose stream starts or after it ends are always left out, and counted), a truncated or damaged
-file. A truncated file (a recorder
-killed before writing its summary) is read up to the cut: the frames complete before it are
-yielded first, then the error says where the bag ends.
+file. A truncated file (a recorder killed before writing its summary) is read up to the cut:
+the frames complete before it are yielded first, then the error says where the bag ends.
 """
 
 from __future__ import annotations
@@ -25,7 +28,6 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from .calibration import Calibration
-from .image_decode import ImageDecodeError, check_sizes, from_ros_compressed, from_ros_image
 
 __all__ = ["BagError", "BagTopics", "bag_files", "is_bag", "read_bag_frames", "topic_listing"]
 
@@ -78,8 +80,8 @@ def bag_files(path: str) -> list[str]:
     except (OSError, ValueError, AttributeError, yaml.YAMLError):
         names = []
     if not names:
-        names = sorted(n for n in os.listdir(path) if n.endswith(".mcap"))
-    files = [os.path.join(path, n) for n in names if n.endswith(".mcap")]
+        names = sorted(n for n in os.listdir(path) if n.endswith(_SUFFIXES))
+    files = [os.path.join(path, n) for n in names if n.endswith(_SUFFIXES)]
     missing = [f for f in files if not os.path.isfile(f)]
     if missing:
         raise BagError(f"{path}: metadata.yaml lists {os.path.basename(missing[0])}, not found")
@@ -91,15 +93,49 @@ def bag_files(path: str) -> list[str]:
     return files
 
 
+_SUFFIXES = (".mcap", ".mcap.zstd")
 _MAGIC = b"\x89MCAP0\r\n"
+_ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
+
+
+def _zstd_file(path: str) -> bool:
+    """A file compressed whole with zstd (rosbag2's ``--compression-mode file``)."""
+    with open(path, "rb") as fh:
+        return fh.read(len(_ZSTD_MAGIC)) == _ZSTD_MAGIC
+
+
+def _open(path: str):
+    """``path`` as a binary stream of MCAP (a zstd file decompressed as it is read)."""
+    fh = open(path, "rb")  # noqa: SIM115 - the caller closes it
+    if fh.read(len(_ZSTD_MAGIC)) != _ZSTD_MAGIC:
+        fh.seek(0)
+        return fh
+    import io
+
+    import zstandard
+
+    fh.seek(0)
+    return io.BufferedReader(zstandard.ZstdDecompressor().stream_reader(fh, closefd=True))
+
+
+def _message_data(data: bytes) -> bytes:
+    """A message's CDR bytes (rosbag2's ``--compression-mode message`` zstd-compresses each;
+    CDR starts with its encapsulation header, never with zstd's magic)."""
+    if data[:4] != _ZSTD_MAGIC:
+        return data
+    import zstandard
+
+    return zstandard.ZstdDecompressor().decompressobj().decompress(data)
 
 
 def _check_magic(path: str, name: str) -> None:
     try:
-        with open(path, "rb") as fh:
+        with _open(path) as fh:
             head = fh.read(len(_MAGIC))
     except OSError as exc:
         raise BagError(f"{name}: cannot read {path} ({exc.strerror})") from exc
+    except Exception as exc:  # zstandard.ZstdError: a damaged compressed file
+        raise BagError(f"{name}: {os.path.basename(path)} does not decompress ({exc})") from exc
     if head != _MAGIC:
         what = "a SQLite (.db3) rosbag2 file" if head.startswith(b"SQLite f") else "not MCAP"
         raise BagError(
@@ -108,13 +144,7 @@ def _check_magic(path: str, name: str) -> None:
         )
 
 
-def _stamp_ns(msg, log_time_ns: int) -> int:
-    st = msg.header.stamp
-    ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-    return ns if ns else int(log_time_ns)
-
-
-def _t(ns: int) -> str:
+def t_text(ns: int) -> str:
     return f"t={ns / 1e9:.3f} s"
 
 
@@ -138,6 +168,9 @@ class _Bag:
         from mcap.reader import make_reader
 
         for f in self.files:
+            if _zstd_file(f):  # a stream: its topics are checked as it is read
+                self.complete = False
+                continue
             try:
                 with open(f, "rb") as fh:
                     summary = make_reader(fh).get_summary()
@@ -188,21 +221,25 @@ class _Bag:
     def messages(self) -> Iterator[tuple[str, str, int, object]]:
         """``(topic, type, log_time_ns, decoded message)`` of the wanted topics, in order;
         a truncated or damaged file raises :class:`BagError` after its readable messages."""
+        import zstandard
         from mcap.exceptions import McapError
         from mcap.reader import NonSeekingReader, SeekingReader
         from mcap_ros2.decoder import DecoderFactory
 
         wanted = [x for x in (self.topics.thermal, self.topics.rgb, self.topics.pose) if x]
-        factory = DecoderFactory()
         for f in self.files:
+            factory = DecoderFactory()  # per file: schema ids are a file's own
             last = None
-            with open(f, "rb") as fh:
-                try:
-                    reader = SeekingReader(fh)
-                    reader.get_summary()
-                    it = reader.iter_messages(topics=wanted, log_time_order=True)
-                except (McapError, ValueError, EOFError):
-                    fh.seek(0)  # no summary: every record in file order, every topic seen
+            with _open(f) as fh:
+                it = None
+                if fh.seekable():  # not a zstd file, read as a stream
+                    try:
+                        reader = SeekingReader(fh)
+                        reader.get_summary()
+                        it = reader.iter_messages(topics=wanted, log_time_order=True)
+                    except (McapError, ValueError, EOFError):
+                        fh.seek(0)  # no summary: every record in file order, every topic seen
+                if it is None:
                     it = NonSeekingReader(fh).iter_messages(log_time_order=False)
                 try:
                     for schema, channel, message in it:
@@ -210,33 +247,65 @@ class _Bag:
                         old = self.seen.get(channel.topic, (kind, 0))[1]
                         self.seen[channel.topic] = (kind, old + 1)
                         last = (channel.topic, message.log_time)
-                        if channel.topic not in wanted:
-                            continue
-                        decode = factory.decoder_for(channel.message_encoding, schema)
-                        if decode is None:
-                            enc = schema.encoding if schema else "no"
-                            raise BagError(
-                                f"{self.name}: topic {channel.topic} at {_t(message.log_time)}: "
-                                f"cannot decode {channel.message_encoding!r} messages with "
-                                f"{enc!r} schema (ROS 2 CDR with ros2msg schemas only)"
+                        if channel.topic in wanted:
+                            yield (
+                                channel.topic,
+                                kind,
+                                message.log_time,
+                                self._decode(factory, schema, channel, message),
                             )
-                        yield channel.topic, kind, message.log_time, decode(message.data)
-                except (McapError, EOFError, ValueError) as exc:
+                except (McapError, EOFError, ValueError, zstandard.ZstdError) as exc:
                     if isinstance(exc, BagError):
                         raise
                     part = "" if len(self.files) == 1 else f" ({os.path.basename(f)})"
                     where = (
                         "before its first message"
                         if last is None
-                        else f"after {last[0]} at log {_t(last[1])}"
+                        else f"after {last[0]} at log {t_text(last[1])}"
                     )
-                    raise _Truncated(
+                    raise Truncated(
                         f"{self.name}{part}: truncated or damaged {where} "
                         f"({type(exc).__name__}); the frames before it are perceived"
                     ) from exc
 
+    def _decode(self, factory, schema, channel, message):
+        at = f"{self.name}: topic {channel.topic} at log {t_text(message.log_time)}"
+        decode = factory.decoder_for(channel.message_encoding, _ros2msg(schema))
+        if decode is None:
+            enc = schema.encoding if schema else "no"
+            raise BagError(
+                f"{at}: cannot decode {channel.message_encoding!r} messages with {enc!r} "
+                "schema (ROS 2 CDR with ros2msg schemas, or ros2idl ones of "
+                f"{', '.join(t.split('/')[-1] for t in _builtin_msgdefs())})"
+            )
+        try:
+            return decode(_message_data(message.data))
+        except Exception as exc:  # any decoder failure is a damaged message
+            raise BagError(
+                f"{at}: the message does not decode as {schema.name} ({type(exc).__name__}: {exc})"
+            ) from exc
 
-class _Truncated(BagError):
+
+def _builtin_msgdefs() -> dict[str, str]:
+    from .bag_write import MSGDEFS
+
+    return MSGDEFS
+
+
+def _ros2msg(schema):
+    """``schema``, or for a standard type stored as ``ros2idl`` (rosbag2 stores IDL for types
+    it has no .msg file of) the same type's .msg definition: both give the same CDR layout."""
+    if schema is None or schema.encoding != "ros2idl":
+        return schema
+    msgdef = _builtin_msgdefs().get(_kind(schema.name))
+    if msgdef is None:
+        return schema
+    from mcap.records import Schema
+
+    return Schema(id=schema.id, name=schema.name, encoding="ros2msg", data=msgdef.encode())
+
+
+class Truncated(BagError):
     """The bag ends or breaks part-way (raised after the frames complete before it)."""
 
 
@@ -244,50 +313,6 @@ def _kind(name: str) -> str:
     """A type name as ROS 2 spells it (``sensor_msgs/Image`` -> ``sensor_msgs/msg/Image``)."""
     parts = name.split("/")
     return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else name
-
-
-def _image(role: str, topic: str, kind: str, msg, stamp_ns: int):
-    try:
-        if kind == "sensor_msgs/msg/CompressedImage":
-            return from_ros_compressed(role, fmt=str(msg.format), data=bytes(msg.data))
-        return from_ros_image(
-            role,
-            encoding=str(msg.encoding),
-            height=int(msg.height),
-            width=int(msg.width),
-            step=int(msg.step),
-            is_bigendian=int(msg.is_bigendian),
-            data=bytes(msg.data),
-        )
-    except ImageDecodeError as exc:
-        raise BagError(f"{topic} at {_t(stamp_ns)}: {exc}") from None
-
-
-def _pose(topic: str, kind: str, msg, stamp_ns: int, cal: Calibration) -> dict | None:
-    """A pose message as a camera pose (None: a NavSatFix with no fix, skipped)."""
-    from . import ros_pose
-
-    try:
-        if kind == "sensor_msgs/msg/NavSatFix":
-            if int(msg.status.status) < 0:
-                return None
-            assert cal.origin is not None
-            return ros_pose.pose_from_fix(
-                float(msg.latitude),
-                float(msg.longitude),
-                float(msg.altitude),
-                cal.origin,
-                cal.mount,
-            )
-        p = msg.pose.pose if kind != "geometry_msgs/msg/PoseStamped" else msg.pose
-        pos = (float(p.position.x), float(p.position.y), float(p.position.z))
-        q = p.orientation
-        quat = (float(q.x), float(q.y), float(q.z), float(q.w))
-        if cal.mount.convention == "body_flu":
-            return ros_pose.pose_from_body_flu(pos, quat, cal.mount)
-        return ros_pose.pose_from_optical(pos, quat)
-    except ValueError as exc:
-        raise BagError(f"{topic} at {_t(stamp_ns)}: {exc}") from None
 
 
 def read_bag_frames(
@@ -305,11 +330,13 @@ def read_bag_frames(
     :class:`BagError`, or with ``skip_unpaired`` is passed to ``on_skip`` as a message and left
     out.
     """
+    from .bag_frames import need_origin, synced_frames
+
     bag = _Bag(path, topics)
     bag.survey()
     if topics.pose and bag.seen.get(topics.pose, ("",))[0] == "sensor_msgs/msg/NavSatFix":
-        _need_origin(topics.pose, cal)
-    return _frames(bag, topics, cal, skip_unpaired, on_skip)
+        need_origin(topics.pose, cal)
+    return synced_frames(bag, topics, cal, skip_unpaired, on_skip)
 
 
 def topic_listing(path: str) -> str:
@@ -317,86 +344,3 @@ def topic_listing(path: str) -> str:
     bag = _Bag(path, BagTopics("", ""))
     bag.survey_only()
     return bag.listing()
-
-
-def _frames(bag: _Bag, topics: BagTopics, cal: Calibration, skip_unpaired, on_skip) -> Iterator:
-    from .bag_sync import FrameSync, Synced
-    from .perceive import SourceFrame
-
-    sync = FrameSync(
-        topics.tolerance_ns,
-        pose_tolerance_ns=topics.pose_tolerance_ns if topics.pose else None,
-    )
-    shapes: list = [None, None]
-
-    def emit(decided, *, cut: bool) -> Iterator:
-        for d in decided:
-            if not isinstance(d, Synced):
-                if cut:  # its partner was beyond the cut: the truncation is the error
-                    continue
-                message = _unpaired(d, topics)
-                if d.outside:  # a camera started late or stopped early: its span, not a gap
-                    message += ", outside that stream's span"
-                elif not skip_unpaired:
-                    raise BagError(message)
-                if on_skip is not None:
-                    on_skip(message)
-                continue
-            thermal = _image("thermal", topics.thermal, d.thermal[0], d.thermal[1], d.stamp_ns)
-            rgb = _image("rgb", topics.rgb, d.rgb[0], d.rgb[1], d.rgb_stamp_ns)
-            name = f"{topics.thermal} at {_t(d.stamp_ns)}"
-            try:
-                check_sizes(thermal, rgb, shapes[0], shapes[1])
-            except ImageDecodeError as exc:
-                raise BagError(f"{name}: {exc}") from None
-            shapes[:] = [thermal.shape[:2], rgb.shape[:2]]
-            yield SourceFrame(d.stamp_ns / 1e9, name, thermal, rgb, d.pose)
-
-    try:
-        for topic, kind, log_ns, msg in bag.messages():
-            stamp = _stamp_ns(msg, log_ns)
-            if topic == topics.pose:
-                if kind not in POSE_TYPES:
-                    raise BagError(f"{bag.name}: pose topic {topic} is {kind}, not a pose")
-                if kind == "sensor_msgs/msg/NavSatFix":
-                    _need_origin(topic, cal)
-                pose = _pose(topic, kind, msg, stamp, cal)
-                decided = [] if pose is None else sync.add("pose", stamp, pose)
-            else:
-                role = "thermal" if topic == topics.thermal else "rgb"
-                if kind not in IMAGE_TYPES:
-                    raise BagError(f"{bag.name}: {role} topic {topic} is {kind}, not an image")
-                decided = sync.add(role, stamp, (kind, msg))
-            yield from emit(decided, cut=False)
-    except _Truncated as cut:
-        yield from emit(sync.finish(), cut=True)
-        try:
-            bag.check_topics()  # a cut bag with no summary: a wrong topic is the first news
-        except BagError as missing:
-            raise BagError(f"{missing} (and the bag is cut short: {cut})") from cut
-        raise
-    if not bag.complete:
-        bag.check_topics()  # a bag without a summary: the topics are known only now
-    yield from emit(sync.finish(), cut=False)
-
-
-def _need_origin(topic: str, cal: Calibration) -> None:
-    if cal.origin is None:
-        raise BagError(
-            f"pose topic {topic} is NavSatFix (WGS84): the calibration needs an origin "
-            "{lat_deg, lon_deg, alt_m} (alt_m: the ground's ellipsoidal height)"
-        )
-
-
-def _unpaired(d, topics: BagTopics) -> str:
-    topic, tol = (
-        (topics.rgb, topics.tolerance_ns)
-        if d.missing == "rgb"
-        else (topics.pose, topics.pose_tolerance_ns)
-    )
-    what = "RGB frame" if d.missing == "rgb" else "pose"
-    near = "it has none" if d.nearest_ns is None else f"nearest at {_t(d.nearest_ns)}"
-    return (
-        f"unpaired frame: {topics.thermal} at {_t(d.stamp_ns)} has no {what} on {topic} "
-        f"within {tol / 1e6:g} ms ({near})"
-    )

@@ -19,6 +19,10 @@ A thermal frame is decided once the RGB (and pose) streams have passed its stamp
 tolerance, once the thermal stream has moved ``horizon_ns`` past it (which bounds what is held
 when a stream stops), or at :meth:`FrameSync.finish`. Streams are assumed to be roughly in
 stamp order, as a recorder writes them.
+
+:class:`HeaderStamps` turns header stamps into the stamps paired on: a zero stamp is either
+unset (a driver that does not stamp: the log time stands in) or a clock that starts at zero
+(simulation time, ``use_sim_time``: a real 0), told apart per topic by the next message.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from typing import Any
 
 from .ros_pose import interpolate_pose
 
-__all__ = ["FrameSync", "Synced", "Unpaired"]
+__all__ = ["FrameSync", "HeaderStamps", "Synced", "Unpaired"]
 
 
 @dataclass(frozen=True)
@@ -185,3 +189,43 @@ def _nearest(items: list[tuple[int, Any]], t: int) -> tuple[int, Any] | None:
     i = bisect.bisect_left(items, t, key=lambda e: e[0])
     cands = [items[j] for j in (i - 1, i) if 0 <= j < len(items)]
     return min(cands, key=lambda e: (abs(e[0] - t), e[0]))
+
+
+class HeaderStamps:
+    """The stamp of each message, per topic (sans-I/O; see the module docstring).
+
+    A topic whose first stamp is not zero is stamped: every header stamp is taken as it is.
+    A topic whose first stamp is zero is held one message: if its next stamp is zero too, the
+    topic is unstamped and a zero stamp takes the message's log time; if not, the zero was
+    the clock's start (simulation time) and is kept. A topic's lone zero-stamped message at
+    the end of the bag takes its log time.
+    """
+
+    def __init__(self) -> None:
+        self._stamped: dict[str, bool] = {}
+        self._held: dict[str, tuple[int, Any]] = {}
+
+    def add(self, topic: str, stamp_ns: int, log_ns: int, item: Any) -> list[tuple[int, Any]]:
+        """One message's header stamp and log time; returns ``(stamp_ns, item)`` of the
+        messages now resolved (none, while a zero stamp is held; two when it is released)."""
+        stamp_ns, log_ns = int(stamp_ns), int(log_ns)
+        stamped = self._stamped.get(topic)
+        if stamped is not None:
+            return [(stamp_ns if stamped or stamp_ns else log_ns, item)]
+        if topic not in self._held:
+            if stamp_ns:
+                self._stamped[topic] = True
+                return [(stamp_ns, item)]
+            self._held[topic] = (log_ns, item)
+            return []
+        held_log, held = self._held.pop(topic)
+        self._stamped[topic] = stamp_ns != 0
+        if stamp_ns:
+            return [(0, held), (stamp_ns, item)]
+        return [(held_log, held), (log_ns, item)]
+
+    def finish(self) -> list[tuple[str, int, Any]]:
+        """The end of the bag: ``(topic, log_ns, item)`` of each lone zero-stamped message."""
+        out = [(topic, log_ns, item) for topic, (log_ns, item) in self._held.items()]
+        self._held.clear()
+        return out

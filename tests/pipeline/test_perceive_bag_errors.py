@@ -226,3 +226,19 @@ def test_a_folder_keeps_the_frames_before_a_bad_one_too(base, tmp_path, capsys):
     _one_line_error(capsys, "frame 1 (t_s=0.1): RGB file 'c1.png' not found", "1 frame perceived")
     doc = json.loads((out / "perimeters.json").read_text())
     assert [f["t_s"] for f in doc["frames"]] == [0.0] and "not found" in doc["incomplete"]
+
+
+def test_a_bad_pose_keeps_the_frames_paired_before_it(base, tmp_path, capsys):
+    from pipeline.bag_write import BagFrame, write_bag
+
+    root, frame = base
+    poses = [{"x_m": 0.0, "y_m": 0.0, "alt_m": alt, "yaw_rad": 0.0} for alt in (300, 300, -5)]
+    bag = tmp_path / "b.mcap"
+    frames = [BagFrame(0.1 * k, frame.thermal_counts, frame.rgb, p) for k, p in enumerate(poses)]
+    write_bag(str(bag), frames, thermal_topic=THERMAL, rgb_topic=RGB, pose_topic="/pose")
+    out = tmp_path / "out"
+    assert _run(bag, out, root / "cal.json", "--pose-topic", "/pose") == 2
+    # frame 1's RGB message comes after frame 2's pose: it was still waiting when the pose failed
+    _one_line_error(capsys, "/pose at t=0.200 s", "must be > 0", "2 frames perceived")
+    doc = json.loads((out / "perimeters.json").read_text())
+    assert [f["t_s"] for f in doc["frames"]] == [0.0, 0.1] and "-5.00 m" in doc["incomplete"]

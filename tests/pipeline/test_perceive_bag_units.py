@@ -228,7 +228,7 @@ def test_calibration_lens_by_focal_length_and_named_errors():
 def test_pose_messages_of_each_type_become_camera_poses():
     from types import SimpleNamespace as NS
 
-    from pipeline.bag import _pose
+    from pipeline.bag_frames import _pose
     from pipeline.calibration import Calibration
 
     half = 0.35
@@ -255,3 +255,22 @@ def test_pose_messages_of_each_type_become_camera_poses():
     assert got["yaw_rad"] == 0.3 and got["pitch_rad"] == pytest.approx(-math.pi / 2)
     no_fix = NS(status=NS(status=-1), latitude=0.0, longitude=0.0, altitude=0.0)
     assert _pose("/fix", "sensor_msgs/msg/NavSatFix", no_fix, 0, fix_cal) is None
+
+
+def test_zero_stamps_are_unset_on_an_unstamped_topic_and_kept_on_a_clock_that_starts_at_zero():
+    from pipeline.bag_sync import HeaderStamps
+
+    s = HeaderStamps()
+    # simulation time: the first stamp is a real 0, held until the next tells
+    assert s.add("/sim", 0, 5_000, "a") == []
+    assert s.add("/sim", 100, 5_100, "b") == [(0, "a"), (100, "b")]
+    assert s.add("/sim", 0, 5_200, "c") == [(0, "c")]
+    # a driver that does not stamp: every zero takes the log time
+    assert s.add("/raw", 0, 7_000, "x") == []
+    assert s.add("/raw", 0, 7_100, "y") == [(7_000, "x"), (7_100, "y")]
+    assert s.add("/raw", 0, 7_200, "z") == [(7_200, "z")]
+    # stamped from the start: as it is, never held
+    assert s.add("/cam", 42, 9_000, "p") == [(42, "p")]
+    # a lone zero-stamped message at the end takes its log time
+    assert s.add("/once", 0, 8_000, "q") == []
+    assert s.finish() == [("/once", 8_000, "q")] and s.finish() == []
