@@ -18,9 +18,10 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 from ground.bridge import GROUND_ID
-from ground.recording import mission_s, s_to_ns
+from ground.recording import FILE_NAME, mission_s, s_to_ns
 from swarm.config import AgentConfig
 from swarm.firemap_figures import FireMapObserver, leader_path_m
 from swarm.report import summarize, write_outputs
@@ -157,6 +158,8 @@ def run_mission(
     recorder = None
     if config.record and config.out_dir is not None and observer is not None:
         recorder = open_inproc_recorder(config, world)
+    elif config.out_dir is not None:  # not another mission's recording beside this summary
+        (Path(config.out_dir) / FILE_NAME).unlink(missing_ok=True)
     truth: list[dict] = []
     events: list[dict] = []
     dt = 1.0 / config.physics_hz

@@ -21,6 +21,7 @@ from pipeline.geodesy import GeoOrigin, enu_to_wgs84
 from swarm.inproc import MissionConfig, run_mission
 from swarm.rebuild import rebuild
 from swarm.report_cli import register
+from tests.swarm._fakes import FakePerception, fake_sim
 
 
 def _plain(obj):
@@ -259,3 +260,11 @@ def test_radio_hex_lines_decode_with_codec(mission, capsys):
     decoded = [codec.decode(f) for f in frames]
     n_guidance = sum(isinstance(m, codec.Guidance) for m in decoded)
     assert n_guidance == sum(len(r.get("sent_guidance", [])) for r in result.truth)
+
+
+def test_no_record_leaves_no_other_missions_recording_beside_the_summary(tmp_path):
+    stale = tmp_path / "mission.mcap"
+    stale.write_bytes(b"another mission's recording")
+    config = MissionConfig(n_agents=1, duration_s=1.0, out_dir=str(tmp_path), record=False)
+    run_mission(config, sim_api=fake_sim(), perception_factory=FakePerception)
+    assert (tmp_path / "summary.json").exists() and not stale.exists()
