@@ -90,7 +90,14 @@ def _path_jitter(t: dict[str, Table]) -> tuple[str, str, str]:
     elif "higher" in (path, jit):
         verdict = f"does not hold: {'path length' if path == 'higher' else 'jitter'} is higher"
     else:
-        verdict = "not shown: the intervals overlap"
+        means = [
+            f"{what} {less if ours[m] < naive[m] else more}"
+            for m, what, less, more in (
+                ("path_per_uav_m", "path", "shorter", "longer"),
+                ("heading_jitter_deg", "jitter", "lower", "higher"),
+            )
+        ]
+        verdict = f"not shown: the intervals overlap (means: {', '.join(means)} than the baseline)"
     if _one_seed(ours, naive):
         verdict += " (one seed: no interval)"
     return verdict, ev, crit
