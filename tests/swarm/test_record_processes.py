@@ -1,6 +1,7 @@
 """The flight recorder on real processes: a one-agent process mission stopped by SIGTERM finalises
-mission.mcap (and it rebuilds the summary the launcher wrote); an ``emberline swarm`` killed
-with SIGKILL leaves a recording whose chunks up to the last are still read."""
+mission.mcap (and it rebuilds the summary the launcher wrote); an ``emberline swarm --inproc``
+killed with SIGKILL (the same recorder, in the mission's own process) leaves a recording whose
+chunks up to the last are still read."""
 
 from __future__ import annotations
 
