@@ -169,10 +169,11 @@ def run_cells(
         The scheduler cannot be reached or has no worker; WorkerVersionMismatch (a subclass)
         when a worker runs other versions.
     """
-    keys = [cell.key for cell in cells]
-    if len(set(keys)) != len(keys):
-        twice = next(k for k in keys if keys.count(k) > 1)
-        raise ValueError(f"cell key {twice!r} is given twice: keys must be unique")
+    seen: set[str] = set()
+    for cell in cells:
+        if cell.key in seen:
+            raise ValueError(f"cell key {cell.key!r} is given twice: keys must be unique")
+        seen.add(cell.key)
     if retries < 0:
         raise ValueError(f"retries {retries}: must be >= 0")
     if not cells:

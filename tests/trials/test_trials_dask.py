@@ -32,8 +32,12 @@ DASK = str(Path(sys.executable).parent / "dask")
 GRID = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 2 --duration 3 --agents 2 --inproc"
 
 
+def _trials_cmd(out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "emberline", *GRID.split(), "--out", str(out), *extra]
+
+
 def _trials(out: Path, *extra: str, timeout_s: float = 300) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "emberline", *GRID.split(), "--out", str(out), *extra]
+    cmd = _trials_cmd(out, *extra)
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, cwd=ROOT)
 
 
@@ -137,10 +141,27 @@ def test_the_same_grid_gives_the_same_csv_on_one_two_or_a_cluster_of_workers(clu
         "jobs2": ["--jobs", "2"],
         "cluster": ["--cluster", cluster.address],
     }
-    for name, extra in runs.items():
-        done = _trials(tmp_path / name, *extra)
-        assert done.returncode == 0, (name, done.stderr[-2000:])
-        assert "Traceback" not in done.stderr and "distributed." not in done.stderr, done.stderr
+    # all three at once: each spends much of its time starting workers and importing
+    procs = {
+        name: subprocess.Popen(
+            _trials_cmd(tmp_path / name, *extra),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+        )
+        for name, extra in runs.items()
+    }
+    try:
+        for name, proc in procs.items():
+            _, err = proc.communicate(timeout=300)
+            assert proc.returncode == 0, (name, err[-2000:])
+            assert "Traceback" not in err and "distributed." not in err, err
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(timeout=10)
     header, first = _what(tmp_path / "jobs1" / "trials.csv")
     assert len(first) == 4 and "perimeter_iou" in header and "loop_ms_p50" in header
     for name in ("jobs2", "cluster"):
