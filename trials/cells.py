@@ -25,7 +25,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["fly_inproc", "fly_processes", "swarm_argv"]
+__all__ = ["fly_inproc", "fly_processes", "read_summary", "swarm_argv"]
 
 #: The Linux prctl option that sends a signal to a child when its parent thread ends.
 _PR_SET_PDEATHSIG = 1
@@ -43,12 +43,21 @@ class _WallClockLimit(Exception):
     """Raised from the mission's progress callback when the cell ran out of wall time."""
 
 
-def _read_summary(run_dir: Path) -> dict | None:
+def read_summary(run_dir: Path) -> dict | None:
+    """A run directory's ``summary.json`` as a dict, or None (missing or unreadable)."""
     try:
         data = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError):
         return None
     return data if isinstance(data, dict) else None
+
+
+def _fresh_run_dir(run_dir: str) -> Path:
+    """The run's directory on this machine, made, without a summary of an earlier run."""
+    out = Path(run_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
+    return out
 
 
 def _heap_for_frames() -> None:
@@ -79,9 +88,7 @@ def fly_inproc(
     from swarm.inproc import MissionConfig, run_mission
 
     _heap_for_frames()
-    out = Path(run_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").unlink(missing_ok=True)
+    out = _fresh_run_dir(run_dir)
     config = MissionConfig(
         n_agents=int(agents),
         scenario=scenario,
@@ -143,9 +150,7 @@ def fly_processes(
     agents) and dies with the worker thread that started it (``PR_SET_PDEATHSIG``; its own
     children die with it), so a worker that is closed or killed leaves no mission behind.
     """
-    out = Path(run_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").unlink(missing_ok=True)
+    out = _fresh_run_dir(run_dir)
     argv = swarm_argv(
         scenario=scenario,
         seed=seed,
@@ -169,7 +174,7 @@ def fly_processes(
         except BaseException:
             _stop_group(proc)
             raise
-    summary = _read_summary(out)
+    summary = read_summary(out)
     if summary is None:
         return _result("crashed", None, returncode, _log_tail(out / "run.log"))
     return _result("ok", summary, returncode, "")

@@ -87,14 +87,6 @@ def _mission_kwargs(trial: Trial) -> dict:
     }
 
 
-def _read_summary(run_dir: Path) -> dict | None:
-    try:
-        data = json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
-
-
 def _result_of(outcome: CellOutcome) -> RunResult:
     """A cell's outcome as a run's result: a cell that raised is a crashed run, one whose
     worker kept dying a lost one."""
@@ -254,7 +246,7 @@ def _earlier_runs(out_dir: Path, trials: Sequence[Trial], shapes: list[dict]):
                 f"{out_dir} holds runs of another grid ({run_dir.name}: {why}); give another "
                 "--out, or move that directory away: its runs are not mixed nor overwritten"
             )
-        summary = None if run_dir.name in listed else _read_summary(run_dir)
+        summary = None if run_dir.name in listed else mission_cells.read_summary(run_dir)
         if summary is not None:
             out.append((record, summary))
     return out
@@ -278,7 +270,7 @@ def _recorded_result(summary: dict, record: dict) -> RunResult:
 
 def _reused_row(trial: Trial, out_dir: Path, shape: dict) -> dict | None:
     run_dir = out_dir / "runs" / trial.setting
-    summary = _read_summary(run_dir)
+    summary = mission_cells.read_summary(run_dir)
     if summary is None:
         return None
     record = _read_trial_record(run_dir)
