@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ground.recording import (
     TOPICS,
+    RecordingError,
     mission_s,
     parse_radio_topic,
     read_recording,
@@ -56,7 +57,10 @@ def rebuild(path, *, key=None) -> RebuiltMission:
     truth = [json.loads(d) for t, _, d in rec.messages if t == TOPICS["truth"]]
     events = rec.json_messages(TOPICS["events"])
     overrides = tuple(tuple(kv) for kv in m.get("scenario_overrides", []))
-    scenario = sim.scenario(m["scenario"], seed=m["seed"], **dict(overrides))
+    try:
+        scenario = sim.scenario(m["scenario"], seed=m["seed"], **dict(overrides))
+    except sim.ScenarioError as exc:  # e.g. a scenario or knob this version does not know
+        raise RecordingError(f"{path}: its mission's {exc}") from None
     world = sim.World(scenario, m["seed"])
     observer = FireMapObserver(world, key=key)
     # what the mission's ground station heard: its own link on simulated time, else the radio

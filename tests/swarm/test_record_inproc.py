@@ -20,8 +20,11 @@ from ground.recording import TOPICS, mission_s, parse_radio_topic, read_recordin
 from pipeline.geodesy import GeoOrigin, enu_to_wgs84
 from swarm.inproc import MissionConfig, run_mission
 from swarm.rebuild import rebuild
+from swarm.recorder import MissionRecorder
 from swarm.report_cli import register
 from tests.swarm._fakes import FakePerception, fake_sim
+
+ORIGIN = GeoOrigin(38.7012, 27.9104, 240.0)
 
 
 def _plain(obj):
@@ -249,6 +252,11 @@ def test_a_bad_recording_is_one_named_line(mission, tmp_path, capsys):
             assert _report([str(tmp_path / name), "--out", str(tmp_path / "r"), *extra]) == 2
             err = capsys.readouterr().err.strip().splitlines()
             assert len(err) == 1 and wanted[name] in err[0], (extra, err)
+    unknown = tmp_path / "unknown.mcap"  # e.g. from a version with another scenario
+    MissionRecorder(unknown, {"mode": "inproc", "scenario": "nope", "seed": 0}, ORIGIN).finish()
+    assert _report([str(unknown), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown.mcap: its mission's unknown scenario 'nope'" in err[0], err
 
 
 def test_radio_hex_lines_decode_with_codec(mission, capsys):
