@@ -80,6 +80,8 @@ def _path_jitter(t: dict[str, Table]) -> tuple[str, str, str]:
     res = {m: compare(ours[m], ours[f"{m}_ci"], naive[m], naive[f"{m}_ci"]) for m in ms}
     ev = "; ".join(f"{m}: {_pm(ours, m)} vs {_pm(naive, m)} ({res[m]})" for m in ms)
     path, jit = res["path_per_uav_m"], res["heading_jitter_deg"]
+    if "n/a" in (path, jit):
+        return "not measured: a baseline has no finished cell", ev, crit
     if path == "lower" and jit == "lower":
         verdict = "holds"
     elif path == "higher" and jit == "higher":
