@@ -13,7 +13,11 @@ nanoseconds and an opaque payload; :class:`FrameSync` hands back, in thermal-sta
 
 An :class:`Unpaired` frame before the missing stream's first message, or after its last (a
 camera started late or stopped early), says so (``outside``): the streams' spans differ, which
-a reader may take more lightly than a gap inside them.
+a reader may take more lightly than a gap inside them. Which it is may be known only later: an
+unpaired frame while the missing stream is silent (nothing from it since before the frame, or
+nothing yet) is held, without its images, until the stream speaks again (a gap, or, for a
+stream that had not started, before its start) or the bag ends (after its end), however long
+that is; the frames decided after it wait behind it, so the order holds.
 
 A thermal frame is decided once the RGB (and pose) streams have passed its stamp by the
 tolerance, once the thermal stream has moved ``horizon_ns`` past it (which bounds what is held
@@ -85,11 +89,13 @@ class FrameSync:
         self._rgb_min: int | None = None
         self._pose_min: int | None = None
         self._final = False
+        #: decisions held while a missing stream is silent (Unpaired only: no images held)
+        self._tail: list[Synced | Unpaired] = []
 
     @property
     def pending(self) -> int:
-        """Thermal frames held, waiting for their RGB frame or pose."""
-        return len(self._thermal)
+        """Thermal frames held with their images, waiting for their RGB frame or pose."""
+        return len(self._thermal) + sum(isinstance(d, Synced) for d in self._tail)
 
     def add(self, kind: str, stamp_ns: int, item: Any) -> list[Synced | Unpaired]:
         """Feed one message (``kind`` "thermal", "rgb" or "pose"); returns what is decided."""
@@ -118,12 +124,36 @@ class FrameSync:
             )
         else:
             raise ValueError(f"unknown kind {kind!r} (thermal, rgb or pose)")
-        return self._drain(final=False)
+        return self._release() + self._drain(final=False)
 
     def finish(self) -> list[Synced | Unpaired]:
         """The end of the bag: decide every frame still held."""
         self._final = True
-        return self._drain(final=True)
+        return self._release() + self._drain(final=True)
+
+    def _span(self, missing: str) -> tuple[int | None, int | None, int]:
+        if missing == "rgb":
+            return self._rgb_min, self._rgb_max, self._tol
+        assert self._pose_tol is not None
+        return self._pose_min, self._pose_max, self._pose_tol
+
+    def _silent(self, d: Synced | Unpaired) -> bool:
+        """An unpaired frame whose missing stream has said nothing since (or nothing yet)."""
+        if self._final or not isinstance(d, Unpaired) or d.outside:
+            return False
+        _first, last, tol = self._span(d.missing)
+        return last is None or last < d.stamp_ns - tol
+
+    def _release(self) -> list[Synced | Unpaired]:
+        """The held decisions whose missing stream has spoken since (or the bag ended), with
+        ``outside`` as it is now known; the rest stay held, in order."""
+        out: list[Synced | Unpaired] = []
+        while self._tail and not self._silent(self._tail[0]):
+            d = self._tail.pop(0)
+            if isinstance(d, Unpaired):
+                d = self._unpaired(d.stamp_ns, d.missing, d.nearest_ns)
+            out.append(d)
+        return out
 
     def _decidable(self, t: int) -> bool:
         if self._thermal_max is not None and self._thermal_max - t > self._horizon:
@@ -136,7 +166,11 @@ class FrameSync:
         out: list[Synced | Unpaired] = []
         while self._thermal and (final or self._decidable(self._thermal[0][0])):
             t, thermal = self._thermal.popleft()
-            out.append(self._decide(t, thermal))
+            d = self._decide(t, thermal)
+            if self._tail or self._silent(d):
+                self._tail.append(d)  # behind a held frame, or held itself
+            else:
+                out.append(d)
             floor = (self._thermal[0][0] if self._thermal else t) - self._tol
             keep = bisect.bisect_left(self._rgb, floor, key=lambda e: e[0])
             del self._rgb[:keep]
@@ -148,20 +182,24 @@ class FrameSync:
     def _decide(self, t: int, thermal: Any) -> Synced | Unpaired:
         rgb = _nearest(self._rgb, t)
         if rgb is None or abs(rgb[0] - t) > self._tol:
-            out = self._outside(t, self._rgb_min, self._rgb_max, self._tol)
-            return Unpaired(t, "rgb", None if rgb is None else rgb[0], out)
+            return self._unpaired(t, "rgb", None if rgb is None else rgb[0])
         pose = None
         if self._pose_tol is not None:
             pose = self._pose_at(t)
             if not isinstance(pose, dict):
-                out = self._outside(t, self._pose_min, self._pose_max, self._pose_tol)
-                return Unpaired(t, "pose", pose, out)
+                return self._unpaired(t, "pose", pose)
         return Synced(t, thermal, rgb[1], rgb[0], pose)
 
-    def _outside(self, t: int, first: int | None, last: int | None, tol: int) -> bool:
-        if first is not None and t < first - tol:
-            return True
-        return self._final and last is not None and t > last + tol
+    def _unpaired(self, t: int, missing: str, nearest_ns: int | None) -> Unpaired:
+        """``t`` unpaired, with the nearest stamp the stream has had (messages long gone
+        count: their span is known) and whether ``t`` is outside that span, as now known."""
+        first, last, tol = self._span(missing)
+        known = [x for x in (nearest_ns, first, last) if x is not None]
+        near = min(known, key=lambda x: (abs(x - t), x)) if known else None
+        outside = (first is not None and t < first - tol) or (
+            self._final and last is not None and t > last + tol
+        )
+        return Unpaired(t, missing, near, outside)
 
     def _pose_at(self, t: int) -> dict | int | None:
         """The pose at ``t``, or the nearest pose's stamp (None: no pose at all) when none fits."""

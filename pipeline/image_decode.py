@@ -95,19 +95,26 @@ def from_ros_image(
     if height <= 0 or width <= 0:
         raise ImageDecodeError(f"image size {width}x{height} is empty")
     row_bytes = width * channels * size
-    if step < row_bytes or step % size:
+    if step < row_bytes:
         raise ImageDecodeError(
             f"step {step} bytes does not hold a row of {width} {encoding} pixels "
             f"({row_bytes} bytes)"
         )
-    if len(data) < step * height:
+    needed = step * (height - 1) + row_bytes  # the last row's padding may be left out
+    if len(data) < needed:
         raise ImageDecodeError(
-            f"data holds {len(data)} bytes, {step * height} needed for {height} rows of {step}"
+            f"data holds {len(data)} bytes, {needed} needed for {height} rows of {step}"
         )
     dtype = np.dtype((">" if is_bigendian else "<") + kind)
-    rows = np.frombuffer(data, dtype=dtype, count=step * height // size).reshape(height, -1)
-    img = rows[:, : width * channels].reshape(height, width, channels)
-    img = img.astype(dtype.newbyteorder("="), copy=False)
+    # rows by bytes, so any step (even an odd one for 16-bit pixels) is read right
+    rows = np.lib.stride_tricks.as_strided(
+        np.frombuffer(data, dtype=np.uint8, count=needed),
+        shape=(height, row_bytes),
+        strides=(step, 1),
+        writeable=False,
+    )
+    pixels = np.ascontiguousarray(rows).view(dtype).reshape(height, width, channels)
+    img = pixels.astype(dtype.newbyteorder("="), copy=False)
     if order == "grey":
         img = img[..., 0]
         if role == "thermal":

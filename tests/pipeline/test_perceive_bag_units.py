@@ -39,7 +39,7 @@ def _raw(img, encoding, *, pad=0, big=False):
 
 
 @pytest.mark.parametrize("encoding", ["mono16", "16UC1"])
-@pytest.mark.parametrize(("pad", "big"), [(0, False), (6, False), (2, True)])
+@pytest.mark.parametrize(("pad", "big"), [(0, False), (6, False), (2, True), (1, False), (3, True)])
 def test_16_bit_thermal_with_padding_and_either_byte_order(encoding, pad, big):
     got = from_ros_image("thermal", **_raw(THERMAL, encoding, pad=pad, big=big))
     assert got.dtype == np.uint16 and np.array_equal(got, THERMAL)
@@ -151,9 +151,33 @@ def test_a_stopped_rgb_stream_does_not_hold_frames_past_the_horizon():
     decided = []
     for k in range(30):
         decided += sync.add("thermal", k * 100 * MS, k)
-    assert sync.pending <= 11
-    assert isinstance(decided[0], Synced)
-    assert all(isinstance(d, Unpaired) for d in decided[1:])
+        assert sync.pending <= 11  # images are not held past the horizon
+    assert len(decided) == 1 and isinstance(decided[0], Synced)
+    # the unpaired ones wait, without their images, to learn whether the camera stopped
+    rest = sync.finish()
+    assert [d.stamp_ns for d in rest] == [k * 100 * MS for k in range(1, 30)]
+    assert all(isinstance(d, Unpaired) and d.outside and d.nearest_ns == 0 for d in rest)
+
+
+def test_a_camera_that_stops_or_starts_long_after_the_horizon_is_outside_its_span():
+    def run(rgb_ms):
+        sync = FrameSync(10 * MS, horizon_ns=1000 * MS)
+        events = [("thermal", k * 100, k) for k in range(60)] + [("rgb", t, t) for t in rgb_ms]
+        return _drain(sync, sorted(events, key=lambda e: e[1]))
+
+    stopped = run(range(0, 1000, 100))  # the RGB camera stops at 0.9 s of 6 s
+    assert all(isinstance(d, Synced) for d in stopped[:10])
+    assert all(isinstance(d, Unpaired) and d.outside for d in stopped[10:])
+    late = run(range(5000, 6000, 100))  # it starts at 5 s: 5 horizons late
+    assert all(isinstance(d, Unpaired) and d.outside for d in late[:50])
+    assert late[0].nearest_ns == 5000 * MS
+    assert all(isinstance(d, Synced) for d in late[50:])
+    gap = run([*range(0, 1000, 100), *range(4000, 6000, 100)])  # silent 3 s: a gap
+    assert [d.stamp_ns // MS for d in gap if isinstance(d, Unpaired)] == list(
+        range(1000, 4000, 100)
+    )
+    assert not any(d.outside for d in gap if isinstance(d, Unpaired))
+    assert [d.stamp_ns for d in gap] == sorted(d.stamp_ns for d in gap)
 
 
 def test_optical_quaternion_round_trips_and_body_poses_use_the_mount():
