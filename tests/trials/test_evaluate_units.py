@@ -140,3 +140,25 @@ def test_naive_leader_heads_for_the_vertex_after_the_nearest_one():
     # heading east, for (100, -10): the next vertex pushed out on the unburned side
     assert res.heading_rad == pytest.approx(math.atan2(2.0, 105.0), abs=1e-6)
     assert naive_follow_edge((0.0, 0.0), [], [], params) is None
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--seeds", "0"], "--seeds 0: must be at least 1"),
+        (["--jobs", "two"], "--jobs 'two': expected an integer"),
+        (["--only", "no-such-cell*"], "--only no-such-cell*: matches no cell"),
+        (["--report-only"], "holds no cells/ folder"),
+        (["--jobs", "2", "--cluster", "tcp://127.0.0.1:1"], "--jobs and --cluster"),
+    ],
+)
+def test_bad_options_are_one_named_line(argv, words, tmp_path, capsys):
+    from emberline.cli import main
+
+    try:
+        code = main(["evaluate", "--size", "tiny", "--out", str(tmp_path / "e"), *argv])
+    except SystemExit as exc:  # refused by the parser
+        code = exc.code
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and words in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "e" / "cells").exists()
