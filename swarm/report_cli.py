@@ -31,7 +31,7 @@ def add_record_options(p: argparse.ArgumentParser) -> None:
         metavar="HZ",
         help="also record the leader's thermal and RGB frames (JPEG, rendered at its recorded "
         f"pose) this many times a second, at most {RECORD_FRAMES_HZ_MAX:g} (default: 0, none; "
-        "about 75 kB a frame pair, 4.4 MB a minute at 1 Hz)",
+        "about 78 kB a frame pair, 4.7 MB a minute at 1 Hz)",
     )
 
 
