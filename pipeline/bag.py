@@ -56,14 +56,25 @@ class BagTopics:
 
 
 def is_bag(path: str) -> bool:
-    """A ``.mcap`` file, or a rosbag2 directory (``metadata.yaml`` and no ``frames.json``)."""
+    """A ``.mcap`` file, or a rosbag2 directory: no ``frames.json``, and ``metadata.yaml`` or,
+    from a recorder killed before it wrote ``metadata.yaml``, MCAP files."""
     if os.path.isfile(path):
         return True
-    return (
-        os.path.isdir(path)
-        and os.path.isfile(os.path.join(path, "metadata.yaml"))
-        and not os.path.isfile(os.path.join(path, "frames.json"))
-    )
+    if not os.path.isdir(path) or os.path.isfile(os.path.join(path, "frames.json")):
+        return False
+    if os.path.isfile(os.path.join(path, "metadata.yaml")):
+        return True
+    try:
+        return any(n.endswith(_SUFFIXES) for n in os.listdir(path))
+    except OSError:
+        return False
+
+
+def _split_index(name: str) -> tuple:
+    """``flight_10.mcap`` after ``flight_9.mcap``: rosbag2 numbers its split files."""
+    stem = name.split(".", 1)[0]
+    head, _, tail = stem.rpartition("_")
+    return (head, int(tail), name) if tail.isdigit() else (stem, -1, name)
 
 
 def bag_files(path: str) -> list[str]:
@@ -79,8 +90,8 @@ def bag_files(path: str) -> list[str]:
         names = list(meta.get("rosbag2_bagfile_information", {}).get("relative_file_paths", []))
     except (OSError, ValueError, AttributeError, yaml.YAMLError):
         names = []
-    if not names:
-        names = sorted(n for n in os.listdir(path) if n.endswith(_SUFFIXES))
+    if not names:  # no metadata.yaml (a recorder killed before writing it): the split order
+        names = sorted((n for n in os.listdir(path) if n.endswith(_SUFFIXES)), key=_split_index)
     files = [os.path.join(path, n) for n in names if n.endswith(_SUFFIXES)]
     missing = [f for f in files if not os.path.isfile(f)]
     if missing:
@@ -158,7 +169,9 @@ class _Bag:
         self.files = bag_files(path)
         for f in self.files:
             _check_magic(f, self.name)
-        self.seen: dict[str, tuple[str, int]] = {}  # topic -> (type, messages), as far as known
+        #: topic -> (type, messages; None: unknown, a summary without statistics), as far as known
+        self.seen: dict[str, tuple[str, int | None]] = {}
+        self.summarised: set[str] = set()  # the files whose summary was read (counted there)
         self.complete = True
 
     def survey_only(self) -> None:
@@ -181,12 +194,17 @@ class _Bag:
             if summary is None:
                 self.complete = False
                 continue
-            counts = summary.statistics.channel_message_counts if summary.statistics else {}
+            stats = summary.statistics  # optional in MCAP: without it, counts are unknown
             for ch in summary.channels.values():
                 schema = summary.schemas.get(ch.schema_id)
                 kind = _kind(schema.name if schema else "")
-                old = self.seen.get(ch.topic, (kind, 0))[1]
-                self.seen[ch.topic] = (kind, old + int(counts.get(ch.id, 0)))
+                n = None if stats is None else int(stats.channel_message_counts.get(ch.id, 0))
+                self._count(ch.topic, kind, n)
+            self.summarised.add(f)
+
+    def _count(self, topic: str, kind: str, n: int | None) -> None:
+        old = self.seen.get(topic, (kind, 0))[1]
+        self.seen[topic] = (kind, None if old is None or n is None else old + n)
 
     def survey(self) -> None:
         """:meth:`survey_only`, then the topic checks when every file had its summary."""
@@ -215,7 +233,9 @@ class _Bag:
     def listing(self) -> str:
         if not self.seen:
             return "the bag has no topics"
-        items = ", ".join(f"{k} ({v[0]}, {v[1]})" for k, v in sorted(self.seen.items()))
+        items = ", ".join(
+            f"{k} ({v[0]}, {'?' if v[1] is None else v[1]})" for k, v in sorted(self.seen.items())
+        )
         return f"its topics (type, messages): {items}"
 
     def messages(self) -> Iterator[tuple[str, str, int, object]]:
@@ -230,7 +250,14 @@ class _Bag:
         for f in self.files:
             factory = DecoderFactory()  # per file: schema ids are a file's own
             last = None
-            with _open(f) as fh:
+            try:
+                fh = _open(f)
+            except OSError as exc:  # gone or unreadable since the survey
+                raise Truncated(
+                    f"{self.name}: cannot read {os.path.basename(f)} ({exc.strerror}); "
+                    "the frames before it are perceived"
+                ) from exc
+            with fh:
                 it = None
                 if fh.seekable():  # not a zstd file, read as a stream
                     try:
@@ -244,8 +271,8 @@ class _Bag:
                 try:
                     for schema, channel, message in it:
                         kind = _kind(schema.name if schema else "")
-                        old = self.seen.get(channel.topic, (kind, 0))[1]
-                        self.seen[channel.topic] = (kind, old + 1)
+                        if f not in self.summarised:
+                            self._count(channel.topic, kind, 1)
                         last = (channel.topic, message.log_time)
                         if channel.topic in wanted:
                             yield (

@@ -242,3 +242,48 @@ def test_a_bad_pose_keeps_the_frames_paired_before_it(base, tmp_path, capsys):
     _one_line_error(capsys, "/pose at t=0.200 s", "must be > 0", "2 frames perceived")
     doc = json.loads((out / "perimeters.json").read_text())
     assert [f["t_s"] for f in doc["frames"]] == [0.0, 0.1] and "-5.00 m" in doc["incomplete"]
+
+
+def test_a_rosbag2_directory_without_metadata_yaml_is_read_in_split_order(base, tmp_path, capsys):
+    from pipeline.bag import bag_files, is_bag
+
+    root, frame = base
+    # a recorder killed before writing metadata.yaml leaves only its split files
+    folder = tmp_path / "killed"
+    folder.mkdir()
+    _write(folder / "killed_0.mcap", frame, n=2)
+    assert is_bag(str(folder))
+    out = tmp_path / "out"
+    assert _run(folder, out, root / "cal.json") == 0, capsys.readouterr().err
+    assert json.loads((out / "perimeters.json").read_text())["frames"][1]["t_s"] == 0.1
+    for k in (1, 10, 2):
+        (folder / f"killed_{k}.mcap").write_bytes(b"")
+    names = [p.rsplit("/", 1)[-1] for p in bag_files(str(folder))]
+    assert names == [f"killed_{k}.mcap" for k in (0, 1, 2, 10)]
+
+
+def test_a_summary_without_statistics_does_not_hide_the_topics(tmp_path):
+    from mcap.writer import Writer
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from pipeline.bag import BagError, BagTopics, _Bag
+    from pipeline.bag_write import MSGDEFS
+
+    kind = "sensor_msgs/msg/Image"
+    encode = serialize_dynamic(kind, MSGDEFS[kind])[kind]
+    path = tmp_path / "nostats.mcap"
+    with open(path, "wb") as fh:  # statistics are optional in MCAP
+        writer = Writer(fh, use_statistics=False)
+        writer.start("ros2", "test")
+        schema = writer.register_schema(kind, "ros2msg", MSGDEFS[kind].encode())
+        channel = writer.register_channel(THERMAL, "cdr", schema)
+        header = {"stamp": {"sec": 1, "nanosec": 0}, "frame_id": ""}
+        msg = {"header": header, "height": 1, "width": 1, "encoding": "mono16"}
+        data = encode({**msg, "is_bigendian": 0, "step": 2, "data": b"\0\0"})
+        writer.add_message(channel, log_time=10**9, publish_time=10**9, data=data)
+        writer.finish()
+    bag = _Bag(str(path), BagTopics(THERMAL, THERMAL))
+    bag.survey()  # the topic is there, its count unknown
+    assert bag.seen == {THERMAL: (kind, None)}
+    with pytest.raises(BagError, match=rf"no RGB topic '/x'; .*{THERMAL} \({kind}, \?\)"):
+        _Bag(str(path), BagTopics(THERMAL, "/x")).survey()
