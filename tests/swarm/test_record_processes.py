@@ -28,16 +28,16 @@ def _start(argv):
     )
 
 
-def _wait_for_truth(path, agents: set[int], proc, timeout_s: float) -> int:
+def _wait_for_truth(path, agents: set[int], proc, timeout_s: float, past_s: float = 0.0) -> int:
     """Wait (bounded) until the recording on disk holds truth records of every agent in
-    ``agents``; the number of truth records then."""
+    ``agents`` (and one later than mission time ``past_s``); the number of truth records then."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.stderr.read()
         if path.exists() and path.stat().st_size > 0:
             rec = read_recording(path, topics={TOPICS["truth"]})
             truth = [json.loads(d) for _, _, d in rec.messages]
-            if {r["id"] for r in truth} >= agents:
+            if {r["id"] for r in truth} >= agents and max(r["t_s"] for r in truth) > past_s:
                 return len(truth)
         time.sleep(0.2)  # polling a file another process writes: bounded by the deadline
     raise AssertionError(f"no truth of agents {sorted(agents)} in {path} within {timeout_s} s")
@@ -78,7 +78,8 @@ def test_after_sigkill_the_recording_is_read_up_to_its_last_chunk(tmp_path):
     argv = ["swarm", "--inproc", "--agents", "2", "--duration", "900", "--out", str(out)]
     proc = _start([*argv, "--quiet"])
     try:
-        n_before = _wait_for_truth(out / "mission.mcap", {0, 1}, proc, 90.0)
+        # past t = 1 s: on a loaded host the first chunk may hold only the t = 0 records
+        n_before = _wait_for_truth(out / "mission.mcap", {0, 1}, proc, 90.0, past_s=1.0)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
