@@ -136,7 +136,10 @@ def synced_frames(
             try:
                 check_sizes(thermal, rgb, shapes[0], shapes[1])
             except ImageDecodeError as exc:
-                raise BagError(f"{name}: {exc}") from None
+                at = name  # an RGB size is the RGB message's: named, with its thermal frame
+                if str(exc).startswith("RGB"):
+                    at = f"{topics.rgb} at {t_text(d.rgb_stamp_ns)} (paired with {name})"
+                raise BagError(f"{at}: {exc}") from None
             shapes[:] = [thermal.shape[:2], rgb.shape[:2]]
             yield SourceFrame(d.stamp_ns / 1e9, name, thermal, rgb, d.pose)
 

@@ -8,7 +8,8 @@ with ``--thermal-topic``, ``--rgb-topic``, optionally ``--pose-topic``, and a ca
 perimeters: ``perimeters.geojson`` (RFC 7946: WGS84 longitude, latitude) when the calibration
 has an ``origin``, else ``perimeters_enu.json`` (local ENU metres, x east, y north; not GeoJSON,
 since GeoJSON coordinates are WGS84 by definition). When a frame or the bag fails part-way,
-what was perceived before it is written, with ``"incomplete"`` saying why.
+what was perceived before it is written, with ``"incomplete"`` saying why; on Ctrl-C and
+SIGTERM (exit 143) too.
 
 Registration is cheap (no numpy/OpenCV/mcap import); the handler imports the pipeline.
 """
@@ -16,6 +17,7 @@ Registration is cheap (no numpy/OpenCV/mcap import); the handler imports the pip
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -143,6 +145,45 @@ def _error(message: str) -> int:
 
 
 def _handler(args: argparse.Namespace) -> int:
+    skipped: list[str] = []
+    progress = _progress(sys.stderr)
+    try:
+        with _sigterm_interrupts():
+            return _run(args, skipped, progress)
+    except _Terminated:
+        progress(-1, 0.0)
+        print(
+            f"emberline {_COMMAND}: terminated (SIGTERM); what was perceived is in {args.out}",
+            file=sys.stderr,
+        )
+        return 143
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM during a run: perceive writes what it has, as on Ctrl-C."""
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts():
+    """SIGTERM raises :class:`_Terminated` while the run goes (in the main thread only)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_term(_signum, _frame):
+        raise _Terminated("interrupted (SIGTERM)")
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace, skipped: list[str], progress) -> int:
     from .bag import BagError, is_bag
     from .calibration import CalibrationError
     from .config import ConfigError
@@ -150,8 +191,6 @@ def _handler(args: argparse.Namespace) -> int:
     from .perceive import PerceiveError
     from .perimeter import PipelineInputError
 
-    skipped: list[str] = []
-    progress = _progress(sys.stderr)
     try:
         if is_bag(args.source):
             summary = perceive_bag(

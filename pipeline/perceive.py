@@ -6,7 +6,8 @@ A source is an iterator of :class:`SourceFrame` (images already decoded, pose as
 :mod:`pipeline.cli`). When the source or a frame fails part-way, what was perceived before the
 fault is still written (``perimeters.json`` then carries ``"incomplete": <the error>``) and a
 :class:`PerceiveError` carries the error's message and the summary of what was written; on
-Ctrl-C the same is written before the interrupt goes on.
+Ctrl-C (or SIGTERM, which ``emberline perceive`` raises as a ``KeyboardInterrupt`` naming it)
+the same is written before the interrupt goes on.
 """
 
 from __future__ import annotations
@@ -147,8 +148,8 @@ def perceive_frames(
                 on_frame(len(records), frame.t_s)
     except (FrameDirError, BagError, PipelineInputError, CameraError) as exc:
         fault = exc  # a named input error: what came before it is still written
-    except KeyboardInterrupt:
-        _write(out, mode, records, features, origin, "interrupted (Ctrl-C)")
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM as the CLI turns it into one
+        _write(out, mode, records, features, origin, str(exc) or "interrupted (Ctrl-C)")
         raise
     written = _write(out, mode, records, features, origin, None if fault is None else str(fault))
     summary = {

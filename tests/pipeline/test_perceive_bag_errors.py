@@ -287,3 +287,47 @@ def test_a_summary_without_statistics_does_not_hide_the_topics(tmp_path):
     assert bag.seen == {THERMAL: (kind, None)}
     with pytest.raises(BagError, match=rf"no RGB topic '/x'; .*{THERMAL} \({kind}, \?\)"):
         _Bag(str(path), BagTopics(THERMAL, "/x")).survey()
+
+
+def test_a_frame_of_another_size_names_its_topic_and_keeps_the_frames_before_it(
+    base, tmp_path, capsys
+):
+    from pipeline.bag_write import BagFrame, write_bag
+
+    root, frame = base
+    small = cv2.resize(frame.rgb, (160, 90))
+    frames = [BagFrame(0.1 * k, frame.thermal_counts, c) for k, c in enumerate([frame.rgb, small])]
+    bag = tmp_path / "b.mcap"
+    write_bag(str(bag), frames, thermal_topic=THERMAL, rgb_topic=RGB)
+    out = tmp_path / "out"
+    assert _run(bag, out, root / "cal.json") == 2
+    _one_line_error(
+        capsys,
+        f"{RGB} at t=0.100 s (paired with {THERMAL} at t=0.100 s): RGB size 160x90 differs",
+        "1 frame perceived",
+    )
+    assert len(json.loads((out / "perimeters.json").read_text())["frames"]) == 1
+
+
+def test_sigterm_keeps_what_was_perceived_and_exits_143(base, tmp_path, monkeypatch, capsys):
+    import os
+    import signal
+
+    import pipeline.bag
+    from pipeline.perceive import SourceFrame
+
+    root, frame = base
+
+    def frames(*_args, **_kwargs):
+        yield SourceFrame(0.0, "frame 0", frame.thermal_counts, frame.rgb)
+        os.kill(os.getpid(), signal.SIGTERM)  # as `kill PID` during the run
+        yield SourceFrame(0.1, "frame 1", frame.thermal_counts, frame.rgb)
+
+    monkeypatch.setattr(pipeline.bag, "read_bag_frames", frames)
+    bag = _write(tmp_path / "b.mcap", frame, n=1)
+    before = signal.getsignal(signal.SIGTERM)
+    assert _run(bag, tmp_path / "out", root / "cal.json") == 143
+    assert "terminated (SIGTERM)" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) is before  # put back
+    doc = json.loads((tmp_path / "out" / "perimeters.json").read_text())
+    assert len(doc["frames"]) == 1 and doc["incomplete"] == "interrupted (SIGTERM)"
