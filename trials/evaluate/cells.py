@@ -11,7 +11,7 @@ import math
 import resource
 import time
 
-__all__ = ["frames_cell", "mission_cell", "rdp_cell"]
+__all__ = ["frames_cell", "mission_cell", "rdp_cell", "reference_workload_ms"]
 
 #: Time bin of the IoU-over-time series, s.
 IOU_BIN_S = 2.0
@@ -98,6 +98,21 @@ def mission_cell(
     return out
 
 
+def reference_workload_ms() -> float:
+    """CPU time of a fixed workload (sorting 2**18 doubles, five times; median of three), ms:
+    the same-run baseline the budget's per-frame figures can be read against."""
+    import numpy as np
+
+    data = np.random.default_rng(0).random(2**18)
+    times = []
+    for _ in range(3):
+        c0 = time.process_time()
+        for _ in range(5):
+            np.sort(data)
+        times.append((time.process_time() - c0) * 1e3)
+    return float(sorted(times)[1])
+
+
 def frames_cell(
     *,
     scenario: str,
@@ -125,6 +140,10 @@ def frames_cell(
     out["cpu_ms_p95"] = _finite(figures.get("cpu_p95_ms"))
     out["rgb_support"] = _finite(np.mean(support)) if support else None
     out["frames_scored"] = float(figures.get("frames", 0))
+    # every observed frame's CPU time (the budget pools them) and a fixed reference workload
+    # timed in the same process, so that a slowed host shows in the figures
+    out["cpu_ms_each"] = [round(r["cpu_ms"], 3) for r in rows if not r.get("repeated")]
+    out["reference_ms"] = reference_workload_ms()
     return out
 
 

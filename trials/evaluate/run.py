@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import fnmatch
 import json
+import os
 import platform
 import shlex
 import time
@@ -131,6 +132,7 @@ def evaluate(
         "argv": list(argv),
         "cells": [s.key for s in specs],
         "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
+        "loadavg_start": os.getloadavg()[0],
     }
     write_json(out_dir / "plan.json", plan)
     by_key = {s.key: s for s in todo}
@@ -153,7 +155,8 @@ def evaluate(
             log_path=out_dir / "dask.log",
         )
     finally:
-        write_json(out_dir / "plan.json", {**plan, "wall_s": time.time() - started})
+        plan.update(wall_s=time.time() - started, loadavg_end=os.getloadavg()[0])
+        write_json(out_dir / "plan.json", plan)
         write_report(out_dir, specs, size, n_seeds, wall_s=time.time() - started, argv=argv)
     return Outcome(len(specs), len(done), len(todo), failed, time.time() - started, out_dir)
 
@@ -229,11 +232,11 @@ def write_report(
     """Every CSV, plot and the report from the records in ``out_dir`` for ``specs``; without
     ``wall_s`` and ``argv`` (a redraw), the run table shows the last run's from plan.json."""
     out_dir = Path(out_dir)
+    try:
+        last = json.loads((out_dir / "plan.json").read_text())
+    except (OSError, ValueError):
+        last = {}
     if wall_s is None or argv is None:
-        try:
-            last = json.loads((out_dir / "plan.json").read_text())
-        except (OSError, ValueError):
-            last = {}
         wall_s = last.get("wall_s") if wall_s is None else wall_s
         argv = last.get("argv", []) if argv is None else argv
     records = {k: r for k, r in load_records(out_dir).items() if k in {s.key for s in specs}}
@@ -241,6 +244,9 @@ def write_report(
     tables["claims"] = build_claims(tables)
     tables["cells"], tables["failures"] = _cells_tables(specs, records)
     tables["run"] = _run_table(size, seeds, specs, records, wall_s, argv)
+    for when in ("start", "end"):
+        load = last.get(f"loadavg_{when}")
+        tables["run"].add({"field": f"host load average at the {when} (1 min)", "value": load})
     tables["scaling"] = _scaling_table()
     for t in tables.values():
         write_table(out_dir, t)

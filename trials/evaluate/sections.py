@@ -207,33 +207,50 @@ def rdp_tables(records: dict) -> tuple[Table, Table]:
 
 
 def budget_table(records: dict) -> Table:
-    frames = list(_section(records, "budget"))
-    frames += [r for r in _section(records, "per_frame") if r["kwargs"]["mode"] == "fusion"]
-    stats = aggregate(frames, lambda r: (), ["cpu_ms_p50", "cpu_ms_p95"])
-    s = stats[0][1] if stats else {}
+    """Percentiles over every observed frame of the fusion cells (each cell once)."""
+    import numpy as np
+
+    cells = {r["key"]: r for r in _section(records, "budget")}
+    cells.update(
+        {r["key"]: r for r in _section(records, "per_frame") if r["kwargs"]["mode"] == "fusion"}
+    )
+    good = [r["value"] for r in cells.values() if r["status"] == "ok" and r.get("value")]
+    each = [x for v in good for x in v.get("cpu_ms_each", [])]
+    refs = [v["reference_ms"] for v in good if v.get("reference_ms") is not None]
+    p50, p95 = (float(np.percentile(each, q)) for q in (50, 95)) if each else (None, None)
+    ref = float(np.median(refs)) if refs else None
     table = Table(
         "budget",
         "The embedded budget: per-frame latency on one core, scaled to a Cortex-A76 SoC",
-        ["platform", "factor", "frame_ms_p50", "frame_ms_p95", "target_ms", "n"],
-        note=f"scaling factor source: {embedded.SCALE_SOURCE}",
+        [
+            "platform",
+            "factor",
+            "frame_ms_p50",
+            "frame_ms_p95",
+            "target_ms",
+            "frames",
+            "reference_ms",
+        ],
+        note=(
+            "frames: observed frames pooled over the fusion cells; reference_ms: CPU time of a "
+            "fixed workload in the same processes (trials.evaluate.cells.reference_workload_ms), "
+            "higher on a busy or slower host"
+        ),
     )
     for name, f in (
         ("this host, one core", 1.0),
         ("Cortex-A76 SoC (central factor)", embedded.SCALE_FACTOR),
         ("Cortex-A76 SoC (pessimistic factor)", embedded.SCALE_FACTOR_HIGH),
     ):
-
-        def sc(x, f=f):
-            return None if x is None else x * f
-
         table.add(
             {
                 "platform": name,
                 "factor": f,
-                "frame_ms_p50": sc(s.get("cpu_ms_p50")),
-                "frame_ms_p95": sc(s.get("cpu_ms_p95")),
+                "frame_ms_p50": None if p50 is None else p50 * f,
+                "frame_ms_p95": None if p95 is None else p95 * f,
                 "target_ms": embedded.PAPER_LOOP_MS,
-                "n": s.get("n", 0),
+                "frames": len(each),
+                "reference_ms": ref if f == 1.0 else None,
             }
         )
     return table
