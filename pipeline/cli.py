@@ -191,6 +191,8 @@ def _run(args: argparse.Namespace, skipped: list[str], progress) -> int:
     from .perceive import PerceiveError
     from .perimeter import PipelineInputError
 
+    if not os.path.exists(args.source):
+        return _error(f"{args.source}: not found (a frame directory or a ROS 2 bag)")
     try:
         if is_bag(args.source):
             summary = perceive_bag(

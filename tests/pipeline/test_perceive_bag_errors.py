@@ -331,3 +331,8 @@ def test_sigterm_keeps_what_was_perceived_and_exits_143(base, tmp_path, monkeypa
     assert signal.getsignal(signal.SIGTERM) is before  # put back
     doc = json.loads((tmp_path / "out" / "perimeters.json").read_text())
     assert len(doc["frames"]) == 1 and doc["incomplete"] == "interrupted (SIGTERM)"
+
+
+def test_a_source_that_is_not_there_is_named(tmp_path, capsys):
+    assert main(["perceive", str(tmp_path / "flight.mcap"), "--out", str(tmp_path / "o")]) == 2
+    _one_line_error(capsys, "flight.mcap: not found (a frame directory or a ROS 2 bag)")

@@ -16,6 +16,7 @@ and plain files are our own writer's, in ``test_perceive_bag.py``.)
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -84,10 +85,14 @@ def _image(ts, img, encoding, stamp_ns, frame_id, *, big=False, pad=0):
 
 
 def _pose(ts, pose, stamp_ns):
-    from pipeline.ros_pose import optical_quaternion
-
+    """A PoseStamped of the thermal camera's optical frame (REP 103), worked out here rather
+    than with our own writer's helper: looking straight down with the image top at heading
+    theta (CCW from east), x (image right) is (sin, -cos, 0), y (image down) is -(cos, sin, 0)
+    and z is down, a half turn about the level axis at theta/2 - pi/4."""
+    assert pose["pitch_rad"] == pytest.approx(-math.pi / 2)  # the sim's camera is nadir
+    half = pose["yaw_rad"] / 2 - math.pi / 4
+    x, y, z, w = math.cos(half), math.sin(half), 0.0, 0.0
     types = ts.types
-    x, y, z, w = optical_quaternion(pose["yaw_rad"], pose["pitch_rad"])
     return types["geometry_msgs/msg/PoseStamped"](
         header=types["std_msgs/msg/Header"](stamp=_stamp(types, stamp_ns), frame_id="map"),
         pose=types["geometry_msgs/msg/Pose"](
