@@ -231,6 +231,8 @@ class _Bag:
                 )
 
     def listing(self) -> str:
+        if not self.seen and not self.complete:
+            return "its topics are known only as it is read (no summary: cut short, or zstd whole)"
         if not self.seen:
             return "the bag has no topics"
         items = ", ".join(

@@ -124,7 +124,22 @@ class FrameSync:
             )
         else:
             raise ValueError(f"unknown kind {kind!r} (thermal, rgb or pose)")
+        if kind != "thermal":
+            self._prune(stamp_ns - self._horizon)
         return self._release() + self._drain(final=False)
+
+    def _prune(self, floor: int) -> None:
+        """Drop RGB frames and poses no thermal frame can still take: older than ``floor`` (a
+        horizon behind the stream) and than what the frames held need, so that a stream with
+        no thermal frame to pair (a thermal camera started late, a wrong thermal topic in a
+        bag without a summary) does not pile up its images."""
+        if self._thermal:
+            floor = min(floor, self._thermal[0][0] - max(self._tol, self._pose_tol or 0))
+        keep = bisect.bisect_left(self._rgb, floor, key=lambda e: e[0])
+        del self._rgb[:keep]
+        keep = bisect.bisect_right(self._poses, floor, key=lambda e: e[0]) - 1
+        if keep > 0:  # the last pose before the floor stays, to interpolate from
+            del self._poses[:keep]
 
     def finish(self) -> list[Synced | Unpaired]:
         """The end of the bag: decide every frame still held."""

@@ -298,3 +298,16 @@ def test_zero_stamps_are_unset_on_an_unstamped_topic_and_kept_on_a_clock_that_st
     # a lone zero-stamped message at the end takes its log time
     assert s.add("/once", 0, 8_000, "q") == []
     assert s.finish() == [("/once", 8_000, "q")] and s.finish() == []
+
+
+def test_rgb_frames_and_poses_with_no_thermal_frame_to_take_them_are_not_piled_up():
+    sync = FrameSync(10 * MS, pose_tolerance_ns=100 * MS, horizon_ns=1000 * MS)
+    for k in range(600):  # 20 s of 30 Hz RGB and poses before the thermal camera starts
+        sync.add("rgb", k * 33 * MS, k)
+        sync.add("pose", k * 33 * MS, {"x_m": k, "y_m": 0, "alt_m": 9, "yaw_rad": 0})
+    assert len(sync._rgb) <= 32 and len(sync._poses) <= 32
+    sync.add("thermal", 600 * 33 * MS, "t")
+    sync.add("rgb", 600 * 33 * MS, 600)
+    sync.add("pose", 600 * 33 * MS, {"x_m": 600, "y_m": 0, "alt_m": 9, "yaw_rad": 0})
+    (first,) = sync.finish()
+    assert isinstance(first, Synced) and first.rgb == 600 and first.pose["x_m"] == 600
