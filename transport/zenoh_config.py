@@ -101,6 +101,13 @@ def seq_gap(last: int, seq: int) -> int:
     return delta - 1
 
 
+#: How often a session tries its ``connect`` endpoints again while they do not answer (at
+#: start and after losing them): from 250 ms, doubling, at most every second. Zenoh's default
+#: grows to 4 s, so a team whose router came back after a few seconds' outage could stay cut
+#: off for up to 4 s more; a retry a second costs one TCP connect attempt a second.
+CONNECT_RETRY = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
+
+
 def zenoh_config(
     *,
     mode: str = "peer",
@@ -142,7 +149,7 @@ def zenoh_config(
             raise ZenohBusError(str(exc)) from None
     obj: dict[str, Any] = {
         "mode": mode,
-        "connect": {"endpoints": list(connect)},
+        "connect": {"endpoints": list(connect), "retry": dict(CONNECT_RETRY)},
         "scouting": {"multicast": {"enabled": bool(scouting)}},
     }
     if listen:
