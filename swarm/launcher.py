@@ -42,11 +42,11 @@ from swarm.records import (
     apply_final_counters,
     read_jsonl,
     rewrite_jsonl,
-    transport_figures,
+    summarize_processes,
 )
 from transport.router import free_tcp_endpoint
 
-__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions", "summarize_processes"]
+__all__ = ["LaunchError", "SwarmLauncher", "SwarmOptions"]
 
 _READY_TIMEOUT_S = 30.0
 _READY_PER_AGENT_S = 4.0
@@ -548,55 +548,3 @@ class SwarmLauncher:
         write_outputs(self.out_dir, summary, events, truth, world)
         rewrite_jsonl(self.truth_log.path, truth)
         return summary
-
-
-def summarize_processes(
-    truth: list[dict],
-    events: list[dict],
-    reports: dict[int, dict],
-    latency_ms: list[float],
-    scenario,
-    seed: int,
-    *,
-    world,
-    formation: str,
-    link: str | None,
-    beacon_hz: float,
-    guidance_hz: float,
-    pids: dict,
-    clean_exit: dict,
-    kill: dict | None,
-    observer,
-) -> dict:
-    """A process mission's summary.json from its truth records (final counters applied), events
-    and the agents' latest transport reports (``SwarmLauncher.finish`` and ``emberline report``
-    both call it, the second with what the recording holds)."""
-    from swarm.report import summarize
-
-    transport, links = transport_figures(truth, reports, latency_ms)
-    extra = {
-        "transport": "zenoh",
-        "link": link or "none",
-        "beacon_hz": beacon_hz,
-        "guidance_hz": guidance_hz,
-        "pids": pids,
-        **transport,
-        "clean_exit": clean_exit,
-    }
-    summary = summarize(
-        truth,
-        events,
-        scenario,
-        seed,
-        world=world,
-        formation=formation,
-        link_stats=links or None,
-        kill=kill,
-        extra=extra,
-    )
-    if observer is not None:
-        from swarm.firemap_figures import leader_path_m
-
-        t_end = max((r.get("t_s", 0.0) for r in truth), default=0.0)
-        summary["fire_map"] = observer.figures(t_end, leader_path_m(summary))
-    return summary

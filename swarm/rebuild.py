@@ -4,7 +4,7 @@ The recording (``swarm.recorder``) holds the truth records as the runtimes sent 
 event, the agents' transport reports, the radio as the mission's ground station heard it, the
 mission's settings and (once finalised) its outcome. From those this module computes the
 summary with the very functions the mission used (``swarm.inproc.summarize_inproc``,
-``swarm.launcher.summarize_processes``), so the two summaries are equal; the world is built
+``swarm.records.summarize_processes``), so the two summaries are equal; the world is built
 again from scenario, seed and knobs (it is a pure function of them).
 
 A recording whose writer was killed has no outcome: the summary then covers what was recorded
@@ -96,7 +96,7 @@ def rebuild(path, *, key=None) -> RebuiltMission:
             t_end_s=t_end,
         )
     else:
-        from swarm.launcher import summarize_processes
+        from swarm.records import summarize_processes
 
         reports: dict[int, dict] = {}
         finals: dict[int, dict] = {}

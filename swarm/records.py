@@ -1,6 +1,7 @@
 """What a mission records, as it arrives: ``truth.jsonl`` and ``events.jsonl``, one JSON object a
 line, flushed per object, so a launcher that dies mid-mission loses nothing recorded; and read
-back (a torn last line after a crash is skipped)."""
+back (a torn last line after a crash is skipped); and a process mission's summary from those
+records (:func:`summarize_processes`: the launcher's and ``emberline report``'s)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ __all__ = [
     "apply_final_counters",
     "read_jsonl",
     "rewrite_jsonl",
+    "summarize_processes",
     "transport_figures",
 ]
 
@@ -127,3 +129,55 @@ def transport_figures(
         for sender, stats in (r.get("links") or {}).items():
             links[f"{sender}->{i}"] = stats
     return figures, links
+
+
+def summarize_processes(
+    truth: list[dict],
+    events: list[dict],
+    reports: dict[int, dict],
+    latency_ms: list[float],
+    scenario,
+    seed: int,
+    *,
+    world,
+    formation: str,
+    link: str | None,
+    beacon_hz: float,
+    guidance_hz: float,
+    pids: dict,
+    clean_exit: dict,
+    kill: dict | None,
+    observer,
+) -> dict:
+    """A process mission's summary.json from its truth records (final counters applied), events
+    and the agents' latest transport reports (``SwarmLauncher.finish`` and ``emberline report``
+    both call it, the second with what the recording holds)."""
+    from swarm.report import summarize
+
+    transport, links = transport_figures(truth, reports, latency_ms)
+    extra = {
+        "transport": "zenoh",
+        "link": link or "none",
+        "beacon_hz": beacon_hz,
+        "guidance_hz": guidance_hz,
+        "pids": pids,
+        **transport,
+        "clean_exit": clean_exit,
+    }
+    summary = summarize(
+        truth,
+        events,
+        scenario,
+        seed,
+        world=world,
+        formation=formation,
+        link_stats=links or None,
+        kill=kill,
+        extra=extra,
+    )
+    if observer is not None:
+        from swarm.firemap_figures import leader_path_m
+
+        t_end = max((r.get("t_s", 0.0) for r in truth), default=0.0)
+        summary["fire_map"] = observer.figures(t_end, leader_path_m(summary))
+    return summary
