@@ -247,32 +247,31 @@ def _nearest(items: list[tuple[int, Any]], t: int) -> tuple[int, Any] | None:
 class HeaderStamps:
     """The stamp of each message, per topic (sans-I/O; see the module docstring).
 
-    A topic whose first stamp is not zero is stamped: every header stamp is taken as it is.
-    A topic whose first stamp is zero is held one message: if its next stamp is zero too, the
-    topic is unstamped and a zero stamp takes the message's log time; if not, the zero was
-    the clock's start (simulation time) and is kept. A topic's lone zero-stamped message at
-    the end of the bag takes its log time.
+    Only a topic's first message is in doubt: a zero there is held one message; if the next
+    stamp is zero too, the topic is unstamped and both take their log times; if not, the zero
+    was the clock's start (simulation time) and is kept. After the first message a zero stamp
+    is unset (a clock that has run cannot be back at zero) and takes the log time. A topic's
+    lone zero-stamped message at the end of the bag takes its log time.
     """
 
     def __init__(self) -> None:
-        self._stamped: dict[str, bool] = {}
+        self._known: set[str] = set()  # topics past their first message
         self._held: dict[str, tuple[int, Any]] = {}
 
     def add(self, topic: str, stamp_ns: int, log_ns: int, item: Any) -> list[tuple[int, Any]]:
         """One message's header stamp and log time; returns ``(stamp_ns, item)`` of the
         messages now resolved (none, while a zero stamp is held; two when it is released)."""
         stamp_ns, log_ns = int(stamp_ns), int(log_ns)
-        stamped = self._stamped.get(topic)
-        if stamped is not None:
-            return [(stamp_ns if stamped or stamp_ns else log_ns, item)]
+        if topic in self._known:
+            return [(stamp_ns or log_ns, item)]
         if topic not in self._held:
             if stamp_ns:
-                self._stamped[topic] = True
+                self._known.add(topic)
                 return [(stamp_ns, item)]
             self._held[topic] = (log_ns, item)
             return []
         held_log, held = self._held.pop(topic)
-        self._stamped[topic] = stamp_ns != 0
+        self._known.add(topic)
         if stamp_ns:
             return [(0, held), (stamp_ns, item)]
         return [(held_log, held), (log_ns, item)]

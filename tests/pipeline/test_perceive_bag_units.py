@@ -288,7 +288,7 @@ def test_zero_stamps_are_unset_on_an_unstamped_topic_and_kept_on_a_clock_that_st
     # simulation time: the first stamp is a real 0, held until the next tells
     assert s.add("/sim", 0, 5_000, "a") == []
     assert s.add("/sim", 100, 5_100, "b") == [(0, "a"), (100, "b")]
-    assert s.add("/sim", 0, 5_200, "c") == [(0, "c")]
+    assert s.add("/sim", 0, 5_200, "c") == [(5_200, "c")]  # later, a zero is unset
     # a driver that does not stamp: every zero takes the log time
     assert s.add("/raw", 0, 7_000, "x") == []
     assert s.add("/raw", 0, 7_100, "y") == [(7_000, "x"), (7_100, "y")]
