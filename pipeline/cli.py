@@ -47,7 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "    thermal_intrinsics?, origin?, frames: [{t_s, thermal, rgb, pose?: {x_m, y_m,\n"
             "    alt_m, yaw_rad, pitch_rad}}]} and its images (paths inside DIR), as\n"
             "    `emberline sim frames` writes it; or\n"
-            "  a ROS 2 bag in MCAP (a .mcap file or a rosbag2 directory with metadata.yaml):\n"
+            "  a ROS 2 bag in MCAP (a .mcap file or a rosbag2 directory; zstd-compressed\n"
+            "    chunks, messages or files are read):\n"
             "    --thermal-topic and --rgb-topic carry sensor_msgs/Image (thermal mono16,\n"
             "    16UC1, mono8; RGB rgb8, bgr8, rgba8, bgra8, mono8) or CompressedImage (PNG,\n"
             "    JPEG), paired by header stamp within --pair-tolerance-ms; --pose-topic is\n"
@@ -311,6 +312,8 @@ def perceive_bag(
     from .perceive import perceive_frames
 
     name = os.path.basename(os.path.normpath(path))
+    if thermal_topic and thermal_topic == rgb_topic:
+        raise BagError(f"{name}: --thermal-topic and --rgb-topic are both {thermal_topic}")
     if not thermal_topic or not rgb_topic:
         missing = "--thermal-topic" if not thermal_topic else "--rgb-topic"
         raise BagError(f"{name}: a bag needs {missing}; {topic_listing(path)}")

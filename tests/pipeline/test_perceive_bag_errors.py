@@ -336,3 +336,10 @@ def test_sigterm_keeps_what_was_perceived_and_exits_143(base, tmp_path, monkeypa
 def test_a_source_that_is_not_there_is_named(tmp_path, capsys):
     assert main(["perceive", str(tmp_path / "flight.mcap"), "--out", str(tmp_path / "o")]) == 2
     _one_line_error(capsys, "flight.mcap: not found (a frame directory or a ROS 2 bag)")
+
+
+def test_one_topic_for_both_cameras_is_named(base, tmp_path, capsys):
+    root, frame = base
+    bag = _write(tmp_path / "b.mcap", frame, n=1)
+    assert _run(bag, tmp_path / "out", root / "cal.json", rgb=THERMAL) == 2
+    _one_line_error(capsys, f"--thermal-topic and --rgb-topic are both {THERMAL}")
