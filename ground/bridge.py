@@ -23,6 +23,7 @@ parent process dies, or on SIGTERM/SIGINT (``transport.console.signal_exit_code`
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import select
@@ -42,7 +43,16 @@ from ground.web import WebMap
 from pipeline.geodesy import GeoOrigin
 from transport.console import signal_exit_code
 
-__all__ = ["GROUND_ID", "BridgeOptions", "run_bridge"]
+__all__ = [
+    "GROUND_ID",
+    "BridgeOptions",
+    "Outputs",
+    "run_bridge",
+    "say",
+    "status_line",
+    "stop_on_signals",
+    "summary_line",
+]
 
 #: Id the bridge uses on the bus (it never publishes radio keys).
 GROUND_ID = 254
@@ -78,11 +88,22 @@ class BridgeOptions:
     counts: dict = field(default_factory=dict)
 
 
-class _Outputs:
-    """The outputs of one bridge, each behind its own error counter."""
+class Outputs:
+    """The outputs of one bridge, each behind its own error counter.
 
-    def __init__(self, opts: BridgeOptions, picture: TeamPicture, lock: threading.Lock) -> None:
+    ``wall_clock`` is the time the MAVLink responders answer a GCS at (Unix seconds): the
+    live bridge's ``time.time``, a replay's clock of the sortie it replays.
+    """
+
+    def __init__(
+        self,
+        opts: BridgeOptions,
+        picture: TeamPicture,
+        lock: threading.Lock,
+        wall_clock: Callable[[], float] = time.time,
+    ) -> None:
         self.opts, self.pic, self.lock = opts, picture, lock
+        self.wall_clock = wall_clock
         self.mavlink, self.tak, self.web, self._responders = [], [], None, []
         self._stop = threading.Event()
         self.errors: dict[str, int] = {}
@@ -161,7 +182,7 @@ class _Outputs:
             if not readable:
                 continue
             with self.lock:
-                now = self.pic.now_s(time.time())
+                now = self.pic.now_s(self.wall_clock())
                 self.guarded(spec, self._answer, link, gw, now)
 
     def _answer(self, link: UdpLink, gw: MavlinkGateway, now: float | None) -> None:
@@ -265,23 +286,14 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
         The bus cannot be opened for another reason than a router not there yet.
     """
     stop = stop or threading.Event()
-    signalled: list[int] = []
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
+    with stop_on_signals(stop) as signalled:
+        return _bridge(opts, stop, signalled)
 
-        def on_signal(signum, _frame):
-            signalled.append(signum)
-            stop.set()
 
-        for signum in (signal.SIGTERM, signal.SIGINT):
-            previous[signum] = signal.signal(signum, on_signal)
-
-    def say(text: str) -> None:
-        print(f"emberline ground: {text}", file=sys.stderr, flush=True)
-
+def _bridge(opts: BridgeOptions, stop: threading.Event, signalled: list[int]) -> int:
     picture = TeamPicture(opts.key, map_cell_m=opts.map_cell_m)
     lock = threading.Lock()  # the picture, between this loop and the MAVLink responders
-    outputs = _Outputs(opts, picture, lock)  # may raise LinkError: nothing is running yet
+    outputs = Outputs(opts, picture, lock)  # may raise LinkError: nothing is running yet
     outputs.publish_empty()
     if outputs.web is not None:
         say(f"live map at {outputs.web.url}")
@@ -306,7 +318,7 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
                 outputs.step(wall, time.monotonic())
                 if opts.status is not None and mono >= next_status:
                     next_status = mono + STATUS_PERIOD_S
-                    opts.status(_status_line(picture, wall))
+                    opts.status(status_line(picture, wall))
     finally:
         end = getattr(opts.status, "end", None)
         if end is not None:
@@ -314,15 +326,39 @@ def run_bridge(opts: BridgeOptions, stop: threading.Event | None = None) -> int:
         if bus is not None:
             bus.close()
         outputs.close()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
     opts.counts.update(picture=dict(picture.counts), outputs=outputs.counts())
-    say(_summary_line(picture, outputs, opts))
+    say(summary_line(picture, outputs, opts))
     signum = signalled[0] if signalled else None
     return signal_exit_code(signum, launched=opts.parent_pid is not None)
 
 
-def _status_line(picture: TeamPicture, wall_s: float) -> str:
+def say(text: str) -> None:
+    """One line of the bridge's own on stderr."""
+    print(f"emberline ground: {text}", file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def stop_on_signals(stop: threading.Event):
+    """SIGTERM and SIGINT set ``stop`` while inside (main thread only); yields the list the
+    signals received are appended to, and restores the previous handlers on the way out."""
+    signalled: list[int] = []
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+
+        def on_signal(signum, _frame):
+            signalled.append(signum)
+            stop.set()
+
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            previous[signum] = signal.signal(signum, on_signal)
+    try:
+        yield signalled
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def status_line(picture: TeamPicture, wall_s: float) -> str:
     now = picture.now_s(wall_s)
     c = picture.counts
     age = None if now is None else picture.guidance_age_s(now)
@@ -336,7 +372,7 @@ def _status_line(picture: TeamPicture, wall_s: float) -> str:
     )
 
 
-def _summary_line(picture: TeamPicture, outputs: _Outputs, opts: BridgeOptions) -> str:
+def summary_line(picture: TeamPicture, outputs: Outputs, opts: BridgeOptions) -> str:
     c = picture.counts
     files = [f for f in (opts.geojson, opts.kml) if f]
     if files and outputs.files_written:

@@ -13,8 +13,6 @@ second. It stops at the recording's end, ``duration_s``, ``stop``, SIGTERM or Ct
 
 from __future__ import annotations
 
-import signal
-import sys
 import threading
 import time
 
@@ -22,9 +20,11 @@ from ground.bridge import (
     STATUS_PERIOD_S,
     TICK_S,
     BridgeOptions,
-    _Outputs,
-    _status_line,
-    _summary_line,
+    Outputs,
+    say,
+    status_line,
+    stop_on_signals,
+    summary_line,
 )
 from ground.picture import TeamPicture
 from ground.recording import Recording, mission_s, parse_radio_topic, read_recording
@@ -59,24 +59,21 @@ def run_replay(
 ) -> int:
     """Replay ``recording`` into ``opts``' outputs at ``speed``; the exit status."""
     stop = stop or threading.Event()
-    signalled: list[int] = []
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
+    with stop_on_signals(stop) as signalled:
+        return _replay(opts, recording, speed, stop, signalled)
 
-        def on_signal(signum, _frame):
-            signalled.append(signum)
-            stop.set()
 
-        for signum in (signal.SIGTERM, signal.SIGINT):
-            previous[signum] = signal.signal(signum, on_signal)
-
-    def say(text: str) -> None:
-        print(f"emberline ground: {text}", file=sys.stderr, flush=True)
-
+def _replay(
+    opts: BridgeOptions,
+    recording: Recording,
+    speed: float,
+    stop: threading.Event,
+    signalled: list[int],
+) -> int:
     frames = radio_frames(recording)
     picture = TeamPicture(opts.key, map_cell_m=opts.map_cell_m)
     lock = threading.Lock()
-    outputs = _Outputs(opts, picture, lock)  # may raise LinkError: nothing is running yet
+    outputs = Outputs(opts, picture, lock)  # may raise LinkError: nothing is running yet
     outputs.publish_empty()
     if outputs.web is not None:
         say(f"live map at {outputs.web.url}")
@@ -89,6 +86,8 @@ def run_replay(
         say(f"{recording.path} was not finalised: replaying up to its last whole chunk")
     t0 = frames[0][0] if frames else 0.0
     start_wall, start_mono = time.time(), time.monotonic()
+    # a GCS's requests are answered at the sortie's instant being replayed, not at the wall's
+    outputs.wall_clock = lambda: start_wall + (time.monotonic() - start_mono) * speed
     virtual_wall = start_wall  # the sortie's instant replayed so far, as a wall time
     next_status = start_mono
     k = 0
@@ -108,7 +107,7 @@ def run_replay(
                 outputs.step(virtual_wall, mono)
                 if opts.status is not None and mono >= next_status:
                     next_status = mono + STATUS_PERIOD_S
-                    opts.status(_status_line(picture, virtual_wall))
+                    opts.status(status_line(picture, virtual_wall))
             if k >= len(frames):
                 break
             wait = (frames[k][0] - t_now) / speed
@@ -124,8 +123,6 @@ def run_replay(
         if end is not None:
             end()
         outputs.close()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
     opts.counts.update(picture=dict(picture.counts), outputs=outputs.counts(), replayed=k)
-    say(f"replayed {k} of {len(frames)} frames; " + _summary_line(picture, outputs, opts))
+    say(f"replayed {k} of {len(frames)} frames; " + summary_line(picture, outputs, opts))
     return signal_exit_code(signalled[0] if signalled else None, launched=False)
