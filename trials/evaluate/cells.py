@@ -24,6 +24,14 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
+def _prepare_worker() -> None:
+    """On someone else's Dask worker, keep frame-sized arrays on the heap as trials' own
+    cells do (``trials.cells._heap_for_frames``; a mission costs 1.7x the CPU otherwise)."""
+    from trials.cells import _heap_for_frames
+
+    _heap_for_frames()
+
+
 def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -45,6 +53,7 @@ def mission_cell(
     from swarm.tracks import tracks_by_agent
     from trials.evaluate import mission_metrics as mm
 
+    _prepare_worker()
     overrides = [("v0_mps", float(v0_mps))]
     if leader_strategy != "tangent":
         overrides.append(("leader_strategy", leader_strategy))
@@ -128,6 +137,7 @@ def frames_cell(
     import sim
     from bench.pipeline_eval import run_mode, summarise, view_sequence
 
+    _prepare_worker()
     scn = sim.scenario(scenario, seed=int(seed), **dict(overrides or {}))
     seq = view_sequence(scenario, int(seed), int(frames), scenario=scn)
     rows = run_mode(mode, seq)
