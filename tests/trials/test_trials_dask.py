@@ -28,8 +28,8 @@ from trials.stats import where_and_when
 ROOT = Path(__file__).resolve().parents[2]
 DASK = str(Path(sys.executable).parent / "dask")
 
-#: 4 short in-process missions: enough for two workers to share them differently each time
-GRID = "trials --loss 0,0.2 --burst 1 --beacon-hz 5 --seeds 2 --duration 3 --agents 2 --inproc"
+#: 3 short in-process missions: one worker flies them in turn, two share them unevenly
+GRID = "trials --loss 0,0.1,0.2 --burst 1 --beacon-hz 5 --seeds 1 --duration 2 --agents 2 --inproc"
 
 
 def _trials_cmd(out: Path, *extra: str) -> list[str]:
@@ -163,7 +163,7 @@ def test_the_same_grid_gives_the_same_csv_on_one_two_or_a_cluster_of_workers(clu
                 proc.kill()
                 proc.wait(timeout=10)
     header, first = _what(tmp_path / "jobs1" / "trials.csv")
-    assert len(first) == 4 and "perimeter_iou" in header and "loop_ms_p50" in header
+    assert len(first) == 3 and "perimeter_iou" in header and "loop_ms_p50" in header
     for name in ("jobs2", "cluster"):
         assert _what(tmp_path / name / "trials.csv") == (header, first), name
     # where they ran: one local worker, two, and the cluster's own workers
@@ -177,7 +177,7 @@ def test_the_same_grid_gives_the_same_csv_on_one_two_or_a_cluster_of_workers(clu
     # resumed, every run is reused wherever it ran: no cluster is even started
     again = _trials(tmp_path / "cluster", "--resume", "--jobs", "2")
     assert again.returncode == 0, again.stderr[-2000:]
-    assert [r["reused"] for r in read_csv(tmp_path / "cluster" / "trials.csv")] == [1.0] * 4
+    assert [r["reused"] for r in read_csv(tmp_path / "cluster" / "trials.csv")] == [1.0] * 3
     assert _what(tmp_path / "cluster" / "trials.csv")[1] == first
 
 
