@@ -61,7 +61,7 @@ def print_summary(summary: dict, out_dir) -> None:
 def output_paths(out_dir) -> list[str]:
     """Full paths of the files a mission wrote in ``out_dir`` (directories end in ``/``), in
     the order summary.json, events.jsonl, tracks.png, coverage.png, truth.jsonl, mission.mcap,
-    logs/."""
+    foxglove-layout.json, logs/."""
     out = Path(out_dir).resolve()
     paths = []
     names = (
@@ -71,6 +71,7 @@ def output_paths(out_dir) -> list[str]:
         "coverage.png",
         "truth.jsonl",
         "mission.mcap",
+        "foxglove-layout.json",
         "logs",
     )
     for name in names:

@@ -18,10 +18,9 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 from ground.bridge import GROUND_ID
-from ground.recording import FILE_NAME, mission_s, s_to_ns
+from ground.recording import mission_s, s_to_ns
 from swarm.config import AgentConfig
 from swarm.firemap_figures import FireMapObserver, leader_path_m
 from swarm.report import summarize, write_outputs
@@ -159,7 +158,9 @@ def run_mission(
     if config.record and config.out_dir is not None and observer is not None:
         recorder = open_inproc_recorder(config, world)
     elif config.out_dir is not None:  # not another mission's recording beside this summary
-        (Path(config.out_dir) / FILE_NAME).unlink(missing_ok=True)
+        from swarm.recorder import remove_recording
+
+        remove_recording(config.out_dir)
     truth: list[dict] = []
     events: list[dict] = []
     dt = 1.0 / config.physics_hz

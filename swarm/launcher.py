@@ -32,7 +32,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ground.recording import FILE_NAME, mission_s, s_to_ns
+from ground.recording import mission_s, s_to_ns
 from swarm import chaos
 from swarm.children import Child, agent_argv, ground_argv, read_line
 from swarm.firemap_figures import observer_for
@@ -221,7 +221,9 @@ class SwarmLauncher:
         if self.opts.record:
             self._open_recorder()
         else:  # not another mission's recording beside this summary
-            (self.out_dir / FILE_NAME).unlink(missing_ok=True)
+            from swarm.recorder import remove_recording
+
+            remove_recording(self.out_dir)
         for child in self.agents.values():
             with contextlib.suppress(BrokenPipeError, OSError):
                 child.popen.stdin.write(f"{self.epoch_unix_s!r}\n".encode())

@@ -38,7 +38,13 @@ from ground.recording import (
 from pipeline.geodesy import GeoOrigin
 from swarm import recorder_messages as fm
 
-__all__ = ["MissionRecorder", "RecorderOptions", "mission_origin", "open_mission_recorder"]
+__all__ = [
+    "MissionRecorder",
+    "RecorderOptions",
+    "mission_origin",
+    "open_mission_recorder",
+    "remove_recording",
+]
 
 _JSON_SCHEMA = b'{"type":"object"}'
 #: The truth perimeter's period, mission s (the fire moves a few metres in it; one costs ~7 ms).
@@ -320,6 +326,10 @@ class MissionRecorder:
         self._writer.flush()
         self._last_flush = time.monotonic()
 
+    def attach(self, name: str, media_type: str, data: bytes) -> None:
+        """An MCAP attachment (a file that travels inside the recording)."""
+        self._writer.add_attachment(self.base_ns, self.base_ns, name, media_type, data)
+
     def finish(self, outcome: dict | None = None) -> None:
         """The outcome metadata, the summary section and the footer; the file is closed. Safe
         to call twice."""
@@ -357,15 +367,35 @@ def open_mission_recorder(
         "scenario_overrides": [list(kv) for kv in config.scenario_overrides],
         **extra,
     }
-    return MissionRecorder(
+    from swarm.recorder_layout import LAYOUT_FILE_NAME, foxglove_layout, write_layout
+
+    origin = mission_origin(world.scenario)
+    recorder = MissionRecorder(
         Path(out_dir) / FILE_NAME,
         mission,
-        mission_origin(world.scenario),
+        origin,
         base_ns=base_ns,
         world=world,
         seed=config.seed,
         options=RecorderOptions(frames_hz=frames_hz),
     )
+    # a Foxglove layout for this team beside the file and inside it
+    layout = foxglove_layout(
+        config.n_agents, frames=frames_hz > 0, origin_lat_lon=(origin.lat_deg, origin.lon_deg)
+    )
+    data = write_layout(Path(out_dir) / LAYOUT_FILE_NAME, layout)
+    recorder.attach(LAYOUT_FILE_NAME, "application/json", data)
+    return recorder
+
+
+def remove_recording(out_dir) -> None:
+    """Remove a recording (and its layout) an earlier mission left in ``out_dir``: a mission that
+    does not record must not list, or be rebuilt from, another mission's file."""
+    from ground.recording import FILE_NAME
+    from swarm.recorder_layout import LAYOUT_FILE_NAME
+
+    for name in (FILE_NAME, LAYOUT_FILE_NAME):
+        (Path(out_dir) / name).unlink(missing_ok=True)
 
 
 def mission_origin(scenario) -> GeoOrigin:

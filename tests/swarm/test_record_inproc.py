@@ -21,6 +21,7 @@ from pipeline.geodesy import GeoOrigin, enu_to_wgs84
 from swarm.inproc import MissionConfig, run_mission
 from swarm.rebuild import rebuild
 from swarm.recorder import MissionRecorder
+from swarm.recorder_layout import LAYOUT_FILE_NAME, layout_topics
 from swarm.report_cli import register
 from tests.swarm._fakes import FakePerception, fake_sim
 
@@ -276,3 +277,32 @@ def test_no_record_leaves_no_other_missions_recording_beside_the_summary(tmp_pat
     config = MissionConfig(n_agents=1, duration_s=1.0, out_dir=str(tmp_path), record=False)
     run_mission(config, sim_api=fake_sim(), perception_factory=FakePerception)
     assert (tmp_path / "summary.json").exists() and not stale.exists()
+
+
+def test_the_foxglove_layout_refers_only_to_topics_the_recording_has(mission):
+    out, _result = mission
+    layout = json.loads((out / LAYOUT_FILE_NAME).read_text())
+    with open(out / "mission.mcap", "rb") as f:
+        reader = make_reader(f)
+        topics = {ch.topic for ch in reader.get_summary().channels.values()}
+        attached = {a.name: a.data for a in reader.iter_attachments()}
+    assert layout_topics(layout) <= topics, layout_topics(layout) - topics
+    # every follower's formation error is plotted, the thermal frames shown, the map follows 0
+    paths = {p["value"] for p in layout["configById"]["Plot!emberline"]["paths"]}
+    assert {f"/agent/{i}/figures.formation_error_m" for i in (1, 2)} <= paths
+    assert layout["configById"]["Image!emberline"]["imageMode"]["imageTopic"] == "/leader/thermal"
+    assert layout["configById"]["map!emberline"]["followTopic"] == "/agent/0/fix"
+    # the same layout travels inside the recording
+    assert json.loads(attached[LAYOUT_FILE_NAME]) == layout
+    # every panel the layout tree names is configured, and every configured panel is placed
+    placed: set[str] = set()
+
+    def walk(node):
+        if isinstance(node, str):
+            placed.add(node)
+        else:
+            walk(node["first"])
+            walk(node["second"])
+
+    walk(layout["layout"])
+    assert placed == set(layout["configById"])
