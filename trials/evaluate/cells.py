@@ -8,8 +8,8 @@ written as it arrives. Heavy imports happen inside (the parser stays cheap).
 from __future__ import annotations
 
 import math
-import resource
 import time
+from pathlib import Path
 
 __all__ = ["frames_cell", "mission_cell", "rdp_cell", "reference_workload_ms"]
 
@@ -32,8 +32,27 @@ def _prepare_worker() -> None:
     _heap_for_frames()
 
 
-def _rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+def _reset_peak_rss() -> bool:
+    """Reset this process's peak resident memory (Linux: ``5`` into /proc/self/clear_refs),
+    so that the peak read after a cell is that cell's, not the worker's since it started
+    (``ru_maxrss`` never falls: every cell after the largest would report the largest)."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_rss_mb() -> float | None:
+    """Peak resident memory since :func:`_reset_peak_rss` (VmHWM), MiB."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
 
 
 def mission_cell(
@@ -67,8 +86,10 @@ def mission_cell(
         pipeline_mode=pipeline_mode,
         agent_overrides=tuple(overrides),
     )
+    peak_reset = _reset_peak_rss()
     cpu0, wall0 = time.process_time(), time.perf_counter()
     res = run_mission(cfg, return_result=True)
+    peak_mb = _peak_rss_mb() if peak_reset else None
     cpu_s, wall_s = time.process_time() - cpu0, time.perf_counter() - wall0
     s = res.summary
     tracks = tracks_by_agent(res.truth)
@@ -96,7 +117,7 @@ def mission_cell(
         # On simulated time all agents share this process: CPU per agent per simulated second
         # is what one agent process would use flying in real time (rendering included).
         "cpu_pct_per_agent": 100.0 * cpu_s / (float(duration_s) * int(agents)),
-        "rss_peak_mb": _rss_mb(),
+        "rss_peak_mb": peak_mb,
         "collision_violations": _finite(s.get("collision_violations")),
         "handovers": float(len(s.get("handovers") or [])),
         "wall_s": wall_s,
