@@ -87,8 +87,10 @@ def _path_jitter(t: dict[str, Table]) -> tuple[str, str, str]:
     elif path == "higher" and jit == "higher":
         verdict = "does not hold: longer paths and more jitter than the baseline"
     elif "lower" in (path, jit):
-        good = "jitter" if jit == "lower" else "path length"
-        verdict = f"holds only for {good}"
+        good, other = ("jitter", path) if jit == "lower" else ("path length", jit)
+        bad = "path length" if good == "jitter" else "jitter"
+        worse = f"; {bad} is higher" if other == "higher" else f"; {bad} not shown"
+        verdict = f"holds only for {good}{worse}"
     elif "higher" in (path, jit):
         verdict = f"does not hold: {'path length' if path == 'higher' else 'jitter'} is higher"
     else:
@@ -152,13 +154,13 @@ def _latency(t: dict[str, Table]) -> tuple[str, str, str]:
 def _speed_failures(v, p, s, base) -> list[str]:
     """Which of the feasibility criteria speed ``v`` misses (empty: it meets them all)."""
     rms, iou, flown = s.get("formation_rms_m"), s.get("perimeter_iou"), s.get("leader_speed_mps")
-    share = (p.get("compute_W") or 0.0) / p["total_W"] if p.get("total_W") else None
+    share = p.get("compute_share_pct")
     checks = (
         (
             "endurance",
             p.get("endurance_min") is not None and p["endurance_min"] >= MIN_ENDURANCE_MIN,
         ),
-        ("compute share", share is not None and share <= MAX_COMPUTE_SHARE),
+        ("compute share", share is not None and share <= 100.0 * MAX_COMPUTE_SHARE),
         ("formation RMS", rms is not None and bool(base) and rms <= MAX_RMS_RATIO * base),
         ("perimeter IoU", iou is not None and iou >= MIN_IOU),
         ("flown speed", flown is not None and flown >= MIN_SPEED_SHARE * v),
@@ -181,12 +183,11 @@ def _speed(t: dict[str, Table]) -> tuple[str, str, str]:
     missed, parts = [], []
     for s in ingress:
         v, p = s["speed_mps"], pw.get(s["speed_mps"], {})
-        share = (p.get("compute_W") or 0.0) / p["total_W"] if p.get("total_W") else None
         missed.append((v, _speed_failures(v, p, s, base)))
         parts.append(
             f"{fmt(v)} m/s: flown {fmt(s.get('leader_speed_mps'))} m/s, "
             f"{fmt(p.get('endurance_min'))} min, compute "
-            f"{fmt(None if share is None else 100 * share)} %, RMS "
+            f"{fmt(p.get('compute_share_pct'))} %, RMS "
             f"{fmt(s.get('formation_rms_m'))} m, IoU {fmt(s.get('perimeter_iou'))}"
         )
     needed = ("formation_rms_m", "perimeter_iou", "leader_speed_mps")

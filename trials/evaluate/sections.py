@@ -29,7 +29,7 @@ MISSION_METRICS: tuple[tuple[str, str], ...] = (
     ("loop_ms_p50", "leader frame-to-publish wall time, median (load on the host inflates it)"),
     ("loop_ms_p95", "leader frame-to-publish wall time, p95 (load on the host inflates it)"),
     ("cpu_pct_per_agent", "CPU time per agent per flown second, in % of one core"),
-    ("rss_peak_mb", "peak resident memory of the process flying the whole team"),
+    ("rss_peak_mb", "peak resident memory of the process flying the whole team, this mission"),
     ("formation_rms_m", "follower offset from its slot, RMS"),
     ("guidance_bytes_p50", "Guidance frame size on air, median"),
 )
@@ -112,6 +112,7 @@ def power_tables(records: dict) -> tuple[Table, Table, Table]:
             "rotor_W",
             "compute_W",
             "total_W",
+            "compute_share_pct",
             "endurance_min",
             "range_km",
         ],
@@ -120,7 +121,11 @@ def power_tables(records: dict) -> tuple[Table, Table, Table]:
         host = s["cpu_pct_per_agent"]
         cores = None if host is None else host / 100.0 * embedded.SCALE_FACTOR
         e = power.endurance(af, float(v), cores or 0.0)
-        table.add({"speed_mps": v, "cpu_pct_host": host, "soc_cores": cores, **e})
+        share = None if cores is None else 100.0 * e["compute_W"] / e["total_W"]
+        table.add(
+            {"speed_mps": v, "cpu_pct_host": host, "soc_cores": cores, "compute_share_pct": share}
+            | e
+        )
     hover = power.endurance(af, 0.0, 0.0)
     spec = next(p.value for p in power.PARAMETERS if p.name == "max_hover_min_spec")
     check = Table("power_check", "Model check against the airframe's published hover time", [])
@@ -193,17 +198,25 @@ def rdp_tables(records: dict) -> tuple[Table, Table]:
     )
     knee = Table(
         "rdp_knee",
-        "The knee of bytes per message against k, per altitude",
+        "The knee of bytes per message against corner Hausdorff distance, per altitude",
         ["altitude_m", "knee_k", "vertices", "bytes", "corner_hausdorff_gsd"],
     )
     for alt in dict.fromkeys(s["altitude_m"] for s in table.stats):
         curve = sorted((s for s in table.stats if s["altitude_m"] == alt), key=lambda s: s["k"])
-        i = knee_index([s["k"] for s in curve], [s["bytes"] for s in curve])
+        # the trade-off curve the eps_gsd plot draws, in k order: the knee is where fewer
+        # bytes start to cost disproportionately more corner error
+        i = knee_index(
+            [_nan(s["corner_hausdorff_gsd"]) for s in curve], [_nan(s["bytes"]) for s in curve]
+        )
         if i is None:
             continue
         s = curve[i]
         knee.add({"altitude_m": alt, "knee_k": s["k"], **{k: s[k] for k in knee.columns[2:]}})
     return table, knee
+
+
+def _nan(x) -> float:
+    return float("nan") if x is None else float(x)
 
 
 def budget_table(records: dict) -> Table:
