@@ -5,8 +5,8 @@
 * ``corner_hausdorff_px``: the Hausdorff distance from those corners to the simplified
   polylines (the largest distance of any true corner to the nearest polyline segment);
 * ``guidance_bytes``: the size of the Guidance frame that would carry the polylines;
-* ``knee_index``: the knee of a monotone trade-off curve (Kneedle: the point farthest from the
-  chord once both axes are normalised to [0, 1]).
+* ``knee_index``: the knee of a trade-off curve (Kneedle: the point farthest from the chord
+  between its first and last points once both axes are normalised to [0, 1]).
 """
 
 from __future__ import annotations
@@ -98,8 +98,9 @@ def guidance_bytes(perimeter, pose) -> int:
 
 
 def knee_index(x, y) -> int | None:
-    """Index of the knee of the curve (x_i, y_i), x increasing: the point farthest from the
-    straight line between the first and the last point, both axes scaled to [0, 1]."""
+    """Index of the knee of the curve (x_i, y_i) in the order given (for the RDP sweep: k
+    increasing, x the corner distance, y the bytes): the point farthest from the straight line
+    between the first and the last finite point, both axes scaled to [0, 1]."""
     xs = np.asarray(x, dtype=float)
     ys = np.asarray(y, dtype=float)
     ok = np.isfinite(xs) & np.isfinite(ys)

@@ -122,8 +122,10 @@ def build_blocks(tables: dict[str, Table]) -> list[Block]:
         P(
             "The tolerance is k times the GSD; the GSD follows the altitude. Corner "
             "preservation is the Hausdorff distance from the truth's corners to the simplified "
-            "perimeter. The knee is where more tolerance stops buying fewer bytes (Kneedle on "
-            "bytes against k)."
+            "perimeter. The knee is the point of the bytes-against-corner-distance curve (in "
+            "order of k) farthest from the chord between its ends, both axes scaled to the "
+            "unit interval (Kneedle): past it, fewer bytes cost disproportionately more corner "
+            "error."
         ),
         _t(tables, "rdp"),
         _t(tables, "rdp_knee"),
