@@ -4,8 +4,10 @@ A :class:`Size` says how big each part of the paper's plan is (``tiny`` is for t
 suite, ``quick`` for a laptop, ``full`` for the record); :func:`build_plan` lists the cells,
 each a :class:`CellSpec` whose key is made of every parameter (so a resumed run with other
 parameters never mistakes one cell for another) and which lists the report sections that read
-it. A cell two sections share (the wind-driven fusion mission is the reference of the
-ingress, ablation, baseline and sensitivity tables) is run once.
+it. A key holds every argument of its cell (a size's frame count included), and one key
+never names two different cells (``build_plan`` refuses). A cell two sections share (the
+wind-driven fusion mission is the reference of the ingress, ablation, baseline and
+sensitivity tables) is run once.
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ FRAME_MODES: tuple[str, ...] = (
     "grabcut",
     "otsu-fill",
 )
+#: Frames rendered before the one an RDP sweep simplifies (the pipeline's state settles).
+RDP_FRAMES = 2
 #: The first seed of perception views (``bench.pipeline_eval.REPORT_SEEDS`` starts here).
 FRAME_SEED0 = 1001
 
@@ -182,6 +186,8 @@ def build_plan(size: Size, seeds: int | None = None) -> list[CellSpec]:
 
     def add(spec: CellSpec, section: str) -> None:
         have = cells.setdefault(spec.key, spec)
+        if (have.fn, have.kwargs) != (spec.fn, spec.kwargs):
+            raise ValueError(f"cell key {spec.key} names two different cells")
         if section not in have.sections:
             have.sections.append(section)
 
@@ -203,20 +209,22 @@ def build_plan(size: Size, seeds: int | None = None) -> list[CellSpec]:
         for mode in size.frame_modes:
             kw = {"scenario": REFERENCE_SCENARIO, "seed": fseed, "mode": mode}
             kw["frames"] = size.frames
-            key = _safe(f"frames_{REFERENCE_SCENARIO}_{mode}_s{fseed}")
+            key = _safe(f"frames_{REFERENCE_SCENARIO}_{mode}_f{size.frames}_s{fseed}")
             add(CellSpec(key, "frames_cell", kw), "per_frame")
         for name in size.scenarios:
             kw = {"scenario": name, "seed": fseed, "mode": "fusion", "frames": size.frames}
-            add(CellSpec(_safe(f"frames_{name}_fusion_s{fseed}"), "frames_cell", kw), "budget")
+            key = _safe(f"frames_{name}_fusion_f{size.frames}_s{fseed}")
+            add(CellSpec(key, "frames_cell", kw), "budget")
         for dens in size.smoke_density:
             for con in size.texture_contrast:
                 over = {"smoke_density": dens, "texture_contrast": con}
                 kw = {"scenario": "smoke", "seed": fseed, "mode": "fusion", "frames": size.frames}
                 kw["overrides"] = over
-                key = f"frames_smoke_fusion_d{_g(dens)}_c{_g(con)}_s{fseed}"
+                key = f"frames_smoke_fusion_d{_g(dens)}_c{_g(con)}_f{size.frames}_s{fseed}"
                 add(CellSpec(_safe(key), "frames_cell", kw), "smoke")
         for alt in size.rdp_altitudes_m:
-            kw = {"seed": seed, "altitude_m": alt, "ks": list(size.rdp_ks), "frames": 2}
+            kw = {"seed": seed, "altitude_m": alt, "ks": list(size.rdp_ks), "frames": RDP_FRAMES}
             ks = "-".join(_g(k) for k in size.rdp_ks)
-            add(CellSpec(_safe(f"rdp_alt{_g(alt)}_k{ks}_s{seed}"), "rdp_cell", kw), "rdp")
+            key = _safe(f"rdp_alt{_g(alt)}_k{ks}_f{RDP_FRAMES}_s{seed}")
+            add(CellSpec(key, "rdp_cell", kw), "rdp")
     return list(cells.values())

@@ -61,6 +61,11 @@ def finished(records: dict[str, dict], specs) -> set[str]:
     done = set()
     for spec in specs:
         rec = records.get(spec.key)
-        if rec and rec.get("status") == "ok" and rec.get("kwargs") == spec.kwargs:
+        fn = f"trials.evaluate.cells.{spec.fn}"
+        if (
+            rec
+            and rec.get("status") == "ok"
+            and (rec.get("fn"), rec.get("kwargs")) == (fn, spec.kwargs)
+        ):
             done.add(spec.key)
     return done
