@@ -141,29 +141,74 @@ def test_every_claim_has_a_verdict_from_the_numbers(run_dir):
         assert latency["verdict"] != "holds"
 
 
+def _shows(md_cell: str, csv_row: list[str]) -> bool:
+    """An md cell is one CSV cell of the row, or 'mean ± ci' of two of its cells."""
+    cells = set(csv_row)
+    if md_cell in cells or not _NUMBER.search(md_cell):
+        return True
+    mean, sep, ci = md_cell.partition(" ± ")
+    return bool(sep) and mean in cells and ci in cells
+
+
 def test_every_number_in_report_md_comes_from_a_csv_row(run_dir):
     md = (run_dir / "report.md").read_text()
     csvs = {p.stem: _csv_rows(p) for p in run_dir.glob("*.csv")}
-    everything = {
-        tok for rows in csvs.values() for row in rows for c in row for tok in _NUMBER.findall(c)
-    }
     checked = 0
+    shown = set()
     for name, rows in _md_tables(md):
+        shown.add(name)
         body = csvs[name][1:]
         for row in rows:
             if not any(row):
                 continue  # an empty table's blank row
-            tokens = {t for c in row for t in _NUMBER.findall(c)}
-            # the CSV row this table row shows: same first cell
-            match = [r for r in body if r and r[0] == row[0]]
-            assert match, f"{name}: no CSV row for {row[0]!r}"
-            have = {t for r in match for c in r for t in _NUMBER.findall(c)}
-            assert tokens <= have, f"{name} {row[0]!r}: {tokens - have} not in {name}.csv"
-            checked += len(tokens)
+            # one CSV row holds every cell of this table row, each number a whole CSV cell
+            match = [r for r in body if all(_shows(c, r) for c in row)]
+            assert match, f"{name}: no row of {name}.csv shows {row!r}"
+            checked += sum(len(_NUMBER.findall(c)) for c in row)
     assert checked > 100  # the tables hold numbers, and they were all found
-    # and the prose between the tables carries no number of its own
-    stray = set(_NUMBER.findall(md)) - everything
-    assert not stray, stray
+    # every table of the report was parsed (none escaped the check by an unusual caption)
+    assert md.count("(`") == len(shown), "a table caption was not recognised"
+    # and the text outside the tables carries no figure at all (a name such as Cortex-A76
+    # aside): a number typed into the prose would be in no CSV
+    for line in md.splitlines():
+        if line.startswith("|"):
+            continue
+        assert not re.search(r"\d", line.replace("Cortex-A76", "")), line
+
+
+def test_claim_verdicts_follow_the_baselines_csv(run_dir):
+    """The path-and-jitter and coverage verdicts follow baselines.csv (one seed: the means
+    decide), and every number in a claim's evidence is a cell of the tables it names."""
+    claims = {r["claim"]: r for r in _dicts(run_dir / "claims.csv")}
+    base = {r["baseline"]: r for r in _dicts(run_dir / "baselines.csv")}
+    ours, naive = base["proposed (fusion + tangent)"], base["naive follow-edge"]
+
+    def way(m: str) -> str:
+        a, b = float(ours[m]), float(naive[m])
+        return "lower" if a < b else "higher" if a > b else "same"
+
+    path, jit = way("path_per_uav_m"), way("heading_jitter_deg")
+    verdict = next(r for c, r in claims.items() if c.startswith("shorter"))["verdict"]
+    if (path, jit) == ("lower", "lower"):
+        assert verdict.startswith("holds (") or verdict == "holds", verdict
+    elif (path, jit) == ("higher", "higher"):
+        assert verdict.startswith("does not hold"), verdict
+    elif {path, jit} == {"lower", "higher"}:
+        good, bad = ("jitter", "path length") if jit == "lower" else ("path length", "jitter")
+        assert verdict.startswith(f"holds only for {good}; {bad} is higher"), verdict
+    cover = next(r for c, r in claims.items() if c.startswith("coverage"))["verdict"]
+    lost = [m for m in ("coverage_iou", "perimeter_iou") if way(m) == "lower"]
+    assert cover.startswith("does not hold" if lost else "holds"), cover
+    for row in claims.values():
+        tokens = set(_NUMBER.findall(row["evidence"]))
+        have = {
+            t
+            for name in row["tables"].split(", ")
+            for r in _csv_rows(run_dir / f"{name}.csv")
+            for c in r
+            for t in _NUMBER.findall(c)
+        }
+        assert tokens <= have, f"{row['claim']}: {tokens - have} in no row of {row['tables']}"
 
 
 def test_each_cell_records_its_command_and_seed(run_dir):

@@ -162,3 +162,60 @@ def test_bad_options_are_one_named_line(argv, words, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and words in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "e" / "cells").exists()
+
+
+def test_knee_of_the_rdp_trade_off_is_where_bytes_start_to_cost_corners():
+    # k = 1..6: bytes fall fast while the corner distance barely grows, then corners go
+    hausdorff = [0.5, 0.6, 0.7, 0.8, 3.0, 6.0]
+    nbytes = [400, 200, 120, 100, 95, 92]
+    assert knee_index(hausdorff, nbytes) == 3
+
+
+def test_a_mixed_path_and_jitter_verdict_names_the_figure_that_got_worse():
+    claims = build_claims(_tables(_fig(30, 2), _fig(20, 5)))
+    assert claims.stats[0]["verdict"] == "holds only for jitter; path length is higher"
+    claims = build_claims(_tables(_fig(10, 5), _fig(20, 5.05)))
+    assert claims.stats[0]["verdict"] == "holds only for path length; jitter not shown"
+
+
+def test_every_cell_key_is_unique_and_carries_every_argument():
+    from trials.evaluate.plan import SIZES, build_plan
+
+    for size in SIZES.values():
+        specs = build_plan(size)
+        assert len({s.key for s in specs}) == len(specs)
+        for s in specs:
+            if s.fn == "frames_cell":
+                assert f"_f{s.kwargs['frames']}_" in s.key, s.key
+            if s.fn == "rdp_cell":
+                assert f"_f{s.kwargs['frames']}_" in s.key, s.key
+    # the frame count differs between sizes, so their perception cells never share a key
+    tiny = {s.key for s in build_plan(SIZES["tiny"]) if s.fn == "frames_cell"}
+    quick = {s.key for s in build_plan(SIZES["quick"]) if s.fn == "frames_cell"}
+    assert not tiny & quick
+
+
+def test_resume_keeps_a_record_only_for_the_same_function_and_arguments():
+    from trials.evaluate.plan import CellSpec
+    from trials.evaluate.store import finished
+
+    spec = CellSpec("k", "rdp_cell", {"seed": 0})
+    rec = {"key": "k", "fn": "trials.evaluate.cells.rdp_cell", "kwargs": {"seed": 0}}
+    assert finished({"k": {**rec, "status": "ok"}}, [spec]) == {"k"}
+    assert finished({"k": {**rec, "status": "error"}}, [spec]) == set()
+    assert finished({"k": {**rec, "status": "ok", "kwargs": {"seed": 1}}}, [spec]) == set()
+    other = {**rec, "status": "ok", "fn": "trials.evaluate.cells.frames_cell"}
+    assert finished({"k": other}, [spec]) == set()
+
+
+def test_a_mission_cells_peak_memory_is_its_own():
+    from trials.evaluate.cells import _peak_rss_mb, _reset_peak_rss
+
+    if not _reset_peak_rss():
+        pytest.skip("the peak resident memory cannot be reset here (not Linux)")
+    big = np.ones(2**23)  # 64 MiB, touched
+    del big
+    before = _peak_rss_mb()
+    assert _reset_peak_rss()
+    after = _peak_rss_mb()
+    assert before is not None and after is not None and before - after > 40
