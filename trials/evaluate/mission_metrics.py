@@ -134,21 +134,12 @@ def heading_jitter_deg(tracks: dict) -> float | None:
 
 
 def _signed_distance(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
-    """Distance of each point to the nearest ring edge, negative inside any ring."""
-    from matplotlib.path import Path
+    """Distance of each point to the nearest ring edge, negative inside any ring (the
+    pipeline's exact polyline signed distance, ``pipeline.metrics``, in the rings' units)."""
+    from pipeline.metrics import polyline_signed_distance_px
 
-    best = np.full(len(points), np.inf)
-    inside = np.zeros(len(points), dtype=bool)
-    for ring in rings:
-        a = np.asarray(ring, dtype=float)
-        b = np.roll(a, -1, axis=0)
-        ab = b - a
-        ap = points[:, None, :] - a[None, :, :]
-        t = np.clip((ap * ab).sum(axis=2) / np.maximum((ab * ab).sum(axis=1), 1e-12), 0.0, 1.0)
-        d = np.hypot(*(ap - t[:, :, None] * ab[None, :, :]).transpose(2, 0, 1)).min(axis=1)
-        best = np.minimum(best, d)
-        inside |= Path(a).contains_points(points)
-    return np.where(inside, -best, best)
+    rings = [np.asarray(r, dtype=float) for r in rings]
+    return polyline_signed_distance_px(rings, [True] * len(rings), points)
 
 
 def signed_distance_stats(tracks: dict, world, *, max_updates: int = 40) -> dict:
