@@ -219,3 +219,20 @@ def test_a_mission_cells_peak_memory_is_its_own():
     assert _reset_peak_rss()
     after = _peak_rss_mb()
     assert before is not None and after is not None and before - after > 40
+
+
+def test_a_redraw_covers_the_seeds_the_run_had_and_refuses_another_size(tmp_path, capsys):
+    import json
+
+    from emberline.cli import main
+
+    out = tmp_path / "e"
+    (out / "cells").mkdir(parents=True)
+    (out / "plan.json").write_text(json.dumps({"size": "tiny", "seeds": 3}))
+    assert main(["evaluate", "--size", "tiny", "--out", str(out), "--report-only"]) == 0
+    keys = {line.split(",")[0] for line in (out / "cells.csv").read_text().splitlines()[1:]}
+    assert any(k.endswith("_s2") for k in keys) and any(k.endswith("_s1003") for k in keys)
+    capsys.readouterr()
+    code = main(["evaluate", "--size", "quick", "--out", str(out), "--report-only"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "was run with --size tiny" in err and len(err.splitlines()) == 1

@@ -138,6 +138,21 @@ def _canonical_argv(args: argparse.Namespace, out: Path) -> list[str]:
     return argv + (["--report-only"] if args.report_only else [])
 
 
+def _last_run(out: Path, size: str, seeds: int | None) -> tuple[int | None, str]:
+    """The seeds a redraw covers (the last run's, from plan.json, unless given) and why it
+    is refused ('' when not): a redraw of a ``--seeds 5`` run without ``--seeds`` reported
+    only the grid's default seeds, and one of another size reported every cell 'not run'."""
+    import json
+
+    try:
+        last = json.loads((out / "plan.json").read_text())
+    except (OSError, ValueError):
+        last = {}
+    if last.get("size") not in (None, size):
+        return None, f"--report-only: {out} was run with --size {last['size']}; pass it"
+    return (seeds if seeds is not None else last.get("seeds")), ""
+
+
 def _run(args: argparse.Namespace) -> int:
     from trials.cluster import ClusterError
     from trials.evaluate.plan import SIZES, build_plan
@@ -152,7 +167,10 @@ def _run(args: argparse.Namespace) -> int:
         if args.report_only:
             if not (out / "cells").is_dir():
                 return error("evaluate", f"--report-only: {out} holds no cells/ folder to report")
-            seeds = size.seeds if args.seeds is None else args.seeds
+            seeds, refused = _last_run(out, size.name, args.seeds)
+            if refused:
+                return error("evaluate", refused)
+            seeds = size.seeds if seeds is None else int(seeds)
             specs = select(build_plan(size, seeds), args.only)
             write_report(out, specs, size, seeds)
             print(f"emberline evaluate: report redrawn in {out}/report.md and report.html")
