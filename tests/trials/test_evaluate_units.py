@@ -236,3 +236,17 @@ def test_a_redraw_covers_the_seeds_the_run_had_and_refuses_another_size(tmp_path
     code = main(["evaluate", "--size", "quick", "--out", str(out), "--report-only"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "was run with --size tiny" in err and len(err.splitlines()) == 1
+
+
+def test_a_figure_some_cells_lack_has_its_own_n():
+    from trials.evaluate.sections import _grouped
+
+    recs = [
+        {"status": "ok", "value": {"m": 1.0, "r": None}, "g": "a"},
+        {"status": "ok", "value": {"m": 3.0, "r": 2.0}, "g": "a"},
+    ]
+    ((_key, s),) = aggregate(recs, lambda r: (r["g"],), ["m", "r"])
+    assert (s["n"], s["m_n"], s["r_n"]) == (2, 2, 1) and s["r_ci"] is None
+    t = _grouped("x", "x", recs, ["g"], lambda r: (r["g"],), ["m", "r"])
+    assert "r_n" in t.columns and "m_n" not in t.columns
+    assert t.rows[0][t.columns.index("r_n")] == "1"

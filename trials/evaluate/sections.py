@@ -47,9 +47,13 @@ def _sort_key(key: tuple) -> tuple:
 
 def _grouped(name, title, records, key_cols, group, metrics, note="", order=_sort_key) -> Table:
     cols, pairs = metric_columns(metrics)
-    table = Table(name, title, [*key_cols, "n", "runs", *cols], note=note)
-    table.display = [*key_cols, "n", *pairs]
-    for key, stats in sorted(aggregate(records, group, metrics), key=lambda g: order(g[0])):
+    groups = sorted(aggregate(records, group, metrics), key=lambda g: order(g[0]))
+    # a figure that some ok cells lack gets its own n column (n counts the ok cells)
+    short = [m for m in metrics if any(s[f"{m}_n"] != s["n"] for _k, s in groups)]
+    extra = [f"{m}_n" for m in short]
+    table = Table(name, title, [*key_cols, "n", "runs", *cols, *extra], note=note)
+    table.display = [*key_cols, "n", *pairs, *extra]
+    for key, stats in groups:
         table.add({**dict(zip(key_cols, key, strict=True)), **stats})
     return table
 
@@ -73,7 +77,7 @@ def metrics_table(records: dict) -> Table:
     stats = aggregate(ref, lambda r: (), names)
     s = stats[0][1] if stats else {}
     for m, definition in MISSION_METRICS:
-        row = {"metric": m, "mean": s.get(m), "ci": s.get(f"{m}_ci"), "n": s.get("n", 0)}
+        row = {"metric": m, "mean": s.get(m), "ci": s.get(f"{m}_ci"), "n": s.get(f"{m}_n", 0)}
         table.add({**row, "definition": definition})
     return table
 

@@ -92,8 +92,9 @@ def aggregate(
     group: Callable[[dict], tuple],
     metrics: Sequence[str],
 ) -> list[tuple[tuple, dict]]:
-    """Per group key (in first-seen order): ``{metric: mean, metric_ci: half-width, "n": ok
-    cells, "runs": all cells}`` over the ``ok`` cells' values."""
+    """Per group key (in first-seen order): ``{metric: mean, metric_ci: half-width, metric_n:
+    values behind them, "n": ok cells, "runs": all cells}`` over the ``ok`` cells' values (an
+    ok cell may lack a figure, so a metric's own n can be below the ok cells')."""
     groups: dict[tuple, list[dict]] = {}
     for rec in records:
         groups.setdefault(group(rec), []).append(rec)
@@ -103,9 +104,10 @@ def aggregate(
         stats: dict = {"n": len(good), "runs": len(recs)}
         for m in metrics:
             vals = [r["value"].get(m) for r in good]
-            mean, half, _n = mean_ci([v for v in vals if isinstance(v, int | float)], CI_LEVEL)
+            mean, half, n = mean_ci([v for v in vals if isinstance(v, int | float)], CI_LEVEL)
             stats[m] = None if math.isnan(mean) else mean
             stats[f"{m}_ci"] = None if math.isnan(half) else half
+            stats[f"{m}_n"] = n
         out.append((key, stats))
     return out
 
