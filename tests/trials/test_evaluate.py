@@ -93,6 +93,7 @@ def test_every_section_table_and_plot_is_there(run_dir):
         "ingress",
         "power_params",
         "power",
+        "power_check",
         "ablations",
         "per_frame",
         "baselines",
@@ -128,6 +129,10 @@ def test_every_claim_has_a_verdict_from_the_numbers(run_dir):
     for row in rows:
         assert row["verdict"].startswith(verdicts), row
         assert row["evidence"] and row["criterion"]
+        # the table and figure it rests on are in the folder
+        assert (run_dir / row["figure"]).is_file(), row["figure"]
+        for name in row["tables"].split(", "):
+            assert (run_dir / f"{name}.csv").is_file(), name
     # the loop-latency verdict follows the budget table's numbers
     budget = {r["platform"]: r for r in _dicts(run_dir / "budget.csv")}
     central = next(r for k, r in budget.items() if "central" in k)

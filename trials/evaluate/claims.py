@@ -118,10 +118,10 @@ def _coverage(t: dict[str, Table]) -> tuple[str, str, str]:
     ms = ("coverage_iou", "perimeter_iou")
     res = {m: compare(ours[m], ours[f"{m}_ci"], naive[m], naive[f"{m}_ci"]) for m in ms}
     ev = "; ".join(f"{m}: {_pm(ours, m)} vs {_pm(naive, m)} ({res[m]})" for m in ms)
+    if "n/a" in res.values():
+        return "not measured: a baseline has no coverage figure", ev, crit
     lost = [m for m in ms if res[m] == "lower"]
     verdict = "holds" if not lost else f"does not hold: {', '.join(lost)} lower"
-    if "n/a" in res.values():
-        verdict = "not measured"
     if _one_seed(ours, naive):
         verdict += " (one seed: no interval)"
     return verdict, ev, crit

@@ -13,7 +13,14 @@ from __future__ import annotations
 import platform
 from pathlib import Path
 
-__all__ = ["PAPER_LOOP_MS", "SCALE_FACTOR", "SCALE_FACTOR_HIGH", "SCALE_SOURCE", "host_cpu"]
+__all__ = [
+    "PAPER_LOOP_MS",
+    "SCALE_FACTOR",
+    "SCALE_FACTOR_HIGH",
+    "SCALE_HOST",
+    "SCALE_SOURCE",
+    "host_cpu",
+]
 
 #: The paper's loop target, ms per frame.
 PAPER_LOOP_MS = 50.0
@@ -31,21 +38,22 @@ SCALE_SOURCE = (
     "the real test."
 )
 
+#: The host the factor is stated for (another host's cores need their own factor).
+SCALE_HOST = (
+    "a server x86 core of the EPYC class at 2.4-3.0 GHz, as the source compares; on a faster "
+    "desktop or laptop core the factor is larger and the scaled figures are too low"
+)
+
 
 def host_cpu() -> dict[str, str]:
     """The CPU model and its current clock as /proc/cpuinfo reports them (empty if unknown)."""
-    model, mhz = platform.processor() or "", ""
+    found: dict[str, str] = {}
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             name, _, value = line.partition(":")
-            if name.strip() == "model name" and not model:
-                model = value.strip()
-            if name.strip() == "model name":
-                model = value.strip()
-            if name.strip() == "cpu MHz" and not mhz:
-                mhz = value.strip()
-            if model and mhz:
-                break
+            if name.strip() in ("model name", "cpu MHz"):
+                found.setdefault(name.strip(), value.strip())
     except OSError:
         pass
-    return {"cpu_model": model or "unknown", "cpu_mhz": mhz or "unknown"}
+    model = found.get("model name") or platform.processor() or "unknown"
+    return {"cpu_model": model, "cpu_mhz": found.get("cpu MHz") or "unknown"}

@@ -219,6 +219,7 @@ def _scaling_table() -> Table:
         ("central factor (host core time to Cortex-A76 core time)", embedded.SCALE_FACTOR),
         ("pessimistic factor", embedded.SCALE_FACTOR_HIGH),
         ("source", embedded.SCALE_SOURCE),
+        ("the factor holds for", embedded.SCALE_HOST),
         ("host cpu", host["cpu_model"]),
         ("host clock reported (MHz)", host["cpu_mhz"]),
     ):
