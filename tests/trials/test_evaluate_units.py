@@ -250,3 +250,30 @@ def test_a_figure_some_cells_lack_has_its_own_n():
     t = _grouped("x", "x", recs, ["g"], lambda r: (r["g"],), ["m", "r"])
     assert "r_n" in t.columns and "m_n" not in t.columns
     assert t.rows[0][t.columns.index("r_n")] == "1"
+
+
+def _received_perimeter(seq: int, polylines, footprint) -> dict:
+    return {
+        "t_s": float(seq),
+        "role": "follower",
+        "perimeter": {
+            "src": {"sender": 0, "term": 1, "seq": seq},
+            "polylines_m": polylines,
+            "closed": [False] * len(polylines),
+            "footprint_m": footprint,
+        },
+    }
+
+
+def test_heading_jitter_is_the_fire_edges_not_the_footprint_borders():
+    from trials.evaluate.mission_metrics import heading_jitter_deg
+
+    fp = [[0, 0], [100, 0], [100, 100], [0, 100]]
+    edge = [[20, 20], [50, 30], [80, 20]]  # the fire edge, unchanged between the two
+    # the cut along the footprint's bottom border, then the same cut after the camera turned
+    cut0, cut1 = [[10, 0.5], [90, 0.5]], [[10, 0.5], [90, 1.5]]
+    recs = [_received_perimeter(1, [edge, cut0], fp), _received_perimeter(2, [edge, cut1], fp)]
+    assert heading_jitter_deg({1: {"records": recs}}) == pytest.approx(0.0, abs=1e-9)
+    turned = [[20, 20], [50, 35], [80, 20]]
+    recs[1] = _received_perimeter(2, [turned, cut1], fp)
+    assert heading_jitter_deg({1: {"records": recs}}) > 5.0

@@ -12,6 +12,8 @@ heading_jitter_deg
     perimeters a follower received, each new segment is matched to the previous perimeter's
     segment nearest its midpoint; the figure is the mean absolute heading change (degrees,
     folded to [0, 90] since a front has no direction), averaged over followers and updates.
+    Segments along the footprint's border (midpoint within ``BORDER_TOL_M`` of it) are left
+    out on both sides, as for the signed distance: they are the image border, not fire edge.
 sd_mean_m, sd_std_m, sd_abs_p95_m
     Boundary jitter as signed-distance statistics: the signed distance of every received
     vertex to the sim's true perimeter at the source frame's time (+ outside the burned area),
@@ -117,13 +119,23 @@ def _segments(polys, closed) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack(mids), np.concatenate(heads)
 
 
+def _fire_edge(mids: np.ndarray, heads: np.ndarray, footprint) -> tuple[np.ndarray, np.ndarray]:
+    """The segments that are fire edge: those whose midpoint lies farther than
+    ``BORDER_TOL_M`` from the frame's footprint edge (a border cut moves and turns with the
+    camera, not with the fire)."""
+    if footprint is None or len(footprint) < 3 or not len(mids):
+        return mids, heads
+    keep = np.abs(_signed_distance(mids, [np.asarray(footprint, dtype=float)])) > BORDER_TOL_M
+    return mids[keep], heads[keep]
+
+
 def heading_jitter_deg(tracks: dict) -> float | None:
     """Mean absolute change of segment heading between consecutive received perimeters."""
     vals = []
     for seq in _received(tracks):
         prev = None
-        for _src, polys, closed, _fp in seq:
-            mids, heads = _segments(polys, closed)
+        for _src, polys, closed, footprint in seq:
+            mids, heads = _fire_edge(*_segments(polys, closed), footprint)
             if prev is not None and len(mids) and len(prev[0]):
                 d2 = ((mids[:, None, :] - prev[0][None, :, :]) ** 2).sum(axis=2)
                 match = prev[1][d2.argmin(axis=1)]
