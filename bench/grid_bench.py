@@ -124,6 +124,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--jobs", type=int, default=2, help="workers of the compared grids (default 2)")
     p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="mission seconds of the compared grid (default: the grid's own, 30 s for the "
+        "default grid)",
+    )
+    p.add_argument(
         "--repeats", type=int, default=1, help="runs of each runner, alternating (default 1)"
     )
     p.add_argument(
@@ -148,7 +156,7 @@ def main(argv=None) -> int:
             for name, code in runners.items() if i % 2 == 0 else reversed(runners.items()):
                 print(f"[{name} {i + 1}/{args.repeats}] grid ...", file=sys.stderr, flush=True)
                 out = work / f"{name.split()[0]}-{i}"
-                results[name].append(_grid_run(code, grid, args.jobs, out, None))
+                results[name].append(_grid_run(code, grid, args.jobs, out, args.duration))
         scaling: dict[int, dict] = {}
         if args.scaling_duration > 0:
             for jobs in (1, 2):
@@ -157,7 +165,9 @@ def main(argv=None) -> int:
                 scaling[jobs] = _grid_run(ROOT, SCALING_GRID, jobs, out, args.scaling_duration)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    grid_words = "4 runs of 10 s" if args.quick else "the default grid, 81 runs of 30 s"
+    grid_words = "4 runs of 10 s" if args.quick else "the default grid's 81 runs"
+    if not args.quick:
+        grid_words += f" of {args.duration or 30:g} s"
     lines = [
         f"`emberline trials --inproc --jobs {args.jobs}`, {grid_words}, {args.repeats} "
         f"run(s) of each runner, on {os.cpu_count()} cores",
