@@ -58,8 +58,8 @@ def _csv_rows(path: Path) -> list[list[str]]:
         return list(csv.reader(f))
 
 
-def _md_tables(text: str) -> list[tuple[str, list[list[str]]]]:
-    """(csv stem, body rows as cells) of every table in report.md."""
+def _md_tables(text: str) -> list[tuple[str, list[str], list[list[str]]]]:
+    """(csv stem, header cells, body rows as cells) of every table in report.md."""
     lines = text.splitlines()
     out = []
     for i, line in enumerate(lines):
@@ -70,12 +70,12 @@ def _md_tables(text: str) -> list[tuple[str, list[list[str]]]]:
         while not lines[j].startswith("|"):
             j += 1
         rows = []
-        for row in lines[j + 2 :]:
+        for row in [lines[j], *lines[j + 2 :]]:
             if not row.startswith("|"):
                 break
             cells = re.split(r"(?<!\\)\|", row.strip()[1:-1])
             rows.append([c.strip().replace("\\|", "|") for c in cells])
-        out.append((m.group(1), rows))
+        out.append((m.group(1), rows[0], rows[1:]))
     return out
 
 
@@ -85,7 +85,7 @@ def test_every_section_table_and_plot_is_there(run_dir):
     for section in SECTIONS:
         assert f"## {section}\n" in md
         assert f">{section}</h2>" in html.replace("&#x27;", "'")
-    tables = [name for name, _rows in _md_tables(md)]
+    tables = [name for name, _head, _rows in _md_tables(md)]
     for name in (
         "claims",
         "scenarios",
@@ -155,19 +155,34 @@ def _shows(md_cell: str, csv_row: list[str]) -> bool:
     return bool(sep) and mean in cells and ci in cells
 
 
+def _row_shown(head: list[str], md_row: list[str], csv_head: list[str], r: list[str]) -> bool:
+    """Every cell of ``md_row`` is its own column's cell of CSV row ``r`` ('mean ± ci' for a
+    mean column with its CI); a column under a header of its own (``mean ± CI``) is any cell."""
+    for h, c in zip(head, md_row, strict=True):
+        if h not in csv_head:
+            if not _shows(c, r):
+                return False
+            continue
+        cell = r[csv_head.index(h)]
+        ci = r[csv_head.index(f"{h}_ci")] if f"{h}_ci" in csv_head else None
+        if c != cell and c != f"{cell} ± {ci}":
+            return False
+    return True
+
+
 def test_every_number_in_report_md_comes_from_a_csv_row(run_dir):
     md = (run_dir / "report.md").read_text()
     csvs = {p.stem: _csv_rows(p) for p in run_dir.glob("*.csv")}
     checked = 0
     shown = set()
-    for name, rows in _md_tables(md):
+    for name, head, rows in _md_tables(md):
         shown.add(name)
-        body = csvs[name][1:]
+        csv_head, body = csvs[name][0], csvs[name][1:]
         for row in rows:
             if not any(row):
                 continue  # an empty table's blank row
-            # one CSV row holds every cell of this table row, each number a whole CSV cell
-            match = [r for r in body if all(_shows(c, r) for c in row)]
+            # one CSV row holds every cell of this table row, each in its own column
+            match = [r for r in body if _row_shown(head, row, csv_head, r)]
             assert match, f"{name}: no row of {name}.csv shows {row!r}"
             checked += sum(len(_NUMBER.findall(c)) for c in row)
     assert checked > 100  # the tables hold numbers, and they were all found
