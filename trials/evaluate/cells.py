@@ -153,6 +153,7 @@ def frames_cell(
 ) -> dict:
     """One pipeline mode over a drawn view of a scenario (``bench.pipeline_eval``'s scoring):
     IoU, boundary F1, Hausdorff, signed offset, vertices, RGB support and per-frame CPU time."""
+    import cv2
     import numpy as np
 
     import sim
@@ -161,7 +162,14 @@ def frames_cell(
     _prepare_worker()
     scn = sim.scenario(scenario, seed=int(seed), **dict(overrides or {}))
     seq = view_sequence(scenario, int(seed), int(frames), scenario=scn)
-    rows = run_mode(mode, seq)
+    # one core, single threaded, as the embedded budget states and bench.pipeline_bench
+    # measures (OpenCV's own threads otherwise add their CPU time to every frame's)
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        rows = run_mode(mode, seq)
+    finally:
+        cv2.setNumThreads(threads)
     figures = summarise(rows)
     support = [r["diagnostics"].get("rgb_support") for r in rows]
     support = [v for v in support if v is not None]
