@@ -277,3 +277,15 @@ def test_heading_jitter_is_the_fire_edges_not_the_footprint_borders():
     turned = [[20, 20], [50, 35], [80, 20]]
     recs[1] = _received_perimeter(2, [turned, cut1], fp)
     assert heading_jitter_deg({1: {"records": recs}}) > 5.0
+
+
+def test_an_altitude_without_a_knee_keeps_its_row():
+    from trials.evaluate.sections import rdp_tables
+
+    sweep = [
+        {"k": k, "vertices": 5, "bytes": b, "corner_hausdorff_gsd": 1.0, "corner_hausdorff_m": 0.1}
+        for k, b in ((1, 60), (2, 50), (4, 47))
+    ]
+    rec = {"key": "a", "sections": ["rdp"], "status": "ok", "kwargs": {"altitude_m": 60.0}}
+    _rdp, knee = rdp_tables({"a": {**rec, "value": {"gsd_m": 0.1, "sweep": sweep}}})
+    assert knee.rows == [["60", "n/a", "n/a", "n/a", "n/a"]]  # corners kept at every k

@@ -212,7 +212,8 @@ def rdp_tables(records: dict) -> tuple[Table, Table]:
         i = knee_index(
             [_nan(s["corner_hausdorff_gsd"]) for s in curve], [_nan(s["bytes"]) for s in curve]
         )
-        if i is None:
+        if i is None:  # fewer than three finite points, or a flat axis: no knee to tell
+            knee.add({"altitude_m": alt})
             continue
         s = curve[i]
         knee.add({"altitude_m": alt, "knee_k": s["k"], **{k: s[k] for k in knee.columns[2:]}})
