@@ -83,8 +83,10 @@ def fly_inproc(
     beacon_hz: float,
     overrides: Sequence[Sequence] = (),
     timeout_s: float,
+    record: bool = True,
 ) -> dict:
-    """One in-process mission on simulated time, in this worker's process."""
+    """One in-process mission on simulated time, in this worker's process (``record``: its
+    ``mission.mcap`` too)."""
     from swarm.inproc import MissionConfig, run_mission
 
     _heap_for_frames()
@@ -98,6 +100,7 @@ def fly_inproc(
         beacon_hz=float(beacon_hz),
         scenario_overrides=tuple((str(name), value) for name, value in overrides),
         out_dir=str(out),
+        record=bool(record),
     )
     deadline = time.monotonic() + timeout_s
 

@@ -120,6 +120,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "by the worker",
     )
     p.add_argument(
+        "--no-record",
+        action="store_true",
+        help="no flight recording (mission.mcap, about 0.4 MB a 30 s run) per run: for big "
+        "grids; the figures are the same",
+    )
+    p.add_argument(
         "--out",
         type=Path,
         default=Path("runs/trials"),
@@ -214,6 +220,7 @@ def _handle(args: argparse.Namespace) -> int:
         timeout_s=timeout_s,
         extra_args=tuple(override_argv(knobs)),
         knobs=tuple(knobs),
+        record=not args.no_record,
     )
     try:  # a directory of another grid is refused before anything runs or is rewritten
         check_out_dir(trials, args.out, runner)

@@ -48,12 +48,17 @@ class RunResult:
 class MissionRunner:
     """How each trial's mission is flown: ``inproc`` (on simulated time, in the worker's own
     process) or real agent processes over Zenoh; extra ``swarm`` arguments (``--set``), and
-    the wall-clock limit of one mission."""
+    the wall-clock limit of one mission; ``record``: each run writes its ``mission.mcap`` (off
+    for big grids: it changes no figure, so it is not part of the run's shape)."""
 
     inproc: bool
     timeout_s: float
     extra_args: tuple[str, ...] = ()
     knobs: tuple[tuple[str, object], ...] = ()
+    record: bool = True
+
+    def _swarm_args(self) -> tuple[str, ...]:
+        return self.extra_args if self.record else (*self.extra_args, "--no-record")
 
     def shape(self) -> dict:
         """How this runner makes a run, beside the trial's own parameters (``trials.shape``)."""
@@ -62,7 +67,7 @@ class MissionRunner:
     def command(self, trial: Trial, run_dir: Path) -> list[str]:
         """The ``emberline swarm`` command line that flies the same mission by hand."""
         argv = mission_cells.swarm_argv(
-            **_mission_kwargs(trial), extra_args=self.extra_args, inproc=self.inproc
+            **_mission_kwargs(trial), extra_args=self._swarm_args(), inproc=self.inproc
         )
         return [sys.executable, "-m", "emberline", *argv, "--out", str(run_dir)]
 
@@ -71,8 +76,9 @@ class MissionRunner:
         kwargs = {**_mission_kwargs(trial), "run_dir": str(run_dir), "timeout_s": self.timeout_s}
         if self.inproc:
             kwargs["overrides"] = [list(pair) for pair in self.knobs]
+            kwargs["record"] = self.record
             return Cell(trial.setting, mission_cells.fly_inproc, kwargs)
-        kwargs["extra_args"] = list(self.extra_args)
+        kwargs["extra_args"] = list(self._swarm_args())
         return Cell(trial.setting, mission_cells.fly_processes, kwargs)
 
 

@@ -464,6 +464,17 @@ def test_the_process_mission_cell_passes_the_swarm_contract_arguments(tmp_path):
     assert by_hand[1:] == ["-m", "emberline", *expected, "--inproc", "--out", str(run_dir)]
 
 
+def test_no_record_reaches_both_kinds_of_mission_and_leaves_the_shape_alone(tmp_path):
+    trial = Trial(0.2, 3.0, 5.0, 2, "calm", 4, 30.0)
+    on, off = (MissionRunner(inproc=True, timeout_s=1.0, record=r) for r in (True, False))
+    assert on.cell(trial, tmp_path).kwargs["record"] is True
+    assert off.cell(trial, tmp_path).kwargs["record"] is False
+    procs = MissionRunner(inproc=False, timeout_s=1.0, record=False)
+    assert procs.cell(trial, tmp_path).kwargs["extra_args"][-1] == "--no-record"
+    assert "--no-record" in procs.command(trial, tmp_path)
+    assert on.shape() == off.shape()  # a run recorded or not is the same run for --resume
+
+
 def test_the_process_mission_prologue_becomes_emberline_with_its_arguments():
     from trials.cells import _DIE_WITH_PARENT
 

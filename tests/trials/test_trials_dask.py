@@ -138,7 +138,7 @@ def _what(path: Path) -> tuple[list[str], list[list[str]]]:
 def test_the_same_grid_gives_the_same_csv_on_one_two_or_a_cluster_of_workers(cluster, tmp_path):
     runs = {
         "jobs1": ["--jobs", "1"],
-        "jobs2": ["--jobs", "2"],
+        "jobs2": ["--jobs", "2", "--no-record"],  # a recording changes no figure
         "cluster": ["--cluster", cluster.address],
     }
     # all three at once: each spends much of its time starting workers and importing
@@ -166,6 +166,8 @@ def test_the_same_grid_gives_the_same_csv_on_one_two_or_a_cluster_of_workers(clu
     assert len(first) == 3 and "perimeter_iou" in header and "loop_ms_p50" in header
     for name in ("jobs2", "cluster"):
         assert _what(tmp_path / name / "trials.csv") == (header, first), name
+    recorded = {name: sorted((tmp_path / name).glob("runs/*/mission.mcap")) for name in runs}
+    assert len(recorded["jobs1"]) == 3 and recorded["jobs2"] == [], recorded
     # where they ran: one local worker, two, and the cluster's own workers
     workers = {
         name: {r["worker"] for r in _table(tmp_path / name / "trials.csv")[1]} for name in runs
