@@ -6,8 +6,10 @@ missions: they get :data:`SLOW_TIMEOUT_S` unless they set their own ``@pytest.ma
 
 ``make test`` runs the suite on two pytest-xdist workers with ``--dist loadgroup``. The ``slow``
 tests share one group, so they run one after another on one worker, never two missions at
-once, while the other worker takes the short tests beside them. A plain ``pytest`` runs
-everything in turn, as before.
+once, while the other worker takes the short tests beside them. A slow module with nothing on
+real time (an in-process grid on simulated time, a wheel build) names its own group with
+``pytest.mark.xdist_group("...")``: it then runs on whichever worker is free, its module
+fixtures built once, beside the missions. A plain ``pytest`` runs everything in turn.
 """
 
 from __future__ import annotations
@@ -22,5 +24,5 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if item.get_closest_marker("slow") and not item.get_closest_marker("timeout"):
             item.add_marker(pytest.mark.timeout(SLOW_TIMEOUT_S))
-        if item.get_closest_marker("slow"):
+        if item.get_closest_marker("slow") and not item.get_closest_marker("xdist_group"):
             item.add_marker(pytest.mark.xdist_group("processes"))

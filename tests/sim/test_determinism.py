@@ -44,6 +44,7 @@ def _digest_here(world):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("determinism")  # a second process rendering: no real-time wait
 def test_frames_are_bit_identical_across_processes_and_cache(tmp_path):
     env = dict(os.environ, EMBERLINE_CACHE=str(tmp_path / "other-cache"))
     cwd = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
