@@ -82,18 +82,25 @@ def test_a_healed_partition_leaves_one_leader_and_one_term(mission):
 
 
 def test_a_killed_leader_is_replaced_within_2_5_s_and_heard_on_every_host(mission):
+    # Every survivor, on every host, hears the new leader's guidance within 2.5 s of the kill.
+    # (Not the summary's handover gap_s: that counts from each survivor's last guidance of the
+    # old term, and the host cut off until 8 s can still be catching up with the term after the
+    # heal, TCP's retransmission back-off included, when the leader is killed at 11.5 s.)
     launcher, summary, _events, _out = mission
+    kill_s, victim = launcher.killed["t_s"], launcher.killed["agent"]
     late = [h for h in summary["handovers"] if h["t_s"] >= KILL_AT_S - 0.1]
-    assert late and late[0]["gap_s"] <= 2.5, summary["handovers"]
-    new = late[0]["new"]
+    assert late, summary["handovers"]
+    new, term = late[0]["new"], late[0]["term"]
     for i in range(4):
-        if i in (new, launcher.killed["agent"]):
+        if i in (new, victim):
             continue
         heard = [
-            g
+            g[0]
             for r in launcher.truth_records()
             if r["id"] == i
             for g in r.get("guidance_rx", [])
-            if g[0] > late[0]["t_s"] and g[2] == new
+            if g[0] > kill_s and g[2] == new and g[3] >= term
         ]
-        assert heard, f"agent {i} on host {launcher.placement.agent_host[i]} never heard {new}"
+        host = launcher.placement.agent_host[i]
+        assert heard, f"agent {i} on host {host} never heard {new}"
+        assert min(heard) - kill_s <= 2.5, (i, host, min(heard) - kill_s, summary["handovers"])
