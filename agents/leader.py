@@ -107,12 +107,7 @@ class LeaderDuty:
             self.last_tangent = ev.SetVelocity(v * math.cos(heading), v * math.sin(heading), 0.0)
             self.target_xy = np.array(res.nearest_xy)
             return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
-        if self.last_tangent is not None:
-            return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
-        v = 0.5 * self.p.tangent.v0_mps
-        return v * np.array(
-            [math.cos(self.p.search_heading_rad), math.sin(self.p.search_heading_rad)]
-        )
+        return self._held_or_search()
 
     def _naive_command(self, me: np.ndarray) -> np.ndarray:
         """The naive follow-edge baseline (``agents.naive_edge``): straight at the next raw
@@ -130,6 +125,11 @@ class LeaderDuty:
             self._leader_heading = res.heading_rad
             self.last_tangent = ev.SetVelocity(res.vx_mps, res.vy_mps, 0.0)
             self.target_xy = np.array(res.nearest_xy)
+        return self._held_or_search()
+
+    def _held_or_search(self) -> np.ndarray:
+        """The last command set (this tick's, or held while no perimeter is in view), else the
+        search leg at half speed."""
         if self.last_tangent is not None:
             return np.array([self.last_tangent.vx_mps, self.last_tangent.vy_mps])
         v = 0.5 * self.p.tangent.v0_mps

@@ -178,16 +178,7 @@ def run_mode(mode: str, seq: Sequence, config=None, *, warm: int = WARM_FRAMES) 
     out = []
     for k, (f, sd) in enumerate(zip(seq.frames, seq.truth_sd, strict=True)):
         c0 = time.process_time()
-        per = pipe.process(
-            f.thermal_counts,
-            f.rgb,
-            gsd_m=f.gsd_m,
-            thermal_to_rgb=f.thermal_to_rgb,
-            t_s=f.t_s,
-            counts_to_kelvin=f.counts_to_kelvin,
-            thermal_intrinsics=f.thermal_intrinsics,
-            pose=f.pose,
-        )
+        per = pipe.process_frame(f)
         cpu_ms = (time.process_time() - c0) * 1e3
         if k < warm:
             continue

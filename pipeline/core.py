@@ -228,6 +228,22 @@ class Pipeline:
         self.state.reset()
         self._last = None
 
+    def process_frame(self, frame, *, t_s: float | None = None, pose=None) -> Perimeter:
+        """:meth:`process` on a rendered frame pair: anything with ``thermal_counts``, ``rgb``,
+        ``gsd_m``, ``thermal_to_rgb``, ``t_s``, ``counts_to_kelvin``, ``thermal_intrinsics``
+        and ``pose`` (``sim``'s rendered frames). ``t_s`` and ``pose`` replace the frame's own
+        (a runtime stamps its own time and hands its estimated pose, not the true one)."""
+        return self.process(
+            frame.thermal_counts,
+            frame.rgb,
+            gsd_m=frame.gsd_m,
+            thermal_to_rgb=frame.thermal_to_rgb,
+            t_s=frame.t_s if t_s is None else t_s,
+            counts_to_kelvin=frame.counts_to_kelvin,
+            thermal_intrinsics=frame.thermal_intrinsics,
+            pose=frame.pose if pose is None else pose,
+        )
+
     def process(
         self,
         thermal_counts: np.ndarray,

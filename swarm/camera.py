@@ -87,16 +87,7 @@ class Perception:
         ex, ey, ealt, eyaw = est_pose
         pose_est = CameraPose(ex, ey, max(ealt, 1.0), eyaw, -math.pi / 2)
         t0 = time.perf_counter()
-        per = self._pipe.process(
-            frame.thermal_counts,
-            frame.rgb,
-            gsd_m=frame.gsd_m,
-            thermal_to_rgb=frame.thermal_to_rgb,
-            t_s=t_s,
-            counts_to_kelvin=frame.counts_to_kelvin,
-            thermal_intrinsics=frame.thermal_intrinsics,
-            pose=pose_est,
-        )
+        per = self._pipe.process_frame(frame, t_s=t_s, pose=pose_est)
         t1 = time.perf_counter()
         if per.repeated:
             return None

@@ -25,16 +25,7 @@ def _frames(name, n=3, seed=3):
 def _score(mode, frames):
     pipe = Pipeline(mode=mode)
     for f in frames:
-        per = pipe.process(
-            f.thermal_counts,
-            f.rgb,
-            gsd_m=f.gsd_m,
-            thermal_to_rgb=f.thermal_to_rgb,
-            t_s=f.t_s,
-            counts_to_kelvin=f.counts_to_kelvin,
-            thermal_intrinsics=f.thermal_intrinsics,
-            pose=f.pose,
-        )
+        per = pipe.process_frame(f)
     mask = metrics.fill_polylines(per.polylines_px, per.closed, f.truth_thermal.shape)
     return per, metrics.iou(mask, f.truth_thermal), metrics.boundary_f1(mask, f.truth_thermal, 2.0)
 

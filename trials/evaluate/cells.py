@@ -207,16 +207,7 @@ def rdp_cell(*, seed: int, altitude_m: float, ks: list[float], frames: int) -> d
         pipe = Pipeline(PipelineConfig(rdp_eps_gsd=float(k)))
         per = None
         for f in shots:
-            per = pipe.process(
-                f.thermal_counts,
-                f.rgb,
-                gsd_m=f.gsd_m,
-                thermal_to_rgb=f.thermal_to_rgb,
-                t_s=f.t_s,
-                counts_to_kelvin=f.counts_to_kelvin,
-                thermal_intrinsics=f.thermal_intrinsics,
-                pose=f.pose,
-            )
+            per = pipe.process_frame(f)
         h_px = corner_hausdorff_px(corners, per.polylines_px, per.closed)
         rows.append(
             {
