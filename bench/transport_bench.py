@@ -247,6 +247,9 @@ def measure_swarm(n_agents: int, duration_s: float, scenario: str, mode: str = "
         "cpu_pct_follower_mean": float(np.mean(followers)) if followers else None,
         "cpu_pct_follower_max": float(np.max(followers)) if followers else None,
         "cpu_pct_router": router_cpu,
+        # the whole team's CPU, in cores (psutil user+system of every agent process, summed)
+        "team_cpu_cores": round(sum(cpu.values()) / 100.0, 3),
+        "load_avg_1min": round(os.getloadavg()[0], 2),
         "loop_ms": summary.get("loop_ms"),
         "out_dir": out,
     }
@@ -280,7 +283,9 @@ def _swarm_line(r: dict) -> str:
             f"  follower mean {_fmt(r['cpu_pct_follower_mean'], 1)} %"
             f"  max {_fmt(r['cpu_pct_follower_max'], 1)} %"
             f"  router {_fmt(r['cpu_pct_router'], 1)} %",
-            f"startup {r['startup_s']} s",
+            f"team {_fmt(r['team_cpu_cores'], 2)} cores"
+            f" (+ router {_fmt(r['team_cpu_cores'] + r['cpu_pct_router'] / 100.0, 2)})",
+            f"startup {r['startup_s']} s, load {r['load_avg_1min']}",
         ]
     )
 

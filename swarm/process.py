@@ -36,7 +36,7 @@ import time
 import traceback
 from dataclasses import dataclass, field
 
-__all__ = ["AgentProcessOptions", "mission_now_s", "run_agent"]
+__all__ = ["AgentProcessOptions", "mission_now_s", "run_agent", "wake_phase_s"]
 
 #: Keys whose arrival wakes the loop at once (everything else waits for the next step).
 URGENT_KEYS = ("guidance",)
@@ -118,6 +118,23 @@ _AGENT_CONFIG_FIELDS = (
 def mission_now_s(epoch_unix_s: float) -> float:
     """Mission time: seconds since the shared epoch on this host's wall clock."""
     return time.time() - epoch_unix_s
+
+
+#: Golden-ratio fraction: successive agent ids land far apart in the control period.
+_PHASE_STEP = 0.6180339887498949
+
+
+def wake_phase_s(agent_id: int, control_hz: float) -> float:
+    """How long after each of its scheduled instants this agent process wakes, s.
+
+    Every agent schedules on the same mission grid (the shared epoch, the same rates), so
+    without an offset a whole team wakes, ticks and sends its beacons at the same instant:
+    N processes contend for the cores at once and a guidance arriving then waits behind all of
+    them. Agent ``i`` wakes ``frac(i · φ)`` of a control period late instead, which spreads
+    the team's work over the period; what each agent decides is unchanged (it acts on what
+    it has at the instant it wakes, and stamps what it sends with that instant).
+    """
+    return ((int(agent_id) * _PHASE_STEP) % 1.0) / float(control_hz)
 
 
 def _limit_threads(n_threads: int | None) -> None:
@@ -335,6 +352,7 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
     )
     held: list = []
     outbox = _Outbox()  # events kept while no router carries them
+    phase_s = wake_phase_s(opts.agent_id, runtime.control_hz)
     next_report_s = 0.0
     wake_s = 0.0
     while not stop.flag.is_set():
@@ -356,7 +374,8 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
             seen = runtime.perceive(mission_now_s(epoch))
             console.seen(seen)
             _publish(bus, opts, seen, outbox)
-            wake_s = seen.next_wake_s  # step's wake time predates the frame's scheduling
+            # step's wake time predates the frame's scheduling
+            wake_s = seen.next_wake_s + phase_s
         console.tick(now)
         if now >= next_report_s:
             next_report_s = now + _BUS_REPORT_PERIOD_S

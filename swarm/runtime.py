@@ -212,9 +212,13 @@ class AgentRuntime:
     # ---- internals ----------------------------------------------------------------------------
 
     def _next_wake_s(self) -> float:
+        """When something is next due. Physics is not a reason to wake: ``_advance_physics``
+        integrates whatever fixed sub-steps have passed when the agent next acts (the command
+        holds between two control ticks), so a follower wakes at its control rate, not at
+        ``physics_hz``."""
         if not self.agent.is_leader:
-            return min(self._next["control"], self._next["truth"], self.t_s + self._dt)
-        return min(min(self._next.values()), self.t_s + self._dt)
+            return min(self._next["control"], self._next["truth"])
+        return min(self._next.values())
 
     def _camera_if_due(self, now_s: float, out: StepOutput) -> list:
         if now_s < self._next["camera"]:
@@ -229,6 +233,11 @@ class AgentRuntime:
     def _control_hz(self) -> float:
         c = self.config
         return max(c.control_hz, c.beacon_hz, c.guidance_hz)
+
+    @property
+    def control_hz(self) -> float:
+        """The rate the agent's decisions tick at (beacons and guidance go out on ticks)."""
+        return self._control_hz()
 
     def _battery(self, now_s: float) -> None:
         c = self.config

@@ -18,11 +18,12 @@ exact delivery); ``put`` may then wait for queue space. Truth keys always wait f
 (never dropped, lowest priority): they are the evaluation's record, not radio traffic.
 
 Threads. A Zenoh callback would run on Zenoh's own threads; we keep those free of Python work
-by using a ``RingChannel``. One small pump thread blocks in the channel's ``recv`` (which
-releases the GIL), stamps each sample's arrival time and queues it, and wakes :meth:`wait`, so
-an agent loop can sleep until its next deadline *or* the next arrival without polling.
-Everything else (parsing keys, impairment, counters) happens in the caller's thread, in
-:meth:`receive`.
+by using a ``RingChannel``. For each subscription that wakes the caller (``wake_on``), one small
+pump thread blocks in the channel's ``recv`` (which releases the GIL), stamps each sample's
+arrival time and queues it, and wakes :meth:`wait`, so an agent loop can sleep until its next
+deadline *or* the next arrival without polling. The other channels are drained by the caller
+in :meth:`receive`. Everything else (parsing keys, impairment, counters) happens in the
+caller's thread, in :meth:`receive`.
 
 Keys. Radio keys are ``guidance`` and ``state/<id>``; ``truth/...`` carries evaluation
 telemetry and is never impaired. A sample whose key is outside this namespace, whose attachment
@@ -93,7 +94,8 @@ class ZenohBus(Bus):
     wake_on : sequence of str or None
         The subscriptions whose arrivals wake :meth:`wait` (None: all). An agent wakes on
         guidance only and collects beacons at its next scheduled step, which halves the
-        wake-ups of a large team.
+        wake-ups of a large team. The others have no pump thread: :meth:`receive` drains their
+        channels itself, so a beacon costs no thread wake-up at all.
     delivery : {"radio", "reliable"}
         ``"radio"``: radio keys are dropped, and counted by the receivers, when Zenoh's queue is
         full (see the module doc). ``"reliable"``: ``put`` waits for queue space instead.
@@ -170,6 +172,7 @@ class ZenohBus(Bus):
         self._alive_sub: Any = None
         self._token: Any = None
         self._pumps: list[threading.Thread] = []
+        self._drained: list[Any] = []  # channels without a pump (see ``wake_on``)
         try:
             self._declare(zenoh, subscriptions, capacity, liveliness, wake_on)
         except BaseException as exc:
@@ -199,9 +202,14 @@ class ZenohBus(Bus):
                 f"{self._alive_prefix}{self._id}"
             )
         for sub, expr in zip(self._subscribers, subscriptions, strict=True):
+            if wake_on is not None and expr not in wake_on:
+                # Nothing waits for these: the caller drains their channel in ``receive``,
+                # which spares a thread wake-up (and a GIL hand-over) per sample.
+                self._drained.append(sub.handler)
+                continue
             pump = threading.Thread(
                 target=self._pump,
-                args=(sub.handler, wake_on is None or expr in wake_on),
+                args=(sub.handler,),
                 name=f"zenoh-pump-{self._id}-{expr}",
                 daemon=True,
             )
@@ -240,6 +248,8 @@ class ZenohBus(Bus):
             arrived = list(self._queue)
             self._queue.clear()
             self._wake.clear()
+        if self._drained:
+            arrived += self._drain()
         out: list[Delivery] = []
         for arrival_ns, sample in arrived:
             parsed = self._parse(sample, arrival_ns)
@@ -345,7 +355,7 @@ class ZenohBus(Bus):
         self._publishers[key] = publisher
         return publisher
 
-    def _pump(self, handler: Any, wakes: bool) -> None:
+    def _pump(self, handler: Any) -> None:
         while True:
             try:
                 sample = handler.recv()
@@ -356,8 +366,24 @@ class ZenohBus(Bus):
                 if len(self._queue) == self._queue.maxlen:
                     self.stats["overflow"] += 1
                 self._queue.append((arrival_ns, sample))
-            if wakes:
-                self._wake.set()
+            self._wake.set()
+
+    def _drain(self) -> list[tuple[int, Any]]:
+        """What the pump-less channels hold, stamped now (their arrival time is not a figure).
+
+        A channel keeps at most ``capacity`` samples between two calls, like the pumps' queue;
+        what it dropped beyond that is not known here, so ``stats["overflow"]`` does not count
+        it (the senders' publication counters still show it as ``transport_lost``).
+        """
+        now_ns = time.time_ns()
+        out: list[tuple[int, Any]] = []
+        for handler in self._drained:
+            try:
+                while (sample := handler.try_recv()) is not None:
+                    out.append((now_ns, sample))
+            except Exception:  # the channel closed under us: nothing more comes
+                continue
+        return out
 
     def _parse(self, sample: Any, arrival_ns: int) -> Delivery | None:
         self.stats["received"] += 1

@@ -4,6 +4,7 @@ publishes its output, so a guidance timestamp is never taken behind the frame's 
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import swarm.process as ap
@@ -38,6 +39,8 @@ class _Bus:
 
 
 class _Runtime:
+    control_hz = 10.0
+
     def __init__(self, bus: _Bus, stop, n_wakes: int) -> None:
         self.counters: dict = {}
         self.bus, self.stop, self.n_wakes = bus, stop, n_wakes
@@ -81,3 +84,32 @@ def test_each_wake_publishes_the_step_then_runs_the_frame_and_publishes_it(monke
     keys = [k for k, _ in bus.published]
     assert keys.count("truth/0/events") == 3  # the frame's events are published too
     assert keys[-1] == "truth/0/final"
+
+
+def test_wake_phases_spread_a_team_over_the_control_period():
+    period_s = 0.1
+    phases = [ap.wake_phase_s(i, 10.0) for i in range(16)]
+    assert all(0.0 <= p < period_s for p in phases)
+    assert phases[0] == 0.0
+    # no two agents of a 16-agent team wake within 2 ms of each other
+    gaps = sorted(phases)
+    assert min(b - a for a, b in itertools.pairwise(gaps)) > 0.002
+    # a faster tick has a proportionally shorter offset
+    assert ap.wake_phase_s(5, 20.0) == ap.wake_phase_s(5, 10.0) / 2
+
+
+def test_the_loop_wakes_its_phase_after_each_scheduled_instant(monkeypatch):
+    bus, stop = _Bus(), ap._Stop()
+    runtime = _Runtime(bus, stop, n_wakes=4)
+    monkeypatch.setattr(ap, "_runtime_for", lambda opts, start_s: runtime)
+    opts = ap.AgentProcessOptions(
+        agent_id=3, n_agents=4, swarm="t", connect=(), epoch_unix_s=time.time() - 5.0
+    )
+    phase_s = ap.wake_phase_s(3, runtime.control_hz)
+    assert phase_s > 0.02
+    assert ap._loop(opts, bus, stop, log=lambda msg: None) == 0
+    steps = [t for kind, t, _, _ in runtime.calls if kind == "step"]
+    # each step was scheduled at the previous frame's time: it ran one phase later
+    frames = [t for kind, t, _, _ in runtime.calls if kind == "perceive"]
+    for frame_t, next_step_t in zip(frames, steps[1:], strict=False):
+        assert next_step_t >= frame_t + phase_s - 1e-6
