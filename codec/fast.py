@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import struct
-from operator import mul
+from math import floor
 
 from codec.adapters import _STEPS_PER_RAD
 from codec.errors import CodecError
@@ -91,13 +91,9 @@ def _plain_pairs(items) -> bool:
     return type(items) in _PLAIN and _PLAIN.issuperset(map(type, items))
 
 
-def _cells(values, gsd_m: float, lim: int) -> list[int] | None:
-    cells = [math.floor(v / gsd_m + 0.5) for v in values]
-    return cells if -lim <= min(cells) and max(cells) <= lim else None
-
-
 def _grid(polylines, gsd_m: float) -> list | None:
-    """`codec.grid.to_grid` for plain tuples/lists of float pairs; None for anything else."""
+    """`codec.grid.to_grid` for plain tuples/lists of float pairs, both axes of a polyline
+    interleaved (x0, y0, x1, y1, ...); None for anything else."""
     out = []
     lim = max_cell(gsd_m)
     for poly in polylines:
@@ -107,11 +103,12 @@ def _grid(polylines, gsd_m: float) -> list | None:
         if not _PLAIN.issuperset(map(type, points)):
             return None
         xs, ys = zip(*points, strict=True)
-        cx = _cells(xs, gsd_m, lim)
-        cy = _cells(ys, gsd_m, lim)
-        if cx is None or cy is None:
+        flat = [0] * (2 * len(xs))
+        flat[0::2] = [floor(v / gsd_m + 0.5) for v in xs]
+        flat[1::2] = [floor(v / gsd_m + 0.5) for v in ys]
+        if min(flat) < -lim or max(flat) > lim:
             return None
-        out.append((bool(poly.closed), cx, cy))
+        out.append((bool(poly.closed), flat))
     return out
 
 
@@ -233,21 +230,13 @@ def _guidance(body: bytes) -> Guidance | None:
     gsd_m = gsd_mm / 1000
     grid_m = round(gsd_m * 1000) / 1000
     got = unpack_polylines_fast(
-        body[29:], count, anchor_cell(pose.x_m, grid_m), anchor_cell(pose.y_m, grid_m)
+        body[29:], count, anchor_cell(pose.x_m, grid_m), anchor_cell(pose.y_m, grid_m), grid_m
     )
     if got is None:
         return None
-    cells, nbytes = got
+    decoded, nbytes = got
     at = 29 + nbytes
-    lim = max_cell(grid_m)
-    polylines = []
-    for closed, cx, cy in cells:
-        if min(cx) < -lim or max(cx) > lim or min(cy) < -lim or max(cy) > lim:
-            return None
-        xs = map(mul, cx, [grid_m] * len(cx))
-        ys = map(mul, cy, [grid_m] * len(cy))
-        polylines.append(Polyline(tuple(zip(xs, ys, strict=True)), closed))
-    polylines = tuple(polylines)
+    polylines = tuple(Polyline(points, closed) for points, closed in decoded)
     footprint, confidence = (), None
     if flags & FLAG_EXTENSION:
         if at >= len(body):

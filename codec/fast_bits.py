@@ -1,24 +1,28 @@
 """Fast path of `codec.bits`: the same polyline bit stream, fewer Python operations per vertex.
 
-Mirrors `codec.bits.pack_polylines` and `codec.bits.unpack_polylines` bit for bit:
+Mirrors `codec.bits.pack_polylines` and `codec.bits.unpack_polylines` bit for bit, with both
+axes of a polyline interleaved (x0, y0, x1, y1, ...):
 
-* the residual predictor ``floor(3 d / 4)`` and zigzag come from precomputed tables indexed
-  by the signed value (a list's negative indices wrap, so ``table[-3]`` works), instead of a
-  Python expression per step;
-* the Rice cost of each candidate k is the reference's closed form (`codec.bits._rice_cost`)
-  with escapes counted by a C-level ``filter`` rather than a generator per code;
-* decoding uses the reference's own regex tokenizer and code tables, then rebuilds the cells
-  with two ``itertools.accumulate`` passes instead of a Python loop.
+* the residual codes of a whole polyline come from lane arithmetic on one integer
+  (`codec.fast_lanes`), not an expression per step;
+* the Rice cost of the (up to three) candidate k is read from one table of packed costs per
+  smallest candidate, summed in one C-level pass per axis; the same candidates, costs and tie
+  rule as `codec.bits._best_rice`;
+* the codes are looked up in the reference's code tables and joined in one pass;
+* decoding splits the codes with one regex scan, then one loop over the (x, y) code pairs
+  undoes the predictor and builds the vertex tuples in metres (no per-axis passes).
 
-Anything outside the tables' range or the regex fast path returns the reference's result
-(encode) or ``None`` (decode: the caller then runs the construct path, which raises or
-decodes exactly as the reference does).
+Anything outside those tables (escapes, k > 10, long steps, malformed data) takes the
+reference: `codec.bits.pack_polylines` for encoding; for decoding, None, so that the caller
+runs the construct path (which decodes or raises exactly as the reference does).
 """
 
 from __future__ import annotations
 
-from itertools import accumulate, repeat
-from operator import add, rshift, sub
+import re
+from functools import lru_cache
+from itertools import chain
+from operator import getitem, itemgetter
 
 from codec.bits import (
     _TABLE_MAX_K,
@@ -28,92 +32,139 @@ from codec.bits import (
     LENGTH_BITS,
     MAX_VERTICES,
     RICE_BITS,
-    GridPolyline,
     _code_strings,
     _code_values,
-    _escaped_residuals,
-    _pair_pattern,
     _rice_string,
     _varlen_string,
     pack_polylines,
 )
+from codec.fast_lanes import zigzag_residuals
+from codec.grid import max_cell
 
-__all__ = ["pack_polylines_fast", "unpack_polylines_fast"]
+__all__ = ["FlatPolyline", "pack_polylines_fast", "unpack_polylines_fast"]
 
-#: Steps and residuals with |value| below this go through the tables.
-_TABLE_HALF = 1 << 15
-#: floor(3 d / 4) for d in -_TABLE_HALF.._TABLE_HALF-1, indexed by d itself.
-_PREDICT = [(3 * d) >> 2 for d in range(_TABLE_HALF)] + [
-    (3 * d) >> 2 for d in range(-_TABLE_HALF, 0)
-]
-#: zigzag(r), indexed by r itself.
-_ZIGZAG = [r + r for r in range(_TABLE_HALF)] + [-r - r - 1 for r in range(-_TABLE_HALF, 0)]
-_predict = _PREDICT.__getitem__
-_zigzag = _ZIGZAG.__getitem__
+#: (closed, cells): both axes interleaved, x0, y0, x1, y1, ...
+FlatPolyline = tuple[bool, list[int]]
+
 _K_MAX = (1 << RICE_BITS) - 1
+#: Bits per candidate in a packed cost: 1024 codes of at most 51 bits each stay below 2**16.
+_COST_BITS = 21
+_COST_MASK = (1 << _COST_BITS) - 1
+#: Smallest candidate k with a packed cost table (its table has 16 << (k + 2) entries).
+_COST_MAX_K = _TABLE_MAX_K - 2
+_ESCAPE_PREFIX = "1" * ESCAPE_ONES
+_VARLEN_AT = ESCAPE_ONES + LENGTH_BITS
 
 
-#: A step inside the tables: |step| < this keeps every residual |s - floor(3 s'/4)| < 7/8 of
-#: _TABLE_HALF. (A list index at or beyond _TABLE_HALF would land in the negative half of a
-#: table and give a wrong value silently, not an IndexError: the bound is checked, not hoped.)
-_STEP_LIMIT = _TABLE_HALF // 2
+def _rice_bits(z: int, k: int) -> int:
+    """Bits of rice(z, k), escapes included (as `codec.bits._rice_cost` counts them)."""
+    q = z >> k
+    return k + 1 + q if q < ESCAPE_ONES else ESCAPE_ONES + 4 + (z + 1).bit_length()
 
 
-def _codes_of_axis(cells: list[int]) -> list[int]:
-    """zigzag of the residuals of one axis (IndexError beyond the tables)."""
-    steps = list(map(sub, cells[1:], cells))
-    if max(steps) >= _STEP_LIMIT or min(steps) <= -_STEP_LIMIT:
-        raise IndexError("a step beyond the tables")
-    return [_zigzag(steps[0]), *map(_zigzag, map(sub, steps[1:], map(_predict, steps)))]
+@lru_cache(maxsize=_COST_MAX_K + 1)
+def _packed_costs(k: int) -> list[int]:
+    """For every z below 16 << (k + 2): its Rice bits at k, k + 1 and k + 2, packed in
+    `_COST_BITS`-bit fields (k + j in field j), so that one sum gives all three totals."""
+    return [
+        sum(_rice_bits(z, k + j) << (_COST_BITS * j) for j in range(3))
+        for z in range(ESCAPE_ONES << (k + 2))
+    ]
 
 
-def _best_rice_fast(zs: list[int]) -> int:
-    """`codec.bits._best_rice`'s k: same candidates, same costs, same tie rule."""
+#: More outliers than this in one axis: the per-value loops are cheaper than finding them.
+_MAX_OUTLIERS = 8
+
+
+def _outliers(lane: list[int], limit: int, top: int) -> dict[int, int] | None:
+    """{index: value} of the values >= limit in ``lane`` (``top`` = max(lane)), each set to 0
+    there, found with C passes; None if there are more than `_MAX_OUTLIERS`."""
+    found: dict[int, int] = {}
+    while top >= limit:
+        if len(found) == _MAX_OUTLIERS:
+            return None
+        at = lane.index(top)
+        found[at] = top
+        lane[at] = 0
+        top = max(lane)
+    return found
+
+
+def _best_rice(zs: list[int]) -> tuple[int, int]:
+    """`codec.bits._best_rice`'s k (same candidates, same costs, same tie rule), and max(zs)."""
     top = max(zs)
     n = len(zs)
     b = ((sum(zs) - top) // (n - 1) if n > 1 else top).bit_length()
-    best_k, best_bits = -1, 0
-    for k in range(min(max(0, b - 2), _K_MAX), min(b, _K_MAX) + 1):
-        bits = n * (k + 1) + sum(map(rshift, zs, repeat(k)))
-        if top >> k >= ESCAPE_ONES:  # escaped codes cost 20 + bit_length(z + 1) instead
-            for z in filter((ESCAPE_ONES << k).__le__, zs):
-                bits += ESCAPE_ONES + 4 + (z + 1).bit_length() - (k + 1) - (z >> k)
-        if best_k < 0 or bits < best_bits:
-            best_k, best_bits = k, bits
-    return best_k
+    lo, hi = min(max(0, b - 2), _K_MAX), min(b, _K_MAX)
+    if lo == hi:
+        return lo, top
+    costs = None
+    if lo <= _COST_MAX_K:
+        table = _packed_costs(lo)
+        if top < len(table):
+            packed = sum(map(table.__getitem__, zs))
+            costs = [(packed >> (_COST_BITS * j)) & _COST_MASK for j in range(hi - lo + 1)]
+        else:
+            lane = zs.copy()
+            big = _outliers(lane, len(table), top)
+            if big is not None:
+                # beyond the table every candidate escapes, with the same bits at each k
+                packed = sum(map(table.__getitem__, lane))
+                costs = [
+                    ((packed >> (_COST_BITS * j)) & _COST_MASK)
+                    + sum(_rice_bits(z, lo + j) - _rice_bits(0, lo + j) for z in big.values())
+                    for j in range(hi - lo + 1)
+                ]
+    if costs is None:
+        costs = [sum(_rice_bits(z, k) for z in zs) for k in range(lo, hi + 1)]
+    return lo + costs.index(min(costs)), top
 
 
-def _rice_codes(zs: list[int], k: int) -> list[str]:
-    table = _code_strings(k)
-    try:
-        return list(map(table.__getitem__, zs))
-    except IndexError:  # an escape among them
-        limit = ESCAPE_ONES << k
-        return [table[z] if z < limit else _rice_string(z, k) for z in zs]
+def _codes(zs: list[int], kx: int, ky: int, top_x: int, top_y: int) -> str:
+    """The Rice codes of interleaved x and y values (largest top_x and top_y), joined."""
+    n = len(zs) // 2
+    tables = [_code_strings(kx), _code_strings(ky)]
+    if top_x < ESCAPE_ONES << kx and top_y < ESCAPE_ONES << ky:
+        return "".join(map(getitem, tables * n, zs))
+    plain = zs.copy()  # the escapes replaced by 0, then their codes patched in
+    escaped = {}
+    for axis, k, top in ((0, kx, top_x), (1, ky, top_y)):
+        if top < ESCAPE_ONES << k:
+            continue
+        found = _outliers(zs[axis::2], ESCAPE_ONES << k, top)
+        if found is None:
+            return "".join(map(_rice_string, zs, [kx, ky] * n))
+        for i, z in found.items():
+            plain[2 * i + axis] = 0
+            escaped[2 * i + axis] = _rice_string(z, k)
+    codes = list(map(getitem, tables * n, plain))
+    for i, code in escaped.items():
+        codes[i] = code
+    return "".join(codes)
 
 
-def pack_polylines_fast(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> bytes:
-    """Exactly `codec.bits.pack_polylines(polys, ox, oy)`."""
-    try:
-        pieces = []
-        for closed, xs, ys in polys:
-            x0 = xs[0] - ox
-            y0 = ys[0] - oy
-            pieces.append(format((bool(closed) << COUNT_BITS) | (len(xs) - 1), "011b"))
-            pieces.append(_varlen_string(x0 + x0 if x0 >= 0 else -x0 - x0 - 1))
-            pieces.append(_varlen_string(y0 + y0 if y0 >= 0 else -y0 - y0 - 1))
-            if len(xs) == 1:
-                continue
-            zx = _codes_of_axis(xs)
-            zy = _codes_of_axis(ys)
-            kx = _best_rice_fast(zx)
-            ky = _best_rice_fast(zy)
-            if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
-                return pack_polylines(polys, ox, oy)
-            pieces.append(format((kx << RICE_BITS) | ky, "08b"))
-            pieces.append("".join(map(add, _rice_codes(zx, kx), _rice_codes(zy, ky))))
-    except IndexError:  # a step or residual beyond the tables
-        return pack_polylines(polys, ox, oy)
+def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> bytes:
+    """Exactly `codec.bits.pack_polylines` of the same polylines (axes interleaved here).
+
+    Every cell must lie within ±`codec.fast_lanes.CELL_LIMIT` (the codec's cells always do:
+    the caller has checked them against `codec.grid.max_cell`)."""
+    pieces = []
+    for closed, flat in polys:
+        n = len(flat) // 2 - 1
+        x0 = flat[0] - ox
+        y0 = flat[1] - oy
+        pieces.append(format((bool(closed) << COUNT_BITS) | n, "011b"))
+        pieces.append(_varlen_string(x0 + x0 if x0 >= 0 else -x0 - x0 - 1))
+        pieces.append(_varlen_string(y0 + y0 if y0 >= 0 else -y0 - y0 - 1))
+        if not n:
+            continue
+        zs = zigzag_residuals(flat)
+        kx, top_x = _best_rice(zs[0::2])
+        ky, top_y = _best_rice(zs[1::2])
+        if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
+            return _reference(polys, ox, oy)
+        pieces.append(format((kx << RICE_BITS) | ky, "08b"))
+        pieces.append(_codes(zs, kx, ky, top_x, top_y))
     stream = "".join(pieces)
     nbits = len(stream)
     if not nbits:
@@ -122,20 +173,89 @@ def pack_polylines_fast(polys: list[GridPolyline], ox: int = 0, oy: int = 0) -> 
     return (int(stream, 2) << pad).to_bytes((nbits + pad) // 8, "big")
 
 
-def _step(prev: int, r: int) -> int:
-    return r + ((prev + prev + prev) >> 2)
+def _reference(polys: list[FlatPolyline], ox: int, oy: int) -> bytes:
+    return pack_polylines([(closed, flat[0::2], flat[1::2]) for closed, flat in polys], ox, oy)
+
+
+@lru_cache(maxsize=64)
+def _pair_pattern(kx: int, ky: int) -> re.Pattern[str]:
+    """One (x, y) pair of Rice codes: fewer than 16 ones, a zero and k bits; or 16 ones and a
+    varlen (its 5-bit length B, then B - 1 bits), which `codec.fast_steps` checks and reads."""
+    varlen = "|".join(f"{b:05b}.{{{b - 1}}}" for b in range(1, 1 << LENGTH_BITS))
+    escape = f"1{{{ESCAPE_ONES}}}(?:{varlen})"
+    unary = f"1{{0,{ESCAPE_ONES - 1}}}+0"
+    return re.compile(f"({unary}.{{{kx}}}|{escape})({unary}.{{{ky}}}|{escape})")
+
+
+def _escaped(code: str, k: int) -> int:
+    """The residual of an escape code (16 ones, then varlen(z)); KeyError unless it is one
+    whole canonical escape (z >> k >= 16), as `codec.bits._escaped_residuals` decides."""
+    b = int(code[ESCAPE_ONES:_VARLEN_AT], 2) if len(code) >= _VARLEN_AT else 0
+    if not code.startswith(_ESCAPE_PREFIX) or b == 0 or len(code) != _VARLEN_AT + b - 1:
+        raise KeyError(code)
+    z = int("1" + code[_VARLEN_AT:], 2) - 1
+    if z >> k < ESCAPE_ONES:
+        raise KeyError(code)
+    return (z >> 1) ^ -(z & 1)
+
+
+def _points(pairs: list[tuple[str, str]], kx: int, ky: int, x0: int, y0: int, grid_m: float):
+    """The vertices (metres) of the cells x0, y0 and the coded residual pairs; also whether
+    an escape was among them (then `_bounded` does not apply)."""
+    vx, vy = _code_values(kx), _code_values(ky)
+    sx = sy = 0
+    cx, cy = x0, y0
+    points = [(x0 * grid_m, y0 * grid_m)]
+    append = points.append
+    escaped = False
+    for a, b in pairs:
+        try:
+            rx = vx[a]
+        except KeyError:
+            rx = _escaped(a, kx)
+            escaped = True
+        try:
+            ry = vy[b]
+        except KeyError:
+            ry = _escaped(b, ky)
+            escaped = True
+        sx = rx + ((sx + sx + sx) >> 2)
+        sy = ry + ((sy + sy + sy) >> 2)
+        cx += sx
+        cy += sy
+        append((cx * grid_m, cy * grid_m))
+    return points, escaped
+
+
+def _bounded(start: int, steps: int, k: int, lim: int) -> bool:
+    """Every cell reached from ``start`` by ``steps`` plain Rice codes at ``k`` is within
+    ±lim: |r| <= 8 << k, so |s| <= 4 |r| + 3 (s = r + floor(3 s' / 4))."""
+    return abs(start) + steps * ((32 << k) + 4) <= lim
+
+
+def _inside(points: list[tuple[float, float]], grid_m: float, lim: int) -> bool:
+    """Every vertex's cell is within ±lim: ``c * grid_m`` is strictly increasing in the
+    integer c (|c| < 2**51), so comparing metres compares cells."""
+    lo, hi = -lim * grid_m, lim * grid_m
+    for axis in (0, 1):
+        values = list(map(itemgetter(axis), points))
+        if min(values) < lo or max(values) > hi:
+            return False
+    return True
 
 
 def unpack_polylines_fast(
-    data: bytes, count: int, ox: int = 0, oy: int = 0
-) -> tuple[list[GridPolyline], int] | None:
-    """`codec.bits.unpack_polylines(data, count, ox, oy)` when its regex fast path decodes
-    every polyline; ``None`` otherwise (malformed data, parameters beyond the code tables,
-    or codes the regex does not match), for the caller to run the reference."""
+    data: bytes, count: int, ox: int, oy: int, grid_m: float
+) -> tuple[list[tuple[tuple[tuple[float, float], ...], bool]], int] | None:
+    """The polylines `codec.bits.unpack_polylines(data, count, ox, oy)` reads, as
+    `codec.grid.from_grid(..., grid_m)` turns them into (points, closed), and the bytes read;
+    ``None`` where the reference must decide (malformed data, a vertex outside the grid,
+    Rice parameters beyond the code tables)."""
     total = len(data) * 8
     bits = format(int.from_bytes(data, "big"), f"0{total}b") if total else ""
+    lim = max_cell(grid_m)
     pos = 0
-    out: list[GridPolyline] = []
+    out = []
     for _ in range(count):
         end = pos + HEADER_BITS
         if end > total:
@@ -158,7 +278,9 @@ def unpack_polylines_fast(
         closed = bool(header >> COUNT_BITS)
         n = header & (MAX_VERTICES - 1)
         if n == 0:
-            out.append((closed, [x0], [y0]))
+            if abs(x0) > lim or abs(y0) > lim:
+                return None
+            out.append((((x0 * grid_m, y0 * grid_m),), closed))
             continue
         end = pos + 2 * RICE_BITS
         if end > total:
@@ -174,24 +296,19 @@ def unpack_polylines_fast(
         if len(pairs) < n:
             return None
         del pairs[n:]
-        cx, cy = zip(*pairs, strict=True)
-        block = "".join(map(add, cx, cy))
-        rx = list(map(_code_values(kx).get, cx))
-        ry = list(map(_code_values(ky).get, cy))
-        if not (
-            bits.startswith(block, pos)
-            and (None not in rx or _escaped_residuals(rx, cx, kx))
-            and (None not in ry or _escaped_residuals(ry, cy, ky))
-        ):
+        block = "".join(chain.from_iterable(pairs))
+        if not bits.startswith(block, pos):  # the regex skipped bits: malformed
             return None
         pos += len(block)
-        out.append(
-            (
-                closed,
-                list(accumulate(accumulate(rx, _step), add, initial=x0)),
-                list(accumulate(accumulate(ry, _step), add, initial=y0)),
-            )
-        )
+        try:
+            points, escaped = _points(pairs, kx, ky, x0, y0, grid_m)
+        except KeyError:  # a malformed or non-canonical escape
+            return None
+        if (escaped or not (_bounded(x0, n, kx, lim) and _bounded(y0, n, ky, lim))) and not _inside(
+            points, grid_m, lim
+        ):
+            return None
+        out.append((tuple(points), closed))
     pad = -pos % 8
     if pad and "1" in bits[pos : pos + pad]:
         return None

@@ -1,0 +1,67 @@
+"""Residual codes of a whole polyline at once: 32-bit lanes of one Python integer.
+
+`codec.bits` computes, per axis, the steps ``d_i = c_{i+1} - c_i``, the residuals
+``r_i = d_i - floor(3 d_{i-1} / 4)`` (``r_1 = d_1``) and their zigzag codes with one Python
+operation per value. Here the cells of both axes, interleaved (x0, y0, x1, y1, ...), are packed
+into one integer with a 32-bit lane per cell, and each of those steps is a handful of integer
+operations on the whole polyline (each linear in its length, in C), with offsets that keep
+every lane non-negative so that no borrow or carry crosses a lane:
+
+* a cell travels as ``c + 2**31`` (the sign bit of its int32 flipped);
+* a step as ``d + 2**30``, so ``3 (d + 2**30) / 4`` floors to ``floor(3 d / 4) + 3 * 2**28``;
+* a residual as ``r + 2**30``: bit 30 is set exactly when ``r >= 0``, which gives zigzag.
+
+This holds for |cell| < 2**27, the codec's largest cell (83 886 070 at 1 mm) included:
+|d| < 2**28 and |r| < 1.75 * 2**28 keep every lane in [0, 2**32). Nothing here validates:
+the caller range-checks the cells first.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+from array import array
+from functools import lru_cache
+
+__all__ = ["CELL_LIMIT", "zigzag_residuals"]
+
+#: |cell| must stay below this for the lane arithmetic to be exact.
+CELL_LIMIT = 1 << 27
+_LANE = 32
+_B30 = (1 << 30) - 1
+#: array typecode of an unsigned 32-bit integer (native byte order, hence sys.byteorder).
+_U32 = next(code for code in "IL" if array(code).itemsize == 4)
+
+
+@lru_cache(maxsize=64)
+def _pack(count: int) -> struct.Struct:
+    return struct.Struct(f"<{count}i")
+
+
+def _lanes(count: int, value: int) -> int:
+    """``value`` in each of ``count`` lanes."""
+    return int.from_bytes(value.to_bytes(4, "little") * count, "little")
+
+
+def zigzag_residuals(flat: list[int]) -> list[int]:
+    """zigzag(r) for both axes, interleaved (rx_1, ry_1, rx_2, ...), from interleaved cells.
+
+    ``flat`` holds K >= 2 vertices (2K cells, each |c| < `CELL_LIMIT`); the result has
+    2K - 2 codes, exactly `codec.bits`' ``_zigzag(_residuals(steps))`` of each axis.
+    """
+    cells = len(flat)
+    m = cells - 2
+    x = int.from_bytes(_pack(cells).pack(*flat), "little") ^ _lanes(cells, 1 << 31)
+    low = (1 << (_LANE * m)) - 1
+    ones = _lanes(m, 1)
+    mask30 = ones * _B30
+    steps = (x >> 2 * _LANE) + (ones << 30) - (x & low)
+    predicted = ((steps * 3) >> 2) & mask30
+    # the first step of each axis is its own residual: no prediction, no offset to remove
+    offset = ((ones >> 2 * _LANE) << 2 * _LANE) * (3 << 28)
+    residuals = steps + offset - ((predicted << 2 * _LANE) & low)
+    negative = ((residuals >> 30) & ones) ^ ones
+    codes = (((residuals & mask30) ^ (negative * _B30)) << 1) | negative
+    out = array(_U32)
+    out.frombytes(codes.to_bytes(4 * m, sys.byteorder))
+    return out.tolist()
