@@ -1,0 +1,198 @@
+"""The fast bit stream (`codec.fast_bits`, `codec.fast_lanes`) against `codec.bits`: the same
+bytes for every polyline, and for every stream either the reference's polylines or None
+wherever the reference raises (truncations, long unary runs, bad escapes, bad padding, cells
+outside the grid), so that `codec.frame` then runs the construct path and its error."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from codec import bits, fast_bits
+from codec.errors import DecodeError
+from codec.fast_lanes import CELL_LIMIT, zigzag_residuals
+from codec.grid import from_grid, max_cell
+from tests.codec.strategies import ROBUST
+
+#: The largest cell the codec accepts anywhere (gsd 1 mm).
+MAX_CELL = max_cell(0.001)
+
+
+def test_every_codec_cell_fits_the_lanes() -> None:
+    assert MAX_CELL < CELL_LIMIT
+
+
+@st.composite
+def grid_polylines(draw, max_vertices: int = 300) -> tuple[bool, list[int], list[int]]:
+    """Cells: short steps, the odd jump (escapes), now and then one beyond the tables."""
+    n = draw(st.integers(1, max_vertices))
+    small = draw(st.integers(0, 1 << draw(st.integers(0, 12))))
+    jump = draw(st.sampled_from([0, 0.02, 0.3]))
+    rng = random.Random(draw(st.integers(0, 2**32)))
+    x = draw(st.integers(-MAX_CELL, MAX_CELL))
+    y = draw(st.integers(-MAX_CELL, MAX_CELL))
+    xs, ys = [x], [y]
+    for _ in range(n - 1):
+        reach = MAX_CELL if rng.random() < jump else small
+        x = min(MAX_CELL, max(-MAX_CELL, x + rng.randint(-reach, reach)))
+        y = min(MAX_CELL, max(-MAX_CELL, y + rng.randint(-reach, reach)))
+        xs.append(x)
+        ys.append(y)
+    return draw(st.booleans()), xs, ys
+
+
+def _flat(poly):
+    closed, xs, ys = poly
+    flat = [0] * (2 * len(xs))
+    flat[0::2], flat[1::2] = xs, ys
+    return closed, flat
+
+
+@settings(max_examples=300, **ROBUST)
+@given(st.lists(grid_polylines(), min_size=1, max_size=3), st.integers(-1000, 1000))
+def test_pack_is_the_reference(polys, origin) -> None:
+    expected = bits.pack_polylines(polys, origin, -origin)
+    assert fast_bits.pack_polylines_fast([_flat(p) for p in polys], origin, -origin) == expected
+
+
+@settings(max_examples=300, **ROBUST)
+@given(grid_polylines(max_vertices=60))
+def test_lane_residuals_are_the_reference(poly) -> None:
+    _, xs, ys = poly
+    if len(xs) < 2:
+        return
+    zs = zigzag_residuals(_flat(poly)[1])
+    assert zs[0::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(xs, xs[1:])]))
+    assert zs[1::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(ys, ys[1:])]))
+
+
+def test_lane_residuals_at_the_extremes() -> None:
+    xs = [MAX_CELL, -MAX_CELL, MAX_CELL, MAX_CELL, -MAX_CELL, 0]
+    ys = [-MAX_CELL, MAX_CELL, -MAX_CELL, 0, 1, -1]
+    zs = zigzag_residuals(_flat((False, xs, ys))[1])
+    assert zs[0::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(xs, xs[1:])]))
+    assert zs[1::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(ys, ys[1:])]))
+
+
+codes = st.one_of(
+    st.lists(st.integers(0, 300), min_size=1, max_size=80),
+    st.lists(st.integers(0, 2**31 - 2), min_size=1, max_size=20),
+    st.builds(
+        lambda base, outliers: base + outliers,
+        st.lists(st.integers(0, 40), min_size=1, max_size=60),
+        st.lists(st.integers(0, 2**31 - 2), max_size=12),
+    ),
+)
+
+
+@settings(max_examples=400, **ROBUST)
+@given(codes)
+def test_best_rice_is_the_reference(zs) -> None:
+    assert fast_bits._best_rice(zs) == (bits._best_rice(zs)[0], max(zs))
+
+
+def _reference(data: bytes, count: int, ox: int, oy: int, grid_m: float):
+    try:
+        cells, nbytes = bits.unpack_polylines(data, count, ox, oy)
+        polylines = from_grid(cells, grid_m)
+    except DecodeError:
+        return None
+    return [(p.points, p.closed) for p in polylines], nbytes
+
+
+def _same_decode(data: bytes, count: int, ox: int, oy: int, grid_m: float) -> object:
+    expected = _reference(data, count, ox, oy, grid_m)
+    got = fast_bits.unpack_polylines_fast(data, count, ox, oy, grid_m)
+    if got is not None:
+        assert got == expected
+    return got
+
+
+@settings(max_examples=300, **ROBUST)
+@given(
+    st.lists(grid_polylines(), min_size=1, max_size=3),
+    st.sampled_from([0.001, 0.004, 0.15, 1.0, 65.535]),
+    st.binary(max_size=3),
+)
+def test_unpack_of_valid_streams_is_the_reference(polys, grid_m, tail) -> None:
+    data = bits.pack_polylines(polys, 7, -3) + tail
+    got = _same_decode(data, len(polys), 7, -3, grid_m)
+    lim = max_cell(grid_m)
+    inside = all(max(map(abs, p[1] + p[2])) <= lim for p in polys)
+    plain_k = all(
+        len(xs) == 1 or bits._best_rice(bits._zigzag(bits._residuals(
+            [b - a for a, b in zip(xs, xs[1:])]
+        )))[0] <= 10 and bits._best_rice(bits._zigzag(bits._residuals(
+            [b - a for a, b in zip(ys, ys[1:])]
+        )))[0] <= 10
+        for _, xs, ys in polys
+    )  # fmt: skip
+    if inside and plain_k:  # the fast path takes escapes and every cell the grid holds
+        assert got is not None
+
+
+@settings(max_examples=400, **ROBUST)
+@given(st.lists(grid_polylines(max_vertices=40), min_size=1, max_size=2), st.data())
+def test_unpack_of_damaged_streams_is_the_reference_or_declines(polys, data) -> None:
+    stream = bytearray(bits.pack_polylines(polys, 0, 0))
+    for at in data.draw(st.lists(st.integers(0, len(stream) - 1), max_size=3)):
+        stream[at] ^= 1 << data.draw(st.integers(0, 7))
+    cut = data.draw(st.integers(0, len(stream)))
+    count = len(polys) + data.draw(st.integers(-1, 1))
+    _same_decode(bytes(stream[:cut]), max(count, 0), 0, 0, 0.15)
+
+
+@settings(max_examples=300, **ROBUST)
+@given(st.binary(max_size=40), st.integers(0, 3))
+def test_unpack_of_random_bytes_is_the_reference_or_declines(data, count) -> None:
+    _same_decode(data, count, 0, 0, 0.004)
+
+
+def _stream(bit_text: str) -> bytes:
+    """Bits as written (a polyline header first), zero-padded to whole bytes."""
+    bit_text += "0" * (-len(bit_text) % 8)
+    return int(bit_text, 2).to_bytes(len(bit_text) // 8, "big")
+
+
+#: open, 2 vertices, start (0, 0), k_x 0, k_y 0
+_HEAD_K0 = "0" + "0000000001" + "00001" + "00001" + "0000" + "0000"
+_BAD_STREAMS = {
+    "truncated header": "0000",
+    "truncated unary run": _HEAD_K0 + "111",
+    "sixteen ones, no varlen": _HEAD_K0 + "1" * 16,
+    "long unary run": _HEAD_K0 + "1" * 24 + "0" + "0",
+    "non-canonical escape": _HEAD_K0 + "1" * 16 + "00010" + "0" + "0",
+    "escape with B = 0": _HEAD_K0 + "1" * 16 + "00000" + "0",
+    "escape beyond the data": _HEAD_K0 + "1" * 16 + "11111" + "0101",
+    "varlen of B = 0": "0" + "0000000000" + "00000" + "00001",
+    "non-zero padding": "0" + "0000000000" + "00001" + "00001" + "101",
+}
+
+
+@pytest.mark.parametrize("text", _BAD_STREAMS.values(), ids=_BAD_STREAMS.keys())
+def test_malformed_streams_decline(text) -> None:
+    data = _stream(text)
+    assert _reference(data, 1, 0, 0, 0.15) is None
+    assert fast_bits.unpack_polylines_fast(data, 1, 0, 0, 0.15) is None
+
+
+def test_a_canonical_escape_decodes_on_the_fast_path() -> None:
+    z = 40  # k 0: 40 >> 0 >= 16, so it must escape
+    text = _HEAD_K0 + "1" * 16 + bits._varlen_string(z) + "0"
+    data = _stream(text)
+    got = _same_decode(data, 1, 0, 0, 0.5)
+    assert got is not None
+    assert got[0][0][0] == ((0.0, 0.0), (bits.unzigzag(z) * 0.5, 0.0))
+
+
+def test_a_vertex_just_outside_the_grid_declines() -> None:
+    lim = max_cell(65.535)
+    polys = [(False, [lim, lim + 1], [0, 0])]
+    data = bits.pack_polylines(polys, 0, 0)
+    assert _reference(data, 1, 0, 0, 65.535) is None
+    assert fast_bits.unpack_polylines_fast(data, 1, 0, 0, 65.535) is None
+    ok = bits.pack_polylines([(False, [lim - 1, lim], [-lim, -lim])], 0, 0)
+    assert _same_decode(ok, 1, 0, 0, 65.535) is not None
