@@ -6,6 +6,7 @@ outside the grid), so that `codec.frame` then runs the construct path and its er
 from __future__ import annotations
 
 import random
+from itertools import pairwise
 
 import pytest
 from hypothesis import given, settings
@@ -44,6 +45,10 @@ def grid_polylines(draw, max_vertices: int = 300) -> tuple[bool, list[int], list
     return draw(st.booleans()), xs, ys
 
 
+def _reference_codes(cells: list[int]) -> list[int]:
+    return bits._zigzag(bits._residuals([b - a for a, b in pairwise(cells)]))
+
+
 def _flat(poly):
     closed, xs, ys = poly
     flat = [0] * (2 * len(xs))
@@ -65,16 +70,16 @@ def test_lane_residuals_are_the_reference(poly) -> None:
     if len(xs) < 2:
         return
     zs = zigzag_residuals(_flat(poly)[1])
-    assert zs[0::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(xs, xs[1:])]))
-    assert zs[1::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(ys, ys[1:])]))
+    assert zs[0::2] == _reference_codes(xs)
+    assert zs[1::2] == _reference_codes(ys)
 
 
 def test_lane_residuals_at_the_extremes() -> None:
     xs = [MAX_CELL, -MAX_CELL, MAX_CELL, MAX_CELL, -MAX_CELL, 0]
     ys = [-MAX_CELL, MAX_CELL, -MAX_CELL, 0, 1, -1]
     zs = zigzag_residuals(_flat((False, xs, ys))[1])
-    assert zs[0::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(xs, xs[1:])]))
-    assert zs[1::2] == bits._zigzag(bits._residuals([b - a for a, b in zip(ys, ys[1:])]))
+    assert zs[0::2] == _reference_codes(xs)
+    assert zs[1::2] == _reference_codes(ys)
 
 
 codes = st.one_of(
@@ -123,13 +128,9 @@ def test_unpack_of_valid_streams_is_the_reference(polys, grid_m, tail) -> None:
     lim = max_cell(grid_m)
     inside = all(max(map(abs, p[1] + p[2])) <= lim for p in polys)
     plain_k = all(
-        len(xs) == 1 or bits._best_rice(bits._zigzag(bits._residuals(
-            [b - a for a, b in zip(xs, xs[1:])]
-        )))[0] <= 10 and bits._best_rice(bits._zigzag(bits._residuals(
-            [b - a for a, b in zip(ys, ys[1:])]
-        )))[0] <= 10
+        len(xs) == 1 or max(bits._best_rice(_reference_codes(c))[0] for c in (xs, ys)) <= 10
         for _, xs, ys in polys
-    )  # fmt: skip
+    )
     if inside and plain_k:  # the fast path takes escapes and every cell the grid holds
         assert got is not None
 
