@@ -36,6 +36,7 @@ class ClockOffsets:
         self.window_s = float(window_s)
         self.bucket_s = float(bucket_s)
         self._buckets: dict[int, deque[list[float]]] = {}
+        self._min_s: dict[int, float] = {}  # each sender's minimum over its buckets
 
     def observe(self, sender: int, stamp_s: float, now_s: float) -> float:
         """Take one frame of ``sender`` stamped ``stamp_s`` (its clock) received at ``now_s``
@@ -46,18 +47,26 @@ class ClockOffsets:
         q = self._buckets.setdefault(sender, deque())
         start = math.floor(now_s / self.bucket_s) * self.bucket_s
         if q and q[-1][0] == start:
-            q[-1][1] = min(q[-1][1], diff)
+            if diff < q[-1][1]:
+                q[-1][1] = diff
+            low = self._min_s[sender]
+            if diff < low:
+                self._min_s[sender] = low = diff
         else:
             q.append([start, diff])
-        while q and q[0][0] <= now_s - self.window_s - self.bucket_s:
-            q.popleft()
-        return stamp_s + self.offset_s(sender)
+            low = None
+        while q[0][0] <= now_s - self.window_s - self.bucket_s:
+            q.popleft()  # the newest bucket is never this old: q stays non-empty
+            low = None
+        if low is None:  # the buckets changed: one pass over a few dozen of them
+            self._min_s[sender] = low = min(b[1] for b in q)
+        return stamp_s + low
 
     def offset_s(self, sender: int) -> float:
         """How far ``sender``'s stamps run behind our clock, smallest delay included (0.0 for a
         sender not heard yet)."""
-        q = self._buckets.get(sender)
-        return min(b[1] for b in q) if q else 0.0
+        return self._min_s.get(sender, 0.0) if self._buckets.get(sender) else 0.0
 
     def forget(self, sender: int) -> None:
         self._buckets.pop(sender, None)
+        self._min_s.pop(sender, None)

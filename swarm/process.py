@@ -290,6 +290,7 @@ def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
     state survives the warm-up) and a follower stops it again, keeping only the built rig
     (about 140 MB per agent, hence ``warm_perception="leader"`` for large teams).
     """
+    _warm_codec(opts.key)
     is_leader = opts.agent_id == runtime.config.start_leader
     if opts.warm_perception == "none" or (opts.warm_perception == "leader" and not is_leader):
         return
@@ -309,6 +310,47 @@ def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
         log(f"perception warm-up failed: {type(exc).__name__}: {exc}")
         return
     log(f"perception warmed up in {time.perf_counter() - t0:.2f} s")
+
+
+def _warm_codec(key: bytes | None) -> None:
+    """Load the codec (it loads on first use: construct and its tables, ~0.1 s here) before
+    t = 0 by encoding and decoding one guidance and one beacon. Otherwise every agent pays it
+    in its first step with a frame on the air, and the team's first guidance is handled a few
+    hundred ms late."""
+    import codec
+
+    pose = codec.Pose(0.0, 0.0, 80.0, 0.0)
+    square = ((0.0, 0.0), (30.0, 0.0), (30.0, 30.0), (0.0, 30.0))
+    guidance = codec.Guidance(
+        sender=0,
+        seq=0,
+        ts_ms=0,
+        term=1,
+        gsd_m=0.15,
+        eps_m=0.45,
+        pose=pose,
+        v_mps=10.0,
+        polylines=(codec.Polyline(square, True),),
+    )
+    state = codec.State(
+        sender=0,
+        seq=0,
+        ts_ms=0,
+        term=1,
+        leader=0,
+        role=codec.Role.LEADER,
+        mode=codec.Mode.NOMINAL,
+        pose=pose,
+        vx_mps=0.0,
+        vy_mps=0.0,
+        vz_mps=0.0,
+        health=1.0,
+        gnss=codec.GnssStatus.NOMINAL,
+        battery_frac=1.0,
+        pos_sigma_m=1.0,
+    )
+    for msg in (guidance, state):
+        codec.decode(codec.encode(msg, key=key), key=key)
 
 
 def _read_epoch(stop: _Stop) -> float | None:

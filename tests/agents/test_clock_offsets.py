@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.clock import ClockOffsets
@@ -57,3 +57,31 @@ def test_senders_are_apart_unknown_is_zero_and_a_zero_window_takes_stamps_as_the
     assert off.observe(1, 10.0, 10.5) == 10.0 and off.offset_s(1) == 0.0
     with pytest.raises(ValueError, match="bucket_s"):
         ClockOffsets(window_s=1.0, bucket_s=2.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.integers(0, 3),
+            st.floats(0.0, 2.0),  # receive time steps, s
+            st.floats(-5.0, 5.0),  # skew + delay, s
+        ),
+        max_size=80,
+    ),
+    st.sampled_from([(20.0, 1.0), (5.0, 1.0), (3.0, 0.5)]),
+)
+def test_the_running_minimum_equals_the_minimum_over_the_window(frames, window):
+    window_s, bucket_s = window
+    clocks = ClockOffsets(window_s=window_s, bucket_s=bucket_s)
+    seen: dict[int, list[tuple[float, float]]] = {}
+    now_s = 0.0
+    for sender, step_s, diff_s in frames:
+        now_s += step_s
+        got = clocks.observe(sender, now_s - diff_s, now_s)
+        seen.setdefault(sender, []).append((now_s, diff_s))
+        # the reference: every frame of this sender whose bucket is still in the window
+        cutoff = now_s - window_s - bucket_s
+        kept = [d for t, d in seen[sender] if math.floor(t / bucket_s) * bucket_s > cutoff]
+        assert math.isclose(got, now_s - diff_s + min(kept), abs_tol=1e-9)
+        assert math.isclose(clocks.offset_s(sender), min(kept), abs_tol=1e-9)
