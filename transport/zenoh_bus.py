@@ -61,6 +61,10 @@ _SWARM = re.compile(r"^[A-Za-z0-9_\-]+$")
 _STATE_KEY = re.compile(r"^state/(\d{1,3})$")
 _TRUTH_KEY = re.compile(r"^truth/\d{1,3}(/[A-Za-z0-9_\-]+)*$")
 
+#: Key strings whose parse is kept (``ZenohBus._key_of``).
+_KEY_CACHE_MAX = 1024
+_UNSEEN = object()
+
 __all__ = ["LATENCY_SAMPLES_MAX", "ZenohBus"]
 
 
@@ -173,6 +177,7 @@ class ZenohBus(Bus):
         self._token: Any = None
         self._pumps: list[threading.Thread] = []
         self._drained: list[Any] = []  # channels without a pump (see ``wake_on``)
+        self._key_cache: dict[str, tuple[str, int | None] | None] = {}
         try:
             self._declare(zenoh, subscriptions, capacity, liveliness, wake_on)
         except BaseException as exc:
@@ -385,17 +390,32 @@ class ZenohBus(Bus):
                 continue
         return out
 
+    def _key_of(self, full_key: str) -> tuple[str, int | None] | None:
+        """``(swarm-relative key, the sender a state key names)``, or None for a key outside
+        our namespace; kept per key string (a team has a few dozen), up to a bound so that a
+        stream of made-up keys cannot grow it."""
+        cached = self._key_cache.get(full_key, _UNSEEN)
+        if cached is not _UNSEEN:
+            return cached
+        parsed: tuple[str, int | None] | None = None
+        if full_key.startswith(self._prefix):
+            key = full_key[len(self._prefix) :]
+            state = _STATE_KEY.match(key)
+            if state:
+                parsed = (key, int(state.group(1)))
+            elif key == "guidance" or _TRUTH_KEY.match(key):
+                parsed = (key, None)
+        if len(self._key_cache) < _KEY_CACHE_MAX:
+            self._key_cache[full_key] = parsed
+        return parsed
+
     def _parse(self, sample: Any, arrival_ns: int) -> Delivery | None:
         self.stats["received"] += 1
-        full_key = str(sample.key_expr)
-        if not full_key.startswith(self._prefix):
+        parsed = self._key_of(str(sample.key_expr))
+        if parsed is None:
             self.stats["bad_key"] += 1
             return None
-        key = full_key[len(self._prefix) :]
-        state = _STATE_KEY.match(key)
-        if not (key == "guidance" or state or _TRUTH_KEY.match(key)):
-            self.stats["bad_key"] += 1
-            return None
+        key, state_sender = parsed
         raw = sample.attachment
         ident = decode_attachment(raw.to_bytes() if raw is not None else None)
         if ident is None:
@@ -405,7 +425,7 @@ class ZenohBus(Bus):
         if sender == self._id:
             self.stats["self"] += 1
             return None
-        if state and int(state.group(1)) != sender:
+        if state_sender is not None and state_sender != sender:
             self.stats["sender_mismatch"] += 1
             return None
         if seq is not None:
