@@ -22,7 +22,8 @@ from codec.adapters import _STEPS_PER_RAD
 from codec.errors import CodecError
 from codec.extension import build_extension, parse_extension
 from codec.fast_bits import pack_polylines_fast, unpack_polylines_fast
-from codec.grid import MAX_POLYLINES, anchor_cell, max_cell
+from codec.fast_make import make_guidance, make_polyline, make_pose, make_state
+from codec.grid import MAX_POLYLINES, max_cell
 from codec.layout import FLAG_AUTH, FLAG_EXTENSION, TYPE_GUIDANCE, TYPE_STATE, VERSION
 from codec.messages import GnssStatus, Guidance, Mode, Polyline, Pose, Role, State
 
@@ -32,6 +33,8 @@ __all__ = ["decode_body_fast", "encode_body_fast"]
 _HEADER = struct.Struct(">BBBHIH")
 #: gsd_mm eps_mm after the header (Guidance).
 _GSD_EPS = struct.Struct(">HH")
+#: the header, gsd_mm and eps_mm (Guidance).
+_GUIDANCE_HEAD = struct.Struct(">BBBHIHHH")
 #: v_cmps polyline_count after the pose (Guidance).
 _V_COUNT = struct.Struct(">hB")
 #: leader status (State, after the header).
@@ -66,8 +69,9 @@ def _header_ok(msg) -> bool:
     )
 
 
-def _pose_bytes(pose: object) -> bytes | None:
-    """The 11 pose bytes (``Fixed(Int24sb, ..., 100)`` x3, ``Angle(Int16sb)``), or None."""
+def _pose_fields(pose: object) -> tuple[bytes, int, int] | None:
+    """The 11 pose bytes (``Fixed(Int24sb, ..., 100)`` x3, ``Angle(Int16sb)``) and the
+    transmitted x_cm, y_cm; or None."""
     if type(pose) is not Pose:
         return None
     x_m, y_m, z_m, yaw = pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad
@@ -83,7 +87,7 @@ def _pose_bytes(pose: object) -> bytes | None:
         return None
     yaw_raw = ((round(yaw * _STEPS_PER_RAD) + 32768) & 0xFFFF) - 32768
     packed = (x & _M24) << 64 | (y & _M24) << 40 | (z & _M24) << 16 | (yaw_raw & 0xFFFF)
-    return packed.to_bytes(11, "big")
+    return packed.to_bytes(11, "big"), x, y
 
 
 def _plain_pairs(items) -> bool:
@@ -113,46 +117,56 @@ def _grid(polylines, gsd_m: float) -> list | None:
 
 
 def _guidance_body(msg: Guidance, signed: bool) -> bytes | None:
-    polylines, pose = msg.polylines, msg.pose
-    if type(polylines) not in (tuple, list) or len(polylines) > MAX_POLYLINES:
+    polylines = msg.polylines
+    if type(polylines) not in _PLAIN or len(polylines) > MAX_POLYLINES:
         return None
     gsd_m, eps_m, v_mps = msg.gsd_m, msg.eps_m, msg.v_mps
-    if not (_header_ok(msg) and type(gsd_m) in _NUMBER and type(eps_m) in _NUMBER):
+    if not (
+        _header_ok(msg)
+        and type(gsd_m) in _NUMBER
+        and type(eps_m) in _NUMBER
+        and type(v_mps) in _NUMBER
+    ):
         return None
-    if type(v_mps) not in _NUMBER:
-        return None
-    pose_bytes = _pose_bytes(pose)
+    pose = _pose_fields(msg.pose)
     gsd_mm, eps_mm, v_cmps = round(gsd_m * 1000), round(eps_m * 1000), round(v_mps * 100)
-    if pose_bytes is None or not (
+    if pose is None or not (
         1 <= gsd_mm <= 0xFFFF and 0 <= eps_mm <= 0xFFFF and -32768 <= v_cmps <= 32767
     ):
         return None
+    pose_bytes, x_cm, y_cm = pose
     # build_extension and _grid iterate the footprint, the border runs and the points: only
     # plain tuples and lists, checked before anything is read, so that a decline after that
     # hands the construct path the same values (a generator, read here and then again there,
     # would reach it exhausted: border runs dropped silently, or another error).
-    footprint = msg.footprint
+    footprint, confidence = msg.footprint, msg.confidence
     if footprint and not _plain_pairs(footprint):
         return None
+    borders = False
     for poly in polylines:
-        if type(poly) is not Polyline or (poly.border and not _plain_pairs(poly.border)):
+        if type(poly) is not Polyline:
             return None
-    x_cm, y_cm = round(pose.x_m * 100), round(pose.y_m * 100)
-    extension = build_extension(footprint, polylines, x_cm, y_cm, msg.confidence)
-    if extension is not None and len(extension) > 255:
-        return None
+        if poly.border:
+            if not _plain_pairs(poly.border):
+                return None
+            borders = True
+    extension = None
+    if footprint or borders or confidence is not None:
+        extension = build_extension(footprint, polylines, x_cm, y_cm, confidence)
+        if extension is not None and len(extension) > 255:
+            return None
     grid_m = gsd_mm / 1000  # DeltaPolylines._grid: gsd_m as it travels
     cells = _grid(polylines, grid_m)
     if cells is None:
         return None
-    stream = pack_polylines_fast(
-        cells, anchor_cell(pose.x_m, grid_m), anchor_cell(pose.y_m, grid_m)
-    )
+    # `codec.grid.anchor_cell` of the pose, from the same wire integers
+    stream = pack_polylines_fast(cells, (x_cm * 10) // gsd_mm, (y_cm * 10) // gsd_mm)
     flags = (FLAG_AUTH if signed else 0) | (FLAG_EXTENSION if extension else 0)
     body = b"".join(
         (
-            _HEADER.pack(_KIND_GUIDANCE, flags, msg.sender, msg.seq, msg.ts_ms, msg.term),
-            _GSD_EPS.pack(gsd_mm, eps_mm),
+            _GUIDANCE_HEAD.pack(
+                _KIND_GUIDANCE, flags, msg.sender, msg.seq, msg.ts_ms, msg.term, gsd_mm, eps_mm
+            ),
             pose_bytes,
             _V_COUNT.pack(v_cmps, len(polylines)),
             stream,
@@ -172,11 +186,11 @@ def _state_body(msg: State, signed: bool) -> bytes | None:
     values = (msg.vx_mps, msg.vy_mps, msg.vz_mps, msg.health, msg.battery_frac, msg.pos_sigma_m)
     if any(type(v) not in _NUMBER for v in values):
         return None
-    pose_bytes = _pose_bytes(msg.pose)
+    pose = _pose_fields(msg.pose)
     vx, vy, vz = (round(v * 100) for v in values[:3])
     health, battery = round(values[3] * 255), round(values[4] * 255)
     sigma = round(values[5] * 100)
-    if pose_bytes is None or not (
+    if pose is None or not (
         -32768 <= vx <= 32767
         and -32768 <= vy <= 32767
         and -32768 <= vz <= 32767
@@ -191,7 +205,7 @@ def _state_body(msg: State, signed: bool) -> bytes | None:
         (
             _HEADER.pack(_KIND_STATE, flags, msg.sender, msg.seq, msg.ts_ms, msg.term),
             _LEADER_STATUS.pack(leader, status),
-            pose_bytes,
+            pose[0],
             _STATE_TAIL.pack(vx, vy, vz, health, battery, sigma),
         )
     )
@@ -211,32 +225,35 @@ def encode_body_fast(msg: object, signed: bool) -> bytes | None:
     return None
 
 
-def _pose_at(body: bytes, at: int) -> Pose:
-    return Pose(
-        int.from_bytes(body[at : at + 3], "big", signed=True) / 100,
-        int.from_bytes(body[at + 3 : at + 6], "big", signed=True) / 100,
+def _pose_at(body: bytes, at: int) -> tuple[Pose, int, int]:
+    """The pose at ``at`` and its wire x_cm, y_cm."""
+    x_cm = int.from_bytes(body[at : at + 3], "big", signed=True)
+    y_cm = int.from_bytes(body[at + 3 : at + 6], "big", signed=True)
+    pose = make_pose(
+        x_cm / 100,
+        y_cm / 100,
         int.from_bytes(body[at + 6 : at + 9], "big", signed=True) / 100,
         int.from_bytes(body[at + 9 : at + 11], "big", signed=True) * _YAW_RAD_PER_STEP,
     )
+    return pose, x_cm, y_cm
 
 
 def _guidance(body: bytes) -> Guidance | None:
-    _, flags, sender, seq, ts_ms, term = _HEADER.unpack_from(body)
-    gsd_mm, eps_mm = _GSD_EPS.unpack_from(body, 11)
+    _, flags, sender, seq, ts_ms, term, gsd_mm, eps_mm = _GUIDANCE_HEAD.unpack_from(body)
     if sender > 254 or gsd_mm < 1:
         return None
-    pose = _pose_at(body, 15)
+    pose, x_cm, y_cm = _pose_at(body, 15)
     v_cmps, count = _V_COUNT.unpack_from(body, 26)
-    gsd_m = gsd_mm / 1000
-    grid_m = round(gsd_m * 1000) / 1000
+    gsd_m = gsd_mm / 1000  # also the grid step: round(gsd_m * 1000) / 1000 is gsd_m again
+    # `codec.grid.anchor_cell` of the decoded pose: round(x_m * 100) is x_cm again
     got = unpack_polylines_fast(
-        body[29:], count, anchor_cell(pose.x_m, grid_m), anchor_cell(pose.y_m, grid_m), grid_m
+        body[29:], count, (x_cm * 10) // gsd_mm, (y_cm * 10) // gsd_mm, gsd_m
     )
     if got is None:
         return None
     decoded, nbytes = got
     at = 29 + nbytes
-    polylines = tuple(Polyline(points, closed) for points, closed in decoded)
+    polylines = tuple(make_polyline(points, closed) for points, closed in decoded)
     footprint, confidence = (), None
     if flags & FLAG_EXTENSION:
         if at >= len(body):
@@ -246,17 +263,15 @@ def _guidance(body: bytes) -> Guidance | None:
         if at > len(body):
             return None
         if block:
-            x_cm, y_cm = round(pose.x_m * 100), round(pose.y_m * 100)
             footprint, polylines, confidence = parse_extension(block, polylines, x_cm, y_cm)
     if at != len(body):
         return None
-    gsd_out = gsd_m
-    return Guidance(
+    return make_guidance(
         sender,
         seq,
         ts_ms,
         term,
-        gsd_out,
+        gsd_m,
         eps_mm / 1000,
         pose,
         v_cmps / 100,
@@ -279,7 +294,7 @@ def _state(body: bytes) -> State | None:
     if role is None or mode is None or gnss is None:
         return None
     vx, vy, vz, health, battery, sigma = _STATE_TAIL.unpack_from(body, 24)
-    return State(
+    return make_state(
         sender,
         seq,
         ts_ms,
@@ -287,7 +302,7 @@ def _state(body: bytes) -> State | None:
         leader,
         role,
         mode,
-        _pose_at(body, 13),
+        _pose_at(body, 13)[0],
         vx / 100,
         vy / 100,
         vz / 100,

@@ -62,14 +62,19 @@ def _rice_bits(z: int, k: int) -> int:
     return k + 1 + q if q < ESCAPE_ONES else ESCAPE_ONES + 4 + (z + 1).bit_length()
 
 
-@lru_cache(maxsize=_COST_MAX_K + 1)
 def _packed_costs(k: int) -> list[int]:
     """For every z below 16 << (k + 2): its Rice bits at k, k + 1 and k + 2, packed in
     `_COST_BITS`-bit fields (k + j in field j), so that one sum gives all three totals."""
-    return [
-        sum(_rice_bits(z, k + j) << (_COST_BITS * j) for j in range(3))
-        for z in range(ESCAPE_ONES << (k + 2))
-    ]
+    table = _PACKED[k]
+    if table is None:
+        table = _PACKED[k] = [
+            sum(_rice_bits(z, k + j) << (_COST_BITS * j) for j in range(3))
+            for z in range(ESCAPE_ONES << (k + 2))
+        ]
+    return table
+
+
+_PACKED: list[list[int] | None] = [None] * (_COST_MAX_K + 1)
 
 
 #: More outliers than this in one axis: the per-value loops are cheaper than finding them.
@@ -103,18 +108,21 @@ def _best_rice(zs: list[int]) -> tuple[int, int]:
         table = _packed_costs(lo)
         if top < len(table):
             packed = sum(map(table.__getitem__, zs))
-            costs = [(packed >> (_COST_BITS * j)) & _COST_MASK for j in range(hi - lo + 1)]
-        else:
-            lane = zs.copy()
-            big = _outliers(lane, len(table), top)
-            if big is not None:
-                # beyond the table every candidate escapes, with the same bits at each k
-                packed = sum(map(table.__getitem__, lane))
-                costs = [
-                    ((packed >> (_COST_BITS * j)) & _COST_MASK)
-                    + sum(_rice_bits(z, lo + j) - _rice_bits(0, lo + j) for z in big.values())
-                    for j in range(hi - lo + 1)
-                ]
+            c0, c1 = packed & _COST_MASK, (packed >> _COST_BITS) & _COST_MASK
+            if hi == lo + 1:
+                return (lo + 1 if c1 < c0 else lo), top
+            c2 = packed >> 2 * _COST_BITS
+            return (lo + 2 if c2 < min(c0, c1) else lo + 1 if c1 < c0 else lo), top
+        lane = zs.copy()
+        big = _outliers(lane, len(table), top)
+        if big is not None:
+            # beyond the table every candidate escapes, with the same bits at each k
+            packed = sum(map(table.__getitem__, lane))
+            costs = [
+                ((packed >> (_COST_BITS * j)) & _COST_MASK)
+                + sum(_rice_bits(z, lo + j) - _rice_bits(0, lo + j) for z in big.values())
+                for j in range(hi - lo + 1)
+            ]
     if costs is None:
         costs = [sum(_rice_bits(z, k) for z in zs) for k in range(lo, hi + 1)]
     return lo + costs.index(min(costs)), top

@@ -33,14 +33,27 @@ _B30 = (1 << 30) - 1
 _U32 = next(code for code in "IL" if array(code).itemsize == 4)
 
 
-@lru_cache(maxsize=64)
-def _pack(count: int) -> struct.Struct:
-    return struct.Struct(f"<{count}i")
-
-
 def _lanes(count: int, value: int) -> int:
     """``value`` in each of ``count`` lanes."""
     return int.from_bytes(value.to_bytes(4, "little") * count, "little")
+
+
+@lru_cache(maxsize=64)
+def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int]:
+    """For ``cells`` cells: their int32 packer, the sign flips, then for the ``cells - 2``
+    step lanes: the low mask, a 1 in each lane, 2**30 - 1 in each, the residual offsets."""
+    m = cells - 2
+    ones = _lanes(m, 1)
+    # the first step of each axis is its own residual: no prediction, so no offset to undo
+    offset = ((ones >> 2 * _LANE) << 2 * _LANE) * (3 << 28)
+    return (
+        struct.Struct(f"<{cells}i"),
+        _lanes(cells, 1 << 31),
+        (1 << (_LANE * m)) - 1,
+        ones,
+        ones * _B30,
+        offset,
+    )
 
 
 def zigzag_residuals(flat: list[int]) -> list[int]:
@@ -50,18 +63,13 @@ def zigzag_residuals(flat: list[int]) -> list[int]:
     2K - 2 codes, exactly `codec.bits`' ``_zigzag(_residuals(steps))`` of each axis.
     """
     cells = len(flat)
-    m = cells - 2
-    x = int.from_bytes(_pack(cells).pack(*flat), "little") ^ _lanes(cells, 1 << 31)
-    low = (1 << (_LANE * m)) - 1
-    ones = _lanes(m, 1)
-    mask30 = ones * _B30
+    pack, signs, low, ones, mask30, offset = _constants(cells)
+    x = int.from_bytes(pack.pack(*flat), "little") ^ signs
     steps = (x >> 2 * _LANE) + (ones << 30) - (x & low)
     predicted = ((steps * 3) >> 2) & mask30
-    # the first step of each axis is its own residual: no prediction, no offset to remove
-    offset = ((ones >> 2 * _LANE) << 2 * _LANE) * (3 << 28)
     residuals = steps + offset - ((predicted << 2 * _LANE) & low)
     negative = ((residuals >> 30) & ones) ^ ones
     codes = (((residuals & mask30) ^ (negative * _B30)) << 1) | negative
     out = array(_U32)
-    out.frombytes(codes.to_bytes(4 * m, sys.byteorder))
+    out.frombytes(codes.to_bytes(4 * (cells - 2), sys.byteorder))
     return out.tolist()

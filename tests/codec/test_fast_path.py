@@ -234,3 +234,33 @@ def test_single_pass_inputs_reach_the_construct_path_unread(make) -> None:
     assert fast == _outcome(reference.encode, message())
     if fast[0] == "ok":
         _same_decode(fast[1])
+
+
+@pytest.mark.parametrize(
+    ("make", "cls", "n"),
+    [
+        ("make_pose", codec.Pose, 4),
+        ("make_guidance", codec.Guidance, 11),
+        ("make_state", codec.State, 15),
+    ],
+)
+def test_stand_in_constructors_build_the_dataclass(make, cls, n) -> None:
+    from codec import fast_make
+
+    values = tuple(f"field {i}" for i in range(n))  # a swapped pair of fields fails
+    built = getattr(fast_make, make)(*values)
+    assert type(built) is cls
+    assert built == cls(*values)
+    assert repr(built) == repr(cls(*values))
+    assert hash(built) == hash(cls(*values))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(built, dataclasses.fields(cls)[0].name, 1)
+
+
+def test_stand_in_polyline_is_the_dataclass() -> None:
+    from codec.fast_make import make_polyline
+
+    built = make_polyline(((1.0, 2.0),), True)
+    assert type(built) is codec.Polyline
+    assert built == codec.Polyline(((1.0, 2.0),), True)
+    assert repr(built) == repr(codec.Polyline(((1.0, 2.0),), True))
