@@ -49,6 +49,12 @@ class FormationParams:
     v_max_mps: float = 15.0
     a_max_mps2: float = 4.0
     a_brake_mps2: float = 1.5  # the approach-speed cap's deceleration
+    #: the least speed along the slot's course a follower is commanded (None: no floor)
+    min_along_mps: float | None = 0.0
+    #: the command's speed across the slot's course is at most this plus ``lateral_per_along``
+    #: times its speed along it (within about 45 degrees of the course, once moving)
+    lateral_min_mps: float = 1.0
+    lateral_per_along: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -197,7 +203,31 @@ def formation_velocity(
     n = params.k_pos_per_s * d
     if n > cap > 0:
         corr *= cap / n
-    return target_v + corr + params.k_consensus * consensus_xy
+    cmd = target_v + corr + params.k_consensus * consensus_xy
+    return _along_course(cmd, target_v, params)
+
+
+def _along_course(cmd: np.ndarray, target_v: np.ndarray, params: FormationParams) -> np.ndarray:
+    """Keep the command near the slot's course: its component along the course at least
+    ``min_along_mps``, and its component across at most ``lateral_min_mps +
+    lateral_per_along * along``.
+
+    A follower far ahead of its slot (a new leader's slots lie behind where the followers
+    flew) is otherwise sent backwards: it flies away against the formation's course and, at
+    its slot, has to turn round with its wide turn radius, overshooting by metres. Floored, it
+    slows down along the course and lets its slot catch up, facing the right way. Likewise,
+    a follower nearly stopped and a few metres beside its slot would fly there broadside and
+    reach it facing across the course; capped, it closes the side error as it moves on.
+    """
+    s_t = float(np.hypot(*target_v))
+    if params.min_along_mps is None or s_t < 0.5:
+        return cmd
+    u = target_v / s_t
+    n = np.array([-u[1], u[0]])
+    along = max(float(np.dot(cmd, u)), params.min_along_mps)
+    cap = params.lateral_min_mps + params.lateral_per_along * max(along, 0.0)
+    across = float(np.clip(np.dot(cmd, n), -cap, cap))
+    return along * u + across * n
 
 
 def consensus_term(my_virtual_xy: np.ndarray, neighbour_virtual_xy: list[np.ndarray]) -> np.ndarray:

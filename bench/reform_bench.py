@@ -9,7 +9,7 @@ slot behind the new leader's true track, ``swarm.figures.formation_error_series`
 5-10 s after it, and the re-form time (from the first guidance until the 1 s RMS stays under
 2 m), median and worst over seeds. Asserts nothing.
 
-    python -m bench.reform_bench [--seeds 5] [--agents 4] [--kill-at 25] [--after 12]
+    python -m bench.reform_bench [--seeds 5] [--first-seed 0] [--agents 4] [--kill-at 25]
 """
 
 from __future__ import annotations
@@ -103,6 +103,12 @@ def build_parser() -> argparse.ArgumentParser:
         "lease must expire), against a kill with a liveliness event, over seeds.",
     )
     p.add_argument("--seeds", type=int, default=5, help="seeds per kind of kill (default: 5)")
+    p.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="the first seed: seeds FIRST..FIRST+SEEDS-1 (default: 0; e.g. 5 for held-out seeds)",
+    )
     p.add_argument("--agents", type=int, default=4, help="team size (default: 4)")
     p.add_argument("--scenario", default="wind-driven", help="scenario (default: wind-driven)")
     p.add_argument("--kill-at", type=float, default=25.0, help="kill time, s (default: 25)")
@@ -116,7 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     rows = []
-    for k, seed in enumerate(range(args.seeds)):
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    for k, seed in enumerate(seeds):
         for silent in (True, False):
             print(
                 f"\r[{2 * k + (not silent) + 1}/{2 * args.seeds}] seed {seed}, "
@@ -129,7 +136,7 @@ def main(argv=None) -> int:
     print(file=sys.stderr)
     lines = [
         f"Re-forming after a leader kill at {args.kill_at:g} s, {args.agents} agents, "
-        f"{args.scenario}, seeds 0-{args.seeds - 1} (median / worst)",
+        f"{args.scenario}, seeds {seeds[0]}-{seeds[-1]} (median / worst)",
         "",
         "| kill | lease gap (s) | formation RMS 5-10 s after the first guidance (m) | "
         "re-formed under 2 m after (s) | goal: RMS < 2 m within 5 s |",

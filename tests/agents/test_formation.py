@@ -13,6 +13,7 @@ from agents.formation import (
     LeaderEstimate,
     avoidance,
     formation_speed_factor,
+    formation_velocity,
     limit_velocity,
     offset_target,
     slot_offset,
@@ -44,6 +45,27 @@ def test_outer_slots_need_more_speed_on_a_left_turn():
     slots = [(-15.0, -30.0)]
     assert formation_speed_factor(0.0, slots) == 1.0
     assert formation_speed_factor(1 / 80, slots) > 1.3
+
+
+def test_follower_ahead_of_its_slot_slows_along_the_course_instead_of_flying_back():
+    # The slot moves north at 4 m/s and lies 15 m behind (south of) the follower, as after a
+    # handover to a leader that flew behind the followers.
+    fp = FormationParams()
+    me, target, v_t, none = np.zeros(2), np.array([0.0, -15.0]), np.array([0.0, 4.0]), np.zeros(2)
+    plain = formation_velocity(me, target, v_t, none, FormationParams(min_along_mps=None))
+    assert plain[1] < -2.0  # the plain law sends it south, against the course
+    cmd = formation_velocity(me, target, v_t, none, fp)
+    assert cmd[1] >= 0.0 and abs(cmd[0]) <= fp.lateral_min_mps + 1e-9
+    # Nearly stopped, 5 m beside its slot: it closes the side error slowly, not broadside.
+    cmd = formation_velocity(me, np.array([5.0, -15.0]), v_t, none, fp)
+    assert cmd[1] == pytest.approx(0.0) and cmd[0] == pytest.approx(fp.lateral_min_mps)
+
+
+def test_follower_near_its_slot_gets_the_plain_command():
+    fp = FormationParams()
+    me, target, v_t = np.zeros(2), np.array([1.5, -2.0]), np.array([0.0, 8.0])
+    cmd = formation_velocity(me, target, v_t, np.zeros(2), fp)
+    assert np.allclose(cmd, v_t + fp.k_pos_per_s * (target - me))
 
 
 def test_turn_first_brakes_a_command_that_points_backwards():
