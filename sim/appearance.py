@@ -219,7 +219,7 @@ def blend_towards_grey(roi: np.ndarray, alpha_u8: np.ndarray, grey: float) -> No
     the cost. The product stays a ``cv2.multiply`` of the same shapes: its rounding differs
     between its vector body and its scalar tail, so no table can replace it bit for bit.
     """
-    inv3 = cv2.merge([cv2.bitwise_not(alpha_u8)] * 3)
-    share3 = cv2.merge([cv2.convertScaleAbs(alpha_u8, alpha=grey / 255.0)] * 3)
+    inv3 = cv2.cvtColor(cv2.bitwise_not(alpha_u8), cv2.COLOR_GRAY2BGR)
+    share3 = cv2.cvtColor(cv2.convertScaleAbs(alpha_u8, alpha=grey / 255.0), cv2.COLOR_GRAY2BGR)
     cv2.multiply(roi, inv3, dst=roi, scale=1 / 255)
     cv2.add(roi, share3, dst=roi)

@@ -112,17 +112,25 @@ class Landscape:
     fuel_grid, appearance_grid : Grid
     fuel_mult : ndarray (N, N) float32
         Spread-rate multiplier (1 = nominal fuel, 0 = does not burn).
-    bgr : ndarray (2N, 2N, 3) uint8
-        Unburned ground colour, OpenCV BGR order.
+    bgra : ndarray (2N, 2N, 4) uint8
+        Unburned ground colour in OpenCV BGR order, with the ambient code as a fourth channel:
+        the RGB camera warps all four in one call (OpenCV vectorises four-channel bilinear
+        warps and not three-channel ones; the colour comes out bit for bit the same, faster).
     ambient_code : ndarray (2N, 2N) uint8
-        Ground temperature code, see :data:`AMBIENT_CODE_ZERO`.
+        Ground temperature code, see :data:`AMBIENT_CODE_ZERO` (contiguous, for the thermal
+        camera's one-channel warp).
     """
 
     fuel_grid: Grid
     appearance_grid: Grid
     fuel_mult: np.ndarray
-    bgr: np.ndarray
+    bgra: np.ndarray
     ambient_code: np.ndarray
+
+    @property
+    def bgr(self) -> np.ndarray:
+        """Unburned ground colour, (2N, 2N, 3) uint8 BGR: a view of :attr:`bgra`."""
+        return self.bgra[..., :3]
 
 
 def smooth_noise(rng: np.random.Generator, size_px: int, scale_px: float) -> np.ndarray:
@@ -439,6 +447,6 @@ def build_landscape(scn: Scenario, seed: int) -> Landscape:
         fuel_grid=fuel_grid,
         appearance_grid=app,
         fuel_mult=np.ascontiguousarray(fuel, dtype=np.float32),
-        bgr=np.ascontiguousarray(bgr_u8),
+        bgra=cv2.merge([*cv2.split(bgr_u8), amb_code]),
         ambient_code=np.ascontiguousarray(amb_code),
     )

@@ -324,12 +324,12 @@ class SensorRig:
             if k is not None:
                 self._frozen = (k, counts)
                 frozen = True
-        rgb, arr_rgb = self._render_rgb(h_rgb, pose, t_s, frame_no)
+        rgb, truth_rgb = self._render_rgb(h_rgb, pose, t_s, frame_no)
         return FramePair(
             thermal_counts=counts,
             rgb=rgb,
             truth_thermal=truth_th,
-            truth_rgb=arr_rgb <= np.float32(t_s),
+            truth_rgb=truth_rgb,
             gsd_m=gsd_m(self.thermal, pose.alt_m),
             thermal_to_rgb=self.thermal_to_rgb.copy(),
             counts_to_kelvin=self.counts_to_kelvin,
@@ -393,8 +393,8 @@ class SensorRig:
         hsh = _mix(self.seed, frame_no)
         bank = self._netd_bank[hsh % _NOISE_BANK]
         oy, ox = (hsh >> 8) % _NOISE_PAD, (hsh >> 16) % _NOISE_PAD
-        counts += bank[oy : oy + h, ox : ox + w]
-        counts += self._fpn_plus_base
+        cv2.add(counts, bank[oy : oy + h, ox : ox + w], dst=counts)
+        cv2.add(counts, self._fpn_plus_base, dst=counts)
         # Saturation at the radiometric range limit.
         np.clip(counts, 0.0, self._sat_counts, out=counts)
         return counts.astype(np.uint16)
@@ -402,13 +402,17 @@ class SensorRig:
     def _render_rgb(
         self, h_rgb: np.ndarray, pose: CameraPose, t_s: float, frame_no: int
     ) -> tuple[np.ndarray, np.ndarray]:
+        """The RGB image and its truth mask (bool, burning or burned ground at ``t_s``)."""
         s = self.world.scenario
         w, h = self.rgb.width_px, self.rgb.height_px
-        img = warp_to_camera(
-            self.world.landscape.bgr, h_rgb @ self._app_to_world, (w, h), replicate=True
+        # One four-channel warp (colour and ambient code) is faster than a three-channel one.
+        bgra = warp_to_camera(
+            self.world.landscape.bgra, h_rgb @ self._app_to_world, (w, h), replicate=True
         )
+        img = cv2.cvtColor(bgra, cv2.COLOR_BGRA2BGR)
         arr = self._warp_arrival(h_rgb, self.rgb)
-        burned = cv2.compare(arr, t_s, cv2.CMP_LE)
+        truth = arr <= np.float32(t_s)
+        burned = truth.view(np.uint8)  # 1 on burning or burned ground: a mask for OpenCV
         x, y, bw, bh = cv2.boundingRect(burned)
         if bw and bh:  # work only inside the burned part of the image
             roi = img[y : y + bh, x : x + bw]
@@ -418,7 +422,7 @@ class SensorRig:
             cv2.copyTo(char, b_roi, roi)
             young = cv2.compare(arr[y : y + bh, x : x + bw], t_s - s.residence_s, cv2.CMP_GT)
             if self._ash is not None:
-                out = cv2.bitwise_and(b_roi, cv2.bitwise_not(young))  # burned out
+                out = cv2.bitwise_not(young, mask=b_roi)  # 255 on burned-out ground
                 self._add_ash(roi, out, h_rgb, (x, y))
             flames = cv2.bitwise_and(b_roi, young)
             fx, fy, fw, fh = cv2.boundingRect(flames)
@@ -438,7 +442,7 @@ class SensorRig:
         cv2.add(img, noise[oy : oy + h, ox : ox + w], dst=img)
         if self._tone_lut is not None:
             cv2.LUT(img, self._tone_lut, dst=img)
-        return img, arr
+        return img, truth
 
     def _add_ash(
         self, roi: np.ndarray, out_mask: np.ndarray, h_rgb: np.ndarray, xy0: tuple[int, int]

@@ -114,11 +114,14 @@ def composite_smoke(
     alpha = 1.0 - np.exp(-optical) * np.float32(1.0 - 0.12 * scn.smoke_density)
     if float(alpha.max()) < 3.0 / 255:
         return
-    a8 = cv2.resize(
-        np.clip(alpha * 255.0, 0, 242).astype(np.uint8), (w, h), interpolation=cv2.INTER_LINEAR
-    )
-    # Blend only inside the smoky part of the image (opacity of at least about 1 %).
-    x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 3, cv2.CMP_GE))
+    a8_small = np.clip(alpha * 255.0, 0, 242).astype(np.uint8)
+    a8 = cv2.resize(a8_small, (w, h), interpolation=cv2.INTER_LINEAR)
+    # Blend only inside the smoky part of the image (opacity of at least about 1 %): all of it
+    # when every coarse opacity is (bilinear enlarging never goes below the smallest).
+    if int(a8_small.min()) >= 3:
+        x, y, bw, bh = 0, 0, w, h
+    else:
+        x, y, bw, bh = cv2.boundingRect(cv2.compare(a8, 3, cv2.CMP_GE))
     if bw == 0 or bh == 0:
         return
     blend_towards_grey(img[y : y + bh, x : x + bw], a8[y : y + bh, x : x + bw], SMOKE_GREY)

@@ -6,7 +6,8 @@ arrival-time raster (1-2.5 s on one core). They are cached on disk under ``$EMBE
 they depend on and :data:`MODEL_VERSION`, written atomically under a file lock so that many
 processes starting together share one solve, read back memory-mapped (a few ms, pages shared
 between processes), and pruned to the ``$EMBERLINE_CACHE_KEEP`` (default 24) most recent
-worlds of about 100 MB each. Every
+worlds of about 115 MB each (the ground colour is kept with the ambient code as four channels,
+``-bgra.npy``: a world cached before that, with ``-bgr.npy``, is built again once). Every
 query at a time ``t`` is then cheap: a cell is *unburned* while ``t < arrival``, *burning*
 for ``residence_s`` after arrival and *burned* (cooling exponentially) afterwards. The
 evaluation reference is the region ``arrival <= t`` (burning or burned).
@@ -111,7 +112,7 @@ def _world_key(scn: Scenario, seed: int) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-_CACHE_NAMES = ("fuel", "bgr", "ambient", "arrival")
+_CACHE_NAMES = ("fuel", "bgra", "ambient", "arrival")
 
 
 @contextlib.contextmanager
@@ -136,7 +137,7 @@ def _file_lock(path: pathlib.Path) -> Iterator[None]:
 
 
 def _prune_cache(root: pathlib.Path, keep_key: str) -> None:
-    """Keep the ``EMBERLINE_CACHE_KEEP`` (default 24, about 100 MB each) most recent worlds.
+    """Keep the ``EMBERLINE_CACHE_KEEP`` (default 24, about 115 MB each) most recent worlds.
 
     Deleting a file another process has memory-mapped is safe on POSIX (the data lives
     until it is unmapped).
@@ -210,7 +211,7 @@ class World:
                 return hit
             land, arrival = self._build()
             for p, a in zip(
-                paths, (land.fuel_mult, land.bgr, land.ambient_code, arrival), strict=True
+                paths, (land.fuel_mult, land.bgra, land.ambient_code, arrival), strict=True
             ):
                 _save_atomic(p, a)
         _prune_cache(root, keep_key=self.key)
@@ -225,17 +226,17 @@ class World:
             return None
         try:
             # Memory-mapped: processes of one host share the page cache.
-            fuel, bgr, amb, arr = (np.load(p, mmap_mode="r") for p in paths)
+            fuel, bgra, amb, arr = (np.load(p, mmap_mode="r") for p in paths)
         except (OSError, ValueError):
             return None
         scn = self.scenario
         n = round(scn.domain_m / scn.cell_m)
-        if fuel.shape != (n, n) or bgr.shape != (2 * n, 2 * n, 3) or arr.shape != (n, n):
+        if fuel.shape != (n, n) or bgra.shape != (2 * n, 2 * n, 4) or arr.shape != (n, n):
             return None
         self.cache_hit = True
         with contextlib.suppress(OSError):
             os.utime(paths[-1])  # most recently used, for pruning
-        return Landscape(Grid(n, scn.cell_m), Grid(2 * n, scn.cell_m / 2), fuel, bgr, amb), arr
+        return Landscape(Grid(n, scn.cell_m), Grid(2 * n, scn.cell_m / 2), fuel, bgra, amb), arr
 
     # --- fire state --------------------------------------------------------------------
     def fire_state(self, t_s: float) -> np.ndarray:
