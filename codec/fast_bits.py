@@ -187,12 +187,8 @@ def _reference(polys: list[FlatPolyline], ox: int, oy: int) -> bytes:
 
 @lru_cache(maxsize=64)
 def _pair_pattern(kx: int, ky: int) -> re.Pattern[str]:
-    """One (x, y) pair of Rice codes: fewer than 16 ones, a zero and k bits; or 16 ones and a
-    varlen (its 5-bit length B, then B - 1 bits), which `codec.fast_steps` checks and reads."""
-    varlen = "|".join(f"{b:05b}.{{{b - 1}}}" for b in range(1, 1 << LENGTH_BITS))
-    escape = f"1{{{ESCAPE_ONES}}}(?:{varlen})"
-    unary = f"1{{0,{ESCAPE_ONES - 1}}}+0"
-    return re.compile(f"({unary}.{{{kx}}}|{escape})({unary}.{{{ky}}}|{escape})")
+    """One (x, y) pair of Rice codes (`_code`), one group each."""
+    return re.compile(f"({_code(kx)})({_code(ky)})")
 
 
 def _escaped(code: str, k: int) -> int:
@@ -207,38 +203,39 @@ def _escaped(code: str, k: int) -> int:
     return (z >> 1) ^ -(z & 1)
 
 
-def _points(pairs: list[tuple[str, str]], kx: int, ky: int, x0: int, y0: int, grid_m: float):
-    """The vertices (metres) of the cells x0, y0 and the coded residual pairs; also whether
-    an escape was among them (then `_bounded` does not apply)."""
+def _points(pairs, kx: int, ky: int, x0: int, y0: int, grid_m: float):
+    """The vertices (metres) from the cells x0, y0 and the (x, y) pairs of residual codes, and
+    the largest |residual| of each axis's escapes (0 without any)."""
     vx, vy = _code_values(kx), _code_values(ky)
     sx = sy = 0
     cx, cy = x0, y0
     points = [(x0 * grid_m, y0 * grid_m)]
     append = points.append
-    escaped = False
+    wide_x = wide_y = 0
     for a, b in pairs:
         try:
             rx = vx[a]
         except KeyError:
             rx = _escaped(a, kx)
-            escaped = True
+            wide_x = max(wide_x, abs(rx))
         try:
             ry = vy[b]
         except KeyError:
             ry = _escaped(b, ky)
-            escaped = True
-        sx = rx + ((sx + sx + sx) >> 2)
-        sy = ry + ((sy + sy + sy) >> 2)
+            wide_y = max(wide_y, abs(ry))
+        sx = rx + (sx * 3 >> 2)  # floor(3 s / 4), negative s included
+        sy = ry + (sy * 3 >> 2)
         cx += sx
         cy += sy
         append((cx * grid_m, cy * grid_m))
-    return points, escaped
+    return points, wide_x, wide_y
 
 
-def _bounded(start: int, steps: int, k: int, lim: int) -> bool:
-    """Every cell reached from ``start`` by ``steps`` plain Rice codes at ``k`` is within
-    ±lim: |r| <= 8 << k, so |s| <= 4 |r| + 3 (s = r + floor(3 s' / 4))."""
-    return abs(start) + steps * ((32 << k) + 4) <= lim
+def _bounded(start: int, steps: int, k: int, wide: int, lim: int) -> bool:
+    """Every cell reached from ``start`` by ``steps`` codes at ``k`` whose escapes have
+    |r| <= wide is within ±lim: a plain code has |r| <= 8 << k, and |r| <= R for every r
+    gives |s| <= 4 R + 3 (s = r + floor(3 s' / 4))."""
+    return abs(start) + steps * (4 * max(8 << k, wide) + 4) <= lim
 
 
 def _inside(points: list[tuple[float, float]], grid_m: float, lim: int) -> bool:
@@ -250,6 +247,38 @@ def _inside(points: list[tuple[float, float]], grid_m: float, lim: int) -> bool:
         if min(values) < lo or max(values) > hi:
             return False
     return True
+
+
+@lru_cache(maxsize=16)
+def _code_pattern(k: int) -> re.Pattern[str]:
+    """One Rice code at k, no group (`findall` then gives plain strings): for kx == ky."""
+    return re.compile(_code(k))
+
+
+def _code(k: int) -> str:
+    varlen = "|".join(f"{b:05b}.{{{b - 1}}}" for b in range(1, 1 << LENGTH_BITS))
+    return f"1{{0,{ESCAPE_ONES - 1}}}+0.{{{k}}}|1{{{ESCAPE_ONES}}}(?:{varlen})"
+
+
+def _code_pairs(bits: str, pos: int, n: int, kx: int, ky: int) -> tuple[object, int] | None:
+    """The n (x, y) code pairs from ``pos``, contiguous, and the bits they take; or None."""
+    limit = min(len(bits), pos + n * 2 * (ESCAPE_ONES + LENGTH_BITS + 31))
+    if kx == ky:
+        codes = _code_pattern(kx).findall(bits, pos, limit)
+        if len(codes) < 2 * n:
+            return None
+        del codes[2 * n :]
+        block = "".join(codes)
+        pairs = zip(codes[0::2], codes[1::2], strict=True)
+    else:
+        pairs = _pair_pattern(kx, ky).findall(bits, pos, limit)
+        if len(pairs) < n:
+            return None
+        del pairs[n:]
+        block = "".join(chain.from_iterable(pairs))
+    if not bits.startswith(block, pos):  # the regex skipped bits: malformed
+        return None
+    return pairs, len(block)
 
 
 def unpack_polylines_fast(
@@ -299,22 +328,18 @@ def unpack_polylines_fast(
         ky = params & ((1 << RICE_BITS) - 1)
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return None
-        limit = min(total, pos + n * 2 * (ESCAPE_ONES + LENGTH_BITS + 31))
-        pairs = _pair_pattern(kx, ky).findall(bits, pos, limit)
-        if len(pairs) < n:
+        got = _code_pairs(bits, pos, n, kx, ky)
+        if got is None:
             return None
-        del pairs[n:]
-        block = "".join(chain.from_iterable(pairs))
-        if not bits.startswith(block, pos):  # the regex skipped bits: malformed
-            return None
-        pos += len(block)
+        pairs, used = got
+        pos += used
         try:
-            points, escaped = _points(pairs, kx, ky, x0, y0, grid_m)
+            points, wide_x, wide_y = _points(pairs, kx, ky, x0, y0, grid_m)
         except KeyError:  # a malformed or non-canonical escape
             return None
-        if (escaped or not (_bounded(x0, n, kx, lim) and _bounded(y0, n, ky, lim))) and not _inside(
-            points, grid_m, lim
-        ):
+        if not (
+            _bounded(x0, n, kx, wide_x, lim) and _bounded(y0, n, ky, wide_y, lim)
+        ) and not _inside(points, grid_m, lim):
             return None
         out.append((tuple(points), closed))
     pad = -pos % 8
