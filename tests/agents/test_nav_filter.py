@@ -44,7 +44,9 @@ def fly(
     gnss, imu = sim.Gnss(sc, seed), sim.Imu(seed)
     st = sim.VehicleState(0.0, 0.0, 100.0, yaw_rad=yaw0_rad)
     lim = sim.VehicleLimits()
-    params = NavParams(tau_max_s=tau_max_s, estimate_accel_bias=calibrate)
+    params = NavParams(
+        tau_max_s=tau_max_s, estimate_accel_bias=calibrate, estimate_gyro_bias=calibrate
+    )
     nav = NavFilter(0.0, 0.0, 100.0, yaw0_rad, 0.0, params)
     yaw = YawFilter(yaw0_rad, estimate_bias=calibrate)
     out, t = [], 0.0
@@ -147,15 +149,32 @@ def test_a_20_s_outage_in_formation_flight_ends_within_5_m_on_10_seeds(
     assert max(errs) <= 5.0
 
 
+#: Seeds whose sim gyro bias is a draw of 2.2 sigma or more (-5.1, -5.0, 4.8, -3.8 mrad/s).
+LARGE_GYRO_BIAS_SEEDS = (132, 141, 191, 193)
+
+
+def test_a_20_s_outage_ends_within_5_m_when_the_gyro_bias_is_a_2_sigma_draw():
+    # Five seconds of GNSS from launch only half calibrate such a bias (the heading then drifts
+    # 2 mrad/s through the outage, 4 m of lateral error at 9 m/s); the heading constraint keeps
+    # calibrating it against the accelerometers through the outage.
+    assert all(abs(sim.Imu(s).gyro_bias_radps[2]) > 3.7e-3 for s in LARGE_GYRO_BIAS_SEEDS)
+    errs = outage_end_errors_m(LARGE_GYRO_BIAS_SEEDS)
+    print("end-of-outage errors, m:", [round(e, 2) for e in errs])
+    assert max(errs) <= 5.0
+
+
 def test_without_the_bias_states_the_same_flights_end_further_off(formation_outage_errors_m):
     uncalibrated = outage_end_errors_m(range(10), calibrate=False)
     assert np.median(formation_outage_errors_m) < 0.6 * np.median(uncalibrated)
     assert max(formation_outage_errors_m) < max(uncalibrated)
 
 
-def turning_flight(bias_body_mps2, params: NavParams, t_end_s: float = 40.0) -> NavFilter:
-    """Circle at 8 m/s and 0.2 rad/s with a body-fixed accelerometer bias, exact yaw and
-    exact GNSS position/velocity at 5 Hz; return the filter.
+def turning_flight(
+    bias_body_mps2, params: NavParams, t_end_s: float = 40.0, gyro_bias_radps: float = 0.0
+) -> NavFilter:
+    """Circle at 8 m/s and 0.2 rad/s with a body-fixed accelerometer bias, an integrated gyro
+    (exact but for a constant bias) and exact GNSS position/velocity at 5 Hz; return the
+    filter.
 
     The truth is stepped as the sim's vehicle is: constant acceleration over a step, measured
     in the body frame of the step's start, the heading along the velocity."""
@@ -169,7 +188,7 @@ def turning_flight(bias_body_mps2, params: NavParams, t_end_s: float = 40.0) -> 
         f = np.array([c * a_w[0] + s * a_w[1], -s * a_w[0] + c * a_w[1], 0.0]) + bias
         p, v = p + v * dt + 0.5 * a_w * dt * dt, v + a_w * dt
         yaw = math.atan2(v[1], v[0])  # the heading follows the direction of travel
-        nav.predict(f, yaw, dt)
+        nav.predict(f, yaw + gyro_bias_radps * (k + 1) * dt, dt)
         if (k + 1) % 5 == 0:
             nav.update_gnss((k + 1) * dt, (p[0], p[1], 100.0), 0, 0.5)
             nav.update_velocity((v[0], v[1]), 0.05)
@@ -183,7 +202,22 @@ def test_the_accelerometer_bias_is_estimated_in_the_body_frame_while_turning():
     assert np.allclose(est, [0.02, -0.015], atol=2e-3), est
 
 
+def test_the_gyro_bias_and_heading_are_estimated_from_the_fixes_and_the_constraint():
+    # The yaw fed to the filter is the integrated gyro with a 3 mrad/s bias (0.12 rad after
+    # 40 s); the solution's heading must be the airframe's, not the gyro's.
+    bias_radps = 3e-3
+    nav = turning_flight(
+        (0.0, 0.0), NavParams(initial_speed_sigma_mps=10.0), gyro_bias_radps=bias_radps
+    )
+    assert abs(nav.gyro_bias_radps - bias_radps) < 3e-4, nav.gyro_bias_radps
+    true_yaw_rad = 0.2 * 40.0
+    assert abs(math.remainder(nav.solution(40.0).yaw_rad - true_yaw_rad, 2 * math.pi)) < 3e-3
+
+
 def test_disabled_bias_states_stay_at_zero():
-    params = NavParams(initial_speed_sigma_mps=10.0, estimate_accel_bias=False)
-    nav = turning_flight((0.02, -0.015), params)
+    params = NavParams(
+        initial_speed_sigma_mps=10.0, estimate_accel_bias=False, estimate_gyro_bias=False
+    )
+    nav = turning_flight((0.02, -0.015), params, gyro_bias_radps=3e-3)
     assert np.all(nav.accel_bias_body_mps2 == 0.0)
+    assert nav.gyro_bias_radps == 0.0
