@@ -18,8 +18,10 @@ counts, char and ash levels (ash is brighter than vegetation), exposure and gamm
 resolution, and a misaligned RGB boresight: the RGB image is rendered through the actual
 (perturbed) geometry while ``FramePair.thermal_to_rgb`` stays the calibrated, nominal one.
 
-Rendering warps precomputed world rasters into each camera with ``cv2.warpPerspective`` and
-composes them with whole-image OpenCV operations; no per-pixel Python.
+Rendering warps precomputed world rasters into each camera (``sim.warp``: an affine warp for a
+nadir camera; the arrival time, and the colour where the camera magnifies it enough, warped
+at a fraction of the resolution and enlarged) and composes them with whole-image OpenCV
+operations; no per-pixel Python.
 """
 
 from __future__ import annotations
@@ -56,9 +58,18 @@ from .fire import NEVER_S
 from .landscape import AMBIENT_CODE_K, AMBIENT_CODE_ZERO
 from .scenarios import CHAR_LEVEL_NOMINAL, Scenario
 from .smoke import composite_smoke, turbulence_tile
+from .warp import coarse_warp, enlarge, min_magnification, warp_enlarged, warp_to_camera
 from .world import World
 
-__all__ = ["COUNTS_GAIN_K", "COUNTS_OFFSET_K", "FramePair", "SensorRig", "warp_to_camera"]
+__all__ = [
+    "COUNTS_GAIN_K",
+    "COUNTS_OFFSET_K",
+    "RGB_ARRIVAL_REDUCTION",
+    "THERMAL_ARRIVAL_REDUCTION",
+    "FramePair",
+    "SensorRig",
+    "warp_to_camera",
+]
 
 #: Default radiometric scaling of the simulated thermal counts, ``K = GAIN * counts + OFFSET``
 #: (the defaults of the scenario knobs ``counts_gain_K`` and ``counts_offset_K``).
@@ -71,6 +82,21 @@ _FAST_COOL_TAU_S = 8.0
 _FAST_COOL_FRAC = 0.65
 _NOISE_PAD = 48
 _NOISE_BANK = 4
+#: Each camera's arrival time (its truth mask; the thermal counts; the RGB char and flames) is
+#: warped at a fraction of its resolution and enlarged bilinearly (``sim.warp.warp_enlarged``):
+#: the fire's 1 m cells span 3-9 thermal and 4-11 RGB pixels at 80-220 m. Against a full warp
+#: the truth masks differ in a few edge pixels a frame and the thermal counts by about a tenth
+#: of the NETD (mean), for about half (thermal) and a fifth (RGB) of the cost.
+THERMAL_ARRIVAL_REDUCTION = 2
+RGB_ARRIVAL_REDUCTION = 4
+#: The RGB ground colour is warped at half resolution and enlarged bilinearly where the camera
+#: spreads each 0.5 m colour cell over at least this many pixels everywhere in the image (nadir
+#: below about 150 m): a bilinear image of a bilinear image, within a grey level or two of the
+#: full warp (mean 0.3), for about 0.7 ms less a frame.
+COLOUR_COARSE_MAGNIFICATION = 3.0
+#: The hot-gas halo is blurred at an eighth of the thermal resolution (else a quarter) when its
+#: Gaussian is still this many pixels wide there (the default 4 m halo below about 170 m).
+_HALO_MIN_SIGMA_PX = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,7 +111,10 @@ class FramePair:
         OpenCV BGR order; ``rgb_intrinsics`` gives the size (720 x 1280 at ``rgb_scale`` 1).
     truth_thermal, truth_rgb : ndarray bool
         Burning-or-burned ground in thermal / RGB pixels at ``t_s``; ``truth_rgb`` describes
-        the actual RGB image (through ``thermal_to_rgb_true``).
+        the actual RGB image (through ``thermal_to_rgb_true``). From the arrival time the
+        image is drawn with (:data:`THERMAL_ARRIVAL_REDUCTION`, :data:`RGB_ARRIVAL_REDUCTION`):
+        ``World.truth_mask(camera, pose, t_s, reduction=...)`` of an aligned rig, and the
+        full-resolution mask but for a few pixels on the edge.
     gsd_m : float
         Thermal ground sample distance at the pose's altitude (nadir formula).
     thermal_to_rgb : ndarray (3, 3) float64
@@ -117,36 +146,6 @@ class FramePair:
     thermal_frozen: bool = False
     rgb_gsd_m: float = 0.0
     thermal_to_rgb_true: np.ndarray | None = None
-
-
-def warp_to_camera(
-    src: np.ndarray,
-    m: np.ndarray,
-    size: tuple[int, int],
-    *,
-    border_value: float = 0.0,
-    replicate: bool = False,
-    wrap: bool = False,
-) -> np.ndarray:
-    """Warp ``src`` by the homography ``m`` (src -> dst); affine warp when ``m`` is affine.
-
-    A nadir camera's ground homography is exactly affine, and ``cv2.warpAffine`` is cheaper.
-    ``replicate`` extends the border pixels, ``wrap`` tiles ``src``; else ``border_value``.
-    """
-    border = cv2.BORDER_WRAP if wrap else cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
-    scale = abs(m[2, 2])
-    if scale > 0 and abs(m[2, 0]) + abs(m[2, 1]) < 1e-12 * scale:
-        return cv2.warpAffine(
-            src,
-            (m / m[2, 2])[:2],
-            size,
-            flags=cv2.INTER_LINEAR,
-            borderMode=border,
-            borderValue=border_value,
-        )
-    return cv2.warpPerspective(
-        src, m, size, flags=cv2.INTER_LINEAR, borderMode=border, borderValue=border_value
-    )
 
 
 def _mix(*values: int) -> int:
@@ -222,7 +221,7 @@ class SensorRig:
             )
             for _ in range(2)
         ]
-        self._turb = turbulence_tile(rng)
+        self._turb = np.tile(turbulence_tile(rng), (2, 2))  # see periodic_tile_view
         self._glare = self._build_glare() if scn.glare > 0 else None
         self._ffc_starts = self._build_ffc_schedule(rng)
         self._frozen: tuple[int, np.ndarray] | None = None
@@ -312,7 +311,7 @@ class SensorRig:
         if self._rgb_error is not None:  # the RGB camera actually looks slightly elsewhere
             h_rgb = self._rgb_error @ h_rgb
         frame_no = round(t_s * 1000.0)
-        arr_th = self._warp_arrival(h_th, self.thermal)
+        arr_th = self._warp_arrival(h_th, self.thermal, THERMAL_ARRIVAL_REDUCTION)
         truth_th = arr_th <= np.float32(t_s)
         k = self.ffc_index(t_s)
         frozen = False
@@ -342,10 +341,16 @@ class SensorRig:
             thermal_to_rgb_true=self.thermal_to_rgb_true.copy(),
         )
 
-    def _warp_arrival(self, h_cam: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
+    def _warp_arrival(
+        self, h_cam: np.ndarray, intr: CameraIntrinsics, reduction: int
+    ) -> np.ndarray:
         m = h_cam @ self._fire_to_world
-        return warp_to_camera(
-            self.world.arrival_s, m, (intr.width_px, intr.height_px), border_value=NEVER_S
+        return warp_enlarged(
+            self.world.arrival_s,
+            m,
+            (intr.width_px, intr.height_px),
+            reduction,
+            border_value=NEVER_S,
         )
 
     def _render_thermal(
@@ -366,13 +371,15 @@ class SensorRig:
         lean_rad = s.wind_dir_rad if s.halo_dir_deg is None else math.radians(s.halo_dir_deg)
         if s.halo_frac > 0:
             g = gsd_m(self.thermal, pose.alt_m)
-            small = cv2.resize(excess, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
-            sig = max(0.5, s.halo_sigma_m / (4 * g))
+            # At an eighth of the resolution when the glow is wide enough (a blur 4x cheaper).
+            f = 8 if s.halo_sigma_m / (8 * g) >= _HALO_MIN_SIGMA_PX else 4
+            small = cv2.resize(excess, (w // f, h // f), interpolation=cv2.INTER_AREA)
+            sig = max(0.5, s.halo_sigma_m / (f * g))
             small = cv2.GaussianBlur(small, (0, 0), sig)
             rel = lean_rad - pose.yaw_rad
             shift = s.halo_lean * sig
             m = np.float32([[1, 0, -shift * math.sin(rel)], [0, 1, -shift * math.cos(rel)]])
-            small = cv2.warpAffine(small, m, (w // 4, h // 4), borderMode=cv2.BORDER_REPLICATE)
+            small = cv2.warpAffine(small, m, (w // f, h // f), borderMode=cv2.BORDER_REPLICATE)
             excess = cv2.scaleAdd(
                 cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR), s.halo_frac, excess
             )
@@ -405,12 +412,16 @@ class SensorRig:
         """The RGB image and its truth mask (bool, burning or burned ground at ``t_s``)."""
         s = self.world.scenario
         w, h = self.rgb.width_px, self.rgb.height_px
-        # One four-channel warp (colour and ambient code) is faster than a three-channel one.
-        bgra = warp_to_camera(
-            self.world.landscape.bgra, h_rgb @ self._app_to_world, (w, h), replicate=True
-        )
+        # The ground colour: one four-channel warp (colour and ambient code) is faster than a
+        # three-channel one; at half resolution and enlarged where the 0.5 m raster is
+        # magnified enough (see COLOUR_COARSE_MAGNIFICATION).
+        bgra, m_colour = self.world.landscape.bgra, h_rgb @ self._app_to_world
+        if min_magnification(m_colour, (w, h)) >= COLOUR_COARSE_MAGNIFICATION:
+            bgra = enlarge(coarse_warp(bgra, m_colour, (w, h), 2, replicate=True), (w, h), 2)
+        else:
+            bgra = warp_to_camera(bgra, m_colour, (w, h), replicate=True)
         img = cv2.cvtColor(bgra, cv2.COLOR_BGRA2BGR)
-        arr = self._warp_arrival(h_rgb, self.rgb)
+        arr = self._warp_arrival(h_rgb, self.rgb, RGB_ARRIVAL_REDUCTION)
         truth = arr <= np.float32(t_s)
         burned = truth.view(np.uint8)  # 1 on burning or burned ground: a mask for OpenCV
         x, y, bw, bh = cv2.boundingRect(burned)

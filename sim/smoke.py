@@ -20,9 +20,10 @@ import math
 import cv2
 import numpy as np
 
-from .appearance import blend_towards_grey
+from .appearance import blend_towards_grey, periodic_tile_view
 from .landscape import Grid, smooth_noise
 from .scenarios import Scenario
+from .warp import coarse_size, enlarge, warp_to_camera
 
 __all__ = ["SMOKE_GREY", "SmokeModel", "composite_smoke", "turbulence_tile"]
 
@@ -37,6 +38,7 @@ class SmokeModel:
 
     coarse_m = 16.0
     emit_tau_s = 40.0
+    _PLUMES_KEPT = 8
 
     def __init__(self, arrival_s: np.ndarray, grid: Grid, scn: Scenario) -> None:
         f = round(self.coarse_m / grid.cell_m)
@@ -57,14 +59,35 @@ class SmokeModel:
         k /= max(float(k.sum()), 1e-6)
         # Scale so that a plume downwind of a long burning front has depth about 1.
         self.kernel = (k * (length_px / 3.0)).astype(np.float32)
+        #: Coarse arrivals in order, and the plumes of the last few burning sets (see field).
+        self._order_s = np.sort(self.arrival, axis=None)
+        self._plumes: dict[int, np.ndarray] = {}
 
     def field(self, t_s: float) -> np.ndarray:
-        """Optical depth at ``t_s``, float32 (n, n) on the grid of :attr:`raster_to_world`."""
-        age = np.float32(t_s) - self.arrival
-        src = np.where(age >= 0, np.exp(-np.maximum(age, 0) / self.emit_tau_s), 0).astype(
-            np.float32
-        )
-        return cv2.filter2D(src, cv2.CV_32F, self.kernel, borderType=cv2.BORDER_CONSTANT)
+        """Optical depth at ``t_s``, float32 (n, n) on the grid of :attr:`raster_to_world`.
+
+        Every emitting cell decays with the same ``exp(-t / emit_tau_s)``, so the plume of the
+        ``k`` cells burning by ``t`` (the ``k`` earliest arrivals, last one ``a_k``) is
+        ``exp(-(t - a_k) / tau) * P_k`` with ``P_k`` the plume at ``t = a_k``: one filter per
+        newly burning cell (about one frame in ten at 9 Hz) instead of one per frame, the same
+        for any order of queries.
+        """
+        t32 = np.float32(t_s)
+        k = int(np.searchsorted(self._order_s, t32, side="right"))
+        if k == 0:
+            return np.zeros_like(self.arrival)
+        a_k = self._order_s[k - 1]
+        plume = self._plumes.get(k)
+        if plume is None:
+            age = a_k - self.arrival  # >= 0 on the k burning cells
+            src = np.where(age >= 0, np.exp(-np.maximum(age, 0) / self.emit_tau_s), 0)
+            plume = cv2.filter2D(
+                src.astype(np.float32), cv2.CV_32F, self.kernel, borderType=cv2.BORDER_CONSTANT
+            )
+            if len(self._plumes) >= self._PLUMES_KEPT:
+                self._plumes.pop(next(iter(self._plumes)))
+            self._plumes[k] = plume
+        return plume * np.float32(math.exp(-(float(t32) - float(a_k)) / self.emit_tau_s))
 
 
 def turbulence_tile(rng: np.random.Generator) -> np.ndarray:
@@ -90,32 +113,26 @@ def composite_smoke(
     h_world_to_px : ndarray (3, 3)
         Ground -> image homography of the camera.
     depth, depth_to_world : from :meth:`SmokeModel.field` and its raster-to-world matrix.
-    turbulence : from :func:`turbulence_tile`.
+    turbulence : the tile of :func:`turbulence_tile` repeated 2 x 2
+        (``sim.appearance.periodic_tile_view``: a plain warp instead of a wrapping one).
     """
     h, w = img.shape[:2]
-    sw, sh = w // 8, h // 8
+    sw, sh = coarse_size((w, h), 8)
     # Full-resolution pixel -> low-resolution pixel (pixel-centre convention).
     down = np.array([[1 / 8, 0, 1 / 16 - 0.5], [0, 1 / 8, 1 / 16 - 0.5], [0, 0, 1.0]])
-    small = cv2.warpPerspective(
-        depth, down @ h_world_to_px @ depth_to_world, (sw, sh), flags=cv2.INTER_LINEAR
-    )
+    small = warp_to_camera(depth, down @ h_world_to_px @ depth_to_world, (sw, sh))
     # Turbulent texture anchored to the air mass: it drifts with the wind.
     wind = scn.wind_mps * np.array([math.cos(scn.wind_dir_rad), math.sin(scn.wind_dir_rad)])
     c = _TURB_CELL_M
     tile_to_world = np.array([[c, 0, wind[0] * t_s], [0, -c, wind[1] * t_s], [0, 0, 1.0]])
-    turb = cv2.warpPerspective(
-        turbulence,
-        down @ h_world_to_px @ tile_to_world,
-        (sw, sh),
-        flags=cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_WRAP,
-    )
+    src, m, wrap = periodic_tile_view(turbulence, down @ h_world_to_px @ tile_to_world, (sw, sh))
+    turb = warp_to_camera(src, m, (sw, sh), wrap=wrap)
     optical = small * turb * np.float32(2.5 * scn.smoke_density)
     alpha = 1.0 - np.exp(-optical) * np.float32(1.0 - 0.12 * scn.smoke_density)
     if float(alpha.max()) < 3.0 / 255:
         return
     a8_small = np.clip(alpha * 255.0, 0, 242).astype(np.uint8)
-    a8 = cv2.resize(a8_small, (w, h), interpolation=cv2.INTER_LINEAR)
+    a8 = enlarge(a8_small, (w, h), 8)
     # Blend only inside the smoky part of the image (opacity of at least about 1 %): all of it
     # when every coarse opacity is (bilinear enlarging never goes below the smallest).
     if int(a8_small.min()) >= 3:

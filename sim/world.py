@@ -33,6 +33,7 @@ from pipeline.camera import CameraIntrinsics, CameraPose, footprint_m, homograph
 from .fire import NEVER_S, Ignition, arrival_time_s, ignitions
 from .landscape import Grid, Landscape, build_landscape
 from .scenarios import Scenario, ScenarioError
+from .warp import warp_enlarged
 
 __all__ = ["BURNED", "BURNING", "MODEL_VERSION", "UNBURNED", "World"]
 
@@ -258,25 +259,27 @@ class World:
         """Homography from fire-raster ``(col, row)`` to camera pixels."""
         return homography_world_to_pixel(intrinsics, pose) @ self._raster_to_world
 
-    def arrival_in_camera(self, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
+    def arrival_in_camera(
+        self, intrinsics: CameraIntrinsics, pose: CameraPose, *, reduction: int = 1
+    ) -> np.ndarray:
         """Arrival time seen by each camera pixel, float32 (H, W) (bilinear, NEVER_S outside).
 
-        Raises ``pipeline.camera.CameraError`` when the image reaches the horizon.
+        ``reduction`` > 1 warps at that fraction of the resolution and enlarges bilinearly
+        (``sim.warp.warp_enlarged``), as the sensor rig does for the RGB camera
+        (``sim.sensors.RGB_ARRIVAL_REDUCTION``). Raises ``pipeline.camera.CameraError`` when
+        the image reaches the horizon.
         """
         footprint_m(intrinsics, pose)  # validates the pose
         h = self.raster_homography(intrinsics, pose)
-        return cv2.warpPerspective(
-            self.arrival_s,
-            h,
-            (intrinsics.width_px, intrinsics.height_px),
-            flags=cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_CONSTANT,
-            borderValue=NEVER_S,
-        )
+        size = (intrinsics.width_px, intrinsics.height_px)
+        return warp_enlarged(self.arrival_s, h, size, reduction, border_value=NEVER_S)
 
-    def truth_mask(self, intrinsics: CameraIntrinsics, pose: CameraPose, t_s: float) -> np.ndarray:
-        """Burning-or-burned ground in that camera's pixels at ``t_s``, bool (H, W)."""
-        return self.arrival_in_camera(intrinsics, pose) <= np.float32(t_s)
+    def truth_mask(
+        self, intrinsics: CameraIntrinsics, pose: CameraPose, t_s: float, *, reduction: int = 1
+    ) -> np.ndarray:
+        """Burning-or-burned ground in that camera's pixels at ``t_s``, bool (H, W)
+        (``reduction`` as in :meth:`arrival_in_camera`)."""
+        return self.arrival_in_camera(intrinsics, pose, reduction=reduction) <= np.float32(t_s)
 
     def truth_mask_world(
         self, t_s: float, bounds_m: tuple[float, float, float, float], cell_m: float

@@ -11,6 +11,7 @@ import pytest
 import sim
 from pipeline.camera import BOSON_640, RGB_1280, CameraPose, gsd_m, pixel_to_world
 from sim.appearance import blend_towards_grey, boresight_error_homography, tone_lut
+from sim.sensors import RGB_ARRIVAL_REDUCTION
 
 
 def _rig(**knobs):
@@ -35,8 +36,8 @@ def _whole_fire_pose(scn):
     return CameraPose(cx, cy, 300.0, yaw_rad=scn.wind_dir_rad)
 
 
-def _best_shift_px(a, b, max_dx=5, max_dy=5):
-    """Integer ``(dx, dy)`` that best maps image ``a`` onto ``b`` (``b[y, x] ~ a[y-dy, x-dx]``)."""
+def _shift_errors(a, b, max_dx=5, max_dy=5):
+    """Mean absolute difference of ``b[y, x]`` and ``a[y-dy, x-dx]`` for each integer shift."""
     a = a.astype(np.float32)
     b = b.astype(np.float32)
     h, w = a.shape[:2]
@@ -46,8 +47,20 @@ def _best_shift_px(a, b, max_dx=5, max_dy=5):
     def err(dx, dy):
         return float(np.mean(np.abs(core - a[my - dy : h - my - dy, mx - dx : w - mx - dx])))
 
-    shifts = [(dx, dy) for dx in range(-mx, mx + 1) for dy in range(-my, my + 1)]
-    return min(shifts, key=lambda s: err(*s))
+    return {(dx, dy): err(dx, dy) for dx in range(-mx, mx + 1) for dy in range(-my, my + 1)}
+
+
+def _best_shift_px(a, b, max_dx=5, max_dy=5):
+    """Integer ``(dx, dy)`` that best maps image ``a`` onto ``b`` (``b[y, x] ~ a[y-dy, x-dx]``)."""
+    errors = _shift_errors(a, b, max_dx, max_dy)
+    return min(errors, key=errors.get)
+
+
+def _mask_shift_is(a, b, shift, tol_px):
+    """Mask ``b`` is mask ``a`` moved by ``shift``, up to ``tol_px`` pixels against the best
+    integer shift (a tie: a mask drawn at another resolution sits between two shifts)."""
+    errors = _shift_errors(a, b)
+    return (errors[shift] - min(errors.values())) * b.size <= tol_px
 
 
 def _outward_cos(truth, direction_px):
@@ -82,11 +95,12 @@ def test_a_registration_shift_moves_the_rgb_image_and_its_truth_not_the_calibrat
     sl = np.s_[100:620, 250:1030]  # inside the thermal footprint
     lum_a = cv2.cvtColor(a.rgb, cv2.COLOR_BGR2GRAY)[sl]
     lum_b = cv2.cvtColor(b.rgb, cv2.COLOR_BGR2GRAY)[sl]
-    # The aligned rig: the prediction is the RGB truth; both describe its image.
-    assert _best_shift_px(predicted[sl], a.truth_rgb[sl]) == (0, 0)
+    # The aligned rig: the prediction is the RGB truth; both describe its image. (The thermal
+    # truth has half the RGB resolution: its edge can sit half a pixel off, a tie of shifts.)
+    assert _mask_shift_is(predicted[sl], a.truth_rgb[sl], (0, 0), tol_px=8)
     # The misaligned rig: its image (char edge, fields and all) and its truth lie 3 px right
     # of the prediction.
-    assert _best_shift_px(predicted[sl], b.truth_rgb[sl]) == (3, 0)
+    assert _mask_shift_is(predicted[sl], b.truth_rgb[sl], (3, 0), tol_px=8)
     assert _best_shift_px(lum_a, lum_b) == (3, 0)
     burned_px = np.count_nonzero(b.truth_rgb[sl], axis=1) - np.count_nonzero(predicted[sl], axis=1)
     assert np.median(burned_px) == pytest.approx(-3.0, abs=0.5)  # the burned side is the right
@@ -119,7 +133,8 @@ def test_rgb_scale_half_gives_640x360_and_a_consistent_nominal_homography():
         pixel_to_world(BOSON_640, pose, uv_th),
         atol=1e-6,
     )
-    assert np.array_equal(fp.truth_rgb, rig.world.truth_mask(fp.rgb_intrinsics, pose, 0.0))
+    want = rig.world.truth_mask(fp.rgb_intrinsics, pose, 0.0, reduction=RGB_ARRIVAL_REDUCTION)
+    assert np.array_equal(fp.truth_rgb, want)
 
 
 # --- thermal ------------------------------------------------------------------------------------

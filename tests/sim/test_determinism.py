@@ -84,7 +84,7 @@ def test_cache_keeps_only_the_most_recent_worlds(tmp_path, monkeypatch):
 
     monkeypatch.setenv("EMBERLINE_CACHE_KEEP", "2")
     for i, key in enumerate(("aaa", "bbb", "ccc", "ddd")):
-        for part in ("fuel", "bgr", "ambient", "arrival"):
+        for part in ("fuel", "bgra", "ambient", "arrival"):
             f = tmp_path / f"{key}-{part}.npy"
             f.write_bytes(b"x")
             os.utime(f, (1000 + i, 1000 + i))

@@ -11,6 +11,7 @@ import pytest
 
 import sim
 from pipeline.camera import BOSON_640, RGB_1280, CameraPose, pixel_to_world
+from sim.sensors import RGB_ARRIVAL_REDUCTION, THERMAL_ARRIVAL_REDUCTION
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +45,24 @@ def test_truth_mask_matches_world_queries(calm):
     world, rig = calm
     pose = _edge_pose(world.scenario)
     fp = rig.render(pose, 0.0)
-    assert np.array_equal(fp.truth_thermal, world.truth_mask(BOSON_640, pose, 0.0))
-    assert np.array_equal(fp.truth_rgb, world.truth_mask(RGB_1280, pose, 0.0))
+    th, rgb = THERMAL_ARRIVAL_REDUCTION, RGB_ARRIVAL_REDUCTION
+    assert np.array_equal(fp.truth_thermal, world.truth_mask(BOSON_640, pose, 0.0, reduction=th))
+    assert np.array_equal(fp.truth_rgb, world.truth_mask(RGB_1280, pose, 0.0, reduction=rgb))
+
+
+@pytest.mark.parametrize("pitch_rad", [-math.pi / 2, -1.2])
+def test_coarse_arrival_truth_masks_are_the_exact_ones_but_for_a_few_edge_pixels(calm, pitch_rad):
+    world, rig = calm
+    x_m, y_m = world.scenario.team_start_xy_m
+    pose = CameraPose(x_m, y_m, 120.0, yaw_rad=0.3, pitch_rad=pitch_rad)
+    fp = rig.render(pose, 4.0)
+    for got, intr in ((fp.truth_thermal, BOSON_640), (fp.truth_rgb, RGB_1280)):
+        exact = world.truth_mask(intr, pose, 4.0)
+        edge = cv2.morphologyEx(exact.astype(np.uint8), cv2.MORPH_GRADIENT, np.ones((5, 5)))
+        differ = got != exact
+        assert 0.1 < exact.mean() < 0.9
+        assert np.count_nonzero(differ) <= 2e-3 * np.count_nonzero(edge)  # of the edge pixels
+        assert not np.any(differ & (edge == 0))  # within 2 px of the exact edge
 
 
 def test_thermal_to_rgb_maps_to_the_same_ground_point(calm):
