@@ -3,7 +3,8 @@
 Mirrors `codec.layout` (the construct declaration, which stays the spec and the reference)
 field for field: the same wire integers from the same expressions (``round(value *
 per_unit)``, the same anchor cells and grid), packed with precompiled ``struct.Struct``s and
-one integer for the 24-bit pose, and the polylines through `codec.fast_bits`.
+one integer for the 24-bit pose, and the polylines through `codec.fast_bits`; decoded
+messages are built by `codec.fast_make`.
 
 Each function certifies only the common case: exact built-in types (``int``, ``float``, the
 codec's dataclasses and enums) within range. Anything else returns ``None`` and `codec.frame`
@@ -31,8 +32,6 @@ __all__ = ["decode_body_fast", "encode_body_fast"]
 
 #: kind flags sender seq ts_ms term: the 11 header bytes.
 _HEADER = struct.Struct(">BBBHIH")
-#: gsd_mm eps_mm after the header (Guidance).
-_GSD_EPS = struct.Struct(">HH")
 #: the header, gsd_mm and eps_mm (Guidance).
 _GUIDANCE_HEAD = struct.Struct(">BBBHIHHH")
 #: v_cmps polyline_count after the pose (Guidance).

@@ -8,13 +8,16 @@ axes of a polyline interleaved (x0, y0, x1, y1, ...):
 * the Rice cost of the (up to three) candidate k is read from one table of packed costs per
   smallest candidate, summed in one C-level pass per axis; the same candidates, costs and tie
   rule as `codec.bits._best_rice`;
-* the codes are looked up in the reference's code tables and joined in one pass;
-* decoding splits the codes with one regex scan, then one loop over the (x, y) code pairs
-  undoes the predictor and builds the vertex tuples in metres (no per-axis passes).
+* the codes are looked up in the reference's code tables and joined in one pass, a few
+  escapes found with C passes (``max``, ``index``) and patched in;
+* decoding splits the codes with one regex scan (without groups when k_x = k_y), then one
+  loop over the (x, y) code pairs undoes the predictor, reads any escape and builds the
+  vertex tuples in metres; the cells' range check is skipped where the codes bound them.
 
-Anything outside those tables (escapes, k > 10, long steps, malformed data) takes the
-reference: `codec.bits.pack_polylines` for encoding; for decoding, None, so that the caller
-runs the construct path (which decodes or raises exactly as the reference does).
+Rice parameters beyond the code tables (k > 10), many escapes and malformed data take the
+reference: `codec.bits.pack_polylines` (or its per-code strings) for encoding; for decoding,
+None, so that the caller runs the construct path (which decodes or raises exactly as the
+reference does).
 """
 
 from __future__ import annotations
