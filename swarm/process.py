@@ -120,6 +120,10 @@ def mission_now_s(epoch_unix_s: float) -> float:
     return time.time() - epoch_unix_s
 
 
+#: After publishing guidance the loop sleeps this long before its camera frame, s: the leader's
+#: guidance was 1.4-2.2x slower to arrive at the median (N = 4, load average 11-14, three
+#: alternating pairs of 20 s runs) when the frame started at once.
+_GUIDANCE_HANDOFF_S = 0.0005
 #: Golden-ratio fraction: successive agent ids land far apart in the control period.
 _PHASE_STEP = 0.6180339887498949
 
@@ -412,6 +416,10 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
             console.seen(out)
             _publish(bus, opts, out, outbox)
             held = []
+            if any(key == "guidance" for key, _ in out.publish):
+                # Zenoh's transmit thread sends it; the frame below would keep this core busy
+                # for tens of ms, and on a loaded host that thread then waits for a core.
+                time.sleep(_GUIDANCE_HANDOFF_S)
             # The frame after the publish, at the time it actually starts.
             seen = runtime.perceive(mission_now_s(epoch))
             console.seen(seen)

@@ -113,3 +113,25 @@ def test_the_loop_wakes_its_phase_after_each_scheduled_instant(monkeypatch):
     frames = [t for kind, t, _, _ in runtime.calls if kind == "perceive"]
     for frame_t, next_step_t in zip(frames, steps[1:], strict=False):
         assert next_step_t >= frame_t + phase_s - 1e-6
+
+
+def test_after_publishing_guidance_the_loop_hands_the_core_over_before_its_frame(monkeypatch):
+    bus, stop = _Bus(), ap._Stop()
+    runtime = _Runtime(bus, stop, n_wakes=2)
+    monkeypatch.setattr(ap, "_runtime_for", lambda opts, start_s: runtime)
+    real_sleep = time.sleep
+
+    def sleep(s):
+        runtime.calls.append(("sleep", s, None, len(bus.published)))
+        real_sleep(s)
+
+    monkeypatch.setattr(ap.time, "sleep", sleep)
+    opts = ap.AgentProcessOptions(
+        agent_id=0, n_agents=2, swarm="t", connect=(), epoch_unix_s=time.time() - 5.0
+    )
+    assert ap._loop(opts, bus, stop, log=lambda msg: None) == 0
+    kinds = [c[0] for c in runtime.calls]
+    assert kinds == ["step", "sleep", "perceive"] * 2
+    for _, s, _, n_published in (c for c in runtime.calls if c[0] == "sleep"):
+        assert 0 < s <= 0.001
+        assert ("guidance", b"step") in bus.published[:n_published]
