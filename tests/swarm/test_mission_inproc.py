@@ -120,7 +120,8 @@ def test_a_20_s_gnss_outage_inside_tau_max_stays_degraded_and_recovers(outage_20
 
 def test_a_20_s_gnss_outage_in_formation_flight_ends_within_5_m(outage_20s):
     # One mission here; tests/agents/test_nav_filter.py checks the filter over 10 seeds of
-    # formation-like flight with the sim's IMU and GNSS (bias estimation, agents/nav.py).
+    # formation-like flight with the sim's IMU and GNSS (bias estimation, agents/nav.py) and
+    # on four seeds whose gyro bias is a 2-sigma draw (the worst case over mission seeds).
     res = outage_20s
     for i in (0, 1):
         end = [r for r in res.truth if r["id"] == i and 24.0 <= r["t_s"] <= 25.0]
