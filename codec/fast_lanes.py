@@ -19,8 +19,6 @@ the caller range-checks the cells first.
 from __future__ import annotations
 
 import struct
-import sys
-from array import array
 from functools import lru_cache
 
 __all__ = ["CELL_LIMIT", "zigzag_residuals"]
@@ -29,8 +27,6 @@ __all__ = ["CELL_LIMIT", "zigzag_residuals"]
 CELL_LIMIT = 1 << 27
 _LANE = 32
 _B30 = (1 << 30) - 1
-#: array typecode of an unsigned 32-bit integer (native byte order, hence sys.byteorder).
-_U32 = next(code for code in "IL" if array(code).itemsize == 4)
 
 
 def _lanes(count: int, value: int) -> int:
@@ -39,9 +35,12 @@ def _lanes(count: int, value: int) -> int:
 
 
 @lru_cache(maxsize=64)
-def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int]:
+def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int, struct.Struct]:
     """For ``cells`` cells: their int32 packer, the sign flips, then for the ``cells - 2``
-    step lanes: the low mask, a 1 in each lane, 2**30 - 1 in each, the residual offsets."""
+    step lanes: the low mask, a 1 in each lane, 2**30 - 1 in each, the residual offsets,
+    and their uint32 unpacker. Both structs are little-endian, like the ``from_bytes`` and
+    ``to_bytes`` calls, so lane i is value i on any host (an array in the host's order
+    would list the lanes last first on a big-endian one)."""
     m = cells - 2
     ones = _lanes(m, 1)
     # the first step of each axis is its own residual: no prediction, so no offset to undo
@@ -53,6 +52,7 @@ def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int]:
         ones,
         ones * _B30,
         offset,
+        struct.Struct(f"<{m}I"),
     )
 
 
@@ -63,13 +63,11 @@ def zigzag_residuals(flat: list[int]) -> list[int]:
     2K - 2 codes, exactly `codec.bits`' ``_zigzag(_residuals(steps))`` of each axis.
     """
     cells = len(flat)
-    pack, signs, low, ones, mask30, offset = _constants(cells)
+    pack, signs, low, ones, mask30, offset, unpack = _constants(cells)
     x = int.from_bytes(pack.pack(*flat), "little") ^ signs
     steps = (x >> 2 * _LANE) + (ones << 30) - (x & low)
     predicted = ((steps * 3) >> 2) & mask30
     residuals = steps + offset - ((predicted << 2 * _LANE) & low)
     negative = ((residuals >> 30) & ones) ^ ones
     codes = (((residuals & mask30) ^ (negative * _B30)) << 1) | negative
-    out = array(_U32)
-    out.frombytes(codes.to_bytes(4 * (cells - 2), sys.byteorder))
-    return out.tolist()
+    return list(unpack.unpack(codes.to_bytes(4 * (cells - 2), "little")))

@@ -6,13 +6,14 @@ outside the grid), so that `codec.frame` then runs the construct path and its er
 from __future__ import annotations
 
 import random
+import sys
 from itertools import pairwise
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from codec import bits, fast_bits
+from codec import bits, fast_bits, fast_lanes
 from codec.errors import DecodeError
 from codec.fast_lanes import CELL_LIMIT, zigzag_residuals
 from codec.grid import from_grid, max_cell
@@ -197,3 +198,15 @@ def test_a_vertex_just_outside_the_grid_declines() -> None:
     assert fast_bits.unpack_polylines_fast(data, 1, 0, 0, 65.535) is None
     ok = bits.pack_polylines([(False, [lim - 1, lim], [-lim, -lim])], 0, 0)
     assert _same_decode(ok, 1, 0, 0, 65.535) is not None
+
+
+def test_lane_residuals_do_not_depend_on_the_host_byte_order(monkeypatch) -> None:
+    # the lanes once came out through an array in the host's order, read from bytes written
+    # in sys.byteorder: on a big-endian host, lane 0 (the first code) came out last
+    xs, ys = [0, 3, -7, 100], [5, 5, 6, -2]
+    expected = zigzag_residuals(_flat((False, xs, ys))[1])
+    monkeypatch.setattr(sys, "byteorder", "big" if sys.byteorder == "little" else "little")
+    fast_lanes._constants.cache_clear()
+    assert zigzag_residuals(_flat((False, xs, ys))[1]) == expected
+    assert expected[0::2] == _reference_codes(xs)
+    assert expected[1::2] == _reference_codes(ys)
