@@ -53,7 +53,7 @@ class FormationParams:
     min_along_mps: float | None = 0.0
     #: the command's speed across the slot's course is at most this plus ``lateral_per_along``
     #: times its speed along it (within about 45 degrees of the course, once moving)
-    lateral_min_mps: float = 1.0
+    lateral_min_mps: float = 1.5
     lateral_per_along: float = 1.0
 
 

@@ -140,7 +140,9 @@ class LeaderDuty:
     def _worst_slot_error_m(self, me: np.ndarray, heading: float) -> float:
         """Largest distance of a following peer behind or beside its slot, from the latest
         beacons. A follower *ahead* of its slot (a new leader's slots lie behind where the
-        followers flew) counts only sideways: it drops back the faster the less we slow."""
+        followers flew) counts only sideways, and the less the farther ahead it is (nothing
+        from ``slot_error_scale_m`` ahead): it waits along the course for its slot, and
+        closes its side error as the slot reaches it, so the less we slow the sooner."""
         others = [i for i in range(self.p.n_agents) if i != self.id]
         worst = 0.0
         for j, pr in self.peers.items():
@@ -150,6 +152,8 @@ class LeaderDuty:
             target = me[:2] + rotate(heading, o)
             q = pr.xyz[:2] + pr.v[:2] * (self._last_tick_s - pr.t_s)
             along, across = rotate(-heading, q - target)
+            if along > 0.0:  # ahead: its side error matters less the farther ahead it is
+                across *= max(0.0, 1.0 - along / self.p.slot_error_scale_m)
             worst = max(worst, float(np.hypot(min(along, 0.0), across)))
         return worst
 
