@@ -83,6 +83,43 @@ def test_lane_residuals_at_the_extremes() -> None:
     assert zs[1::2] == _reference_codes(ys)
 
 
+def test_lane_residuals_of_a_longest_polyline_at_the_extremes() -> None:
+    # 1024 vertices jumping between the grid's extremes: the largest steps and residuals
+    # of either sign in every lane, next to small ones, on both axes
+    rng = random.Random(5)
+    pick = [-MAX_CELL, MAX_CELL, -MAX_CELL + 1, MAX_CELL - 1, 0, 1, -1]
+    xs = [rng.choice(pick) for _ in range(bits.MAX_VERTICES)]
+    ys = [rng.choice(pick) for _ in range(bits.MAX_VERTICES)]
+    zs = zigzag_residuals(_flat((False, xs, ys))[1])
+    assert zs[0::2] == _reference_codes(xs)
+    assert zs[1::2] == _reference_codes(ys)
+
+
+@pytest.mark.parametrize("jumps", [1, 4, 5, 40])
+def test_longest_polylines_with_jumps_at_the_grid_limit_are_the_reference(jumps) -> None:
+    # 1024 vertices at the edge of the grid (1 mm cells), short steps and a few jumps of 20 m
+    # away from the edge and back: k within the tables, escapes patched into the table codes
+    # (up to eight per axis; a jump makes two) or coded one by one, cells at the grid's limit
+    rng = random.Random(jumps)
+    n = bits.MAX_VERTICES
+    far = set(rng.sample(range(1, n), jumps))
+    xs, ys = [MAX_CELL], [-MAX_CELL]
+    for i in range(1, n):
+        jump = 20_000 if i in far else 0
+        x = xs[-1] + rng.randint(-9, 9) + (-jump if xs[-1] > MAX_CELL - 10_000 else jump)
+        y = ys[-1] + rng.randint(-9, 9) + (jump if ys[-1] < 10_000 - MAX_CELL else -jump)
+        xs.append(max(-MAX_CELL, min(MAX_CELL, x)))
+        ys.append(max(-MAX_CELL, min(MAX_CELL, y)))
+    polys = [(True, xs, ys), (False, xs[:2], ys[:2]), (False, xs[:1], ys[:1])]
+    expected = bits.pack_polylines(polys, MAX_CELL, -MAX_CELL)
+    flat = [_flat(p) for p in polys]
+    assert fast_bits.pack_polylines_fast(flat, MAX_CELL, -MAX_CELL) == expected
+    assert _same_decode(expected, 3, MAX_CELL, -MAX_CELL, 0.001) is not None
+    one_cell_more = bits.pack_polylines([(True, [c + 1 for c in xs], ys)], 0, 0)
+    assert _reference(one_cell_more, 1, 0, 0, 0.001) is None
+    assert fast_bits.unpack_polylines_fast(one_cell_more, 1, 0, 0, 0.001) is None
+
+
 codes = st.one_of(
     st.lists(st.integers(0, 300), min_size=1, max_size=80),
     st.lists(st.integers(0, 2**31 - 2), min_size=1, max_size=20),
@@ -114,6 +151,7 @@ def _same_decode(data: bytes, count: int, ox: int, oy: int, grid_m: float) -> ob
     got = fast_bits.unpack_polylines_fast(data, count, ox, oy, grid_m)
     if got is not None:
         assert got == expected
+        assert repr(got) == repr(expected)  # True is not 1, 1.0 is not 1, -0.0 is not 0.0
     return got
 
 

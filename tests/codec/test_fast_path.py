@@ -34,7 +34,11 @@ def _same_encode(msg, key=None) -> bytes | None:
 
 
 def _same_decode(data, key=None) -> None:
-    assert _outcome(codec.decode, data, key=key) == _outcome(reference.decode, data, key=key)
+    fast = _outcome(codec.decode, data, key=key)
+    slow = _outcome(reference.decode, data, key=key)
+    assert fast == slow
+    # == alone would let through True for 1, 1 for 1.0 or 0.0 for -0.0; repr does not
+    assert repr(fast) == repr(slow)
 
 
 @settings(max_examples=150, **ROBUST)
@@ -264,3 +268,22 @@ def test_stand_in_polyline_is_the_dataclass() -> None:
     assert type(built) is codec.Polyline
     assert built == codec.Polyline(((1.0, 2.0),), True)
     assert repr(built) == repr(codec.Polyline(((1.0, 2.0),), True))
+
+
+@pytest.mark.parametrize("vector", GOLDEN_VECTORS, ids=lambda v: v.name)
+def test_decoded_messages_copy_pickle_and_replace_as_the_reference(vector) -> None:
+    import copy
+    import pickle
+
+    key = GOLDEN_KEY if vector.signed else None
+    fast = codec.decode(bytes.fromhex(vector.hex), key=key)
+    slow = reference.decode(bytes.fromhex(vector.hex), key=key)
+    for clone in (pickle.loads(pickle.dumps(fast)), copy.copy(fast), copy.deepcopy(fast)):
+        assert type(clone) is type(slow)
+        assert clone == slow
+        assert repr(clone) == repr(slow)
+    assert pickle.dumps(fast) == pickle.dumps(slow)
+    assert dataclasses.replace(fast, seq=7) == dataclasses.replace(slow, seq=7)
+    assert dataclasses.asdict(fast) == dataclasses.asdict(slow)
+    assert type(fast.pose) is codec.Pose
+    assert all(type(p) is codec.Polyline for p in getattr(fast, "polylines", ()))
