@@ -364,9 +364,17 @@ class SensorRig:
             (w, h),
             border_value=AMBIENT_CODE_ZERO,
         )
-        # Excess temperature (in counts) from the age of the burn, by a 1-D table lookup.
-        lut_i = (np.float32(t_s - self._lut_t0_s) - arr) * np.float32(1.0 / _LUT_DT_S)
-        excess = self._excess_lut.take(lut_i.astype(np.int32), mode="clip")
+        # Excess temperature (in counts) from the age of the burn, by a 1-D table lookup. Ground
+        # the front is still far from (arrival >= t - t0: index <= 0) takes the first entry, so
+        # only the bounding box of the rest is looked up (about half of a frame on the edge).
+        age0 = np.float32(t_s - self._lut_t0_s)
+        x, y, bw, bh = cv2.boundingRect(cv2.compare(arr, float(age0), cv2.CMP_LT))
+        excess = np.full((h, w), self._excess_lut[0], np.float32)
+        if bw and bh:
+            lut_i = (age0 - arr[y : y + bh, x : x + bw]) * np.float32(1.0 / _LUT_DT_S)
+            excess[y : y + bh, x : x + bw] = self._excess_lut.take(
+                lut_i.astype(np.int32), mode="clip"
+            )
         # Hot-gas halo: a broad glow around the flames, leaning downwind (halo_dir_deg).
         lean_rad = s.wind_dir_rad if s.halo_dir_deg is None else math.radians(s.halo_dir_deg)
         if s.halo_frac > 0:
