@@ -9,7 +9,7 @@ slot behind the new leader's true track, ``swarm.figures.formation_error_series`
 5-10 s after it, and the re-form time (from the first guidance until the 1 s RMS stays under
 2 m), median and worst over seeds. Asserts nothing.
 
-    python -m bench.reform_bench [--seeds 5] [--first-seed 0] [--agents 4] [--kill-at 25]
+    python -m bench.reform_bench [--seeds 5] [--first-seed 0] [--kill-at 25] [--after 15]
 """
 
 from __future__ import annotations
