@@ -94,6 +94,10 @@ RGB_ARRIVAL_REDUCTION = 4
 #: below about 150 m): a bilinear image of a bilinear image, within a grey level or two of the
 #: full warp (mean 0.3), for about 0.7 ms less a frame.
 COLOUR_COARSE_MAGNIFICATION = 3.0
+#: The thermal camera's ambient (ground temperature) code likewise, from this magnification
+#: (nadir below about 135 m): the counts move by about a tenth of the NETD (mean), a few
+#: counts at sharp warm features (a road edge), after the PSF blur.
+AMBIENT_COARSE_MAGNIFICATION = 2.5
 #: The hot-gas halo is blurred at an eighth of the thermal resolution (else a quarter) when its
 #: Gaussian is still this many pixels wide there (the default 4 m halo below about 170 m).
 _HALO_MIN_SIGMA_PX = 2.0
@@ -358,12 +362,15 @@ class SensorRig:
     ) -> np.ndarray:
         s = self.world.scenario
         w, h = self.thermal.width_px, self.thermal.height_px
-        code = warp_to_camera(
-            self.world.landscape.ambient_code,
-            h_th @ self._app_to_world,
-            (w, h),
-            border_value=AMBIENT_CODE_ZERO,
-        )
+        # The ground's temperature code: at half resolution and enlarged where the camera
+        # magnifies the 0.5 m raster enough (the optics' blur below smooths what that changes).
+        amb, m_amb = self.world.landscape.ambient_code, h_th @ self._app_to_world
+        if min_magnification(m_amb, (w, h)) >= AMBIENT_COARSE_MAGNIFICATION:
+            code = enlarge(
+                coarse_warp(amb, m_amb, (w, h), 2, border_value=AMBIENT_CODE_ZERO), (w, h), 2
+            )
+        else:
+            code = warp_to_camera(amb, m_amb, (w, h), border_value=AMBIENT_CODE_ZERO)
         # Excess temperature (in counts) from the age of the burn, by a 1-D table lookup. Ground
         # the front is still far from (arrival >= t - t0: index <= 0) takes the first entry, so
         # only the bounding box of the rest is looked up (about half of a frame on the edge).

@@ -2,11 +2,12 @@
 
 The digests pin the renderer of the frame-rendering speed-up (issue 13, part 3), which changed
 pixels on purpose: the arrival time warped at half (thermal) and a quarter (RGB) of the
-resolution and enlarged, the RGB colour at half resolution where the camera magnifies it at
-least 3 times, the halo blurred at an eighth, the smoke plume kept per burning set and its
-texture warped from a periodic tile (the digests before, from commit ab194a9, pinned the
-full-resolution renderer). Any change of the renderer that alters a single pixel or truth bit
-fails here; a deliberate change of the look must update them in its commit and say why.
+resolution and enlarged, the RGB colour (magnified at least 3 times) and the thermal ambient
+code (at least 2.5 times) at half resolution, the halo blurred at an eighth, the smoke plume
+kept per burning set and its texture warped from a periodic tile (the digests before, from
+commit ab194a9, pinned the full-resolution renderer). Any change of the renderer that alters
+a single pixel or truth bit fails here; a deliberate change of the look must update them in
+its commit and say why.
 
 The cases cover every rendering branch: nadir (affine warps) and pitched (perspective warps)
 poses, smoke, spot fires, and every look knob at once (ash, heated ground, tone curve, glare,
@@ -52,7 +53,7 @@ CASES = {
 #: First 16 hex digits of the SHA-256 of each array (recorded with the issue-13 renderer).
 GOLDEN = {
     "calm-t0": (
-        "f50734cb6af6482e",
+        "673bcec27bef3764",
         "3575b64ad04a5be0",
         "851431811691b343",
         "15e1403dc7a9e9c2",
@@ -64,19 +65,19 @@ GOLDEN = {
         "6365329fb1af71f4",
     ),
     "smoke-t2": (
-        "6d5fc8b7db516f6c",
+        "0649b136e789744a",
         "99d2de72b09d022f",
         "55ad60ce2df79b48",
         "62cefeb4ee6926bf",
     ),
     "spot-fires-t5": (
-        "86b0b0caf53624c4",
+        "8cdf2b55f69132cc",
         "3df1882590bcfc6f",
         "56b807654c97dfa4",
         "794f29cdda9beb03",
     ),
     "calm-every-look-knob-t4": (
-        "8da62fefc54dedf2",
+        "00fd488d6e281e87",
         "fa1345f4fcf0a820",
         "aefe83533f2ed9ea",
         "ac3acba9e6ba149d",
@@ -88,7 +89,7 @@ GOLDEN = {
         "e51aacb0e4c9d312",
     ),
     "randomised-seed3-t1": (
-        "43e0cfd2f96de041",
+        "1831ce2f7a96aa2e",
         "0ae383ddac7c9287",
         "fc280e4fd576bf9a",
         "54d77d2af18324fa",
