@@ -19,9 +19,9 @@ resolution, and a misaligned RGB boresight: the RGB image is rendered through th
 (perturbed) geometry while ``FramePair.thermal_to_rgb`` stays the calibrated, nominal one.
 
 Rendering warps precomputed world rasters into each camera (``sim.warp``: an affine warp for a
-nadir camera; the arrival time, and the colour where the camera magnifies it enough, warped
-at a fraction of the resolution and enlarged) and composes them with whole-image OpenCV
-operations; no per-pixel Python.
+nadir camera; the arrival time, and the colour and ambient code where the camera magnifies
+them enough, warped at a fraction of the resolution and enlarged) and composes them with
+whole-image OpenCV operations; no per-pixel Python.
 """
 
 from __future__ import annotations
@@ -62,6 +62,8 @@ from .warp import coarse_warp, enlarge, min_magnification, warp_enlarged, warp_t
 from .world import World
 
 __all__ = [
+    "AMBIENT_COARSE_MAGNIFICATION",
+    "COLOUR_COARSE_MAGNIFICATION",
     "COUNTS_GAIN_K",
     "COUNTS_OFFSET_K",
     "RGB_ARRIVAL_REDUCTION",
