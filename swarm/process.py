@@ -120,10 +120,13 @@ def mission_now_s(epoch_unix_s: float) -> float:
     return time.time() - epoch_unix_s
 
 
-#: After publishing guidance the loop sleeps this long before its camera frame, s: the leader's
-#: guidance was 1.4-2.2x slower to arrive at the median (N = 4, load average 11-14, three
-#: alternating pairs of 20 s runs) when the frame started at once.
-_GUIDANCE_HANDOFF_S = 0.0005
+#: After publishing guidance the loop sleeps this long before its truth record and its camera
+#: frame, s. On 2 cores the frame right after the guidance (one core, tens of ms) left the
+#: router and four processes' receive threads one core to share: N = 4, 30 s, quiet host,
+#: two alternating pairs, publish → receive p95 / p99 3.9 / 5.5 and 3.5 / 5.0 ms after 20 ms
+#: against 5.9 / 7.7 and 6.1 / 8.4 ms after 0.5 ms (the router's own in → out p99 0.6-1.7 ms
+#: against 3.7-5.0 ms, from a packet capture). Twice a second it delays one frame by as much.
+_GUIDANCE_HANDOFF_S = 0.02
 #: Golden-ratio fraction: successive agent ids land far apart in the control period.
 _PHASE_STEP = 0.6180339887498949
 
@@ -414,12 +417,16 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         if urgent or now >= wake_s:
             out = runtime.step(now, held, console.peer_events(bus.peer_events()), perceive=False)
             console.seen(out)
-            _publish(bus, opts, out, outbox)
-            held = []
-            if any(key == "guidance" for key, _ in out.publish):
-                # Zenoh's transmit thread sends it; the frame below would keep this core busy
-                # for tens of ms, and on a loaded host that thread then waits for a core.
+            radio, rest = _split_radio(out)
+            for key, payload in radio:
+                bus.publish(key, payload)
+            if any(key == "guidance" for key, _ in radio):
+                # Let the team's delivery have the cores: the router's forwarding, every
+                # follower's receive threads (the frame below keeps one core busy for tens of
+                # ms), before the truth record wakes the launcher too.
                 time.sleep(_GUIDANCE_HANDOFF_S)
+            _publish(bus, opts, rest, outbox)
+            held = []
             # The frame after the publish, at the time it actually starts.
             seen = runtime.perceive(mission_now_s(epoch))
             console.seen(seen)
@@ -479,6 +486,18 @@ class _Outbox:
             return False
         self.lost_route = False
         return True
+
+
+def _split_radio(out):
+    """``out``'s radio publications, and ``out`` without them (its truth records and events)."""
+    from dataclasses import replace
+
+    from transport.bus import is_radio_key
+
+    radio = [(k, p) for k, p in out.publish if is_radio_key(k)]
+    if not radio:
+        return radio, out
+    return radio, replace(out, publish=[(k, p) for k, p in out.publish if not is_radio_key(k)])
 
 
 def _publish(bus, opts: AgentProcessOptions, out, outbox: _Outbox) -> None:

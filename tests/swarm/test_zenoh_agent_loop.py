@@ -115,9 +115,16 @@ def test_the_loop_wakes_its_phase_after_each_scheduled_instant(monkeypatch):
         assert next_step_t >= frame_t + phase_s - 1e-6
 
 
+class _RuntimeWithTruth(_Runtime):
+    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True):
+        out = super().step(now_s, deliveries, peer_events, perceive=perceive)
+        out.publish.insert(0, ("truth/0", b"{}"))  # the truth record comes first in the step
+        return out
+
+
 def test_after_publishing_guidance_the_loop_hands_the_core_over_before_its_frame(monkeypatch):
     bus, stop = _Bus(), ap._Stop()
-    runtime = _Runtime(bus, stop, n_wakes=2)
+    runtime = _RuntimeWithTruth(bus, stop, n_wakes=2)
     monkeypatch.setattr(ap, "_runtime_for", lambda opts, start_s: runtime)
     real_sleep = time.sleep
 
@@ -133,5 +140,8 @@ def test_after_publishing_guidance_the_loop_hands_the_core_over_before_its_frame
     kinds = [c[0] for c in runtime.calls]
     assert kinds == ["step", "sleep", "perceive"] * 2
     for _, s, _, n_published in (c for c in runtime.calls if c[0] == "sleep"):
-        assert 0 < s <= 0.001
-        assert ("guidance", b"step") in bus.published[:n_published]
+        assert 0 < s <= 0.05
+        # the radio went out before the pause, the truth record after it
+        assert bus.published[n_published - 1] == ("guidance", b"step")
+        assert bus.published[n_published] == ("truth/0", b"{}")
+    assert [k for k, _ in bus.published].count("truth/0") == 2
