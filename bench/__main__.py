@@ -11,6 +11,7 @@ BENCH_MODULES = (
     "bench.sim_bench",
     "bench.pipeline_bench",
     "bench.transport_bench",
+    "bench.transport_trace",
     "bench.ground_bench",
     "bench.attack_bench",
     "bench.chaos_bench",
