@@ -75,6 +75,10 @@ class AgentConfig:
     start_pose: tuple[float, float, float, float] | None = None
     #: peers' clock offsets are estimated over this window, s (0: stamps taken as they are)
     clock_window_s: float = 20.0
+    #: this agent's schedule (ticks, beacons, frames, records) runs this long after the
+    #: mission grid, s: agent processes spread a team's work over the control period
+    #: (``swarm.process.wake_phase_s``); 0 keeps every agent on the grid (in-process runs)
+    tick_phase_s: float = 0.0
 
     def __post_init__(self) -> None:
         checks = [
@@ -97,6 +101,11 @@ class AgentConfig:
             ("start_leader", 0 <= self.start_leader < self.n_agents, "an agent id"),
             ("tau_max_s", self.tau_max_s > 0, "> 0"),
             ("clock_window_s", self.clock_window_s >= 0, ">= 0"),
+            (
+                "tick_phase_s",
+                0 <= self.tick_phase_s < 1.0 / max(self.control_hz, 1e-9),
+                "in [0, one control period)",
+            ),
             (
                 "start_pose",
                 self.start_pose is None

@@ -132,14 +132,16 @@ _PHASE_STEP = 0.6180339887498949
 
 
 def wake_phase_s(agent_id: int, control_hz: float) -> float:
-    """How long after each of its scheduled instants this agent process wakes, s.
+    """How far after the mission grid this agent process's schedule runs, s
+    (``AgentConfig.tick_phase_s``).
 
     Every agent schedules on the same mission grid (the shared epoch, the same rates), so
     without an offset a whole team wakes, ticks and sends its beacons at the same instant:
     N processes contend for the cores at once and a guidance arriving then waits behind all of
-    them. Agent ``i`` wakes ``frac(i · φ)`` of a control period late instead, which spreads
-    the team's work over the period; what each agent decides is unchanged (it acts on what
-    it has at the instant it wakes, and stamps what it sends with that instant).
+    them. Agent ``i`` runs ``frac(i · φ)`` of a control period late instead, which spreads the
+    team's work over the period. The offset is in the runtime's schedule, not only in the
+    loop's wake-up: a guidance that wakes a follower between two of its ticks must not find
+    its tick already due (the whole team would then tick together on each guidance).
     """
     return ((int(agent_id) * _PHASE_STEP) % 1.0) / float(control_hz)
 
@@ -183,9 +185,14 @@ class _Stop:
 
 
 def _runtime_for(opts: AgentProcessOptions, start_s: float):
+    from dataclasses import replace
+
     from swarm.runtime import AgentRuntime
 
-    return AgentRuntime(opts.agent_config(), start_s)
+    config = opts.agent_config()
+    rate_hz = max(config.control_hz, config.beacon_hz, config.guidance_hz)
+    config = replace(config, tick_phase_s=wake_phase_s(opts.agent_id, rate_hz))
+    return AgentRuntime(config, start_s)
 
 
 class _Console:
@@ -401,7 +408,6 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
     )
     held: list = []
     outbox = _Outbox()  # events kept while no router carries them
-    phase_s = wake_phase_s(opts.agent_id, runtime.control_hz)
     next_report_s = 0.0
     wake_s = 0.0
     while not stop.flag.is_set():
@@ -411,11 +417,20 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         now = mission_now_s(epoch)
         if opts.duration_s is not None and now >= opts.duration_s:
             break
-        arrived = bus.receive(now)
-        held.extend(arrived)
-        urgent = any(key in URGENT_KEYS for key, _, _ in arrived)
-        if urgent or now >= wake_s:
-            out = runtime.step(now, held, console.peer_events(bus.peer_events()), perceive=False)
+        held.extend(bus.receive(now))
+        scheduled = now >= wake_s
+        if scheduled:
+            handled, held = held, []
+        else:
+            # Woken by a guidance between two scheduled steps: only the guidance is handled
+            # now. The beacons wait for the step they were scheduled for; the whole team is
+            # woken by the same guidance, and what each does then delays the others'.
+            handled = [d for d in held if d[0] in URGENT_KEYS]
+            if handled:
+                held = [d for d in held if d[0] not in URGENT_KEYS]
+        if scheduled or handled:
+            peers = console.peer_events(bus.peer_events())
+            out = runtime.step(now, handled, peers, perceive=False)
             console.seen(out)
             radio, rest = _split_radio(out)
             for key, payload in radio:
@@ -426,13 +441,11 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
                 # ms), before the truth record wakes the launcher too.
                 time.sleep(_GUIDANCE_HANDOFF_S)
             _publish(bus, opts, rest, outbox)
-            held = []
             # The frame after the publish, at the time it actually starts.
             seen = runtime.perceive(mission_now_s(epoch))
             console.seen(seen)
             _publish(bus, opts, seen, outbox)
-            # step's wake time predates the frame's scheduling
-            wake_s = seen.next_wake_s + phase_s
+            wake_s = seen.next_wake_s  # step's wake time predates the frame's scheduling
         console.tick(now)
         if now >= next_report_s:
             next_report_s = now + _BUS_REPORT_PERIOD_S

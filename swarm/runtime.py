@@ -116,11 +116,12 @@ class AgentRuntime:
         self.battery_frac = config.battery0_frac
         dt = 1.0 / config.physics_hz
         self._dt = dt
+        first_s = epoch_s + config.tick_phase_s  # this agent's place in the control period
         self._next = {
-            "control": epoch_s,
-            "camera": epoch_s,
-            "truth": epoch_s,
-            "perimeter": epoch_s,
+            "control": first_s,
+            "camera": first_s,
+            "truth": first_s,
+            "perimeter": first_s,
         }
         self._path_m = 0.0
         self._pending_loop_ms: list[float] = []
@@ -233,11 +234,6 @@ class AgentRuntime:
     def _control_hz(self) -> float:
         c = self.config
         return max(c.control_hz, c.beacon_hz, c.guidance_hz)
-
-    @property
-    def control_hz(self) -> float:
-        """The rate the agent's decisions tick at (beacons and guidance go out on ticks)."""
-        return self._control_hz()
 
     def _battery(self, now_s: float) -> None:
         c = self.config

@@ -7,6 +7,8 @@ from __future__ import annotations
 import itertools
 import time
 
+import pytest
+
 import swarm.process as ap
 from swarm.runtime import StepOutput
 
@@ -39,8 +41,6 @@ class _Bus:
 
 
 class _Runtime:
-    control_hz = 10.0
-
     def __init__(self, bus: _Bus, stop, n_wakes: int) -> None:
         self.counters: dict = {}
         self.bus, self.stop, self.n_wakes = bus, stop, n_wakes
@@ -98,21 +98,22 @@ def test_wake_phases_spread_a_team_over_the_control_period():
     assert ap.wake_phase_s(5, 20.0) == ap.wake_phase_s(5, 10.0) / 2
 
 
-def test_the_loop_wakes_its_phase_after_each_scheduled_instant(monkeypatch):
-    bus, stop = _Bus(), ap._Stop()
-    runtime = _Runtime(bus, stop, n_wakes=4)
-    monkeypatch.setattr(ap, "_runtime_for", lambda opts, start_s: runtime)
-    opts = ap.AgentProcessOptions(
-        agent_id=3, n_agents=4, swarm="t", connect=(), epoch_unix_s=time.time() - 5.0
-    )
-    phase_s = ap.wake_phase_s(3, runtime.control_hz)
-    assert phase_s > 0.02
-    assert ap._loop(opts, bus, stop, log=lambda msg: None) == 0
-    steps = [t for kind, t, _, _ in runtime.calls if kind == "step"]
-    # each step was scheduled at the previous frame's time: it ran one phase later
-    frames = [t for kind, t, _, _ in runtime.calls if kind == "perceive"]
-    for frame_t, next_step_t in zip(frames, steps[1:], strict=False):
-        assert next_step_t >= frame_t + phase_s - 1e-6
+def test_an_agent_process_runs_its_schedule_its_phase_after_the_grid():
+    opts = ap.AgentProcessOptions(agent_id=3, n_agents=4, swarm="t", connect=(), scenario="calm")
+    runtime = ap._runtime_for(opts, 0.0)
+    phase_s = runtime.config.tick_phase_s
+    assert phase_s == ap.wake_phase_s(3, 10.0) > 0.02
+
+    def beacons(out):
+        return [k for k, _ in out.publish if k.startswith("state/")]
+
+    # the first tick (and its beacon) is at the phase, not at t = 0; a guidance waking the
+    # agent in between finds nothing due
+    assert beacons(runtime.step(0.0)) == []
+    assert beacons(runtime.step(phase_s - 0.005)) == []
+    assert beacons(runtime.step(phase_s)) == ["state/3"]
+    out = runtime.step(phase_s + 0.05)
+    assert out.next_wake_s == pytest.approx(phase_s + 0.1)
 
 
 class _RuntimeWithTruth(_Runtime):
@@ -145,3 +146,43 @@ def test_after_publishing_guidance_the_loop_hands_the_core_over_before_its_frame
         assert bus.published[n_published - 1] == ("guidance", b"step")
         assert bus.published[n_published] == ("truth/0", b"{}")
     assert [k for k, _ in bus.published].count("truth/0") == 2
+
+
+class _ScriptedBus(_Bus):
+    """Delivers a guidance and a beacon on its second receive, nothing otherwise."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.calls = 0
+
+    def receive(self, now_s):
+        self.calls += 1
+        return [("guidance", 0, b"g"), ("state/1", 1, b"s")] if self.calls == 2 else []
+
+
+class _RecordingRuntime:
+    def __init__(self, stop) -> None:
+        self.counters: dict = {}
+        self.stop = stop
+        self.handled: list[list] = []
+
+    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True):
+        self.handled.append([key for key, _, _ in deliveries])
+        if len(self.handled) == 3:
+            self.stop.flag.set()
+        return StepOutput(next_wake_s=now_s + 0.05)
+
+    def perceive(self, now_s):
+        return StepOutput(next_wake_s=now_s + 0.05)
+
+
+def test_a_guidance_between_two_steps_is_handled_at_once_and_beacons_wait(monkeypatch):
+    bus, stop = _ScriptedBus(), ap._Stop()
+    runtime = _RecordingRuntime(stop)
+    monkeypatch.setattr(ap, "_runtime_for", lambda opts, start_s: runtime)
+    opts = ap.AgentProcessOptions(
+        agent_id=1, n_agents=2, swarm="t", connect=(), epoch_unix_s=time.time() - 5.0
+    )
+    assert ap._loop(opts, bus, stop, log=lambda msg: None) == 0
+    # the scheduled step, the guidance at once (alone), then the beacon at the next schedule
+    assert runtime.handled == [[], ["guidance"], ["state/1"]]
