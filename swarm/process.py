@@ -328,43 +328,14 @@ def _warm_up(runtime, opts: AgentProcessOptions, log) -> None:
 
 def _warm_codec(key: bytes | None) -> None:
     """Load the codec (it loads on first use: construct and its tables, ~0.1 s here) before
-    t = 0 by encoding and decoding one guidance and one beacon. Otherwise every agent pays it
-    in its first step with a frame on the air, and the team's first guidance is handled a few
-    hundred ms late."""
+    t = 0 by encoding and decoding the spec's golden messages (a guidance of each kind and a
+    beacon). Otherwise every agent pays it in its first step with a frame on the air, and the
+    team's first guidance is handled a few hundred ms late."""
     import codec
+    from codec.golden import GOLDEN_VECTORS
 
-    pose = codec.Pose(0.0, 0.0, 80.0, 0.0)
-    square = ((0.0, 0.0), (30.0, 0.0), (30.0, 30.0), (0.0, 30.0))
-    guidance = codec.Guidance(
-        sender=0,
-        seq=0,
-        ts_ms=0,
-        term=1,
-        gsd_m=0.15,
-        eps_m=0.45,
-        pose=pose,
-        v_mps=10.0,
-        polylines=(codec.Polyline(square, True),),
-    )
-    state = codec.State(
-        sender=0,
-        seq=0,
-        ts_ms=0,
-        term=1,
-        leader=0,
-        role=codec.Role.LEADER,
-        mode=codec.Mode.NOMINAL,
-        pose=pose,
-        vx_mps=0.0,
-        vy_mps=0.0,
-        vz_mps=0.0,
-        health=1.0,
-        gnss=codec.GnssStatus.NOMINAL,
-        battery_frac=1.0,
-        pos_sigma_m=1.0,
-    )
-    for msg in (guidance, state):
-        codec.decode(codec.encode(msg, key=key), key=key)
+    for vector in GOLDEN_VECTORS:
+        codec.decode(codec.encode(vector.message, key=key), key=key)
 
 
 def _read_epoch(stop: _Stop) -> float | None:
