@@ -103,8 +103,11 @@ class AgentConfig:
             ("clock_window_s", self.clock_window_s >= 0, ">= 0"),
             (
                 "tick_phase_s",
-                0 <= self.tick_phase_s < 1.0 / max(self.control_hz, 1e-9),
-                "in [0, one control period)",
+                # the runtime ticks at the fastest of the three rates (``_control_hz``)
+                0
+                <= self.tick_phase_s
+                < 1.0 / max(self.control_hz, self.beacon_hz, self.guidance_hz, 1e-9),
+                "in [0, one tick period: 1 / max(control_hz, beacon_hz, guidance_hz))",
             ),
             (
                 "start_pose",

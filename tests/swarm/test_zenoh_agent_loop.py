@@ -186,3 +186,14 @@ def test_a_guidance_between_two_steps_is_handled_at_once_and_beacons_wait(monkey
     assert ap._loop(opts, bus, stop, log=lambda msg: None) == 0
     # the scheduled step, the guidance at once (alone), then the beacon at the next schedule
     assert runtime.handled == [[], ["guidance"], ["state/1"]]
+
+
+def test_the_phase_is_checked_against_the_runtimes_tick_period():
+    from dataclasses import replace
+
+    opts = ap.AgentProcessOptions(agent_id=3, n_agents=4, swarm="t", connect=(), scenario="calm")
+    config = replace(opts.agent_config(), control_hz=10.0, guidance_hz=20.0)
+    # the runtime ticks at the fastest of the three rates (20 Hz here): a phase is within it
+    assert replace(config, tick_phase_s=0.049).tick_phase_s == 0.049
+    with pytest.raises(ValueError, match="tick_phase_s"):
+        replace(config, tick_phase_s=0.07)
