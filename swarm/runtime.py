@@ -216,10 +216,13 @@ class AgentRuntime:
         """When something is next due. Physics is not a reason to wake: ``_advance_physics``
         integrates whatever fixed sub-steps have passed when the agent next acts (the command
         holds between two control ticks), so a follower wakes at its control rate, not at
-        ``physics_hz``."""
+        ``physics_hz``. Nor is the perimeter's record: it rides in the truth record
+        (``telemetry.truth_record`` advances it), so once a late step has put the two grids
+        apart, waking for it found nothing due and the loop spun until the truth record."""
+        nxt = self._next
         if not self.agent.is_leader:
-            return min(self._next["control"], self._next["truth"])
-        return min(self._next.values())
+            return min(nxt["control"], nxt["truth"])
+        return min(nxt["control"], nxt["truth"], nxt["camera"])
 
     def _camera_if_due(self, now_s: float, out: StepOutput) -> list:
         if now_s < self._next["camera"]:

@@ -197,3 +197,22 @@ def test_the_phase_is_checked_against_the_runtimes_tick_period():
     assert replace(config, tick_phase_s=0.049).tick_phase_s == 0.049
     with pytest.raises(ValueError, match="tick_phase_s"):
         replace(config, tick_phase_s=0.07)
+
+
+def test_a_late_step_does_not_leave_the_leader_due_for_its_perimeter_record():
+    opts = ap.AgentProcessOptions(agent_id=0, n_agents=2, swarm="t", connect=(), scenario="calm")
+    runtime = ap._runtime_for(opts, 0.0)
+    runtime.perception.process = lambda *args, **kwargs: None  # the schedule only
+
+    def step(now_s):
+        runtime.step(now_s, perceive=False)
+        return runtime.perceive(now_s).next_wake_s
+
+    step(0.0)
+    # more than one truth period (0.2 s) late: the truth grid moves to 0.65 + k 0.2, while the
+    # perimeter's (1 Hz, carried by the truth record) stays at 1.0 + k
+    wake_s = step(0.45)
+    while wake_s < 1.5:  # the loop wakes 0.1 ms after each wake time
+        now_s = wake_s + 1e-4
+        wake_s = step(now_s)
+        assert wake_s > now_s  # at 1.0 the loop would otherwise spin until 1.05
