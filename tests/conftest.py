@@ -14,10 +14,20 @@ fixtures built once, beside the missions. A plain ``pytest`` runs everything in 
 
 from __future__ import annotations
 
+import signal
+
 import pytest
 
 #: time limit of a ``slow`` test, s (a few times its duration on a loaded 2-core machine)
 SLOW_TIMEOUT_S = 240
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # A run started in the background by a non-interactive shell (``make test &``, a CI runner)
+    # inherits SIGINT ignored, and so would every process a test starts: an `emberline` command
+    # then rightly ignores the Ctrl-C a test sends it. The tests want a terminal's Ctrl-C.
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
