@@ -189,17 +189,19 @@ class Agent(LeaderDuty, FollowerDuty):
     def _on_message(self, msg_ev: ev.MessageReceived, now_s: float, actions: list) -> None:
         msg, sender = msg_ev.message, msg_ev.sender_id
         if isinstance(msg, codec.State):
-            self._on_state(sender, msg, now_s)
+            self._on_state(sender, msg, now_s, msg_ev.recv_s)
         elif isinstance(msg, codec.Guidance):
-            self._on_guidance(sender, msg, now_s, actions)
+            self._on_guidance(sender, msg, now_s, actions, msg_ev.recv_s)
 
     def _msg_time_s(self, ts_ms: int, now_s: float) -> float:
         """Unwrap a uint32 ms stamp to the mission second nearest ``now_s``."""
         now_ms = round(now_s * 1000.0)
         return (now_ms + ts_delta_ms(int(ts_ms), now_ms)) / 1000.0
 
-    def _on_state(self, sender: int, msg, now_s: float) -> None:
-        t_msg = self.clocks.observe(sender, self._msg_time_s(msg.ts_ms, now_s), now_s)
+    def _on_state(self, sender: int, msg, now_s: float, recv_s: float) -> None:
+        # the offset from arrival − stamp: a beacon handled a tick after it arrived must not
+        # make its sender's clock look that much behind (and its frames that much fresher)
+        t_msg = self.clocks.observe(sender, self._msg_time_s(msg.ts_ms, now_s), recv_s)
         pose = msg.pose
         self.peers[sender] = _Peer(
             t_msg,
@@ -218,13 +220,13 @@ class Agent(LeaderDuty, FollowerDuty):
         if sender == self.lead.leader and int(msg.role) == 1 and int(msg.term) == self.lead.term:
             self._update_leader_estimate(t_msg, pose, msg.vx_mps, msg.vy_mps)
 
-    def _on_guidance(self, sender: int, msg, now_s: float, actions: list) -> None:
+    def _on_guidance(self, sender: int, msg, now_s: float, actions: list, recv_s: float) -> None:
         accepted = self.lead.on_guidance(sender, msg, now_s)
         if not accepted:
             actions.append(ev.Log("guidance_ignored", {"sender": sender, "term": int(msg.term)}))
             return
         stamp_s = self._msg_time_s(msg.ts_ms, now_s)  # on the sender's clock
-        t_msg = self.clocks.observe(sender, stamp_s, now_s)  # on ours
+        t_msg = self.clocks.observe(sender, stamp_s, recv_s)  # on ours
         # the record keeps the stamp as sent: receive - stamp is the link's latency figure
         self.guidance_rx.append((now_s, stamp_s, sender, int(msg.term), int(msg.seq)))
         self.last_valid_guidance_s = now_s

@@ -388,7 +388,7 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         now = mission_now_s(epoch)
         if opts.duration_s is not None and now >= opts.duration_s:
             break
-        held.extend(bus.receive(now))
+        held.extend(_received(bus, now, epoch))
         scheduled = now >= wake_s
         if scheduled:
             handled, held = held, []
@@ -396,12 +396,18 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
             # Woken by a guidance between two scheduled steps: only the guidance is handled
             # now. The beacons wait for the step they were scheduled for; the whole team is
             # woken by the same guidance, and what each does then delays the others'.
-            handled = [d for d in held if d[0] in URGENT_KEYS]
+            handled = [d for d in held if d[0][0] in URGENT_KEYS]
             if handled:
-                held = [d for d in held if d[0] not in URGENT_KEYS]
+                held = [d for d in held if d[0][0] not in URGENT_KEYS]
         if scheduled or handled:
             peers = console.peer_events(bus.peer_events())
-            out = runtime.step(now, handled, peers, perceive=False)
+            out = runtime.step(
+                now,
+                [d for d, _ in handled],
+                peers,
+                perceive=False,
+                receive_times_s=[t for _, t in handled],
+            )
             console.seen(out)
             radio, rest = _split_radio(out)
             for key, payload in radio:
@@ -470,6 +476,18 @@ class _Outbox:
             return False
         self.lost_route = False
         return True
+
+
+def _received(bus, now_s: float, epoch_unix_s: float) -> list[tuple[tuple, float]]:
+    """What the bus delivers now, each with the mission time it arrived (``now_s`` for what an
+    impaired link held back, or a bus that does not say): a beacon held for the next step is
+    handed over with its own arrival time, from which its sender's clock offset is estimated."""
+    timed = getattr(bus, "receive_timed", None)
+    if timed is None:
+        return [(d, now_s) for d in bus.receive(now_s)]
+    return [
+        (d, now_s if ns is None else min(now_s, ns / 1e9 - epoch_unix_s)) for d, ns in timed(now_s)
+    ]
 
 
 def _split_radio(out):

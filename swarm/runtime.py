@@ -15,6 +15,7 @@ diagnostic figure.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import time
@@ -138,7 +139,13 @@ class AgentRuntime:
     # ---- the one entry point ----------------------------------------------------------------
 
     def step(
-        self, now_s: float, deliveries=(), peer_events=(), *, perceive: bool = True
+        self,
+        now_s: float,
+        deliveries=(),
+        peer_events=(),
+        *,
+        perceive: bool = True,
+        receive_times_s=None,
     ) -> StepOutput:
         """Advance to mission time ``now_s``, consume deliveries and liveliness, act.
 
@@ -156,6 +163,10 @@ class AgentRuntime:
             publishing this step's output: the guidance then leaves with the previous frame's
             perimeter (at most ``1 / camera_hz`` old) and its timestamp is not delayed by the
             frame's render and pipeline time.
+        receive_times_s : sequence of float, optional
+            The mission time each delivery arrived (default: ``now_s`` for all). A driver that
+            holds deliveries for a later step passes them: a peer's clock offset is estimated
+            from arrival − stamp (``agents.clock``), not from when the frame was handled.
         """
         out = StepOutput()
         now_s = max(float(now_s), self.t_s)
@@ -172,10 +183,12 @@ class AgentRuntime:
                 continue
             e = ev.PeerFound(int(peer_id)) if alive else ev.PeerLost(int(peer_id))
             actions += agent.handle(e, now_s)
-        for key, sender, payload in deliveries:
+        times = itertools.repeat(now_s) if receive_times_s is None else receive_times_s
+        for (key, sender, payload), recv_s in zip(deliveries, times, strict=False):
             msg = self._decode(key, int(sender), payload)
             if msg is not None:
-                actions += agent.handle(ev.MessageReceived(int(sender), msg, now_s), now_s)
+                recv_s = min(float(recv_s), now_s)
+                actions += agent.handle(ev.MessageReceived(int(sender), msg, recv_s), now_s)
         if perceive:
             actions += self._camera_if_due(now_s, out)
         self._tick_ms = None

@@ -18,12 +18,13 @@ exact delivery); ``put`` may then wait for queue space. Truth keys always wait f
 (never dropped, lowest priority): they are the evaluation's record, not radio traffic.
 
 Threads. A Zenoh callback would run on Zenoh's own threads; we keep those free of Python work
-by using a ``RingChannel``. For each subscription that wakes the caller (``wake_on``), one small
-pump thread blocks in the channel's ``recv`` (which releases the GIL), stamps each sample's
-arrival time and queues it, and wakes :meth:`wait`, so an agent loop can sleep until its next
-deadline *or* the next arrival without polling. The other channels are drained by the caller
-in :meth:`receive`. Everything else (parsing keys, impairment, counters) happens in the
-caller's thread, in :meth:`receive`.
+by using a ``RingChannel``. One small pump thread per subscription blocks in the channel's
+``recv`` (which releases the GIL), stamps each sample's arrival time and queues it, and (for the
+``wake_on`` subscriptions) wakes :meth:`wait`, so an agent loop can sleep until its next
+deadline *or* the next guidance without polling. Everything else (parsing keys, impairment,
+counters) happens in the caller's thread, in :meth:`receive`; :meth:`receive_timed` also gives
+each delivery's arrival time, which a frame handled later than it arrived needs (a peer's clock
+offset is estimated from arrival − stamp).
 
 Keys. Radio keys are ``guidance`` and ``state/<id>``; ``truth/...`` carries evaluation
 telemetry and is never impaired. A sample whose key is outside this namespace, whose attachment
@@ -98,8 +99,7 @@ class ZenohBus(Bus):
     wake_on : sequence of str or None
         The subscriptions whose arrivals wake :meth:`wait` (None: all). An agent wakes on
         guidance only and collects beacons at its next scheduled step, which halves the
-        wake-ups of a large team. The others have no pump thread: :meth:`receive` drains their
-        channels itself, so a beacon costs no thread wake-up at all.
+        wake-ups of a large team.
     delivery : {"radio", "reliable"}
         ``"radio"``: radio keys are dropped, and counted by the receivers, when Zenoh's queue is
         full (see the module doc). ``"reliable"``: ``put`` waits for queue space instead.
@@ -176,7 +176,6 @@ class ZenohBus(Bus):
         self._alive_sub: Any = None
         self._token: Any = None
         self._pumps: list[threading.Thread] = []
-        self._drained: list[Any] = []  # channels without a pump (see ``wake_on``)
         self._key_cache: dict[str, tuple[str, int | None] | None] = {}
         try:
             self._declare(zenoh, subscriptions, capacity, liveliness, wake_on)
@@ -207,14 +206,9 @@ class ZenohBus(Bus):
                 f"{self._alive_prefix}{self._id}"
             )
         for sub, expr in zip(self._subscribers, subscriptions, strict=True):
-            if wake_on is not None and expr not in wake_on:
-                # Nothing waits for these: the caller drains their channel in ``receive``,
-                # which spares a thread wake-up (and a GIL hand-over) per sample.
-                self._drained.append(sub.handler)
-                continue
             pump = threading.Thread(
                 target=self._pump,
-                args=(sub.handler,),
+                args=(sub.handler, wake_on is None or expr in wake_on),
                 name=f"zenoh-pump-{self._id}-{expr}",
                 daemon=True,
             )
@@ -248,21 +242,24 @@ class ZenohBus(Bus):
 
     def receive(self, now_s: float) -> list[Delivery]:
         """Drain arrivals, pass radio keys through their sender's link, return what is due."""
+        return [delivery for delivery, _ in self.receive_timed(now_s)]
+
+    def receive_timed(self, now_s: float) -> list[tuple[Delivery, int | None]]:
+        """:meth:`receive`, each delivery with its arrival wall time (ns since the Unix epoch;
+        None for one an impaired link held back: it arrives when the link lets it, now)."""
         self._check_open()
         with self._lock:
             arrived = list(self._queue)
             self._queue.clear()
             self._wake.clear()
-        if self._drained:
-            arrived += self._drain()
-        out: list[Delivery] = []
+        out: list[tuple[Delivery, int | None]] = []
         for arrival_ns, sample in arrived:
             parsed = self._parse(sample, arrival_ns)
             if parsed is None:
                 continue
             key, sender, payload = parsed
             if self._link_spec is None or not is_radio_key(key):
-                out.append((key, sender, payload))
+                out.append(((key, sender, payload), arrival_ns))
             else:
                 self._link(sender).offer(frame_radio(key, payload), now_s)
         for sender, link in self._links.items():
@@ -271,7 +268,7 @@ class ZenohBus(Bus):
                 if unpacked is None:
                     self.stats["bad_key"] += 1
                     continue
-                out.append((unpacked[0], sender, unpacked[1]))
+                out.append(((unpacked[0], sender, unpacked[1]), None))
         self.stats["delivered"] += len(out)
         return out
 
@@ -360,7 +357,7 @@ class ZenohBus(Bus):
         self._publishers[key] = publisher
         return publisher
 
-    def _pump(self, handler: Any) -> None:
+    def _pump(self, handler: Any, wakes: bool) -> None:
         while True:
             try:
                 sample = handler.recv()
@@ -371,24 +368,8 @@ class ZenohBus(Bus):
                 if len(self._queue) == self._queue.maxlen:
                     self.stats["overflow"] += 1
                 self._queue.append((arrival_ns, sample))
-            self._wake.set()
-
-    def _drain(self) -> list[tuple[int, Any]]:
-        """What the pump-less channels hold, stamped now (their arrival time is not a figure).
-
-        A channel keeps at most ``capacity`` samples between two calls, like the pumps' queue;
-        what it dropped beyond that is not known here, so ``stats["overflow"]`` does not count
-        it (the senders' publication counters still show it as ``transport_lost``).
-        """
-        now_ns = time.time_ns()
-        out: list[tuple[int, Any]] = []
-        for handler in self._drained:
-            try:
-                while (sample := handler.try_recv()) is not None:
-                    out.append((now_ns, sample))
-            except Exception:  # the channel closed under us: nothing more comes
-                continue
-        return out
+            if wakes:
+                self._wake.set()
 
     def _key_of(self, full_key: str) -> tuple[str, int | None] | None:
         """``(swarm-relative key, the sender a state key names)``, or None for a key outside

@@ -46,7 +46,7 @@ class _Runtime:
         self.bus, self.stop, self.n_wakes = bus, stop, n_wakes
         self.calls: list[tuple] = []
 
-    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True):
+    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True, receive_times_s=None):
         self.calls.append(("step", now_s, perceive, len(self.bus.published)))
         if sum(c[0] == "step" for c in self.calls) > self.n_wakes:
             self.stop.flag.set()  # a loop that never calls perceive() still ends
@@ -117,8 +117,10 @@ def test_an_agent_process_runs_its_schedule_its_phase_after_the_grid():
 
 
 class _RuntimeWithTruth(_Runtime):
-    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True):
-        out = super().step(now_s, deliveries, peer_events, perceive=perceive)
+    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True, receive_times_s=None):
+        out = super().step(
+            now_s, deliveries, peer_events, perceive=perceive, receive_times_s=receive_times_s
+        )
         out.publish.insert(0, ("truth/0", b"{}"))  # the truth record comes first in the step
         return out
 
@@ -166,7 +168,7 @@ class _RecordingRuntime:
         self.stop = stop
         self.handled: list[list] = []
 
-    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True):
+    def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True, receive_times_s=None):
         self.handled.append([key for key, _, _ in deliveries])
         if len(self.handled) == 3:
             self.stop.flag.set()
@@ -216,3 +218,32 @@ def test_a_late_step_does_not_leave_the_leader_due_for_its_perimeter_record():
         now_s = wake_s + 1e-4
         wake_s = step(now_s)
         assert wake_s > now_s  # at 1.0 the loop would otherwise spin until 1.05
+
+
+def test_a_beacon_handled_a_tick_late_dates_its_sender_by_its_arrival():
+    import codec
+
+    opts = ap.AgentProcessOptions(agent_id=0, n_agents=2, swarm="t", connect=(), scenario="calm")
+    runtime = ap._runtime_for(opts, 0.0)
+    runtime.step(0.0)
+    beacon = codec.State(
+        sender=1,
+        seq=1,
+        ts_ms=1000,  # sent at t = 1.000 s on its clock, which is ours
+        term=0,
+        leader=0,
+        role=codec.Role.FOLLOWER,
+        mode=codec.Mode.NOMINAL,
+        pose=codec.Pose(0.0, 0.0, 80.0, 0.0),
+        vx_mps=0.0,
+        vy_mps=0.0,
+        vz_mps=0.0,
+        health=1.0,
+        gnss=codec.GnssStatus.NOMINAL,
+        battery_frac=1.0,
+        pos_sigma_m=1.0,
+    )
+    delivery = ("state/1", 1, codec.encode(beacon))
+    # it arrived 3 ms after it was sent, and was handled 80 ms later, at the next tick
+    runtime.step(1.083, [delivery], receive_times_s=[1.003])
+    assert runtime.agent.clocks.offset_s(1) == pytest.approx(0.003, abs=1e-6)

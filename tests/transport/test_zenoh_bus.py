@@ -375,3 +375,34 @@ def test_unread_guidance_latency_samples_are_bounded(router, swarm, monkeypatch)
     finally:
         tx.close()
         rx.close()
+
+
+def test_a_beacon_held_in_the_queue_keeps_its_arrival_time(router, swarm):
+    # beacons do not wake the receiver (wake_on guidance); taken later, each still says
+    # when it arrived, and that is after it was published and before it was taken
+    rx = _bus(router, swarm, 1, wake_on=("guidance",))
+    tx = _bus(router, swarm, 0)
+    try:
+        _until(lambda: _probe_guidance(tx, rx))  # the route is up
+        got: list = []
+
+        def arrived() -> bool:
+            rx.receive_timed(0.0)  # nothing older is left
+            sent_ns = time.time_ns()
+            tx.publish("state/0", b"s")
+            time.sleep(0.3)
+            taken_ns = time.time_ns()
+            got[:] = [
+                (sent_ns, ns, taken_ns)
+                for (key, _, _), ns in rx.receive_timed(0.0)
+                if key == "state/0"
+            ]
+            return len(got) == 1
+
+        _until(arrived)
+        sent_ns, ns, taken_ns = got[0]
+        assert sent_ns <= ns < taken_ns
+        assert taken_ns - ns > 100_000_000  # held ~0.3 s: the time is the arrival's, not ours
+    finally:
+        tx.close()
+        rx.close()
