@@ -80,6 +80,12 @@ class AgentConfig:
     #: (``swarm.process.wake_phase_s``); 0 keeps every agent on the grid (in-process runs)
     tick_phase_s: float = 0.0
 
+    @property
+    def tick_hz(self) -> float:
+        """The rate the agent's decisions tick at: the fastest of control, beacons and
+        guidance (each beacon and guidance goes out on a tick)."""
+        return max(self.control_hz, self.beacon_hz, self.guidance_hz)
+
     def __post_init__(self) -> None:
         checks = [
             (
@@ -103,10 +109,7 @@ class AgentConfig:
             ("clock_window_s", self.clock_window_s >= 0, ">= 0"),
             (
                 "tick_phase_s",
-                # the runtime ticks at the fastest of the three rates (``_control_hz``)
-                0
-                <= self.tick_phase_s
-                < 1.0 / max(self.control_hz, self.beacon_hz, self.guidance_hz, 1e-9),
+                0 <= self.tick_phase_s < 1.0 / max(self.tick_hz, 1e-9),
                 "in [0, one tick period: 1 / max(control_hz, beacon_hz, guidance_hz))",
             ),
             (

@@ -190,8 +190,7 @@ def _runtime_for(opts: AgentProcessOptions, start_s: float):
     from swarm.runtime import AgentRuntime
 
     config = opts.agent_config()
-    rate_hz = max(config.control_hz, config.beacon_hz, config.guidance_hz)
-    config = replace(config, tick_phase_s=wake_phase_s(opts.agent_id, rate_hz))
+    config = replace(config, tick_phase_s=wake_phase_s(opts.agent_id, config.tick_hz))
     return AgentRuntime(config, start_s)
 
 
@@ -485,9 +484,7 @@ def _received(bus, now_s: float, epoch_unix_s: float) -> list[tuple[tuple, float
     timed = getattr(bus, "receive_timed", None)
     if timed is None:
         return [(d, now_s) for d in bus.receive(now_s)]
-    return [
-        (d, now_s if ns is None else min(now_s, ns / 1e9 - epoch_unix_s)) for d, ns in timed(now_s)
-    ]
+    return [(d, now_s if ns is None else ns / 1e9 - epoch_unix_s) for d, ns in timed(now_s)]
 
 
 def _split_radio(out):

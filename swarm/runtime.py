@@ -193,7 +193,7 @@ class AgentRuntime:
             actions += self._camera_if_due(now_s, out)
         self._tick_ms = None
         if now_s >= self._next["control"]:
-            self._next["control"] = advance(self._next["control"], 1.0 / self._control_hz(), now_s)
+            self._next["control"] = advance(self._next["control"], 1.0 / self.config.tick_hz, now_s)
             self._battery(now_s)
             t0 = time.perf_counter()  # diagnostics only: part of the loop-time figure
             actions += agent.handle(ev.Tick(now_s, self.battery_frac), now_s)
@@ -246,10 +246,6 @@ class AgentRuntime:
         if self.perception.running:
             self.perception.stop()
         return []
-
-    def _control_hz(self) -> float:
-        c = self.config
-        return max(c.control_hz, c.beacon_hz, c.guidance_hz)
 
     def _battery(self, now_s: float) -> None:
         c = self.config
