@@ -1,0 +1,1002 @@
+"""Codec payload study: how many bits the polyline residuals could save against TWKB, with the
+current format, with encoder-only choices a current decoder accepts and with format changes,
+on the codec benchmark's fronts.
+
+Issue 13 asks for a payload of at most 0.75x TWKB at decimal precision ("twkbD") on every
+front, and for a context model or a range coder only if it gets there at the codec's speed.
+This script measures, without touching ``codec``:
+
+* ``current``: the version 2 bit stream, modelled here from ``codec/SPEC.md`` and checked
+  against the real encoder (``codec.encoded_size``) on every front;
+* encoder-only: the Rice parameter searched over 0..15 (the decoder reads any k, vector
+  ``accept-noncanonical-rice-k``), and the start of a closed ring rotated so that the costliest
+  step is the implied closing edge (same polygon, same orientation, another first vertex);
+* format changes: a 2-bit predictor choice per polyline (steps predicted by 0, 1/2, 3/4 or all
+  of the previous step), 3-bit Rice parameters, adaptive Rice parameters (a JPEG-LS style
+  running mean per axis, no parameter in the header), the same with a joint context (the y
+  code's state picked by how large the x code of the same step was), and an adaptive binary
+  arithmetic coder of the residuals (pure Python), with flat or trained initial probabilities.
+
+Parameters (predictor sets, the running means' start and halving, the coder's adaptation rate,
+contexts and initial probabilities) are chosen on the tuning seeds (0-4, fewest total bits)
+and reported on held-out seeds (5-14). The coders implemented here (adaptive Rice, arithmetic)
+really encode and decode, and the study checks each round trip; their encode + decode time at
+K = 64 is printed beside the ``polyline`` package's and ``codec.encode`` + ``codec.decode``,
+interleaved in the same run. The fronts come from ``bench.codec_bench``.
+
+Run: ``python -m bench.codec_payload_study [--quick] [--json]``. Prints figures, asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from itertools import pairwise
+
+import numpy as np
+import polyline as gpolyline
+
+import codec
+import codec.bits as codec_bits
+from bench._cli import description
+from bench.codec_bench import (
+    GOAL_RATIO_VS_POLYLINE,
+    GOAL_TWKB_DECIMAL_WORST,
+    cells,
+    format_table,
+    front_with_k,
+    goal_mark,
+    google_points,
+    guidance_for,
+    make_fronts,
+)
+from codec.demo import decimal_cells, polyline_payload_bytes, twkb_linestring
+from codec.grid import anchor_cell
+
+TUNE_SEEDS = tuple(range(0, 5))
+HELD_OUT_SEEDS = tuple(range(5, 15))
+QUICK_TUNE_SEEDS = (0,)
+QUICK_HELD_OUT_SEEDS = (7,)
+#: vertices of the timing front (the speed goal's K)
+TIMING_K = 64
+
+HEADER_BITS = 11  # closed + count_m1
+ESCAPE_ONES = 16
+RICE_K_MAX = 15
+
+# ----------------------------------------------------------------------------------------------
+# the fronts, as the codec sees them
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """One benchmark front on the codec's grid, with the real encoder's payload size."""
+
+    seed: int
+    name: str
+    closed: bool
+    xs: tuple[int, ...]
+    ys: tuple[int, ...]
+    anchor_x: int
+    anchor_y: int
+    payload_bytes: int  # codec.encoded_size: count byte + bit stream
+    twkb_decimal_bytes: int
+    gsd_mm: int
+    eps_mm: int
+
+    @property
+    def label(self) -> str:
+        return f"s{self.seed}:{self.name}"
+
+
+def cases_for(seed: int) -> list[Case]:
+    out = []
+    for front in make_fronts(seed):
+        msg = guidance_for(front)
+        gsd_m = round(msg.gsd_m * 1000) / 1000
+        xy = cells(front)
+        out.append(
+            Case(
+                seed=seed,
+                name=front.name,
+                closed=msg.polylines[0].closed,
+                xs=tuple(x for x, _ in xy),
+                ys=tuple(y for _, y in xy),
+                anchor_x=anchor_cell(round(msg.pose.x_m * 100) / 100, gsd_m),
+                anchor_y=anchor_cell(round(msg.pose.y_m * 100) / 100, gsd_m),
+                payload_bytes=polyline_payload_bytes(codec, msg),
+                twkb_decimal_bytes=len(
+                    twkb_linestring(decimal_cells(front.points_m.tolist(), front.gsd_m))
+                ),
+                gsd_mm=round(msg.gsd_m * 1000),
+                eps_mm=round(msg.eps_m * 1000),
+            )
+        )
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# shared pieces of the bit stream
+# ----------------------------------------------------------------------------------------------
+
+
+def zigzag(d: int) -> int:
+    return d + d if d >= 0 else -d - d - 1
+
+
+def unzigzag(z: int) -> int:
+    return (z >> 1) ^ -(z & 1)
+
+
+def varlen_bits(z: int) -> int:
+    return 4 + (z + 1).bit_length()
+
+
+def start_bits(case: Case) -> int:
+    """closed, count and the two start offsets, as version 2 codes them."""
+    sx = zigzag(case.xs[0] - case.anchor_x)
+    sy = zigzag(case.ys[0] - case.anchor_y)
+    return HEADER_BITS + varlen_bits(sx) + varlen_bits(sy)
+
+
+def residuals(values: Sequence[int], quarters: int) -> list[int]:
+    """r_1 = d_1, r_i = d_i - floor(quarters * d_{i-1} / 4): 3 is the current predictor, 0
+    plain deltas, 4 second differences."""
+    steps = [b - a for a, b in pairwise(values)]
+    return steps[:1] + [d - ((quarters * p) >> 2) for p, d in pairwise(steps)]
+
+
+def cells_from(residual_list: Iterable[int], start: int, quarters: int) -> list[int]:
+    out = [start]
+    step = 0
+    cell = start
+    for r in residual_list:
+        step = r + ((quarters * step) >> 2)
+        cell += step
+        out.append(cell)
+    return out
+
+
+def rice_bits(z: int, k: int) -> int:
+    q = z >> k
+    return q + 1 + k if q < ESCAPE_ONES else ESCAPE_ONES + varlen_bits(z)
+
+
+# ----------------------------------------------------------------------------------------------
+# a) the current format, from the spec
+# ----------------------------------------------------------------------------------------------
+
+
+def spec_rice_k(zs: list[int]) -> int:
+    """SPEC.md's choice: the cheapest of M - 2..M, M from the mean without the largest code."""
+    n = len(zs)
+    m = ((sum(zs) - max(zs)) // (n - 1) if n > 1 else zs[0]).bit_length()
+    ks = range(min(max(0, m - 2), RICE_K_MAX), min(m, RICE_K_MAX) + 1)
+    return min(ks, key=lambda k: (sum(rice_bits(z, k) for z in zs), k))
+
+
+def current_bits(case: Case, _params: object = None) -> int:
+    bits = start_bits(case)
+    if len(case.xs) == 1:
+        return bits
+    for values in (case.xs, case.ys):
+        zs = [zigzag(r) for r in residuals(values, 3)]
+        bits += 4 + sum(rice_bits(z, spec_rice_k(zs)) for z in zs)
+    return bits
+
+
+# ----------------------------------------------------------------------------------------------
+# b), c) static Rice codes: k searched, predictor choice, rotation, shorter k fields (numpy)
+# ----------------------------------------------------------------------------------------------
+
+
+def exp_golomb_bits(z: int, order: int) -> int:
+    """Bits of the order-``order`` Exp-Golomb code of z >= 0."""
+    return 2 * ((z >> order) + 1).bit_length() - 1 + order
+
+
+def eps_k_base(case: Case) -> int:
+    """The Rice parameter a decoder could expect from the header's eps_m / gsd_m (integers)."""
+    return min(RICE_K_MAX, (case.eps_mm // case.gsd_mm).bit_length() + 2)
+
+
+def k_field_costs(case: Case, k_field: str) -> list[float]:
+    """Bits of each k = 0..15 in the polyline header, inf where the field cannot say it.
+
+    "4 bits" (today), "3 bits" (k 0..7), or "eps/gsd": 0 = the base k from eps / gsd, 10 =
+    base + 1, 110 = base - 1, 111 and 4 bits = any k.
+    """
+    if k_field == "4 bits":
+        return [4.0] * (RICE_K_MAX + 1)
+    if k_field == "3 bits":
+        return [3.0 if k < 8 else math.inf for k in range(RICE_K_MAX + 1)]
+    base = eps_k_base(case)
+    short = {base: 1.0, base + 1: 2.0, base - 1: 3.0}
+    return [short.get(k, 7.0) for k in range(RICE_K_MAX + 1)]
+
+
+@dataclass(frozen=True)
+class StaticRice:
+    """A per-polyline Rice code: the predictors to choose among (2 header bits when more than
+    one), the k field, the count as 10 bits or Exp-Golomb of ``count_order``, the start offsets
+    as varlen or Exp-Golomb of ``start_order``, and whether a closed ring may start anywhere."""
+
+    predictors: tuple[int, ...] = (3,)
+    k_field: str = "4 bits"
+    count_order: int | None = None
+    start_order: int | None = None
+    rotate: bool = False
+
+
+def _axis_costs(rows: np.ndarray, quarters: int, field: list[float]) -> np.ndarray:
+    """Fewest bits of each row's k field + Rice codes over k (rows: R x K cells)."""
+    d = np.diff(rows, axis=1)
+    r = d.copy()
+    r[:, 1:] -= (quarters * d[:, :-1]) >> 2
+    z = np.where(r >= 0, 2 * r, -2 * r - 1)
+    escape = ESCAPE_ONES + 4 + np.frexp((z + 1).astype(np.float64))[1]
+    best = np.full(len(rows), math.inf)
+    for k, field_bits in enumerate(field):
+        if field_bits < math.inf:
+            q = z >> k
+            cost = np.where(q < ESCAPE_ONES, q + 1 + k, escape).sum(axis=1) + field_bits
+            best = np.minimum(best, cost)
+    return best
+
+
+@lru_cache(maxsize=4096)
+def _body_bits(case: Case, predictors: tuple[int, ...], k_field: str, rotate: bool) -> np.ndarray:
+    """k fields + codes of the polyline started at each vertex (only the first: rotate off)."""
+    k_count = len(case.xs)
+    xs = np.array(case.xs, dtype=np.int64)
+    ys = np.array(case.ys, dtype=np.int64)
+    if rotate and case.closed and k_count > 2:
+        index = (np.arange(k_count)[:, None] + np.arange(k_count)[None, :]) % k_count
+        rows_x, rows_y = xs[index], ys[index]
+    else:
+        rows_x, rows_y = xs[None, :], ys[None, :]
+    field = k_field_costs(case, k_field)
+    body = np.full(len(rows_x), math.inf)
+    for quarters in predictors:
+        cost = _axis_costs(rows_x, quarters, field) + _axis_costs(rows_y, quarters, field)
+        body = np.minimum(body, cost)
+    return body + (2 if len(predictors) > 1 else 0)
+
+
+def static_rice_bits(case: Case, code: StaticRice) -> int:
+    k_count = len(case.xs)
+    count = 10 if code.count_order is None else exp_golomb_bits(k_count - 1, code.count_order)
+    header = 1 + count
+
+    def start(first: int) -> int:
+        sx = zigzag(case.xs[first] - case.anchor_x)
+        sy = zigzag(case.ys[first] - case.anchor_y)
+        if code.start_order is None:
+            return varlen_bits(sx) + varlen_bits(sy)
+        return exp_golomb_bits(sx, code.start_order) + exp_golomb_bits(sy, code.start_order)
+
+    if k_count == 1:
+        return header + start(0)
+    body = _body_bits(case, code.predictors, code.k_field, code.rotate)
+    return header + int(min(start(s) + b for s, b in enumerate(body.tolist())))
+
+
+# ----------------------------------------------------------------------------------------------
+# c) adaptive Rice: JPEG-LS style running mean per axis (an implemented coder)
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AdaptiveRice:
+    """k = the smallest k with count << k >= total; both start at (start_total, 1) and are
+    halved when count reaches ``halve_at``. With ``joint``, the y code has two states, picked
+    by whether the x code of the same step was above x's running mean."""
+
+    start_total: int = 4
+    halve_at: int = 16
+    joint: bool = False
+
+
+def _rice_k(total: int, count: int) -> int:
+    k = 0
+    while (count << k) < total and k < RICE_K_MAX:
+        k += 1
+    return k
+
+
+def _rice_string(z: int, k: int) -> str:
+    q = z >> k
+    if q >= ESCAPE_ONES:
+        z1 = format(z + 1, "b")
+        return "1" * ESCAPE_ONES + format(len(z1), "05b") + z1[1:]
+    return "1" * q + "0" + (format(z & ((1 << k) - 1), f"0{k}b") if k else "")
+
+
+def adaptive_rice_encode(xs: Sequence[int], ys: Sequence[int], model: AdaptiveRice) -> str:
+    """The residual codes of one polyline as a '0'/'1' string."""
+    zx = [zigzag(r) for r in residuals(xs, 3)]
+    zy = [zigzag(r) for r in residuals(ys, 3)]
+    state = [[model.start_total, 1] for _ in range(3)]  # x, y, y after a large x
+    out = []
+    for a, b in zip(zx, zy, strict=True):
+        sx = state[0]
+        large = a * sx[1] > sx[0]
+        for z, s in ((a, sx), (b, state[2 if model.joint and large else 1])):
+            out.append(_rice_string(z, _rice_k(s[0], s[1])))
+            _update(s, z, model.halve_at)
+    return "".join(out)
+
+
+def _read_rice(bits: str, pos: int, k: int) -> tuple[int, int]:
+    """One Rice code (with its escape) at ``pos``: (z, position after it)."""
+    end = bits.find("0", pos, pos + ESCAPE_ONES)
+    if end < 0:
+        pos += ESCAPE_ONES
+        b = int(bits[pos : pos + 5], 2)
+        return int("1" + bits[pos + 5 : pos + 4 + b], 2) - 1, pos + 4 + b
+    z = ((end - pos) << k) | (int(bits[end + 1 : end + 1 + k], 2) if k else 0)
+    return z, end + 1 + k
+
+
+def _update(s: list[int], z: int, halve_at: int) -> None:
+    s[0] += z
+    s[1] += 1
+    if s[1] >= halve_at:
+        s[0] = (s[0] + 1) >> 1
+        s[1] >>= 1
+
+
+def adaptive_rice_decode(
+    bits: str, n: int, x0: int, y0: int, model: AdaptiveRice
+) -> tuple[list[int], list[int]]:
+    """Inverse of `adaptive_rice_encode`: the cells of the polyline starting at (x0, y0)."""
+    state = [[model.start_total, 1] for _ in range(3)]
+    sx = state[0]
+    pos = 0
+    rx, ry = [], []
+    for _ in range(n):
+        a, pos = _read_rice(bits, pos, _rice_k(sx[0], sx[1]))
+        sy = state[2 if model.joint and a * sx[1] > sx[0] else 1]
+        _update(sx, a, model.halve_at)
+        b, pos = _read_rice(bits, pos, _rice_k(sy[0], sy[1]))
+        _update(sy, b, model.halve_at)
+        rx.append((a >> 1) ^ -(a & 1))
+        ry.append((b >> 1) ^ -(b & 1))
+    return cells_from(rx, x0, 3), cells_from(ry, y0, 3)
+
+
+def adaptive_rice_bits(case: Case, model: AdaptiveRice) -> int:
+    return start_bits(case) + len(adaptive_rice_encode(case.xs, case.ys, model))
+
+
+# ----------------------------------------------------------------------------------------------
+# c) an adaptive binary arithmetic coder of the residuals (an implemented coder)
+# ----------------------------------------------------------------------------------------------
+
+PROB_BITS = 12
+PROB_HALF = 1 << (PROB_BITS - 1)
+#: unary positions with their own probability (later ones share the last)
+UNARY_CONTEXTS = 12
+#: classes of the unary contexts per context rule: none, the previous size on the same axis,
+#: the size of the code just before (x before y, the previous y before x), both
+CONTEXT_CLASSES = {0: 1, 1: 3, 2: 3, 3: 9}
+_TOP = (1 << 32) - 1
+_HALF = 1 << 31
+_QUARTER = 1 << 30
+_THREE_QUARTERS = 3 << 30
+
+
+@dataclass(frozen=True)
+class ArithModel:
+    """Each zigzag code z is binarised as the unary size b = bit_length(z) (context coded: axis,
+    class, position), the bit below the leading one (context: axis, b), the rest at p = 1/2.
+    Probabilities are 12-bit P(1), moved by 1/2^shift of the error after each bit, starting
+    flat or from ``initial`` (frequencies counted on the tuning seeds)."""
+
+    shift: int = 4
+    context: int = 0
+    initial: tuple[int, ...] | None = None
+
+    @property
+    def table_size(self) -> int:
+        return (2 * CONTEXT_CLASSES[self.context] + 2) * UNARY_CONTEXTS
+
+    def probabilities(self) -> list[int]:
+        return list(self.initial) if self.initial else [PROB_HALF] * self.table_size
+
+
+def _context_class(rule: int, same_axis_b: int, last_b: int) -> int:
+    if rule == 0:
+        return 0
+    if rule == 1:
+        return min(same_axis_b, 2)
+    if rule == 2:
+        return min(last_b, 2)
+    return 3 * min(same_axis_b, 2) + min(last_b, 2)
+
+
+def _decisions(zx: Sequence[int], zy: Sequence[int], model: ArithModel):
+    """(context index or -1 for p = 1/2, bit) of every binary decision, in coding order."""
+    classes = CONTEXT_CLASSES[model.context]
+    mantissa_base = 2 * classes * UNARY_CONTEXTS
+    prev_b = [0, 0]
+    last_b = 0
+    for a, b in zip(zx, zy, strict=True):
+        for axis, z in ((0, a), (1, b)):
+            size = z.bit_length()
+            base = axis * classes + _context_class(model.context, prev_b[axis], last_b)
+            base *= UNARY_CONTEXTS
+            for j in range(size):
+                yield base + min(j, UNARY_CONTEXTS - 1), 1
+            yield base + min(size, UNARY_CONTEXTS - 1), 0
+            if size >= 2:
+                yield (
+                    mantissa_base + axis * UNARY_CONTEXTS + min(size, UNARY_CONTEXTS - 1),
+                    (z >> (size - 2)) & 1,
+                )
+                for j in range(size - 3, -1, -1):
+                    yield -1, (z >> j) & 1
+            prev_b[axis] = size
+            last_b = size
+
+
+class _ArithEncoder:
+    """A binary arithmetic coder on 32-bit integers, bits out as one Python integer."""
+
+    def __init__(self) -> None:
+        self.low, self.high, self.pending = 0, _TOP, 0
+        self.out, self.nbits = 0, 0
+
+    def _emit(self, bit: int) -> None:
+        n = self.pending + 1
+        self.out = (self.out << n) | ((1 << (n - 1)) if bit else ((1 << (n - 1)) - 1))
+        self.nbits += n
+        self.pending = 0
+
+    def code(self, bit: int, p1: int) -> None:
+        low, high = self.low, self.high
+        split = low + (((high - low + 1) * p1) >> PROB_BITS)
+        if bit:
+            high = split - 1
+        else:
+            low = split
+        while True:
+            if high < _HALF:
+                self._emit(0)
+            elif low >= _HALF:
+                self._emit(1)
+                low -= _HALF
+                high -= _HALF
+            elif low >= _QUARTER and high < _THREE_QUARTERS:
+                self.pending += 1
+                low -= _QUARTER
+                high -= _QUARTER
+            else:
+                break
+            low += low
+            high += high + 1
+        self.low, self.high = low, high
+
+    def finish(self) -> tuple[int, int]:
+        """(value, bits): the final interval's point with the fewest bits, the trailing zeros
+        dropped (a decoder reads zeros past the end of the stream)."""
+        self.pending += 1
+        self._emit(0 if self.low < _QUARTER else 1)
+        out, nbits = self.out, self.nbits
+        if out == 0:
+            return 0, 0
+        zeros = (out & -out).bit_length() - 1
+        return out >> zeros, nbits - zeros
+
+
+class _ArithDecoder:
+    def __init__(self, value: int, nbits: int) -> None:
+        self.bits = [(value >> (nbits - 1 - i)) & 1 for i in range(nbits)]
+        self.pos = 32
+        self.value = sum(b << (31 - i) for i, b in enumerate(self.bits[:32]))
+        self.low, self.high = 0, _TOP
+
+    def code(self, p1: int) -> int:
+        low, high, value = self.low, self.high, self.value
+        split = low + (((high - low + 1) * p1) >> PROB_BITS)
+        if value < split:
+            bit = 1
+            high = split - 1
+        else:
+            bit = 0
+            low = split
+        bits, pos = self.bits, self.pos
+        while True:
+            if high < _HALF:
+                pass
+            elif low >= _HALF:
+                low -= _HALF
+                high -= _HALF
+                value -= _HALF
+            elif low >= _QUARTER and high < _THREE_QUARTERS:
+                low -= _QUARTER
+                high -= _QUARTER
+                value -= _QUARTER
+            else:
+                break
+            low += low
+            high += high + 1
+            value += value + (bits[pos] if pos < len(bits) else 0)
+            pos += 1
+        self.low, self.high, self.value, self.pos = low, high, value, pos
+        return bit
+
+
+def arith_encode(xs: Sequence[int], ys: Sequence[int], model: ArithModel) -> tuple[int, int]:
+    """(value, bits) of the residual codes of one polyline."""
+    zx = [zigzag(r) for r in residuals(xs, 3)]
+    zy = [zigzag(r) for r in residuals(ys, 3)]
+    probs = model.probabilities()
+    shift = model.shift
+    enc = _ArithEncoder()
+    for index, bit in _decisions(zx, zy, model):
+        if index < 0:
+            enc.code(bit, PROB_HALF)
+            continue
+        p = probs[index]
+        enc.code(bit, p)
+        probs[index] = p + (((1 << PROB_BITS) - p) >> shift) if bit else p - (p >> shift)
+    return enc.finish()
+
+
+def arith_decode(
+    value: int, nbits: int, n: int, x0: int, y0: int, model: ArithModel
+) -> tuple[list[int], list[int]]:
+    """Inverse of `arith_encode`: the cells of the polyline starting at (x0, y0)."""
+    probs = model.probabilities()
+    shift = model.shift
+    dec = _ArithDecoder(value, nbits)
+    classes = CONTEXT_CLASSES[model.context]
+    mantissa_base = 2 * classes * UNARY_CONTEXTS
+    prev_b = [0, 0]
+    last_b = 0
+    out: tuple[list[int], list[int]] = ([], [])
+    for _ in range(n):
+        for axis in (0, 1):
+            base = axis * classes + _context_class(model.context, prev_b[axis], last_b)
+            base *= UNARY_CONTEXTS
+            size = 0
+            while True:
+                index = base + min(size, UNARY_CONTEXTS - 1)
+                p = probs[index]
+                bit = dec.code(p)
+                probs[index] = p + (((1 << PROB_BITS) - p) >> shift) if bit else p - (p >> shift)
+                if not bit:
+                    break
+                size += 1
+            z = 0 if size == 0 else 1
+            if size >= 2:
+                index = mantissa_base + axis * UNARY_CONTEXTS + min(size, UNARY_CONTEXTS - 1)
+                p = probs[index]
+                bit = dec.code(p)
+                probs[index] = p + (((1 << PROB_BITS) - p) >> shift) if bit else p - (p >> shift)
+                z = 2 | bit
+                for _ in range(size - 2):
+                    z = (z << 1) | dec.code(PROB_HALF)
+            out[axis].append((z >> 1) ^ -(z & 1))
+            prev_b[axis] = size
+            last_b = size
+    return cells_from(out[0], x0, 3), cells_from(out[1], y0, 3)
+
+
+def arith_bits(case: Case, model: ArithModel) -> int:
+    return start_bits(case) + arith_encode(case.xs, case.ys, model)[1]
+
+
+def trained_probabilities(cases: Sequence[Case], context: int) -> tuple[int, ...]:
+    """P(1) of every context over the cases' decisions (the tuning seeds' frequencies)."""
+    size = ArithModel(context=context).table_size
+    ones, total = [0] * size, [0] * size
+    for case in cases:
+        zx = [zigzag(r) for r in residuals(case.xs, 3)]
+        zy = [zigzag(r) for r in residuals(case.ys, 3)]
+        for index, bit in _decisions(zx, zy, ArithModel(context=context)):
+            if index >= 0:
+                ones[index] += bit
+                total[index] += 1
+    top = (1 << PROB_BITS) - 16
+    return tuple(
+        min(top, max(16, round((1 << PROB_BITS) * (o + 0.4) / (t + 0.8))))
+        for o, t in zip(ones, total, strict=True)
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# the study: variants, tuning on some seeds, figures on others
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A way to code the polylines: ``bits(case, params)`` is one front's stream bits (headers
+    included, before the padding), ``candidates(tuning cases)`` the parameters to choose among."""
+
+    name: str
+    kind: str  # "current", "encoder-only" or "format"
+    bits: Callable[[Case, object], int]
+    candidates: Callable[[Sequence[Case]], list[object]]
+
+
+def _fixed(params: object) -> Callable[[Sequence[Case]], list[object]]:
+    return lambda _cases: [params]
+
+
+def _arith_candidates(cases: Sequence[Case]) -> list[object]:
+    out: list[object] = []
+    for context in CONTEXT_CLASSES:
+        trained = trained_probabilities(cases, context)
+        for shift in (4, 5):
+            out.append(ArithModel(shift, context))
+            out.append(ArithModel(shift, context, trained))
+    return out
+
+
+def _adaptive_candidates(joint: bool) -> Callable[[Sequence[Case]], list[object]]:
+    return lambda _cases: [
+        AdaptiveRice(start, halve, joint)
+        for start in (2, 4, 8, 16, 32)
+        for halve in (8, 16, 32, 64)
+    ]
+
+
+PREDICTORS = (0, 2, 3, 4)
+COUNT_ORDERS = (2, 3, 4, 5, 6)
+START_ORDERS = (3, 4, 5, 6, 7, 8)
+
+
+def _static(**fields: object) -> Callable[[Sequence[Case]], list[object]]:
+    """StaticRice candidates: ``fields`` fixed, and a grid over the Exp-Golomb orders when
+    ``count_order`` or ``start_order`` is given as "tuned"."""
+    counts = COUNT_ORDERS if fields.get("count_order") == "tuned" else (fields.get("count_order"),)
+    starts = START_ORDERS if fields.get("start_order") == "tuned" else (fields.get("start_order"),)
+    rest = {k: v for k, v in fields.items() if k not in ("count_order", "start_order")}
+    return lambda _cases: [
+        StaticRice(count_order=c, start_order=s, **rest) for c in counts for s in starts
+    ]
+
+
+#: what the combined Rice variants change
+_V3 = {"predictors": PREDICTORS, "k_field": "eps/gsd", "count_order": "tuned", "rotate": True}
+
+VARIANTS: tuple[Variant, ...] = (
+    Variant("current (v2, codec.encoded_size)", "current", current_bits, _fixed(None)),
+    Variant("k searched 0..15", "encoder-only", static_rice_bits, _static()),
+    Variant("k 0..15, ring start rotated", "encoder-only", static_rice_bits, _static(rotate=True)),
+    Variant("k as 3 bits", "format", static_rice_bits, _static(k_field="3 bits")),
+    Variant("k from eps/gsd (1-7 bits)", "format", static_rice_bits, _static(k_field="eps/gsd")),
+    Variant(
+        "predictor choice (2 bits)", "format", static_rice_bits, _static(predictors=PREDICTORS)
+    ),
+    Variant("count as Exp-Golomb", "format", static_rice_bits, _static(count_order="tuned")),
+    Variant("start as Exp-Golomb *", "format", static_rice_bits, _static(start_order="tuned")),
+    Variant(
+        "adaptive Rice (no k field)", "format", adaptive_rice_bits, _adaptive_candidates(False)
+    ),
+    Variant("adaptive Rice + joint ctx", "format", adaptive_rice_bits, _adaptive_candidates(True)),
+    Variant("arithmetic coder", "format", arith_bits, _arith_candidates),
+    Variant("pred+k eps/gsd+count EG+rot.", "format", static_rice_bits, _static(**_V3)),
+    Variant(
+        "the same + start EG *",
+        "format",
+        static_rice_bits,
+        _static(**{**_V3, "start_order": "tuned"}),
+    ),
+)
+
+
+def payload_bytes(stream_bits: int) -> int:
+    """The count byte and the stream padded to a byte (one polyline per message)."""
+    return 1 + (stream_bits + 7) // 8
+
+
+def summarise(cases: Sequence[Case], bits: Sequence[int]) -> dict[str, object]:
+    payload = [payload_bytes(b) for b in bits]
+    ratios = [p / c.twkb_decimal_bytes for p, c in zip(payload, cases, strict=True)]
+    worst = max(range(len(cases)), key=ratios.__getitem__)
+    seed_worst: dict[int, float] = {}
+    for c, r in zip(cases, ratios, strict=True):
+        seed_worst[c.seed] = max(r, seed_worst.get(c.seed, 0.0))
+    vertices = sum(len(c.xs) for c in cases)
+    return {
+        "bits": sum(bits),
+        "bits_per_vertex": sum(bits) / vertices,
+        "payload_bytes": sum(payload),
+        "ratio_total": sum(payload) / sum(c.twkb_decimal_bytes for c in cases),
+        "ratio_worst": ratios[worst],
+        "worst_front": cases[worst].label,
+        "worst_bytes": f"{payload[worst]}/{cases[worst].twkb_decimal_bytes}",
+        "fronts_over_goal": sum(r > GOAL_TWKB_DECIMAL_WORST for r in ratios),
+        "fronts": len(cases),
+        "seeds_meeting_goal": sum(r <= GOAL_TWKB_DECIMAL_WORST for r in seed_worst.values()),
+        "seeds": len(seed_worst),
+    }
+
+
+def describe(params: object) -> str:
+    if isinstance(params, AdaptiveRice):
+        return f"start {params.start_total}, halve at {params.halve_at}"
+    if isinstance(params, ArithModel):
+        init = "trained" if params.initial else "flat"
+        return f"shift {params.shift}, ctx {params.context}, {init}"
+    if isinstance(params, StaticRice):
+        parts = []
+        if params.count_order is not None:
+            parts.append(f"count order {params.count_order}")
+        if params.start_order is not None:
+            parts.append(f"start order {params.start_order}")
+        return ", ".join(parts)
+    return ""
+
+
+def study_variant(
+    variant: Variant, tune: Sequence[Case], held: Sequence[Case]
+) -> dict[str, object]:
+    candidates = variant.candidates(tune)
+    scored = [(sum(variant.bits(c, p) for c in tune), i) for i, p in enumerate(candidates)]
+    params = candidates[min(scored)[1]]
+    return {
+        "variant": variant.name,
+        "kind": variant.kind,
+        "params": describe(params),
+        "candidates": len(candidates),
+        "tune": summarise(tune, [variant.bits(c, params) for c in tune]),
+        "held_out": summarise(held, [variant.bits(c, params) for c in held]),
+        "_params": params,
+    }
+
+
+def check_current(cases: Sequence[Case]) -> dict[str, int]:
+    """The spec model of version 2 against the codec: stream bits (codec.bits) and payload
+    bytes (codec.encoded_size), front by front."""
+    same_bits = same_bytes = 0
+    for c in cases:
+        model = current_bits(c)
+        real = codec_bits.polylines_bit_count(
+            [(c.closed, list(c.xs), list(c.ys))], c.anchor_x, c.anchor_y
+        )
+        same_bits += model == real
+        same_bytes += payload_bytes(model) == c.payload_bytes
+    return {"fronts": len(cases), "same_bits": same_bits, "same_payload_bytes": same_bytes}
+
+
+def check_round_trips(cases: Sequence[Case], results: Sequence[dict[str, object]]) -> dict:
+    """Decode what the implemented coders encoded, with the chosen parameters."""
+    out = {}
+    for result in results:
+        params = result["_params"]
+        ok = 0
+        for c in cases:
+            n = len(c.xs) - 1
+            x0, y0 = c.xs[0], c.ys[0]
+            if isinstance(params, AdaptiveRice):
+                bits = adaptive_rice_encode(c.xs, c.ys, params)
+                got = adaptive_rice_decode(bits, n, x0, y0, params)
+            elif isinstance(params, ArithModel):
+                value, nbits = arith_encode(c.xs, c.ys, params)
+                got = arith_decode(value, nbits, n, x0, y0, params)
+            else:
+                break
+            ok += got == (list(c.xs), list(c.ys))
+        else:
+            out[result["variant"]] = f"{ok}/{len(cases)}"
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# speed at K = 64, interleaved with the polyline package and the codec
+# ----------------------------------------------------------------------------------------------
+
+
+def _cpu_us(fn: Callable[[], object], loops: int) -> float:
+    start = time.process_time_ns()
+    for _ in range(loops):
+        fn()
+    return (time.process_time_ns() - start) / loops / 1000
+
+
+def _median_p95(samples: list[float]) -> tuple[float, float]:
+    ordered = sorted(samples)
+    return statistics.median(ordered), ordered[max(0, math.ceil(0.95 * len(ordered)) - 1)]
+
+
+def timing(results: Sequence[dict[str, object]], samples: int, loops: int) -> list[dict]:
+    """CPU µs of encode + decode at K = 64: the polyline package, the codec (whole frame, and its
+    bit stream alone, codec.bits) and the study's coders (bit stream alone)."""
+    front = front_with_k(7, TIMING_K)
+    msg = guidance_for(front)
+    frame = codec.encode(msg)
+    xy = cells(front)
+    xs, ys = [x for x, _ in xy], [y for _, y in xy]
+    n, x0, y0 = len(xs) - 1, xs[0], ys[0]
+    gpts = google_points(xy)
+    gtext = gpolyline.encode(gpts, 5)
+    grid = [(True, xs, ys)]
+    stream = codec_bits.pack_polylines(grid)
+    pairs: dict[str, tuple[Callable[[], object], Callable[[], object]]] = {
+        "polyline package": (lambda: gpolyline.encode(gpts, 5), lambda: gpolyline.decode(gtext, 5)),
+        "codec.encode + decode (v2 frame)": (
+            lambda: codec.encode(msg),
+            lambda: codec.decode(frame),
+        ),
+        "codec.bits pack + unpack (v2 stream)": (
+            lambda: codec_bits.pack_polylines(grid),
+            lambda: codec_bits.unpack_polylines(stream, 1),
+        ),
+    }
+    for result in results:
+        params = result["_params"]
+        if isinstance(params, AdaptiveRice):
+            text = adaptive_rice_encode(xs, ys, params)
+            pairs[result["variant"]] = (
+                lambda p=params: adaptive_rice_encode(xs, ys, p),
+                lambda p=params, t=text: adaptive_rice_decode(t, n, x0, y0, p),
+            )
+        elif isinstance(params, ArithModel):
+            value, nbits = arith_encode(xs, ys, params)
+            pairs[result["variant"]] = (
+                lambda p=params: arith_encode(xs, ys, p),
+                lambda p=params, v=value, b=nbits: arith_decode(v, b, n, x0, y0, p),
+            )
+    for enc, dec in pairs.values():
+        enc(), dec()  # warm up
+    got: dict[str, list[float]] = {name: [] for name in pairs}
+    for _ in range(samples):  # interleaved: every coder sees the same load
+        for name, (enc, dec) in pairs.items():
+            got[name].append(_cpu_us(enc, loops) + _cpu_us(dec, loops))
+    base = got["polyline package"]
+    rows = []
+    for name, values in got.items():
+        median, p95 = _median_p95(values)
+        ratio = statistics.median(v / b for v, b in zip(values, base, strict=True))
+        rows.append({"coder": name, "median_us": median, "p95_us": p95, "ratio": ratio})
+    return rows
+
+
+# ----------------------------------------------------------------------------------------------
+# report
+# ----------------------------------------------------------------------------------------------
+
+
+def run(tune_seeds: Sequence[int], held_seeds: Sequence[int], samples: int) -> dict[str, object]:
+    tune = [c for s in tune_seeds for c in cases_for(s)]
+    held = [c for s in held_seeds for c in cases_for(s)]
+    results = [study_variant(v, tune, held) for v in VARIANTS]
+    speed = timing(results, samples, loops=10)
+    by_name = {row["coder"]: row for row in speed}
+    for result in results:
+        row = by_name.get(result["variant"])
+        result["us_per_k64"] = None if row is None else row["median_us"]
+    return {
+        "tune_seeds": list(tune_seeds),
+        "held_out_seeds": list(held_seeds),
+        "check_current": check_current(tune + held),
+        "round_trips": check_round_trips(held, results),
+        "variants": [{k: v for k, v in r.items() if k != "_params"} for r in results],
+        "timing_k64": speed,
+        "samples": samples,
+    }
+
+
+def _seeds(seeds: Sequence[int]) -> str:
+    return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else str(seeds[0])
+
+
+def print_report(result: dict[str, object]) -> None:
+    tune_s, held_s = _seeds(result["tune_seeds"]), _seeds(result["held_out_seeds"])
+    print(
+        f"codec payload study: parameters chosen on seeds {tune_s} (fewest bits), figures on "
+        f"held-out seeds {held_s}; payload = count byte + stream padded to a byte"
+    )
+    rows = [
+        [
+            "variant",
+            "kind",
+            f"tune {tune_s} /twkbD",
+            "worst",
+            "held-out bits",
+            "b/v",
+            "/twkbD",
+            "worst",
+            "front",
+            "bytes",
+            f">{GOAL_TWKB_DECIMAL_WORST:g}",
+            "seeds met",
+            "µs K=64",
+        ]
+    ]
+    for r in result["variants"]:
+        t, h = r["tune"], r["held_out"]
+        us = r["us_per_k64"]
+        rows.append(
+            [
+                r["variant"],
+                r["kind"],
+                f"{t['ratio_total']:.3f}",
+                f"{t['ratio_worst']:.3f}",
+                str(h["bits"]),
+                f"{h['bits_per_vertex']:.2f}",
+                f"{h['ratio_total']:.3f}",
+                f"{h['ratio_worst']:.3f}",
+                h["worst_front"],
+                h["worst_bytes"],
+                f"{h['fronts_over_goal']}/{h['fronts']}",
+                f"{h['seeds_meeting_goal']}/{h['seeds']}",
+                "-" if us is None else f"{us:.0f}",
+            ]
+        )
+    for line in format_table(rows):
+        print(line)
+    for r in result["variants"]:
+        if r["params"]:
+            print(
+                f"  {r['variant']}: {r['params']} (best of {r['candidates']} on the tuning seeds)"
+            )
+    check = result["check_current"]
+    print(
+        f"spec model of v2 = codec.bits stream bits on {check['same_bits']}/{check['fronts']} "
+        f"fronts, = codec.encoded_size payload on {check['same_payload_bytes']}/{check['fronts']}"
+    )
+    trips = ", ".join(f"{k} {v}" for k, v in result["round_trips"].items())
+    print(f"round trips (decoded = encoded cells, held-out fronts): {trips}")
+    for r in result["variants"]:
+        h = r["held_out"]["ratio_worst"]
+        print(f"{r['variant']}: worst front {h:.3f} ({goal_mark(h, GOAL_TWKB_DECIMAL_WORST)})")
+    bound = GOAL_RATIO_VS_POLYLINE[str(TIMING_K)]
+    print(
+        f"\nencode + decode at K = {TIMING_K}, CPU µs, median / p95 of {result['samples']} "
+        f"interleaved samples; ratio = median of coder / polyline package (speed goal <= {bound:g})"
+    )
+    rows = [["coder", "median", "p95", "ratio"]]
+    for row in result["timing_k64"]:
+        rows.append(
+            [row["coder"], f"{row['median_us']:.1f}", f"{row['p95_us']:.1f}", f"{row['ratio']:.2f}"]
+        )
+    for line in format_table(rows):
+        print(line)
+    print(
+        "the study's coders and codec.bits code the bit stream alone (cells in, cells out);\n"
+        "codec.encode + decode is the whole frame (header, CRC, metres <-> cells) on the fast path"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.codec_payload_study", description=description(__doc__)
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="one tuning and one held-out seed, few samples"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON document instead of tables"
+    )
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(list(argv) if argv is not None else None)
+    if args.quick:
+        result = run(QUICK_TUNE_SEEDS, QUICK_HELD_OUT_SEEDS, samples=3)
+    else:
+        result = run(TUNE_SEEDS, HELD_OUT_SEEDS, samples=21)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print_report(result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
