@@ -8,24 +8,22 @@ axes of a polyline interleaved (x0, y0, x1, y1, ...):
 * the Rice cost of the (up to three) candidate k is read from one table of packed costs per
   smallest candidate, summed in one C-level pass per axis; the same candidates, costs and tie
   rule as `codec.bits._best_rice`;
-* the codes are looked up in the reference's code tables and joined in one pass, a few
-  escapes found with C passes (``max``, ``index``) and patched in;
-* decoding splits the codes with one regex scan (without groups when k_x = k_y), then one
-  loop over the (x, y) code pairs undoes the predictor, reads any escape and builds the
-  vertex tuples in metres; the cells' range check is skipped where the codes bound them.
+* the codes are looked up a step at a time (x and y code joined, `codec.fast_pairs`) and
+  joined in one pass; a step missing from its table, escapes included, is built as
+  `codec.bits` builds it;
+* decoding splits the codes a step at a time with one regex scan, looks each step's two
+  residuals up (`codec.fast_pairs`, escapes read from their codes), then one loop undoes the
+  predictor and builds the vertex tuples in metres; the cells' range check is skipped where
+  the codes bound them.
 
-Rice parameters beyond the code tables (k > 10), many escapes and malformed data take the
-reference: `codec.bits.pack_polylines` (or its per-code strings) for encoding; for decoding,
-None, so that the caller runs the construct path (which decodes or raises exactly as the
-reference does).
+Rice parameters beyond the code tables (k > 10) and malformed data take the reference:
+`codec.bits.pack_polylines` for encoding; for decoding, None, so that the caller runs the
+construct path (which decodes or raises exactly as the reference does).
 """
 
 from __future__ import annotations
 
-import re
-from functools import lru_cache
-from itertools import chain
-from operator import getitem, itemgetter
+from operator import itemgetter
 
 from codec.bits import (
     _TABLE_MAX_K,
@@ -35,13 +33,17 @@ from codec.bits import (
     LENGTH_BITS,
     MAX_VERTICES,
     RICE_BITS,
-    _code_strings,
-    _code_values,
-    _rice_string,
     _varlen_string,
     pack_polylines,
 )
-from codec.fast_lanes import zigzag_residuals
+from codec.fast_lanes import zigzag_lanes
+from codec.fast_pairs import (
+    fill_codes,
+    fill_residuals,
+    pair_codes,
+    pair_pattern,
+    pair_residuals,
+)
 from codec.grid import max_cell
 
 __all__ = ["FlatPolyline", "pack_polylines_fast", "unpack_polylines_fast"]
@@ -55,8 +57,6 @@ _COST_BITS = 21
 _COST_MASK = (1 << _COST_BITS) - 1
 #: Smallest candidate k with a packed cost table (its table has 16 << (k + 2) entries).
 _COST_MAX_K = _TABLE_MAX_K - 2
-_ESCAPE_PREFIX = "1" * ESCAPE_ONES
-_VARLEN_AT = ESCAPE_ONES + LENGTH_BITS
 
 
 def _rice_bits(z: int, k: int) -> int:
@@ -131,26 +131,12 @@ def _best_rice(zs: list[int]) -> tuple[int, int]:
     return lo + costs.index(min(costs)), top
 
 
-def _codes(zs: list[int], kx: int, ky: int, top_x: int, top_y: int) -> str:
-    """The Rice codes of interleaved x and y values (largest top_x and top_y), joined."""
-    n = len(zs) // 2
-    tables = [_code_strings(kx), _code_strings(ky)]
-    if top_x < ESCAPE_ONES << kx and top_y < ESCAPE_ONES << ky:
-        return "".join(map(getitem, tables * n, zs))
-    plain = zs.copy()  # the escapes replaced by 0, then their codes patched in
-    escaped = {}
-    for axis, k, top in ((0, kx, top_x), (1, ky, top_y)):
-        if top < ESCAPE_ONES << k:
-            continue
-        found = _outliers(zs[axis::2], ESCAPE_ONES << k, top)
-        if found is None:
-            return "".join(map(_rice_string, zs, [kx, ky] * n))
-        for i, z in found.items():
-            plain[2 * i + axis] = 0
-            escaped[2 * i + axis] = _rice_string(z, k)
-    codes = list(map(getitem, tables * n, plain))
-    for i, code in escaped.items():
-        codes[i] = code
+def _codes(keys: list[int], kx: int, ky: int) -> str:
+    """The Rice codes of the steps (pair keys, `codec.fast_lanes.zigzag_lanes`), joined."""
+    table = pair_codes(kx, ky)
+    codes = list(map(table.get, keys))
+    if None in codes:  # a step not seen yet, or an escape
+        fill_codes(table, codes, keys, kx, ky)
     return "".join(codes)
 
 
@@ -169,13 +155,13 @@ def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> 
         pieces.append(_varlen_string(y0 + y0 if y0 >= 0 else -y0 - y0 - 1))
         if not n:
             continue
-        zs = zigzag_residuals(flat)
-        kx, top_x = _best_rice(zs[0::2])
-        ky, top_y = _best_rice(zs[1::2])
+        zs, keys = zigzag_lanes(flat)
+        kx = _best_rice(zs[0::2])[0]
+        ky = _best_rice(zs[1::2])[0]
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return _reference(polys, ox, oy)
         pieces.append(format((kx << RICE_BITS) | ky, "08b"))
-        pieces.append(_codes(zs, kx, ky, top_x, top_y))
+        pieces.append(_codes(keys, kx, ky))
     stream = "".join(pieces)
     nbits = len(stream)
     if not nbits:
@@ -188,50 +174,19 @@ def _reference(polys: list[FlatPolyline], ox: int, oy: int) -> bytes:
     return pack_polylines([(closed, flat[0::2], flat[1::2]) for closed, flat in polys], ox, oy)
 
 
-@lru_cache(maxsize=64)
-def _pair_pattern(kx: int, ky: int) -> re.Pattern[str]:
-    """One (x, y) pair of Rice codes (`_code`), one group each."""
-    return re.compile(f"({_code(kx)})({_code(ky)})")
-
-
-def _escaped(code: str, k: int) -> int:
-    """The residual of an escape code (16 ones, then varlen(z)); KeyError unless it is one
-    whole canonical escape (z >> k >= 16), as `codec.bits._escaped_residuals` decides."""
-    b = int(code[ESCAPE_ONES:_VARLEN_AT], 2) if len(code) >= _VARLEN_AT else 0
-    if not code.startswith(_ESCAPE_PREFIX) or b == 0 or len(code) != _VARLEN_AT + b - 1:
-        raise KeyError(code)
-    z = int("1" + code[_VARLEN_AT:], 2) - 1
-    if z >> k < ESCAPE_ONES:
-        raise KeyError(code)
-    return (z >> 1) ^ -(z & 1)
-
-
-def _points(pairs, kx: int, ky: int, x0: int, y0: int, grid_m: float):
-    """The vertices (metres) from the cells x0, y0 and the (x, y) pairs of residual codes, and
-    the largest |residual| of each axis's escapes (0 without any)."""
-    vx, vy = _code_values(kx), _code_values(ky)
+def _points(values: list[tuple[int, int]], x0: int, y0: int, grid_m: float) -> list:
+    """The vertices (metres) from the cells x0, y0 and the steps' (x, y) residuals."""
     sx = sy = 0
     cx, cy = x0, y0
     points = [(x0 * grid_m, y0 * grid_m)]
     append = points.append
-    wide_x = wide_y = 0
-    for a, b in pairs:
-        try:
-            rx = vx[a]
-        except KeyError:
-            rx = _escaped(a, kx)
-            wide_x = max(wide_x, abs(rx))
-        try:
-            ry = vy[b]
-        except KeyError:
-            ry = _escaped(b, ky)
-            wide_y = max(wide_y, abs(ry))
+    for rx, ry in values:
         sx = rx + (sx * 3 >> 2)  # floor(3 s / 4), negative s included
         sy = ry + (sy * 3 >> 2)
         cx += sx
         cy += sy
         append((cx * grid_m, cy * grid_m))
-    return points, wide_x, wide_y
+    return points
 
 
 def _bounded(start: int, steps: int, k: int, wide: int, lim: int) -> bool:
@@ -252,36 +207,26 @@ def _inside(points: list[tuple[float, float]], grid_m: float, lim: int) -> bool:
     return True
 
 
-@lru_cache(maxsize=16)
-def _code_pattern(k: int) -> re.Pattern[str]:
-    """One Rice code at k, no group (`findall` then gives plain strings): for kx == ky."""
-    return re.compile(_code(k))
-
-
-def _code(k: int) -> str:
-    varlen = "|".join(f"{b:05b}.{{{b - 1}}}" for b in range(1, 1 << LENGTH_BITS))
-    return f"1{{0,{ESCAPE_ONES - 1}}}+0.{{{k}}}|1{{{ESCAPE_ONES}}}(?:{varlen})"
-
-
-def _code_pairs(bits: str, pos: int, n: int, kx: int, ky: int) -> tuple[object, int] | None:
-    """The n (x, y) code pairs from ``pos``, contiguous, and the bits they take; or None."""
+def _steps(bits: str, pos: int, n: int, kx: int, ky: int) -> tuple[list, int, int, int] | None:
+    """The n steps' (rx, ry) from ``pos``, contiguous, the bits they take and the largest
+    |residual| of the x and of the y escapes; or None."""
     limit = min(len(bits), pos + n * 2 * (ESCAPE_ONES + LENGTH_BITS + 31))
-    if kx == ky:
-        codes = _code_pattern(kx).findall(bits, pos, limit)
-        if len(codes) < 2 * n:
-            return None
-        del codes[2 * n :]
-        block = "".join(codes)
-        pairs = zip(codes[0::2], codes[1::2], strict=True)
-    else:
-        pairs = _pair_pattern(kx, ky).findall(bits, pos, limit)
-        if len(pairs) < n:
-            return None
-        del pairs[n:]
-        block = "".join(chain.from_iterable(pairs))
+    tokens = pair_pattern(kx, ky).findall(bits, pos, limit)
+    if len(tokens) < n:
+        return None
+    del tokens[n:]
+    block = "".join(tokens)
     if not bits.startswith(block, pos):  # the regex skipped bits: malformed
         return None
-    return pairs, len(block)
+    table = pair_residuals(kx, ky)
+    values = list(map(table.get, tokens))
+    wide_x = wide_y = 0
+    if None in values:  # a step not seen yet, or an escape
+        wide = fill_residuals(table, values, tokens, kx, ky)
+        if wide is None:
+            return None
+        wide_x, wide_y = wide
+    return values, len(block), wide_x, wide_y
 
 
 def unpack_polylines_fast(
@@ -331,15 +276,12 @@ def unpack_polylines_fast(
         ky = params & ((1 << RICE_BITS) - 1)
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return None
-        got = _code_pairs(bits, pos, n, kx, ky)
+        got = _steps(bits, pos, n, kx, ky)
         if got is None:
             return None
-        pairs, used = got
+        values, used, wide_x, wide_y = got
         pos += used
-        try:
-            points, wide_x, wide_y = _points(pairs, kx, ky, x0, y0, grid_m)
-        except KeyError:  # a malformed or non-canonical escape
-            return None
+        points = _points(values, x0, y0, grid_m)
         if not (
             _bounded(x0, n, kx, wide_x, lim) and _bounded(y0, n, ky, wide_y, lim)
         ) and not _inside(points, grid_m, lim):

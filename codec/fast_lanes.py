@@ -21,7 +21,7 @@ from __future__ import annotations
 import struct
 from functools import lru_cache
 
-__all__ = ["CELL_LIMIT", "zigzag_residuals"]
+__all__ = ["CELL_LIMIT", "zigzag_lanes", "zigzag_residuals"]
 
 #: |cell| must stay below this for the lane arithmetic to be exact.
 CELL_LIMIT = 1 << 27
@@ -35,12 +35,15 @@ def _lanes(count: int, value: int) -> int:
 
 
 @lru_cache(maxsize=64)
-def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int, struct.Struct]:
+def _constants(
+    cells: int,
+) -> tuple[struct.Struct, int, int, int, int, int, struct.Struct, struct.Struct]:
     """For ``cells`` cells: their int32 packer, the sign flips, then for the ``cells - 2``
     step lanes: the low mask, a 1 in each lane, 2**30 - 1 in each, the residual offsets,
-    and their uint32 unpacker. Both structs are little-endian, like the ``from_bytes`` and
-    ``to_bytes`` calls, so lane i is value i on any host (an array in the host's order
-    would list the lanes last first on a big-endian one)."""
+    their uint32 unpacker and the uint64 unpacker of their lane pairs. The structs are
+    little-endian, like the ``from_bytes`` and ``to_bytes`` calls, so lane i is value i on
+    any host (an array in the host's order would list the lanes last first on a big-endian
+    one)."""
     m = cells - 2
     ones = _lanes(m, 1)
     # the first step of each axis is its own residual: no prediction, so no offset to undo
@@ -53,6 +56,7 @@ def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int, stru
         ones * _B30,
         offset,
         struct.Struct(f"<{m}I"),
+        struct.Struct(f"<{m // 2}Q"),
     )
 
 
@@ -62,12 +66,19 @@ def zigzag_residuals(flat: list[int]) -> list[int]:
     ``flat`` holds K >= 2 vertices (2K cells, each |c| < `CELL_LIMIT`); the result has
     2K - 2 codes, exactly `codec.bits`' ``_zigzag(_residuals(steps))`` of each axis.
     """
+    return zigzag_lanes(flat)[0]
+
+
+def zigzag_lanes(flat: list[int]) -> tuple[list[int], list[int]]:
+    """`zigzag_residuals`, and the same codes two by two as pair keys ``zx | zy << 32``
+    (one per step, as `codec.fast_pairs` keys its tables)."""
     cells = len(flat)
-    pack, signs, low, ones, mask30, offset, unpack = _constants(cells)
+    pack, signs, low, ones, mask30, offset, unpack, unpack_pairs = _constants(cells)
     x = int.from_bytes(pack.pack(*flat), "little") ^ signs
     steps = (x >> 2 * _LANE) + (ones << 30) - (x & low)
     predicted = ((steps * 3) >> 2) & mask30
     residuals = steps + offset - ((predicted << 2 * _LANE) & low)
     negative = ((residuals >> 30) & ones) ^ ones
     codes = (((residuals & mask30) ^ (negative * _B30)) << 1) | negative
-    return list(unpack.unpack(codes.to_bytes(4 * (cells - 2), "little")))
+    data = codes.to_bytes(4 * (cells - 2), "little")
+    return list(unpack.unpack(data)), list(unpack_pairs.unpack(data))
