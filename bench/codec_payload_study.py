@@ -9,13 +9,19 @@ This script measures, without touching ``codec``:
 * ``current``: the version 2 bit stream, modelled here from ``codec/SPEC.md`` and checked
   against the real encoder (``codec.encoded_size``) on every front;
 * encoder-only: the Rice parameter searched over 0..15 (the decoder reads any k, vector
-  ``accept-noncanonical-rice-k``), and the start of a closed ring rotated so that the costliest
-  step is the implied closing edge (same polygon, same orientation, another first vertex);
-* format changes: a 2-bit predictor choice per polyline (steps predicted by 0, 1/2, 3/4 or all
-  of the previous step), 3-bit Rice parameters, adaptive Rice parameters (a JPEG-LS style
-  running mean per axis, no parameter in the header), the same with a joint context (the y
-  code's state picked by how large the x code of the same step was), and an adaptive binary
-  arithmetic coder of the residuals (pure Python), with flat or trained initial probabilities.
+  ``accept-noncanonical-rice-k``), and a closed ring started at another vertex, so that a
+  costly step becomes the implied closing edge (same polygon and orientation; the cheapest
+  start, K trials, or the vertex after the longest step, one pass);
+* format changes: a 2-bit predictor choice per polyline (the step predicted by 0, 1/2, 3/4 or
+  all of the previous one); a "turning" predictor, 3/4 of the previous step turned by 2π/K
+  (a star-shaped ring turns by 2π in K steps; one bit for the orientation); k as 3 bits, or
+  predicted from the header's eps_m / gsd_m (1 bit when right); the count and the start offsets
+  as Exp-Golomb codes; adaptive Rice parameters (a JPEG-LS style running mean per axis, no k in
+  the header), the same with a joint context (the y code's state picked by how large the x code
+  of the same step was); an adaptive binary arithmetic coder of the residuals (pure Python),
+  with flat or trained initial probabilities; and "v3", the Rice changes that pay combined,
+  with each one taken back in turn. Rows marked * tune the start offsets' code to the
+  benchmark's leader, which always flies 8 m east and 5 m south of the first vertex.
 
 Parameters (predictor sets, the running means' start and halving, the coder's adaptation rate,
 contexts and initial probabilities) are chosen on the tuning seeds (0-4, fewest total bits)
@@ -189,7 +195,8 @@ def current_bits(case: Case, _params: object = None) -> int:
         return bits
     for values in (case.xs, case.ys):
         zs = [zigzag(r) for r in residuals(values, 3)]
-        bits += 4 + sum(rice_bits(z, spec_rice_k(zs)) for z in zs)
+        k = spec_rice_k(zs)
+        bits += 4 + sum(rice_bits(z, k) for z in zs)
     return bits
 
 
@@ -225,25 +232,34 @@ def k_field_costs(case: Case, k_field: str) -> list[float]:
 
 @dataclass(frozen=True)
 class StaticRice:
-    """A per-polyline Rice code: the predictors to choose among (2 header bits when more than
-    one), the k field, the count as 10 bits or Exp-Golomb of ``count_order``, the start offsets
-    as varlen or Exp-Golomb of ``start_order``, and whether a closed ring may start anywhere."""
+    """A per-polyline Rice code: the predictors to choose among (an int q: q/4 of the previous
+    step; "turn": 3/4 of it turned by 2π/K either way, 1 bit; a choice among several costs 2
+    more bits), the k field, the count as 10 bits or Exp-Golomb of ``count_order``, the start
+    offsets as varlen or Exp-Golomb of ``start_order``, and where a closed ring starts: at its
+    first vertex ("no"), wherever is cheapest ("all"), or after its longest step ("longest")."""
 
-    predictors: tuple[int, ...] = (3,)
+    predictors: tuple[int | str, ...] = (3,)
     k_field: str = "4 bits"
     count_order: int | None = None
     start_order: int | None = None
-    rotate: bool = False
+    rotate: str = "no"
 
 
-def _axis_costs(rows: np.ndarray, quarters: int, field: list[float]) -> np.ndarray:
-    """Fewest bits of each row's k field + Rice codes over k (rows: R x K cells)."""
-    d = np.diff(rows, axis=1)
-    r = d.copy()
-    r[:, 1:] -= (quarters * d[:, :-1]) >> 2
-    z = np.where(r >= 0, 2 * r, -2 * r - 1)
+#: "turn" in fixed point: the previous step times 3/4 and turned by 2π/K, in 1/2^14
+TURN_BITS = 14
+
+
+def turn_factors(k_count: int) -> tuple[int, int]:
+    """(cos, sin) of 2π/K times 3/4, in 1/2^14 (a v3 spec would tabulate them per K)."""
+    angle = 2 * math.pi / k_count
+    scale = 0.75 * (1 << TURN_BITS)
+    return round(scale * math.cos(angle)), round(scale * math.sin(angle))
+
+
+def _rice_costs(z: np.ndarray, field: list[float]) -> np.ndarray:
+    """Fewest bits of each row's k field + Rice codes over k (z: R x (K - 1) codes)."""
     escape = ESCAPE_ONES + 4 + np.frexp((z + 1).astype(np.float64))[1]
-    best = np.full(len(rows), math.inf)
+    best = np.full(len(z), math.inf)
     for k, field_bits in enumerate(field):
         if field_bits < math.inf:
             q = z >> k
@@ -252,23 +268,51 @@ def _axis_costs(rows: np.ndarray, quarters: int, field: list[float]) -> np.ndarr
     return best
 
 
-@lru_cache(maxsize=4096)
-def _body_bits(case: Case, predictors: tuple[int, ...], k_field: str, rotate: bool) -> np.ndarray:
-    """k fields + codes of the polyline started at each vertex (only the first: rotate off)."""
+def _zig(r: np.ndarray) -> np.ndarray:
+    return np.where(r >= 0, 2 * r, -2 * r - 1)
+
+
+def _predicted_costs(
+    rows_x: np.ndarray, rows_y: np.ndarray, predictor: int | str, field: list[float]
+) -> np.ndarray:
+    dx, dy = np.diff(rows_x, axis=1), np.diff(rows_y, axis=1)
+    if predictor != "turn":
+        rx, ry = dx.copy(), dy.copy()
+        rx[:, 1:] -= (predictor * dx[:, :-1]) >> 2
+        ry[:, 1:] -= (predictor * dy[:, :-1]) >> 2
+        return _rice_costs(_zig(rx), field) + _rice_costs(_zig(ry), field)
+    c, s = turn_factors(rows_x.shape[1])
+    half = 1 << (TURN_BITS - 1)
+    best = np.full(len(rows_x), math.inf)
+    for sn in (s, -s):  # the ring's two orientations: one header bit
+        rx, ry = dx.copy(), dy.copy()
+        rx[:, 1:] -= (c * dx[:, :-1] - sn * dy[:, :-1] + half) >> TURN_BITS
+        ry[:, 1:] -= (sn * dx[:, :-1] + c * dy[:, :-1] + half) >> TURN_BITS
+        best = np.minimum(best, _rice_costs(_zig(rx), field) + _rice_costs(_zig(ry), field) + 1)
+    return best
+
+
+@lru_cache(maxsize=8192)
+def _body_bits(
+    case: Case, predictors: tuple[int | str, ...], k_field: str, rotate: str
+) -> tuple[list[int], list[float]]:
+    """(first vertex, k fields + codes) of each start the encoder may choose."""
     k_count = len(case.xs)
     xs = np.array(case.xs, dtype=np.int64)
     ys = np.array(case.ys, dtype=np.int64)
-    if rotate and case.closed and k_count > 2:
-        index = (np.arange(k_count)[:, None] + np.arange(k_count)[None, :]) % k_count
-        rows_x, rows_y = xs[index], ys[index]
-    else:
-        rows_x, rows_y = xs[None, :], ys[None, :]
+    firsts = [0]
+    if case.closed and k_count > 2 and rotate == "all":
+        firsts = list(range(k_count))
+    elif case.closed and k_count > 2 and rotate == "longest":
+        steps = np.abs(np.diff(xs, append=xs[:1])) + np.abs(np.diff(ys, append=ys[:1]))
+        firsts = [(int(np.argmax(steps)) + 1) % k_count]  # that step closes the ring
+    index = (np.array(firsts)[:, None] + np.arange(k_count)[None, :]) % k_count
+    rows_x, rows_y = xs[index], ys[index]
     field = k_field_costs(case, k_field)
-    body = np.full(len(rows_x), math.inf)
-    for quarters in predictors:
-        cost = _axis_costs(rows_x, quarters, field) + _axis_costs(rows_y, quarters, field)
-        body = np.minimum(body, cost)
-    return body + (2 if len(predictors) > 1 else 0)
+    body = np.full(len(firsts), math.inf)
+    for predictor in predictors:
+        body = np.minimum(body, _predicted_costs(rows_x, rows_y, predictor, field))
+    return firsts, (body + (2 if len(predictors) > 1 else 0)).tolist()
 
 
 def static_rice_bits(case: Case, code: StaticRice) -> int:
@@ -285,8 +329,8 @@ def static_rice_bits(case: Case, code: StaticRice) -> int:
 
     if k_count == 1:
         return header + start(0)
-    body = _body_bits(case, code.predictors, code.k_field, code.rotate)
-    return header + int(min(start(s) + b for s, b in enumerate(body.tolist())))
+    firsts, body = _body_bits(case, code.predictors, code.k_field, code.rotate)
+    return header + int(min(start(s) + b for s, b in zip(firsts, body, strict=True)))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -375,6 +419,152 @@ def adaptive_rice_decode(
 
 def adaptive_rice_bits(case: Case, model: AdaptiveRice) -> int:
     return start_bits(case) + len(adaptive_rice_encode(case.xs, case.ys, model))
+
+
+# ----------------------------------------------------------------------------------------------
+# c) the v3 candidate as a coder, beside v2 written the same way (for the speed cost)
+# ----------------------------------------------------------------------------------------------
+
+#: the Exp-Golomb order of the v3 count (what the tuning seeds choose)
+V3_COUNT_ORDER = 6
+
+
+def _exp_golomb_string(z: int, order: int) -> str:
+    m = format((z >> order) + 1, "b")
+    return "0" * (len(m) - 1) + m + (format(z & ((1 << order) - 1), f"0{order}b") if order else "")
+
+
+def _k_string(k: int, base: int) -> str:
+    short = {base: "0", base + 1: "10", base - 1: "110"}
+    return short.get(k) or "111" + format(k, "04b")
+
+
+def _turn_residuals(dx: list[int], dy: list[int], c: int, s: int) -> tuple[list[int], list[int]]:
+    half = 1 << (TURN_BITS - 1)
+    rx, ry = dx[:1], dy[:1]
+    for px, py, x, y in zip(dx, dy, dx[1:], dy[1:], strict=False):
+        rx.append(x - ((c * px - s * py + half) >> TURN_BITS))
+        ry.append(y - ((s * px + c * py + half) >> TURN_BITS))
+    return rx, ry
+
+
+def _best_k(zs: list[int], base: int | None) -> tuple[int, int]:
+    """(k, bits incl. the k field): v2 (base None) tries M - 2..M with a 4-bit field, v3 also
+    base - 1..base + 1 with the short field."""
+    n = len(zs)
+    m = ((sum(zs) - max(zs)) // (n - 1) if n > 1 else zs[0]).bit_length()
+    ks = set(range(min(max(0, m - 2), RICE_K_MAX), min(m, RICE_K_MAX) + 1))
+    if base is not None:
+        ks |= {k for k in (base - 1, base, base + 1) if 0 <= k <= RICE_K_MAX}
+    best = None
+    for k in sorted(ks):
+        field = 4 if base is None else len(_k_string(k, base))
+        bits = field + sum(rice_bits(z, k) for z in zs)
+        if best is None or bits < best[1]:
+            best = (k, bits)
+    return best
+
+
+def stream_encode(
+    closed: bool, xs: list[int], ys: list[int], anchor: tuple[int, int], base: int | None
+) -> str:
+    """One polyline as v2 (``base`` None: exactly codec.bits' stream, unpadded) or as the v3
+    candidate (base: the k that eps / gsd predicts): Exp-Golomb count, the ring started after
+    its longest step, the turning predictor with its orientation bit, short k fields."""
+    k_count = len(xs)
+    v3 = base is not None
+    if v3 and closed and k_count > 2:
+        steps = [abs(xs[i] - xs[i - 1]) + abs(ys[i] - ys[i - 1]) for i in range(k_count)]
+        first = max(range(k_count), key=steps.__getitem__)  # the step into it closes the ring
+        xs, ys = xs[first:] + xs[:first], ys[first:] + ys[:first]
+    count = _exp_golomb_string(k_count - 1, V3_COUNT_ORDER) if v3 else format(k_count - 1, "010b")
+    out = ["1" if closed else "0", count]
+    for start, a in ((xs[0], anchor[0]), (ys[0], anchor[1])):
+        z1 = format(zigzag(start - a) + 1, "b")
+        out.append(format(len(z1), "05b") + z1[1:])
+    if k_count == 1:
+        return "".join(out)
+    dx = [b - a for a, b in pairwise(xs)]
+    dy = [b - a for a, b in pairwise(ys)]
+    if v3:
+        c, s = turn_factors(k_count)
+        options = []
+        for bit, sn in (("0", s), ("1", -s)):
+            rx, ry = _turn_residuals(dx, dy, c, sn)
+            zx, zy = [zigzag(r) for r in rx], [zigzag(r) for r in ry]
+            (kx, bx), (ky, by) = _best_k(zx, base), _best_k(zy, base)
+            options.append((bx + by, bit, zx, zy, kx, ky))
+        _, bit, zx, zy, kx, ky = min(options)
+        out += [bit, _k_string(kx, base), _k_string(ky, base)]
+    else:
+        zx = [zigzag(r) for r in residuals(xs, 3)]
+        zy = [zigzag(r) for r in residuals(ys, 3)]
+        kx, ky = _best_k(zx, None)[0], _best_k(zy, None)[0]
+        out.append(format(kx, "04b") + format(ky, "04b"))
+    for a, b in zip(zx, zy, strict=True):
+        out.append(_rice_string(a, kx))
+        out.append(_rice_string(b, ky))
+    return "".join(out)
+
+
+def _read_k(bits: str, pos: int, base: int) -> tuple[int, int]:
+    for code, k in (("0", base), ("10", base + 1), ("110", base - 1)):
+        if bits.startswith(code, pos):
+            return k, pos + len(code)
+    return int(bits[pos + 3 : pos + 7], 2), pos + 7
+
+
+def stream_decode(
+    bits: str, anchor: tuple[int, int], base: int | None
+) -> tuple[bool, list[int], list[int]]:
+    """Inverse of `stream_encode` (v3: the ring as sent, started after its longest step)."""
+    closed = bits[0] == "1"
+    pos = 1
+    if base is None:
+        k_count = int(bits[1:11], 2) + 1
+        pos = 11
+    else:
+        zeros = bits.find("1", pos) - pos
+        m_end = pos + 2 * zeros + 1
+        low = bits[m_end : m_end + V3_COUNT_ORDER]
+        k_count = ((int(bits[pos + zeros : m_end], 2) - 1) << V3_COUNT_ORDER | int(low, 2)) + 1
+        pos = m_end + V3_COUNT_ORDER
+    starts = []
+    for a in anchor:
+        b = int(bits[pos : pos + 5], 2)
+        starts.append(unzigzag(int("1" + bits[pos + 5 : pos + 4 + b], 2) - 1) + a)
+        pos += 4 + b
+    x, y = starts
+    xs, ys = [x], [y]
+    if k_count == 1:
+        return closed, xs, ys
+    if base is None:
+        kx, ky = int(bits[pos : pos + 4], 2), int(bits[pos + 4 : pos + 8], 2)
+        pos += 8
+        c = s = 0
+    else:
+        c, s = turn_factors(k_count)
+        s = -s if bits[pos] == "1" else s
+        kx, pos = _read_k(bits, pos + 1, base)
+        ky, pos = _read_k(bits, pos, base)
+    half = 1 << (TURN_BITS - 1)
+    px = py = 0
+    for _ in range(k_count - 1):
+        a, pos = _read_rice(bits, pos, kx)
+        b, pos = _read_rice(bits, pos, ky)
+        if base is None:
+            px = ((a >> 1) ^ -(a & 1)) + ((px + px + px) >> 2)
+            py = ((b >> 1) ^ -(b & 1)) + ((py + py + py) >> 2)
+        else:
+            px, py = (
+                ((a >> 1) ^ -(a & 1)) + ((c * px - s * py + half) >> TURN_BITS),
+                ((b >> 1) ^ -(b & 1)) + ((s * px + c * py + half) >> TURN_BITS),
+            )
+        x += px
+        y += py
+        xs.append(x)
+        ys.append(y)
+    return closed, xs, ys
 
 
 # ----------------------------------------------------------------------------------------------
@@ -669,31 +859,38 @@ def _static(**fields: object) -> Callable[[Sequence[Case]], list[object]]:
 
 
 #: what the combined Rice variants change
-_V3 = {"predictors": PREDICTORS, "k_field": "eps/gsd", "count_order": "tuned", "rotate": True}
+_V3 = {"predictors": ("turn",), "k_field": "eps/gsd", "count_order": "tuned", "rotate": "all"}
+_V3_PRED = {**_V3, "predictors": PREDICTORS}
+
+
+def _rice_variant(name: str, kind: str, **fields: object) -> Variant:
+    return Variant(name, kind, static_rice_bits, _static(**fields))
+
 
 VARIANTS: tuple[Variant, ...] = (
     Variant("current (v2, codec.encoded_size)", "current", current_bits, _fixed(None)),
-    Variant("k searched 0..15", "encoder-only", static_rice_bits, _static()),
-    Variant("k 0..15, ring start rotated", "encoder-only", static_rice_bits, _static(rotate=True)),
-    Variant("k as 3 bits", "format", static_rice_bits, _static(k_field="3 bits")),
-    Variant("k from eps/gsd (1-7 bits)", "format", static_rice_bits, _static(k_field="eps/gsd")),
-    Variant(
-        "predictor choice (2 bits)", "format", static_rice_bits, _static(predictors=PREDICTORS)
-    ),
-    Variant("count as Exp-Golomb", "format", static_rice_bits, _static(count_order="tuned")),
-    Variant("start as Exp-Golomb *", "format", static_rice_bits, _static(start_order="tuned")),
+    _rice_variant("k searched 0..15", "encoder-only"),
+    _rice_variant("k 0..15, ring start: cheapest", "encoder-only", rotate="all"),
+    _rice_variant("k 0..15, ring start: longest", "encoder-only", rotate="longest"),
+    _rice_variant("k as 3 bits", "format", k_field="3 bits"),
+    _rice_variant("k from eps/gsd (1-7 bits)", "format", k_field="eps/gsd"),
+    _rice_variant("predictor choice (2 bits)", "format", predictors=PREDICTORS),
+    _rice_variant("turning predictor (1 bit)", "format", predictors=("turn",)),
+    _rice_variant("count as Exp-Golomb", "format", count_order="tuned"),
+    _rice_variant("start as Exp-Golomb *", "format", start_order="tuned"),
     Variant(
         "adaptive Rice (no k field)", "format", adaptive_rice_bits, _adaptive_candidates(False)
     ),
     Variant("adaptive Rice + joint ctx", "format", adaptive_rice_bits, _adaptive_candidates(True)),
     Variant("arithmetic coder", "format", arith_bits, _arith_candidates),
-    Variant("pred+k eps/gsd+count EG+rot.", "format", static_rice_bits, _static(**_V3)),
-    Variant(
-        "the same + start EG *",
-        "format",
-        static_rice_bits,
-        _static(**{**_V3, "start_order": "tuned"}),
-    ),
+    _rice_variant("v3: turn+k eps/gsd+count+ring", "format", **_V3),
+    _rice_variant("v3, ring start: longest", "format", **{**_V3, "rotate": "longest"}),
+    _rice_variant("v3, ring start: first", "format", **{**_V3, "rotate": "no"}),
+    _rice_variant("v3, 3/4 predictor", "format", **{**_V3, "predictors": (3,)}),
+    _rice_variant("v3, predictor choice", "format", **_V3_PRED),
+    _rice_variant("v3, k 4 bits", "format", **{**_V3, "k_field": "4 bits"}),
+    _rice_variant("v3, count 10 bits", "format", **{**_V3, "count_order": None}),
+    _rice_variant("v3 + start Exp-Golomb *", "format", **{**_V3, "start_order": "tuned"}),
 )
 
 
@@ -795,6 +992,39 @@ def check_round_trips(cases: Sequence[Case], results: Sequence[dict[str, object]
     return out
 
 
+def _padded(bits: str) -> bytes:
+    pad = -len(bits) % 8
+    return int(bits + "0" * pad, 2).to_bytes((len(bits) + pad) // 8, "big") if bits else b""
+
+
+def check_streams(cases: Sequence[Case]) -> dict[str, object]:
+    """The study's v2 stream coder against codec.bits (the same bytes), and its v3 candidate:
+    round trips (the ring as sent: a rotation of the one given) and bits against the model."""
+    same_v2 = v3_trips = 0
+    v3_bits = v3_model = 0
+    model = StaticRice(("turn",), "eps/gsd", V3_COUNT_ORDER, None, "longest")
+    for c in cases:
+        xs, ys, anchor = list(c.xs), list(c.ys), (c.anchor_x, c.anchor_y)
+        v2 = stream_encode(c.closed, xs, ys, anchor, None)
+        same_v2 += _padded(v2) == codec_bits.pack_polylines([(c.closed, xs, ys)], *anchor)
+        base = eps_k_base(c)
+        v3 = stream_encode(c.closed, xs, ys, anchor, base)
+        closed, got_x, got_y = stream_decode(v3, anchor, base)
+        ring, got = list(zip(xs, ys, strict=True)), list(zip(got_x, got_y, strict=True))
+        v3_trips += closed == c.closed and any(
+            ring[i:] + ring[:i] == got for i, p in enumerate(ring) if p == got[0]
+        )
+        v3_bits += len(v3)
+        v3_model += static_rice_bits(c, model)
+    n = len(cases)
+    return {
+        "v2_same_bytes": f"{same_v2}/{n}",
+        "v3_round_trips": f"{v3_trips}/{n}",
+        "v3_coder_bits": v3_bits,
+        "v3_model_bits": v3_model,
+    }
+
+
 # ----------------------------------------------------------------------------------------------
 # speed at K = 64, interleaved with the polyline package and the codec
 # ----------------------------------------------------------------------------------------------
@@ -836,6 +1066,19 @@ def timing(results: Sequence[dict[str, object]], samples: int, loops: int) -> li
             lambda: codec_bits.unpack_polylines(stream, 1),
         ),
     }
+    base = min(
+        RICE_K_MAX, (round(front.eps_m * 1000) // round(front.gsd_m * 1000)).bit_length() + 2
+    )
+    anchor = (
+        anchor_cell(round(msg.pose.x_m * 100) / 100, front.gsd_m),
+        anchor_cell(round(msg.pose.y_m * 100) / 100, front.gsd_m),
+    )
+    for name, b in (("v2 stream, study's plain Python", None), ("v3 candidate, same style", base)):
+        text = stream_encode(True, xs, ys, anchor, b)
+        pairs[name] = (
+            lambda b=b: stream_encode(True, xs, ys, anchor, b),
+            lambda b=b, t=text: stream_decode(t, anchor, b),
+        )
     for result in results:
         params = result["_params"]
         if isinstance(params, AdaptiveRice):
@@ -884,6 +1127,7 @@ def run(tune_seeds: Sequence[int], held_seeds: Sequence[int], samples: int) -> d
         "held_out_seeds": list(held_seeds),
         "check_current": check_current(tune + held),
         "round_trips": check_round_trips(held, results),
+        "streams": check_streams(held),
         "variants": [{k: v for k, v in r.items() if k != "_params"} for r in results],
         "timing_k64": speed,
         "samples": samples,
@@ -951,6 +1195,12 @@ def print_report(result: dict[str, object]) -> None:
     )
     trips = ", ".join(f"{k} {v}" for k, v in result["round_trips"].items())
     print(f"round trips (decoded = encoded cells, held-out fronts): {trips}")
+    st = result["streams"]
+    print(
+        f"study's v2 stream coder = codec.bits bytes on {st['v2_same_bytes']} held-out fronts; "
+        f"v3 candidate coder: round trips {st['v3_round_trips']}, {st['v3_coder_bits']} bits "
+        f"(model, k over 0..15: {st['v3_model_bits']})"
+    )
     for r in result["variants"]:
         h = r["held_out"]["ratio_worst"]
         print(f"{r['variant']}: worst front {h:.3f} ({goal_mark(h, GOAL_TWKB_DECIMAL_WORST)})")
