@@ -10,8 +10,9 @@ This script measures, without touching ``codec``:
   against the real encoder (``codec.encoded_size``) on every front;
 * encoder-only: the Rice parameter searched over 0..15 (the decoder reads any k, vector
   ``accept-noncanonical-rice-k``), and a closed ring started at another vertex, so that a
-  costly step becomes the implied closing edge (same polygon and orientation; the cheapest
-  start, K trials, or the vertex after the longest step, one pass);
+  costly step becomes the implied closing edge (same polygon and orientation): the cheapest
+  start (K trials), the start one pass finds cheapest with k fixed (`one_pass_start`), or the
+  vertex after the longest step;
 * format changes: a 2-bit predictor choice per polyline (the step predicted by 0, 1/2, 3/4 or
   all of the previous one); a "turning" predictor, 3/4 of the previous step turned by 2π/K
   (a star-shaped ring turns by 2π in K steps; one bit for the orientation); k as 3 bits, or
@@ -236,7 +237,8 @@ class StaticRice:
     step; "turn": 3/4 of it turned by 2π/K either way, 1 bit; a choice among several costs 2
     more bits), the k field, the count as 10 bits or Exp-Golomb of ``count_order``, the start
     offsets as varlen or Exp-Golomb of ``start_order``, and where a closed ring starts: at its
-    first vertex ("no"), wherever is cheapest ("all"), or after its longest step ("longest")."""
+    first vertex ("no"), wherever is cheapest ("all", K trials), where `one_pass_start` puts it
+    ("one pass"), or after its longest step ("longest")."""
 
     predictors: tuple[int | str, ...] = (3,)
     k_field: str = "4 bits"
@@ -273,7 +275,11 @@ def _zig(r: np.ndarray) -> np.ndarray:
 
 
 def _predicted_costs(
-    rows_x: np.ndarray, rows_y: np.ndarray, predictor: int | str, field: list[float]
+    rows_x: np.ndarray,
+    rows_y: np.ndarray,
+    predictor: int | str,
+    field: list[float],
+    orientation: int | None = None,
 ) -> np.ndarray:
     dx, dy = np.diff(rows_x, axis=1), np.diff(rows_y, axis=1)
     if predictor != "turn":
@@ -284,12 +290,95 @@ def _predicted_costs(
     c, s = turn_factors(rows_x.shape[1])
     half = 1 << (TURN_BITS - 1)
     best = np.full(len(rows_x), math.inf)
-    for sn in (s, -s):  # the ring's two orientations: one header bit
+    for sn in (s, -s) if orientation is None else (s * orientation,):  # one header bit
         rx, ry = dx.copy(), dy.copy()
         rx[:, 1:] -= (c * dx[:, :-1] - sn * dy[:, :-1] + half) >> TURN_BITS
         ry[:, 1:] -= (sn * dx[:, :-1] + c * dy[:, :-1] + half) >> TURN_BITS
         best = np.minimum(best, _rice_costs(_zig(rx), field) + _rice_costs(_zig(ry), field) + 1)
     return best
+
+
+def rice_costs(zs: Sequence[int], k: int) -> list[int]:
+    """`rice_bits` of every z at one k."""
+    if max(zs) >> k < ESCAPE_ONES:
+        return [(z >> k) + 1 + k for z in zs]
+    return [rice_bits(z, k) for z in zs]
+
+
+def rice_total(zs: Sequence[int], k: int) -> int:
+    """Sum of `rice_bits` over zs at one k."""
+    if max(zs) >> k < ESCAPE_ONES:
+        return len(zs) * (k + 1) + sum(z >> k for z in zs)
+    return sum(rice_bits(z, k) for z in zs)
+
+
+def _cyclic_codes(
+    xs: Sequence[int], ys: Sequence[int], predictor: int | str, orientation: int
+) -> tuple[list[int], list[int], list[int], list[int]]:
+    """(dx, dy, codes x, codes y) of every step of a closed ring (step j: vertex j to j + 1),
+    each residual predicted from the step before it, around the ring."""
+    dx = [b - a for a, b in pairwise((*xs, xs[0]))]
+    dy = [b - a for a, b in pairwise((*ys, ys[0]))]
+    bx, by = dx[-1:] + dx[:-1], dy[-1:] + dy[:-1]
+    if predictor == "turn":
+        c, s = turn_factors(len(xs))
+        s *= orientation
+        half = 1 << (TURN_BITS - 1)
+        px = [(c * x - s * y + half) >> TURN_BITS for x, y in zip(bx, by, strict=True)]
+        py = [(s * x + c * y + half) >> TURN_BITS for x, y in zip(bx, by, strict=True)]
+    else:
+        px = [(predictor * x) >> 2 for x in bx]
+        py = [(predictor * y) >> 2 for y in by]
+    cyc_x = [zigzag(d - p) for d, p in zip(dx, px, strict=True)]
+    cyc_y = [zigzag(d - p) for d, p in zip(dy, py, strict=True)]
+    return dx, dy, cyc_x, cyc_y
+
+
+def one_pass_start(
+    xs: Sequence[int],
+    ys: Sequence[int],
+    anchor: tuple[int, int],
+    choose_k: Callable[[list[int]], int],
+    codes: tuple[list[int], list[int], list[int], list[int]],
+) -> int:
+    """The first vertex that makes a closed ring cheapest, in one pass, with each axis' k
+    fixed at the best k of the whole cycle: starting at s leaves out the closing step s - 1's
+    code and codes step s whole instead of its residual."""
+    dx, dy, cyc_x, cyc_y = codes
+    cost = [0] * len(xs)
+    for steps, cyc, origin, values in ((dx, cyc_x, anchor[0], xs), (dy, cyc_y, anchor[1], ys)):
+        k = choose_k(cyc)
+        raw = rice_costs([zigzag(d) for d in steps], k)
+        coded = rice_costs(cyc, k)
+        cost = [
+            c + r - a - b + 5 + (zigzag(v - origin) + 1).bit_length()
+            for c, r, a, b, v in zip(cost, raw, coded, coded[-1:] + coded[:-1], values, strict=True)
+        ]
+    return min(range(len(xs)), key=cost.__getitem__)
+
+
+def choose_ring_start(
+    xs: Sequence[int],
+    ys: Sequence[int],
+    anchor: tuple[int, int],
+    predictors: Sequence[int | str],
+    choose_k: Callable[[list[int]], int],
+) -> tuple[int, int | str, int]:
+    """(first vertex, predictor, orientation) for a closed ring: the predictor and orientation
+    whose codes around the whole ring are cheapest, then `one_pass_start` with them."""
+    options = []
+    for predictor in predictors:
+        for orientation in (1, -1) if predictor == "turn" else (1,):
+            codes = _cyclic_codes(xs, ys, predictor, orientation)
+            total = sum(rice_total(c, choose_k(c)) for c in codes[2:])
+            options.append((total, len(options), predictor, orientation, codes))
+    _, _, predictor, orientation, codes = min(options, key=lambda o: o[:2])
+    first = one_pass_start(xs, ys, anchor, choose_k, codes)
+    return first, predictor, orientation
+
+
+def _full_search_k(field: list[float]) -> Callable[[list[int]], int]:
+    return lambda zs: min(range(len(field)), key=lambda k: field[k] + rice_total(zs, k))
 
 
 @lru_cache(maxsize=8192)
@@ -306,6 +395,17 @@ def _body_bits(
     elif case.closed and k_count > 2 and rotate == "longest":
         steps = np.abs(np.diff(xs, append=xs[:1])) + np.abs(np.diff(ys, append=ys[:1]))
         firsts = [(int(np.argmax(steps)) + 1) % k_count]  # that step closes the ring
+    elif case.closed and k_count > 2 and rotate == "one pass":
+        choose = _full_search_k(k_field_costs(case, k_field))
+        first, predictor, orientation = choose_ring_start(
+            case.xs, case.ys, (case.anchor_x, case.anchor_y), predictors, choose
+        )
+        rows_x, rows_y = xs[None, first:], ys[None, first:]
+        rows_x = np.concatenate([rows_x, xs[None, :first]], axis=1)
+        rows_y = np.concatenate([rows_y, ys[None, :first]], axis=1)
+        field = k_field_costs(case, k_field)
+        body = _predicted_costs(rows_x, rows_y, predictor, field, orientation)
+        return [first], (body + (2 if len(predictors) > 1 else 0)).tolist()
     index = (np.array(firsts)[:, None] + np.arange(k_count)[None, :]) % k_count
     rows_x, rows_y = xs[index], ys[index]
     field = k_field_costs(case, k_field)
@@ -459,48 +559,64 @@ def _best_k(zs: list[int], base: int | None) -> tuple[int, int]:
     best = None
     for k in sorted(ks):
         field = 4 if base is None else len(_k_string(k, base))
-        bits = field + sum(rice_bits(z, k) for z in zs)
+        bits = field + rice_total(zs, k)
         if best is None or bits < best[1]:
             best = (k, bits)
     return best
+
+
+def _v3_body(
+    xs: list[int], ys: list[int], anchor: tuple[int, int], base: int, orientation: int
+) -> tuple[int, list[str]]:
+    """(bits, pieces) of one v3 polyline after its count: starts, orientation, k, codes."""
+    pieces = []
+    for start, a in ((xs[0], anchor[0]), (ys[0], anchor[1])):
+        z1 = format(zigzag(start - a) + 1, "b")
+        pieces.append(format(len(z1), "05b") + z1[1:])
+    if len(xs) == 1:
+        return len(pieces[0]) + len(pieces[1]), pieces
+    c, sn = turn_factors(len(xs))
+    rx, ry = _turn_residuals(
+        [b - a for a, b in pairwise(xs)], [b - a for a, b in pairwise(ys)], c, sn * orientation
+    )
+    zx, zy = [zigzag(r) for r in rx], [zigzag(r) for r in ry]
+    (kx, bx), (ky, by) = _best_k(zx, base), _best_k(zy, base)
+    pieces += ["0" if orientation > 0 else "1", _k_string(kx, base), _k_string(ky, base)]
+    for a, b in zip(zx, zy, strict=True):
+        pieces.append(_rice_string(a, kx))
+        pieces.append(_rice_string(b, ky))
+    return len(pieces[0]) + len(pieces[1]) + 1 + bx + by, pieces
 
 
 def stream_encode(
     closed: bool, xs: list[int], ys: list[int], anchor: tuple[int, int], base: int | None
 ) -> str:
     """One polyline as v2 (``base`` None: exactly codec.bits' stream, unpadded) or as the v3
-    candidate (base: the k that eps / gsd predicts): Exp-Golomb count, the ring started after
-    its longest step, the turning predictor with its orientation bit, short k fields."""
+    candidate (base: the k that eps / gsd predicts): Exp-Golomb count, a closed ring started
+    where `choose_ring_start` puts it, the turning predictor with its orientation bit, short
+    k fields."""
     k_count = len(xs)
-    v3 = base is not None
-    if v3 and closed and k_count > 2:
-        steps = [abs(xs[i] - xs[i - 1]) + abs(ys[i] - ys[i - 1]) for i in range(k_count)]
-        first = max(range(k_count), key=steps.__getitem__)  # the step into it closes the ring
-        xs, ys = xs[first:] + xs[:first], ys[first:] + ys[:first]
-    count = _exp_golomb_string(k_count - 1, V3_COUNT_ORDER) if v3 else format(k_count - 1, "010b")
-    out = ["1" if closed else "0", count]
+    if base is not None:
+        orientation = 1
+        if closed and k_count > 2:
+            choose = lambda zs: _best_k(zs, base)[0]  # noqa: E731
+            first, _, orientation = choose_ring_start(xs, ys, anchor, ("turn",), choose)
+            xs, ys = xs[first:] + xs[:first], ys[first:] + ys[:first]
+        elif k_count > 1:  # an open line: the cheaper orientation
+            orientation = min((1, -1), key=lambda o: _v3_body(xs, ys, anchor, base, o)[0])
+        pieces = _v3_body(xs, ys, anchor, base, orientation)[1]
+        head = ("1" if closed else "0") + _exp_golomb_string(k_count - 1, V3_COUNT_ORDER)
+        return head + "".join(pieces)
+    out = ["1" if closed else "0", format(k_count - 1, "010b")]
     for start, a in ((xs[0], anchor[0]), (ys[0], anchor[1])):
         z1 = format(zigzag(start - a) + 1, "b")
         out.append(format(len(z1), "05b") + z1[1:])
     if k_count == 1:
         return "".join(out)
-    dx = [b - a for a, b in pairwise(xs)]
-    dy = [b - a for a, b in pairwise(ys)]
-    if v3:
-        c, s = turn_factors(k_count)
-        options = []
-        for bit, sn in (("0", s), ("1", -s)):
-            rx, ry = _turn_residuals(dx, dy, c, sn)
-            zx, zy = [zigzag(r) for r in rx], [zigzag(r) for r in ry]
-            (kx, bx), (ky, by) = _best_k(zx, base), _best_k(zy, base)
-            options.append((bx + by, bit, zx, zy, kx, ky))
-        _, bit, zx, zy, kx, ky = min(options)
-        out += [bit, _k_string(kx, base), _k_string(ky, base)]
-    else:
-        zx = [zigzag(r) for r in residuals(xs, 3)]
-        zy = [zigzag(r) for r in residuals(ys, 3)]
-        kx, ky = _best_k(zx, None)[0], _best_k(zy, None)[0]
-        out.append(format(kx, "04b") + format(ky, "04b"))
+    zx = [zigzag(r) for r in residuals(xs, 3)]
+    zy = [zigzag(r) for r in residuals(ys, 3)]
+    kx, ky = _best_k(zx, None)[0], _best_k(zy, None)[0]
+    out.append(format(kx, "04b") + format(ky, "04b"))
     for a, b in zip(zx, zy, strict=True):
         out.append(_rice_string(a, kx))
         out.append(_rice_string(b, ky))
@@ -517,7 +633,7 @@ def _read_k(bits: str, pos: int, base: int) -> tuple[int, int]:
 def stream_decode(
     bits: str, anchor: tuple[int, int], base: int | None
 ) -> tuple[bool, list[int], list[int]]:
-    """Inverse of `stream_encode` (v3: the ring as sent, started after its longest step)."""
+    """Inverse of `stream_encode` (v3: the ring as sent, from the first vertex chosen)."""
     closed = bits[0] == "1"
     pos = 1
     if base is None:
@@ -859,7 +975,12 @@ def _static(**fields: object) -> Callable[[Sequence[Case]], list[object]]:
 
 
 #: what the combined Rice variants change
-_V3 = {"predictors": ("turn",), "k_field": "eps/gsd", "count_order": "tuned", "rotate": "all"}
+_V3 = {
+    "predictors": ("turn",),
+    "k_field": "eps/gsd",
+    "count_order": "tuned",
+    "rotate": "one pass",
+}
 _V3_PRED = {**_V3, "predictors": PREDICTORS}
 
 
@@ -871,6 +992,7 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("current (v2, codec.encoded_size)", "current", current_bits, _fixed(None)),
     _rice_variant("k searched 0..15", "encoder-only"),
     _rice_variant("k 0..15, ring start: cheapest", "encoder-only", rotate="all"),
+    _rice_variant("k 0..15, ring start: one pass", "encoder-only", rotate="one pass"),
     _rice_variant("k 0..15, ring start: longest", "encoder-only", rotate="longest"),
     _rice_variant("k as 3 bits", "format", k_field="3 bits"),
     _rice_variant("k from eps/gsd (1-7 bits)", "format", k_field="eps/gsd"),
@@ -884,6 +1006,7 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("adaptive Rice + joint ctx", "format", adaptive_rice_bits, _adaptive_candidates(True)),
     Variant("arithmetic coder", "format", arith_bits, _arith_candidates),
     _rice_variant("v3: turn+k eps/gsd+count+ring", "format", **_V3),
+    _rice_variant("v3, ring start: cheapest", "format", **{**_V3, "rotate": "all"}),
     _rice_variant("v3, ring start: longest", "format", **{**_V3, "rotate": "longest"}),
     _rice_variant("v3, ring start: first", "format", **{**_V3, "rotate": "no"}),
     _rice_variant("v3, 3/4 predictor", "format", **{**_V3, "predictors": (3,)}),
@@ -1002,7 +1125,7 @@ def check_streams(cases: Sequence[Case]) -> dict[str, object]:
     round trips (the ring as sent: a rotation of the one given) and bits against the model."""
     same_v2 = v3_trips = 0
     v3_bits = v3_model = 0
-    model = StaticRice(("turn",), "eps/gsd", V3_COUNT_ORDER, None, "longest")
+    model = StaticRice(("turn",), "eps/gsd", V3_COUNT_ORDER, None, "one pass")
     for c in cases:
         xs, ys, anchor = list(c.xs), list(c.ys), (c.anchor_x, c.anchor_y)
         v2 = stream_encode(c.closed, xs, ys, anchor, None)
@@ -1199,7 +1322,7 @@ def print_report(result: dict[str, object]) -> None:
     print(
         f"study's v2 stream coder = codec.bits bytes on {st['v2_same_bytes']} held-out fronts; "
         f"v3 candidate coder: round trips {st['v3_round_trips']}, {st['v3_coder_bits']} bits "
-        f"(model, k over 0..15: {st['v3_model_bits']})"
+        f"(cost model: {st['v3_model_bits']})"
     )
     for r in result["variants"]:
         h = r["held_out"]["ratio_worst"]

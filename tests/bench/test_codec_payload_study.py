@@ -111,5 +111,22 @@ def test_stream_coder_with_escapes(base):
         assert got_closed == closed
         if base is None or not closed:
             assert (got_x, got_y) == (xs, ys)
-        else:  # started after the longest step, 6 -> 7 here (|-4999| + |-39970|)
-            assert (got_x, got_y) == (xs[7:] + xs[:7], ys[7:] + ys[:7])
+        else:  # the same ring, from the first vertex the encoder chose
+            first = xs.index(got_x[0])
+            assert (got_x, got_y) == (xs[first:] + xs[:first], ys[first:] + ys[:first])
+
+
+def test_one_pass_start_is_the_cheapest_start_for_a_fixed_k():
+    xs, ys = _jumpy()
+    anchor = (7, -3)
+    codes = study._cyclic_codes(xs, ys, 3, 1)
+    k = 3
+
+    def bits(first: int) -> int:  # start offsets and codes at k, the ring from ``first``
+        rx, ry = xs[first:] + xs[:first], ys[first:] + ys[:first]
+        codes = [study.zigzag(r) for v in (rx, ry) for r in study.residuals(v, 3)]
+        starts = study.zigzag(rx[0] - anchor[0]), study.zigzag(ry[0] - anchor[1])
+        return sum(study.varlen_bits(z) for z in starts) + sum(study.rice_bits(z, k) for z in codes)
+
+    first = study.one_pass_start(xs, ys, anchor, lambda _zs: k, codes)
+    assert bits(first) == min(bits(s) for s in range(len(xs)))
