@@ -105,10 +105,11 @@ def _grid(polylines, gsd_m: float) -> list | None:
             return None
         if not _PLAIN.issuperset(map(type, points)):
             return None
-        xs, ys = zip(*points, strict=True)
-        flat = [0] * (2 * len(xs))
-        flat[0::2] = [floor(v / gsd_m + 0.5) for v in xs]
-        flat[1::2] = [floor(v / gsd_m + 0.5) for v in ys]
+        flat: list[int] = []
+        append = flat.append
+        for x, y in points:  # ValueError unless every point is a pair
+            append(floor(x / gsd_m + 0.5))
+            append(floor(y / gsd_m + 0.5))
         if min(flat) < -lim or max(flat) > lim:
             return None
         out.append((bool(poly.closed), flat))

@@ -174,12 +174,30 @@ def _reference(polys: list[FlatPolyline], ox: int, oy: int) -> bytes:
     return pack_polylines([(closed, flat[0::2], flat[1::2]) for closed, flat in polys], ox, oy)
 
 
-def _points(values: list[tuple[int, int]], x0: int, y0: int, grid_m: float) -> list:
-    """The vertices (metres) from the cells x0, y0 and the steps' (x, y) residuals."""
+#: `_points` reads floor(3 s / 4) from a table for |s| <= this (Python's negative indices
+#: give the negative half): beyond it, two operations per value.
+_PREDICT_REACH = (1 << 12) - 1
+_PREDICTED = [(3 * s) >> 2 for s in range(_PREDICT_REACH + 1)] + [
+    (3 * s) >> 2 for s in range(-_PREDICT_REACH - 1, 0)
+]
+
+
+def _points(values: list[tuple[int, int]], x0: int, y0: int, grid_m: float, reach: int) -> list:
+    """The vertices (metres) from the cells x0, y0 and the steps' (x, y) residuals, every
+    step within ±reach (`_reach`)."""
     sx = sy = 0
     cx, cy = x0, y0
     points = [(x0 * grid_m, y0 * grid_m)]
     append = points.append
+    if reach <= _PREDICT_REACH:
+        predicted = _PREDICTED
+        for rx, ry in values:
+            sx = rx + predicted[sx]
+            sy = ry + predicted[sy]
+            cx += sx
+            cy += sy
+            append((cx * grid_m, cy * grid_m))
+        return points
     for rx, ry in values:
         sx = rx + (sx * 3 >> 2)  # floor(3 s / 4), negative s included
         sy = ry + (sy * 3 >> 2)
@@ -189,11 +207,15 @@ def _points(values: list[tuple[int, int]], x0: int, y0: int, grid_m: float) -> l
     return points
 
 
-def _bounded(start: int, steps: int, k: int, wide: int, lim: int) -> bool:
-    """Every cell reached from ``start`` by ``steps`` codes at ``k`` whose escapes have
-    |r| <= wide is within ±lim: a plain code has |r| <= 8 << k, and |r| <= R for every r
-    gives |s| <= 4 R + 3 (s = r + floor(3 s' / 4))."""
-    return abs(start) + steps * (4 * max(8 << k, wide) + 4) <= lim
+def _reach(k: int, wide: int) -> int:
+    """Largest |step| from codes at ``k`` whose escapes have |r| <= wide: a plain code has
+    |r| <= 8 << k, and |r| <= R for every r gives |s| <= 4 R + 3 (s = r + floor(3 s' / 4))."""
+    return 4 * max(8 << k, wide) + 3
+
+
+def _bounded(start: int, steps: int, reach: int, lim: int) -> bool:
+    """Every cell reached from ``start`` by ``steps`` steps within ±reach is within ±lim."""
+    return abs(start) + steps * (reach + 1) <= lim
 
 
 def _inside(points: list[tuple[float, float]], grid_m: float, lim: int) -> bool:
@@ -281,10 +303,11 @@ def unpack_polylines_fast(
             return None
         values, used, wide_x, wide_y = got
         pos += used
-        points = _points(values, x0, y0, grid_m)
-        if not (
-            _bounded(x0, n, kx, wide_x, lim) and _bounded(y0, n, ky, wide_y, lim)
-        ) and not _inside(points, grid_m, lim):
+        reach_x, reach_y = _reach(kx, wide_x), _reach(ky, wide_y)
+        points = _points(values, x0, y0, grid_m, max(reach_x, reach_y))
+        if not (_bounded(x0, n, reach_x, lim) and _bounded(y0, n, reach_y, lim)) and not _inside(
+            points, grid_m, lim
+        ):
             return None
         out.append((tuple(points), closed))
     pad = -pos % 8

@@ -248,3 +248,20 @@ def test_lane_residuals_do_not_depend_on_the_host_byte_order(monkeypatch) -> Non
     assert zigzag_residuals(_flat((False, xs, ys))[1]) == expected
     assert expected[0::2] == _reference_codes(xs)
     assert expected[1::2] == _reference_codes(ys)
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_predictor_table_at_its_reach_is_the_arithmetic(sign) -> None:
+    # residuals of the largest magnitude the table path admits drive |s| to its edge (4 R + 3
+    # at most, R = |r|), where a wrong index would read the other half of the table
+    reach = fast_bits._PREDICT_REACH
+    r = (reach - 3) // 4
+    assert fast_bits._reach(6, r) <= reach < fast_bits._reach(7, 0)
+    values = [(sign * r, -sign * r)] * 60 + [(-sign * r, sign * (r - 1))] * 60
+    table = fast_bits._points(values, 5, -5, 1.0, reach)
+    arithmetic = fast_bits._points(values, 5, -5, 1.0, reach + 1)
+    assert table == arithmetic
+    steps = [b[0] - a[0] for a, b in pairwise(arithmetic)]
+    assert max(map(abs, steps)) >= reach - 8  # the walk reached the table's edge
+    # and both are the reference's recurrence (codec.bits)
+    assert [p[0] for p in table] == [float(c) for c in bits._cells([rx for rx, _ in values], 5)]
