@@ -31,7 +31,8 @@ really encode and decode, and the study checks each round trip; their encode + d
 K = 64 is printed beside the ``polyline`` package's and ``codec.encode`` + ``codec.decode``,
 interleaved in the same run. The fronts come from ``bench.codec_bench``.
 
-Run: ``python -m bench.codec_payload_study [--quick] [--json]``. Prints figures, asserts nothing.
+Run: ``python -m bench.codec_payload_study [--quick] [--json] [--combinations]``. Prints
+figures, asserts nothing.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from itertools import pairwise
+from itertools import pairwise, product
 
 import numpy as np
 import polyline as gpolyline
@@ -1257,6 +1258,57 @@ def run(tune_seeds: Sequence[int], held_seeds: Sequence[int], samples: int) -> d
     }
 
 
+def combinations(tune_seeds: Sequence[int], held_seeds: Sequence[int]) -> list[dict]:
+    """Every subset of the v3 changes (ring start in one pass, turning predictor, k from
+    eps/gsd, count as Exp-Golomb of order `V3_COUNT_ORDER`), on both seed sets."""
+    tune = [c for s in tune_seeds for c in cases_for(s)]
+    held = [c for s in held_seeds for c in cases_for(s)]
+    rows = []
+    for rotate, predictor, k_field, count in product(
+        ("no", "one pass"), (3, "turn"), ("4 bits", "eps/gsd"), (None, V3_COUNT_ORDER)
+    ):
+        code = StaticRice((predictor,), k_field, count, None, rotate)
+        changes = [
+            name
+            for name, on in (
+                ("ring start", rotate != "no"),
+                ("turn", predictor == "turn"),
+                ("k eps/gsd", k_field != "4 bits"),
+                ("count EG", count is not None),
+            )
+            if on
+        ]
+        rows.append(
+            {
+                "changes": " + ".join(changes) or "none (v2, k 0..15)",
+                "tune": summarise(tune, [static_rice_bits(c, code) for c in tune]),
+                "held_out": summarise(held, [static_rice_bits(c, code) for c in held]),
+            }
+        )
+    return rows
+
+
+def print_combinations(rows: Sequence[dict]) -> None:
+    print("the v3 changes in every combination (worst front / twkbD, fronts over the goal):")
+    table = [
+        ["changes", "tune worst", f">{GOAL_TWKB_DECIMAL_WORST:g}", "held-out worst", ">", "bits"]
+    ]
+    for r in rows:
+        t, h = r["tune"], r["held_out"]
+        table.append(
+            [
+                r["changes"],
+                f"{t['ratio_worst']:.3f}",
+                f"{t['fronts_over_goal']}/{t['fronts']}",
+                f"{h['ratio_worst']:.3f}",
+                f"{h['fronts_over_goal']}/{h['fronts']}",
+                str(h["bits"]),
+            ]
+        )
+    for line in format_table(table):
+        print(line)
+
+
 def _seeds(seeds: Sequence[int]) -> str:
     return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else str(seeds[0])
 
@@ -1273,6 +1325,7 @@ def print_report(result: dict[str, object]) -> None:
             "kind",
             f"tune {tune_s} /twkbD",
             "worst",
+            f">{GOAL_TWKB_DECIMAL_WORST:g}",
             "held-out bits",
             "b/v",
             "/twkbD",
@@ -1293,6 +1346,7 @@ def print_report(result: dict[str, object]) -> None:
                 r["kind"],
                 f"{t['ratio_total']:.3f}",
                 f"{t['ratio_worst']:.3f}",
+                f"{t['fronts_over_goal']}/{t['fronts']}",
                 str(h["bits"]),
                 f"{h['bits_per_vertex']:.2f}",
                 f"{h['ratio_total']:.3f}",
@@ -1355,11 +1409,26 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--json", action="store_true", help="print one JSON document instead of tables"
     )
+    parser.add_argument(
+        "--combinations",
+        action="store_true",
+        help="only the table of every subset of the v3 changes (no timing)",
+    )
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(list(argv) if argv is not None else None)
+    tune_seeds, held_seeds = (
+        (QUICK_TUNE_SEEDS, QUICK_HELD_OUT_SEEDS) if args.quick else (TUNE_SEEDS, HELD_OUT_SEEDS)
+    )
+    if args.combinations:
+        rows = combinations(tune_seeds, held_seeds)
+        if args.json:
+            print(json.dumps(rows, indent=2))
+        else:
+            print_combinations(rows)
+        return 0
     if args.quick:
         result = run(QUICK_TUNE_SEEDS, QUICK_HELD_OUT_SEEDS, samples=3)
     else:

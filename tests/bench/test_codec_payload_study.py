@@ -130,3 +130,12 @@ def test_one_pass_start_is_the_cheapest_start_for_a_fixed_k():
 
     first = study.one_pass_start(xs, ys, anchor, lambda _zs: k, codes)
     assert bits(first) == min(bits(s) for s in range(len(xs)))
+
+
+def test_combinations_table(capsys):
+    assert study.main(["--quick", "--combinations"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = [line for line in lines[2:] if line.strip()]
+    assert len(rows) == 16  # every subset of the four v3 changes
+    assert rows[0].startswith("none (v2, k 0..15)")
+    assert rows[-1].startswith("ring start + turn + k eps/gsd + count EG")
