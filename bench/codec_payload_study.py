@@ -1219,16 +1219,26 @@ def timing(results: Sequence[dict[str, object]], samples: int, loops: int) -> li
             )
     for enc, dec in pairs.values():
         enc(), dec()  # warm up
-    got: dict[str, list[float]] = {name: [] for name in pairs}
+    got: dict[str, list[tuple[float, float]]] = {name: [] for name in pairs}
     for _ in range(samples):  # interleaved: every coder sees the same load
         for name, (enc, dec) in pairs.items():
-            got[name].append(_cpu_us(enc, loops) + _cpu_us(dec, loops))
-    base = got["polyline package"]
+            got[name].append((_cpu_us(enc, loops), _cpu_us(dec, loops)))
+    base = [e + d for e, d in got["polyline package"]]
     rows = []
     for name, values in got.items():
-        median, p95 = _median_p95(values)
-        ratio = statistics.median(v / b for v, b in zip(values, base, strict=True))
-        rows.append({"coder": name, "median_us": median, "p95_us": p95, "ratio": ratio})
+        both = [e + d for e, d in values]
+        median, p95 = _median_p95(both)
+        ratio = statistics.median(v / b for v, b in zip(both, base, strict=True))
+        rows.append(
+            {
+                "coder": name,
+                "encode_median_us": statistics.median(e for e, _ in values),
+                "decode_median_us": statistics.median(d for _, d in values),
+                "median_us": median,
+                "p95_us": p95,
+                "ratio": ratio,
+            }
+        )
     return rows
 
 
@@ -1386,10 +1396,17 @@ def print_report(result: dict[str, object]) -> None:
         f"\nencode + decode at K = {TIMING_K}, CPU µs, median / p95 of {result['samples']} "
         f"interleaved samples; ratio = median of coder / polyline package (speed goal <= {bound:g})"
     )
-    rows = [["coder", "median", "p95", "ratio"]]
+    rows = [["coder", "encode", "decode", "e+d median", "e+d p95", "ratio"]]
     for row in result["timing_k64"]:
         rows.append(
-            [row["coder"], f"{row['median_us']:.1f}", f"{row['p95_us']:.1f}", f"{row['ratio']:.2f}"]
+            [
+                row["coder"],
+                f"{row['encode_median_us']:.1f}",
+                f"{row['decode_median_us']:.1f}",
+                f"{row['median_us']:.1f}",
+                f"{row['p95_us']:.1f}",
+                f"{row['ratio']:.2f}",
+            ]
         )
     for line in format_table(rows):
         print(line)
