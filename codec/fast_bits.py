@@ -37,13 +37,7 @@ from codec.bits import (
     pack_polylines,
 )
 from codec.fast_lanes import zigzag_lanes
-from codec.fast_pairs import (
-    fill_codes,
-    fill_residuals,
-    pair_codes,
-    pair_pattern,
-    pair_residuals,
-)
+from codec.fast_pairs import pair_pattern, step_codes, step_residuals
 from codec.grid import max_cell
 
 __all__ = ["FlatPolyline", "pack_polylines_fast", "unpack_polylines_fast"]
@@ -133,11 +127,7 @@ def _best_rice(zs: list[int]) -> tuple[int, int]:
 
 def _codes(keys: list[int], kx: int, ky: int) -> str:
     """The Rice codes of the steps (pair keys, `codec.fast_lanes.zigzag_lanes`), joined."""
-    table = pair_codes(kx, ky)
-    codes = list(map(table.get, keys))
-    if None in codes:  # a step not seen yet, or an escape
-        fill_codes(table, codes, keys, kx, ky)
-    return "".join(codes)
+    return "".join(step_codes(keys, kx, ky))
 
 
 def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> bytes:
@@ -240,14 +230,10 @@ def _steps(bits: str, pos: int, n: int, kx: int, ky: int) -> tuple[list, int, in
     block = "".join(tokens)
     if not bits.startswith(block, pos):  # the regex skipped bits: malformed
         return None
-    table = pair_residuals(kx, ky)
-    values = list(map(table.get, tokens))
-    wide_x = wide_y = 0
-    if None in values:  # a step not seen yet, or an escape
-        wide = fill_residuals(table, values, tokens, kx, ky)
-        if wide is None:
-            return None
-        wide_x, wide_y = wide
+    got = step_residuals(tokens, kx, ky)
+    if got is None:
+        return None
+    values, wide_x, wide_y = got
     return values, len(block), wide_x, wide_y
 
 

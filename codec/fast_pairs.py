@@ -10,7 +10,7 @@ Python-level call per code. Here one entry holds the two codes of a step, x then
   codes as one string, which is what one match of `pair_pattern` gives.
 
 A full table for k would hold (16 << k_x) * (16 << k_y) entries, up to 2**28; these are
-filled on demand instead (`fill_codes`, `fill_residuals`), only with steps whose two codes are
+filled on demand instead (`step_codes`, `step_residuals`), only with steps whose two codes are
 plain (no escape), and each stops growing at `MAX_ENTRIES`, so that memory stays bounded
 whatever the traffic: a step that is not in its table is built code by code, as `codec.bits`
 builds it, at the cost of a Python call. Geometric residuals at the chosen k put most steps
@@ -26,11 +26,11 @@ from codec.bits import ESCAPE_ONES, LENGTH_BITS, _code_strings, _rice_string
 
 __all__ = [
     "MAX_ENTRIES",
-    "fill_codes",
-    "fill_residuals",
     "pair_codes",
     "pair_pattern",
     "pair_residuals",
+    "step_codes",
+    "step_residuals",
 ]
 
 #: Entries a table may hold (each ~0.1 kB): beyond that, misses are built and not kept.
@@ -55,24 +55,30 @@ def pair_residuals(kx: int, ky: int) -> dict[str, tuple[int, int]]:
     return {}
 
 
-def fill_codes(
-    table: dict[int, str], codes: list[str | None], keys: list[int], kx: int, ky: int
-) -> None:
-    """Fill in the steps `table` did not hold (None in ``codes``, found with C passes) from
-    their pair keys, adding the plain ones."""
-    tx, ty = _code_strings(kx), _code_strings(ky)
-    at = -1
-    while None in codes:
-        at = codes.index(None, at + 1)
-        key = keys[at]
-        zx, zy = key & _LOW, key >> _LANE
-        if zx < len(tx) and zy < len(ty):
-            code = tx[zx] + ty[zy]
-            if len(table) < MAX_ENTRIES:
-                table[key] = code
-        else:
-            code = _rice_string(zx, kx) + _rice_string(zy, ky)
-        codes[at] = code
+def step_codes(keys: list[int], kx: int, ky: int) -> list[str]:
+    """The joined codes of every step (pair keys), the missing plain ones added to the table.
+
+    The look-ups run in one C pass (``extend`` over ``map``) that stops at a miss, which is
+    then built in Python and the pass resumes after it: nothing is scanned twice, and a few
+    escapes in a long polyline cost a few restarts."""
+    table = pair_codes(kx, ky)
+    out: list[str] = []
+    while True:
+        at = len(out)
+        try:
+            out.extend(map(table.__getitem__, keys[at:] if at else keys))
+        except KeyError:  # keys[len(out)] is not in the table
+            key = keys[len(out)]
+            zx, zy = key & _LOW, key >> _LANE
+            if zx < ESCAPE_ONES << kx and zy < ESCAPE_ONES << ky:
+                code = _code_strings(kx)[zx] + _code_strings(ky)[zy]
+                if len(table) < MAX_ENTRIES:
+                    table[key] = code
+            else:
+                code = _rice_string(zx, kx) + _rice_string(zy, ky)
+            out.append(code)
+            continue
+        return out
 
 
 @lru_cache(maxsize=64)
@@ -102,35 +108,33 @@ def _split(code: str, at: int, k: int) -> tuple[int, int, bool] | None:
     return (z >> 1) ^ -(z & 1), end, False
 
 
-def fill_residuals(
-    table: dict[str, tuple[int, int]],
-    values: list[tuple[int, int] | None],
-    tokens: list[str],
-    kx: int,
-    ky: int,
-) -> tuple[int, int] | None:
-    """Fill in the steps `table` did not hold (None in ``values``) from their tokens (matches
-    of `pair_pattern`), adding the plain ones; the largest |residual| of the x and of the y
-    escapes (0 without any), or None for a non-canonical escape. The missing steps are found
-    with C passes (``in``, ``index``), so a few escapes in a long polyline cost little."""
+def step_residuals(tokens: list[str], kx: int, ky: int) -> tuple[list, int, int] | None:
+    """The (rx, ry) of every step (matches of `pair_pattern`), the missing plain ones added to
+    the table (C passes as in `step_codes`), and the largest |residual| of the x and of the y
+    escapes (0 without any); None for a non-canonical escape."""
+    table = pair_residuals(kx, ky)
+    out: list[tuple[int, int]] = []
     wide_x = wide_y = 0
-    at = -1
-    while None in values:
-        at = values.index(None, at + 1)
-        token = tokens[at]
-        x = _split(token, 0, kx)
-        if x is None:
-            return None
-        rx, mid, escaped_x = x
-        y = _split(token, mid, ky)
-        if y is None:
-            return None
-        ry, _, escaped_y = y
-        values[at] = (rx, ry)
-        if escaped_x:
-            wide_x = max(wide_x, abs(rx))
-        if escaped_y:
-            wide_y = max(wide_y, abs(ry))
-        if not (escaped_x or escaped_y) and len(table) < MAX_ENTRIES:
-            table[token] = (rx, ry)
-    return wide_x, wide_y
+    while True:
+        at = len(out)
+        try:
+            out.extend(map(table.__getitem__, tokens[at:] if at else tokens))
+        except KeyError:  # tokens[len(out)] is not in the table
+            token = tokens[len(out)]
+            x = _split(token, 0, kx)
+            if x is None:
+                return None
+            rx, mid, escaped_x = x
+            y = _split(token, mid, ky)
+            if y is None:
+                return None
+            ry, _, escaped_y = y
+            out.append((rx, ry))
+            if escaped_x:
+                wide_x = max(wide_x, abs(rx))
+            if escaped_y:
+                wide_y = max(wide_y, abs(ry))
+            if not (escaped_x or escaped_y) and len(table) < MAX_ENTRIES:
+                table[token] = (rx, ry)
+            continue
+        return out, wide_x, wide_y
