@@ -975,6 +975,7 @@ def _static(**fields: object) -> Callable[[Sequence[Case]], list[object]]:
     ]
 
 
+V3_NAME = "v3: turn+k eps/gsd+count+ring"
 #: what the combined Rice variants change
 _V3 = {
     "predictors": ("turn",),
@@ -1006,7 +1007,7 @@ VARIANTS: tuple[Variant, ...] = (
     ),
     Variant("adaptive Rice + joint ctx", "format", adaptive_rice_bits, _adaptive_candidates(True)),
     Variant("arithmetic coder", "format", arith_bits, _arith_candidates),
-    _rice_variant("v3: turn+k eps/gsd+count+ring", "format", **_V3),
+    _rice_variant(V3_NAME, "format", **_V3),
     _rice_variant("v3, ring start: cheapest", "format", **{**_V3, "rotate": "all"}),
     _rice_variant("v3, ring start: longest", "format", **{**_V3, "rotate": "longest"}),
     _rice_variant("v3, ring start: first", "format", **{**_V3, "rotate": "no"}),
@@ -1253,6 +1254,8 @@ def run(tune_seeds: Sequence[int], held_seeds: Sequence[int], samples: int) -> d
     results = [study_variant(v, tune, held) for v in VARIANTS]
     speed = timing(results, samples, loops=10)
     by_name = {row["coder"]: row for row in speed}
+    by_name[VARIANTS[0].name] = by_name["codec.encode + decode (v2 frame)"]
+    by_name[V3_NAME] = by_name["v3 candidate, same style"]
     for result in results:
         row = by_name.get(result["variant"])
         result["us_per_k64"] = None if row is None else row["median_us"]
@@ -1370,6 +1373,11 @@ def print_report(result: dict[str, object]) -> None:
         )
     for line in format_table(rows):
         print(line)
+    print(
+        "µs K=64: encode + decode, median; the current row is codec.encode + decode (whole frame,\n"
+        "fast path), the others the study's plain-Python stream coders: compare like with like\n"
+        "in the timing table below (v2 and v3 stream coders written the same way)"
+    )
     for r in result["variants"]:
         if r["params"]:
             print(
