@@ -36,7 +36,7 @@ from codec.bits import (
     _varlen_string,
     pack_polylines,
 )
-from codec.fast_lanes import zigzag_lanes
+from codec.fast_lanes import lane_codes, lane_pairs, zigzag_lanes
 from codec.fast_pairs import pair_pattern, step_codes, step_residuals
 from codec.grid import max_cell
 
@@ -125,6 +125,39 @@ def _best_rice(zs: list[int]) -> tuple[int, int]:
     return lo + costs.index(min(costs)), top
 
 
+#: Byte z -> bit j of z, and byte z -> the bits of rice(z, k), for `bytes.translate`.
+_BIT = [bytes((z >> j) & 1 for z in range(256)) for j in range(8)]
+_BYTE_COSTS = [bytes(_rice_bits(z, k) for z in range(256)) for k in range(9)]
+
+
+def _best_rice_bytes(zs: bytes) -> int:
+    """`_best_rice`'s k for codes below 256 given as bytes, with C passes only (``max``,
+    ``sum``, then ``translate`` and ``count`` or ``sum``).
+
+    Without escapes the cost at k is n (k + 1) + S_k, S_k = sum(z >> k): S_lo is
+    (sum(z) - sum(z mod 2**lo)) >> lo and S_(k+1) = (S_k - #{z: bit k of z set}) / 2. With
+    one at some candidate, each candidate's cost is the sum of a byte table of costs."""
+    top = max(zs)
+    n = len(zs)
+    total = sum(zs)
+    b = ((total - top) // (n - 1) if n > 1 else top).bit_length()
+    lo, hi = max(0, b - 2), b  # b <= 8: no clipping at 15
+    if lo == hi:
+        return lo
+    if top >= ESCAPE_ONES << lo:
+        costs = [sum(zs.translate(_BYTE_COSTS[k])) for k in range(lo, hi + 1)]
+        return lo + costs.index(min(costs))
+    ones = [zs.translate(_BIT[j]).count(1) for j in range(hi)]
+    s = (total - sum(c << j for j, c in enumerate(ones[:lo]))) >> lo
+    best_k, best_bits = lo, n * (lo + 1) + s
+    for k in range(lo + 1, hi + 1):
+        s = (s - ones[k - 1]) >> 1
+        bits = n * (k + 1) + s
+        if bits < best_bits:
+            best_k, best_bits = k, bits
+    return best_k
+
+
 def _codes(keys: list[int], kx: int, ky: int) -> str:
     """The Rice codes of the steps (pair keys, `codec.fast_lanes.zigzag_lanes`), joined."""
     return "".join(step_codes(keys, kx, ky))
@@ -145,13 +178,18 @@ def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> 
         pieces.append(_varlen_string(y0 + y0 if y0 >= 0 else -y0 - y0 - 1))
         if not n:
             continue
-        zs, keys = zigzag_lanes(flat)
-        kx = _best_rice(zs[0::2])[0]
-        ky = _best_rice(zs[1::2])[0]
+        lanes, small = zigzag_lanes(flat)
+        if small:
+            kx = _best_rice_bytes(lanes[0::8])
+            ky = _best_rice_bytes(lanes[4::8])
+        else:
+            zs = lane_codes(lanes)
+            kx = _best_rice(zs[0::2])[0]
+            ky = _best_rice(zs[1::2])[0]
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return _reference(polys, ox, oy)
         pieces.append(format((kx << RICE_BITS) | ky, "08b"))
-        pieces.append(_codes(keys, kx, ky))
+        pieces.append(_codes(lane_pairs(lanes), kx, ky))
     stream = "".join(pieces)
     nbits = len(stream)
     if not nbits:

@@ -21,7 +21,7 @@ from __future__ import annotations
 import struct
 from functools import lru_cache
 
-__all__ = ["CELL_LIMIT", "zigzag_lanes", "zigzag_residuals"]
+__all__ = ["CELL_LIMIT", "lane_codes", "lane_pairs", "zigzag_lanes", "zigzag_residuals"]
 
 #: |cell| must stay below this for the lane arithmetic to be exact.
 CELL_LIMIT = 1 << 27
@@ -35,15 +35,12 @@ def _lanes(count: int, value: int) -> int:
 
 
 @lru_cache(maxsize=64)
-def _constants(
-    cells: int,
-) -> tuple[struct.Struct, int, int, int, int, int, struct.Struct, struct.Struct]:
+def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int, int]:
     """For ``cells`` cells: their int32 packer, the sign flips, then for the ``cells - 2``
-    step lanes: the low mask, a 1 in each lane, 2**30 - 1 in each, the residual offsets,
-    their uint32 unpacker and the uint64 unpacker of their lane pairs. The structs are
-    little-endian, like the ``from_bytes`` and ``to_bytes`` calls, so lane i is value i on
-    any host (an array in the host's order would list the lanes last first on a big-endian
-    one)."""
+    step lanes: the low mask, a 1 in each lane, 2**30 - 1 in each, the residual offsets and
+    the mask of every bit above the lowest byte. The packer is little-endian, like the
+    ``from_bytes`` and ``to_bytes`` calls, so lane i is value i on any host (an array in the
+    host's order would list the lanes last first on a big-endian one)."""
     m = cells - 2
     ones = _lanes(m, 1)
     # the first step of each axis is its own residual: no prediction, so no offset to undo
@@ -55,9 +52,14 @@ def _constants(
         ones,
         ones * _B30,
         offset,
-        struct.Struct(f"<{m}I"),
-        struct.Struct(f"<{m // 2}Q"),
+        ones * 0xFFFFFF00,
     )
+
+
+@lru_cache(maxsize=64)
+def _unpackers(codes: int) -> tuple[struct.Struct, struct.Struct]:
+    """Little-endian readers of ``codes`` uint32 lanes, one by one and two by two."""
+    return struct.Struct(f"<{codes}I"), struct.Struct(f"<{codes // 2}Q")
 
 
 def zigzag_residuals(flat: list[int]) -> list[int]:
@@ -66,19 +68,30 @@ def zigzag_residuals(flat: list[int]) -> list[int]:
     ``flat`` holds K >= 2 vertices (2K cells, each |c| < `CELL_LIMIT`); the result has
     2K - 2 codes, exactly `codec.bits`' ``_zigzag(_residuals(steps))`` of each axis.
     """
-    return zigzag_lanes(flat)[0]
+    return lane_codes(zigzag_lanes(flat)[0])
 
 
-def zigzag_lanes(flat: list[int]) -> tuple[list[int], list[int]]:
-    """`zigzag_residuals`, and the same codes two by two as pair keys ``zx | zy << 32``
-    (one per step, as `codec.fast_pairs` keys its tables)."""
+def zigzag_lanes(flat: list[int]) -> tuple[bytes, bool]:
+    """The codes of `zigzag_residuals` as little-endian uint32 lanes, and whether every code
+    is below 256 (then byte 8 i of the lanes is the x code of step i + 1, byte 8 i + 4 its y
+    code)."""
     cells = len(flat)
-    pack, signs, low, ones, mask30, offset, unpack, unpack_pairs = _constants(cells)
+    pack, signs, low, ones, mask30, offset, high = _constants(cells)
     x = int.from_bytes(pack.pack(*flat), "little") ^ signs
     steps = (x >> 2 * _LANE) + (ones << 30) - (x & low)
     predicted = ((steps * 3) >> 2) & mask30
     residuals = steps + offset - ((predicted << 2 * _LANE) & low)
     negative = ((residuals >> 30) & ones) ^ ones
     codes = (((residuals & mask30) ^ (negative * _B30)) << 1) | negative
-    data = codes.to_bytes(4 * (cells - 2), "little")
-    return list(unpack.unpack(data)), list(unpack_pairs.unpack(data))
+    return codes.to_bytes(4 * (cells - 2), "little"), not codes & high
+
+
+def lane_codes(lanes: bytes) -> list[int]:
+    """The codes of `zigzag_lanes`' lanes, interleaved."""
+    return list(_unpackers(len(lanes) // 4)[0].unpack(lanes))
+
+
+def lane_pairs(lanes: bytes) -> list[int]:
+    """The codes of `zigzag_lanes`' lanes two by two, as pair keys ``zx | zy << 32`` (one per
+    step, as `codec.fast_pairs` keys its tables)."""
+    return list(_unpackers(len(lanes) // 4)[1].unpack(lanes))

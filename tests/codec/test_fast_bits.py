@@ -137,6 +137,34 @@ def test_best_rice_is_the_reference(zs) -> None:
     assert fast_bits._best_rice(zs) == (bits._best_rice(zs)[0], max(zs))
 
 
+@settings(max_examples=400, **ROBUST)
+@given(
+    st.one_of(
+        st.lists(st.integers(0, 255), min_size=1, max_size=80),
+        st.lists(st.integers(0, 15), min_size=1, max_size=300),
+        st.builds(
+            lambda base, outliers: base + outliers,
+            st.lists(st.integers(0, 20), min_size=1, max_size=60),
+            st.lists(st.integers(100, 255), max_size=4),
+        ),
+    )
+)
+def test_best_rice_of_bytes_is_the_reference(zs) -> None:
+    assert fast_bits._best_rice_bytes(bytes(zs)) == bits._best_rice(zs)[0]
+
+
+def test_lanes_say_when_every_code_is_a_byte() -> None:
+    for xs, ys, small in (([0, 60, 0], [0, -64, 0], True), ([0, 0, 128], [0, 0, 0], False)):
+        lanes, got = fast_lanes.zigzag_lanes(_flat((False, xs, ys))[1])
+        codes = fast_lanes.lane_codes(lanes)
+        assert got is small is (max(codes) < 256)
+        if small:
+            assert list(lanes[0::8]) == codes[0::2] == _reference_codes(xs)
+            assert list(lanes[4::8]) == codes[1::2] == _reference_codes(ys)
+        pairs = zip(codes[0::2], codes[1::2], strict=True)
+        assert fast_lanes.lane_pairs(lanes) == [a | b << 32 for a, b in pairs]
+
+
 def _reference(data: bytes, count: int, ox: int, oy: int, grid_m: float):
     try:
         cells, nbytes = bits.unpack_polylines(data, count, ox, oy)
