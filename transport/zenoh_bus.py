@@ -19,7 +19,9 @@ exact delivery); ``put`` may then wait for queue space. Truth keys always wait f
 
 Threads. A Zenoh callback would run on Zenoh's own threads; we keep those free of Python work
 by using a ``RingChannel``. One small pump thread per subscription blocks in the channel's
-``recv`` (which releases the GIL), stamps each sample's arrival time and queues it, and (for the
+``recv`` (which releases the GIL), takes whatever else has arrived in the same GIL hold,
+stamps the arrival time, reads each attachment and drops a sample carrying our own id (another
+session claiming it: a forger's flood never wakes the loop), queues the rest and (for the
 ``wake_on`` subscriptions) wakes :meth:`wait`, so an agent loop can sleep until its next
 deadline *or* the next guidance without polling. Everything else (parsing keys, impairment,
 counters) happens in the caller's thread, in :meth:`receive`; :meth:`receive_timed` also gives
@@ -46,6 +48,7 @@ from transport.bus import Bus, BusClosedError, Delivery, frame_radio, is_radio_k
 from transport.zenoh_config import (
     DEFAULT_SUBSCRIPTIONS,
     KEY_ROOT,
+    Attachment,
     ZenohBusError,
     decode_attachment,
     encode_attachment,
@@ -64,6 +67,8 @@ _TRUTH_KEY = re.compile(r"^truth/\d{1,3}(/[A-Za-z0-9_\-]+)*$")
 
 #: Key strings whose parse is kept (``ZenohBus._key_of``).
 _KEY_CACHE_MAX = 1024
+#: Samples a pump thread takes from its channel in one GIL hold, at most.
+_PUMP_BATCH = 256
 _UNSEEN = object()
 
 __all__ = ["LATENCY_SAMPLES_MAX", "ZenohBus"]
@@ -148,7 +153,7 @@ class ZenohBus(Bus):
         self._closed = False
         self._lock = threading.Lock()
         self._wake = threading.Event()
-        self._queue: deque[tuple[int, Any]] = deque(maxlen=capacity)
+        self._queue: deque[tuple[int, Any, Attachment | None]] = deque(maxlen=capacity)
         # bounded: a consumer that never takes the samples (e.g. the ground bridge) keeps
         # only the most recent ones
         self._latency_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES_MAX)
@@ -253,8 +258,8 @@ class ZenohBus(Bus):
             self._queue.clear()
             self._wake.clear()
         out: list[tuple[Delivery, int | None]] = []
-        for arrival_ns, sample in arrived:
-            parsed = self._parse(sample, arrival_ns)
+        for arrival_ns, sample, ident in arrived:
+            parsed = self._parse(sample, arrival_ns, ident)
             if parsed is None:
                 continue
             key, sender, payload = parsed
@@ -364,11 +369,30 @@ class ZenohBus(Bus):
             except Exception:  # the channel closed: the subscriber was undeclared
                 return
             arrival_ns = time.time_ns()
+            batch = [sample]
+            while len(batch) < _PUMP_BATCH:
+                try:
+                    more = handler.try_recv()
+                except Exception:
+                    break
+                if more is None:
+                    break
+                batch.append(more)
+            fresh = False
             with self._lock:
-                if len(self._queue) == self._queue.maxlen:
-                    self.stats["overflow"] += 1
-                self._queue.append((arrival_ns, sample))
-            if wakes:
+                for sample in batch:
+                    raw = sample.attachment
+                    ident = decode_attachment(raw.to_bytes() if raw is not None else None)
+                    if ident is not None and ident.sender_id == self._id:
+                        # Our own id from another session (a forger, or a restarted twin):
+                        # dropped here, so that it never wakes the loop.
+                        self.stats["self"] += 1
+                        continue
+                    if len(self._queue) == self._queue.maxlen:
+                        self.stats["overflow"] += 1
+                    self._queue.append((arrival_ns, sample, ident))
+                    fresh = True
+            if wakes and fresh:
                 self._wake.set()
 
     def _key_of(self, full_key: str) -> tuple[str, int | None] | None:
@@ -390,22 +414,17 @@ class ZenohBus(Bus):
             self._key_cache[full_key] = parsed
         return parsed
 
-    def _parse(self, sample: Any, arrival_ns: int) -> Delivery | None:
+    def _parse(self, sample: Any, arrival_ns: int, ident: Attachment | None) -> Delivery | None:
         self.stats["received"] += 1
         parsed = self._key_of(str(sample.key_expr))
         if parsed is None:
             self.stats["bad_key"] += 1
             return None
         key, state_sender = parsed
-        raw = sample.attachment
-        ident = decode_attachment(raw.to_bytes() if raw is not None else None)
         if ident is None:
             self.stats["bad_attachment"] += 1
             return None
         sender, publish_ns, seq = ident
-        if sender == self._id:
-            self.stats["self"] += 1
-            return None
         if state_sender is not None and state_sender != sender:
             self.stats["sender_mismatch"] += 1
             return None

@@ -107,6 +107,41 @@ def test_wrongly_keyed_or_unattributed_samples_are_counted_and_dropped(router, s
         bus.close()
 
 
+def test_a_flood_under_our_own_id_is_dropped_without_waking_the_loop(router, swarm):
+    """An attacker claiming the leader's id floods ``guidance``: the leader's bus drops it in
+    the pump thread (counted as ``self``) and its loop sleeps on; a peer's guidance wakes it."""
+    bus = _bus(router, swarm, 1)
+    raw = zenoh.open(zenoh_config(mode="client", connect=[router[0]]))
+    try:
+        prefix = f"emberline/{swarm}/"
+        peer = encode_attachment(2, time.time_ns())
+        deadline = time.monotonic() + TIMEOUT_S
+        got = []
+        while not got and time.monotonic() < deadline:
+            raw.put(prefix + "guidance", b"probe", attachment=peer)
+            bus.wait(0.05)
+            got = bus.receive(0.0)
+        assert got
+        time.sleep(0.1)
+        bus.receive(0.0)  # drain late probes: the wake flag is clear now
+        assert not bus.wait(0)
+        before = bus.stats["self"]
+        block = {"congestion_control": zenoh.CongestionControl.BLOCK}
+        for _ in range(200):
+            raw.put(prefix + "guidance", b"forged", attachment=encode_attachment(1, 0), **block)
+        deadline = time.monotonic() + TIMEOUT_S
+        while bus.stats["self"] - before < 200 and time.monotonic() < deadline:
+            assert not bus.wait(0.02), "a sample under our own id woke the loop"
+        assert bus.stats["self"] - before == 200
+        assert bus.receive(0.0) == []
+        raw.put(prefix + "guidance", b"real", attachment=peer, **block)
+        assert bus.wait(TIMEOUT_S)
+        assert bus.receive(0.0) == [("guidance", 2, b"real")]
+    finally:
+        raw.close()
+        bus.close()
+
+
 def test_the_counter_gap_is_what_was_missed_with_wraparound():
     assert seq_gap(4, 5) == 0
     assert seq_gap(4, 9) == 4
