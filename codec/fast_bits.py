@@ -33,7 +33,6 @@ from codec.bits import (
     LENGTH_BITS,
     MAX_VERTICES,
     RICE_BITS,
-    _varlen_string,
     pack_polylines,
 )
 from codec.fast_lanes import lane_codes, lane_pairs, zigzag_lanes
@@ -125,8 +124,9 @@ def _best_rice(zs: list[int]) -> tuple[int, int]:
     return lo + costs.index(min(costs)), top
 
 
-#: Byte z -> bit j of z, and byte z -> the bits of rice(z, k), for `bytes.translate`.
+#: Byte z -> bit j of z, z >> k, and the bits of rice(z, k), for `bytes.translate`.
 _BIT = [bytes((z >> j) & 1 for z in range(256)) for j in range(8)]
+_SHIFTED = [bytes(z >> k for z in range(256)) for k in range(9)]
 _BYTE_COSTS = [bytes(_rice_bits(z, k) for z in range(256)) for k in range(9)]
 
 
@@ -134,9 +134,9 @@ def _best_rice_bytes(zs: bytes) -> int:
     """`_best_rice`'s k for codes below 256 given as bytes, with C passes only (``max``,
     ``sum``, then ``translate`` and ``count`` or ``sum``).
 
-    Without escapes the cost at k is n (k + 1) + S_k, S_k = sum(z >> k): S_lo is
-    (sum(z) - sum(z mod 2**lo)) >> lo and S_(k+1) = (S_k - #{z: bit k of z set}) / 2. With
-    one at some candidate, each candidate's cost is the sum of a byte table of costs."""
+    Without escapes the cost at k is n (k + 1) + S_k, S_k = sum(z >> k), and
+    S_(k+1) = (S_k - #{z: bit k of z set}) / 2. With one at some candidate, each candidate's
+    cost is the sum of a byte table of costs."""
     top = max(zs)
     n = len(zs)
     total = sum(zs)
@@ -147,11 +147,10 @@ def _best_rice_bytes(zs: bytes) -> int:
     if top >= ESCAPE_ONES << lo:
         costs = [sum(zs.translate(_BYTE_COSTS[k])) for k in range(lo, hi + 1)]
         return lo + costs.index(min(costs))
-    ones = [zs.translate(_BIT[j]).count(1) for j in range(hi)]
-    s = (total - sum(c << j for j, c in enumerate(ones[:lo]))) >> lo
+    s = sum(zs.translate(_SHIFTED[lo])) if lo else total
     best_k, best_bits = lo, n * (lo + 1) + s
     for k in range(lo + 1, hi + 1):
-        s = (s - ones[k - 1]) >> 1
+        s = (s - zs.translate(_BIT[k - 1]).count(1)) >> 1
         bits = n * (k + 1) + s
         if bits < best_bits:
             best_k, best_bits = k, bits
@@ -168,15 +167,23 @@ def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> 
 
     Every cell must lie within ±`codec.fast_lanes.CELL_LIMIT` (the codec's cells always do:
     the caller has checked them against `codec.grid.max_cell`)."""
-    pieces = []
+    stream = nbits = 0
     for closed, flat in polys:
         n = len(flat) // 2 - 1
         x0 = flat[0] - ox
         y0 = flat[1] - oy
-        pieces.append(format((bool(closed) << COUNT_BITS) | n, "011b"))
-        pieces.append(_varlen_string(x0 + x0 if x0 >= 0 else -x0 - x0 - 1))
-        pieces.append(_varlen_string(y0 + y0 if y0 >= 0 else -y0 - y0 - 1))
+        # closed, count_m1 and the two varlen starts as one integer: B = bit_length(z + 1)
+        # in 5 bits, then the B - 1 bits of z + 1 below its leading one
+        x1 = (x0 + x0 if x0 >= 0 else -x0 - x0 - 1) + 1
+        y1 = (y0 + y0 if y0 >= 0 else -y0 - y0 - 1) + 1
+        bx, by = x1.bit_length(), y1.bit_length()
+        head = ((bool(closed) << COUNT_BITS | n) << LENGTH_BITS | bx) << (bx - 1)
+        head = ((head | (x1 ^ (1 << (bx - 1)))) << LENGTH_BITS | by) << (by - 1)
+        head |= y1 ^ (1 << (by - 1))
+        width = HEADER_BITS + 2 * LENGTH_BITS - 2 + bx + by
         if not n:
+            stream = stream << width | head
+            nbits += width
             continue
         lanes, small = zigzag_lanes(flat)
         if small:
@@ -188,14 +195,15 @@ def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> 
             ky = _best_rice(zs[1::2])[0]
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return _reference(polys, ox, oy)
-        pieces.append(format((kx << RICE_BITS) | ky, "08b"))
-        pieces.append(_codes(lane_pairs(lanes), kx, ky))
-    stream = "".join(pieces)
-    nbits = len(stream)
+        codes = _codes(lane_pairs(lanes), kx, ky)
+        head = head << 2 * RICE_BITS | kx << RICE_BITS | ky
+        width += 2 * RICE_BITS
+        stream = (stream << width | head) << len(codes) | int(codes, 2)
+        nbits += width + len(codes)
     if not nbits:
         return b""
     pad = -nbits % 8
-    return (int(stream, 2) << pad).to_bytes((nbits + pad) // 8, "big")
+    return (stream << pad).to_bytes((nbits + pad) // 8, "big")
 
 
 def _reference(polys: list[FlatPolyline], ox: int, oy: int) -> bytes:
@@ -275,6 +283,12 @@ def _steps(bits: str, pos: int, n: int, kx: int, ky: int) -> tuple[list, int, in
     return values, len(block), wide_x, wide_y
 
 
+#: Bits that hold a polyline's header, starts and Rice parameters: 11 + 2 (5 + 30) + 8 at most.
+_HEAD_WINDOW = 96
+_LENGTH_MASK = (1 << LENGTH_BITS) - 1
+_RICE_MASK = (1 << RICE_BITS) - 1
+
+
 def unpack_polylines_fast(
     data: bytes, count: int, ox: int, oy: int, grid_m: float
 ) -> tuple[list[tuple[tuple[tuple[float, float], ...], bool]], int] | None:
@@ -288,38 +302,39 @@ def unpack_polylines_fast(
     pos = 0
     out = []
     for _ in range(count):
-        end = pos + HEADER_BITS
-        if end > total:
+        # the header, both starts and the Rice parameters lie within the next 89 bits: read
+        # them as one integer (zero bits past the data, checked against what was there)
+        window = bits[pos : pos + _HEAD_WINDOW]
+        if not window:
             return None
-        header = int(bits[pos:end], 2)
+        head = int(window, 2) << (_HEAD_WINDOW - len(window))
+        at = _HEAD_WINDOW - HEADER_BITS
+        header = head >> at
         starts = []
-        pos = end
         for _axis in (0, 1):
-            mid = pos + LENGTH_BITS
-            if mid > total:
+            at -= LENGTH_BITS
+            b = (head >> at) & _LENGTH_MASK
+            if b == 0:
                 return None
-            b = int(bits[pos:mid], 2)
-            pos = mid + b - 1
-            if b == 0 or pos > total:
-                return None
-            starts.append(int("1" + bits[mid:pos], 2) - 1)
+            at -= b - 1
+            starts.append(((head >> at) & ((1 << (b - 1)) - 1)) + (1 << (b - 1)) - 1)
         zx0, zy0 = starts
         x0 = ((zx0 >> 1) ^ -(zx0 & 1)) + ox
         y0 = ((zy0 >> 1) ^ -(zy0 & 1)) + oy
         closed = bool(header >> COUNT_BITS)
         n = header & (MAX_VERTICES - 1)
         if n == 0:
-            if abs(x0) > lim or abs(y0) > lim:
+            if _HEAD_WINDOW - at > len(window) or abs(x0) > lim or abs(y0) > lim:
                 return None
+            pos += _HEAD_WINDOW - at
             out.append((((x0 * grid_m, y0 * grid_m),), closed))
             continue
-        end = pos + 2 * RICE_BITS
-        if end > total:
+        at -= 2 * RICE_BITS
+        if _HEAD_WINDOW - at > len(window):
             return None
-        params = int(bits[pos:end], 2)
-        pos = end
-        kx = params >> RICE_BITS
-        ky = params & ((1 << RICE_BITS) - 1)
+        pos += _HEAD_WINDOW - at
+        kx = (head >> (at + RICE_BITS)) & _RICE_MASK
+        ky = (head >> at) & _RICE_MASK
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return None
         got = _steps(bits, pos, n, kx, ky)
