@@ -5,16 +5,17 @@ axes of a polyline interleaved (x0, y0, x1, y1, ...):
 
 * the residual codes of a whole polyline come from lane arithmetic on one integer
   (`codec.fast_lanes`), not an expression per step;
-* the Rice cost of the (up to three) candidate k is read from one table of packed costs per
-  smallest candidate, summed in one C-level pass per axis; the same candidates, costs and tie
-  rule as `codec.bits._best_rice`;
-* the codes are looked up a step at a time (x and y code joined, `codec.fast_pairs`) and
-  joined in one pass; a step missing from its table, escapes included, is built as
-  `codec.bits` builds it;
-* decoding splits the codes a step at a time with one regex scan, looks each step's two
-  residuals up (`codec.fast_pairs`, escapes read from their codes), then one loop undoes the
-  predictor and builds the vertex tuples in metres; the cells' range check is skipped where
-  the codes bound them.
+* the Rice parameter of each axis (the same candidates, costs and tie rule as
+  `codec.bits._best_rice`) comes from the lanes' bytes when every code is below 256 (C passes
+  over bytes), else from one table of packed costs summed in one C-level pass per axis;
+* the codes are looked up in the reference's code tables and joined in one pass, a few
+  escapes found with C passes (``max``, ``index``) and patched in;
+* the header, starts and Rice parameters of a polyline are written as one integer and read
+  from one 96-bit window;
+* decoding splits the codes with one regex scan (without groups when k_x = k_y), then one
+  loop over the (x, y) code pairs undoes the predictor (floor(3 s / 4) from a table while
+  the codes bound |s|), reads any escape and builds the vertex tuples in metres; the cells'
+  range check is skipped where the codes bound them.
 
 Rice parameters beyond the code tables (k > 10) and malformed data take the reference:
 `codec.bits.pack_polylines` for encoding; for decoding, None, so that the caller runs the
@@ -23,7 +24,10 @@ construct path (which decodes or raises exactly as the reference does).
 
 from __future__ import annotations
 
-from operator import itemgetter
+import re
+from functools import lru_cache
+from itertools import chain
+from operator import getitem, itemgetter
 
 from codec.bits import (
     _TABLE_MAX_K,
@@ -33,10 +37,12 @@ from codec.bits import (
     LENGTH_BITS,
     MAX_VERTICES,
     RICE_BITS,
+    _code_strings,
+    _code_values,
+    _rice_string,
     pack_polylines,
 )
-from codec.fast_lanes import lane_codes, lane_pairs, zigzag_lanes
-from codec.fast_pairs import pair_pattern, step_codes, step_residuals
+from codec.fast_lanes import lane_codes, zigzag_lanes
 from codec.grid import max_cell
 
 __all__ = ["FlatPolyline", "pack_polylines_fast", "unpack_polylines_fast"]
@@ -50,6 +56,8 @@ _COST_BITS = 21
 _COST_MASK = (1 << _COST_BITS) - 1
 #: Smallest candidate k with a packed cost table (its table has 16 << (k + 2) entries).
 _COST_MAX_K = _TABLE_MAX_K - 2
+_ESCAPE_PREFIX = "1" * ESCAPE_ONES
+_VARLEN_AT = ESCAPE_ONES + LENGTH_BITS
 
 
 def _rice_bits(z: int, k: int) -> int:
@@ -130,8 +138,8 @@ _SHIFTED = [bytes(z >> k for z in range(256)) for k in range(9)]
 _BYTE_COSTS = [bytes(_rice_bits(z, k) for z in range(256)) for k in range(9)]
 
 
-def _best_rice_bytes(zs: bytes) -> int:
-    """`_best_rice`'s k for codes below 256 given as bytes, with C passes only (``max``,
+def _best_rice_bytes(zs: bytes) -> tuple[int, int]:
+    """`_best_rice`'s k and max(zs) for codes below 256 given as bytes, with C passes only (``max``,
     ``sum``, then ``translate`` and ``count`` or ``sum``).
 
     Without escapes the cost at k is n (k + 1) + S_k, S_k = sum(z >> k), and
@@ -143,10 +151,10 @@ def _best_rice_bytes(zs: bytes) -> int:
     b = ((total - top) // (n - 1) if n > 1 else top).bit_length()
     lo, hi = max(0, b - 2), b  # b <= 8: no clipping at 15
     if lo == hi:
-        return lo
+        return lo, top
     if top >= ESCAPE_ONES << lo:
         costs = [sum(zs.translate(_BYTE_COSTS[k])) for k in range(lo, hi + 1)]
-        return lo + costs.index(min(costs))
+        return lo + costs.index(min(costs)), top
     s = sum(zs.translate(_SHIFTED[lo])) if lo else total
     best_k, best_bits = lo, n * (lo + 1) + s
     for k in range(lo + 1, hi + 1):
@@ -154,12 +162,30 @@ def _best_rice_bytes(zs: bytes) -> int:
         bits = n * (k + 1) + s
         if bits < best_bits:
             best_k, best_bits = k, bits
-    return best_k
+    return best_k, top
 
 
-def _codes(keys: list[int], kx: int, ky: int) -> str:
-    """The Rice codes of the steps (pair keys, `codec.fast_lanes.zigzag_lanes`), joined."""
-    return "".join(step_codes(keys, kx, ky))
+def _codes(zs: list[int], kx: int, ky: int, top_x: int, top_y: int) -> str:
+    """The Rice codes of interleaved x and y values (largest top_x and top_y), joined."""
+    n = len(zs) // 2
+    tables = [_code_strings(kx), _code_strings(ky)]
+    if top_x < ESCAPE_ONES << kx and top_y < ESCAPE_ONES << ky:
+        return "".join(map(getitem, tables * n, zs))
+    plain = zs.copy()  # the escapes replaced by 0, then their codes patched in
+    escaped = {}
+    for axis, k, top in ((0, kx, top_x), (1, ky, top_y)):
+        if top < ESCAPE_ONES << k:
+            continue
+        found = _outliers(zs[axis::2], ESCAPE_ONES << k, top)
+        if found is None:
+            return "".join(map(_rice_string, zs, [kx, ky] * n))
+        for i, z in found.items():
+            plain[2 * i + axis] = 0
+            escaped[2 * i + axis] = _rice_string(z, k)
+    codes = list(map(getitem, tables * n, plain))
+    for i, code in escaped.items():
+        codes[i] = code
+    return "".join(codes)
 
 
 def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> bytes:
@@ -186,16 +212,16 @@ def pack_polylines_fast(polys: list[FlatPolyline], ox: int = 0, oy: int = 0) -> 
             nbits += width
             continue
         lanes, small = zigzag_lanes(flat)
+        zs = lane_codes(lanes)
         if small:
-            kx = _best_rice_bytes(lanes[0::8])
-            ky = _best_rice_bytes(lanes[4::8])
+            kx, top_x = _best_rice_bytes(lanes[0::8])
+            ky, top_y = _best_rice_bytes(lanes[4::8])
         else:
-            zs = lane_codes(lanes)
-            kx = _best_rice(zs[0::2])[0]
-            ky = _best_rice(zs[1::2])[0]
+            kx, top_x = _best_rice(zs[0::2])
+            ky, top_y = _best_rice(zs[1::2])
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return _reference(polys, ox, oy)
-        codes = _codes(lane_pairs(lanes), kx, ky)
+        codes = _codes(zs, kx, ky, top_x, top_y)
         head = head << 2 * RICE_BITS | kx << RICE_BITS | ky
         width += 2 * RICE_BITS
         stream = (stream << width | head) << len(codes) | int(codes, 2)
@@ -218,29 +244,75 @@ _PREDICTED = [(3 * s) >> 2 for s in range(_PREDICT_REACH + 1)] + [
 ]
 
 
-def _points(values: list[tuple[int, int]], x0: int, y0: int, grid_m: float, reach: int) -> list:
-    """The vertices (metres) from the cells x0, y0 and the steps' (x, y) residuals, every
-    step within ±reach (`_reach`)."""
+@lru_cache(maxsize=64)
+def _pair_pattern(kx: int, ky: int) -> re.Pattern[str]:
+    """One (x, y) pair of Rice codes (`_code`), one group each."""
+    return re.compile(f"({_code(kx)})({_code(ky)})")
+
+
+def _escaped(code: str, k: int) -> int:
+    """The residual of an escape code (16 ones, then varlen(z)); KeyError unless it is one
+    whole canonical escape (z >> k >= 16), as `codec.bits._escaped_residuals` decides."""
+    b = int(code[ESCAPE_ONES:_VARLEN_AT], 2) if len(code) >= _VARLEN_AT else 0
+    if not code.startswith(_ESCAPE_PREFIX) or b == 0 or len(code) != _VARLEN_AT + b - 1:
+        raise KeyError(code)
+    z = int("1" + code[_VARLEN_AT:], 2) - 1
+    if z >> k < ESCAPE_ONES:
+        raise KeyError(code)
+    return (z >> 1) ^ -(z & 1)
+
+
+def _points(pairs, kx: int, ky: int, x0: int, y0: int, grid_m: float, fast: bool):
+    """The vertices (metres) from the cells x0, y0 and the (x, y) pairs of residual codes, and
+    the largest |residual| of each axis's escapes (0 without any); None (``fast``: floor(3 s
+    / 4) from `_PREDICTED`) where an escape could take a step beyond the table (`_reach`).
+    KeyError for a malformed or non-canonical escape."""
+    vx, vy = _code_values(kx), _code_values(ky)
     sx = sy = 0
     cx, cy = x0, y0
     points = [(x0 * grid_m, y0 * grid_m)]
     append = points.append
-    if reach <= _PREDICT_REACH:
-        predicted = _PREDICTED
-        for rx, ry in values:
-            sx = rx + predicted[sx]
-            sy = ry + predicted[sy]
+    wide_x = wide_y = 0
+    if not fast:
+        for a, b in pairs:
+            try:
+                rx = vx[a]
+            except KeyError:
+                rx = _escaped(a, kx)
+                wide_x = max(wide_x, abs(rx))
+            try:
+                ry = vy[b]
+            except KeyError:
+                ry = _escaped(b, ky)
+                wide_y = max(wide_y, abs(ry))
+            sx = rx + (sx * 3 >> 2)  # floor(3 s / 4), negative s included
+            sy = ry + (sy * 3 >> 2)
             cx += sx
             cy += sy
             append((cx * grid_m, cy * grid_m))
-        return points
-    for rx, ry in values:
-        sx = rx + (sx * 3 >> 2)  # floor(3 s / 4), negative s included
-        sy = ry + (sy * 3 >> 2)
+        return points, wide_x, wide_y
+    predicted = _PREDICTED  # the same loop, floor(3 s / 4) read from the table
+    for a, b in pairs:
+        try:
+            rx = vx[a]
+        except KeyError:
+            rx = _escaped(a, kx)
+            wide_x = max(wide_x, abs(rx))
+            if _reach(kx, wide_x) > _PREDICT_REACH:
+                return None
+        try:
+            ry = vy[b]
+        except KeyError:
+            ry = _escaped(b, ky)
+            wide_y = max(wide_y, abs(ry))
+            if _reach(ky, wide_y) > _PREDICT_REACH:
+                return None
+        sx = rx + predicted[sx]
+        sy = ry + predicted[sy]
         cx += sx
         cy += sy
         append((cx * grid_m, cy * grid_m))
-    return points
+    return points, wide_x, wide_y
 
 
 def _reach(k: int, wide: int) -> int:
@@ -265,22 +337,36 @@ def _inside(points: list[tuple[float, float]], grid_m: float, lim: int) -> bool:
     return True
 
 
-def _steps(bits: str, pos: int, n: int, kx: int, ky: int) -> tuple[list, int, int, int] | None:
-    """The n steps' (rx, ry) from ``pos``, contiguous, the bits they take and the largest
-    |residual| of the x and of the y escapes; or None."""
+@lru_cache(maxsize=16)
+def _code_pattern(k: int) -> re.Pattern[str]:
+    """One Rice code at k, no group (`findall` then gives plain strings): for kx == ky."""
+    return re.compile(_code(k))
+
+
+def _code(k: int) -> str:
+    varlen = "|".join(f"{b:05b}.{{{b - 1}}}" for b in range(1, 1 << LENGTH_BITS))
+    return f"1{{0,{ESCAPE_ONES - 1}}}+0.{{{k}}}|1{{{ESCAPE_ONES}}}(?:{varlen})"
+
+
+def _code_pairs(bits: str, pos: int, n: int, kx: int, ky: int) -> tuple[object, int] | None:
+    """The n (x, y) code pairs from ``pos``, contiguous, and the bits they take; or None."""
     limit = min(len(bits), pos + n * 2 * (ESCAPE_ONES + LENGTH_BITS + 31))
-    tokens = pair_pattern(kx, ky).findall(bits, pos, limit)
-    if len(tokens) < n:
-        return None
-    del tokens[n:]
-    block = "".join(tokens)
+    if kx == ky:
+        codes = _code_pattern(kx).findall(bits, pos, limit)
+        if len(codes) < 2 * n:
+            return None
+        del codes[2 * n :]
+        block = "".join(codes)
+        pairs = zip(codes[0::2], codes[1::2], strict=True)
+    else:
+        pairs = _pair_pattern(kx, ky).findall(bits, pos, limit)
+        if len(pairs) < n:
+            return None
+        del pairs[n:]
+        block = "".join(chain.from_iterable(pairs))
     if not bits.startswith(block, pos):  # the regex skipped bits: malformed
         return None
-    got = step_residuals(tokens, kx, ky)
-    if got is None:
-        return None
-    values, wide_x, wide_y = got
-    return values, len(block), wide_x, wide_y
+    return pairs, len(block)
 
 
 #: Bits that hold a polyline's header, starts and Rice parameters: 11 + 2 (5 + 30) + 8 at most.
@@ -337,13 +423,21 @@ def unpack_polylines_fast(
         ky = (head >> at) & _RICE_MASK
         if kx > _TABLE_MAX_K or ky > _TABLE_MAX_K:
             return None
-        got = _steps(bits, pos, n, kx, ky)
+        got = _code_pairs(bits, pos, n, kx, ky)
         if got is None:
             return None
-        values, used, wide_x, wide_y = got
+        pairs, used = got
         pos += used
+        fast = max(_reach(kx, 0), _reach(ky, 0)) <= _PREDICT_REACH
+        try:
+            got = _points(pairs, kx, ky, x0, y0, grid_m, fast)
+            if got is None:  # a wide escape: again (the pairs may be single-pass), by arithmetic
+                pairs = _code_pairs(bits, pos - used, n, kx, ky)[0]  # type: ignore[index]
+                got = _points(pairs, kx, ky, x0, y0, grid_m, False)
+        except KeyError:  # a malformed or non-canonical escape
+            return None
+        points, wide_x, wide_y = got
         reach_x, reach_y = _reach(kx, wide_x), _reach(ky, wide_y)
-        points = _points(values, x0, y0, grid_m, max(reach_x, reach_y))
         if not (_bounded(x0, n, reach_x, lim) and _bounded(y0, n, reach_y, lim)) and not _inside(
             points, grid_m, lim
         ):

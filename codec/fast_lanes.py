@@ -21,7 +21,7 @@ from __future__ import annotations
 import struct
 from functools import lru_cache
 
-__all__ = ["CELL_LIMIT", "lane_codes", "lane_pairs", "zigzag_lanes", "zigzag_residuals"]
+__all__ = ["CELL_LIMIT", "lane_codes", "zigzag_lanes", "zigzag_residuals"]
 
 #: |cell| must stay below this for the lane arithmetic to be exact.
 CELL_LIMIT = 1 << 27
@@ -57,9 +57,9 @@ def _constants(cells: int) -> tuple[struct.Struct, int, int, int, int, int, int]
 
 
 @lru_cache(maxsize=64)
-def _unpackers(codes: int) -> tuple[struct.Struct, struct.Struct]:
-    """Little-endian readers of ``codes`` uint32 lanes, one by one and two by two."""
-    return struct.Struct(f"<{codes}I"), struct.Struct(f"<{codes // 2}Q")
+def _unpacker(codes: int) -> struct.Struct:
+    """Little-endian reader of ``codes`` uint32 lanes."""
+    return struct.Struct(f"<{codes}I")
 
 
 def zigzag_residuals(flat: list[int]) -> list[int]:
@@ -88,10 +88,4 @@ def zigzag_lanes(flat: list[int]) -> tuple[bytes, bool]:
 
 def lane_codes(lanes: bytes) -> list[int]:
     """The codes of `zigzag_lanes`' lanes, interleaved."""
-    return list(_unpackers(len(lanes) // 4)[0].unpack(lanes))
-
-
-def lane_pairs(lanes: bytes) -> list[int]:
-    """The codes of `zigzag_lanes`' lanes two by two, as pair keys ``zx | zy << 32`` (one per
-    step, as `codec.fast_pairs` keys its tables)."""
-    return list(_unpackers(len(lanes) // 4)[1].unpack(lanes))
+    return list(_unpacker(len(lanes) // 4).unpack(lanes))

@@ -150,7 +150,7 @@ def test_best_rice_is_the_reference(zs) -> None:
     )
 )
 def test_best_rice_of_bytes_is_the_reference(zs) -> None:
-    assert fast_bits._best_rice_bytes(bytes(zs)) == bits._best_rice(zs)[0]
+    assert fast_bits._best_rice_bytes(bytes(zs)) == (bits._best_rice(zs)[0], max(zs))
 
 
 def test_lanes_say_when_every_code_is_a_byte() -> None:
@@ -161,8 +161,6 @@ def test_lanes_say_when_every_code_is_a_byte() -> None:
         if small:
             assert list(lanes[0::8]) == codes[0::2] == _reference_codes(xs)
             assert list(lanes[4::8]) == codes[1::2] == _reference_codes(ys)
-        pairs = zip(codes[0::2], codes[1::2], strict=True)
-        assert fast_lanes.lane_pairs(lanes) == [a | b << 32 for a, b in pairs]
 
 
 def _reference(data: bytes, count: int, ox: int, oy: int, grid_m: float):
@@ -278,18 +276,43 @@ def test_lane_residuals_do_not_depend_on_the_host_byte_order(monkeypatch) -> Non
     assert expected[1::2] == _reference_codes(ys)
 
 
+def _pairs(values: list[tuple[int, int]], kx: int, ky: int) -> list[tuple[str, str]]:
+    """The steps' (x, y) codes as `codec.fast_bits._code_pairs` splits them."""
+    return [(bits._rice_string(bits.zigzag(a), kx), bits._rice_string(bits.zigzag(b), ky))
+            for a, b in values]  # fmt: skip
+
+
 @pytest.mark.parametrize("sign", [1, -1])
 def test_predictor_table_at_its_reach_is_the_arithmetic(sign) -> None:
-    # residuals of the largest magnitude the table path admits drive |s| to its edge (4 R + 3
-    # at most, R = |r|), where a wrong index would read the other half of the table
+    # escapes of the largest magnitude the table path admits (at k = 6) drive |s| to its edge
+    # (4 R + 3 at most, R = |r|), where a wrong index would read the other half of the table
     reach = fast_bits._PREDICT_REACH
     r = (reach - 3) // 4
-    assert fast_bits._reach(6, r) <= reach < fast_bits._reach(7, 0)
+    assert fast_bits._reach(6, r) <= reach < fast_bits._reach(6, r + 1)
     values = [(sign * r, -sign * r)] * 60 + [(-sign * r, sign * (r - 1))] * 60
-    table = fast_bits._points(values, 5, -5, 1.0, reach)
-    arithmetic = fast_bits._points(values, 5, -5, 1.0, reach + 1)
+    pairs = _pairs(values, 6, 6)
+    table = fast_bits._points(pairs, 6, 6, 5, -5, 1.0, True)
+    arithmetic = fast_bits._points(pairs, 6, 6, 5, -5, 1.0, False)
+    assert table is not None
     assert table == arithmetic
-    steps = [b[0] - a[0] for a, b in pairwise(arithmetic)]
+    assert table[1:] == (r, r)
+    steps = [b[0] - a[0] for a, b in pairwise(table[0])]
     assert max(map(abs, steps)) >= reach - 8  # the walk reached the table's edge
     # and both are the reference's recurrence (codec.bits)
-    assert [p[0] for p in table] == [float(c) for c in bits._cells([rx for rx, _ in values], 5)]
+    assert [p[0] for p in table[0]] == [float(c) for c in bits._cells([a for a, _ in values], 5)]
+    # one more and the table path declines (the caller then runs the arithmetic)
+    wider = _pairs([(sign * (r + 1), 0), *values], 6, 6)
+    assert fast_bits._points(wider, 6, 6, 5, -5, 1.0, True) is None
+    assert fast_bits._points(wider, 6, 6, 5, -5, 1.0, False) is not None
+
+
+def test_a_wide_escape_decodes_by_arithmetic_when_k_is_equal() -> None:
+    # k_x = k_y: the code pairs are a single-pass zip, so the retry must split them again
+    r = fast_bits._PREDICT_REACH  # an escape this wide takes the arithmetic
+    values = [(1, -1), (r, -2), (3, 3), (-r, 0), (0, 1)]
+    text = "0" + format(len(values), "010b") + "00001" + "00001" + "0011" + "0011"
+    text += "".join(a + b for a, b in _pairs(values, 3, 3))
+    data = _stream(text)
+    got = _same_decode(data, 1, 0, 0, 0.5)
+    assert got is not None
+    assert len(got[0][0][0]) == len(values) + 1
