@@ -139,8 +139,8 @@ _BYTE_COSTS = [bytes(_rice_bits(z, k) for z in range(256)) for k in range(9)]
 
 
 def _best_rice_bytes(zs: bytes) -> tuple[int, int]:
-    """`_best_rice`'s k and max(zs) for codes below 256 given as bytes, with C passes only (``max``,
-    ``sum``, then ``translate`` and ``count`` or ``sum``).
+    """`_best_rice`'s k and max(zs) for codes below 256 given as bytes, with C passes only
+    (``max``, ``sum``, then ``translate`` and ``count`` or ``sum``).
 
     Without escapes the cost at k is n (k + 1) + S_k, S_k = sum(z >> k), and
     S_(k+1) = (S_k - #{z: bit k of z set}) / 2. With one at some candidate, each candidate's
