@@ -227,8 +227,9 @@ class Agent(LeaderDuty, FollowerDuty):
             return
         stamp_s = self._msg_time_s(msg.ts_ms, now_s)  # on the sender's clock
         t_msg = self.clocks.observe(sender, stamp_s, recv_s)  # on ours
-        # the record keeps the stamp as sent: receive - stamp is the link's latency figure
-        self.guidance_rx.append((now_s, stamp_s, sender, int(msg.term), int(msg.seq)))
+        # the record keeps the stamp as sent and the arrival (a process handles deliveries at
+        # its next tick): arrival - stamp is the link's latency figure
+        self.guidance_rx.append((recv_s, stamp_s, sender, int(msg.term), int(msg.seq)))
         self.last_valid_guidance_s = now_s
         self.last_valid_guidance_ts_s = t_msg
         pose = msg.pose
@@ -254,7 +255,7 @@ class Agent(LeaderDuty, FollowerDuty):
                 "seq": int(msg.seq),
                 "ts_s": t_msg,
                 "pose": [pose.x_m, pose.y_m, pose.z_m, pose.yaw_rad],
-                "recv_s": now_s,
+                "recv_s": recv_s,
             }
             self.frame_gsd_m = float(msg.gsd_m)
             self.perimeter_eps_m = float(msg.eps_m)

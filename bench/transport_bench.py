@@ -10,7 +10,7 @@ N = 4, 16, 32 agent processes on loopback, against a raw Zenoh baseline from the
 * ``swarm``: ``emberline swarm`` missions (router + N real agent processes: sim, perception,
   codec, ZenohBus) for ``--duration`` seconds each. Latency is the ZenohBus figure (publish
   wall time in the attachment, arrival stamped by the receiving process's pump thread);
-  the mission report's figure (receive step time − message ``ts_ms``, millisecond-quantised,
+  the mission report's figure (arrival − message ``ts_ms``, millisecond-quantised,
   including the leader's step time) is printed beside it. CPU per agent process is
   ``psutil`` user+system time over the mission's wall time.
 

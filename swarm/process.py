@@ -4,11 +4,16 @@ The loop is the whole adapter: receive → ``runtime.step(now, perceive=False)``
 ``runtime.perceive(now')`` → publish, on wall-clock
 mission time (seconds since a shared Unix-time epoch, so that processes on one host, or on
 NTP-synchronised hosts, agree on ``ts_ms``). The process sleeps until the runtime's next wake
-time, the next due message of an impaired link, or the arrival of guidance, whichever comes
-first: guidance is stepped at once (its latency is a mission figure), beacons wait for the
-next scheduled step. The leader's camera frame runs after the step's output is published, so
-the guidance leaves with the previous frame's perimeter and its timestamp is not held back by
-the frame's render and pipeline time (``guidance_latency_ms`` then measures the link).
+time or the next due message of an impaired link, whichever comes first. No arrival wakes it:
+every delivery waits for the next scheduled step, which handles it before the control tick,
+and each delivery keeps the time its pump thread stamped on arrival (the clock offset and the
+guidance receive time come from it). A follower acts on guidance at its control tick in any
+case, so stepping each guidance at once only moved the step's work (about 1 ms of CPU) to the
+instant the whole team receives the same guidance, where it delayed the other followers'
+arrivals (N = 16 on 2 cores: median publish → arrival 8.5-9.0 ms against 3.4-4.5 ms without).
+The leader's camera frame runs after the step's output is published, so the guidance leaves
+with the previous frame's perimeter and its timestamp is not held back by the frame's render
+and pipeline time (``guidance_latency_ms`` then measures the link).
 
 Besides the runtime's own ``truth/<id>`` records, the process publishes on the truth channel
 (out of band, never impaired, never read by agents): ``truth/<id>/events`` (the runtime's
@@ -38,8 +43,6 @@ from dataclasses import dataclass, field
 
 __all__ = ["AgentProcessOptions", "mission_now_s", "run_agent", "wake_phase_s"]
 
-#: Keys whose arrival wakes the loop at once (everything else waits for the next step).
-URGENT_KEYS = ("guidance",)
 _BUS_REPORT_PERIOD_S = 1.0
 #: How often the status line is offered to the printer, s (off a terminal it prints fewer).
 _STATUS_PERIOD_S = 0.5
@@ -140,8 +143,8 @@ def wake_phase_s(agent_id: int, control_hz: float) -> float:
     N processes contend for the cores at once and a guidance arriving then waits behind all of
     them. Agent ``i`` runs ``frac(i · φ)`` of a control period late instead, which spreads the
     team's work over the period. The offset is in the runtime's schedule, not only in the
-    loop's wake-up: a guidance that wakes a follower between two of its ticks must not find
-    its tick already due (the whole team would then tick together on each guidance).
+    loop's wake-up: a loop woken early (an impaired link's due message) must not find its tick
+    already due.
     """
     return ((int(agent_id) * _PHASE_STEP) % 1.0) / float(control_hz)
 
@@ -268,7 +271,7 @@ def run_agent(opts: AgentProcessOptions, *, log=None) -> int:
         seed=opts.seed,
         mode=opts.mode,
         subscriptions=RADIO_SUBSCRIPTIONS,
-        wake_on=URGENT_KEYS,
+        wake_on=(),  # no arrival wakes the loop: deliveries wait for the scheduled step
         tls=opts.tls,
     )
     stop.wake = bus.interrupt
@@ -388,17 +391,8 @@ def _loop(opts: AgentProcessOptions, bus, stop: _Stop, log) -> int:
         if opts.duration_s is not None and now >= opts.duration_s:
             break
         held.extend(_received(bus, now, epoch))
-        scheduled = now >= wake_s
-        if scheduled:
+        if now >= wake_s:
             handled, held = held, []
-        else:
-            # Woken by a guidance between two scheduled steps: only the guidance is handled
-            # now. The beacons wait for the step they were scheduled for; the whole team is
-            # woken by the same guidance, and what each does then delays the others'.
-            handled = [d for d in held if d[0][0] in URGENT_KEYS]
-            if handled:
-                held = [d for d in held if d[0][0] not in URGENT_KEYS]
-        if scheduled or handled:
             peers = console.peer_events(bus.peer_events())
             out = runtime.step(
                 now,

@@ -17,10 +17,12 @@ min_separation_m
     0.1 s grid). ``collision_violations`` counts grid instants where a pair is closer than
     ``collision_buffer_m`` horizontally *and* inside the altitude layer.
 guidance_latency_ms
-    Publish-to-receive over every guidance a follower accepted (receive time minus the
-    message's timestamp, both mission time), percentiles p50/p95/p99. The leader stamps a
-    guidance with the control tick that builds it and publishes it before running the camera
-    frame due at that instant, so the leader's perception time is not in this figure.
+    Publish-to-receive over every guidance a follower accepted (its arrival minus the
+    message's timestamp, both mission time; an agent process stamps the arrival in its pump
+    thread and handles the guidance at its next control tick), percentiles p50/p95/p99. The
+    leader stamps a guidance with the control tick that builds it and publishes it before
+    running the camera frame due at that instant, so the leader's perception time is not in
+    this figure.
     On simulated time (``--inproc``) it is the netem link's delay only (zero on a link
     without delay); the summary table then prints ``n/a (simulated time)`` for zeros.
 guidance_age_ms_p95

@@ -5,6 +5,7 @@ publishes its output, so a guidance timestamp is never taken behind the frame's 
 from __future__ import annotations
 
 import itertools
+import json
 import time
 
 import pytest
@@ -166,10 +167,10 @@ class _RecordingRuntime:
     def __init__(self, stop) -> None:
         self.counters: dict = {}
         self.stop = stop
-        self.handled: list[list] = []
+        self.handled: list[tuple[float, list]] = []
 
     def step(self, now_s, deliveries=(), peer_events=(), *, perceive=True, receive_times_s=None):
-        self.handled.append([key for key, _, _ in deliveries])
+        self.handled.append((now_s, [key for key, _, _ in deliveries]))
         if len(self.handled) == 3:
             self.stop.flag.set()
         return StepOutput(next_wake_s=now_s + 0.05)
@@ -178,7 +179,7 @@ class _RecordingRuntime:
         return StepOutput(next_wake_s=now_s + 0.05)
 
 
-def test_a_guidance_between_two_steps_is_handled_at_once_and_beacons_wait(monkeypatch):
+def test_every_delivery_guidance_too_waits_for_the_scheduled_step(monkeypatch):
     bus, stop = _ScriptedBus(), ap._Stop()
     runtime = _RecordingRuntime(stop)
     monkeypatch.setattr(ap, "_runtime_for", lambda opts, start_s: runtime)
@@ -186,8 +187,11 @@ def test_a_guidance_between_two_steps_is_handled_at_once_and_beacons_wait(monkey
         agent_id=1, n_agents=2, swarm="t", connect=(), epoch_unix_s=time.time() - 5.0
     )
     assert ap._loop(opts, bus, stop, log=lambda msg: None) == 0
-    # the scheduled step, the guidance at once (alone), then the beacon at the next schedule
-    assert runtime.handled == [[], ["guidance"], ["state/1"]]
+    # the guidance and the beacon arrived just after the first step: both were handled at
+    # the next scheduled one, 50 ms later, and no step ran in between
+    assert [keys for _, keys in runtime.handled] == [[], ["guidance", "state/1"], []]
+    first_s, second_s = runtime.handled[0][0], runtime.handled[1][0]
+    assert second_s - first_s >= 0.05
 
 
 def test_the_phase_is_checked_against_the_runtimes_tick_period():
@@ -247,3 +251,24 @@ def test_a_beacon_handled_a_tick_late_dates_its_sender_by_its_arrival():
     # it arrived 3 ms after it was sent, and was handled 80 ms later, at the next tick
     runtime.step(1.083, [delivery], receive_times_s=[1.003])
     assert runtime.agent.clocks.offset_s(1) == pytest.approx(0.003, abs=1e-6)
+
+
+def test_a_guidance_handled_at_the_next_tick_is_received_at_its_arrival():
+    import dataclasses
+
+    import codec
+    from codec.golden import GOLDEN_VECTORS
+
+    opts = ap.AgentProcessOptions(agent_id=1, n_agents=2, swarm="t", connect=(), scenario="calm")
+    runtime = ap._runtime_for(opts, 0.0)
+    runtime.step(0.0)
+    sent = next(v.message for v in GOLDEN_VECTORS if isinstance(v.message, codec.Guidance))
+    sent = dataclasses.replace(sent, sender=0, ts_ms=1000)  # sent at t = 1.000 s
+    delivery = ("guidance", 0, codec.encode(sent))
+    # it arrived 4 ms after it was sent, and was handled at the next tick, 80 ms later
+    out = runtime.step(1.084, [delivery], receive_times_s=[1.004])
+    records = [json.loads(payload) for key, payload in out.publish if key == "truth/1"]
+    assert records, "the truth record (due at 1.0 s) carries the receipt"
+    recv_s, stamp_s, sender, _term, _seq = records[-1]["guidance_rx"][-1]
+    assert (sender, stamp_s) == (0, pytest.approx(1.0))
+    assert recv_s == pytest.approx(1.004)  # the link's latency figure is 4 ms, not 84
