@@ -172,11 +172,15 @@ class Link:
 
     def poll(self, now_s: float) -> list[bytes]:
         """Every copy due by ``now_s``, in delivery order (due time, then offer order)."""
-        out: list[bytes] = []
+        return [payload for _, payload in self.poll_timed(now_s)]
+
+    def poll_timed(self, now_s: float) -> list[tuple[float, bytes]]:
+        """:meth:`poll`, each copy with the time it became due (seconds, at most ``now_s``)."""
+        out: list[tuple[float, bytes]] = []
         with self._lock:
             pending = self._pending
             while pending and pending[0][0] <= now_s:
-                _, _, seq, payload = heapq.heappop(pending)
+                due_s, _, seq, payload = heapq.heappop(pending)
                 refs = self._seq_refs[seq] - 1
                 if refs:
                     self._seq_refs[seq] = refs
@@ -187,7 +191,7 @@ class Link:
                     heapq.heappop(seqs)
                 if seqs and seqs[0] < seq:
                     self.stats.reordered += 1
-                out.append(payload)
+                out.append((due_s, payload))
             self.stats.delivered += len(out)
         return out
 

@@ -21,12 +21,13 @@ Threads. A Zenoh callback would run on Zenoh's own threads; we keep those free o
 by using a ``RingChannel``. One small pump thread per subscription blocks in the channel's
 ``recv`` (which releases the GIL), takes whatever else has arrived in the same GIL hold,
 stamps the arrival time, reads each attachment and drops a sample carrying our own id (another
-session claiming it: a forger's flood never wakes the loop), queues the rest and (for the
-``wake_on`` subscriptions) wakes :meth:`wait`, so an agent loop can sleep until its next
-deadline *or* the next guidance without polling. Everything else (parsing keys, impairment,
-counters) happens in the caller's thread, in :meth:`receive`; :meth:`receive_timed` also gives
-each delivery's arrival time, which a frame handled later than it arrived needs (a peer's clock
-offset is estimated from arrival − stamp).
+session claiming it: a forger's flood never wakes a loop; such a sample is counted in ``self``,
+not in ``received``), queues the rest and (for the ``wake_on`` subscriptions) wakes
+:meth:`wait`, so a loop can sleep until its next deadline *or* an arrival without polling.
+Everything else (parsing keys, impairment, counters) happens in the caller's thread, in
+:meth:`receive`; :meth:`receive_timed` also gives each delivery's arrival time, which a frame
+handled later than it arrived needs (a peer's clock offset is estimated from arrival − stamp;
+an impaired link's delay runs from the arrival).
 
 Keys. Radio keys are ``guidance`` and ``state/<id>``; ``truth/...`` carries evaluation
 telemetry and is never impaired. A sample whose key is outside this namespace, whose attachment
@@ -102,9 +103,10 @@ class ZenohBus(Bus):
     scouting : bool
         Multicast scouting.
     wake_on : sequence of str or None
-        The subscriptions whose arrivals wake :meth:`wait` (None: all). An agent wakes on
-        guidance only and collects beacons at its next scheduled step, which halves the
-        wake-ups of a large team.
+        The subscriptions whose arrivals wake :meth:`wait` (None: all; ``()``: none). An agent
+        process passes ``()``: it collects everything at its next scheduled step (each sample
+        keeps the arrival time its pump thread stamped), so a guidance to the whole team does
+        not wake every follower's loop at once.
     delivery : {"radio", "reliable"}
         ``"radio"``: radio keys are dropped, and counted by the receivers, when Zenoh's queue is
         full (see the module doc). ``"reliable"``: ``put`` waits for queue space instead.
@@ -249,15 +251,21 @@ class ZenohBus(Bus):
         """Drain arrivals, pass radio keys through their sender's link, return what is due."""
         return [delivery for delivery, _ in self.receive_timed(now_s)]
 
-    def receive_timed(self, now_s: float) -> list[tuple[Delivery, int | None]]:
-        """:meth:`receive`, each delivery with its arrival wall time (ns since the Unix epoch;
-        None for one an impaired link held back: it arrives when the link lets it, now)."""
+    def receive_timed(self, now_s: float) -> list[tuple[Delivery, int]]:
+        """:meth:`receive`, each delivery with its arrival wall time (ns since the Unix epoch).
+
+        Through an impaired link a radio sample is offered at the time it arrived, on the
+        caller's clock (``now_s`` less how long ago that was), not at this call: a caller that
+        drains the bus once a tick then sees the link's delay from the arrival, and each
+        delivery it lets through comes with the time it became due."""
         self._check_open()
         with self._lock:
             arrived = list(self._queue)
             self._queue.clear()
             self._wake.clear()
-        out: list[tuple[Delivery, int | None]] = []
+        # wall ns = caller's seconds * 1e9 + offset_ns, for this call
+        offset_ns = time.time_ns() - round(now_s * 1e9)
+        out: list[tuple[Delivery, int]] = []
         for arrival_ns, sample, ident in arrived:
             parsed = self._parse(sample, arrival_ns, ident)
             if parsed is None:
@@ -266,14 +274,15 @@ class ZenohBus(Bus):
             if self._link_spec is None or not is_radio_key(key):
                 out.append(((key, sender, payload), arrival_ns))
             else:
-                self._link(sender).offer(frame_radio(key, payload), now_s)
+                arrived_s = min(now_s, (arrival_ns - offset_ns) / 1e9)
+                self._link(sender).offer(frame_radio(key, payload), arrived_s)
         for sender, link in self._links.items():
-            for data in link.poll(now_s):
+            for due_s, data in link.poll_timed(now_s):
                 unpacked = unframe_radio(data, sender)
                 if unpacked is None:
                     self.stats["bad_key"] += 1
                     continue
-                out.append(((unpacked[0], sender, unpacked[1]), None))
+                out.append(((unpacked[0], sender, unpacked[1]), round(due_s * 1e9) + offset_ns))
         self.stats["delivered"] += len(out)
         return out
 
@@ -378,14 +387,18 @@ class ZenohBus(Bus):
                 if more is None:
                     break
                 batch.append(more)
+            kept = []
+            for sample in batch:
+                raw = sample.attachment
+                ident = decode_attachment(raw.to_bytes() if raw is not None else None)
+                # Our own id from another session (a forger, or a restarted twin): dropped
+                # here, so that it never wakes the loop.
+                own = ident is not None and ident.sender_id == self._id
+                kept.append((own, sample, ident))
             fresh = False
             with self._lock:
-                for sample in batch:
-                    raw = sample.attachment
-                    ident = decode_attachment(raw.to_bytes() if raw is not None else None)
-                    if ident is not None and ident.sender_id == self._id:
-                        # Our own id from another session (a forger, or a restarted twin):
-                        # dropped here, so that it never wakes the loop.
+                for own, sample, ident in kept:
+                    if own:
                         self.stats["self"] += 1
                         continue
                     if len(self._queue) == self._queue.maxlen:

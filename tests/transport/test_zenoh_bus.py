@@ -131,7 +131,9 @@ def test_a_flood_under_our_own_id_is_dropped_without_waking_the_loop(router, swa
             raw.put(prefix + "guidance", b"forged", attachment=encode_attachment(1, 0), **block)
         deadline = time.monotonic() + TIMEOUT_S
         while bus.stats["self"] - before < 200 and time.monotonic() < deadline:
-            assert not bus.wait(0.02), "a sample under our own id woke the loop"
+            if bus.wait(0.02):  # only a late probe may wake it
+                late = bus.receive(0.0)
+                assert late and all(p == b"probe" for _, _, p in late), "woken by our own id"
         assert bus.stats["self"] - before == 200
         assert bus.receive(0.0) == []
         raw.put(prefix + "guidance", b"real", attachment=peer, **block)
@@ -351,10 +353,36 @@ def test_a_delayed_link_holds_a_message_until_it_is_due(router, swarm):
             assert [d for d in rx.receive(now) if d[0] == "guidance"] == []
             if rx.next_due_s() is not None:
                 offered_at = now
-        assert rx.next_due_s() == pytest.approx(offered_at + 0.2)
-        assert rx.receive(offered_at + 0.1) == []
-        assert rx.receive(offered_at + 0.2) == [("guidance", 0, b"later")]
+        due_s = rx.next_due_s()
+        # 200 ms from its arrival, which came (a little) before the call that offered it
+        assert offered_at + 0.2 - 1.0 < due_s <= offered_at + 0.2
+        assert rx.receive(due_s - 0.01) == []
+        assert rx.receive(due_s) == [("guidance", 0, b"later")]
         assert rx.next_due_s() is None
+    finally:
+        tx.close()
+        rx.close()
+
+
+def test_a_delayed_link_counts_its_delay_from_the_arrival_not_from_a_late_drain(router, swarm):
+    """A process drains its bus once a tick: a guidance that arrived 150 ms before the drain
+    is due 200 ms after its arrival, 50 ms after the drain, and its stamp is that due time."""
+    rx = _bus(router, swarm, 1, link_spec="delay=200ms", seed=3)
+    tx = _bus(router, swarm, 0)
+    try:
+        _until(lambda: _probe(tx, rx))
+        time.sleep(0.1)
+        rx.receive(0.0)  # a late probe (truth keys bypass the link)
+        tx.publish("guidance", b"later")
+        assert rx.wait(TIMEOUT_S)  # it arrived (the pump stamped it) ...
+        time.sleep(0.15)  # ... and is drained 150 ms later
+        assert [d for d in rx.receive(10.0) if d[0] == "guidance"] == []
+        due_s = rx.next_due_s()
+        assert 10.0 < due_s < 10.0 + 0.2 - 0.1, due_s
+        got = [(d, ns) for d, ns in rx.receive_timed(due_s) if d[0] == "guidance"]
+        wall_ns = time.time_ns()
+        assert [d for d, _ in got] == [("guidance", 0, b"later")]
+        assert wall_ns - 0.05e9 < got[0][1] <= wall_ns  # due now, on the wall clock
     finally:
         tx.close()
         rx.close()
