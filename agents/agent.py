@@ -221,7 +221,8 @@ class Agent(LeaderDuty, FollowerDuty):
             self._update_leader_estimate(t_msg, pose, msg.vx_mps, msg.vy_mps)
 
     def _on_guidance(self, sender: int, msg, now_s: float, actions: list, recv_s: float) -> None:
-        accepted = self.lead.on_guidance(sender, msg, now_s)
+        # the lease runs from the guidance's arrival: a process handles it at its next tick
+        accepted = self.lead.on_guidance(sender, msg, recv_s)
         if not accepted:
             actions.append(ev.Log("guidance_ignored", {"sender": sender, "term": int(msg.term)}))
             return
@@ -230,7 +231,7 @@ class Agent(LeaderDuty, FollowerDuty):
         # the record keeps the stamp as sent and the arrival (a process handles deliveries at
         # its next tick): arrival - stamp is the link's latency figure
         self.guidance_rx.append((recv_s, stamp_s, sender, int(msg.term), int(msg.seq)))
-        self.last_valid_guidance_s = now_s
+        self.last_valid_guidance_s = recv_s
         self.last_valid_guidance_ts_s = t_msg
         pose = msg.pose
         v = float(msg.v_mps)

@@ -394,8 +394,9 @@ class Leadership:
         return p is not None and p.role != ROLE_LEADER and p.mode == MODE_HANDOVER
 
     def _heard_leader(self, now_s: float) -> None:
-        """The lease runs from the last message of the leader we follow."""
-        self.last_guidance_s = now_s
+        """The lease runs from the last message of the leader we follow (``now_s`` may be a
+        delivery's arrival, earlier than a message handled before it in the same step)."""
+        self.last_guidance_s = max(self.last_guidance_s, now_s)
         self.lost_since_s = None
         self.lost_leader = None
 

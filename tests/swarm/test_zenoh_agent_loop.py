@@ -108,8 +108,8 @@ def test_an_agent_process_runs_its_schedule_its_phase_after_the_grid():
     def beacons(out):
         return [k for k, _ in out.publish if k.startswith("state/")]
 
-    # the first tick (and its beacon) is at the phase, not at t = 0; a guidance waking the
-    # agent in between finds nothing due
+    # the first tick (and its beacon) is at the phase, not at t = 0; a step in between (an
+    # in-process driver's) finds nothing due
     assert beacons(runtime.step(0.0)) == []
     assert beacons(runtime.step(phase_s - 0.005)) == []
     assert beacons(runtime.step(phase_s)) == ["state/3"]
@@ -272,3 +272,4 @@ def test_a_guidance_handled_at_the_next_tick_is_received_at_its_arrival():
     recv_s, stamp_s, sender, _term, _seq = records[-1]["guidance_rx"][-1]
     assert (sender, stamp_s) == (0, pytest.approx(1.0))
     assert recv_s == pytest.approx(1.004)  # the link's latency figure is 4 ms, not 84
+    assert runtime.agent.lead.last_guidance_s == pytest.approx(1.004)  # the lease too
