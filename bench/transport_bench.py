@@ -5,8 +5,9 @@ N = 4, 16, 32 agent processes on loopback, against a raw Zenoh baseline from the
   mode through the same kind of router, with the guidance QoS (express, INTERACTIVE_HIGH,
   DROP), a 9-byte timestamp attachment and a blocking-receive thread — the floor under which
   no adapter can go on this machine.
-* ``idle bus``: the same with ZenohBus at both ends and an agent-like receive loop (wait →
-  receive) but no runtime: the adapter's own cost over the raw floor.
+* ``idle bus``: the same with ZenohBus at both ends and an agent process's receive loop (no
+  arrival wakes it: it drains the bus every 100 ms, the pump threads stamp the arrivals) but
+  no runtime: the adapter's own cost over the raw floor.
 * ``swarm``: ``emberline swarm`` missions (router + N real agent processes: sim, perception,
   codec, ZenohBus) for ``--duration`` seconds each. Latency is the ZenohBus figure (publish
   wall time in the attachment, arrival stamped by the receiving process's pump thread);
@@ -92,14 +93,14 @@ def _bus_subscriber(endpoint: str, agent_id: int) -> int:
         connect=[endpoint],
         mode="client",
         subscriptions=RADIO_SUBSCRIPTIONS,
-        wake_on=("guidance",),
+        wake_on=(),  # as an agent process: everything waits for the next 10 Hz step
     )
     try:
         threading.Thread(target=lambda: (sys.stdin.readline(), stop.set()), daemon=True).start()
         print("ready", flush=True)
         lat: list[float] = []
         while not stop.is_set():
-            bus.wait(0.05)
+            bus.wait(0.1)
             bus.receive(time.monotonic())
             lat += bus.take_guidance_latencies_ms()
     finally:

@@ -143,8 +143,8 @@ def wake_phase_s(agent_id: int, control_hz: float) -> float:
     N processes contend for the cores at once and a guidance arriving then waits behind all of
     them. Agent ``i`` runs ``frac(i · φ)`` of a control period late instead, which spreads the
     team's work over the period. The offset is in the runtime's schedule, not only in the
-    loop's wake-up: a loop woken early (an impaired link's due message) must not find its tick
-    already due.
+    loop's wake-up: the loop steps only at the runtime's ``next_wake_s``, so the schedule
+    itself has to carry the phase.
     """
     return ((int(agent_id) * _PHASE_STEP) % 1.0) / float(control_hz)
 

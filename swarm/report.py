@@ -19,7 +19,7 @@ min_separation_m
 guidance_latency_ms
     Publish-to-receive over every guidance a follower accepted (its arrival minus the
     message's timestamp, both mission time; an agent process stamps the arrival in its pump
-    thread and handles the guidance at its next control tick), percentiles p50/p95/p99. The
+    thread and handles the guidance at its next scheduled step), percentiles p50/p95/p99. The
     leader stamps a guidance with the control tick that builds it and publishes it before
     running the camera frame due at that instant, so the leader's perception time is not in
     this figure.

@@ -56,9 +56,12 @@ def attacked(tmp_path_factory):
 
 
 def test_the_attacker_heard_the_team_and_sent_every_attack(attacked):
-    _launcher, _summary, report = attacked
+    _launcher, summary, report = attacked
     assert report["heard"] > 0, report
     assert all(report["sent"][k] > 0 for k in report["sent"]), report
+    assert report["flood_hz"] >= 800, report  # the flood ran at (about) its rate
+    # what the router let through under the leader's id was dropped by the leader's own bus
+    assert summary["bus"]["0"]["self"] > 0, summary["bus"]["0"]
 
 
 def test_every_attack_is_rejected_and_counted_by_reason(attacked):
