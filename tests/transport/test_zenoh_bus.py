@@ -71,14 +71,7 @@ def test_wrongly_keyed_or_unattributed_samples_are_counted_and_dropped(router, s
     try:
         prefix = f"emberline/{swarm}/"
         good = encode_attachment(2, time.time_ns())
-        # Wait until the bus's subscription is known to the router: the valid probe arrives.
-        deadline = time.monotonic() + TIMEOUT_S
-        got = []
-        while not got and time.monotonic() < deadline:
-            raw.put(prefix + "truth/2", b"probe", attachment=good)
-            bus.wait(0.05)
-            got = bus.receive(0.0)
-        assert got
+        _until(lambda: _raw_probe(raw, prefix, bus))
         before = dict(bus.stats)
         block = {"congestion_control": zenoh.CongestionControl.BLOCK}  # none of these is lost
         raw.put(prefix + "state/9", b"x", attachment=good, **block)  # state key of another sender
@@ -115,13 +108,7 @@ def test_a_flood_under_our_own_id_is_dropped_without_waking_the_loop(router, swa
     try:
         prefix = f"emberline/{swarm}/"
         peer = encode_attachment(2, time.time_ns())
-        deadline = time.monotonic() + TIMEOUT_S
-        got = []
-        while not got and time.monotonic() < deadline:
-            raw.put(prefix + "guidance", b"probe", attachment=peer)
-            bus.wait(0.05)
-            got = bus.receive(0.0)
-        assert got
+        _until(lambda: _raw_probe(raw, prefix, bus, key="guidance"))
         time.sleep(0.1)
         bus.receive(0.0)  # drain late probes: the wake flag is clear now
         assert not bus.wait(0)
@@ -179,8 +166,8 @@ def test_publications_missing_before_the_receiver_are_counted_from_the_counter(r
         bus.close()
 
 
-def _raw_probe(raw, prefix, bus) -> bool:
-    raw.put(prefix + "truth/2", b"probe", attachment=encode_attachment(2, 0))
+def _raw_probe(raw, prefix, bus, key: str = "truth/2") -> bool:
+    raw.put(prefix + key, b"probe", attachment=encode_attachment(2, 0))
     bus.wait(0.05)
     return bool(bus.receive(0.0))
 
