@@ -8,6 +8,7 @@ import sys
 
 BENCH_MODULES = (
     "bench.codec_bench",
+    "bench.codec_payload_study",
     "bench.sim_bench",
     "bench.pipeline_bench",
     "bench.transport_bench",
