@@ -22,8 +22,9 @@ from math import floor
 from codec.adapters import _STEPS_PER_RAD
 from codec.errors import CodecError
 from codec.extension import build_extension, parse_extension
-from codec.fast_bits import pack_polylines_fast, unpack_polylines_fast
+from codec.fast_bits import pack_polylines_fast
 from codec.fast_make import make_guidance, make_polyline, make_pose, make_state
+from codec.fast_unpack import unpack_polylines_fast
 from codec.grid import MAX_POLYLINES, max_cell
 from codec.layout import FLAG_AUTH, FLAG_EXTENSION, TYPE_GUIDANCE, TYPE_STATE, VERSION
 from codec.messages import GnssStatus, Guidance, Mode, Polyline, Pose, Role, State

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from codec import bits, fast_bits, fast_lanes
+from codec import bits, fast_bits, fast_lanes, fast_unpack
 from codec.errors import DecodeError
 from codec.fast_lanes import CELL_LIMIT, zigzag_residuals
 from codec.grid import from_grid, max_cell
@@ -117,7 +117,7 @@ def test_longest_polylines_with_jumps_at_the_grid_limit_are_the_reference(jumps)
     assert _same_decode(expected, 3, MAX_CELL, -MAX_CELL, 0.001) is not None
     one_cell_more = bits.pack_polylines([(True, [c + 1 for c in xs], ys)], 0, 0)
     assert _reference(one_cell_more, 1, 0, 0, 0.001) is None
-    assert fast_bits.unpack_polylines_fast(one_cell_more, 1, 0, 0, 0.001) is None
+    assert fast_unpack.unpack_polylines_fast(one_cell_more, 1, 0, 0, 0.001) is None
 
 
 codes = st.one_of(
@@ -174,7 +174,7 @@ def _reference(data: bytes, count: int, ox: int, oy: int, grid_m: float):
 
 def _same_decode(data: bytes, count: int, ox: int, oy: int, grid_m: float) -> object:
     expected = _reference(data, count, ox, oy, grid_m)
-    got = fast_bits.unpack_polylines_fast(data, count, ox, oy, grid_m)
+    got = fast_unpack.unpack_polylines_fast(data, count, ox, oy, grid_m)
     if got is not None:
         assert got == expected
         assert repr(got) == repr(expected)  # True is not 1, 1.0 is not 1, -0.0 is not 0.0
@@ -242,7 +242,7 @@ _BAD_STREAMS = {
 def test_malformed_streams_decline(text) -> None:
     data = _stream(text)
     assert _reference(data, 1, 0, 0, 0.15) is None
-    assert fast_bits.unpack_polylines_fast(data, 1, 0, 0, 0.15) is None
+    assert fast_unpack.unpack_polylines_fast(data, 1, 0, 0, 0.15) is None
 
 
 def test_a_canonical_escape_decodes_on_the_fast_path() -> None:
@@ -259,7 +259,7 @@ def test_a_vertex_just_outside_the_grid_declines() -> None:
     polys = [(False, [lim, lim + 1], [0, 0])]
     data = bits.pack_polylines(polys, 0, 0)
     assert _reference(data, 1, 0, 0, 65.535) is None
-    assert fast_bits.unpack_polylines_fast(data, 1, 0, 0, 65.535) is None
+    assert fast_unpack.unpack_polylines_fast(data, 1, 0, 0, 65.535) is None
     ok = bits.pack_polylines([(False, [lim - 1, lim], [-lim, -lim])], 0, 0)
     assert _same_decode(ok, 1, 0, 0, 65.535) is not None
 
@@ -277,7 +277,7 @@ def test_lane_residuals_do_not_depend_on_the_host_byte_order(monkeypatch) -> Non
 
 
 def _pairs(values: list[tuple[int, int]], kx: int, ky: int) -> list[tuple[str, str]]:
-    """The steps' (x, y) codes as `codec.fast_bits._code_pairs` splits them."""
+    """The steps' (x, y) codes as `codec.fast_unpack._code_pairs` splits them."""
     return [(bits._rice_string(bits.zigzag(a), kx), bits._rice_string(bits.zigzag(b), ky))
             for a, b in values]  # fmt: skip
 
@@ -286,13 +286,13 @@ def _pairs(values: list[tuple[int, int]], kx: int, ky: int) -> list[tuple[str, s
 def test_predictor_table_at_its_reach_is_the_arithmetic(sign) -> None:
     # escapes of the largest magnitude the table path admits (at k = 6) drive |s| to its edge
     # (4 R + 3 at most, R = |r|), where a wrong index would read the other half of the table
-    reach = fast_bits._PREDICT_REACH
+    reach = fast_unpack._PREDICT_REACH
     r = (reach - 3) // 4
-    assert fast_bits._reach(6, r) <= reach < fast_bits._reach(6, r + 1)
+    assert fast_unpack._reach(6, r) <= reach < fast_unpack._reach(6, r + 1)
     values = [(sign * r, -sign * r)] * 60 + [(-sign * r, sign * (r - 1))] * 60
     pairs = _pairs(values, 6, 6)
-    table = fast_bits._points(pairs, 6, 6, 5, -5, 1.0, True)
-    arithmetic = fast_bits._points(pairs, 6, 6, 5, -5, 1.0, False)
+    table = fast_unpack._points(pairs, 6, 6, 5, -5, 1.0, True)
+    arithmetic = fast_unpack._points(pairs, 6, 6, 5, -5, 1.0, False)
     assert table is not None
     assert table == arithmetic
     assert table[1:] == (r, r)
@@ -302,13 +302,13 @@ def test_predictor_table_at_its_reach_is_the_arithmetic(sign) -> None:
     assert [p[0] for p in table[0]] == [float(c) for c in bits._cells([a for a, _ in values], 5)]
     # one more and the table path declines (the caller then runs the arithmetic)
     wider = _pairs([(sign * (r + 1), 0), *values], 6, 6)
-    assert fast_bits._points(wider, 6, 6, 5, -5, 1.0, True) is None
-    assert fast_bits._points(wider, 6, 6, 5, -5, 1.0, False) is not None
+    assert fast_unpack._points(wider, 6, 6, 5, -5, 1.0, True) is None
+    assert fast_unpack._points(wider, 6, 6, 5, -5, 1.0, False) is not None
 
 
 def test_a_wide_escape_decodes_by_arithmetic_when_k_is_equal() -> None:
     # k_x = k_y: the code pairs are a single-pass zip, so the retry must split them again
-    r = fast_bits._PREDICT_REACH  # an escape this wide takes the arithmetic
+    r = fast_unpack._PREDICT_REACH  # an escape this wide takes the arithmetic
     values = [(1, -1), (r, -2), (3, 3), (-r, 0), (0, 1)]
     text = "0" + format(len(values), "010b") + "00001" + "00001" + "0011" + "0011"
     text += "".join(a + b for a, b in _pairs(values, 3, 3))
