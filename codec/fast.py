@@ -3,8 +3,8 @@
 Mirrors `codec.layout` (the construct declaration, which stays the spec and the reference)
 field for field: the same wire integers from the same expressions (``round(value *
 per_unit)``, the same anchor cells and grid), packed with precompiled ``struct.Struct``s and
-one integer for the 24-bit pose, and the polylines through `codec.fast_bits`; decoded
-messages are built by `codec.fast_make`.
+one integer for the 24-bit pose, and the polylines through `codec.fast_bits` (read back by
+`codec.fast_unpack`); decoded messages are built by `codec.fast_make`.
 
 Each function certifies only the common case: exact built-in types (``int``, ``float``, the
 codec's dataclasses and enums) within range. Anything else returns ``None`` and `codec.frame`
