@@ -10,7 +10,8 @@ and each delivery keeps the time its pump thread stamped on arrival (the clock o
 guidance receive time come from it). A follower acts on guidance at its control tick in any
 case, so stepping each guidance at once only moved the step's work (about 1 ms of CPU) to the
 instant the whole team receives the same guidance, where it delayed the other followers'
-arrivals (N = 16 on 2 cores: median publish → arrival 8.5-9.0 ms against 3.4-4.5 ms without).
+arrivals (N = 16 on a quiet 2-core host: median publish → arrival 6.3-7.6 ms against 2.7-3.1 ms
+without).
 The leader's camera frame runs after the step's output is published, so the guidance leaves
 with the previous frame's perimeter and its timestamp is not held back by the frame's render
 and pipeline time (``guidance_latency_ms`` then measures the link).
@@ -472,9 +473,10 @@ class _Outbox:
 
 
 def _received(bus, now_s: float, epoch_unix_s: float) -> list[tuple[tuple, float]]:
-    """What the bus delivers now, each with the mission time it arrived (``now_s`` for what an
-    impaired link held back, or a bus that does not say): a beacon held for the next step is
-    handed over with its own arrival time, from which its sender's clock offset is estimated."""
+    """What the bus delivers now, each with the mission time it arrived (through an impaired
+    link: when the link let it through; ``now_s`` for a bus that does not say): a delivery held
+    for the next step is handed over with its own arrival time, from which its sender's clock
+    offset and a guidance's receive time are taken."""
     timed = getattr(bus, "receive_timed", None)
     if timed is None:
         return [(d, now_s) for d in bus.receive(now_s)]
