@@ -175,6 +175,9 @@ def test_zenoh_over_the_relay_sees_the_configured_loss():
         assert wait_for(b"hello", publisher), "no route through the relay"
         for i in range(n):
             publisher.put(i.to_bytes(4, "big"))
+            # paced: 500 datagrams in one burst can overflow the server's socket buffer while
+            # its receive thread waits for a core (a clean-clone CI saw 0.41 instead of 0.2)
+            time.sleep(0.001)
         assert wait_for(b"end", publisher), "the end marker never arrived"
         with arrived:
             data = [p for p in seen if len(p) == 4]
